@@ -144,12 +144,16 @@ def cmd_map(args) -> int:
     if not run_file.is_file():
         raise MissionError(f"{run_file}: no saved run (make one with `designer run {args.mission}`)")
     try:
-        measurements, input_var = load_run(run_file)
+        measurements, input_vars = load_run(run_file)
     except (OSError, KeyError, ValueError) as exc:
         raise MissionError(f"{run_file}: not a run saved by designer ({exc.__class__.__name__}: {exc})") from None
-    fmap = fit_map(mission, measurements, input_var)
+    kind = mission.map.input_noise
+    if kind not in input_vars:
+        raise MissionError(f"{run_file}: saved without the {kind!r} input noise that map.input_noise asks for "
+                           f"(it has {', '.join(sorted(input_vars))}); run `designer run {args.mission}` again")
+    fmap = fit_map(mission, measurements, input_vars[kind])
     out = args.out or run_file.parent
-    data = {"mission": mission.name, "run": str(run_file), **map_summary(fmap)}
+    data = {"mission": mission.name, "run": str(run_file), **map_summary(fmap, mission)}
     write_files(out, map_figures(mission, fmap) | {"map.json": lambda p: write_json(p, data)})
     rows = [(name, f"nRMSE grid {m['nrmse']:.4f}, band {m['nrmse_band']:.4f}, 2σ calibration {m['calibration_band']:.3f}, "
                    f"NLPD {m['nlpd_band']:.3f}") for name, m in data.items() if isinstance(m, dict)]

@@ -3,13 +3,15 @@
 Three models: the paper's two (Fig. 6) — one trained on the TRUE sample positions (what the map
 could be with perfect localisation), one on the ESTIMATED positions (what the agent really has) —
 and a noisy-input GP (McHutchon & Rasmussen 2011, designer.nigp) trained on the estimated
-positions with the input noise the agent knows: at every sample a bound on ‖x − x̂‖ ≤ √(2V)
-(V ≥ ½‖e1‖²), either from the design's bound V̄(t) or from the observer's own last GPS fix (the real
-V at the last exit from X_a, carried forward by eq. 24). The bound is read as two standard
-deviations per axis. All models are judged on a grid over the whole domain — far from the path that
-mostly measures extrapolation — and on the band of grid points within ``band`` metres of the path,
-where the data are: RMSE, nRMSE, the fraction of band points within ±2σ, and the mean negative log
-predictive density.
+positions with the input noise the agent knows (:func:`input_noise`; the mission's
+``map.input_noise`` says which): the observer's own estimate — the second moment of its position
+error, propagated from the error it measured at its last GPS fix under the mission's disturbance
+model — or the design's guarantee ‖x − x̂‖ ≤ √(2V̄(t)), read as two
+standard deviations per axis. The hyperparameters of every model are fitted within ``map.bounds``,
+or fixed to ``map.hyperparameters``. All models are judged on a grid over the whole domain — far
+from the path that mostly measures extrapolation — and on the band of grid points within ``band``
+metres of the path, where the data are: RMSE, nRMSE, the fraction of band points within ±2σ, and
+the mean negative log predictive density.
 """
 
 from __future__ import annotations
@@ -168,7 +170,8 @@ def fit_map(mission: Mission, measurements: Measurements, input_var: np.ndarray 
     """Fit the models to the measurements and judge them on the grid and the band.
 
     input_var : ndarray, shape (m, p), metres², the known variance of each sample's position error
-        per axis (:func:`input_noise`); the noisy-input model is fitted only when it is given.
+        per axis (:func:`input_noise`, the kind ``mission.map.input_noise`` names); the noisy-input
+        model is fitted only when it is given.
 
     A 3-D mission is mapped on its survey plane (:func:`map_inputs`).
     """
@@ -187,7 +190,10 @@ def fit_map(mission: Mission, measurements: Measurements, input_var: np.ndarray 
 def _fit_map(mission: Mission, measurements: Measurements, input_var: np.ndarray | None) -> FieldMap:
     xs, ys, points, band = grid(mission)
     truth = mission.field.value(points).reshape(band.shape)
-    options = dict(mean=mission.map.mean, restarts=mission.map.restarts, seed=mission.simulation.seed)
+    options = dict(
+        mean=mission.map.mean, restarts=mission.map.restarts, seed=mission.simulation.seed,
+        bounds=mission.map.bounds, fixed=mission.map.hyperparameters,
+    )
     gps = {
         "true_positions": fit_gp(measurements.true, measurements.z, **options),
         "estimated_positions": fit_gp(measurements.estimated, measurements.z, **options),

@@ -18,10 +18,16 @@ import numpy as np
 import yaml
 
 from designer.geometry import Box, Circle, Disk, HalfSpace, LawnMower, Polygon, Polyline, Spline, Union
+from designer.gp import HyperparameterBounds, Hyperparameters
 
 #: Region shapes a mission file may give for ``gps.shape``, and path shapes for ``path.shape``.
 REGION_SHAPES = ("disk", "box", "polygon", "halfspace", "union")
 PATH_SHAPES = ("circle", "polyline", "lawnmower", "spline")
+
+#: The GP hyperparameters a mission may fix or bound in ``map:`` (the fields of designer.gp.Hyperparameters),
+#: and the position-error variances ``map.input_noise`` may give the noisy-input model.
+HYPERPARAMETERS = ("amplitude", "length_scale", "noise")
+INPUT_NOISES = ("observed", "design")
 
 #: Arc-length spacing of the samples with which the path is checked to stay out of the GPS region, m.
 PATH_CHECK_SPACING = 0.005
@@ -144,16 +150,28 @@ class SimulationSettings:
 class MapSettings:
     """GP map of the field.
 
-    restarts : int, extra random starts of the marginal-likelihood optimiser
+    restarts : int, extra random starts of the marginal-likelihood optimiser (unused when the
+        hyperparameters are fixed)
     mean : "zero" or "constant" prior mean
     grid : int, test points per axis over the domain
     band : float, metres, half-width of the band around the path where the map is judged
+    bounds : HyperparameterBounds, the box ``(lo, hi)`` the marginal-likelihood search stays in:
+        amplitude in field units, length scale in metres, noise (standard deviation) in field units
+    hyperparameters : Hyperparameters or None, when given the GP hyperparameters of every model
+        (amplitude, field units; length scale, metres; noise standard deviation, field units), used
+        as they are without a marginal-likelihood fit; then ``restarts`` and ``bounds`` are unused
+    input_noise : "observed" (the observer's estimate of its position error's second moment) or
+        "design" (the design's guaranteed bound read as two standard deviations): the position-error
+        variance, metres², given to the noisy-input model (see designer.fieldmap.input_noise)
     """
 
     restarts: int
     mean: str
     grid: int
     band: float
+    bounds: HyperparameterBounds = HyperparameterBounds()
+    hyperparameters: Hyperparameters | None = None
+    input_noise: str = "observed"
 
 
 @dataclass(frozen=True)
@@ -465,6 +483,22 @@ def _path(section: "_Section"):
     return path
 
 
+def _hyperparameter_bounds(section: "_Section") -> HyperparameterBounds:
+    """``map.bounds``: an optional ``[lo, hi]`` with ``0 < lo < hi`` per hyperparameter; the ones not
+    given keep the defaults of :class:`designer.gp.HyperparameterBounds`."""
+    pairs = {}
+    for key in HYPERPARAMETERS:
+        if not section.has(key):
+            section.raw(key, None)
+            continue
+        pair = section.vector(key)
+        if len(pair) != 2 or not 0.0 < pair[0] < pair[1]:
+            section.fail(f"must be [lo, hi] with 0 < lo < hi, got [{', '.join(f'{v:g}' for v in pair)}]", key)
+        pairs[key] = pair
+    section.done()
+    return _geometry(section, lambda: HyperparameterBounds(**pairs))
+
+
 def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission") -> Mission:
     """Validate a mission given as the mapping read from YAML (see :func:`load_mission`)."""
     top = _Section(data, "", source)
@@ -615,11 +649,21 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     )
     sim.done()
     ms = top.section("map", required=False)
-    map_settings = MapSettings(
-        ms.integer("restarts", 3), ms.choice("mean", ("zero", "constant"), "zero"),
-        ms.integer("grid", 50, at_least=2), ms.number("band", 0.5, positive=True),
-    )
+    restarts, mean = ms.integer("restarts", 3), ms.choice("mean", ("zero", "constant"), "zero")
+    map_grid, band = ms.integer("grid", 50, at_least=2), ms.number("band", 0.5, positive=True)
+    hyper_bounds = _hyperparameter_bounds(ms.section("bounds", required=False))
+    hyperparameters = None
+    if ms.has("hyperparameters"):
+        if ms.has("bounds"):
+            ms.fail(f"cannot be combined with {ms.name('bounds')}", "hyperparameters")
+        hs = ms.section("hyperparameters")
+        hyperparameters = Hyperparameters(*(hs.number(key, positive=True) for key in HYPERPARAMETERS))
+        hs.done()
+    else:
+        ms.raw("hyperparameters", None)
+    input_noise = ms.choice("input_noise", INPUT_NOISES, "observed")
     ms.done()
+    map_settings = MapSettings(restarts, mean, map_grid, band, hyper_bounds, hyperparameters, input_noise)
     top.done()
 
     return Mission(

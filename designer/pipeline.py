@@ -47,7 +47,9 @@ def make_design(mission: Mission, kind: str | None = None) -> Design:
 class Result:
     """Everything one run of the pipeline produced.
 
-    input_var : ndarray, shape (m, p), m², the observer's estimate of each sample's position-error variance
+    input_noises : dict of kind → ndarray, shape (m, p), m², the variance of each sample's position
+        error, every kind :func:`designer.fieldmap.input_noise` gives ("observed", "design"), so a
+        saved run can be refitted with either
     timing : dict of stage name → wall-clock seconds
     """
 
@@ -58,8 +60,13 @@ class Result:
     design_checks: list[Check]
     run_checks: list[Check]
     fieldmap: FieldMap
-    input_var: np.ndarray
+    input_noises: dict[str, np.ndarray]
     timing: dict[str, float]
+
+    @property
+    def input_var(self) -> np.ndarray:
+        """The input noise the noisy-input model was given: the kind ``map.input_noise`` names."""
+        return self.input_noises[self.mission.map.input_noise]
 
     @property
     def passed(self) -> bool:
@@ -80,7 +87,7 @@ def run_mission(mission: Mission, kind: str | None = None) -> Result:
     run = timed("simulation", simulate, mission, design)
     design_checks = timed("validate_design", validate_design, mission, design)
     run_checks = timed("validate_run", validate_run, mission, run, 0, exit_levels(mission, design))
-    input_var = input_noise(mission, design, run)["observed"]
-    fmap = timed("map", fit_map, mission, run.measurements[0], input_var)
-    return Result(mission, rates(mission), design, run, design_checks, run_checks, fmap, input_var, timing)
+    noises = input_noise(mission, design, run)
+    fmap = timed("map", fit_map, mission, run.measurements[0], noises[mission.map.input_noise])
+    return Result(mission, rates(mission), design, run, design_checks, run_checks, fmap, noises, timing)
 

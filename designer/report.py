@@ -45,9 +45,14 @@ def design_summary(design: Design, mission) -> dict:
     }
 
 
-def map_summary(fmap: FieldMap) -> dict:
-    """The map part of ``summary.json``: per model its metrics and hyperparameters."""
+def map_summary(fmap: FieldMap, mission=None) -> dict:
+    """The map part of ``summary.json``: per model its metrics and hyperparameters; with the mission,
+    also which input noise the noisy-input model was given (None without that model) and whether the
+    hyperparameters were fixed by ``map.hyperparameters`` rather than fitted."""
     out: dict = {"measurements": int(fmap.measurements.z.size), "band_points": int(fmap.band.sum())}
+    if mission is not None:
+        out["input_noise"] = mission.map.input_noise if "noisy_input" in fmap.models else None
+        out["hyperparameters_fixed"] = mission.map.hyperparameters is not None
     for name, model in fmap.models.items():
         hp = model.gp.hyperparameters_
         out[name] = {
@@ -80,7 +85,7 @@ def summary(result: Result) -> dict:
             "dwell_violations": run["dwell_violations"], "gps_flickers": run["gps_flickers"],
             "checks": checks, "stays": run["stays"],
         },
-        "map": map_summary(result.fieldmap),
+        "map": map_summary(result.fieldmap, m),
         "timing": dict(result.timing),
     }
 
@@ -148,23 +153,29 @@ def map_figures(mission, fmap: FieldMap) -> dict:
 
 
 def save_run(path: Path, result: Result) -> None:
-    """The simulated run and its measurements, for refitting the map without re-simulating."""
+    """The simulated run and its measurements, for refitting the map without re-simulating.
+
+    ``meas_input_var_<kind>`` holds each kind of :func:`designer.fieldmap.input_noise`, so
+    ``designer map`` can honour any ``map.input_noise``."""
     run, meas = result.run, result.run.measurements[0]
     np.savez_compressed(
         path, t=run.t, x=run.x[0], x_hat=run.x_hat[0], x_d=run.x_d, V=run.V[0], gps=run.gps[0],
         seed=run.seeds[0], meas_t=meas.t, meas_true=meas.true, meas_estimated=meas.estimated, meas_z=meas.z, meas_V=meas.V,
-        meas_input_var=result.input_var,
+        **{f"meas_input_var_{kind}": var for kind, var in result.input_noises.items()},
     )
 
 
 def load_run(path: str | os.PathLike):
-    """The measurements and their input-noise variances saved by :func:`save_run`."""
+    """The measurements and a dict of kind ("observed", "design") → input-noise variance, shape
+    (m, p), m², saved by :func:`save_run`."""
     from designer.simulation import Measurements
 
+    prefix = "meas_input_var_"
     with np.load(path) as data:
         meas = Measurements(t=data["meas_t"], true=data["meas_true"], estimated=data["meas_estimated"],
                             z=data["meas_z"], V=data["meas_V"])
-        return meas, data["meas_input_var"]
+        noises = {key[len(prefix):]: data[key] for key in data.files if key.startswith(prefix)}
+        return meas, noises
 
 
 def write_results(result: Result, out: str | os.PathLike) -> Path:

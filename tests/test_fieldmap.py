@@ -7,12 +7,15 @@ import math
 
 import numpy as np
 import pytest
+import yaml
 
 from designer.cli import main
 from designer.fieldmap import _error_propagation, fit_map, grid, input_noise, metrics
-from designer.pipeline import make_design
+from designer.gp import Hyperparameters
+from designer.pipeline import make_design, run_mission
+from designer.report import load_run, save_run, summary
 from designer.simulation import simulate
-from factories import PAPER, mission
+from factories import PAPER, mission, paper_dict, with_overrides
 
 
 @pytest.fixture(scope="module")
@@ -97,3 +100,83 @@ def test_designer_map_refits_the_saved_run(tmp_path, capsys):
         assert (tmp_path / "map" / name).stat().st_size > 10_000
     assert main(["map", str(PAPER), "--run", str(tmp_path / "none.npz")]) == 2
     assert "no saved run" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- map settings: search, fixed, input noise
+
+FIXED = {"amplitude": 2.5, "length_scale": 0.9, "noise": 0.07}
+
+
+def test_fixed_hyperparameters_are_used_by_every_model(paper_runs):
+    m, d, run = paper_runs
+    var = input_noise(m, d, run)["observed"]
+    fixed = fit_map(mission(map__hyperparameters=FIXED, map__restarts=5), run.measurements[0], var)
+    assert set(fixed.models) == {"true_positions", "estimated_positions", "noisy_input"}
+    for name, model in fixed.models.items():
+        assert model.gp.hyperparameters_ == Hyperparameters(**FIXED), name
+    # The fitted models on the same data are elsewhere, so the equality above is the setting's doing.
+    fitted = fit_map(m, run.measurements[0], var)
+    for name, model in fitted.models.items():
+        assert model.gp.hyperparameters_ != Hyperparameters(**FIXED), name
+
+
+def test_bounds_confine_the_hyperparameter_search(paper_runs):
+    m, d, run = paper_runs
+    var = input_noise(m, d, run)["observed"]
+    lo, hi = 0.5, 0.8
+    free = fit_map(m, run.measurements[0], var)
+    bounded = fit_map(mission(map__bounds={"length_scale": [lo, hi]}), run.measurements[0], var)
+    assert set(free.models) == set(bounded.models) == {"true_positions", "estimated_positions", "noisy_input"}
+    for name in free.models:
+        assert free.models[name].gp.hyperparameters_.length_scale > hi, name  # the free fit lies outside ...
+        assert lo <= bounded.models[name].gp.hyperparameters_.length_scale <= hi, name  # ... the bounds hold it in
+
+
+@pytest.fixture(scope="module")
+def design_noise_result():
+    """The paper's mission, heuristic design, with the noisy-input model given the design's bound."""
+    return run_mission(mission(design__kind="heuristic", map__input_noise="design"))
+
+
+def test_run_mission_gives_the_design_input_noise(design_noise_result):
+    result = design_noise_result
+    m, meas = result.mission, result.run.measurements[0]
+    assert m.map.input_noise == "design"
+    noises = input_noise(m, result.design, result.run)
+    assert not np.allclose(noises["design"], noises["observed"])
+    np.testing.assert_array_equal(result.input_var, noises["design"])
+    # ... and it is what the noisy-input model was fitted with.
+    design_map = fit_map(m, meas, noises["design"])
+    observed_map = fit_map(m, meas, noises["observed"])
+    noisy = result.fieldmap.models["noisy_input"]
+    np.testing.assert_array_equal(noisy.mean, design_map.models["noisy_input"].mean)
+    assert not np.allclose(noisy.mean, observed_map.models["noisy_input"].mean)
+    s = summary(result)["map"]
+    assert s["input_noise"] == "design" and s["hyperparameters_fixed"] is False
+
+
+def test_designer_map_honours_the_input_noise_setting(design_noise_result, tmp_path, capsys):
+    # The run was mapped with the design's input noise; `designer map` with the paper's file (observed)
+    # must refit with the observed one, saved beside it in run.npz.
+    result = design_noise_result
+    save_run(tmp_path / "run.npz", result)
+    _, saved = load_run(tmp_path / "run.npz")
+    assert set(saved) == {"observed", "design"}
+    for kind, var in saved.items():
+        np.testing.assert_array_equal(var, result.input_noises[kind])
+    assert main(["map", str(PAPER), "--run", str(tmp_path / "run.npz"), "--out", str(tmp_path / "map")]) == 0
+    refit = json.loads((tmp_path / "map" / "map.json").read_text())
+    assert refit["input_noise"] == "observed" and refit["hyperparameters_fixed"] is False
+    observed = fit_map(result.mission, result.run.measurements[0], saved["observed"]).models["noisy_input"]
+    assert refit["noisy_input"]["nrmse_band"] == pytest.approx(observed.metrics.nrmse_band, rel=1e-12)
+    assert refit["noisy_input"]["nrmse_band"] != pytest.approx(
+        result.fieldmap.models["noisy_input"].metrics.nrmse_band, rel=1e-6)
+    # A run saved with only the input noise it used (as before both were kept) cannot give the other one.
+    with np.load(tmp_path / "run.npz") as data:
+        old = {k: data[k] for k in data.files if not k.startswith("meas_input_var_")}
+    np.savez(tmp_path / "old.npz", **old)
+    capsys.readouterr()
+    mission_file = tmp_path / "design.yaml"
+    mission_file.write_text(yaml.safe_dump(with_overrides(paper_dict(), {"map.input_noise": "design"})))
+    assert main(["map", str(mission_file), "--run", str(tmp_path / "old.npz")]) == 2
+    assert "map.input_noise" in capsys.readouterr().err

@@ -11,6 +11,7 @@ import yaml
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
+from designer.gp import HyperparameterBounds, Hyperparameters
 from designer.mission import Mission, MissionError, load_mission, parse_mission
 from factories import PAPER, addresses, mutate, paper_dict, with_overrides
 
@@ -157,6 +158,26 @@ BAD = [
     ("cushion-too-deep", _replace("# cushion_depth: 0.9", "cushion_depth: 1.5"), "design.cushion_depth", "does not fit"),
     ("V0-above-V_u", _replace("V_u: 0.2025", "V_u: 0.1"), "initial.x_hat", "must be < bounds.V_u"),
     ("bad-choice", _replace("kind: optimised", "kind: clever"), "design.kind", "must be one of"),
+    # map: the GP's hyperparameter search (bounds), fixed hyperparameters and the noisy-input model's input noise
+    ("bounds-pair-short", _overrides(map__bounds={"noise": [0.1]}), "map.bounds.noise", "must be [lo, hi] with 0 < lo < hi, got [0.1]"),
+    ("bounds-pair-long", _overrides(map__bounds={"amplitude": [0.1, 1.0, 2.0]}), "map.bounds.amplitude", "must be [lo, hi]"),
+    ("bounds-lo-above-hi", _overrides(map__bounds={"noise": [0.1, 0.01]}), "map.bounds.noise", "must be [lo, hi] with 0 < lo < hi, got [0.1, 0.01]"),
+    ("bounds-lo-equal-hi", _overrides(map__bounds={"length_scale": [0.5, 0.5]}), "map.bounds.length_scale", "0 < lo < hi"),
+    ("bounds-lo-zero", _overrides(map__bounds={"length_scale": [0.0, 1.0]}), "map.bounds.length_scale", "0 < lo < hi, got [0, 1]"),
+    ("bounds-lo-negative", _overrides(map__bounds={"amplitude": [-1.0, 1.0]}), "map.bounds.amplitude", "0 < lo < hi"),
+    ("bounds-not-number", _overrides(map__bounds={"noise": [0.01, "big"]}), "map.bounds.noise", "item 1: must be a number"),
+    ("bounds-not-list", _overrides(map__bounds={"noise": 0.1}), "map.bounds.noise", "must be a list"),
+    ("bounds-nan", _replace("  grid: 50\n", "  grid: 50\n  bounds: {noise: [.nan, 1.0]}\n"), "map.bounds.noise", "must be finite"),
+    ("bounds-unknown-key", _overrides(map__bounds={"lengthscale": [0.5, 0.8]}), "map.bounds.lengthscale", "unknown key"),
+    ("bounds-not-mapping", _overrides(map__bounds=[0.5, 0.8]), "map.bounds", "must be a mapping"),
+    ("hyperparameters-missing-key", _overrides(map__hyperparameters={"amplitude": 2.0, "length_scale": 1.0}), "map.hyperparameters.noise", "is required"),
+    ("hyperparameters-zero", _overrides(map__hyperparameters={"amplitude": 2.0, "length_scale": 0.0, "noise": 0.05}), "map.hyperparameters.length_scale", "must be > 0"),
+    ("hyperparameters-negative", _overrides(map__hyperparameters={"amplitude": -2.0, "length_scale": 1.0, "noise": 0.05}), "map.hyperparameters.amplitude", "must be > 0"),
+    ("hyperparameters-noise-zero", _overrides(map__hyperparameters={"amplitude": 2.0, "length_scale": 1.0, "noise": 0}), "map.hyperparameters.noise", "must be > 0"),
+    ("hyperparameters-unknown-key", _overrides(map__hyperparameters={"amplitude": 2.0, "length_scale": 1.0, "noise": 0.05, "mean": 1.0}), "map.hyperparameters.mean", "unknown key"),
+    ("hyperparameters-with-bounds", _overrides(map__hyperparameters={"amplitude": 2.0, "length_scale": 1.0, "noise": 0.05}, map__bounds={"noise": [0.01, 0.1]}),
+     "map.hyperparameters", "cannot be combined with map.bounds"),
+    ("input-noise-choice", _overrides(map__input_noise="estimated"), "map.input_noise", "must be one of observed, design, got 'estimated'"),
 ]
 
 
@@ -186,6 +207,34 @@ def test_unknown_key_lists_the_valid_keys(tmp_path):
     message = str(pytest.raises(MissionError, load_mission, path).value)
     for section in ("bounds", "design", "disturbance", "dynamics", "field", "gains", "gps", "initial", "path"):
         assert section in message
+
+
+def test_map_search_settings_land_in_map_settings(tmp_path):
+    # Defaults: the bounds of designer.gp, hyperparameters fitted, the observer's input noise.
+    default = load_mission(PAPER).map
+    assert default.bounds == HyperparameterBounds()
+    assert default.hyperparameters is None and default.input_noise == "observed"
+    # Bounds given for some hyperparameters; the others keep the defaults.
+    path = tmp_path / "bounded.yaml"
+    path.write_text(yaml.safe_dump(with_overrides(paper_dict(), {
+        "map.bounds": {"length_scale": [0.5, 0.8], "noise": [1e-3, 0.2]}, "map.input_noise": "design",
+    })))
+    m = load_mission(path).map
+    assert m.bounds == HyperparameterBounds(amplitude=HyperparameterBounds().amplitude, length_scale=(0.5, 0.8), noise=(1e-3, 0.2))
+    assert m.hyperparameters is None and m.input_noise == "design"
+    assert (m.restarts, m.mean, m.grid, m.band) == (3, "zero", 50, 0.5)
+    # Fixed hyperparameters (integers are read as numbers); restarts set beside them is fine.
+    path = tmp_path / "fixed.yaml"
+    path.write_text(yaml.safe_dump(with_overrides(paper_dict(), {
+        "map.hyperparameters": {"amplitude": 2, "length_scale": 1.25, "noise": 0.05}, "map.restarts": 7,
+    })))
+    m = load_mission(path).map
+    assert m.hyperparameters == Hyperparameters(amplitude=2.0, length_scale=1.25, noise=0.05)
+    assert isinstance(m.hyperparameters.amplitude, float)
+    assert m.restarts == 7 and m.bounds == HyperparameterBounds() and m.input_noise == "observed"
+    # An empty or null map.bounds is the default search.
+    assert parse_mission(with_overrides(paper_dict(), {"map.bounds": {}})).map.bounds == HyperparameterBounds()
+    assert parse_mission(with_overrides(paper_dict(), {"map.bounds": None})).map.bounds == HyperparameterBounds()
 
 
 def test_yaml_object_tag_is_not_executed(tmp_path):
