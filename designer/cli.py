@@ -36,10 +36,14 @@ def _parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--seeds", type=int, default=3, help="disturbance seeds simulated for each design (default 3)")
     cmp_.add_argument("--max-cycles", type=int, default=100, help="most cycles when bisecting the least feasible v_max (default 100)")
     cmp_.add_argument("--out", type=Path, help="output folder (default: results/<mission name>)")
-    mp = sub.add_parser("map", help="refit the map from a saved run, without re-simulating")
+    mp = sub.add_parser("map", help="refit the map from a saved run, without re-simulating; or, with --seeds, "
+                                    "map many runs and report the metrics' spread")
     mp.add_argument("mission", type=Path, help="mission YAML file (its map settings are used)")
     mp.add_argument("--run", type=Path, help="saved run (default: results/<mission name>/run.npz)")
-    mp.add_argument("--out", type=Path, help="output folder (default: the run's folder)")
+    mp.add_argument("--seeds", type=int, help="instead of refitting the saved run, simulate this many disturbance "
+                                              "seeds and map each run (map_seeds.json/.md, fig_map_seeds.png)")
+    mp.add_argument("--design", choices=("heuristic", "optimised"), help="with --seeds: override the mission's design.kind")
+    mp.add_argument("--out", type=Path, help="output folder (default: the run's folder, or results/<mission name>)")
     return parser
 
 
@@ -135,10 +139,36 @@ def cmd_compare(args) -> int:
     return EXIT_OK if not failed else EXIT_FAILED
 
 
+def cmd_map_study(args) -> int:
+    from designer.mapstudy import map_study, markdown, study_report
+    from designer.montecarlo import print_progress
+    from designer.pipeline import make_design
+    from designer.report import write_map_study
+
+    if args.seeds < 1:
+        raise MissionError(f"--seeds must be ≥ 1, got {args.seeds}")
+    if args.run is not None:
+        raise MissionError("--run and --seeds exclude each other: --seeds simulates its own runs")
+    mission = _load(args.mission)
+    out = args.out or Path("results") / mission.name
+    design = make_design(mission, args.design)
+    print(f"{mission.name}: {design.kind} design; mapping {args.seeds} runs", file=sys.stderr)
+    study = map_study(mission, design, [mission.simulation.seed + i for i in range(args.seeds)], progress=print_progress)
+    write_map_study(study, out)
+    print(markdown(study_report(study)), end="")
+    print(f"results: {out / 'map_seeds.json'}, {out / 'map_seeds.md'}, {out / 'fig_map_seeds.png'}")
+    return EXIT_OK
+
+
 def cmd_map(args) -> int:
     from designer.fieldmap import fit_map
+
+    if args.seeds is not None:
+        return cmd_map_study(args)
     from designer.report import load_run, map_figures, map_summary, write_files, write_json
 
+    if args.design is not None:
+        raise MissionError("--design is for --seeds: a saved run keeps the design it was made with")
     mission = _load(args.mission)
     run_file = args.run or Path("results") / mission.name / "run.npz"
     if not run_file.is_file():

@@ -201,6 +201,42 @@ def map_metrics(fmap: FieldMap, axes=None):
     return axes
 
 
+def map_study(study, axes=None):
+    """The map over many runs (:class:`designer.mapstudy.MapStudy`): per model the spread of the band
+    nRMSE and of the band's 2σ calibration, and run by run each model's band nRMSE against the
+    estimated-positions model's."""
+    from designer.mapstudy import CALIBRATION_RANGE
+
+    names = list(study.metrics)
+    if axes is None:
+        _, axes = plt.subplots(1, 3, figsize=(15, 4.4), constrained_layout=True)
+    ticks = [_LABELS.get(n, n).replace("GP on ", "").replace("noisy-input GP", "noisy-input") for n in names]
+    jitter = np.random.default_rng(0).uniform(-0.12, 0.12, len(study.seeds))
+    for ax, metric, title in ((axes[0], "nrmse_band", "nRMSE on the band"),
+                              (axes[1], "calibration_band", "2σ calibration on the band")):
+        data = [study.column(n, metric) for n in names]
+        ax.boxplot(data, widths=0.5, showfliers=False)
+        for i, v in enumerate(data):
+            ax.plot(i + 1 + jitter, v, ".", color="tab:blue", alpha=0.5, ms=4)
+        ax.set_xticks(np.arange(1, len(names) + 1), ticks, fontsize=9)
+        ax.set(title=f"{title}, {len(study.seeds)} runs")
+    axes[1].axhspan(*CALIBRATION_RANGE, color="tab:green", alpha=0.15, label="0.9 – 0.99")
+    axes[1].axhline(0.9545, color="k", ls="--", lw=1, label="ideal for a Gaussian (0.954)")
+    axes[1].legend(fontsize=8, loc="lower right")
+    ax = axes[2]
+    base = study.column("estimated_positions", "nrmse_band")
+    for n in names:
+        if n != "estimated_positions":
+            ax.plot(base, study.column(n, "nrmse_band"), "o", ms=4, alpha=0.7, label=_LABELS.get(n, n))
+    values = np.concatenate([study.column(n, "nrmse_band") for n in names])
+    lim = [0.95 * values.min(), 1.05 * values.max()]
+    ax.plot(lim, lim, "k--", lw=1, label="equal")
+    ax.set(xlim=lim, ylim=lim, xlabel="nRMSE band, GP on estimated positions", ylabel="nRMSE band",
+           title="Run by run (below the line: better)")
+    ax.legend(fontsize=8)
+    return axes
+
+
 def _model_maps(mission: Mission, fmap: FieldMap, values: dict, title: str, cmap: str, label: str, symmetric: bool, axes):
     names = list(values)
     if axes is None:

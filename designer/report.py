@@ -257,3 +257,15 @@ def write_comparison(table: dict, out: str | os.PathLike) -> Path:
         "compare.md": lambda p: p.write_text(markdown(table)),
         "compare.json": lambda p: write_json(p, table),
     })
+
+
+def write_map_study(study, out: str | os.PathLike) -> Path:
+    """Write ``map_seeds.json``, ``map_seeds.md`` and ``fig_map_seeds.png`` of a map study into ``out``."""
+    from designer.mapstudy import markdown, study_report
+
+    data = study_report(study)
+    return write_files(out, {
+        "fig_map_seeds.png": lambda p: _save(plots.map_study(study), p),
+        "map_seeds.json": lambda p: write_json(p, data),
+        "map_seeds.md": lambda p: p.write_text(markdown(data)),
+    })
