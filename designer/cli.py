@@ -174,14 +174,14 @@ def cmd_map(args) -> int:
     if not run_file.is_file():
         raise MissionError(f"{run_file}: no saved run (make one with `designer run {args.mission}`)")
     try:
-        measurements, input_vars = load_run(run_file)
+        measurements, noises = load_run(run_file)
     except (OSError, KeyError, ValueError) as exc:
         raise MissionError(f"{run_file}: not a run saved by designer ({exc.__class__.__name__}: {exc})") from None
     kind = mission.map.input_noise
-    if kind not in input_vars:
+    if kind not in noises:
         raise MissionError(f"{run_file}: saved without the {kind!r} input noise that map.input_noise asks for "
-                           f"(it has {', '.join(sorted(input_vars))}); run `designer run {args.mission}` again")
-    fmap = fit_map(mission, measurements, input_vars[kind])
+                           f"(it has {', '.join(sorted(noises))}); run `designer run {args.mission}` again")
+    fmap = fit_map(mission, measurements, noises[kind])
     out = args.out or run_file.parent
     data = {"mission": mission.name, "run": str(run_file), **map_summary(fmap, mission)}
     write_files(out, map_figures(mission, fmap) | {"map.json": lambda p: write_json(p, data)})

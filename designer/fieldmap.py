@@ -110,18 +110,37 @@ def grid(mission: Mission) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarr
     return xs, ys, points, (dist <= mission.map.band).reshape(g, g)
 
 
-def input_noise(mission: Mission, design: Design, run: Run, index: int = 0) -> dict[str, np.ndarray]:
-    """What the agent knows of the position error x − x̂ at each measurement of run ``index``.
+@dataclass(frozen=True)
+class InputNoise:
+    """What the noisy-input model is trained on.
+
+    positions : ndarray, shape (m, p), metres, where the samples are placed
+    var : ndarray, shape (m, p), metres², the variance per axis of each position's error
+    """
+
+    positions: np.ndarray
+    var: np.ndarray
+
+
+def input_noise(mission: Mission, design: Design, run: Run, index: int = 0) -> dict[str, InputNoise]:
+    """What the agent knows of the position error e1 = x − x̂ at each measurement of run ``index``.
+
+    The observer's own estimate carries the error it measured at its last GPS fix (the last step
+    with GPS before the sample) forward through ė1 = A e1 + g, with g drawn from the mission's
+    disturbance model (the mean and variance of the uniform box, held over each step of length dt):
+    a predicted error E[e1] and its covariance.
 
     Returns
     -------
-    dict with, each of shape (m, p), per axis, metres²:
-    "observed" — the observer's own estimate: the second moment E[e1_j²] of the error, propagated
-        from the error measured at the last GPS fix (the last step with GPS before the sample)
-        through ė1 = A e1 + g, with g drawn from the mission's disturbance model (mean and variance
-        of the uniform box, held over each step of length dt);
-    "design" — the guaranteed bound ‖e1‖ ≤ √(2V̄(t)) (V̄ the design's planned bound, the certified
-        one for certified designs) read as two standard deviations per axis: (√(2V̄)/2)².
+    dict of kind → InputNoise:
+    "observed" — at the estimated positions, with the second moment E[e1_j²] of the error as
+        the variance: how far x̂ may be off, the predicted drift counted as noise;
+    "corrected" — at the positions the observer predicts, x̂ + E[e1], with the covariance of e1 as
+        the variance: the predicted drift removed, only its uncertainty left. As good as the
+        disturbance model: a wrong mean shifts the samples instead of blurring them;
+    "design" — at the estimated positions, with the guaranteed bound ‖e1‖ ≤ √(2V̄(t)) (V̄ the design's
+        planned bound, the certified one for certified designs) read as two standard deviations
+        per axis: (√(2V̄)/2)².
     """
     meas = run.measurements[index]
     r, p, dt = rates(mission), mission.p, mission.simulation.dt
@@ -138,15 +157,18 @@ def input_noise(mission: Mission, design: Design, run: Run, index: int = 0) -> d
     gps, t = run.gps[index], run.t
     e1 = run.x[index] - run.x_hat[index]
     k = np.clip(np.searchsorted(t, meas.t, side="right") - 1, 0, t.size - 1)
-    observed = np.empty((meas.t.size, p))
+    drift, cov = np.empty((meas.t.size, p)), np.empty((meas.t.size, p))
     for i, ki in enumerate(k):
         fixes = np.nonzero(gps[: ki + 1])[0]
         last = fixes[-1] if fixes.size else 0
-        tau = t[ki] - t[last]
-        Phi, Gamma, Q = _error_propagation(A, tau, dt, var_g)
-        mean = Phi @ e1[last] + Gamma @ mean_g
-        observed[i] = (mean**2 + np.diag(Q))[:p]
-    return {"observed": observed, "design": design_var}
+        Phi, Gamma, Q = _error_propagation(A, t[ki] - t[last], dt, var_g)
+        drift[i] = (Phi @ e1[last] + Gamma @ mean_g)[:p]
+        cov[i] = np.diag(Q)[:p]
+    return {
+        "observed": InputNoise(meas.estimated, drift**2 + cov),
+        "corrected": InputNoise(meas.estimated + drift, cov),
+        "design": InputNoise(meas.estimated, design_var),
+    }
 
 
 def _error_propagation(A: np.ndarray, tau: float, dt: float, var_g: np.ndarray, nodes: int = 64):
@@ -166,12 +188,12 @@ def _error_propagation(A: np.ndarray, tau: float, dt: float, var_g: np.ndarray, 
     return E[:n, :n], E[:n, n:], Q
 
 
-def fit_map(mission: Mission, measurements: Measurements, input_var: np.ndarray | None = None) -> FieldMap:
+def fit_map(mission: Mission, measurements: Measurements, noise: InputNoise | None = None) -> FieldMap:
     """Fit the models to the measurements and judge them on the grid and the band.
 
-    input_var : ndarray, shape (m, p), metres², the known variance of each sample's position error
-        per axis (:func:`input_noise`, the kind ``mission.map.input_noise`` names); the noisy-input
-        model is fitted only when it is given.
+    noise : InputNoise, the positions and position-error variances of the noisy-input model
+        (:func:`input_noise`, the kind ``mission.map.input_noise`` names); that model is fitted only
+        when it is given.
 
     A 3-D mission is mapped on its survey plane (:func:`map_inputs`).
     """
@@ -181,13 +203,13 @@ def fit_map(mission: Mission, measurements: Measurements, input_var: np.ndarray 
     # busy 2-core machine slowed the paper's map from 0.08 s to 2–9 s (measured).
     threads = 1 if measurements.z.size < SMALL_GP else None
     mission, measurements = map_inputs(mission, measurements)
-    if input_var is not None:
-        input_var = np.asarray(input_var)[:, :2]
+    if noise is not None:
+        noise = InputNoise(np.asarray(noise.positions)[:, :2], np.asarray(noise.var)[:, :2])
     with threadpool_limits(limits=threads, user_api="blas"):
-        return _fit_map(mission, measurements, input_var)
+        return _fit_map(mission, measurements, noise)
 
 
-def _fit_map(mission: Mission, measurements: Measurements, input_var: np.ndarray | None) -> FieldMap:
+def _fit_map(mission: Mission, measurements: Measurements, noise: InputNoise | None) -> FieldMap:
     xs, ys, points, band = grid(mission)
     truth = mission.field.value(points).reshape(band.shape)
     options = dict(
@@ -198,8 +220,8 @@ def _fit_map(mission: Mission, measurements: Measurements, input_var: np.ndarray
         "true_positions": fit_gp(measurements.true, measurements.z, **options),
         "estimated_positions": fit_gp(measurements.estimated, measurements.z, **options),
     }
-    if input_var is not None:
-        gps["noisy_input"], _ = fit_noisy_input_gp(measurements.estimated, measurements.z, input_var, **options)
+    if noise is not None:
+        gps["noisy_input"], _ = fit_noisy_input_gp(noise.positions, measurements.z, noise.var, **options)
     models = {}
     for name, gp in gps.items():
         mean, std = gp.predict(points)

@@ -27,7 +27,7 @@ PATH_SHAPES = ("circle", "polyline", "lawnmower", "spline")
 #: The GP hyperparameters a mission may fix or bound in ``map:`` (the fields of designer.gp.Hyperparameters),
 #: and the position-error variances ``map.input_noise`` may give the noisy-input model.
 HYPERPARAMETERS = ("amplitude", "length_scale", "noise")
-INPUT_NOISES = ("observed", "design")
+INPUT_NOISES = ("observed", "corrected", "design")
 
 #: Arc-length spacing of the samples with which the path is checked to stay out of the GPS region, m.
 PATH_CHECK_SPACING = 0.005
@@ -160,9 +160,11 @@ class MapSettings:
     hyperparameters : Hyperparameters or None, when given the GP hyperparameters of every model
         (amplitude, field units; length scale, metres; noise standard deviation, field units), used
         as they are without a marginal-likelihood fit; then ``restarts`` and ``bounds`` are unused
-    input_noise : "observed" (the observer's estimate of its position error's second moment) or
-        "design" (the design's guaranteed bound read as two standard deviations): the position-error
-        variance, metres², given to the noisy-input model (see designer.fieldmap.input_noise)
+    input_noise : what the noisy-input model is given (see designer.fieldmap.input_noise):
+        "observed" (the estimated positions, with the observer's estimate of its position error's
+        second moment), "corrected" (the positions the observer predicts, with the covariance of
+        their error) or "design" (the estimated positions, with the design's guaranteed bound read
+        as two standard deviations)
     """
 
     restarts: int

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from designer.dwell import Rates, rates
-from designer.fieldmap import FieldMap, fit_map, input_noise
+from designer.fieldmap import FieldMap, InputNoise, fit_map, input_noise
 from designer.heuristic import heuristic_design
 from designer.mission import Mission
 from designer.phases import Design, InfeasibleDesign
@@ -47,9 +47,8 @@ def make_design(mission: Mission, kind: str | None = None) -> Design:
 class Result:
     """Everything one run of the pipeline produced.
 
-    input_noises : dict of kind → ndarray, shape (m, p), m², the variance of each sample's position
-        error, every kind :func:`designer.fieldmap.input_noise` gives ("observed", "design"), so a
-        saved run can be refitted with either
+    input_noises : dict of kind → InputNoise, every kind :func:`designer.fieldmap.input_noise` gives,
+        so a saved run can be refitted with any
     timing : dict of stage name → wall-clock seconds
     """
 
@@ -60,12 +59,12 @@ class Result:
     design_checks: list[Check]
     run_checks: list[Check]
     fieldmap: FieldMap
-    input_noises: dict[str, np.ndarray]
+    input_noises: dict[str, InputNoise]
     timing: dict[str, float]
 
     @property
-    def input_var(self) -> np.ndarray:
-        """The input noise the noisy-input model was given: the kind ``map.input_noise`` names."""
+    def input_noise(self) -> InputNoise:
+        """What the noisy-input model was given: the kind ``map.input_noise`` names."""
         return self.input_noises[self.mission.map.input_noise]
 
     @property

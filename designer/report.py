@@ -155,27 +155,29 @@ def map_figures(mission, fmap: FieldMap) -> dict:
 def save_run(path: Path, result: Result) -> None:
     """The simulated run and its measurements, for refitting the map without re-simulating.
 
-    ``meas_input_var_<kind>`` holds each kind of :func:`designer.fieldmap.input_noise`, so
-    ``designer map`` can honour any ``map.input_noise``."""
+    ``meas_input_pos_<kind>`` and ``meas_input_var_<kind>`` hold each kind of
+    :func:`designer.fieldmap.input_noise`, so ``designer map`` can honour any ``map.input_noise``."""
     run, meas = result.run, result.run.measurements[0]
     np.savez_compressed(
         path, t=run.t, x=run.x[0], x_hat=run.x_hat[0], x_d=run.x_d, V=run.V[0], gps=run.gps[0],
         seed=run.seeds[0], meas_t=meas.t, meas_true=meas.true, meas_estimated=meas.estimated, meas_z=meas.z, meas_V=meas.V,
-        **{f"meas_input_var_{kind}": var for kind, var in result.input_noises.items()},
+        **{f"meas_input_pos_{kind}": noise.positions for kind, noise in result.input_noises.items()},
+        **{f"meas_input_var_{kind}": noise.var for kind, noise in result.input_noises.items()},
     )
 
 
 def load_run(path: str | os.PathLike):
-    """The measurements and a dict of kind ("observed", "design") → input-noise variance, shape
-    (m, p), m², saved by :func:`save_run`."""
+    """The measurements and a dict of kind → :class:`designer.fieldmap.InputNoise`, saved by
+    :func:`save_run`."""
+    from designer.fieldmap import InputNoise
     from designer.simulation import Measurements
 
     prefix = "meas_input_var_"
     with np.load(path) as data:
         meas = Measurements(t=data["meas_t"], true=data["meas_true"], estimated=data["meas_estimated"],
                             z=data["meas_z"], V=data["meas_V"])
-        noises = {key[len(prefix):]: data[key] for key in data.files if key.startswith(prefix)}
-        return meas, noises
+        kinds = [key[len(prefix):] for key in data.files if key.startswith(prefix)]
+        return meas, {k: InputNoise(data[f"meas_input_pos_{k}"], data[f"meas_input_var_{k}"]) for k in kinds}
 
 
 def write_results(result: Result, out: str | os.PathLike) -> Path:

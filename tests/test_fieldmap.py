@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from designer.cli import main
-from designer.fieldmap import _error_propagation, fit_map, grid, input_noise, metrics
+from designer.fieldmap import InputNoise, _error_propagation, fit_map, grid, input_noise, metrics
 from designer.gp import Hyperparameters
 from designer.pipeline import make_design, run_mission
 from designer.report import load_run, save_run, summary
@@ -37,18 +37,38 @@ def test_error_propagation_closed_form_for_a_scalar_drift():
 def test_observed_input_noise_matches_the_monte_carlo_second_moment(paper_runs):
     # The observer's estimate of E[e1_j²] at each sample against the mean over 12 simulated runs.
     m, d, run = paper_runs
-    predicted = np.mean([input_noise(m, d, run, i)["observed"] for i in range(len(run.seeds))], axis=0)
+    predicted = np.mean([input_noise(m, d, run, i)["observed"].var for i in range(len(run.seeds))], axis=0)
     errors = np.stack([ms.true - ms.estimated for ms in run.measurements])
     empirical = np.mean(errors**2, axis=0)
     assert predicted.shape == empirical.shape == (run.measurements[0].t.size, m.p)
     np.testing.assert_allclose(np.sqrt(predicted), np.sqrt(empirical), rtol=0.1, atol=2e-3)
 
 
+def test_corrected_positions_remove_the_monte_carlo_mean_error(paper_runs):
+    # The observer's predicted drift E[e1] against the mean error over 12 runs, and its covariance
+    # against the spread of the error about that mean: after the correction the positions are off by
+    # the spread only (here ~1 mm, against ~5 cm before).
+    m, d, run = paper_runs
+    noises = [input_noise(m, d, run, i) for i in range(len(run.seeds))]
+    errors = np.stack([ms.true - ms.estimated for ms in run.measurements])
+    drift = np.mean([n["corrected"].positions - ms.estimated for n, ms in zip(noises, run.measurements)], axis=0)
+    np.testing.assert_allclose(drift, errors.mean(axis=0), rtol=0.05, atol=5e-4)
+    residual = np.stack([ms.true - n["corrected"].positions for n, ms in zip(noises, run.measurements)])
+    assert np.sqrt(np.mean(residual**2)) < 0.05 * np.sqrt(np.mean(errors**2))
+    predicted_var = np.mean([n["corrected"].var for n in noises], axis=0)
+    np.testing.assert_allclose(np.sqrt(predicted_var), residual.std(axis=0), rtol=0.5, atol=2e-4)
+    for n, ms in zip(noises, run.measurements):  # the second moment is the drift² plus the covariance
+        np.testing.assert_allclose(n["observed"].var, (n["corrected"].positions - ms.estimated) ** 2 + n["corrected"].var,
+                                   rtol=1e-12)
+        np.testing.assert_array_equal(n["observed"].positions, ms.estimated)
+        np.testing.assert_array_equal(n["design"].positions, ms.estimated)
+
+
 def test_design_bound_holds_at_every_sample(paper_runs):
     # ‖x − x̂‖ ≤ √(2V) ≤ √(2V̄): the design-bound variance is (√(2V̄)/2)² per axis.
     m, d, run = paper_runs
     for i, ms in enumerate(run.measurements):
-        bound = 2.0 * np.sqrt(input_noise(m, d, run, i)["design"][:, 0])
+        bound = 2.0 * np.sqrt(input_noise(m, d, run, i)["design"].var[:, 0])
         assert np.all(np.linalg.norm(ms.true - ms.estimated, axis=1) <= bound)
 
 
@@ -82,7 +102,8 @@ def test_the_noisy_input_model_is_fitted_only_with_input_noise(paper_runs):
     full = fit_map(m, run.measurements[0], input_noise(m, d, run)["observed"])
     assert set(full.models) == {"true_positions", "estimated_positions", "noisy_input"}
     # With zero input noise the noisy-input GP is the plain GP on the estimated positions.
-    zero = fit_map(m, run.measurements[0], np.zeros_like(run.measurements[0].estimated))
+    meas = run.measurements[0]
+    zero = fit_map(m, meas, InputNoise(meas.estimated, np.zeros_like(meas.estimated)))
     np.testing.assert_allclose(zero.models["noisy_input"].mean, zero.models["estimated_positions"].mean, atol=1e-9)
 
 
@@ -109,23 +130,23 @@ FIXED = {"amplitude": 2.5, "length_scale": 0.9, "noise": 0.07}
 
 def test_fixed_hyperparameters_are_used_by_every_model(paper_runs):
     m, d, run = paper_runs
-    var = input_noise(m, d, run)["observed"]
-    fixed = fit_map(mission(map__hyperparameters=FIXED, map__restarts=5), run.measurements[0], var)
+    noise = input_noise(m, d, run)["observed"]
+    fixed = fit_map(mission(map__hyperparameters=FIXED, map__restarts=5), run.measurements[0], noise)
     assert set(fixed.models) == {"true_positions", "estimated_positions", "noisy_input"}
     for name, model in fixed.models.items():
         assert model.gp.hyperparameters_ == Hyperparameters(**FIXED), name
     # The fitted models on the same data are elsewhere, so the equality above is the setting's doing.
-    fitted = fit_map(m, run.measurements[0], var)
+    fitted = fit_map(m, run.measurements[0], noise)
     for name, model in fitted.models.items():
         assert model.gp.hyperparameters_ != Hyperparameters(**FIXED), name
 
 
 def test_bounds_confine_the_hyperparameter_search(paper_runs):
     m, d, run = paper_runs
-    var = input_noise(m, d, run)["observed"]
+    noise = input_noise(m, d, run)["observed"]
     lo, hi = 0.5, 0.8
-    free = fit_map(m, run.measurements[0], var)
-    bounded = fit_map(mission(map__bounds={"length_scale": [lo, hi]}), run.measurements[0], var)
+    free = fit_map(m, run.measurements[0], noise)
+    bounded = fit_map(mission(map__bounds={"length_scale": [lo, hi]}), run.measurements[0], noise)
     assert set(free.models) == set(bounded.models) == {"true_positions", "estimated_positions", "noisy_input"}
     for name in free.models:
         assert free.models[name].gp.hyperparameters_.length_scale > hi, name  # the free fit lies outside ...
@@ -143,8 +164,8 @@ def test_run_mission_gives_the_design_input_noise(design_noise_result):
     m, meas = result.mission, result.run.measurements[0]
     assert m.map.input_noise == "design"
     noises = input_noise(m, result.design, result.run)
-    assert not np.allclose(noises["design"], noises["observed"])
-    np.testing.assert_array_equal(result.input_var, noises["design"])
+    assert not np.allclose(noises["design"].var, noises["observed"].var)
+    np.testing.assert_array_equal(result.input_noise.var, noises["design"].var)
     # ... and it is what the noisy-input model was fitted with.
     design_map = fit_map(m, meas, noises["design"])
     observed_map = fit_map(m, meas, noises["observed"])
@@ -161,9 +182,10 @@ def test_designer_map_honours_the_input_noise_setting(design_noise_result, tmp_p
     result = design_noise_result
     save_run(tmp_path / "run.npz", result)
     _, saved = load_run(tmp_path / "run.npz")
-    assert set(saved) == {"observed", "design"}
-    for kind, var in saved.items():
-        np.testing.assert_array_equal(var, result.input_noises[kind])
+    assert set(saved) == {"observed", "corrected", "design"}
+    for kind, noise in saved.items():
+        np.testing.assert_array_equal(noise.positions, result.input_noises[kind].positions)
+        np.testing.assert_array_equal(noise.var, result.input_noises[kind].var)
     assert main(["map", str(PAPER), "--run", str(tmp_path / "run.npz"), "--out", str(tmp_path / "map")]) == 0
     refit = json.loads((tmp_path / "map" / "map.json").read_text())
     assert refit["input_noise"] == "observed" and refit["hyperparameters_fixed"] is False
@@ -171,9 +193,9 @@ def test_designer_map_honours_the_input_noise_setting(design_noise_result, tmp_p
     assert refit["noisy_input"]["nrmse_band"] == pytest.approx(observed.metrics.nrmse_band, rel=1e-12)
     assert refit["noisy_input"]["nrmse_band"] != pytest.approx(
         result.fieldmap.models["noisy_input"].metrics.nrmse_band, rel=1e-6)
-    # A run saved with only the input noise it used (as before both were kept) cannot give the other one.
+    # A run saved without the kind the mission asks for cannot give it.
     with np.load(tmp_path / "run.npz") as data:
-        old = {k: data[k] for k in data.files if not k.startswith("meas_input_var_")}
+        old = {k: data[k] for k in data.files if not k.endswith("_design")}
     np.savez(tmp_path / "old.npz", **old)
     capsys.readouterr()
     mission_file = tmp_path / "design.yaml"

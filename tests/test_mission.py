@@ -177,7 +177,7 @@ BAD = [
     ("hyperparameters-unknown-key", _overrides(map__hyperparameters={"amplitude": 2.0, "length_scale": 1.0, "noise": 0.05, "mean": 1.0}), "map.hyperparameters.mean", "unknown key"),
     ("hyperparameters-with-bounds", _overrides(map__hyperparameters={"amplitude": 2.0, "length_scale": 1.0, "noise": 0.05}, map__bounds={"noise": [0.01, 0.1]}),
      "map.hyperparameters", "cannot be combined with map.bounds"),
-    ("input-noise-choice", _overrides(map__input_noise="estimated"), "map.input_noise", "must be one of observed, design, got 'estimated'"),
+    ("input-noise-choice", _overrides(map__input_noise="estimated"), "map.input_noise", "must be one of observed, corrected, design, got 'estimated'"),
 ]
 
 
