@@ -4,6 +4,7 @@ says why), and closed-form checks of the geometry the new shapes add to the pipe
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,7 @@ from designer.simulation import simulate
 from designer.validation import exit_levels, validate_design, validate_run
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
-FEASIBLE = ["lawnmower_field", "pipeline_inspection", "urban_canyon", "underwater_thermal"]
+FEASIBLE = ["lawnmower_field", "pipeline_inspection", "urban_canyon", "underwater_thermal", "current_drift"]
 
 
 @pytest.mark.parametrize("name", FEASIBLE)
@@ -193,3 +194,23 @@ def test_the_optimised_design_is_faster_than_the_heuristic(name):
     h = heuristic_design(m)
     assert h.feasible, h.problems
     assert optimised_design(m).mission_time < h.mission_time
+
+
+def test_current_drift_map_is_recovered_by_the_observers_predicted_positions():
+    # The drift costs this map (sources off the path, where the field is steep): on every run the GP
+    # on estimated positions is far worse on the band than the one on true positions. Placing the
+    # samples at the observer's predicted positions (map.input_noise: corrected) recovers it, in
+    # accuracy and in predictive density; treating the drift as noise (observed) does not.
+    from designer.mapstudy import map_study
+
+    m = load_mission(PROBLEMS / "current_drift.yaml")
+    assert m.map.input_noise == "corrected"
+    d = make_design(m)
+    corrected = map_study(m, d, [0, 1, 2])
+    band = lambda study, model: study.column(model, "nrmse_band")  # noqa: E731
+    nlpd = lambda study, model: study.column(model, "nlpd_band")  # noqa: E731
+    assert np.all(band(corrected, "true_positions") < 0.8 * band(corrected, "estimated_positions"))
+    assert np.all(band(corrected, "noisy_input") < 0.8 * band(corrected, "estimated_positions"))
+    assert np.all(nlpd(corrected, "noisy_input") < nlpd(corrected, "estimated_positions") - 0.1)
+    observed = map_study(replace(m, map=replace(m.map, input_noise="observed")), d, [0, 1, 2])
+    assert np.all(band(observed, "noisy_input") > 0.9 * band(observed, "estimated_positions"))

@@ -1,0 +1,68 @@
+# A harbour survey in a steady current: the paper's agent, GPS disk and survey circle, but four
+# outfalls (Gaussian sources) lie 0.5 m OUTSIDE the circle, so the map must be read off the flanks
+# of the plumes, where the field is steep and a few centimetres of drift change what a sample
+# says. The current pushes the agent by 0.03 m/s per axis on average (the disturbance's mean,
+# uniform in [0, 0.06]), so its position estimate drifts predictably between GPS fixes; the
+# mission trusts that model and maps with the observer's predicted positions
+# (map.input_noise: corrected).
+name: current_drift
+field:
+  sources:                 # [x m, y m, intensity]
+    - [-2.5, 0.0, 5.0]
+    - [2.5, 0.0, 5.0]
+    - [0.0, 2.5, 4.0]
+    - [0.0, -2.5, 4.0]
+  gamma: 0.5               # 1/m²
+  domain: [[-5.0, 5.0], [-5.0, 5.0]]
+
+gps:
+  shape: disk
+  center: [0.0, 0.0]
+  radius: 1.0
+
+path:
+  shape: circle
+  center: [0.0, 0.0]
+  radius: 2.0
+
+dynamics:
+  A: 0.5                   # f(x) = A x with A = 0.5 I3; L_f = ‖A‖₂ is derived
+
+disturbance:
+  kind: uniform            # each component of g uniform in [low, high]; ḡ = 0.06·√3 is derived
+  low: 0.0
+  high: 0.06
+
+gains:
+  k1: 3.0                  # observer gain, 3 I3
+  k2: 3.0                  # tracking gain, 3 I3
+
+bounds:
+  V_u: 0.2025
+  V_l: 1.0e-4
+
+initial:
+  x: [0.1, 0.2, 0.0]                      # true state [px m, py m, θ rad]
+  x_hat: [0.2, 0.3, 0.5235987755982988]   # estimate; θ̂ = π/6
+
+design:
+  kind: optimised         # the NLP (certified by default); `--design heuristic` for the paper's fixed weights
+  weights: [0.2, 0.6, 0.2]  # the heuristic's split of the dwell outside GPS between U1, U2, U3
+  v_max: 10.0              # m/s on every segment
+  # cushion_depth: 0.9     # m; default 2√V_u
+
+sensor:
+  sigma: 0.05
+  rate: 20.0               # Hz
+
+simulation:
+  dt: 0.001                # s
+  seed: 0
+  settle: 0.5              # s simulated after the last return to X_a
+
+map:
+  restarts: 3
+  mean: zero
+  grid: 50
+  band: 0.5                # m, half-width of the band around the path
+  input_noise: corrected   # train the noisy-input GP at x̂ + E[e1], with the covariance of e1
