@@ -214,3 +214,19 @@ def test_current_drift_map_is_recovered_by_the_observers_predicted_positions():
     assert np.all(nlpd(corrected, "noisy_input") < nlpd(corrected, "estimated_positions") - 0.1)
     observed = map_study(replace(m, map=replace(m.map, input_noise="observed")), d, [0, 1, 2])
     assert np.all(band(observed, "noisy_input") > 0.9 * band(observed, "estimated_positions"))
+
+
+def test_current_drift_noisy_input_gp_is_better_calibrated_on_the_path():
+    # Judged where the data are (within 0.1 m of the path, on a 0.1 m grid), the GP on estimated
+    # positions is overconfident: the drift it cannot know shifts its mean by more than its σ. The
+    # noisy-input GP at the observer's predicted positions is close to a Gaussian's 0.954. Pooled over
+    # three runs (the same band each time, so the pooled fraction is the mean of the three).
+    from designer.mapstudy import map_study
+
+    m = load_mission(PROBLEMS / "current_drift.yaml")
+    m = replace(m, map=replace(m.map, band=0.1, grid=101))
+    study = map_study(m, make_design(m), [0, 1, 2])
+    estimated = study.column("estimated_positions", "calibration_band").mean()
+    noisy = study.column("noisy_input", "calibration_band").mean()
+    assert estimated < 0.93
+    assert abs(noisy - 0.9545) < abs(estimated - 0.9545), (noisy, estimated)
