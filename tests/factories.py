@@ -83,6 +83,8 @@ def mutate(data, tree, paths, values) -> None:
             node[address[-1]]
         except (KeyError, IndexError, TypeError):
             continue  # an earlier mutation removed or replaced this part
+        if not isinstance(node, (dict, list)):
+            continue  # ... with a string, which indexes like a list but cannot be assigned to
         if data.draw(st.booleans(), label="delete"):
             del node[address[-1]]
         else:
