@@ -161,10 +161,9 @@ def cmd_map_study(args) -> int:
 
 
 def cmd_map(args) -> int:
-    from designer.fieldmap import fit_map
-
     if args.seeds is not None:
         return cmd_map_study(args)
+    from designer.fieldmap import fit_map
     from designer.report import load_run, map_figures, map_summary, write_files, write_json
 
     if args.design is not None:

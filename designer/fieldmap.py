@@ -2,11 +2,11 @@
 
 Three models: the paper's two (Fig. 6) — one trained on the TRUE sample positions (what the map
 could be with perfect localisation), one on the ESTIMATED positions (what the agent really has) —
-and a noisy-input GP (McHutchon & Rasmussen 2011, designer.nigp) trained on the estimated
-positions with the input noise the agent knows (:func:`input_noise`; the mission's
-``map.input_noise`` says which): the observer's own estimate — the second moment of its position
-error, propagated from the error it measured at its last GPS fix under the mission's disturbance
-model — or the design's guarantee ‖x − x̂‖ ≤ √(2V̄(t)), read as two
+and a noisy-input GP (McHutchon & Rasmussen 2011, designer.nigp) given what the agent knows of its
+position error (:func:`input_noise`; the mission's ``map.input_noise`` says which): the observer's
+own estimate — the second moment of the error, propagated from the error it measured at its last
+GPS fix under the mission's disturbance model; or the positions the observer predicts, with only
+the covariance of their error; or the design's guarantee ‖x − x̂‖ ≤ √(2V̄(t)), read as two
 standard deviations per axis. The hyperparameters of every model are fitted within ``map.bounds``,
 or fixed to ``map.hyperparameters``. All models are judged on a grid over the whole domain — far
 from the path that mostly measures extrapolation — and on the band of grid points within ``band``

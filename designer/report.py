@@ -45,14 +45,13 @@ def design_summary(design: Design, mission) -> dict:
     }
 
 
-def map_summary(fmap: FieldMap, mission=None) -> dict:
-    """The map part of ``summary.json``: per model its metrics and hyperparameters; with the mission,
-    also which input noise the noisy-input model was given (None without that model) and whether the
-    hyperparameters were fixed by ``map.hyperparameters`` rather than fitted."""
-    out: dict = {"measurements": int(fmap.measurements.z.size), "band_points": int(fmap.band.sum())}
-    if mission is not None:
-        out["input_noise"] = mission.map.input_noise if "noisy_input" in fmap.models else None
-        out["hyperparameters_fixed"] = mission.map.hyperparameters is not None
+def map_summary(fmap: FieldMap, mission) -> dict:
+    """The map part of ``summary.json``: which input noise the noisy-input model was given (None
+    without that model), whether the hyperparameters were fixed by ``map.hyperparameters`` rather
+    than fitted, and per model its metrics and hyperparameters."""
+    out: dict = {"measurements": int(fmap.measurements.z.size), "band_points": int(fmap.band.sum()),
+                 "input_noise": mission.map.input_noise if "noisy_input" in fmap.models else None,
+                 "hyperparameters_fixed": mission.map.hyperparameters is not None}
     for name, model in fmap.models.items():
         hp = model.gp.hyperparameters_
         out[name] = {
