@@ -54,6 +54,11 @@ def _load(path: Path) -> Mission:
     return mission
 
 
+def _seeds(mission: Mission, count: int) -> list[int]:
+    """The disturbance seeds of a campaign: ``count`` of them from the mission's own seed up."""
+    return [mission.simulation.seed + i for i in range(count)]
+
+
 def _table(rows: list[tuple[str, str]]) -> str:
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)
@@ -102,7 +107,7 @@ def cmd_validate(args) -> int:
     design = make_design(mission, args.design)
     print(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
           f"{args.seeds} random runs and the worst cases", file=sys.stderr)
-    seeds = [mission.simulation.seed + i for i in range(args.seeds)]
+    seeds = _seeds(mission, args.seeds)
     result = campaign(mission, design, seeds, jobs=args.jobs, progress=print_progress)
     write_validation(mission, design, result, out)
     data = report(mission, design, result)
@@ -131,7 +136,7 @@ def cmd_compare(args) -> int:
     mission = _load(args.mission)
     out = args.out or Path("results") / mission.name
     print(f"{mission.name}: comparing designs on {args.seeds} seeds (the v_max bisections take a while)", file=sys.stderr)
-    table = compare(mission, seeds=[mission.simulation.seed + i for i in range(args.seeds)], max_cycles=args.max_cycles)
+    table = compare(mission, seeds=_seeds(mission, args.seeds), max_cycles=args.max_cycles)
     write_comparison(table, out)
     print(markdown(table), end="")
     print(f"results: {out / 'compare.json'}, {out / 'compare.md'}, {out / 'fig_compare.png'}")
@@ -153,7 +158,7 @@ def cmd_map_study(args) -> int:
     out = args.out or Path("results") / mission.name
     design = make_design(mission, args.design)
     print(f"{mission.name}: {design.kind} design; mapping {args.seeds} runs", file=sys.stderr)
-    study = map_study(mission, design, [mission.simulation.seed + i for i in range(args.seeds)], progress=print_progress)
+    study = map_study(mission, design, _seeds(mission, args.seeds), progress=print_progress)
     write_map_study(study, out)
     print(markdown(study_report(study)), end="")
     print(f"results: {out / 'map_seeds.json'}, {out / 'map_seeds.md'}, {out / 'fig_map_seeds.png'}")

@@ -23,6 +23,11 @@ _LABELS = {"true_positions": "GP on true positions", "estimated_positions": "GP 
            "noisy_input": "noisy-input GP"}
 
 
+def _short_label(model: str) -> str:
+    """A model's name for an axis tick: "true positions", "estimated positions", "noisy-input"."""
+    return _LABELS.get(model, model).replace("GP on ", "").replace("noisy-input GP", "noisy-input")
+
+
 def _axes(ax, **kw):
     if ax is None:
         _, ax = plt.subplots(figsize=kw.pop("figsize", (6.4, 4.8)), subplot_kw=kw or None)
@@ -177,7 +182,7 @@ def map_metrics(fmap: FieldMap, axes=None):
     if axes is None:
         _, axes = plt.subplots(1, 3, figsize=(15, 4.2), constrained_layout=True)
     x = np.arange(len(names))
-    ticks = [_LABELS.get(n, n).replace("GP on ", "").replace("noisy-input GP", "noisy-input") for n in names]
+    ticks = [_short_label(n) for n in names]
     metric = lambda key: [getattr(fmap.models[n].metrics, key) for n in names]  # noqa: E731
     ax = axes[0]
     bars = ax.bar(x - 0.2, metric("nrmse"), 0.4, label="domain grid (mostly extrapolation)")
@@ -210,7 +215,7 @@ def map_study(study, axes=None):
     names = list(study.metrics)
     if axes is None:
         _, axes = plt.subplots(1, 3, figsize=(15, 4.4), constrained_layout=True)
-    ticks = [_LABELS.get(n, n).replace("GP on ", "").replace("noisy-input GP", "noisy-input") for n in names]
+    ticks = [_short_label(n) for n in names]
     jitter = np.random.default_rng(0).uniform(-0.12, 0.12, len(study.seeds))
     for ax, metric, title in ((axes[0], "nrmse_band", "nRMSE on the band"),
                               (axes[1], "calibration_band", "2σ calibration on the band")):
