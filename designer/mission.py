@@ -498,7 +498,7 @@ def _hyperparameter_bounds(section: "_Section") -> HyperparameterBounds:
             section.fail(f"must be [lo, hi] with 0 < lo < hi, got [{', '.join(f'{v:g}' for v in pair)}]", key)
         pairs[key] = pair
     section.done()
-    return _geometry(section, lambda: HyperparameterBounds(**pairs))
+    return HyperparameterBounds(**pairs)  # finite (_number) with 0 < lo < hi: valid by construction
 
 
 def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission") -> Mission:
