@@ -3,8 +3,9 @@
 The paper counts segment A as time with GPS, yet its reference ends on the boundary of ``X_a``,
 and the real agent — up to ``‖x − x̄_d‖ ≤ ‖e1‖ + ‖e2‖`` away from it — may already be outside.
 The certified accounting counts every moment at which ``x̄_d`` is within the error radius ``r(V̄)``
-of ``X_u`` as possibly without GPS, where the bound grows by eq. (24) (which also bounds the decay
-with GPS from above); only the rest decays by eq. (22). By induction ``V(t) ≤ V̄(t)`` for every
+of ``X_u`` as possibly without GPS, where the bound grows by the mission's growth bound (eq. 24 or
+the sharp one of DESIGN.md §2b; either also bounds the decay with GPS from above); only the rest
+decays by eq. (22). By induction ``V(t) ≤ V̄(t)`` for every
 disturbance within ``ḡ``, so ``V̄ ≤ V_u`` throughout proves the error bound: a design is certified
 when its certified margin ``V_u − max V̄`` is not negative.
 
@@ -22,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from designer.dwell import rates
+from designer.dwell import expm1_ratio, rates
 from designer.mission import Mission
 from designer.phases import Design
 from designer.trajectory import reference
@@ -66,13 +67,14 @@ def certify(mission: Mission, design: Design, dt: float | None = None) -> Certif
     h = t[1] - t[0]
     depth = -mission.gps.signed_distance(reference(design, mission.path, t)[0][:, : mission.p])
     shallow = np.minimum(depth[:-1], depth[1:])
-    down, up = math.exp(-r.lambda_a * h), math.exp(r.lambda_u * h)
+    down = math.exp(-r.lambda_a * h)
+    up, push = math.exp(r.grow * h), r.push * h * expm1_ratio(r.grow * h)  # one step of growth, on q
     V_bar = np.empty(steps + 1)
     with_gps = np.empty(steps, bool)
     V = V_bar[0] = mission.V0
     for k in range(steps):
         safe = shallow[k] >= error_radius(mission, V)
-        V = V * down if safe else (V + r.c) * up - r.c
+        V = V * down if safe else float(r.level(r.carried(V) * up + push))
         with_gps[k] = safe
         V_bar[k + 1] = V
     return Certificate(t, V_bar, with_gps, float(mission.V_u - V_bar.max()))

@@ -145,6 +145,9 @@ def heuristic_design(mission: Mission) -> Design:
     delta_max = v_max * w1 * r.dt_u_max(r.V_l) / PEAK_RATE
     cycles = max(1, math.ceil(path.length / delta_max - 1e-9))
     delta = path.length / cycles
+    # A bound that never reaches V_u (the sharp bound of a stable drift) allows any stay: U2 then
+    # runs the whole path at v_max, and the stay is w1 of that, not infinite.
+    unbounded = PEAK_RATE * delta / (w1 * v_max)
     starts = arc_starts(path, mission.x_hat0[:p], delta, cycles)
 
     phases: list[Phase] = []
@@ -172,6 +175,7 @@ def heuristic_design(mission: Mission) -> Design:
         t, V = t + dt_a, V_exit
 
         dt_u = r.dt_u_max(V)  # eq. (19) at its bound
+        dt_u = unbounded if math.isinf(dt_u) else dt_u
         leave = as_point(path.point(s + delta))
         cushion = as_point(cushion_point(gps, leave, depth))
         legs = (

@@ -8,6 +8,7 @@ broken rule raises :class:`MissionError` with a one-line message naming the file
 
 from __future__ import annotations
 
+import copy
 import math
 import os
 from dataclasses import dataclass, field
@@ -28,6 +29,8 @@ PATH_SHAPES = ("circle", "polyline", "lawnmower", "spline")
 #: and the position-error variances ``map.input_noise`` may give the noisy-input model.
 HYPERPARAMETERS = ("amplitude", "length_scale", "noise")
 INPUT_NOISES = ("observed", "corrected", "design")
+#: Growth bounds of V̄ without GPS (designer.dwell): the comparison lemma, or the paper's eq. (24).
+DWELL_BOUNDS = ("sharp", "paper")
 
 #: Arc-length spacing of the samples with which the path is checked to stay out of the GPS region, m.
 PATH_CHECK_SPACING = 0.005
@@ -197,7 +200,9 @@ class Mission:
     sensor: Sensor
     simulation: SimulationSettings
     map: MapSettings
+    dwell_bound: str = "sharp"
     warnings: tuple[str, ...] = field(default=(), compare=False)
+    raw: Any = field(default=None, compare=False, repr=False)
 
     @property
     def n(self) -> int:
@@ -213,6 +218,27 @@ class Mission:
     def L_f(self) -> float:
         """Lipschitz constant of ``f(x) = A x``: the spectral norm ``‖A‖₂``."""
         return float(np.linalg.norm(np.array(self.A), 2))
+
+    def replace(self, key: str, value: Any) -> "Mission":
+        """A copy with the mission-file entry ``key`` (dotted, e.g. ``"design.v_max"``) set to ``value``.
+
+        The changed file is checked exactly as :func:`load_mission` checks a file, so a bad value
+        raises :class:`MissionError` naming the field (unlike ``dataclasses.replace``).
+        """
+        data = copy.deepcopy(self.raw) if isinstance(self.raw, dict) else {}
+        parts = key.split(".")
+        if not all(parts):
+            raise MissionError(f"{self.source}: {key!r}: not a dotted mission-file key such as 'design.v_max'")
+        node = data
+        for depth, part in enumerate(parts[:-1]):
+            child = node.get(part)
+            if child is None:
+                child = node[part] = {}
+            if not isinstance(child, dict):
+                raise MissionError(f"{self.source}: {'.'.join(parts[: depth + 1])}: is not a section, cannot set {key}")
+            node = child
+        node[parts[-1]] = value
+        return parse_mission(data, source=self.source, name=self.name)
 
     @property
     def V0(self) -> float:
@@ -666,11 +692,14 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     input_noise = ms.choice("input_noise", INPUT_NOISES, "observed")
     ms.done()
     map_settings = MapSettings(restarts, mean, map_grid, band, hyper_bounds, hyperparameters, input_noise)
+    dw = top.section("dwell", required=False)
+    dwell_bound = dw.choice("bound", DWELL_BOUNDS, "sharp")
+    dw.done()
     top.done()
 
     return Mission(
         name=mission_name, source=source, field=field_, gps=gps, path=path, A=A,
         disturbance=Disturbance(low, high, gbar), k1=k1, k2=k2, V_u=V_u, V_l=V_l, x0=x0, x_hat0=x_hat0,
         design=design_settings, sensor=sensor, simulation=simulation,
-        map=map_settings, warnings=tuple(warnings),
+        map=map_settings, dwell_bound=dwell_bound, warnings=tuple(warnings), raw=copy.deepcopy(data),
     )

@@ -72,7 +72,8 @@ def summary(result: Result) -> dict:
     return {
         "mission": {"name": m.name, "source": m.source, "warnings": list(m.warnings), "n": m.n, "p": m.p},
         "dwell": {
-            "lambda_a": r.lambda_a, "lambda_u": r.lambda_u, "c": r.c, "gbar": r.gbar, "L_f": m.L_f,
+            "bound": r.bound, "lambda_a": r.lambda_a, "lambda_u": r.lambda_u, "c": r.c, "gbar": r.gbar, "L_f": m.L_f,
+            "grow": r.grow, "push": r.push,
             "V0": m.V0, "V_u": m.V_u, "V_l": m.V_l,
             "dt_a_min": r.dt_a_min(m.V_u), "dt_u_max": r.dt_u_max(m.V_l),
         },

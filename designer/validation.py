@@ -81,18 +81,17 @@ def validate_design(mission: Mission, design: Design) -> list[Check]:
     for ph in phases:
         table.append(abs(ph.V_start - V) / max(V, 1e-300))
         if ph.kind == "A":
-            need = math.log(max(V / level, 1.0)) / r.lambda_a  # eq. (18)
-            dwell_a.append(ph.duration - need)
-            V = V * math.exp(-r.lambda_a * ph.duration)
+            dwell_a.append(ph.duration - r.dt_a_min(V, level))  # eq. (18)
+            V = r.decay(V, ph.duration)
         else:
             if ph.kind == "U1":
                 group = [q for q in phases if q.cycle == ph.cycle and q.kind != "A"]
-                allowed = math.log((mission.V_u + r.c) / (V + r.c)) / r.lambda_u  # eq. (19)
+                allowed = r.dt_u_max(V)  # eq. (19), under the mission's growth bound
                 dwell_u.append(allowed - sum(q.duration for q in group))
-            V = (V + r.c) * math.exp(r.lambda_u * ph.duration) - r.c
+            V = r.growth(V, ph.duration)
         table.append(abs(ph.V_end - V) / max(V, 1e-300))
     checks.append(_check("dwell_a", min(dwell_a), f"least Δt_a − (1/λ_a) ln(max(V̄/{'V_u' if level == mission.V_u else 'V_l'}, 1)), s (eq. 18)"))
-    checks.append(_check("dwell_u", min(dwell_u), "least (1/λ_u) ln((V_u + c)/(V̄ + c)) − Δt_u, s (eq. 19)"))
+    checks.append(_check("dwell_u", min(dwell_u), f"least Δt_u,max(V̄) − Δt_u, s (eq. 19, {r.bound} bound)"))
     checks.append(_check("V_bar_table", -max(table), "largest relative difference of the table's V̄ from the recomputed one", 10.0))
 
     # Speeds by finite differences of the sampled reference, and where each segment lies.
@@ -182,7 +181,8 @@ def stays(t: np.ndarray, gps: np.ndarray, V: np.ndarray) -> tuple[list[Stay], in
 def stay_margins(mission: Mission, periods: list[Stay], levels: list[float] | None = None) -> list[dict]:
     """Each real stay against its dwell bound, recomputed from the real V at its start.
 
-    A stay in X_u may last at most (1/λ_u) ln((V_u + c)/(V + c)) (eq. 19); the k-th stay in X_a
+    A stay in X_u may last at most the time the mission's growth bound takes from V to V_u (eq. 19);
+    the k-th stay in X_a
     that ends (every one but an open last one) must last at least (1/λ_a) ln(max(V/level_k, 1))
     (eq. 18), with ``levels`` from :func:`exit_levels` (default V_l).
     """
@@ -191,12 +191,12 @@ def stay_margins(mission: Mission, periods: list[Stay], levels: list[float] | No
     k = 0
     for i, s in enumerate(periods):
         if not s.with_gps:
-            bound = math.log((mission.V_u + r.c) / (s.V_start + r.c)) / r.lambda_u
+            bound = r.dt_u_max(s.V_start)
             margin = bound - s.duration
         elif i < len(periods) - 1:
             level = levels[min(k, len(levels) - 1)] if levels else mission.V_l
             k += 1
-            bound = math.log(max(s.V_start / level, 1.0)) / r.lambda_a
+            bound = r.dt_a_min(s.V_start, level)
             margin = s.duration - bound
         else:
             continue

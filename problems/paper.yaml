@@ -42,6 +42,9 @@ initial:
   x: [0.1, 0.2, 0.0]                      # true state [px m, py m, θ rad]
   x_hat: [0.2, 0.3, 0.5235987755982988]   # estimate; θ̂ = π/6
 
+dwell:
+  bound: sharp             # the comparison-lemma bound on ‖e1‖ (DESIGN.md §2b): Δt_u = 2.6716 s; `paper` for eq. (24), 2.1472 s
+
 design:
   kind: optimised         # the NLP (certified by default); `--design heuristic` for the paper's fixed weights
   weights: [0.2, 0.6, 0.2]  # the heuristic's split of the dwell outside GPS between U1, U2, U3

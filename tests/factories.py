@@ -42,6 +42,12 @@ def mission(**overrides) -> Mission:
     return parse_mission(with_overrides(paper_dict(), {k.replace("__", "."): v for k, v in overrides.items()}), source="paper.yaml", name="paper")
 
 
+def paper_bound(**overrides) -> Mission:
+    """:func:`mission` under the paper's growth bound, eq. (24) (``dwell.bound: paper``), for the
+    tests that check the paper's own numbers."""
+    return mission(dwell__bound="paper", **overrides)
+
+
 def paper_field(points):
     """The paper's field (eq. 33; DESIGN.md §6) at ``points`` (shape (k, 2)), written out here."""
     x, y = points[:, 0], points[:, 1]

@@ -12,7 +12,7 @@ from designer.certificate import certify, error_radius
 from designer.dwell import rates
 from designer.heuristic import heuristic_design
 from designer.simulation import simulate
-from factories import mission
+from factories import paper_bound
 
 
 def event_based_bound(m, design):
@@ -52,7 +52,7 @@ def event_based_bound(m, design):
 
 
 def test_certified_bound_matches_the_event_based_computation():
-    m = mission(design__kind="heuristic")
+    m = paper_bound(design__kind="heuristic")
     d = heuristic_design(m)
     cert = certify(m, d, dt=2e-5)
     ends = np.interp([ph.t1 for ph in d.phases], cert.t, cert.V_bar)
@@ -61,14 +61,14 @@ def test_certified_bound_matches_the_event_based_computation():
 
 def test_error_radius_tracked_and_worst_case():
     # e2 ≡ 0 (reference starts at x̂(0), eq. 17): ‖e1‖ ≤ √(2V); for unknown e2: ‖e1‖ + ‖e2‖ ≤ 2√V.
-    assert error_radius(mission(), 0.18) == pytest.approx(math.sqrt(0.36))
-    assert error_radius(mission(design__certificate="worst_case"), 0.18) == pytest.approx(2 * math.sqrt(0.18))
+    assert error_radius(paper_bound(), 0.18) == pytest.approx(math.sqrt(0.36))
+    assert error_radius(paper_bound(design__certificate="worst_case"), 0.18) == pytest.approx(2 * math.sqrt(0.18))
 
 
 def test_the_paper_heuristic_is_not_certified():
     # Its A segments end on the boundary and its dwell in X_u is at the bound: once the tail of A
     # counts as possibly without GPS, the bound exceeds V_u.
-    m = mission(design__kind="heuristic")
+    m = paper_bound(design__kind="heuristic")
     cert = certify(m, heuristic_design(m))
     assert not cert.certified and cert.V_bar.max() > m.V_u
 
@@ -76,7 +76,7 @@ def test_the_paper_heuristic_is_not_certified():
 def test_worst_case_radius_cannot_certify_the_paper_start():
     # x̂(0) = (0.2, 0.3) lies 1 − √0.13 = 0.639 m inside the GPS disk, less than 2√V(0) = 0.767 m:
     # with the worst-case radius the very first step already counts as possibly without GPS.
-    m = mission(design__kind="heuristic", design__certificate="worst_case")
+    m = paper_bound(design__kind="heuristic", design__certificate="worst_case")
     cert = certify(m, heuristic_design(m))
     assert not cert.with_gps[0]
     assert 1 - math.sqrt(0.13) < 2 * math.sqrt(m.V0)
@@ -85,7 +85,7 @@ def test_worst_case_radius_cannot_certify_the_paper_start():
 @pytest.mark.parametrize("disturbance", ["random", "worst_e1", "outward"])
 def test_simulated_V_stays_under_the_certified_bound(disturbance):
     # The certificate is a bound on V for every disturbance within ḡ (by induction over the steps).
-    m = mission(design__kind="heuristic")
+    m = paper_bound(design__kind="heuristic")
     d = heuristic_design(m)
     cert = certify(m, d)
     run = simulate(m, d, [3], disturbance=disturbance, record=False)
@@ -94,5 +94,5 @@ def test_simulated_V_stays_under_the_certified_bound(disturbance):
 
 
 def test_rates_match_those_used_by_the_certificate():
-    r = rates(mission())
+    r = rates(paper_bound())
     assert (r.lambda_a, r.lambda_u) == (5.0, 2.0)

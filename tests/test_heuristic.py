@@ -10,7 +10,7 @@ import pytest
 
 from designer.heuristic import heuristic_design
 from designer.trajectory import reference
-from factories import mission
+from factories import paper_bound
 
 # Paper numbers (DESIGN.md §2, §6): λ_a = 5, λ_u = 2, ḡ = 0.06√3, c = ḡ²/(2λ_u)
 LA, LU = 5.0, 2.0
@@ -25,7 +25,7 @@ L = 2 * math.pi * R_PATH
 
 @pytest.fixture(scope="module")
 def paper():
-    m = mission()
+    m = paper_bound()
     return m, heuristic_design(m)
 
 
@@ -129,7 +129,7 @@ def _needed(problems, kind):
 
 
 def test_infeasible_small_v_max():
-    m = mission(design__v_max=6.0)
+    m = paper_bound(design__v_max=6.0)
     d = heuristic_design(m)
     assert not d.feasible
     # U3 runs 1.9 m (path radius 2 → cushion at radius 1 − 0.9 = 0.1) in 0.2 Δt_u:
@@ -147,7 +147,7 @@ def test_infeasible_small_v_max():
 
 
 def test_infeasible_weights():
-    m = mission(design__weights=[0.05, 0.9, 0.05])
+    m = paper_bound(design__weights=[0.05, 0.9, 0.05])
     d = heuristic_design(m)
     assert not d.feasible
     need_u3 = 15 / 8 * 1.9 / (0.05 * DT_U)  # 33.2 m/s
@@ -163,7 +163,7 @@ def test_infeasible_weights():
 
 def test_more_cycles_when_v_max_is_lower():
     # v_max = 9 is enough for U3 (8.296) but δ_max = 9·0.6·Δt_u/1.875 = 6.18 m < L/2 → N = 3
-    m = mission(design__v_max=9.0)
+    m = paper_bound(design__v_max=9.0)
     d = heuristic_design(m)
     assert d.feasible
     assert d.cycles == math.ceil(L / (9.0 * 0.6 * DT_U / (15 / 8))) == 3

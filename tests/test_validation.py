@@ -13,7 +13,7 @@ from designer.heuristic import heuristic_design
 from designer.phases import Design
 from designer.simulation import simulate
 from designer.validation import FLICKER, stays, validate_design, validate_run
-from factories import mission
+from factories import paper_bound
 
 LA, LU = 5.0, 2.0  # DESIGN.md §2
 GBAR = 0.06 * math.sqrt(3)
@@ -24,7 +24,7 @@ V_U, V_L = 0.2025, 1e-4
 
 @pytest.fixture(scope="module")
 def paper():
-    m = mission()
+    m = paper_bound()
     return m, heuristic_design(m)
 
 
