@@ -1,4 +1,4 @@
-"""Command line: ``designer run``, ``designer check``, ``designer validate``, ``designer compare``, ``designer map``.
+"""Command line: ``designer run``, ``check``, ``validate``, ``compare``, ``map`` and ``sweep``.
 
 Exit codes: 0 success; 1 the run completed but validation failed; 2 bad input or an infeasible
 mission (a one-line message on stderr, never a traceback).
@@ -10,6 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from designer.cluster import ClusterError
 from designer.mission import Mission, MissionError, load_mission
 from designer.phases import InfeasibleDesign
 
@@ -30,7 +31,8 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("--seeds", type=int, default=200, help="random disturbance draws (default 200)")
     val.add_argument("--design", choices=("heuristic", "optimised"), help="override the mission's design.kind")
     val.add_argument("--out", type=Path, help="output folder (default: results/<mission name>)")
-    val.add_argument("--jobs", type=int, default=1, help="processes to spread the runs over (default 1)")
+    val.add_argument("--jobs", type=int, default=1, help="worker processes of a local Dask cluster to spread the runs over (default 1: this process)")
+    val.add_argument("--scheduler", help="run the batches on the existing Dask cluster at this address (tcp://HOST:PORT)")
     cmp_ = sub.add_parser("compare", help="heuristic against optimised design on the same seeds")
     cmp_.add_argument("mission", type=Path, help="mission YAML file")
     cmp_.add_argument("--seeds", type=int, default=3, help="disturbance seeds simulated for each design (default 3)")
@@ -44,6 +46,19 @@ def _parser() -> argparse.ArgumentParser:
                                               "seeds and map each run (map_seeds.json/.md, fig_map_seeds.png)")
     mp.add_argument("--design", choices=("heuristic", "optimised"), help="with --seeds: override the mission's design.kind")
     mp.add_argument("--out", type=Path, help="output folder (default: the run's folder, or results/<mission name>)")
+    sw = sub.add_parser("sweep", help="design, check and map a mission at every point of a parameter grid")
+    sw.add_argument("mission", type=Path, help="mission YAML file")
+    sw.add_argument("--vary", action="append", default=[], metavar="KEY=VALUES",
+                    help="a mission-file entry and its values: a list (design.v_max=4,6,8), a range LO:HI:N "
+                         "(design.v_max=2:10:9) or simplex:STEP (design.weights=simplex:0.1); repeat for a grid")
+    sw.add_argument("--zip", action="store_true", help="walk the --vary lists together instead of over their full grid")
+    sw.add_argument("--design", choices=("heuristic", "optimised", "both"), default="both", help="designs at each point (default both)")
+    sw.add_argument("--validate", type=int, default=0, metavar="K", help="random seeds per point and design, with the worst cases (default 0)")
+    sw.add_argument("--least-v-max", action="store_true", help="also bisect each point's least feasible v_max (slow)")
+    sw.add_argument("--out", type=Path, help="output folder (default: results/<mission name>/sweep)")
+    sw.add_argument("--jobs", type=int, help="worker processes of a local Dask cluster (default: one per core; 1: this process)")
+    sw.add_argument("--scheduler", help="run on the existing Dask cluster at this address (tcp://HOST:PORT)")
+    sw.add_argument("--resume", action="store_true", help="keep the rows of an earlier run of this sweep in --out; compute the rest")
     return parser
 
 
@@ -96,6 +111,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_validate(args) -> int:
+    from designer.cluster import open_pool
     from designer.montecarlo import campaign, print_progress, report
     from designer.pipeline import make_design
     from designer.report import write_validation
@@ -107,8 +123,11 @@ def cmd_validate(args) -> int:
     design = make_design(mission, args.design)
     print(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
           f"{args.seeds} random runs and the worst cases", file=sys.stderr)
-    seeds = _seeds(mission, args.seeds)
-    result = campaign(mission, design, seeds, jobs=args.jobs, progress=print_progress)
+    seeds = range(mission.simulation.seed, mission.simulation.seed + args.seeds)  # as _seeds, without a list of K
+    with open_pool(args.jobs, args.scheduler) as pool:
+        result = campaign(mission, design, seeds, pool=pool, progress=print_progress)
+        if pool.losses().workers:
+            print(f"  {pool.losses()}; every batch completed", file=sys.stderr)
     write_validation(mission, design, result, out)
     data = report(mission, design, result)
     rows = [(case, f"{c['passed']}/{c['runs']} passed, max V/V_u {c['max_V_ratio']['max']:.3f} (seed {c['max_V_ratio']['worst_seed']}), "
@@ -122,8 +141,8 @@ def cmd_validate(args) -> int:
     failures = data["failures"]
     for f in failures[:10]:
         print(f"FAILED {f['check']}: run seed {f['seed']} ({f['disturbance']}) at t = {f['time']:.3f} s, margin {f['margin']:.4g}", file=sys.stderr)
-    if len(failures) > 10:
-        print(f"… and {len(failures) - 10} more failures (all in validation.json)", file=sys.stderr)
+    if data["failure_count"] > 10:
+        print(f"… and {data['failure_count'] - 10} more failures (validation.json lists the first {len(failures)})", file=sys.stderr)
     return EXIT_OK if not failures else EXIT_FAILED
 
 
@@ -142,6 +161,37 @@ def cmd_compare(args) -> int:
     print(f"results: {out / 'compare.json'}, {out / 'compare.md'}, {out / 'fig_compare.png'}")
     failed = [k for k, v in table.items() if isinstance(v, dict) and not v.get("passed", True)]
     return EXIT_OK if not failed else EXIT_FAILED
+
+
+def cmd_sweep(args) -> int:
+    from designer.cluster import open_pool
+    from designer.sweep import check_keys, make_spec, print_progress, run_sweep
+    from designer.sweep_report import best, write_sweep
+
+    if args.jobs is not None and args.jobs < 1:
+        raise MissionError(f"--jobs must be ≥ 1, got {args.jobs}")
+    mission = _load(args.mission)
+    spec = make_spec(args.vary, zip=args.zip, design=args.design, validate=args.validate, least_v_max=args.least_v_max)
+    check_keys(mission, spec)
+    out = args.out or Path("results") / mission.name / "sweep"
+    with open_pool(args.jobs, args.scheduler) as pool:
+        print(f"{mission.name}: {len(spec.points())} points × {len(spec.designs)} design(s) on "
+              f"{'this process' if pool.client is None else f'{pool.workers} Dask worker(s)'}", file=sys.stderr)
+        sweep = run_sweep(mission, spec, out, pool=pool, resume=args.resume, progress=print_progress)
+    write_sweep(mission, sweep, out)
+    rows = [("rows", f"{len(sweep.rows)} ({sweep.computed} computed now), {sum(bool(r['feasible']) for r in sweep.rows)} feasible, "
+                     f"{len(sweep.failed)} not computed")]
+    if sweep.losses.workers:
+        rows.append(("workers", f"{sweep.losses}; the sweep completed"))
+    for design in spec.designs:
+        b = best(sweep, design)
+        rows.append((design, "infeasible at every point" if b is None else
+                     f"fastest {b['mission_time']:.3f} s at " + ", ".join(f"{k} = {b[k]}" for k in spec.keys)))
+    rows.append(("results", f"{out / 'sweep.csv'}, {out / 'sweep.md'}"))
+    print(_table(rows))
+    for r in sweep.failed:
+        print(f"NOT COMPUTED point {r['point']} {r['design']}: {r['reason']}", file=sys.stderr)
+    return EXIT_OK if not sweep.failed else EXIT_FAILED
 
 
 def cmd_map_study(args) -> int:
@@ -199,9 +249,10 @@ def cmd_map(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        commands = {"run": cmd_run, "check": cmd_check, "validate": cmd_validate, "compare": cmd_compare, "map": cmd_map}
+        commands = {"run": cmd_run, "check": cmd_check, "validate": cmd_validate, "compare": cmd_compare, "map": cmd_map,
+                    "sweep": cmd_sweep}
         return commands[args.command](args)
-    except (MissionError, InfeasibleDesign) as exc:
+    except (MissionError, InfeasibleDesign, ClusterError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
 

@@ -1,20 +1,23 @@
 """Proof under disturbance: many random runs and the worst cases, each checked like a single run.
 
-Runs are simulated in batches (vectorised across the runs of a batch); batches may be spread over
-processes. Every run draws its disturbance from its own seed, so the numbers of a run do not depend
-on how the runs were split.
+Runs are simulated in batches (vectorised across the runs of a batch); the batches are tasks of a
+:class:`designer.cluster.Pool`, in this process or on a Dask cluster. Every run draws its
+disturbance from its own seed, and a batch returns only the running summary of its runs
+(:class:`Tally`), merged in seed order: the result does not depend on how the runs were split or
+where they ran, and the memory held does not grow with the number of runs.
 """
 
 from __future__ import annotations
 
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from fractions import Fraction
 from typing import Callable, Sequence
 
 import numpy as np
 
 from designer.certificate import certify
+from designer.cluster import ClusterError, Pool
 from designer.mission import Mission
 from designer.phases import Design
 from designer.simulation import simulate
@@ -77,23 +80,118 @@ def simulate_batch(mission: Mission, design: Design, seeds: Sequence[int], distu
     return reports
 
 
-def _batch(args) -> list[RunReport]:
-    return simulate_batch(*args)
+#: Bins of the largest V/V_u of a run: 1600 geometric bins from 1e-6 to 100, each 1.2 % wide,
+#: so a campaign keeps the distribution of its runs in fixed memory (ratios outside are clipped in).
+RATIO_EDGES = np.geomspace(1e-6, 1e2, 1601)
+
+#: Failed checks kept per case for the report (all are counted).
+FAILURES_KEPT = 1000
+
+
+@dataclass(frozen=True)
+class Tally:
+    """The running summary of the runs of one disturbance case: what the report needs, in memory
+    that does not grow with the number of runs.
+
+    runs, passed : int
+    worst : (max V/V_u, seed) of the worst run (on a tie, the lowest seed)
+    ratio_sum : Fraction, the exact sum of the runs' max V/V_u (so the mean does not depend on how
+        the runs were split into batches)
+    histogram : ndarray of int, shape (1600,), runs per bin of :data:`RATIO_EDGES`
+    stays_u, stays_a : (count, violations, (least margin s, seed) or None) of the stays in X_u, X_a
+    flickers : (total, max) GPS flickers
+    coverage : float, m, least path-coverage margin
+    failures : tuple of dict, the first :data:`FAILURES_KEPT` failed checks in seed order, each
+        {check, time, margin, seed, disturbance}; failure_count counts them all
+    worst_stays : the stays of the worst run
+    """
+
+    runs: int
+    passed: int
+    worst: tuple[float, int]
+    ratio_sum: Fraction
+    histogram: np.ndarray
+    stays_u: tuple
+    stays_a: tuple
+    flickers: tuple[int, int]
+    coverage: float
+    failures: tuple[dict, ...]
+    failure_count: int
+    worst_stays: tuple[dict, ...]
+
+
+def _stays(reports: Sequence[RunReport], region: str) -> tuple:
+    rows = [(row["margin"], r.seed, row["passed"]) for r in reports for row in r.summary["stays"] if row["region"] == region]
+    least = min((m, s) for m, s, _ in rows) if rows else None
+    return len(rows), sum(not ok for _, _, ok in rows), least
+
+
+def tally(reports: Sequence[RunReport]) -> Tally:
+    """The summary of ``reports`` (runs of one disturbance case, in seed order)."""
+    ratios = np.array([r.max_V_ratio for r in reports])
+    k = max(range(len(reports)), key=lambda i: (ratios[i], -reports[i].seed))
+    bins = np.clip(np.searchsorted(RATIO_EDGES, ratios, side="right") - 1, 0, RATIO_EDGES.size - 2)
+    failures = [{**f, "seed": r.seed, "disturbance": r.disturbance} for r in reports for f in r.failures]
+    return Tally(
+        runs=len(reports), passed=sum(r.passed for r in reports), worst=(float(ratios[k]), reports[k].seed),
+        ratio_sum=sum((Fraction(float(x)) for x in ratios), Fraction(0)),
+        histogram=np.bincount(bins, minlength=RATIO_EDGES.size - 1),
+        stays_u=_stays(reports, "X_u"), stays_a=_stays(reports, "X_a"),
+        flickers=(sum(r.summary["gps_flickers"] for r in reports), max(r.summary["gps_flickers"] for r in reports)),
+        coverage=min(r.coverage_margin for r in reports),
+        failures=tuple(failures[:FAILURES_KEPT]), failure_count=len(failures),
+        worst_stays=tuple(reports[k].summary["stays"]),
+    )
+
+
+def merge(a: Tally, b: Tally) -> Tally:
+    """The summary of the runs of ``a`` followed by those of ``b`` (later seeds)."""
+    def least(x, y):
+        return min(v for v in (x, y) if v is not None) if (x or y) else None
+
+    def stays(x, y):
+        return x[0] + y[0], x[1] + y[1], least(x[2], y[2])
+
+    b_worse = (b.worst[0], -b.worst[1]) > (a.worst[0], -a.worst[1])
+    return Tally(
+        runs=a.runs + b.runs, passed=a.passed + b.passed, worst=b.worst if b_worse else a.worst,
+        ratio_sum=a.ratio_sum + b.ratio_sum, histogram=a.histogram + b.histogram,
+        stays_u=stays(a.stays_u, b.stays_u), stays_a=stays(a.stays_a, b.stays_a),
+        flickers=(a.flickers[0] + b.flickers[0], max(a.flickers[1], b.flickers[1])),
+        coverage=min(a.coverage, b.coverage),
+        failures=(a.failures + b.failures)[:FAILURES_KEPT], failure_count=a.failure_count + b.failure_count,
+        worst_stays=b.worst_stays if b_worse else a.worst_stays,
+    )
+
+
+def tally_batch(mission: Mission, design: Design, seeds: Sequence[int], disturbance: str) -> Tally:
+    """Simulate and check the runs ``seeds`` under ``disturbance``; only their summary comes back."""
+    return tally(simulate_batch(mission, design, seeds, disturbance))
+
+
+def percentile(t: Tally, q: float) -> float:
+    """The upper edge of the :data:`RATIO_EDGES` bin holding the ``q``-th percentile of the runs'
+    max V/V_u (an upper bound within 1.2 %)."""
+    k = int(np.searchsorted(np.cumsum(t.histogram), q / 100.0 * t.runs, side="left"))
+    return float(RATIO_EDGES[min(k, RATIO_EDGES.size - 2) + 1])
 
 
 @dataclass(frozen=True)
 class Campaign:
-    """The runs of a validation campaign, random first, then the worst cases."""
+    """A validation campaign: the summary of the random runs and of each worst case."""
 
-    runs: tuple[RunReport, ...]
+    cases: dict[str, Tally]
     certified_margin: float
 
     @property
     def passed(self) -> bool:
-        return all(r.passed for r in self.runs)
+        return all(t.passed == t.runs for t in self.cases.values())
 
-    def of(self, disturbance: str) -> list[RunReport]:
-        return [r for r in self.runs if r.disturbance == disturbance]
+    @property
+    def worst(self) -> tuple[str, int, float]:
+        """(disturbance, seed, max V/V_u) of the worst run of the campaign."""
+        case, t = max(self.cases.items(), key=lambda kv: kv[1].worst[0])
+        return case, t.worst[1], t.worst[0]
 
 
 def campaign(
@@ -101,32 +199,43 @@ def campaign(
     design: Design,
     seeds: Sequence[int],
     *,
-    jobs: int = 1,
+    pool: Pool | None = None,
     batch: int = BATCH,
     progress: Callable[[int, int], None] | None = None,
 ) -> Campaign:
     """Simulate the random runs ``seeds`` and the worst cases, and check each.
 
-    jobs : int, processes to spread the batches over (1: in this process)
+    Every batch of ``batch`` seeds is one task of ``pool`` (default: this process); its summary is
+    merged into the campaign's in seed order, so the result is the same whichever worker ran which
+    batch and in what order, and the memory held does not grow with ``len(seeds)``.
+
+    seeds : a sequence of int (a ``range`` costs no memory)
     progress : called as ``progress(done, total)`` after each batch
     """
-    tasks = [(mission, design, list(seeds[i : i + batch]), "random") for i in range(0, len(seeds), batch)]
+    pool = pool or Pool()
+    starts = range(0, len(seeds), batch)
+    tasks = [(mission, design, seeds[i : i + batch], "random") for i in starts]
     tasks += [(mission, design, [mission.simulation.seed], case) for case in WORST_CASES]
-    total, done, reports = len(seeds) + len(WORST_CASES), 0, []
-    if jobs > 1:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            for task, out in zip(tasks, pool.map(_batch, tasks)):
-                reports += out
-                done += len(task[2])
-                if progress:
-                    progress(done, total)
-    else:
-        for task in tasks:
-            reports += _batch(task)
-            done += len(task[2])
-            if progress:
-                progress(done, total)
-    return Campaign(tuple(reports), certify(mission, design).margin)
+    total, done = len(seeds) + len(WORST_CASES), 0
+    random_part, ready, next_batch = None, {}, 0
+    cases: dict[str, Tally] = {}
+    for i, result, error in pool.imap(tally_batch, tasks):
+        if error is not None:
+            raise ClusterError(f"validation batch {i} ({len(tasks[i][2])} runs from seed {tasks[i][2][0]}) not run: {error}")
+        done += result.runs
+        if i >= len(starts):
+            cases[tasks[i][3]] = result
+        else:
+            # Merge the random batches in seed order; hold only those that finished early.
+            ready[i] = result
+            while next_batch in ready:
+                part = ready.pop(next_batch)
+                random_part = part if random_part is None else merge(random_part, part)
+                next_batch += 1
+        if progress:
+            progress(done, total)
+    ordered = ({"random": random_part} if random_part is not None else {}) | {case: cases[case] for case in WORST_CASES}
+    return Campaign(ordered, certify(mission, design).margin)
 
 
 def print_progress(done: int, total: int) -> None:
@@ -139,39 +248,26 @@ def print_progress(done: int, total: int) -> None:
 
 def report(mission: Mission, design: Design, result: Campaign) -> dict:
     """The content of ``validation.json``."""
-    def worst_stay(runs, region, key):
-        rows = [(row[key], r.seed) for r in runs for row in r.summary["stays"] if row["region"] == region]
-        return min(rows) if rows else (None, None)
+    def stays(counts):
+        count, violations, least = counts
+        return {"count": count, "violations": violations,
+                "least_margin": least[0] if least else None, "seed": least[1] if least else None}
 
     cases = {}
-    for disturbance in ("random",) + WORST_CASES:
-        runs = result.of(disturbance)
-        if not runs:
-            continue
-        ratios = np.array([r.max_V_ratio for r in runs])
-        worst = runs[int(np.argmax(ratios))]
-        margin_u, seed_u = worst_stay(runs, "X_u", "margin")
-        margin_a, seed_a = worst_stay(runs, "X_a", "margin")
+    for disturbance, t in result.cases.items():
         cases[disturbance] = {
-            "runs": len(runs),
-            "passed": sum(r.passed for r in runs),
-            "failed": len(runs) - sum(r.passed for r in runs),
-            "max_V_ratio": {"max": float(ratios.max()), "mean": float(ratios.mean()),
-                            "p50": float(np.percentile(ratios, 50)), "p99": float(np.percentile(ratios, 99)),
-                            "worst_seed": worst.seed},
-            "stays_in_X_u": {"count": sum(row["region"] == "X_u" for r in runs for row in r.summary["stays"]),
-                             "violations": sum(row["region"] == "X_u" and not row["passed"] for r in runs for row in r.summary["stays"]),
-                             "least_margin": margin_u, "seed": seed_u},
-            "stays_in_X_a": {"count": sum(row["region"] == "X_a" for r in runs for row in r.summary["stays"]),
-                             "violations": sum(row["region"] == "X_a" and not row["passed"] for r in runs for row in r.summary["stays"]),
-                             "least_margin": margin_a, "seed": seed_a},
-            "gps_flickers": {"total": sum(r.summary["gps_flickers"] for r in runs),
-                             "max": max(r.summary["gps_flickers"] for r in runs)},
-            "path_coverage_least_margin": min(r.coverage_margin for r in runs),
+            "runs": t.runs,
+            "passed": t.passed,
+            "failed": t.runs - t.passed,
+            "max_V_ratio": {"max": t.worst[0], "mean": float(t.ratio_sum / t.runs),
+                            "p50": percentile(t, 50), "p99": percentile(t, 99), "worst_seed": t.worst[1]},
+            "stays_in_X_u": stays(t.stays_u),
+            "stays_in_X_a": stays(t.stays_a),
+            "gps_flickers": {"total": t.flickers[0], "max": t.flickers[1]},
+            "path_coverage_least_margin": t.coverage,
         }
         if disturbance != "random":
-            cases[disturbance]["stays"] = runs[0].summary["stays"]
-    failures = [{**f, "seed": r.seed, "disturbance": r.disturbance} for r in result.runs for f in r.failures]
+            cases[disturbance]["stays"] = list(t.worst_stays)
     return {
         "mission": mission.name,
         "design": {"kind": design.kind, "cycles": design.cycles, "mission_time": design.mission_time,
@@ -180,5 +276,6 @@ def report(mission: Mission, design: Design, result: Campaign) -> dict:
         "certified": result.certified_margin >= 0.0,
         "passed": result.passed,
         "cases": cases,
-        "failures": failures,
+        "failures": [f for t in result.cases.values() for f in t.failures],
+        "failure_count": sum(t.failure_count for t in result.cases.values()),
     }

@@ -283,17 +283,32 @@ def lyapunov(mission: Mission, design: Design, run: Run, rates: Rates, ax=None):
     return ax
 
 
-def worst_ratio_histogram(random_ratios: np.ndarray, worst_cases: dict[str, float], ax=None):
-    """Histogram of the largest V/V_u of each random run, with the worst cases marked."""
+def _regroup(edges: np.ndarray, counts: np.ndarray, bins: int) -> tuple[np.ndarray, np.ndarray]:
+    """Fine histogram ``counts`` over ``edges``, cut to its occupied bins and summed into about ``bins`` bins."""
+    occupied = np.nonzero(counts)[0]
+    if occupied.size == 0:
+        return edges[:2], counts[:1]
+    counts = counts[occupied[0] : occupied[-1] + 1]
+    edges = edges[occupied[0] : occupied[-1] + 2]
+    group = max(1, -(-counts.size // bins))
+    summed = np.concatenate([counts, np.zeros(-counts.size % group, counts.dtype)]).reshape(-1, group).sum(axis=1)
+    return np.append(edges[: summed.size * group : group], edges[-1]), summed
+
+
+def worst_ratio_histogram(edges: np.ndarray, counts: np.ndarray, worst_cases: dict[str, float], ax=None):
+    """Histogram of the largest V/V_u of each random run (``counts`` per bin of ``edges``, as a
+    campaign keeps them), with the worst cases marked."""
     ax = _axes(ax, figsize=(7, 4))
-    ax.hist(random_ratios, bins=40, color="tab:blue", alpha=0.8, label=f"{random_ratios.size} random runs")
+    wide_edges, wide = _regroup(edges, counts, 40)
+    ax.stairs(wide, wide_edges, fill=True, color="tab:blue", alpha=0.8, label=f"{int(counts.sum())} random runs")
     for (name, value), colour in zip(worst_cases.items(), ("tab:red", "tab:purple", "tab:brown")):
         ax.axvline(value, color=colour, ls="--", label=f"{name}: {value:.3f}")
     ax.axvline(1.0, color="k", lw=1.5, label="$V = V_u$")
     ax.set(xlabel="largest V / V_u after the first exit", ylabel="runs", title="Worst V/V_u per run")
     ax.legend(fontsize=8, loc="upper right")
     zoom = ax.inset_axes([0.42, 0.12, 0.3, 0.45])
-    zoom.hist(random_ratios, bins=30, color="tab:blue", alpha=0.8)
+    fine_edges, fine = _regroup(edges, counts, 30)
+    zoom.stairs(fine, fine_edges, fill=True, color="tab:blue", alpha=0.8)
     zoom.set_title("random runs, zoomed", fontsize=8)
     zoom.tick_params(labelsize=7)
     return ax

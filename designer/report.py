@@ -234,17 +234,17 @@ def write_validation(mission, design, result, out: str | os.PathLike) -> Path:
     """Write ``validation.json`` and its figures (the histogram of the worst V/V_u per run, V(t) of
     the worst run against the planned and certified bounds) into ``out``."""
     from designer.dwell import rates
-    from designer.montecarlo import WORST_CASES, report
+    from designer.montecarlo import RATIO_EDGES, WORST_CASES, report
     from designer.simulation import simulate
 
     data = report(mission, design, result)
-    ratios = np.array([r.max_V_ratio for r in result.of("random")])
-    worst = max(result.runs, key=lambda r: r.max_V_ratio)
-    run = simulate(mission, design, [worst.seed], disturbance=worst.disturbance)
+    disturbance, seed, _ = result.worst
+    run = simulate(mission, design, [seed], disturbance=disturbance)
     cert = certify(mission, design)
-    cases = {case: result.of(case)[0].max_V_ratio for case in WORST_CASES}
+    cases = {case: result.cases[case].worst[0] for case in WORST_CASES}
+    counts = result.cases["random"].histogram if "random" in result.cases else np.zeros(RATIO_EDGES.size - 1, int)
     return write_files(out, {
-        "fig_validation_hist.png": lambda p: _save(plots.worst_ratio_histogram(ratios, cases), p),
+        "fig_validation_hist.png": lambda p: _save(plots.worst_ratio_histogram(RATIO_EDGES, counts, cases), p),
         "fig_validation_worst.png": lambda p: _save(plots.worst_run(mission, design, run, rates(mission), cert.t, cert.V_bar), p),
         "validation.json": lambda p: write_json(p, data),
     })

@@ -11,23 +11,49 @@ import yaml
 
 from designer.cli import main
 from designer.heuristic import heuristic_design
-from designer.montecarlo import campaign, report, simulate_batch
+from designer.montecarlo import RATIO_EDGES, campaign, merge, percentile, report, simulate_batch, tally
 from designer.simulation import simulate
 from factories import mission, paper_dict, with_overrides
-
-
-def _numbers(c):
-    return [(r.seed, r.disturbance, r.max_V_ratio, r.passed, r.summary["stays"]) for r in c.runs]
 
 
 def test_results_do_not_depend_on_how_runs_are_split():
     m = mission(design__kind="heuristic")
     d = heuristic_design(m)
     seeds = list(range(7))
-    one = campaign(m, d, seeds, batch=100)
-    split = campaign(m, d, seeds, batch=3)
-    parallel = campaign(m, d, seeds, batch=2, jobs=2)
-    assert _numbers(one) == _numbers(split) == _numbers(parallel)
+    one = report(m, d, campaign(m, d, seeds, batch=100))
+    split = report(m, d, campaign(m, d, seeds, batch=3))
+    assert one == split
+    assert one["cases"]["random"]["runs"] == 7
+
+
+def test_merged_tallies_equal_the_tally_of_all_runs():
+    # Merging per-batch summaries must give exactly what one pass over every run gives: counts,
+    # worst run and its seed, least margins, the exact mean, the histogram, the failures in order.
+    m = mission(design__kind="heuristic")
+    d = heuristic_design(m)
+    runs = simulate_batch(m, d, list(range(6)), "random")
+    whole = tally(runs)
+    merged = merge(merge(tally(runs[:1]), tally(runs[1:4])), tally(runs[4:]))
+    for name in ("runs", "passed", "worst", "ratio_sum", "stays_u", "stays_a", "flickers", "coverage", "failures",
+                 "failure_count", "worst_stays"):
+        assert getattr(merged, name) == getattr(whole, name), name
+    np.testing.assert_array_equal(merged.histogram, whole.histogram)
+    ratios = [r.max_V_ratio for r in runs]
+    assert whole.worst == (max(ratios), runs[int(np.argmax(ratios))].seed)
+    assert float(whole.ratio_sum / whole.runs) == pytest.approx(np.mean(ratios), rel=1e-15)
+    assert whole.histogram.sum() == 6
+    assert whole.failure_count == sum(len(r.failures) for r in runs)
+
+
+def test_percentile_bounds_the_exact_percentile_within_a_bin():
+    m = mission(design__kind="heuristic")
+    d = heuristic_design(m)
+    runs = simulate_batch(m, d, list(range(8)), "random")
+    t = tally(runs)
+    ratios = np.sort([r.max_V_ratio for r in runs])
+    for q in (50, 99, 100):
+        exact = ratios[int(np.ceil(q / 100 * len(ratios))) - 1]  # the smallest run with ≥ q % at or below it
+        assert exact <= percentile(t, q) <= exact * RATIO_EDGES[1] / RATIO_EDGES[0]
 
 
 def test_batched_runs_equal_single_runs():
@@ -54,8 +80,7 @@ def test_worst_e1_grows_V_fastest():
     m = mission(design__kind="heuristic")
     d = heuristic_design(m)
     c = campaign(m, d, list(range(20)))
-    worst = c.of("worst_e1")[0].max_V_ratio
-    assert all(r.max_V_ratio <= worst for r in c.of("random"))
+    assert c.cases["random"].worst[0] <= c.cases["worst_e1"].worst[0]
 
 
 def test_report_counts_agree_with_the_runs():
@@ -64,8 +89,9 @@ def test_report_counts_agree_with_the_runs():
     c = campaign(m, d, list(range(5)))
     data = report(m, d, c)
     assert data["cases"]["random"]["runs"] == 5
-    failed_runs = {(f["seed"], f["disturbance"]) for f in data["failures"]}
-    assert len(failed_runs) == sum(not r.passed for r in c.runs)
+    runs = simulate_batch(m, d, list(range(5)), "random")
+    failed_runs = {(f["seed"], f["disturbance"]) for f in data["failures"] if f["disturbance"] == "random"}
+    assert len(failed_runs) == sum(not r.passed for r in runs) == data["cases"]["random"]["failed"]
     assert data["passed"] is c.passed
     assert data["certified"] is (data["certified_margin"] >= 0)
 

@@ -1,0 +1,149 @@
+"""Where independent tasks run: in this process, or on a Dask ``distributed`` cluster.
+
+A :class:`Pool` hands out ``fn(*args)`` for a list of argument tuples and yields each result as it
+finishes. On a cluster, a task whose worker dies is rescheduled by the Dask scheduler on another
+worker (up to ``distributed.scheduler.allowed-failures`` times); the pool reads the scheduler's
+``remove-worker`` events afterwards to say which of its tasks that happened to
+(:meth:`Pool.losses`).
+
+:func:`open_pool` gives the pool a command asks for: serial with ``jobs=1`` and no scheduler, an
+in-process ``LocalCluster`` of ``jobs`` single-threaded worker processes, or the existing cluster
+at ``scheduler`` (``tcp://HOST:PORT``).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+import uuid
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Any, Callable, Iterator, Sequence
+
+
+class ClusterError(RuntimeError):
+    """The cluster could not be reached, or could not finish a task."""
+
+
+@dataclass(frozen=True)
+class Losses:
+    """Workers that died while running a pool's tasks, and the tasks they were running (which the
+    scheduler then ran again elsewhere)."""
+
+    workers: int
+    tasks: int
+
+    def __str__(self) -> str:
+        return f"{self.workers} worker(s) died; the {self.tasks} task(s) they were running were retried on other workers"
+
+
+class Pool:
+    """Runs tasks in this process (``client`` None) or on the cluster of a ``distributed.Client``."""
+
+    def __init__(self, client=None):
+        self.client = client
+        self._prefix = f"designer-{uuid.uuid4().hex[:12]}"
+        self._count = 0
+
+    @property
+    def workers(self) -> int:
+        """Worker threads available (1 in this process)."""
+        if self.client is None:
+            return 1
+        return max(1, sum(self.client.nthreads().values()))
+
+    def imap(self, fn: Callable, tasks: Sequence[tuple], *, window: int | None = None) -> Iterator[tuple[int, Any, str | None]]:
+        """Run ``fn(*tasks[i])`` for every ``i``; yield ``(i, result, None)`` as each finishes.
+
+        In this process the order is ``i``'s; on a cluster it is the order of completion, with at
+        most ``window`` tasks (default: twice the worker threads) submitted and not yet collected,
+        so a long campaign never holds all its tasks or results at once. A task the cluster could
+        not finish (its workers kept dying) gives ``(i, None, reason)``. An exception raised by
+        ``fn`` itself is raised here.
+        """
+        if self.client is None:
+            for i, args in enumerate(tasks):
+                yield i, fn(*args), None
+            return
+        from distributed import as_completed
+        from distributed.scheduler import KilledWorker
+
+        window = window or 2 * self.workers
+        pending = as_completed()
+        index = {}
+        submitted = 0
+
+        def submit():
+            nonlocal submitted
+            key = f"{self._prefix}-{self._count}"
+            self._count += 1
+            future = self.client.submit(fn, *tasks[submitted], key=key, pure=False)
+            index[future.key] = submitted
+            pending.add(future)
+            submitted += 1
+
+        while submitted < min(window, len(tasks)):
+            submit()
+        for future in pending:
+            i = index.pop(future.key)
+            try:
+                yield i, future.result(), None
+            except KilledWorker as exc:
+                yield i, None, f"the cluster gave up on it: {exc}"
+            finally:
+                future.release()
+            if submitted < len(tasks):
+                submit()
+
+    def losses(self) -> Losses:
+        """Workers that died while running this pool's tasks so far (none in this process)."""
+        if self.client is None:
+            return Losses(0, 0)
+        workers, tasks = set(), set()
+        for _, event in self.client.get_events("all"):
+            if isinstance(event, dict) and event.get("action") == "remove-worker" and not event.get("expected"):
+                mine = {k for k in event.get("processing-tasks", ()) if str(k).startswith(self._prefix)}
+                if mine:
+                    workers.add(event.get("worker"))
+                    tasks |= mine
+        return Losses(len(workers), len(tasks))
+
+
+@contextmanager
+def open_pool(jobs: int | None = None, scheduler: str | None = None) -> Iterator[Pool]:
+    """The pool a command runs on, shut down (a local cluster) or disconnected (a remote one) at the end.
+
+    jobs : worker processes of a local cluster (default: one per core); 1 without ``scheduler``
+        runs everything in this process
+    scheduler : address of an existing Dask scheduler, e.g. ``tcp://10.0.0.5:8786``; ``jobs`` is
+        then ignored (the cluster has the workers it has)
+    """
+    jobs = jobs or os.cpu_count() or 1
+    if scheduler is None and jobs == 1:
+        yield Pool(None)
+        return
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise ClusterError(f"--scheduler {scheduler}: cannot connect ({exc.__class__.__name__}: {exc})") from None
+        with client:
+            _wait_for_workers(client, scheduler)
+            yield Pool(client)
+        return
+    # One single-threaded process per worker: the simulation is numpy-bound and holds the GIL.
+    with LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
+                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+        yield Pool(client)
+
+
+def _wait_for_workers(client, scheduler: str, timeout: float = 30.0) -> None:
+    start = time.monotonic()
+    while not client.nthreads():
+        if time.monotonic() - start > timeout:
+            raise ClusterError(f"--scheduler {scheduler}: no worker joined within {timeout:g} s "
+                               f"(start some with `dask worker {scheduler}`)")
+        time.sleep(0.2)
