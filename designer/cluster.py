@@ -35,7 +35,7 @@ class Losses:
     tasks: int
 
     def __str__(self) -> str:
-        return f"{self.workers} worker(s) died; the {self.tasks} task(s) they were running were retried on other workers"
+        return f"{self.workers} worker(s) died; the {self.tasks} task(s) assigned to them were run again on other workers"
 
 
 class Pool:
@@ -111,13 +111,14 @@ class Pool:
 
 
 @contextmanager
-def open_pool(jobs: int | None = None, scheduler: str | None = None) -> Iterator[Pool]:
+def open_pool(jobs: int | None = None, scheduler: str | None = None, *, timeout: float = 10.0) -> Iterator[Pool]:
     """The pool a command runs on, shut down (a local cluster) or disconnected (a remote one) at the end.
 
     jobs : worker processes of a local cluster (default: one per core); 1 without ``scheduler``
         runs everything in this process
     scheduler : address of an existing Dask scheduler, e.g. ``tcp://10.0.0.5:8786``; ``jobs`` is
         then ignored (the cluster has the workers it has)
+    timeout : s, to connect to ``scheduler``, and again for a first worker to be there
     """
     jobs = jobs or os.cpu_count() or 1
     if scheduler is None and jobs == 1:
@@ -127,20 +128,22 @@ def open_pool(jobs: int | None = None, scheduler: str | None = None) -> Iterator
 
     if scheduler is not None:
         try:
-            client = Client(scheduler, timeout="10s")
+            client = Client(scheduler, timeout=timeout)
         except (OSError, TimeoutError) as exc:
             raise ClusterError(f"--scheduler {scheduler}: cannot connect ({exc.__class__.__name__}: {exc})") from None
         with client:
-            _wait_for_workers(client, scheduler)
+            _wait_for_workers(client, scheduler, timeout)
             yield Pool(client)
         return
     # One single-threaded process per worker: the simulation is numpy-bound and holds the GIL.
+    # No dashboard; the scheduler's small HTTP server (health checks) on any free port, not 8787.
     with LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+                      scheduler_kwargs={"dashboard_address": ":0"}, silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as client:
         yield Pool(client)
 
 
-def _wait_for_workers(client, scheduler: str, timeout: float = 30.0) -> None:
+def _wait_for_workers(client, scheduler: str, timeout: float) -> None:
     start = time.monotonic()
     while not client.nthreads():
         if time.monotonic() - start > timeout:

@@ -21,6 +21,7 @@ from designer.phases import Design, InfeasibleDesign
 from designer.pipeline import make_design
 from designer.simulation import Run, simulate
 from designer.validation import exit_levels, run_summary, validate_design, validate_run
+from designer.weights import best_weights
 
 #: Design kinds that :func:`compare` and :func:`min_feasible_v_max` know.
 KINDS = ("heuristic", "optimised")
@@ -77,10 +78,17 @@ def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, to
 
 
 def _variants(mission: Mission) -> list[tuple[str, Mission, str]]:
-    """(label, mission, kind) of every design compared: the heuristic, the optimised design as the
+    """(label, mission, kind) of every design compared: the heuristic with the mission's weights and
+    with the fastest weights of the simplex (designer.weights), the optimised design as the
     mission asks for it, and — when that one is certified — the uncertified optimum beside it, so
     the price of the certificate shows."""
-    rows = [("heuristic", mission, "heuristic"), ("optimised", mission, "optimised")]
+    rows = [("heuristic", mission, "heuristic")]
+    try:
+        weights, _ = best_weights(mission)
+        rows.append(("heuristic_best", replace(mission, design=replace(mission.design, weights=weights)), "heuristic"))
+    except InfeasibleDesign:
+        pass  # no weights make the heuristic feasible: its own row says what v_max it needs
+    rows.append(("optimised", mission, "optimised"))
     if mission.design.certified:
         rows.append(("optimised_uncertified", replace(mission, design=replace(mission.design, certified=False)), "optimised"))
     return rows
@@ -110,11 +118,12 @@ def compare(
 
     Returns
     -------
-    dict, one entry per design ("heuristic", "optimised", and "optimised_uncertified" when the
-    mission certifies), each with mission_time (s), cycles, peak_speed (m/s), min_feasible_v_max
+    dict, one entry per design ("heuristic", "heuristic_best" — the heuristic with the fastest
+    weights of the simplex, when some are feasible —, "optimised", and "optimised_uncertified" when
+    the mission certifies), each with mission_time (s), cycles, peak_speed (m/s), min_feasible_v_max
     (m/s), worst_V_ratio (max V/V_u after the first exit over the seeds), dwell_a_margin and
     dwell_u_margin (s, from validate_design), certified_margin, passed (all design and run checks),
-    failed_checks (names, with the seed for run checks), and "map"; plus "ratio" (optimised /
+    failed_checks (names, with the seed for run checks), "weights" (heuristic rows), and "map"; plus "ratio" (optimised /
     heuristic mission time) when both exist. A design that cannot be made at the mission's v_max
     has "error" instead, with the least v_max at which it could ("min_feasible_v_max").
     """
@@ -152,6 +161,7 @@ def compare(
             "dwell_u_margin": checks["dwell_u"].margin,
             "certified_margin": certify(m, d).margin,
             "feasible": d.feasible,
+            **({"weights": list(m.design.weights)} if kind == "heuristic" else {}),
             "passed": not failed,
             "failed_checks": failed,
         }
@@ -163,10 +173,15 @@ def compare(
     return out
 
 
+def best_label(table: dict) -> str:
+    """The winning weights of the "heuristic, best weights" row, as w0/w1/w2 ("" without that row)."""
+    return "/".join(f"{w:g}" for w in table.get("heuristic_best", {}).get("weights", ()))
+
+
 def markdown(table: dict) -> str:
     """The comparison as a Markdown table, one column per design."""
-    labels = [k for k in ("heuristic", "optimised", "optimised_uncertified") if k in table]
-    head = {"heuristic": "heuristic", "optimised": "optimised" + (" (certified)" if table["optimised"].get("certified_accounting") else ""),
+    labels = [k for k in ("heuristic", "heuristic_best", "optimised", "optimised_uncertified") if k in table]
+    head = {"heuristic": "heuristic", "heuristic_best": f"heuristic, best weights ({best_label(table)})", "optimised": "optimised" + (" (certified)" if table["optimised"].get("certified_accounting") else ""),
             "optimised_uncertified": "optimised (uncertified)"}
     rows = [
         ("mission time (s)", "mission_time", "{:.3f}"),

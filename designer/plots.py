@@ -328,8 +328,8 @@ def worst_run(mission: Mission, design: Design, run: Run, rates: Rates, certifie
 
 def comparison(table: dict, axes=None):
     """The compared designs side by side: mission time, least feasible v_max, worst V/V_u, map nRMSE on the band."""
-    labels = [k for k in ("heuristic", "optimised", "optimised_uncertified") if k in table and "error" not in table[k]]
-    names = {"heuristic": "heuristic", "optimised": "optimised" + (" (cert.)" if table.get("optimised", {}).get("certified_accounting") else ""),
+    labels = [k for k in ("heuristic", "heuristic_best", "optimised", "optimised_uncertified") if k in table and "error" not in table[k]]
+    names = {"heuristic": "heuristic", "heuristic_best": "heuristic\n(best weights)", "optimised": "optimised" + (" (cert.)" if table.get("optimised", {}).get("certified_accounting") else ""),
              "optimised_uncertified": "optimised (uncert.)"}
     panels = [("mission time (s)", lambda e: e["mission_time"]),
               ("least feasible v_max (m/s)", lambda e: e["min_feasible_v_max"]),
@@ -337,9 +337,9 @@ def comparison(table: dict, axes=None):
               ("map nRMSE on the band\n(GP on estimated positions)", lambda e: e.get("map", {}).get("estimated_positions", {}).get("nrmse_band", np.nan))]
     if axes is None:
         _, axes = plt.subplots(1, len(panels), figsize=(4.0 * len(panels), 3.8), constrained_layout=True)
-    colours = ["tab:grey", "tab:blue", "tab:cyan"]
+    colours = {"heuristic": "tab:grey", "heuristic_best": "tab:olive", "optimised": "tab:blue", "optimised_uncertified": "tab:cyan"}
     for ax, (title, value) in zip(axes, panels):
-        bars = ax.bar(range(len(labels)), [value(table[k]) for k in labels], color=colours[: len(labels)])
+        bars = ax.bar(range(len(labels)), [value(table[k]) for k in labels], color=[colours[k] for k in labels])
         ax.bar_label(bars, fmt="%.3g", fontsize=8)
         ax.set_xticks(range(len(labels)), [names[k] for k in labels], rotation=20, fontsize=8)
         ax.set_title(title, fontsize=10)

@@ -291,6 +291,8 @@ def cell(value: Any) -> str:
 
 def read_cell(column: str, text: str) -> Any:
     """The value of a cell of ``column`` written by :func:`cell` (parameters as JSON where they parse)."""
+    if column in COLUMNS and column not in _FLOATS | _INTS | _BOOLS:
+        return text
     if text == "":
         return None
     if column in _FLOATS:
@@ -299,8 +301,6 @@ def read_cell(column: str, text: str) -> Any:
         return int(text)
     if column in _BOOLS:
         return text == "true"
-    if column in COLUMNS:
-        return text
     try:
         return json.loads(text)
     except ValueError:
@@ -394,8 +394,9 @@ def run_sweep(
             if error is not None:
                 row = {"design": kind, "seeds": spec.validate, "reason": f"error: {error}"}
             row = {"point": p, **dict(zip(spec.keys, values)), **row}
+            row = {c: read_cell(c, cell(row.get(c))) for c in header(spec)}  # as it reads back from the file
             rows[(p, kind)] = row
-            writer.writerow([cell(row.get(c)) for c in header(spec)])
+            writer.writerow([cell(row[c]) for c in header(spec)])
             fh.flush()
             infeasible += row.get("feasible") is False
             failed += row.get("feasible") is None

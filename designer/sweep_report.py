@@ -24,6 +24,7 @@ import numpy as np  # noqa: E402
 from designer.mission import Mission  # noqa: E402
 from designer.report import _save, write_files  # noqa: E402
 from designer.sweep import Sweep, cell  # noqa: E402
+from designer.weights import speed_key  # noqa: E402
 
 PAPER_WEIGHTS = (0.2, 0.6, 0.2)
 _COLOURS = {"heuristic": "tab:grey", "optimised": "tab:blue"}
@@ -33,7 +34,7 @@ _WEIGHTS = "design.weights"
 def best(sweep: Sweep, design: str) -> dict | None:
     """The feasible row of ``design`` with the least mission time (None if there is none)."""
     rows = [r for r in sweep.rows if r["design"] == design and r["feasible"]]
-    return min(rows, key=lambda r: (r["mission_time"], r["point"])) if rows else None
+    return min(rows, key=lambda r: (*speed_key(r["mission_time"], r["peak_speed"]), r["point"])) if rows else None
 
 
 def _fmt(value, spec: str = "{:.4g}") -> str:
@@ -196,7 +197,7 @@ def simplex_figure(rows: list[dict], ax=None, title: str = "heuristic mission ti
     paper = ternary(PAPER_WEIGHTS)[0]
     ax.plot(*paper, marker="*", ms=16, mfc="none", mec="tab:orange", mew=2, ls="", label="paper 0.2/0.6/0.2")
     if ok:
-        b = min(ok, key=lambda r: (r["mission_time"], r["point"]))
+        b = min(ok, key=lambda r: (*speed_key(r["mission_time"], r["peak_speed"]), r["point"]))
         ax.plot(*ternary(b[_WEIGHTS])[0], marker="o", ms=14, mfc="none", mec="magenta", mew=2, ls="",
                 label=f"best {_fmt(b[_WEIGHTS])}: {b['mission_time']:.3f} s")
     for corner, name in zip(corners, ("w0 = 1 (U1)", "w1 = 1 (U2)", "w2 = 1 (U3)")):
