@@ -67,7 +67,7 @@ class Pool:
                 yield i, fn(*args), None
             return
         from distributed import as_completed
-        from distributed.scheduler import KilledWorker
+        from distributed import KilledWorker
 
         window = window or 2 * self.workers
         pending = as_completed()

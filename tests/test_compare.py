@@ -47,8 +47,11 @@ def test_compare_reports_every_design(paper):
 
     assert paper.design.certified  # paper.yaml asks for the optimised design, certified by default
     result = compare(paper, seeds=(0,), max_cycles=20, tol=1e-2, map_metrics=map_metrics)
-    assert seen == [("heuristic", False), ("optimised", True), ("optimised", False)]
+    assert seen == [("heuristic", False), ("heuristic", False), ("optimised", True), ("optimised", False)]
     h, o, u = result["heuristic"], result["optimised"], result["optimised_uncertified"]
+    best = result["heuristic_best"]  # the heuristic with the fastest weights of the simplex (designer.weights)
+    assert best["mission_time"] <= h["mission_time"] + 1e-9 and h["weights"] == [0.2, 0.6, 0.2]
+    assert o["mission_time"] <= best["mission_time"]
     keys = {"mission_time", "cycles", "peak_speed", "min_feasible_v_max", "worst_V_ratio",
             "dwell_a_margin", "dwell_u_margin", "certified_margin", "passed", "failed_checks", "map"}
     assert keys <= h.keys() and keys <= o.keys() and keys <= u.keys()
