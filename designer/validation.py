@@ -131,10 +131,26 @@ def validate_design(mission: Mission, design: Design) -> list[Check]:
 
 
 def exit_levels(mission: Mission, design: Design) -> list[float]:
-    """The level V̄ each cycle's stay in X_a is planned to reach: V_l, or the table's where the mission frees it."""
-    if mission.design.exit_level == "free":
-        return [ph.V_end for ph in design.phases if ph.kind == "A"]
-    return [mission.V_l] * design.cycles
+    """The level V̄ each cycle's stay in X_a is planned to reach before GPS may be lost.
+
+    V_l, unless the mission frees the level. Then, for a design under the paper's accounting, the
+    table's V̄ at the end of A; for a certified design, the certified bound at the last moment of
+    each A at which GPS is certain: the real agent may leave X_a there (that is what the
+    certificate allows), and its stay then lasts at least the certain stretch, in which the
+    certified bound falls from above the real V to this level.
+    """
+    if mission.design.exit_level != "free":
+        return [mission.V_l] * design.cycles
+    a_phases = [ph for ph in design.phases if ph.kind == "A"]
+    if not design.certified:
+        return [ph.V_end for ph in a_phases]
+    cert = certify(mission, design)
+    ends = cert.t[1:]
+    levels = []
+    for ph in a_phases:
+        certain = np.nonzero(cert.with_gps & (ends <= ph.t1 + 1e-9) & (ends > ph.t0 + 1e-9))[0]
+        levels.append(float(cert.V_bar[certain[-1] + 1]) if certain.size else ph.V_end)
+    return levels
 
 
 # --------------------------------------------------------------------------- the run

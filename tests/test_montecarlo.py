@@ -90,3 +90,25 @@ def test_validate_exits_1_naming_check_seed_and_time(tmp_path, capsys):
 def test_validate_rejects_bad_arguments(tmp_path, capsys):
     assert main(["validate", str(tmp_path / "missing.yaml")]) == 2
     assert "file not found" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("bound", ["sharp", "paper"])
+def test_certified_free_exit_level_passes_the_outward_push(bound):
+    # Issue 11 §3: with design.exit_level: free the real agent may leave X_a at the last moment the
+    # certificate calls GPS certain, before its reference reaches the boundary; the stay in X_a is
+    # judged against the certified level there (designer.validation.exit_levels), not the table's
+    # level at the end of A, which the agent is never promised to reach.
+    from designer.pipeline import make_design
+    from designer.validation import exit_levels
+
+    m = mission(design__exit_level="free", dwell__bound=bound)
+    d = make_design(m)
+    assert d.certified
+    levels = exit_levels(m, d)
+    table = [ph.V_end for ph in d.phases if ph.kind == "A"]
+    assert all(lv >= t for lv, t in zip(levels, table))  # the certified level is reached earlier
+    for case in ("outward", "worst_e1"):
+        r = simulate_batch(m, d, [0], case)[0]
+        assert r.passed, (case, r.failures)
+        a_stays = [row for row in r.summary["stays"] if row["region"] == "X_a"]
+        assert all(row["margin"] > 0 for row in a_stays)

@@ -109,6 +109,30 @@ def test_growth_bound_on_every_stay_without_gps(paper, kind):
     assert V.max() < m.V_u
 
 
+@pytest.mark.parametrize("a", [0.5, 0.0])
+def test_sharp_bound_is_attained_by_the_e1_adversary(a):
+    # DESIGN.md §2b: with A = a·I and g = ḡ e1/‖e1‖, ‖e1‖ obeys ṙ = a r + ḡ exactly, so the sharp
+    # bound r(t) = e^{at} r0 + ḡ (e^{at} − 1)/a (r0 + ḡ t for a = 0) is attained in closed loop.
+    from designer.dwell import rates
+
+    m = mission(dynamics__A=a)
+    r = rates(m)
+    assert r.bound == "sharp" and r.grow == a
+    d = heuristic_design(m)
+    run = simulate(m, d, disturbance="worst_e1")
+    t, norm = run.t, np.linalg.norm(run.e1[0], axis=1)
+    stays = [(i, j) for i, j in false_runs(run.gps[0]) if t[min(j, t.size - 1)] - t[i] > 1.0]
+    assert stays
+    for i, j in stays:
+        tau = t[i:j] - t[i]
+        r0 = norm[i]
+        closed = np.exp(a * tau) * r0 + (GBAR * tau if a == 0 else GBAR * np.expm1(a * tau) / a)
+        np.testing.assert_allclose(norm[i:j], closed, rtol=1e-3)
+        # and the library's growth of V̄ = ½ r² is that closed form
+        np.testing.assert_allclose(np.sqrt(2 * r.growth(0.5 * r0**2, tau)), closed, rtol=1e-12)
+        assert norm[j - 1] == pytest.approx(closed[-1], rel=1e-3)
+
+
 def test_worst_e1_grows_e1_fastest(one_cycle):
     m, d = one_cycle
     runs = {k: simulate(m, d, disturbance=k, record=False) for k in ("worst_e1", "none")}
