@@ -23,6 +23,7 @@ from scipy.integrate import solve_ivp
 
 from designer.dwell import rates
 from designer.mission import load_mission
+from designer.cluster import open_pool
 from designer.montecarlo import campaign
 from designer.pipeline import make_design
 from designer.simulation import simulate
@@ -75,9 +76,10 @@ def main() -> None:
     design = make_design(mission, args.design)
     horizon = design.mission_time + mission.simulation.settle
 
-    start = time.perf_counter()
-    result = campaign(mission, design, list(range(args.runs)), jobs=args.jobs)
-    ours = time.perf_counter() - start
+    with open_pool(args.jobs) as pool:
+        start = time.perf_counter()
+        result = campaign(mission, design, range(args.runs), pool=pool)
+        ours = time.perf_counter() - start
     ours_rate = args.runs * horizon / ours
 
     start = time.perf_counter()

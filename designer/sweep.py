@@ -22,6 +22,7 @@ import itertools
 import json
 import math
 import os
+import sys
 import time
 import traceback
 from dataclasses import dataclass
@@ -52,10 +53,6 @@ class Vary:
     key: str
     values: tuple
     text: str
-
-    @property
-    def simplex(self) -> bool:
-        return self.text.partition("=")[2].startswith("simplex:")
 
 
 @dataclass(frozen=True)
@@ -359,7 +356,7 @@ def run_sweep(
     progress: Callable[[int, int, int, int], None] | None = None,
 ) -> Sweep:
     """Evaluate every point and design of ``spec`` on ``pool``, appending each row to
-    ``out/sweep.csv`` as it finishes.
+    ``out/sweep.csv`` as it finishes (the file is rewritten in point order at the end).
 
     resume : keep the rows of an earlier run of the same sweep in ``out`` (``sweep.json`` must
         match) and compute only the missing ones and those that failed to compute
@@ -403,11 +400,10 @@ def run_sweep(
             if progress:
                 progress(len(rows), len(tasks), infeasible, failed)
     ordered = tuple(rows[(p, kind)] for p, _, kind in tasks)
+    write_rows(csv_path, spec, ordered)  # streamed in the order the rows finished; kept in point order
     return Sweep(spec, ordered, len(todo), pool.losses())
 
 
 def print_progress(done: int, total: int, infeasible: int, failed: int) -> None:
     """One progress line per row on stderr."""
-    import sys
-
     print(f"  sweep: {done}/{total} rows ({infeasible} infeasible, {failed} failed)", file=sys.stderr, flush=True)

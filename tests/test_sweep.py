@@ -13,6 +13,7 @@ from designer.cli import main
 from designer.dwell import rates
 from designer.mission import MissionError
 from designer.phases import PEAK_RATE
+from designer.pipeline import make_design
 from designer.sweep import COLUMNS, make_spec, parse_vary, read_rows, run_sweep, simplex
 from factories import mission, paper_dict, with_overrides
 
@@ -152,3 +153,15 @@ def test_sweep_command_refuses_a_key_no_value_can_set(tmp_path, capsys):
     assert len(err.strip().splitlines()) == 1
     assert main(["sweep", str(path), "--jobs", "1"]) == 2
     assert "--vary: give at least one" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("v_max", [
+    pytest.param(8.0, marks=pytest.mark.xfail(strict=True, reason=(
+        "the NLP does not find a 2-cycle design at v_max 8 (IPOPT stops at its iteration limit) although the "
+        "heuristic flies 2 cycles within the same dwell bounds and v_max; it returns 3 cycles, 8.85 s against 8.32 s"))),
+    10.0,
+])
+def test_the_uncertified_optimiser_is_no_slower_than_the_heuristic(v_max):
+    # Without the certificate the heuristic's design is one feasible point of the optimiser's problem.
+    m = mission(design__v_max=v_max, design__certified=False)
+    assert make_design(m, "optimised").mission_time <= make_design(m, "heuristic").mission_time + 1e-9
