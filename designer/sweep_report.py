@@ -79,7 +79,7 @@ def markdown(mission: Mission, sweep: Sweep) -> str:
                          + f" | {b['mission_time']:.3f} | {b['cycles']} | {_fmt(b['validation_passed'])} |")
     lines += ["", "## Rows", "", "| point | " + " | ".join(f"`{k}`" for k in keys)
               + " | design | feasible | cycles | mission time (s) | least v_max (m/s) | worst V/V_u | certified margin "
-                "| map nRMSE (band) | passes validation | wall (s) |", "|---|" + "---|" * (len(keys) + 11)]
+                "| map nRMSE (band) | passes validation | wall (s) |", "|---|" + "---|" * (len(keys) + 10)]
     for r in sweep.rows:
         lines.append(f"| {r['point']} | " + " | ".join(_fmt(r[k]) for k in keys) + f" | {r['design']} | {_fmt(r['feasible'])} | "
                      f"{_fmt(r.get('cycles'))} | {_fmt(r.get('mission_time'), '{:.3f}')} | {_fmt(r.get('min_feasible_v_max'), '{:.3f}')} | "

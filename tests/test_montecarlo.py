@@ -17,7 +17,7 @@ from factories import mission, paper_dict, with_overrides
 
 
 def test_results_do_not_depend_on_how_runs_are_split():
-    m = mission(design__kind="heuristic")
+    m = mission(design__kind="heuristic", simulation__dt=0.01)  # the bookkeeping does not depend on dt
     d = heuristic_design(m)
     seeds = list(range(7))
     one = report(m, d, campaign(m, d, seeds, batch=100))
@@ -29,7 +29,7 @@ def test_results_do_not_depend_on_how_runs_are_split():
 def test_merged_tallies_equal_the_tally_of_all_runs():
     # Merging per-batch summaries must give exactly what one pass over every run gives: counts,
     # worst run and its seed, least margins, the exact mean, the histogram, the failures in order.
-    m = mission(design__kind="heuristic")
+    m = mission(design__kind="heuristic", simulation__dt=0.01)  # the bookkeeping does not depend on dt
     d = heuristic_design(m)
     runs = simulate_batch(m, d, list(range(6)), "random")
     whole = tally(runs)
@@ -46,7 +46,7 @@ def test_merged_tallies_equal_the_tally_of_all_runs():
 
 
 def test_percentile_bounds_the_exact_percentile_within_a_bin():
-    m = mission(design__kind="heuristic")
+    m = mission(design__kind="heuristic", simulation__dt=0.01)  # the bookkeeping does not depend on dt
     d = heuristic_design(m)
     runs = simulate_batch(m, d, list(range(8)), "random")
     t = tally(runs)

@@ -139,6 +139,8 @@ def test_sweep_command_writes_rows_summary_and_figures(tmp_path, capsys):
     assert len(rows) == 6 and list(rows[0]) == ["point", "design.weights", "design.v_max", *COLUMNS]
     text = (out / "sweep.md").read_text()
     assert "## Fastest feasible point per design" in text and text.count("| heuristic |") == 7
+    tables = [block.splitlines() for block in text.split("\n\n") if block.startswith("|")]
+    assert len(tables) == 2 and all(len({line.count("|") for line in table}) == 1 for table in tables)
     for name in ("fig_sweep_time.png", "fig_sweep_tradeoff.png", "fig_sweep_feasibility.png", "fig_sweep_simplex.png"):
         assert (out / name).stat().st_size > 10_000, name
     assert "fastest" in capsys.readouterr().out
