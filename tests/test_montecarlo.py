@@ -84,7 +84,7 @@ def test_worst_e1_grows_V_fastest():
 
 
 def test_report_counts_agree_with_the_runs():
-    m = mission(design__kind="heuristic")
+    m = mission(design__kind="heuristic", simulation__dt=0.01)
     d = heuristic_design(m)
     c = campaign(m, d, list(range(5)))
     data = report(m, d, c)
