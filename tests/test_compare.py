@@ -7,15 +7,25 @@ import math
 import pytest
 
 from designer.compare import compare, min_feasible_v_max
-from designer.phases import PEAK_RATE
-from factories import mission
+from factories import mission, paper_bound
 
-DWELL_FROM_V_L = 0.5 * math.log((0.2025 + 0.0027) / (1e-4 + 0.0027))  # paper.yaml, s
+PEAK_RATE = 15 / 8  # DESIGN.md §3: max S′ of the smoother step, written out (not imported from the code)
+
+DWELL_FROM_V_L = 0.5 * math.log((0.2025 + 0.0027) / (1e-4 + 0.0027))  # paper.yaml under eq. (24), s
+SHARP_FROM_V_L = 2.0 * math.log((math.sqrt(0.405) + 0.06 * math.sqrt(3) / 0.5) / (math.sqrt(2e-4) + 0.06 * math.sqrt(3) / 0.5))  # §2b
 
 
 @pytest.fixture(scope="module")
 def paper():
-    return mission()
+    """paper.yaml under the paper's bound, eq. (24), whose numbers these tests check."""
+    return paper_bound()
+
+
+def test_sharp_bound_lowers_the_heuristic_limit():
+    # Under the sharp bound (the default) U3 gets 0.2 · 2.6716 s: 15/8 · 1.9 / 0.5343 = 6.667 m/s.
+    expected = PEAK_RATE * 1.9 / (0.2 * SHARP_FROM_V_L)
+    assert round(SHARP_FROM_V_L, 4) == 2.6716
+    assert min_feasible_v_max(mission(), "heuristic") == pytest.approx(expected, rel=2e-3)
 
 
 def test_heuristic_min_v_max_is_the_U3_limit(paper):
@@ -73,7 +83,7 @@ def test_an_infeasible_heuristic_is_reported_with_the_v_max_it_needs():
     # At 6 m/s the paper's weights leave U3 0.2 · 2.1472 s for 1.9 m: it needs 8.296 m/s.
     from designer.compare import markdown
 
-    m = mission(design__v_max=6.0)
+    m = paper_bound(design__v_max=6.0)
     table = compare(m, seeds=(0,), max_cycles=5, tol=1e-2, map_metrics=None)
     h = table["heuristic"]
     assert "segment U3" in h["error"] and not h["passed"]
