@@ -1,19 +1,31 @@
 """Command line: ``designer run``, ``designer check``, ``designer validate``, ``designer compare``, ``designer map``.
 
-Exit codes: 0 success; 1 the run completed but validation failed; 2 bad input or an infeasible
-mission (a one-line message on stderr, never a traceback).
+Exit codes: 0 success; 1 the run completed but validation failed; 2 bad input, an infeasible
+mission or an output folder designer may not write (a one-line message on stderr, never a
+traceback); 3 an internal error (one line naming the cause; the traceback goes to
+``designer-error.log`` in the output folder, or to stderr with ``--debug``); 130 interrupted by
+Ctrl-C (nothing half-written).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import traceback
 from pathlib import Path
 
+from designer import interrupt, outputs
 from designer.mission import Mission, MissionError, load_mission
 from designer.phases import InfeasibleDesign
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+#: Most disturbance seeds one command simulates (validate, compare, map --seeds), and most processes.
+MAX_SEEDS, MAX_JOBS = 100_000, 256
+#: Longest message printed (a message should name the field, not repeat the whole input).
+MAX_MESSAGE = 500
+
+
+FORCE_HELP = "write into an --out folder designer did not write (its other files are kept)"
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -23,6 +35,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("mission", type=Path, help="mission YAML file")
     run.add_argument("--out", type=Path, help="output folder (default: results/<mission name>)")
     run.add_argument("--design", choices=("heuristic", "optimised"), help="override the mission's design.kind")
+    run.add_argument("--force", action="store_true", help=FORCE_HELP)
     check = sub.add_parser("check", help="only validate the mission file")
     check.add_argument("mission", type=Path, help="mission YAML file")
     val = sub.add_parser("validate", help="prove the design under many random disturbances and the worst cases")
@@ -31,11 +44,13 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("--design", choices=("heuristic", "optimised"), help="override the mission's design.kind")
     val.add_argument("--out", type=Path, help="output folder (default: results/<mission name>)")
     val.add_argument("--jobs", type=int, default=1, help="processes to spread the runs over (default 1)")
+    val.add_argument("--force", action="store_true", help=FORCE_HELP)
     cmp_ = sub.add_parser("compare", help="heuristic against optimised design on the same seeds")
     cmp_.add_argument("mission", type=Path, help="mission YAML file")
     cmp_.add_argument("--seeds", type=int, default=3, help="disturbance seeds simulated for each design (default 3)")
     cmp_.add_argument("--max-cycles", type=int, default=100, help="most cycles when bisecting the least feasible v_max (default 100)")
     cmp_.add_argument("--out", type=Path, help="output folder (default: results/<mission name>)")
+    cmp_.add_argument("--force", action="store_true", help=FORCE_HELP)
     mp = sub.add_parser("map", help="refit the map from a saved run, without re-simulating; or, with --seeds, "
                                     "map many runs and report the metrics' spread")
     mp.add_argument("mission", type=Path, help="mission YAML file (its map settings are used)")
@@ -44,6 +59,7 @@ def _parser() -> argparse.ArgumentParser:
                                               "seeds and map each run (map_seeds.json/.md, fig_map_seeds.png)")
     mp.add_argument("--design", choices=("heuristic", "optimised"), help="with --seeds: override the mission's design.kind")
     mp.add_argument("--out", type=Path, help="output folder (default: the run's folder, or results/<mission name>)")
+    mp.add_argument("--force", action="store_true", help=FORCE_HELP)
     return parser
 
 
@@ -56,7 +72,16 @@ def _load(path: Path) -> Mission:
 
 def _seeds(mission: Mission, count: int) -> list[int]:
     """The disturbance seeds of a campaign: ``count`` of them from the mission's own seed up."""
+    if not 1 <= count <= MAX_SEEDS:
+        raise MissionError(f"--seeds must be between 1 and {MAX_SEEDS}, got {count}")
     return [mission.simulation.seed + i for i in range(count)]
+
+
+def _destination(args, default: Path) -> outputs.Destination:
+    """The output folder (``--out`` or ``default``), checked before any work (designer.outputs.prepare);
+    kept on ``args`` so that an internal error can be logged there."""
+    args.destination = outputs.prepare(args.out or default, args.force)
+    return args.destination
 
 
 def _table(rows: list[tuple[str, str]]) -> str:
@@ -75,9 +100,10 @@ def cmd_run(args) -> int:
     from designer.report import summary, write_results
 
     mission = _load(args.mission)
-    out = args.out or Path("results") / mission.name
+    dest = _destination(args, Path("results") / mission.name)
+    out = dest.path
     result = run_mission(mission, args.design)
-    write_results(result, out)
+    write_results(result, dest)
     s = summary(result)
     d, v, mp = s["design"], s["validation"], s["map"]
     rows = [
@@ -100,16 +126,17 @@ def cmd_validate(args) -> int:
     from designer.pipeline import make_design
     from designer.report import write_validation
 
-    if args.seeds < 1 or args.jobs < 1:
-        raise MissionError(f"--seeds and --jobs must be ≥ 1, got {args.seeds} and {args.jobs}")
+    if not 1 <= args.jobs <= MAX_JOBS:
+        raise MissionError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
     mission = _load(args.mission)
-    out = args.out or Path("results") / mission.name
+    seeds = _seeds(mission, args.seeds)
+    dest = _destination(args, Path("results") / mission.name)
+    out = dest.path
     design = make_design(mission, args.design)
     print(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
           f"{args.seeds} random runs and the worst cases", file=sys.stderr)
-    seeds = _seeds(mission, args.seeds)
     result = campaign(mission, design, seeds, jobs=args.jobs, progress=print_progress)
-    write_validation(mission, design, result, out)
+    write_validation(mission, design, result, dest)
     data = report(mission, design, result)
     rows = [(case, f"{c['passed']}/{c['runs']} passed, max V/V_u {c['max_V_ratio']['max']:.3f} (seed {c['max_V_ratio']['worst_seed']}), "
                    f"X_u stays {c['stays_in_X_u']['violations']}/{c['stays_in_X_u']['count']} over bound (least margin {c['stays_in_X_u']['least_margin']:.3f} s), "
@@ -131,13 +158,15 @@ def cmd_compare(args) -> int:
     from designer.compare import compare, markdown
     from designer.report import write_comparison
 
-    if args.seeds < 1 or args.max_cycles < 1:
-        raise MissionError(f"--seeds and --max-cycles must be ≥ 1, got {args.seeds} and {args.max_cycles}")
+    if not 1 <= args.max_cycles <= 10_000:
+        raise MissionError(f"--max-cycles must be between 1 and 10000, got {args.max_cycles}")
     mission = _load(args.mission)
-    out = args.out or Path("results") / mission.name
+    seeds = _seeds(mission, args.seeds)
+    dest = _destination(args, Path("results") / mission.name)
+    out = dest.path
     print(f"{mission.name}: comparing designs on {args.seeds} seeds (the v_max bisections take a while)", file=sys.stderr)
-    table = compare(mission, seeds=_seeds(mission, args.seeds), max_cycles=args.max_cycles)
-    write_comparison(table, out)
+    table = compare(mission, seeds=seeds, max_cycles=args.max_cycles)
+    write_comparison(table, dest)
     print(markdown(table), end="")
     print(f"results: {out / 'compare.json'}, {out / 'compare.md'}, {out / 'fig_compare.png'}")
     failed = [k for k, v in table.items() if isinstance(v, dict) and not v.get("passed", True)]
@@ -150,16 +179,16 @@ def cmd_map_study(args) -> int:
     from designer.pipeline import make_design
     from designer.report import write_map_study
 
-    if args.seeds < 1:
-        raise MissionError(f"--seeds must be ≥ 1, got {args.seeds}")
     if args.run is not None:
         raise MissionError("--run and --seeds exclude each other: --seeds simulates its own runs")
     mission = _load(args.mission)
-    out = args.out or Path("results") / mission.name
+    seeds = _seeds(mission, args.seeds)
+    dest = _destination(args, Path("results") / mission.name)
+    out = dest.path
     design = make_design(mission, args.design)
     print(f"{mission.name}: {design.kind} design; mapping {args.seeds} runs", file=sys.stderr)
-    study = map_study(mission, design, _seeds(mission, args.seeds), progress=print_progress)
-    write_map_study(study, out)
+    study = map_study(mission, design, seeds, progress=print_progress)
+    write_map_study(study, dest)
     print(markdown(study_report(study)), end="")
     print(f"results: {out / 'map_seeds.json'}, {out / 'map_seeds.md'}, {out / 'fig_map_seeds.png'}")
     return EXIT_OK
@@ -177,18 +206,16 @@ def cmd_map(args) -> int:
     run_file = args.run or Path("results") / mission.name / "run.npz"
     if not run_file.is_file():
         raise MissionError(f"{run_file}: no saved run (make one with `designer run {args.mission}`)")
-    try:
-        measurements, noises = load_run(run_file)
-    except (OSError, KeyError, ValueError) as exc:
-        raise MissionError(f"{run_file}: not a run saved by designer ({exc.__class__.__name__}: {exc})") from None
+    measurements, noises = load_run(run_file, mission)
+    dest = _destination(args, run_file.parent)
+    out = dest.path
     kind = mission.map.input_noise
     if kind not in noises:
         raise MissionError(f"{run_file}: saved without the {kind!r} input noise that map.input_noise asks for "
                            f"(it has {', '.join(sorted(noises))}); run `designer run {args.mission}` again")
     fmap = fit_map(mission, measurements, noises[kind])
-    out = args.out or run_file.parent
     data = {"mission": mission.name, "run": str(run_file), **map_summary(fmap, mission)}
-    write_files(out, map_figures(mission, fmap) | {"map.json": lambda p: write_json(p, data)})
+    write_files(dest, map_figures(mission, fmap) | {"map.json": lambda p: write_json(p, data)})
     rows = [(name, f"nRMSE grid {m['nrmse']:.4f}, band {m['nrmse_band']:.4f}, 2σ calibration {m['calibration_band']:.3f}, "
                    f"NLPD {m['nlpd_band']:.3f}") for name, m in data.items() if isinstance(m, dict)]
     rows.append(("results", str(out / "map.json")))
@@ -196,14 +223,38 @@ def cmd_map(args) -> int:
     return EXIT_OK
 
 
+def _say(message: str) -> None:
+    """One line on stderr, however long or multi-line the message."""
+    line = " ".join(str(message).split())
+    print(line if len(line) <= MAX_MESSAGE else line[: MAX_MESSAGE - 1] + "…", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    debug = "--debug" in argv  # accepted anywhere on the line: a traceback on stderr instead of the log
+    args = _parser().parse_args([a for a in argv if a != "--debug"])
+    interrupt.install()
     try:
         commands = {"run": cmd_run, "check": cmd_check, "validate": cmd_validate, "compare": cmd_compare, "map": cmd_map}
         return commands[args.command](args)
     except (MissionError, InfeasibleDesign) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        _say(f"error: {exc}")
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        _say("interrupted: nothing was written")
+        return EXIT_INTERRUPTED
+    except MemoryError:
+        _say("error: out of memory; make the mission smaller (simulation.dt, sensor.rate, map.grid, --seeds)")
+        return EXIT_INTERNAL
+    except Exception as exc:  # noqa: BLE001 — every other failure is designer's fault: say so, exit 3
+        cause = f"{exc.__class__.__name__}: {exc}"
+        if debug:
+            traceback.print_exc()
+            _say(f"internal error: {cause}")
+        else:
+            log = outputs.write_error_log(getattr(args, "destination", None), traceback.format_exc())
+            _say(f"internal error: {cause[:200]} (traceback in {log})")
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

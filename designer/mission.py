@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import math
 import os
+import re
+import reprlib
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -37,6 +40,87 @@ PATH_CHECK_MAX = 400_000
 
 class MissionError(ValueError):
     """A mission file that cannot be used; the message names the file and the field."""
+
+
+# --------------------------------------------------------------------------- limits
+
+#: Limits of the YAML itself: file size (bytes), nesting depth, and values after expanding aliases
+#: (an alias bomb expands to billions).
+MAX_FILE_BYTES = 10_000_000
+MAX_DEPTH = 50
+MAX_VALUES = 1_000_000
+#: Every number of a mission lies within ±MAGNITUDE (coordinates in metres, rates, gains, …)
+#: unless :data:`LIMITS` gives its own range: beyond it the arithmetic overflows long before the
+#: physics means anything.
+MAGNITUDE = 1e7
+#: Sensible ranges of single numbers, key → (least, most), both included; outside them ``check``
+#: refuses the mission with the range (README, "Limits"). Further limits: ``sensor.rate`` ≤
+#: 1/``simulation.dt`` (one sample per step at most); the path at least :data:`MIN_PATH_LENGTH`
+#: long; polygons at most :data:`designer.geometry.MAX_VERTICES` vertices; a mission name a
+#: folder name (:func:`folder_name`); the simulation and the map within :data:`MEMORY_BUDGET`.
+LIMITS = {
+    "gps.radius": (1e-6, MAGNITUDE),
+    "path.radius": (1e-6, MAGNITUDE),
+    "path.spacing": (1e-6, MAGNITUDE),
+    "field.gamma": (1e-12, 1e12),
+    "bounds.V_u": (1e-12, 1e6),
+    "bounds.V_l": (1e-12, 1e6),
+    "disturbance.low": (-1e6, 1e6),
+    "disturbance.high": (-1e6, 1e6),
+    "disturbance.gbar": (0.0, 1e6),
+    "design.v_max": (1e-6, 1e4),
+    "design.a_max": (1e-6, 1e6),
+    "design.u_max": (1e-6, 1e6),
+    "design.cushion_depth": (1e-6, MAGNITUDE),
+    "design.energy_weight": (0.0, 1e6),
+    "design.max_cycles": (1, 10_000),
+    "sensor.sigma": (1e-9, 1e6),
+    "sensor.rate": (1e-6, 1e6),
+    "simulation.dt": (1e-6, 1.0),
+    "simulation.seed": (0, 2**32 - 1),
+    "simulation.settle": (0.0, 1e4),
+    "map.restarts": (0, 100),
+    "map.grid": (2, 1000),
+    "map.band": (1e-6, MAGNITUDE),
+    **{f"map.hyperparameters.{k}": (1e-6, 1e6) for k in ("amplitude", "length_scale", "noise")},
+}
+#: The shortest path, m (a path shorter than a micrometre has nothing to map).
+MIN_PATH_LENGTH = 1e-3
+#: Most memory the simulation or the map may need, bytes; a mission needing more is refused with the figure.
+MEMORY_BUDGET = 4 * 2**30
+#: Most characters of a mission name (it names the results folder).
+MAX_NAME = 100
+_NAME_FORBIDDEN = re.compile(r'[/\\:*?"<>|\x00-\x1f\x7f]')
+
+
+def check_memory(source: str, what: str, needed: float, advice: str) -> None:
+    """Refuse before allocating when ``what`` needs more than :data:`MEMORY_BUDGET` bytes."""
+    if needed > MEMORY_BUDGET:
+        raise MissionError(f"{source}: {what} needs {needed / 2**30:.1f} GiB (designer allows "
+                           f"{MEMORY_BUDGET / 2**30:.0f} GiB): {advice}")
+
+
+def folder_name(name: Any) -> str | None:
+    """What is wrong with ``name`` as the name of a results folder, or None if nothing."""
+    if not isinstance(name, str) or not name.strip():
+        return "must be a non-empty string"
+    if len(name) > MAX_NAME:
+        return f"must be at most {MAX_NAME} characters (it names the results folder), got {len(name)}"
+    if name.startswith(".") or name != name.strip() or name.endswith("."):
+        return f"names the results folder: must not start with '.', nor start or end with a space or end with '.', got {_show(name)}"
+    if _NAME_FORBIDDEN.search(name):
+        return f"names the results folder: must not hold / \\ : * ? \" < > | or control characters, got {_show(name)}"
+    return None
+
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxdict, _REPR.maxstring, _REPR.maxother = 3, 6, 4, 70, 70
+
+
+def _show(value: Any, width: int = 80) -> str:
+    """``repr(value)`` cut to about ``width`` characters (a message names a value, never a whole document)."""
+    text = _REPR.repr(value)
+    return text if len(text) <= width else text[: width - 1] + "…"
 
 
 @dataclass(frozen=True)
@@ -235,25 +319,131 @@ def load_mission(path: str | os.PathLike) -> Mission:
     path = Path(path)
     where = str(path)
     try:
-        text = path.read_text()
+        info = path.stat()
+        if not stat.S_ISREG(info.st_mode):
+            raise MissionError(f"{where}: not a regular file")
+        if info.st_size > MAX_FILE_BYTES:
+            raise MissionError(f"{where}: {info.st_size} bytes, more than a mission file may have ({MAX_FILE_BYTES})")
+        text = path.read_bytes()[: MAX_FILE_BYTES + 1].decode("utf-8")
     except FileNotFoundError:
         raise MissionError(f"{where}: file not found") from None
-    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as exc:
+    except (OSError, UnicodeDecodeError) as exc:
         raise MissionError(f"{where}: cannot read the file ({exc.__class__.__name__})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.constructor.ConstructorError as exc:
-        raise MissionError(
-            f"{where}: line {exc.problem_mark.line + 1 if exc.problem_mark else '?'}: "
-            f"YAML tags that build objects are not allowed ({exc.problem})"
-        ) from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = f"line {mark.line + 1}: " if mark else ""
-        raise MissionError(f"{where}: {line}not valid YAML ({getattr(exc, 'problem', exc)})") from None
+    data = read_yaml(text, where)
     if not isinstance(data, dict):
-        raise MissionError(f"{where}: must be a mapping of sections, got {type(data).__name__}")
+        raise MissionError(f"{where}: must be a mapping of sections, got {_kind(data)}")
     return parse_mission(data, source=where, name=path.stem)
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader with YAML 1.2's floats (``1e1`` is the number 10.0, not a string as in
+    YAML 1.1), refusing duplicate keys."""
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen: dict = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge" or not isinstance(key_node, yaml.ScalarNode):
+                    continue
+                key = self.construct_object(key_node)
+                line = key_node.start_mark.line + 1
+                if key in seen:
+                    raise MissionError(f"line {line}: duplicate key {_show(key)} (first on line {seen[key]})")
+                seen[key] = line
+        return super().construct_mapping(node, deep=deep)
+
+
+_Loader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag != "tag:yaml.org,2002:float"]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^(?:[-+]?(?:\.[0-9]+|[0-9][0-9_]*(?:\.[0-9_]*)?)(?:[eE][-+]?[0-9]+)?"
+               r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$"),
+    list("-+0123456789."),
+)
+
+
+def read_yaml(text: str, where: str) -> Any:
+    """The one document of ``text``, read safely: nested at most :data:`MAX_DEPTH` deep, at most
+    :data:`MAX_VALUES` values once its aliases are expanded, no duplicate keys, no tags building
+    objects.
+
+    Raises
+    ------
+    MissionError
+        One line naming ``where`` and, where known, the line.
+    """
+    def line_of(exc) -> str:
+        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+        return f"line {mark.line + 1}: " if mark else ""
+
+    loader = _Loader(text)
+    try:
+        depth = 0
+        for event in yaml.parse(text, Loader=_Loader):  # the parser keeps its own stack: no recursion
+            if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+                depth += 1
+                if depth > MAX_DEPTH:
+                    raise MissionError(f"{where}: line {event.start_mark.line + 1}: nested more than {MAX_DEPTH} levels deep")
+            elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+                depth -= 1
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _check_expansion(node, where)
+        return loader.construct_document(node)
+    except MissionError as exc:
+        message = str(exc)
+        raise MissionError(message if message.startswith(where) else f"{where}: {message}") from None
+    except yaml.reader.ReaderError as exc:
+        raise MissionError(f"{where}: character {exc.character!r} at position {exc.position} is not allowed in YAML "
+                           "(not a text file?)") from None
+    except yaml.constructor.ConstructorError as exc:
+        problem = str(exc.problem or "")
+        if "unhashable" in problem:
+            raise MissionError(f"{where}: {line_of(exc)}a key must be a plain value, not a list or a mapping") from None
+        raise MissionError(f"{where}: {line_of(exc)}YAML tags that build objects are not allowed ({_show(problem)[1:-1]})") from None
+    except yaml.YAMLError as exc:
+        raise MissionError(f"{where}: {line_of(exc)}not valid YAML ({_show(str(getattr(exc, 'problem', None) or exc))[1:-1]})") from None
+    finally:
+        loader.dispose()
+
+
+def _check_expansion(root, where: str) -> None:
+    """Refuse a node graph that expands to more than :data:`MAX_VALUES` values or deeper than
+    :data:`MAX_DEPTH` (aliases may nest what the text does not), or that contains itself."""
+    size: dict[int, int] = {}
+    depth: dict[int, int] = {}
+    open_: set[int] = set()
+    stack = [(root, False)]
+    while stack:  # post-order, iterative: the expanded depth may exceed Python's recursion limit
+        node, children_done = stack.pop()
+        if id(node) in size:
+            continue
+        if isinstance(node, yaml.MappingNode):
+            children = [n for pair in node.value for n in pair]
+        elif isinstance(node, yaml.SequenceNode):
+            children = list(node.value)
+        else:
+            children = []
+        if not children_done:
+            if id(node) in open_:
+                raise MissionError(f"{where}: line {node.start_mark.line + 1}: an alias refers to a value containing it")
+            open_.add(id(node))
+            stack.append((node, True))
+            stack.extend((c, False) for c in children if id(c) not in size)
+            continue
+        open_.discard(id(node))
+        size[id(node)] = 1 + sum(size[id(c)] for c in children)
+        depth[id(node)] = 1 + max((depth[id(c)] for c in children), default=0)
+        if size[id(node)] > MAX_VALUES:
+            raise MissionError(f"{where}: line {node.start_mark.line + 1}: expands to more than {MAX_VALUES} values "
+                               "once its aliases are expanded")
+        if depth[id(node)] > MAX_DEPTH + 1:
+            raise MissionError(f"{where}: line {node.start_mark.line + 1}: nested more than {MAX_DEPTH} levels deep "
+                               "once its aliases are expanded")
 
 
 class _Section:
@@ -296,26 +486,36 @@ class _Section:
             self.fail(f"must be > 0, got {value:g}", key)
         if at_least is not None and value < at_least:
             self.fail(f"must be ≥ {at_least:g}, got {value:g}", key)
+        self._within_limits(key, value)
         return value
 
     def integer(self, key: str, default: Any = ..., *, at_least: int = 0) -> int:
         value = self.raw(key, default)
+        if isinstance(value, float) and value.is_integer() and abs(value) <= 2**53:
+            value = int(value)  # 1e3 is the integer 1000
         if isinstance(value, bool) or not isinstance(value, int):
-            self.fail(f"must be an integer, got {_kind(value)}", key)
+            self.fail(f"must be an integer, got {_kind(value)} {_show(value)}", key)
         if value < at_least:
-            self.fail(f"must be ≥ {at_least}, got {value}", key)
+            self.fail(f"must be ≥ {at_least}, got {_show(value)}", key)
+        self._within_limits(key, value)
         return int(value)
+
+    def _within_limits(self, key: str, value: float) -> None:
+        """Refuse a value outside its :data:`LIMITS` range, naming the range."""
+        lo, hi = LIMITS.get(self.name(key), (-math.inf, math.inf))
+        if not lo <= value <= hi:
+            self.fail(f"must lie in [{lo:g}, {hi:g}] (designer's limits), got {value:g}", key)
 
     def boolean(self, key: str, default: Any = ...) -> bool:
         value = self.raw(key, default)
         if not isinstance(value, bool):
-            self.fail(f"must be true or false, got {_kind(value)} {value!r}", key)
+            self.fail(f"must be true or false, got {_kind(value)} {_show(value)}", key)
         return value
 
     def choice(self, key: str, options: tuple[str, ...], default: Any = ...) -> str:
         value = self.raw(key, default)
         if value not in options:
-            self.fail(f"must be one of {', '.join(options)}, got {value!r}", key)
+            self.fail(f"must be one of {', '.join(options)}, got {_show(value)}", key)
         return value
 
     def vector(self, key: str, length: int | None = None, default: Any = ...) -> tuple[float, ...]:
@@ -349,7 +549,7 @@ class _Section:
         if unknown:
             valid = ", ".join(sorted(self.taken))
             key = unknown[0]
-            self.fail(f"unknown key (valid keys: {valid})", str(key))
+            self.fail(f"unknown key (valid keys: {valid})", _show(key)[1:-1] if isinstance(key, str) else _show(key))
 
 
 def _kind(value: Any) -> str:
@@ -358,13 +558,15 @@ def _kind(value: Any) -> str:
 
 def _number(value: Any, fail: Callable[[str], None]) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        fail(f"must be a number, got {_kind(value)} {value!r}")
+        fail(f"must be a number, got {_kind(value)} {_show(value)}")
     try:
         value = float(value)
     except OverflowError:
-        fail(f"must be finite, got an integer of {len(str(abs(value)))} digits")
+        fail(f"must be finite, got an integer of more than 300 digits")
     if not math.isfinite(value):
         fail(f"must be finite, got {value}")
+    if abs(value) > MAGNITUDE:
+        fail(f"must lie within ±{MAGNITUDE:g} (designer's limits), got {value:g}")
     return value
 
 
@@ -391,7 +593,7 @@ def _point_list(section: "_Section", key: str, dims: tuple[int, ...], at_least: 
     for i, item in enumerate(value):
         if not isinstance(item, list) or len(item) not in dims:
             allowed = " or ".join(str(d) for d in dims)
-            section.fail(f"item {i}: must be a point of {allowed} numbers, got {item!r}", key)
+            section.fail(f"item {i}: must be a point of {allowed} numbers, got {_show(item)}", key)
         points.append(tuple(_number(v, lambda m, i=i: section.fail(f"item {i}: {m}", key)) for v in item))
     if len({len(pt) for pt in points}) != 1:
         section.fail("points must all have the same number of coordinates", key)
@@ -506,8 +708,9 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     top = _Section(data, "", source)
     warnings: list[str] = []
     mission_name = top.raw("name", name)
-    if not isinstance(mission_name, str) or not mission_name.strip():
-        top.fail("must be a non-empty string", "name")
+    problem = folder_name(mission_name)
+    if problem:
+        top.fail(problem if "name" in data else f"{problem} (the file's name; set name: to a folder name)", "name")
 
     # GPS region and path (they fix the position dimension p)
     gs = top.section("gps")
@@ -536,7 +739,7 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     parsed_sources = []
     for i, s in enumerate(sources):
         if not isinstance(s, list) or len(s) != p + 1:
-            fs.fail(f"item {i}: must be {coords} for a {p}-D mission, got {s!r}", "sources")
+            fs.fail(f"item {i}: must be {coords} for a {p}-D mission, got {_show(s)}", "sources")
         parsed_sources.append(tuple(_number(v, lambda m, i=i: fs.fail(f"item {i}: {m}", "sources")) for v in s))
     gamma = fs.number("gamma", positive=True)
     domain = fs.raw("domain", [[-5.0, 5.0]] * p)

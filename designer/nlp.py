@@ -77,6 +77,7 @@ from dataclasses import dataclass, field, replace
 import casadi as ca
 import numpy as np
 
+from designer import interrupt
 from designer.dwell import Rates, rates
 from designer.geometry import Box, Circle, Disk, HalfSpace, Polygon, Polyline
 from designer.heuristic import arc_starts, cushion_point, exit_point, heuristic_design, member_of, members
@@ -1023,6 +1024,7 @@ def _solve_from(mission: Mission, cycles: int, guess: dict, source: str, geometr
     pv = np.array([params[name] for name in prob.param_names], float)
     clock = time.perf_counter()
     sol = prob.solver(x0=_pack(prob, guess), p=pv, lbx=prob.lbx, ubx=prob.ubx, lbg=prob.lbg, ubg=prob.ubg)
+    interrupt.check()  # IPOPT may have swallowed a Ctrl-C
     elapsed = time.perf_counter() - clock
     stats = prob.solver.stats()
     x = np.array(sol["x"]).ravel()

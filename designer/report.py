@@ -1,7 +1,7 @@
 """Results of a run as files: ``summary.json``, ``phases.csv``, ``run.npz`` and the figures.
 
-Everything is written to a temporary folder beside the destination and moved into place at the
-end, so a run that fails half-way never replaces a good result.
+Everything is written to a new version of the results folder and swapped into place at the end
+(designer.outputs), so a run that fails half-way never replaces a good result.
 """
 
 from __future__ import annotations
@@ -10,15 +10,13 @@ import csv
 import json
 import math
 import os
-import shutil
-import tempfile
 import time
 from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
 
-from designer import plots
+from designer import outputs, plots
 from designer.certificate import certify
 from designer.fieldmap import FieldMap
 from designer.phases import Design
@@ -165,71 +163,96 @@ def save_run(path: Path, result: Result) -> None:
     )
 
 
-def load_run(path: str | os.PathLike):
+def load_run(path: str | os.PathLike, mission=None):
     """The measurements and a dict of kind → :class:`designer.fieldmap.InputNoise`, saved by
-    :func:`save_run`."""
-    from designer.fieldmap import InputNoise
+    :func:`save_run`; with ``mission``, checked to fit it (its position dimension, enough finite
+    samples for a map).
+
+    Raises
+    ------
+    MissionError
+        With a one-line message naming the file and what is wrong with it.
+    """
+    import zipfile
+
+    from designer.fieldmap import MIN_MEASUREMENTS, InputNoise
+    from designer.mission import MissionError
     from designer.simulation import Measurements
 
+    def fail(message: str):
+        raise MissionError(f"{path}: {message}")
+
     prefix = "meas_input_var_"
-    with np.load(path) as data:
-        meas = Measurements(t=data["meas_t"], true=data["meas_true"], estimated=data["meas_estimated"],
-                            z=data["meas_z"], V=data["meas_V"])
-        kinds = [key[len(prefix):] for key in data.files if key.startswith(prefix)]
-        return meas, {k: InputNoise(data[f"meas_input_pos_{k}"], data[f"meas_input_var_{k}"]) for k in kinds}
-
-
-def write_results(result: Result, out: str | os.PathLike) -> Path:
-    """Write everything about ``result`` into the folder ``out``, replacing it only when complete."""
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
     try:
+        data = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        fail(f"not a run saved by designer (cannot read it: {str(exc).splitlines()[0][:80] if str(exc) else exc.__class__.__name__})")
+    if not isinstance(data, np.lib.npyio.NpzFile):
+        fail("is a plain array, not a run saved by designer (an .npz archive of the run's arrays)")
+    try:
+        with data:
+            keys = ("meas_t", "meas_true", "meas_estimated", "meas_z", "meas_V")
+            missing = [k for k in keys if k not in data.files]
+            if missing:
+                fail(f"not a run saved by designer (no {', '.join(missing)})")
+            arrays = {k: np.asarray(data[k]) for k in keys}
+            kinds = [key[len(prefix):] for key in data.files if key.startswith(prefix)]
+            noises = {k: (np.asarray(data[f"meas_input_pos_{k}"]), np.asarray(data[f"meas_input_var_{k}"]))
+                      for k in kinds if f"meas_input_pos_{k}" in data.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        fail(f"not a run saved by designer (damaged: {exc.__class__.__name__})")
+    m = arrays["meas_z"].shape[0] if arrays["meas_z"].ndim == 1 else -1
+    p = arrays["meas_true"].shape[1] if arrays["meas_true"].ndim == 2 else -1
+    if m < 0 or p not in (2, 3):
+        fail("not a run saved by designer (its measurement arrays have the wrong shape)")
+    for k, a in list(arrays.items()) + [(f"input {k}", a) for k, pair in noises.items() for a in pair]:
+        if a.shape[:1] != (m,) or (a.ndim == 2 and a.shape[1] != p) or a.ndim > 2 or not np.issubdtype(a.dtype, np.number):
+            fail(f"not a run saved by designer ({k} does not match the {m} measurements)")
+        if not np.all(np.isfinite(a)):
+            fail(f"{k} holds NaN or infinite values")
+    if mission is not None:
+        if p != mission.p:
+            fail(f"is a {p}-D run but {mission.source} is a {mission.p}-D mission")
+        if m < MIN_MEASUREMENTS:
+            fail(f"holds {m} measurements; a map needs at least {MIN_MEASUREMENTS}")
+    meas = Measurements(t=arrays["meas_t"], true=arrays["meas_true"], estimated=arrays["meas_estimated"],
+                        z=arrays["meas_z"], V=arrays["meas_V"])
+    return meas, {k: InputNoise(pos, var) for k, (pos, var) in noises.items()}
+
+
+#: The files ``designer run`` owns in a results folder (the rest belongs to the other commands).
+RUN_FILES = frozenset({"summary.json", "phases.csv", "run.npz", *(f"fig{i}_{n}.png" for i, n in (
+    (1, "field"), (2, "trajectory"), (3, "gp_mean"), (4, "errors"), (5, "measurements"), (6, "rmse"),
+    (7, "lyapunov"), (8, "gp_std"), (9, "gp_error")))})
+
+
+def _destination(out) -> outputs.Destination:
+    return out if isinstance(out, outputs.Destination) else outputs.Destination(Path(out))
+
+
+def write_results(result: Result, out) -> Path:
+    """Write everything about ``result`` into the folder ``out`` (a path or a checked
+    :class:`designer.outputs.Destination`) as one atomic change: the files of ``designer run``
+    are replaced, the other commands' files kept (see designer.outputs)."""
+    def build(folder: Path) -> None:
         start = time.perf_counter()
-        figures(result, tmp)
+        figures(result, folder)
         result.timing["figures"] = time.perf_counter() - start
-        write_phases_csv(tmp / "phases.csv", result.design)
-        save_run(tmp / "run.npz", result)
-        write_json(tmp / "summary.json", summary(result))
-        replace_folder(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out
+        write_phases_csv(folder / "phases.csv", result.design)
+        save_run(folder / "run.npz", result)
+        write_json(folder / "summary.json", summary(result))
+
+    return outputs.replace(_destination(out), build, RUN_FILES)
 
 
-def replace_folder(new: Path, out: Path) -> None:
-    """Move the finished folder ``new`` to ``out``; the old ``out`` goes only once ``new`` is in place."""
-    old = None
-    if out.exists():
-        old = out.with_name(f".{out.name}.old-{os.getpid()}")
-        os.replace(out, old)
-    os.replace(new, out)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-
-
-def write_files(out: str | os.PathLike, writers: dict) -> Path:
+def write_files(out, writers: dict) -> Path:
     """Write files into the folder ``out`` (created if needed): ``writers`` maps each file name to a
-    function that writes it at a given path. Every file is written beside its destination first and
-    all are moved into place only when all are whole, so a failure leaves the old files as they were."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    staged = []
-    try:
-        for name, write in writers.items():
-            tmp = out / f".{name}.tmp{Path(name).suffix}"
-            staged.append((tmp, out / name))
-            write(tmp)
-        for tmp, final in staged:
-            os.replace(tmp, final)
-    finally:
-        for tmp, _ in staged:
-            tmp.unlink(missing_ok=True)
-    return out
+    function that writes it at a given path. All are replaced in one atomic change, the folder's
+    other files kept, so a failure leaves the old files as they were."""
+    return outputs.write_files(_destination(out), writers)
 
 
-def write_validation(mission, design, result, out: str | os.PathLike) -> Path:
+def write_validation(mission, design, result, out) -> Path:
     """Write ``validation.json`` and its figures (the histogram of the worst V/V_u per run, V(t) of
     the worst run against the planned and certified bounds) into ``out``."""
     from designer.dwell import rates
@@ -249,7 +272,7 @@ def write_validation(mission, design, result, out: str | os.PathLike) -> Path:
     })
 
 
-def write_comparison(table: dict, out: str | os.PathLike) -> Path:
+def write_comparison(table: dict, out) -> Path:
     """Write ``compare.json``, ``compare.md`` and ``fig_compare.png`` into ``out``."""
     from designer.compare import markdown
 
@@ -260,7 +283,7 @@ def write_comparison(table: dict, out: str | os.PathLike) -> Path:
     })
 
 
-def write_map_study(study, out: str | os.PathLike) -> Path:
+def write_map_study(study, out) -> Path:
     """Write ``map_seeds.json``, ``map_seeds.md`` and ``fig_map_seeds.png`` of a map study into ``out``."""
     from designer.mapstudy import markdown, study_report
 

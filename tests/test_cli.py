@@ -75,10 +75,10 @@ def test_a_failed_run_leaves_the_good_result(paper_run, tmp_path, monkeypatch):
         raise RuntimeError("figure failed")
 
     monkeypatch.setattr(report, "figures", broken)
-    with pytest.raises(RuntimeError):
-        main(["run", str(PAPER), "--out", str(out), "--design", "heuristic"])
+    assert main(["run", str(PAPER), "--out", str(out), "--design", "heuristic"]) == 3  # an internal error
     assert json.loads((out / "summary.json").read_text()) == {"kept": True}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["paper"]
+    assert "RuntimeError: figure failed" in (out / "designer-error.log").read_text()
 
 
 def test_check_accepts_the_paper(capsys):
