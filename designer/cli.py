@@ -243,11 +243,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         _say("interrupted: nothing was written")
         return EXIT_INTERRUPTED
-    except MemoryError:
-        _say("error: out of memory; make the mission smaller (simulation.dt, sensor.rate, map.grid, --seeds)")
-        return EXIT_INTERNAL
     except Exception as exc:  # noqa: BLE001 — every other failure is designer's fault: say so, exit 3
-        cause = f"{exc.__class__.__name__}: {exc}"
+        cause = f"{exc.__class__.__name__}: {exc}" if str(exc) else exc.__class__.__name__
+        if isinstance(exc, MemoryError):
+            cause = "out of memory; make the mission smaller (simulation.dt, sensor.rate, map.grid, --seeds)"
         if debug:
             traceback.print_exc()
             _say(f"internal error: {cause}")

@@ -26,13 +26,15 @@ from threadpoolctl import threadpool_limits
 from designer.certificate import certify
 from designer.dwell import rates
 from designer.gp import GaussianProcess, fit_gp
-from designer.mission import Mission
+from designer.mission import Mission, MissionError, check_memory
 from designer.nigp import fit_noisy_input_gp
 from designer.phases import Design
 from designer.simulation import Measurements, Run
 
 #: Below this many samples the GP runs on one BLAS thread (see fit_map).
 SMALL_GP = 2000
+#: The fewest measurements a map is fitted to.
+MIN_MEASUREMENTS = 2
 
 #: The models of the map, by the sample positions (and input noise) they are trained on.
 MODELS = ("true_positions", "estimated_positions", "noisy_input")
@@ -88,6 +90,7 @@ class FieldMap:
 def metrics(truth: np.ndarray, mean: np.ndarray, std: np.ndarray, band: np.ndarray) -> Metrics:
     """RMSE, nRMSE, 2σ calibration and NLPD of a prediction against the truth (all shape (g, g))."""
     span = float(truth.max() - truth.min())
+    span = span if span > 0.0 else float("nan")  # a flat field has no scale to normalise by: nRMSE is undefined
     err = mean - truth
     rmse = float(np.sqrt(np.mean(err**2)))
     rmse_band = float(np.sqrt(np.mean(err[band] ** 2)))
@@ -197,8 +200,10 @@ def fit_map(mission: Mission, measurements: Measurements, noise: InputNoise | No
 
     A 3-D mission is mapped on its survey plane (:func:`map_inputs`).
     """
-    if measurements.z.size < 2:
-        raise ValueError(f"the run took {measurements.z.size} measurements; a map needs at least 2")
+    if measurements.z.size < MIN_MEASUREMENTS:
+        raise MissionError(f"{mission.source}: sensor.rate: the run took {measurements.z.size} measurements "
+                           f"({mission.sensor.rate:g} Hz while on the path); a map needs at least {MIN_MEASUREMENTS}: "
+                           "raise sensor.rate (or lower design.v_max: a slower agent spends longer on the path)")
     # Small GPs run on one BLAS thread: their matrices are tiny, and a second thread spinning on a
     # busy 2-core machine slowed the paper's map from 0.08 s to 2–9 s (measured).
     threads = 1 if measurements.z.size < SMALL_GP else None
@@ -210,8 +215,19 @@ def fit_map(mission: Mission, measurements: Measurements, noise: InputNoise | No
 
 
 def _fit_map(mission: Mission, measurements: Measurements, noise: InputNoise | None) -> FieldMap:
+    m, g = measurements.z.size, mission.map.grid
+    # Prediction holds a (grid², m) kernel matrix and its solve, fitting an (m, m) one per restart.
+    check_memory(mission.source, f"the map ({m} samples, a {g}×{g} grid)", 8.0 * (3 * g * g * m + 6 * m * m),
+                 "lower map.grid or sensor.rate")
     xs, ys, points, band = grid(mission)
+    if not band.any():
+        spacing = min(hi - lo for lo, hi in mission.field.domain) / (g - 1)
+        raise MissionError(f"{mission.source}: map.band: no grid point lies within {mission.map.band:g} m of the path "
+                           f"(grid spacing {spacing:.3g} m): raise map.band or map.grid")
     truth = mission.field.value(points).reshape(band.shape)
+    if not np.ptp(truth) > 0.0:
+        raise MissionError(f"{mission.source}: field: the field is flat over the map's grid (every value {truth.flat[0]:.3g}): "
+                           "nothing to map; check field.sources, field.gamma and field.domain")
     options = dict(
         mean=mission.map.mean, restarts=mission.map.restarts, seed=mission.simulation.seed,
         bounds=mission.map.bounds, fixed=mission.map.hyperparameters,

@@ -56,6 +56,11 @@ _REL_TOL = 1e-12
 CASADI_SQRT_EPS = 1e-12
 #: How far inside the plane :meth:`HalfSpace.deepest_point` is placed, metres (its depth is unbounded).
 HALFSPACE_DEEPEST_DEPTH = 1.0
+#: Most vertices of a polygon and points of a polyline (a lawn mower's sweep included): the
+#: simplicity and path-against-region tests compare pairs of segments.
+MAX_VERTICES = 10_000
+#: Most segment pairs compared at once (bounds the memory of the pairwise tests: about 200 bytes a pair).
+_PAIR_CHUNK = 1_000_000
 
 
 # --------------------------------------------------------------------------- helpers
@@ -104,6 +109,8 @@ def _chain(values, closed: bool, who: str, noun: str) -> np.ndarray:
     need = 3 if closed else 2
     if len(pts) < need:
         raise ValueError(f"{who}: fewer than {need} {noun} (got {len(pts)})")
+    if len(pts) > MAX_VERTICES:
+        raise ValueError(f"{who}: {len(pts)} {noun}, more than designer allows ({MAX_VERTICES})")
     scale = max(1.0, float(np.max(np.ptp(pts, axis=0))))
     gaps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     for k in np.flatnonzero(gaps <= _REL_TOL * scale):
@@ -161,6 +168,86 @@ def _perimeter_samples(vertices: np.ndarray, n: int) -> np.ndarray:
     s = np.linspace(0.0, cum[-1], n, endpoint=False)
     k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(lens) - 1)
     return closed[k] + seg[k] * ((s - cum[k]) / lens[k])[:, None]
+
+
+def _overlapping_pairs(lo1, hi1, lo2, hi2, same: bool):
+    """Index pairs ``(i, j)`` of intervals ``[lo1[i], hi1[i]]`` and ``[lo2[j], hi2[j]]`` that
+    overlap, in chunks of about :data:`_PAIR_CHUNK` pairs (sweep and prune: sort the second set by
+    its starts; an interval meets only those starting before it ends). With ``same`` the two sets
+    are one and each unordered pair comes once, as ``i`` before ``j`` in that order. Yields pairs
+    of index arrays; every overlapping pair is in one of them (pairs of segments that can cross
+    have overlapping x extents)."""
+    order = np.argsort(lo2, kind="stable")
+    starts_sorted = lo2[order]
+    if same:
+        rows = order  # row r is interval order[r]; its candidates are the sorted positions after r
+        first = np.arange(1, len(order) + 1)
+        last = np.searchsorted(starts_sorted, hi1[order], side="right")
+    else:
+        rows = np.arange(len(lo1))
+        first = np.zeros(len(lo1), int)
+        last = np.searchsorted(starts_sorted, hi1, side="right")
+    counts = np.maximum(last - first, 0)
+    ends = np.cumsum(counts)
+    r0 = 0
+    while r0 < len(rows):
+        base = ends[r0 - 1] if r0 else 0
+        r1 = max(r0 + 1, int(np.searchsorted(ends, base + _PAIR_CHUNK, side="right")))
+        c = counts[r0:r1]
+        pos = np.repeat(first[r0:r1], c) + np.arange(int(c.sum())) - np.repeat(ends[r0:r1] - c - base, c)
+        i, j = np.repeat(rows[r0:r1], c), order[pos]
+        if not same:
+            keep = hi2[j] >= lo1[i]
+            i, j = i[keep], j[keep]
+        yield i, j
+        r0 = r1
+
+
+def _overlap_count(lo: np.ndarray, hi: np.ndarray) -> int:
+    """How many unordered pairs of the intervals ``[lo, hi]`` overlap."""
+    starts = np.sort(lo)
+    return int(np.sum(np.searchsorted(starts, hi, side="right")) - len(lo) * (len(lo) + 1) // 2)
+
+
+def segments_meet_region(region, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Whether each closed segment ``a[k] b[k]`` (arrays (k, p), metres) shares a point with the
+    closed ``region``: exact up to rounding, no sampling (a half-space and a disk or ball by their
+    distance to the segment, a box by clipping the segment to its slabs, a polygon by its
+    containing an end or an edge crossing the segment; a union member by member)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if isinstance(region, Union):
+        return np.any([segments_meet_region(m, a, b) for m in region.regions], axis=0)
+    if isinstance(region, HalfSpace):  # linear along the segment: its least is at an end
+        return region.contains(a) | region.contains(b)
+    if isinstance(region, Disk):
+        c = np.asarray(region.center, float)
+        d = b - a
+        dd = np.einsum("ij,ij->i", d, d)
+        t = np.clip(np.einsum("ij,ij->i", c - a, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+        return np.linalg.norm(a + t[:, None] * d - c, axis=1) <= region.radius
+    if isinstance(region, Box):
+        lo, hi = np.asarray(region.lower), np.asarray(region.upper)
+        d = b - a
+        t0, t1 = np.zeros(len(a)), np.ones(len(a))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for k in range(a.shape[1]):
+                flat = d[:, k] == 0.0
+                u, v = (lo[k] - a[:, k]) / d[:, k], (hi[k] - a[:, k]) / d[:, k]
+                enter, leave = np.minimum(u, v), np.maximum(u, v)
+                inside = (a[:, k] >= lo[k]) & (a[:, k] <= hi[k])
+                t0 = np.where(flat, np.where(inside, t0, 2.0), np.maximum(t0, enter))
+                t1 = np.where(flat, np.where(inside, t1, -1.0), np.minimum(t1, leave))
+        return t0 <= t1
+    if isinstance(region, Polygon):
+        hit = region.contains(a) | region.contains(b)
+        v = np.asarray(region.vertices, float)
+        e1, e2 = v, np.roll(v, -1, axis=0)
+        lo1, hi1 = np.minimum(a[:, 0], b[:, 0]), np.maximum(a[:, 0], b[:, 0])
+        for i, j in _overlapping_pairs(lo1, hi1, np.minimum(e1[:, 0], e2[:, 0]), np.maximum(e1[:, 0], e2[:, 0]), False):
+            meet = _segments_meet(a[i], b[i], e1[j], e2[j], 0.0)
+            hit[i[meet]] = True
+        return hit
+    raise TypeError(f"no segment test for {type(region).__name__}")
 
 
 def _check_count(n, who: str) -> int:
@@ -425,6 +512,8 @@ class Polygon:
             raise ValueError("polygon: vertices must be a sequence of (x, y) pairs") from None
         if count < 3:
             raise ValueError(f"polygon: fewer than 3 vertices (got {count})")
+        if count > MAX_VERTICES:
+            raise ValueError(f"polygon: {count} vertices, more than designer allows ({MAX_VERTICES}); simplify the outline")
         v = _point_list(self.vertices, "polygon", "vertices", dims=(2,))
         n = len(v)
         scale = max(1.0, float(np.max(np.ptp(v, axis=0))))
@@ -449,13 +538,23 @@ class Polygon:
                 lo, hi = sorted((i, j))
                 raise ValueError(f"polygon: edges {lo} and {hi} overlap (the outline folds back at vertex {j})")
         if n > 3:
-            ii, jj = np.triu_indices(n, k=2)
-            keep = ~((ii == 0) & (jj == n - 1))  # edges 0 and n-1 are adjacent
-            ii, jj = ii[keep], jj[keep]
-            hit = _segments_meet(a[ii], b[ii], a[jj], b[jj], tol)
-            if np.any(hit):
-                k = int(np.argmax(hit))
-                raise ValueError(f"polygon: edges {ii[k]} and {jj[k]} intersect")
+            first = None  # the least crossing pair (i, j), i < j, as an all-pairs scan would find first
+            lo, hi = np.minimum(a, b) - math.sqrt(tol), np.maximum(a, b) + math.sqrt(tol)
+            # sweep along the axis on which fewer edge extents overlap; prune by the other one
+            axis = int(np.argmin([_overlap_count(lo[:, k], hi[:, k]) for k in range(2)]))
+            other = 1 - axis
+            for ii, jj in _overlapping_pairs(lo[:, axis], hi[:, axis], lo[:, axis], hi[:, axis], True):
+                ii, jj = np.minimum(ii, jj), np.maximum(ii, jj)
+                keep = (jj - ii >= 2) & ~((ii == 0) & (jj == n - 1))  # adjacent edges share a vertex
+                keep &= (lo[ii, other] <= hi[jj, other]) & (lo[jj, other] <= hi[ii, other])
+                ii, jj = ii[keep], jj[keep]
+                hit = _segments_meet(a[ii], b[ii], a[jj], b[jj], tol)
+                if np.any(hit):
+                    k = int(np.lexsort((jj[hit], ii[hit]))[0])
+                    pair = (int(ii[hit][k]), int(jj[hit][k]))
+                    first = pair if first is None else min(first, pair)
+            if first is not None:
+                raise ValueError(f"polygon: edges {first[0]} and {first[1]} intersect")
         if abs(0.5 * float(np.sum(_cross2(v, np.roll(v, -1, axis=0))))) <= tol:  # a guard; simple outlines have area
             raise ValueError("polygon: zero area")
         object.__setattr__(self, "vertices", _as_tuples(v))
@@ -1107,7 +1206,11 @@ class LawnMower:
 
     @staticmethod
     def _line_offsets(extent: float, spacing: float) -> np.ndarray:
-        n = max(1, math.ceil(extent / spacing - 1e-9))
+        lines = extent / spacing
+        if not lines <= MAX_VERTICES // 2:
+            raise ValueError(f"lawnmower: spacing {spacing:g} m gives {lines:.3g} sweep lines over {extent:g} m, "
+                             f"more than designer allows ({MAX_VERTICES // 2}); raise spacing")
+        n = max(1, math.ceil(lines - 1e-9))
         margin = (extent - (n - 1) * spacing) / 2.0
         return margin + spacing * np.arange(n)
 

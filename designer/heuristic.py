@@ -36,7 +36,7 @@ import numpy as np
 from designer.dwell import rates
 from designer.geometry import Union, _flatten
 from designer.mission import Mission
-from designer.phases import PEAK_RATE, Design, Phase, as_point
+from designer.phases import PEAK_RATE, Design, InfeasibleDesign, Phase, as_point
 
 #: Points at which a straight segment is checked to lie inside (A) or outside (U1) X_a.
 SEGMENT_SAMPLES = 201
@@ -128,6 +128,10 @@ def arc_starts(path, start, delta: float, cycles: int) -> list[float]:
     return [min(i * delta, path.length - delta) for i in range(cycles)]
 
 
+#: Most cycles of a heuristic design (each is a few phases; far more is a mission that cannot be flown).
+MAX_CYCLES = 10_000
+
+
 def heuristic_design(mission: Mission) -> Design:
     """Design the paper's fixed-weight switching trajectory for ``mission``.
 
@@ -143,6 +147,10 @@ def heuristic_design(mission: Mission) -> Design:
 
     # The arc per cycle: U2 is given w1 of the shortest dwell Δt_u (the one starting from V_l).
     delta_max = v_max * w1 * r.dt_u_max(r.V_l) / PEAK_RATE
+    if not path.length / delta_max <= MAX_CYCLES:
+        raise InfeasibleDesign(f"{mission.source}: the heuristic design needs {path.length / delta_max:.3g} cycles "
+                               f"(arcs of {delta_max:.3g} m within the dwell bound {r.dt_u_max(r.V_l):.4g} s), more "
+                               f"than designer allows ({MAX_CYCLES}): raise design.v_max or lower the disturbance")
     cycles = max(1, math.ceil(path.length / delta_max - 1e-9))
     delta = path.length / cycles
     starts = arc_starts(path, mission.x_hat0[:p], delta, cycles)

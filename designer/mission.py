@@ -20,7 +20,7 @@ from typing import Any, Callable
 import numpy as np
 import yaml
 
-from designer.geometry import Box, Circle, Disk, HalfSpace, LawnMower, Polygon, Polyline, Spline, Union
+from designer.geometry import Box, Circle, Disk, HalfSpace, LawnMower, Polygon, Polyline, Spline, Union, segments_meet_region
 from designer.gp import HyperparameterBounds, Hyperparameters
 
 #: Region shapes a mission file may give for ``gps.shape``, and path shapes for ``path.shape``.
@@ -32,9 +32,10 @@ PATH_SHAPES = ("circle", "polyline", "lawnmower", "spline")
 HYPERPARAMETERS = ("amplitude", "length_scale", "noise")
 INPUT_NOISES = ("observed", "corrected", "design")
 
-#: Arc-length spacing of the samples with which the path is checked to stay out of the GPS region, m.
+#: Arc-length spacing of the samples with which a curved path (circle, spline) is checked to stay out
+#: of the GPS region, m (polylines are checked exactly, segment against region).
 PATH_CHECK_SPACING = 0.005
-#: The most samples of that check (a very long path is checked more coarsely).
+#: The most samples of that check (a very long curve is checked more coarsely).
 PATH_CHECK_MAX = 400_000
 
 
@@ -76,7 +77,7 @@ LIMITS = {
     "design.max_cycles": (1, 10_000),
     "sensor.sigma": (1e-9, 1e6),
     "sensor.rate": (1e-6, 1e6),
-    "simulation.dt": (1e-6, 1.0),
+    "simulation.dt": (1e-5, 1.0),
     "simulation.seed": (0, 2**32 - 1),
     "simulation.settle": (0.0, 1e4),
     "map.restarts": (0, 100),
@@ -481,7 +482,8 @@ class _Section:
         return _Section(self.raw(key, {}), self.name(key), self.source)
 
     def number(self, key: str, default: Any = ..., *, positive: bool = False, at_least: float | None = None) -> float:
-        value = _number(self.raw(key, default), lambda m: self.fail(m, key))
+        own = self.name(key) in LIMITS  # then its own range is named instead of the general one
+        value = _number(self.raw(key, default), lambda m: self.fail(m, key), math.inf if own else MAGNITUDE)
         if positive and not value > 0:
             self.fail(f"must be > 0, got {value:g}", key)
         if at_least is not None and value < at_least:
@@ -552,21 +554,25 @@ class _Section:
             self.fail(f"unknown key (valid keys: {valid})", _show(key)[1:-1] if isinstance(key, str) else _show(key))
 
 
+def _point(p) -> str:
+    return "(" + ", ".join(f"{c:.4g}" for c in p) + ")"
+
+
 def _kind(value: Any) -> str:
     return {dict: "a mapping", list: "a list", str: "a string", bool: "a boolean"}.get(type(value), type(value).__name__)
 
 
-def _number(value: Any, fail: Callable[[str], None]) -> float:
+def _number(value: Any, fail: Callable[[str], None], magnitude: float = MAGNITUDE) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         fail(f"must be a number, got {_kind(value)} {_show(value)}")
     try:
         value = float(value)
     except OverflowError:
-        fail(f"must be finite, got an integer of more than 300 digits")
+        fail("must be finite, got an integer of more than 300 digits")
     if not math.isfinite(value):
         fail(f"must be finite, got {value}")
-    if abs(value) > MAGNITUDE:
-        fail(f"must lie within ±{MAGNITUDE:g} (designer's limits), got {value:g}")
+    if abs(value) > magnitude:
+        fail(f"must lie within ±{magnitude:g} (designer's limits), got {value:g}")
     return value
 
 
@@ -720,15 +726,21 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     path = _path(ps)
     if path.dim != p:
         ps.fail(f"is {path.dim}-D but the GPS region is {p}-D")
-    if not (math.isfinite(path.length) and path.length > 0.0):
-        ps.fail(f"must have a finite, positive length, got {path.length:g} m")
-    count = int(min(PATH_CHECK_MAX, max(2001, math.ceil(min(path.length / PATH_CHECK_SPACING, 1e12)) + 1)))
-    samples = path.samples(count)
-    if isinstance(path, Polyline):
-        samples = np.vstack([samples, np.asarray(path.points, float)])
-    clearance = float(np.min(gps.signed_distance(samples)))
-    if not clearance > 0.0:
-        ps.fail(f"enters the GPS region (comes {-clearance:.3g} m inside it); the path must lie in X_u")
+    if not (math.isfinite(path.length) and path.length >= MIN_PATH_LENGTH):
+        ps.fail(f"must be at least {MIN_PATH_LENGTH:g} m long, got {path.length:g} m")
+    if isinstance(path, Polyline):  # exact, segment against region
+        pts = np.asarray(path.points, float)
+        ends = np.vstack([pts[1:], pts[:1]]) if path.closed else pts[1:]
+        meets = segments_meet_region(gps, pts[: len(ends)], ends)
+        if meets.any():
+            k = int(np.argmax(meets))
+            ps.fail(f"enters the GPS region (its segment {k}, from {_point(pts[k])} to {_point(ends[k])}, meets it); "
+                    "the path must lie in X_u")
+    else:  # a curve: sampled every PATH_CHECK_SPACING of arc (more coarsely past PATH_CHECK_MAX samples)
+        count = int(min(PATH_CHECK_MAX, max(2001, math.ceil(min(path.length / PATH_CHECK_SPACING, 1e12)) + 1)))
+        clearance = float(np.min(gps.signed_distance(path.samples(count))))
+        if not clearance > 0.0:
+            ps.fail(f"enters the GPS region (comes {-clearance:.3g} m inside it); the path must lie in X_u")
 
     # field
     fs = top.section("field")
@@ -853,6 +865,9 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
         sim.number("dt", 1e-3, positive=True), sim.integer("seed", 0), sim.number("settle", 0.5, at_least=0.0)
     )
     sim.done()
+    if sensor.rate * simulation.dt > 1.0:
+        ss.fail(f"must be ≤ 1/simulation.dt = {1.0 / simulation.dt:g} Hz (one sample per simulation step at most), "
+                f"got {sensor.rate:g}", "rate")
     ms = top.section("map", required=False)
     restarts, mean = ms.integer("restarts", 3), ms.choice("mean", ("zero", "constant"), "zero")
     map_grid, band = ms.integer("grid", 50, at_least=2), ms.number("band", 0.5, positive=True)

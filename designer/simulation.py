@@ -18,12 +18,14 @@ from typing import Sequence
 import numpy as np
 
 from designer.dwell import rates
-from designer.mission import Mission
+from designer.mission import Mission, MissionError, check_memory
 from designer.phases import Design
 from designer.trajectory import reference
 
 #: Disturbance models a run can be simulated under.
 DISTURBANCES = ("random", "worst_e1", "outward", "none")
+#: Most steps of one simulation (about 3 minutes at the measured 0.17 ms a step).
+MAX_STEPS = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -103,6 +105,12 @@ def simulate(
     K, n, p = len(seeds), mission.n, mission.p
     dt = mission.simulation.dt
     steps = int(np.ceil((design.mission_time + mission.simulation.settle) / dt))
+    if steps > MAX_STEPS:
+        raise MissionError(f"{mission.source}: simulation.dt: {steps} steps to simulate {design.mission_time:.4g} s "
+                           f"and simulation.settle, more than designer allows ({MAX_STEPS}): raise simulation.dt "
+                           "or lower simulation.settle")
+    check_memory(mission.source, f"the simulation ({K} run{'s' if K > 1 else ''} of {steps} steps)",
+                 memory_needed(steps, K, n, record), "raise simulation.dt or lower simulation.settle")
     t = np.arange(steps + 1) * dt
     # The reference at every step and half step, for the RK4 stages.
     half = np.arange(2 * steps + 1) * (dt / 2)
@@ -176,6 +184,14 @@ def simulate(
         disturbance=disturbance,
         measurements=measurements,
     )
+
+
+def memory_needed(steps: int, runs: int, n: int, record: bool = True) -> float:
+    """Bytes :func:`simulate` allocates: per step V and the GPS flag (9 bytes), the drawn
+    disturbance and, when recorded, the states and estimates (8 n bytes each) per run; the
+    reference at every half step with its velocity and the work arrays of its evaluation
+    (about 40 n bytes a step, measured)."""
+    return float(steps) * (runs * (9 + 8 * n * (3 if record else 1)) + 40 * n + 16)
 
 
 def _random_disturbance(mission: Mission, seeds: tuple[int, ...], steps: int) -> np.ndarray:
