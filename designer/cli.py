@@ -207,12 +207,12 @@ def cmd_map(args) -> int:
     if not run_file.is_file():
         raise MissionError(f"{run_file}: no saved run (make one with `designer run {args.mission}`)")
     measurements, noises = load_run(run_file, mission)
-    dest = _destination(args, run_file.parent)
-    out = dest.path
     kind = mission.map.input_noise
     if kind not in noises:
         raise MissionError(f"{run_file}: saved without the {kind!r} input noise that map.input_noise asks for "
                            f"(it has {', '.join(sorted(noises))}); run `designer run {args.mission}` again")
+    dest = _destination(args, run_file.parent)
+    out = dest.path
     fmap = fit_map(mission, measurements, noises[kind])
     data = {"mission": mission.name, "run": str(run_file), **map_summary(fmap, mission)}
     write_files(dest, map_figures(mission, fmap) | {"map.json": lambda p: write_json(p, data)})
