@@ -380,8 +380,9 @@ def read_yaml(text: str, where: str) -> Any:
         mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
         return f"line {mark.line + 1}: " if mark else ""
 
-    loader = _Loader(text)
+    loader = None
     try:
+        loader = _Loader(text)
         depth = 0
         for event in yaml.parse(text, Loader=_Loader):  # the parser keeps its own stack: no recursion
             if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
@@ -409,7 +410,8 @@ def read_yaml(text: str, where: str) -> Any:
     except yaml.YAMLError as exc:
         raise MissionError(f"{where}: {line_of(exc)}not valid YAML ({_show(str(getattr(exc, 'problem', None) or exc))[1:-1]})") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def _check_expansion(root, where: str) -> None:

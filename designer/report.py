@@ -199,6 +199,8 @@ def load_run(path: str | os.PathLike, mission=None):
             kinds = [key[len(prefix):] for key in data.files if key.startswith(prefix)]
             noises = {k: (np.asarray(data[f"meas_input_pos_{k}"]), np.asarray(data[f"meas_input_var_{k}"]))
                       for k in kinds if f"meas_input_pos_{k}" in data.files}
+    except MissionError:
+        raise
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         fail(f"not a run saved by designer (damaged: {exc.__class__.__name__})")
     m = arrays["meas_z"].shape[0] if arrays["meas_z"].ndim == 1 else -1

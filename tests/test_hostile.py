@@ -1,0 +1,386 @@
+"""Hostile input and faults, through the command line: every bad file or command line ends with
+exit code 2 and one line on stderr (never a traceback, never 1 for a crash), no file outside the
+output folder changes, and a good result already in the output folder survives."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from hypothesis import given
+from hypothesis import strategies as st
+
+from designer import interrupt, outputs, pipeline
+from designer.cli import main
+from designer.mission import MAX_DEPTH, MAX_VALUES, folder_name, load_mission, read_yaml, MissionError
+from factories import ROOT, paper_dict, paper_field, with_overrides
+
+#: A quick mission: the heuristic design, a coarse step, a small map.
+QUICK = {"design.kind": "heuristic", "simulation.dt": 0.01, "map.grid": 10, "map.restarts": 0}
+
+
+def _snapshot(root: Path, skip: Path) -> dict[str, tuple]:
+    """Every file and folder under ``root`` except ``skip``: name → (kind, bytes or mode)."""
+    out = {}
+    for dirpath, dirnames, filenames in os.walk(root):
+        here = Path(dirpath)
+        if here == skip or skip in here.parents:
+            dirnames[:] = []
+            continue
+        for name in dirnames:
+            out[str(here / name)] = ("dir",)
+        for name in filenames:
+            out[str(here / name)] = ("file", (here / name).read_bytes())
+    return out
+
+
+@pytest.fixture
+def world(tmp_path, monkeypatch):
+    """A working folder with a victim's files, another mission's results and a good result at
+    ``results/quick`` (the output folder); the command line runs inside it."""
+    monkeypatch.chdir(tmp_path)
+    victim = tmp_path / "victim"
+    victim.mkdir()
+    (victim / "thesis.tex").write_text("years of work")
+    other = tmp_path / "results" / "other"
+    outputs.write_files(outputs.Destination(other), {"summary.json": lambda p: p.write_text('{"other": 1}')})
+    out = tmp_path / "results" / "quick"
+    outputs.write_files(outputs.Destination(out), {"summary.json": lambda p: p.write_text('{"good": true}')})
+    return tmp_path, out
+
+
+def _mission(folder: Path, overrides: dict, name="quick.yaml") -> Path:
+    path = folder / name
+    path.write_text(yaml.safe_dump(with_overrides(paper_dict(), {"name": "quick", **QUICK, **overrides})))
+    return path
+
+
+def _refused(world, argv, capsys, needle: str, expected: int = 2):
+    """Run ``argv``; assert the exit code, one line naming ``needle``, nothing else touched, the
+    good result intact."""
+    root, out = world
+    before = _snapshot(root, out)
+    good = (out / "summary.json").read_bytes()
+    code = main([str(a) for a in argv])
+    err = capsys.readouterr().err
+    assert code == expected, err
+    lines = [line for line in err.splitlines() if not line.startswith("warning:")]
+    assert len(lines) == 1 and "Traceback" not in err and len(lines[0]) <= 500, err
+    assert needle in lines[0], lines[0]
+    assert _snapshot(root, out) == before
+    assert (out / "summary.json").read_bytes() == good
+    assert not [p for p in out.parent.iterdir() if ".tmp-" in p.name or ".old-" in p.name]
+    return lines[0]
+
+
+# --------------------------------------------------------------------------- mission names
+
+
+@pytest.mark.parametrize("name, needle", [
+    (".", "must not start with '.'"), ("..", "must not start with '.'"), ("/abs/victim", "must not hold /"),
+    ("../../victim", "must not start with '.'"), ("../x", "must not start with '.'"), ("a/b", "must not hold /"),
+    ("a\\b", "must not hold /"), ("a\x00b", "control characters"), ("x" * 300, "at most 100 characters"),
+    ("", "non-empty"), ("  ", "non-empty"), (" x", "start or end with a space"), ("victim\n", "start or end"),
+    (7, "non-empty string"),
+])
+def test_a_mission_name_that_is_not_a_folder_name_is_refused(world, capsys, name, needle):
+    root, _ = world
+    bad = _mission(root, {"name": name})
+    for command in ("check", "run"):
+        assert ": name: " in _refused(world, [command, bad], capsys, needle)
+
+
+@given(st.text(max_size=120))
+def test_an_accepted_name_is_one_folder_inside_results(name):
+    if folder_name(name) is None:
+        path = Path("results") / name
+        assert path.parent == Path("results") and path.name == name
+        assert os.path.normpath(path) == str(path) and name not in (".", "..")
+
+
+# --------------------------------------------------------------------------- check accepts => run runs
+
+
+@pytest.mark.parametrize("overrides, needle", [
+    ({"sensor.sigma": 1e308}, "sensor.sigma: must lie in [1e-09, 1e+06]"),
+    ({"bounds.V_l": 1e-320}, "bounds.V_l: must lie in [1e-12"),
+    ({"map.grid": 10**6}, "map.grid: must lie in [2, 1000]"),
+    ({"simulation.settle": 1e300}, "simulation.settle: must lie in [0, 10000]"),
+    ({"sensor.rate": 1e9}, "sensor.rate: must lie in"),
+    ({"sensor.rate": 1e3}, "sensor.rate: must be ≤ 1/simulation.dt = 100 Hz"),
+    ({"simulation.dt": 1e-320}, "simulation.dt: must lie in [1e-05, 1]"),
+    ({"design.v_max": 1e9}, "design.v_max: must lie in"),
+    ({"map.hyperparameters": {"amplitude": 1.0, "length_scale": 1e-300, "noise": 0.1}}, "length_scale: must lie in"),
+    ({"field.domain": [[-1e308, 1e308], [-1e308, 1e308]]}, "field.domain: must lie within ±1e+07"),
+    ({"map.restarts": 10**6}, "map.restarts: must lie in [0, 100]"),
+    ({"disturbance.high": 1.5e308}, "disturbance.high: must lie in [-1e+06, 1e+06]"),
+    ({"map.band": 1e-9}, "map.band: must lie in"),
+    ({"path.radius": 1e-300}, "path.radius: must lie in"),
+    ({"gps.radius": 10**400}, "gps.radius: must be finite"),
+    ({"simulation.seed": 2**70}, "simulation.seed: must lie in"),
+    ({"path": {"shape": "polyline", "points": [[-4e6, 0.5], [4e6, 0.5]]}}, "path: enters the GPS region (its segment 0"),
+    ({"path": {"shape": "polyline", "points": [[2.0, 2.0], [2.0 + 1e-9, 2.0]]}}, "path: must be at least 0.001 m long"),
+    ({"gps": {"shape": "polygon", "vertices": [[float(np.cos(t)), float(np.sin(t))] for t in np.linspace(0, 6.28, 40_000, endpoint=False)]}},
+     "gps.vertices: polygon: 40000 vertices, more than designer allows (10000)"),
+    ({"path": {"shape": "lawnmower", "spacing": 1e-6, "over": {"shape": "rectangle", "lower": [1.5, 1.5], "upper": [3.0, 3.0]}}},
+     "sweep lines"),
+])
+def test_check_refuses_what_run_could_not_run(world, capsys, overrides, needle):
+    root, _ = world
+    bad = _mission(root, {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in overrides.items()})
+    for command in ("check", "run"):
+        _refused(world, [command, bad], capsys, needle)
+
+
+@pytest.mark.parametrize("overrides, needle", [
+    ({"sensor.rate": 0.1}, "sensor.rate: the run took 0 measurements"),
+    ({"field.sources": [[-2.0, 0.0, 0.0], [2.0, 0.0, 0.0]]}, "field: the field is flat"),
+    ({"map.band": 1e-5}, "map.band: no grid point lies within 1e-05 m of the path"),
+    ({"disturbance.high": 1e6}, "the heuristic design needs"),
+    ({"simulation.dt": 1e-5, "simulation.settle": 1e4}, "more than designer allows (1000000)"),
+])
+def test_run_refuses_before_writing_what_it_cannot_map_or_simulate(world, capsys, overrides, needle):
+    root, _ = world
+    bad = _mission(root, overrides)
+    assert main(["check", str(bad)]) == 0
+    capsys.readouterr()
+    _refused(world, ["run", bad], capsys, needle)
+
+
+def test_memory_is_estimated_before_allocating():
+    from designer.simulation import memory_needed
+
+    # the paper's state (n = 3) at 1e6 steps, one recorded run: about 0.2 GiB, and K runs more
+    assert 0.1 * 2**30 < memory_needed(10**6, 1, 3) < 0.3 * 2**30
+    assert memory_needed(10**6, 100, 3, record=False) > 10 * memory_needed(10**6, 1, 3, record=False)
+    with pytest.raises(MissionError, match=r"the simulation \(2 runs of 7 steps\) needs 7\.0 GiB"):
+        from designer.mission import check_memory
+        check_memory("x.yaml", "the simulation (2 runs of 7 steps)", 7.0 * 2**30, "raise simulation.dt")
+
+
+# --------------------------------------------------------------------------- YAML
+
+
+def _bomb(levels: int) -> str:
+    lines = ['a0: &a0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
+    lines += [f"a{k}: &a{k} [" + ", ".join([f"*a{k - 1}"] * 10) + "]" for k in range(1, levels)]
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("text, needle", [
+    (_bomb(9), f"expands to more than {MAX_VALUES} values"),
+    (_bomb(6) + "name: x\n", "expands to more than"),
+    ("a:\n" + "".join("  " * k + f"k{k}:\n" for k in range(1, 500)), f"nested more than {MAX_DEPTH} levels deep"),
+    ("[" * 10_000 + "]" * 10_000, f"nested more than {MAX_DEPTH} levels deep"),
+    ("x0: &x0 [[[[[[[[[[1]]]]]]]]]]\n" + "".join(f"x{k}: &x{k} [[[[[[[[[[*x{k - 1}]]]]]]]]]]\n" for k in range(1, 10)),
+     "levels deep once its aliases are expanded"),
+    ("a: &a [*a]\n", "an alias refers to a value containing it"),
+    ("gps:\n  shape: disk\nname: x\ngps:\n  shape: box\n", "line 4: duplicate key 'gps' (first on line 1)"),
+    ("name: x\nname: y\n", "line 2: duplicate key 'name' (first on line 1)"),
+    ("name: x\x00\n", "is not allowed in YAML"),
+    ("? [1, 2]\n: 3\n", "a key must be a plain value"),
+    ("!!python/object:os.system {}\n", "YAML tags that build objects are not allowed"),
+    ("name: [unclosed\n", "not valid YAML"),
+    ("- 1\n- 2\n", "must be a mapping of sections, got a list"),
+    ("just text", "must be a mapping of sections, got a string"),
+])
+def test_hostile_yaml_gets_one_line(world, capsys, text, needle):
+    root, _ = world
+    bad = root / "bad.yaml"
+    bad.write_text(text)
+    _refused(world, ["check", bad], capsys, needle)
+    _refused(world, ["run", bad], capsys, needle)
+
+
+def test_values_in_messages_are_cut(world, capsys):
+    root, _ = world
+    bad = _mission(root, {"design.kind": ["x" * 1000] * 1000})
+    line = _refused(world, ["check", bad], capsys, "design.kind: must be one of heuristic, optimised, got")
+    assert len(line) < 250
+
+
+def test_a_huge_file_and_a_non_file_are_refused(world, capsys):
+    root, _ = world
+    big = root / "big.yaml"
+    big.write_text("# " + "x" * 10_000_001 + "\n")
+    _refused(world, ["check", big], capsys, "more than a mission file may have")
+    _refused(world, ["check", root / "victim"], capsys, "not a regular file")
+    if Path("/dev/zero").exists():
+        _refused(world, ["check", "/dev/zero"], capsys, "not a regular file")
+
+
+@pytest.mark.parametrize("text, value", [("1e1", 10.0), ("1E-3", 1e-3), ("-2.5e+2", -250.0), (".5", 0.5), ("3.", 3.0),
+                                         ("10", 10), ("1_000", 1000), ("0x1F", 31), (".inf", float("inf")), ("1e1x", "1e1x"),
+                                         ("1.2.3", "1.2.3"), ("e1", "e1")])
+def test_yaml_reads_numbers_as_yaml_1_2(text, value):
+    assert read_yaml(f"v: {text}\n", "x.yaml") == {"v": value}
+
+
+@given(st.floats(allow_nan=False, allow_infinity=False))
+def test_every_float_python_writes_reads_back(x):
+    assert read_yaml(f"v: {x!r}\n", "x.yaml") == {"v": x}
+
+
+def test_v_max_written_1e1_is_ten(tmp_path):
+    text = yaml.safe_dump(with_overrides(paper_dict(), {"design.v_max": "__V__"})).replace("__V__", "1e1")
+    (tmp_path / "m.yaml").write_text(text)
+    assert load_mission(tmp_path / "m.yaml").design.v_max == 10.0
+
+
+def test_merge_keys_are_not_duplicates():
+    assert read_yaml("base: &b {x: 1, y: 2}\nd:\n  <<: *b\n  y: 3\n", "x.yaml")["d"] == {"x": 1, "y": 3}
+
+
+# --------------------------------------------------------------------------- the output folder
+
+
+def test_out_at_a_users_folder_or_file_is_refused(world, capsys):
+    root, _ = world
+    good = _mission(root, {})
+    _refused(world, ["run", good, "--out", root / "victim"], capsys, "holds files designer did not write (thesis.tex)")
+    _refused(world, ["run", good, "--out", root / "victim" / "thesis.tex"], capsys, "is a file")
+    _refused(world, ["run", good, "--out", root / "results"], capsys, "holds files designer did not write")
+    _refused(world, ["validate", good, "--out", root / "victim"], capsys, "holds files designer did not write")
+    _refused(world, ["compare", good, "--out", root / "victim"], capsys, "holds files designer did not write")
+    _refused(world, ["map", good, "--seeds", "2", "--out", root / "victim"], capsys, "holds files designer did not write")
+    _refused(world, ["run", good, "--out", root / "victim" / "thesis.tex" / "x"], capsys, "cannot write there")
+    if Path("/proc/self").is_dir():
+        _refused(world, ["run", good, "--out", "/proc/x/y"], capsys, "cannot write there")
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["validate", "{m}", "--seeds", "1000000000"], "--seeds must be between 1 and 100000"),
+    (["validate", "{m}", "--seeds", "0"], "--seeds must be between 1"),
+    (["validate", "{m}", "--jobs", "100000"], "--jobs must be between 1 and 256"),
+    (["compare", "{m}", "--seeds", "-1"], "--seeds must be between 1"),
+    (["compare", "{m}", "--max-cycles", "1000000000"], "--max-cycles must be between 1 and 10000"),
+    (["map", "{m}", "--seeds", "10000000000"], "--seeds must be between 1"),
+    (["map", "{m}", "--run", "{root}/nope.npz"], "no saved run"),
+    (["map", "{m}", "--design", "heuristic"], "--design is for --seeds"),
+])
+def test_bad_command_lines_get_one_line(world, capsys, argv, needle):
+    root, _ = world
+    m = _mission(root, {})
+    _refused(world, [a.format(m=m, root=root) for a in argv], capsys, needle)
+
+
+# --------------------------------------------------------------------------- map --run
+
+
+def _saved_run(path: Path, m: int = 30, p: int = 2, **changes) -> Path:
+    """A run file as designer.report.save_run writes it: ``m`` samples on the paper's circle."""
+    theta = np.linspace(0.0, 2 * np.pi, m, endpoint=False)
+    true = np.column_stack([2 * np.cos(theta), 2 * np.sin(theta)] + [np.zeros(m)] * (p - 2))
+    arrays = {"meas_t": theta, "meas_true": true, "meas_estimated": true + 0.01, "meas_V": np.full(m, 1e-3),
+              "meas_z": paper_field(true[:, :2]) if m else np.empty(0)}
+    for kind in ("observed", "corrected", "design"):
+        arrays[f"meas_input_pos_{kind}"] = true + 0.01
+        arrays[f"meas_input_var_{kind}"] = np.full((m, p), 1e-4)
+    arrays.update(changes)
+    np.savez_compressed(path, **arrays)
+    return path
+
+
+def test_map_refuses_damaged_runs(world, capsys, tmp_path):
+    root, out = world
+    m = _mission(root, {})
+    good = _saved_run(out / "run.npz")  # inside the output folder: written by designer
+    data = good.read_bytes()
+    cases = {
+        "truncated.npz": (lambda p: p.write_bytes(data[: len(data) // 2]), "not a run saved by designer"),
+        "empty.npz": (lambda p: p.write_bytes(b""), "not a run saved by designer"),
+        "plain.npy": (lambda p: np.save(p, np.arange(5.0)), "is a plain array"),
+        "text.npz": (lambda p: p.write_text("hello"), "not a run saved by designer"),
+        "zero.npz": (lambda p: _saved_run(p, m=0), "holds 0 measurements; a map needs at least 2"),
+        "nan.npz": (lambda p: _saved_run(p, meas_z=np.full(30, np.nan)), "meas_z holds NaN"),
+        "3d.npz": (lambda p: _saved_run(p, p=3), "is a 3-D run but"),
+        "short.npz": (lambda p: _saved_run(p, meas_V=np.ones(3)), "meas_V does not match the 30 measurements"),
+        "pickle.npz": (lambda p: np.savez(p, meas_t=np.array([{}], dtype=object)), "not a run saved by designer"),
+        "keys.npz": (lambda p: np.savez(p, x=np.ones(3)), "no meas_t"),
+    }
+    for name, (make, needle) in cases.items():
+        bad = root / "victim" / name
+        make(bad)
+        if bad.suffix == ".npy" and not bad.exists():
+            bad = bad.with_suffix(".npy")
+        _refused(world, ["map", m, "--run", bad, "--out", out], capsys, needle)
+
+
+def test_map_with_force_writes_into_a_users_folder_and_keeps_its_files(world, capsys):
+    root, _ = world
+    m = _mission(root, {})
+    run = _saved_run(root / "victim" / "run.npz")
+    assert main(["map", str(m), "--run", str(run)]) == 2  # the run's folder is the user's
+    assert "holds files designer did not write" in capsys.readouterr().err
+    assert main(["map", str(m), "--run", str(run), "--force"]) == 0
+    assert (root / "victim" / "thesis.tex").read_text() == "years of work"
+    assert json.loads((root / "victim" / "map.json").read_text())["mission"] == "quick"
+
+
+# --------------------------------------------------------------------------- faults
+
+
+def test_an_internal_error_exits_3_with_one_line_and_a_log(world, capsys, monkeypatch):
+    root, out = world
+    m = _mission(root, {})
+
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("float division by zero")
+
+    monkeypatch.setattr(pipeline, "run_mission", broken)
+    line = _refused(world, ["run", m], capsys, "internal error: ZeroDivisionError: float division by zero", expected=3)
+    assert str(Path("results") / "quick" / outputs.ERROR_LOG) in line
+    assert "Traceback" in (out / outputs.ERROR_LOG).read_text()
+    assert main(["run", str(m), "--debug"]) == 3
+    err = capsys.readouterr().err
+    assert "Traceback" in err and err.strip().splitlines()[-1].startswith("internal error: ZeroDivisionError")
+
+
+def test_ctrl_c_exits_130_with_one_line_and_nothing_written(world, capsys, monkeypatch):
+    root, _ = world
+    m = _mission(root, {})
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(pipeline, "run_mission", interrupted)
+    try:
+        _refused(world, ["run", m], capsys, "interrupted", expected=130)
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def test_a_ctrl_c_swallowed_by_native_code_is_raised_after_it():
+    interrupt.install()
+    try:
+        try:
+            os.kill(os.getpid(), signal.SIGINT)  # the handler raises here ...
+            for _ in range(1000):
+                pass
+        except KeyboardInterrupt:
+            pass  # ... and native code (IPOPT) swallows it
+        with pytest.raises(KeyboardInterrupt):
+            interrupt.check()
+        interrupt.install()  # a new command starts clean
+        interrupt.check()
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def test_the_module_entry_point_exits_3_without_a_traceback(tmp_path):
+    script = ("import sys, designer.pipeline as p\n"
+              "def broken(*a, **k): raise RuntimeError('boom')\n"
+              "p.run_mission = broken\n"
+              "from designer.cli import main\n"
+              f"sys.exit(main(['run', {str(_mission(tmp_path, {}))!r}, '--out', {str(tmp_path / 'out')!r}]))\n")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 3 and "Traceback" not in proc.stderr
+    assert proc.stderr.count("\n") == 1 and "internal error: RuntimeError: boom" in proc.stderr
+    assert "RuntimeError: boom" in (tmp_path / "out" / outputs.ERROR_LOG).read_text()
