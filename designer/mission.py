@@ -336,7 +336,7 @@ def load_mission(path: str | os.PathLike) -> Mission:
     return parse_mission(data, source=where, name=path.stem)
 
 
-class _Loader(yaml.SafeLoader):
+class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # libyaml's parser where installed: 5× faster
     """PyYAML's safe loader with YAML 1.2's floats (``1e1`` is the number 10.0, not a string as in
     YAML 1.1), refusing duplicate keys."""
 
