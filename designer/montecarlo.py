@@ -7,6 +7,7 @@ on how the runs were split.
 
 from __future__ import annotations
 
+import signal
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -77,6 +78,11 @@ def simulate_batch(mission: Mission, design: Design, seeds: Sequence[int], distu
     return reports
 
 
+def _ignore_ctrl_c() -> None:
+    """In a worker: Ctrl-C is the parent's to handle (it stops the pool), not a traceback per worker."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _batch(args) -> list[RunReport]:
     return simulate_batch(*args)
 
@@ -114,7 +120,7 @@ def campaign(
     tasks += [(mission, design, [mission.simulation.seed], case) for case in WORST_CASES]
     total, done, reports = len(seeds) + len(WORST_CASES), 0, []
     if jobs > 1:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
+        with ProcessPoolExecutor(max_workers=jobs, initializer=_ignore_ctrl_c) as pool:
             for task, out in zip(tasks, pool.map(_batch, tasks)):
                 reports += out
                 done += len(task[2])
