@@ -29,6 +29,8 @@ PATH_SHAPES = ("circle", "polyline", "lawnmower", "spline")
 #: and the position-error variances ``map.input_noise`` may give the noisy-input model.
 HYPERPARAMETERS = ("amplitude", "length_scale", "noise")
 INPUT_NOISES = ("observed", "corrected", "design")
+#: How the observer and controller run in simulation (designer.simulation).
+LOOPS = ("digital", "continuous")
 #: Growth bounds of V̄ without GPS (designer.dwell): the comparison lemma, or the paper's eq. (24).
 DWELL_BOUNDS = ("sharp", "paper")
 
@@ -142,11 +144,32 @@ class Sensor:
 
 @dataclass(frozen=True)
 class SimulationSettings:
-    """Closed-loop simulation: fixed step ``dt`` (s), disturbance ``seed``, ``settle`` s simulated past the mission end."""
+    """Closed-loop simulation (designer.simulation).
+
+    dt : float, s, the plant's integration step (RK4), over which the disturbance is held
+    seed : int, the disturbance seed of the first run
+    settle : float, s simulated past the mission end
+    control_rate : float, Hz, rate of the digital observer and controller; its period
+        ``1/control_rate`` is a whole multiple of ``dt`` (the plant takes that many steps per period)
+    loop : "digital" (observer and controller sampled at ``control_rate``, their outputs u and v_r
+        and the GPS flag held between samples) or "continuous" (re-evaluated at every RK4 stage)
+    """
 
     dt: float
     seed: int
     settle: float
+    control_rate: float = 1000.0
+    loop: str = "digital"
+
+    @property
+    def control_period(self) -> float:
+        """The hold ``h = 1/control_rate``, s."""
+        return 1.0 / self.control_rate
+
+    @property
+    def substeps(self) -> int:
+        """Plant steps per control period, ``h/dt`` (a whole number)."""
+        return max(1, round(self.control_period / self.dt))
 
 
 @dataclass(frozen=True)
@@ -672,8 +695,15 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     sensor = Sensor(ss.number("sigma", positive=True), ss.number("rate", positive=True))
     ss.done()
     sim = top.section("simulation")
+    dt = sim.number("dt", 1e-3, positive=True)
+    control_rate = sim.number("control_rate", 1.0 / dt, positive=True)
+    ratio = 1.0 / (control_rate * dt)
+    if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
+        sim.fail(f"the control period 1/control_rate = {1.0 / control_rate:.6g} s must be a whole multiple of "
+                 f"simulation.dt = {dt:g} s (got {ratio:.6g} steps); set control_rate to 1/(k·dt)", "control_rate")
     simulation = SimulationSettings(
-        sim.number("dt", 1e-3, positive=True), sim.integer("seed", 0), sim.number("settle", 0.5, at_least=0.0)
+        dt, sim.integer("seed", 0), sim.number("settle", 0.5, at_least=0.0), control_rate,
+        sim.choice("loop", LOOPS, "digital"),
     )
     sim.done()
     ms = top.section("map", required=False)

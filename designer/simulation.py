@@ -4,8 +4,20 @@
     observer    x̂̇ = A x̂ + u + v_r           v_r = k1 e1 + ḡ sgn(e1) with GPS, 0 without
     controller  u  = ẋ̄_d − A x̂ − k2 e2 − v_r
 
-GPS is decided by the TRUE position at the start of each fixed step; the disturbance is held over
-the step; the state is advanced by classical Runge–Kutta (RK4). Many runs are simulated together:
+The plant is advanced by classical Runge–Kutta (RK4) with the fixed step ``simulation.dt``; the
+disturbance is held over each step. Two loops (``simulation.loop``):
+
+- ``digital`` (the default), the loop a robot runs: at each sample ``t_k = k·h`` (``h`` the control
+  period ``1/simulation.control_rate``, a whole number ``h/dt`` of plant steps) the GPS flag is read
+  from the TRUE position, and the observer's correction ``v_r = k1 e1 + ḡ sgn(e1)`` (0 without GPS)
+  and the control ``u = ẋ̄_d(t_k) − A x̂ − k2 e2 − v_r`` are computed from the state at ``t_k``; a
+  zero-order hold keeps u, v_r and the flag until ``t_{k+1}``. Plant and observer
+  (``x̂̇ = A x̂ + u + v_r``, integrated by the computer with the same held inputs) take ``h/dt`` RK4
+  steps in between.
+- ``continuous``: GPS decided at the start of each step, u and v_r (with ``sgn(e1)``) evaluated
+  afresh at every RK4 stage — the idealised loop of the paper.
+
+Many runs are simulated together:
 every array carries the runs on its first axis, and each run draws its disturbance from its own
 seeded generator, so a run's numbers do not depend on which other runs share its batch.
 """
@@ -23,7 +35,7 @@ from designer.phases import Design
 from designer.trajectory import reference
 
 #: Disturbance models a run can be simulated under.
-DISTURBANCES = ("random", "worst_e1", "outward", "none")
+DISTURBANCES = ("random", "worst_e1", "outward", "none", "signal")
 
 
 @dataclass(frozen=True)
@@ -85,6 +97,7 @@ def simulate(
     seeds: Sequence[int] | None = None,
     *,
     disturbance: str = "random",
+    signal: np.ndarray | None = None,
     record: bool = True,
 ) -> Run:
     """Simulate the closed loop following ``design`` from the mission's initial state.
@@ -94,12 +107,23 @@ def simulate(
     seeds : sequence of int, one run per seed (default: the mission's seed)
     disturbance : "random" (the mission's uniform model, drawn each step), "worst_e1"
         (``g = ḡ e1/‖e1‖``, the fastest growth of e1), "outward" (``ḡ`` along the position's
-        outward direction, away from the nearest boundary point of X_a) or "none"
+        outward direction, away from the nearest boundary point of X_a), "none" or "signal"
+    signal : ndarray, shape (K, P, n), with ``disturbance="signal"``: the disturbance of each run,
+        piecewise constant over ``P`` equal pieces of the simulated time (one run per row; the
+        seeds then only seed the sensor noise)
     record : whether to keep the states and measurements (V and the GPS flag are always kept)
     """
     if disturbance not in DISTURBANCES:
         raise ValueError(f"disturbance must be one of {', '.join(DISTURBANCES)}, got {disturbance!r}")
     seeds = (mission.simulation.seed,) if seeds is None else tuple(int(s) for s in seeds)
+    if disturbance == "signal":
+        signal = np.asarray(signal, float)
+        if signal.ndim != 3 or signal.shape[2] != mission.n:
+            raise ValueError(f"signal must have shape (K, pieces, {mission.n}), got {signal.shape}")
+        if len(seeds) != signal.shape[0]:
+            seeds = tuple(seeds[0] + i for i in range(signal.shape[0])) if len(seeds) == 1 else seeds
+        if len(seeds) != signal.shape[0]:
+            raise ValueError(f"signal has {signal.shape[0]} runs but {len(seeds)} seeds were given")
     K, n, p = len(seeds), mission.n, mission.p
     dt = mission.simulation.dt
     steps = int(np.ceil((design.mission_time + mission.simulation.settle) / dt))
@@ -112,9 +136,12 @@ def simulate(
     gbar = rates(mission).gbar
     gps_region = mission.gps
     draws = _random_disturbance(mission, seeds, steps) if disturbance == "random" else None
+    if disturbance == "signal":
+        piece = np.minimum((np.arange(steps) * signal.shape[1]) // steps, signal.shape[1] - 1)
+        draws = signal[:, piece]
 
     def force(x, xh, k):
-        if disturbance == "random":
+        if disturbance in ("random", "signal"):
             return draws[:, k]
         if disturbance == "none":
             return np.zeros_like(x)
@@ -130,11 +157,23 @@ def simulate(
         g[:, :p] = gbar * np.divide(outward, norm, out=np.zeros_like(outward), where=norm > 0)
         return g
 
-    def rhs(x, xh, xd, vd, on, g):
+    def correction(x, xh, on):
         e1 = x - xh
-        v_r = on[:, None] * (e1 @ k1.T + gbar * np.sign(e1))
-        u = vd - xh @ A.T - (xh - xd) @ k2.T - v_r
+        return on[:, None] * (e1 @ k1.T + gbar * np.sign(e1))
+
+    def control(xh, xd, vd, v_r):
+        return vd - xh @ A.T - (xh - xd) @ k2.T - v_r
+
+    def rhs(x, xh, xd, vd, on, g):
+        v_r = correction(x, xh, on)
+        u = control(xh, xd, vd, v_r)
         return x @ A.T + u + g, xh @ A.T + u + v_r
+
+    def held(x, xh, u, v_r, g):
+        return x @ A.T + u + g, xh @ A.T + u + v_r
+
+    digital = mission.simulation.loop == "digital"
+    every = mission.simulation.substeps
 
     x = np.tile(np.asarray(mission.x0, float), (K, 1))
     xh = np.tile(np.asarray(mission.x_hat0, float), (K, 1))
@@ -153,10 +192,19 @@ def simulate(
             break
         g = force(x, xh, k)
         i = 2 * k
-        a1, b1 = rhs(x, xh, xd_half[i], vd_half[i], on, g)
-        a2, b2 = rhs(x + 0.5 * dt * a1, xh + 0.5 * dt * b1, xd_half[i + 1], vd_half[i + 1], on, g)
-        a3, b3 = rhs(x + 0.5 * dt * a2, xh + 0.5 * dt * b2, xd_half[i + 1], vd_half[i + 1], on, g)
-        a4, b4 = rhs(x + dt * a3, xh + dt * b3, xd_half[i + 2], vd_half[i + 2], on, g)
+        if digital:
+            if k % every == 0:  # a sample: read GPS, compute and hold v_r and u
+                v_r = correction(x, xh, on)
+                u = control(xh, xd_half[i], vd_half[i], v_r)
+            a1, b1 = held(x, xh, u, v_r, g)
+            a2, b2 = held(x + 0.5 * dt * a1, xh + 0.5 * dt * b1, u, v_r, g)
+            a3, b3 = held(x + 0.5 * dt * a2, xh + 0.5 * dt * b2, u, v_r, g)
+            a4, b4 = held(x + dt * a3, xh + dt * b3, u, v_r, g)
+        else:
+            a1, b1 = rhs(x, xh, xd_half[i], vd_half[i], on, g)
+            a2, b2 = rhs(x + 0.5 * dt * a1, xh + 0.5 * dt * b1, xd_half[i + 1], vd_half[i + 1], on, g)
+            a3, b3 = rhs(x + 0.5 * dt * a2, xh + 0.5 * dt * b2, xd_half[i + 1], vd_half[i + 1], on, g)
+            a4, b4 = rhs(x + dt * a3, xh + dt * b3, xd_half[i + 2], vd_half[i + 2], on, g)
         x = x + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
         xh = xh + dt / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
 

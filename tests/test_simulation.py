@@ -11,6 +11,7 @@ import pytest
 from designer.heuristic import heuristic_design
 from designer.phases import Design, Phase
 from designer.simulation import simulate
+from designer.trajectory import reference
 from factories import mission
 
 LA, LU = 5.0, 2.0  # DESIGN.md §2, the paper's rates
@@ -72,7 +73,8 @@ BIG_GPS = dict(gps__radius=50.0, path__radius=60.0, disturbance__low=0.0, distur
 def test_decay_bound_with_gps_everywhere():
     # GPS disk of radius 50 m, path of radius 60 m (the loader forbids a path inside GPS), ḡ = 0, and a
     # reference that wanders inside the disk (up to ~25 m from the centre, at up to ~30 m/s).
-    m = mission(**BIG_GPS)
+    # The continuous loop: its theory (the digital loop's hold adds the floor of designer.certificate).
+    m = mission(simulation__loop="continuous", **BIG_GPS)
     assert m.disturbance.gbar == 0.0
     pts = [(0.2, 0.3), (20.0, 5.0), (-5.0, 15.0), (-10.0, -20.0), (3.0, 1.0)]
     run = simulate(m, _straight_design(pts, [1.0, 1.5, 1.0, 0.8]), disturbance="none")
@@ -119,11 +121,14 @@ def test_worst_e1_grows_e1_fastest(one_cycle):
 # --------------------------------------------------------------------------- (c) RK4 order
 
 
-def test_rk4_fourth_order_convergence():
+@pytest.mark.parametrize("loop", ["continuous", "digital"])
+def test_rk4_fourth_order_convergence(loop):
+    # Digital: the control rate stays 12.5 Hz (period 0.08 s, a whole number of every dt), so only the
+    # plant's integration between samples changes with dt.
     design = _straight_design([(0.2, 0.3), (1.0, 0.5), (1.5, -0.5)], [0.5, 0.5])
     finals = []
     for dt in (0.04, 0.02, 0.01, 0.005):
-        m = mission(simulation__dt=dt, simulation__settle=0.0, **BIG_GPS)
+        m = mission(simulation__dt=dt, simulation__settle=0.0, simulation__loop=loop, simulation__control_rate=12.5, **BIG_GPS)
         run = simulate(m, design, disturbance="none")
         assert run.t[-1] == pytest.approx(1.0, abs=1e-12)
         assert run.gps.all()  # smooth: no switching, no sliding term (ḡ = 0)
@@ -229,3 +234,72 @@ def test_unknown_disturbance_is_rejected(paper):
     m, d = paper
     with pytest.raises(ValueError):
         simulate(m, d, disturbance="gale")
+
+
+# --------------------------------------------------------------------------- (e) the digital loop
+
+
+def test_continuous_loop_reproduces_the_old_numbers(paper):
+    # Golden numbers of the paper's heuristic (sharp bound), simulated before the digital loop
+    # existed (main at 5adeb02), where every RK4 stage re-evaluated u, v_r and sgn(e1).
+    # Regenerate: git checkout 5adeb02; simulate(mission(), heuristic_design(mission()), [0, 1]).
+    m = mission(simulation__loop="continuous")
+    d = heuristic_design(m)
+    run = simulate(m, d, [0, 1])
+    assert run.V[1, 3000] == pytest.approx(0.008002838739637355, rel=1e-12)
+    np.testing.assert_allclose(run.x[0, -1], [0.05548767187885932, 0.08322243538436581, 0.5236000415795478], rtol=1e-12)
+    worst = simulate(m, d, disturbance="worst_e1", record=False)
+    assert worst.V[0][worst.t > 1.5].max() == pytest.approx(0.13907070148410022, rel=1e-12)
+
+
+def test_digital_loop_against_the_exact_zero_order_hold(one_cycle):
+    # Independent computation: with A = a·I and inputs held over each control period h, plant and
+    # observer solve ż = a z + c exactly: z(t_k + s) = e^{as} z_k + (e^{as} − 1)/a · c. The GPS flag is
+    # read at each sample from the true position against the unit disk, written out here.
+    m0, d = one_cycle
+    m = mission(simulation__control_rate=100.0)  # h = 10 ms = 10 plant steps of 1 ms
+    assert m.simulation.substeps == 10
+    g = np.array([0.03, -0.02, 0.01])  # held over the whole run, inside the box's ball
+    run = simulate(m, d, disturbance="signal", signal=g[None, None, :])
+    a, k1, k2, gbar = 0.5, 3.0, 3.0, 0.06 * math.sqrt(3)
+    t = run.t
+    xd, vd = reference(d, m.path, t)
+    x, xh = np.array(m.x0), np.array(m.x_hat0)
+    for k in range(0, t.size - 1, 10):
+        on = float(np.hypot(x[0], x[1]) <= 1.0)
+        e1 = x - xh
+        v = on * (k1 * e1 + gbar * np.sign(e1))
+        u = vd[k] - a * xh - k2 * (xh - xd[k]) - v
+        for j in range(0, min(11, t.size - k)):
+            s = j * 1e-3
+            grow, lift = math.exp(a * s), math.expm1(a * s) / a
+            np.testing.assert_allclose(run.x[0, k + j], grow * x + lift * (u + g), atol=1e-11)
+            np.testing.assert_allclose(run.x_hat[0, k + j], grow * xh + lift * (u + v), atol=1e-11)
+        s = 10e-3
+        x, xh = math.exp(a * s) * x + math.expm1(a * s) / a * (u + g), math.exp(a * s) * xh + math.expm1(a * s) / a * (u + v)
+    assert (~run.gps[0]).any() and run.gps[0].any()  # the run does switch
+
+
+def test_digital_loop_leaves_gps_earlier_than_the_continuous_one(one_cycle):
+    # The held sgn(e1) and the 1 ms sampling of the GPS flag: the agent's first exit comes earlier
+    # than the continuous loop's (issue 11 §2 measured 12–19 ms on the paper's mission), by less than
+    # a few control periods' worth of error growth.
+    m, d = one_cycle
+    exits = {}
+    for loop in ("digital", "continuous"):
+        run = simulate(mission(simulation__loop=loop), d, record=False)
+        exits[loop] = run.t[np.argmax(~run.gps[0])]
+    assert 0.0 < exits["continuous"] - exits["digital"] < 0.05
+
+
+def test_digital_control_rate_must_divide_the_step():
+    from designer.mission import MissionError
+
+    with pytest.raises(MissionError, match=r"simulation\.control_rate: the control period .* whole multiple of simulation\.dt"):
+        mission(simulation__control_rate=300.0)
+    with pytest.raises(MissionError, match=r"simulation\.control_rate: the control period"):
+        mission(simulation__control_rate=2000.0)  # faster than the plant step
+    with pytest.raises(MissionError, match=r"simulation\.loop: must be one of digital, continuous"):
+        mission(simulation__loop="analog")
+    assert mission().simulation.control_rate == pytest.approx(1000.0) and mission().simulation.loop == "digital"
+    assert mission(simulation__control_rate=250.0).simulation.substeps == 4
