@@ -12,51 +12,84 @@ from designer.certificate import certify, error_radius
 from designer.dwell import rates
 from designer.heuristic import heuristic_design
 from designer.simulation import simulate
-from factories import paper_bound
+from designer.phases import Design, Phase
+from factories import mission, paper_bound
+
+
+def laws(bound, gbar):
+    """The decay and growth laws of V̄ (DESIGN.md §2, §2b with k1 = k2 = 3 I, A = 0.5 I), written here."""
+    lam_a = 5.0  # 2·min(3 − 0.5, 3) for the paper; −2 μ(A − k1) = 5 for the sharp bound
+    decay = lambda V, dt: V * math.exp(-lam_a * dt)  # noqa: E731
+    if bound == "paper":
+        c = gbar**2 / (2 * 2.0)  # λ_u = 2 L_f + 1 = 2
+        return decay, lambda V, dt: (V + c) * math.exp(2.0 * dt) - c
+    mu = 0.5  # μ(A)
+    return decay, lambda V, dt: 0.5 * (math.exp(mu * dt) * math.sqrt(2 * V) + gbar * math.expm1(mu * dt) / mu) ** 2
 
 
 def event_based_bound(m, design):
-    """The certified bound at each phase end, by locating the moment in each A phase where the
-    reference comes within the error radius of X_u (root finding on the smoother-step profile).
+    """The certified bound as a function of time, by locating the moment in each A and U3 phase where
+    the reference comes within the error radius of X_u (root finding on the smoother-step profile).
 
     Independent of certify(): no time stepping; closed-form growth and decay laws written here.
-    Valid for radial A segments on a disk, where the depth decreases monotonically near the exit.
+    Valid for straight A and U3 segments on a disk (the depth is concave along them, so each
+    crosses the radius once). Returns ``V_bar(t)`` for t in [0, mission time].
     """
-    lam_a = 2 * min(3.0 - 0.5, 3.0)  # DESIGN.md §2 with k1 = k2 = 3 I, L_f = 0.5
-    lam_u = 2 * 0.5 + 1
-    c = m.disturbance.gbar**2 / (2 * lam_u)
-    decay = lambda V, dt: V * math.exp(-lam_a * dt)  # noqa: E731
-    growth = lambda V, dt: (V + c) * math.exp(lam_u * dt) - c  # noqa: E731
+    decay, growth = laws(m.dwell_bound, m.disturbance.gbar)
     S = lambda r: 6 * r**5 - 15 * r**4 + 10 * r**3  # noqa: E731
     R = m.gps.radius
-    V, ends = m.V0, []
+    V, pieces = m.V0, []  # (t0, t1, switch time, V at t0, decays first)
     for ph in design.phases:
         a, b = np.array(ph.start), np.array(ph.end)
         depth = lambda tau: R - np.linalg.norm(a + S(tau / ph.duration) * (b - a))  # noqa: E731
         if ph.kind == "A":  # deep at the cushion, shallow at the exit: decay, then growth
             gap = lambda tau: depth(tau) - math.sqrt(2 * decay(V, tau))  # noqa: E731
             assert gap(0.0) > 0 and gap(ph.duration) < 0
-            tau = brentq(gap, 0.0, ph.duration, xtol=1e-12)
+            tau = brentq(gap, 0.0, ph.duration, xtol=1e-13)
+            pieces.append((ph.t0, ph.t1, tau, V, True))
             V = growth(decay(V, tau), ph.duration - tau)
         elif ph.kind == "U3":  # outside, then ever deeper inside: growth, then decay once deep enough
             gap = lambda tau: depth(tau) - math.sqrt(2 * growth(V, tau))  # noqa: E731
-            if gap(ph.duration) > 0:
-                tau = brentq(gap, 0.0, ph.duration, xtol=1e-12)
-                V = decay(growth(V, tau), ph.duration - tau)
-            else:
-                V = growth(V, ph.duration)
+            tau = brentq(gap, 0.0, ph.duration, xtol=1e-13) if gap(ph.duration) > 0 else ph.duration
+            pieces.append((ph.t0, ph.t1, tau, V, False))
+            V = decay(growth(V, tau), ph.duration - tau)
         else:  # U1, U2: outside X_a
+            pieces.append((ph.t0, ph.t1, ph.duration, V, False))
             V = growth(V, ph.duration)
-        ends.append(V)
-    return np.array(ends)
+
+    def V_bar(t):
+        out = []
+        for tk in np.atleast_1d(t):
+            t0, t1, tau, V0, decays = next(p for p in pieces if tk <= p[1] + 1e-12)
+            s = tk - t0
+            first, second = (decay, growth) if decays else (growth, decay)
+            out.append(first(V0, s) if s <= tau else second(first(V0, tau), s - tau))
+        return np.array(out)
+
+    return V_bar
 
 
-def test_certified_bound_matches_the_event_based_computation():
-    m = paper_bound(design__kind="heuristic")
+@pytest.mark.parametrize("bound", ["paper", "sharp"])
+def test_certified_bound_matches_the_event_based_computation(bound):
+    m = mission(dwell__bound=bound, design__kind="heuristic", simulation__loop="continuous")
     d = heuristic_design(m)
     cert = certify(m, d, dt=2e-5)
-    ends = np.interp([ph.t1 for ph in d.phases], cert.t, cert.V_bar)
-    np.testing.assert_allclose(ends, event_based_bound(m, d), rtol=2e-3)
+    ends = [ph.t1 for ph in d.phases]
+    np.testing.assert_allclose(np.interp(ends, cert.t, cert.V_bar), event_based_bound(m, d)(ends), rtol=2e-3)
+
+
+@pytest.mark.parametrize("bound", ["paper", "sharp"])
+@pytest.mark.parametrize("dt", [3e-4, 1e-3, 4e-3, 0.0123, 0.05])
+def test_certificate_is_conservative_at_every_step(bound, dt):
+    # Time stepping may only lose: at every grid point the stepped bound is at least the exact one
+    # (a step counts as with GPS only if both its ends are deep enough for the radius at its start).
+    m = mission(dwell__bound=bound, design__kind="heuristic", simulation__loop="continuous")
+    d = heuristic_design(m)
+    cert = certify(m, d, dt=dt)
+    exact = event_based_bound(m, d)(cert.t)
+    assert np.all(cert.V_bar >= exact * (1 - 1e-9) - 1e-15), (cert.V_bar - exact).min()
+    if dt >= 0.01:  # a coarse step is strictly more conservative somewhere (the test can tell)
+        assert np.max(cert.V_bar - exact) > 1e-4
 
 
 def test_error_radius_tracked_and_worst_case():
@@ -85,7 +118,7 @@ def test_worst_case_radius_cannot_certify_the_paper_start():
 @pytest.mark.parametrize("disturbance", ["random", "worst_e1", "outward"])
 def test_simulated_V_stays_under_the_certified_bound(disturbance):
     # The certificate is a bound on V for every disturbance within ḡ (by induction over the steps).
-    m = paper_bound(design__kind="heuristic")
+    m = paper_bound(design__kind="heuristic", simulation__loop="continuous")
     d = heuristic_design(m)
     cert = certify(m, d)
     run = simulate(m, d, [3], disturbance=disturbance, record=False)
@@ -93,6 +126,19 @@ def test_simulated_V_stays_under_the_certified_bound(disturbance):
     assert np.all(V <= cert.V_bar * (1 + 1e-6) + 1e-12)
 
 
-def test_rates_match_those_used_by_the_certificate():
+def test_the_certificate_uses_the_dwell_rates():
+    # The paper's rates (DESIGN.md §2: λ_a = 5, λ_u = 2) drive the certificate: a reference that rests
+    # deep inside X_a decays the bound by exactly e^{−λ_a t}; one that rests outside grows it by eq. (24).
     r = rates(paper_bound())
     assert (r.lambda_a, r.lambda_u) == (5.0, 2.0)
+    m = paper_bound(simulation__loop="continuous")
+    nan = float("nan")
+    inside = Design("heuristic", (Phase("A", 0, 0.0, 1.0, (0.2, 0.3), (0.2, 0.3), nan, nan, m.V0, m.V0),), (0.5,), True)
+    cert = certify(m, inside, dt=0.01)
+    assert cert.with_gps.all()
+    np.testing.assert_allclose(cert.V_bar, m.V0 * np.exp(-5.0 * cert.t), rtol=1e-12)
+    outside = Design("heuristic", (Phase("U1", 0, 0.0, 0.5, (3.0, 0.0), (3.0, 0.0), nan, nan, m.V0, m.V0),), (0.5,), True)
+    cert = certify(m, outside, dt=0.01)
+    c = (0.06 * math.sqrt(3)) ** 2 / 4
+    assert not cert.with_gps.any()
+    np.testing.assert_allclose(cert.V_bar, (m.V0 + c) * np.exp(2.0 * cert.t) - c, rtol=1e-12)
