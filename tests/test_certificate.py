@@ -142,3 +142,70 @@ def test_the_certificate_uses_the_dwell_rates():
     c = (0.06 * math.sqrt(3)) ** 2 / 4
     assert not cert.with_gps.any()
     np.testing.assert_allclose(cert.V_bar, (m.V0 + c) * np.exp(2.0 * cert.t) - c, rtol=1e-12)
+
+
+# --------------------------------------------------------------------------- the digital loop's hold
+
+
+@pytest.mark.parametrize("bound", ["paper", "sharp"])
+@pytest.mark.parametrize("rate", [1000.0, 100.0])
+def test_simulated_V_stays_under_the_held_bound(bound, rate):
+    # Digital loop: u, v_r (with sgn e1) and the GPS flag held for 1 ms or 10 ms. Every disturbance
+    # must keep V under the certified bound with the hold's terms, and ‖e2‖ under its bound.
+    m = mission(dwell__bound=bound, design__kind="heuristic", simulation__control_rate=rate)
+    d = heuristic_design(m)
+    cert = certify(m, d)
+    assert cert.hold.floor > 0 and cert.hold.e2.max() > 0
+    periods = np.arange(cert.hold.e2.size) * cert.hold.period
+    for disturbance in ("random", "worst_e1", "outward"):
+        run = simulate(m, d, [5], disturbance=disturbance)
+        V = np.interp(cert.t, run.t, run.V[0])
+        assert np.all(V <= cert.V_bar * (1 + 1e-9) + 1e-12), (disturbance, (cert.V_bar - V).min())
+        during = run.t < d.mission_time
+        held = cert.hold.e2[np.minimum(np.floor(run.t[during] / cert.hold.period + 1e-9).astype(int), periods.size - 1)]
+        assert np.all(np.linalg.norm(run.e2[0][during], axis=1) <= held * (1 + 1e-9))
+
+
+@pytest.mark.parametrize("dt", [1e-3, 0.01, 0.05])
+def test_held_certificate_is_conservative_at_every_step(dt):
+    m = mission(design__kind="heuristic", simulation__control_rate=200.0)
+    d = heuristic_design(m)
+    cert = certify(m, d, dt=dt)
+    run = simulate(m, d, [1], disturbance="outward", record=False)
+    assert np.all(np.interp(cert.t, run.t, run.V[0]) <= cert.V_bar * (1 + 1e-9))
+    assert cert.hold.period == 0.005 and cert.t[1] - cert.t[0] == pytest.approx(dt, rel=0.01)
+
+
+def test_held_sliding_term_floor_against_a_hand_written_loop():
+    # e1 alone, ė1 = (A − k1) e1 + g − ḡ sgn(e1(t_k)) with the sign held over h = 10 ms, A = 0.5 I,
+    # k1 = 3 I, ḡ = 0.06√3 in R³, against two adversaries: g = ḡ e1/‖e1‖ (re-aimed every 0.1 ms) and
+    # g = ḡ·sgn(e1)/√3 (against the held sign). ‖e1‖ must stay under R + (r0 − R) e^{−ℓ t}.
+    from designer.certificate import hold_terms
+
+    m = mission(design__kind="heuristic", simulation__control_rate=100.0)
+    hold = hold_terms(m, heuristic_design(m))
+    gbar, h, fine = 0.06 * math.sqrt(3), 0.01, 100
+    for aim in ("e1", "sign"):
+        e1 = np.array([0.05, 0.012, -0.008])
+        r0, worst = np.linalg.norm(e1), 0.0
+        for k in range(300):  # 3 s
+            held = gbar * np.sign(e1)
+            for j in range(fine):
+                g = gbar * e1 / np.linalg.norm(e1) if aim == "e1" else gbar * np.sign(e1) / math.sqrt(3)
+                e1 = e1 + (h / fine) * (-2.5 * e1 + g - held)  # Euler at 0.1 ms: the hold dominates
+                t = k * h + (j + 1) * h / fine
+                worst = max(worst, np.linalg.norm(e1) - (hold.floor + (r0 - hold.floor) * math.exp(-hold.rate * t)))
+        assert worst <= 0.0, (aim, worst)
+        assert np.linalg.norm(e1) > 1e-4  # the hold does leave a floor (the bound is not vacuous)
+
+
+def test_hold_floor_scales_with_the_root_of_the_period():
+    from designer.certificate import hold_terms
+
+    terms = [hold_terms(mission(design__kind="heuristic", simulation__control_rate=rate), heuristic_design(mission()))
+             for rate in (250.0, 1000.0)]
+    # R ≈ b√(h/ℓ) + c/ℓ: four times the period, twice the floor and a little more (the term c ∝ h)
+    assert 2.0 < terms[0].floor / terms[1].floor < 2.3
+    assert terms[0].e2.max() / terms[1].e2.max() == pytest.approx(4.0, rel=0.05)  # r2 ≈ h·a/(2 λ(k2))
+    cont = hold_terms(mission(simulation__loop="continuous"), heuristic_design(mission()))
+    assert cont.floor == 0.0 and cont.e2.size == 0 and cont.rate == 2.5
