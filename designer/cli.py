@@ -31,6 +31,8 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("--design", choices=("heuristic", "optimised"), help="override the mission's design.kind")
     val.add_argument("--out", type=Path, help="output folder (default: results/<mission name>)")
     val.add_argument("--jobs", type=int, default=1, help="processes to spread the runs over (default 1)")
+    val.add_argument("--falsify", action="store_true", help="also search for the disturbance that breaks the design (designer.falsify)")
+    val.add_argument("--budget", type=int, default=2000, help="with --falsify: simulated runs of the search (default 2000)")
     cmp_ = sub.add_parser("compare", help="heuristic against optimised design on the same seeds")
     cmp_.add_argument("mission", type=Path, help="mission YAML file")
     cmp_.add_argument("--seeds", type=int, default=3, help="disturbance seeds simulated for each design (default 3)")
@@ -100,8 +102,8 @@ def cmd_validate(args) -> int:
     from designer.pipeline import make_design
     from designer.report import write_validation
 
-    if args.seeds < 1 or args.jobs < 1:
-        raise MissionError(f"--seeds and --jobs must be ≥ 1, got {args.seeds} and {args.jobs}")
+    if args.seeds < 1 or args.jobs < 1 or args.budget < 1:
+        raise MissionError(f"--seeds, --jobs and --budget must be ≥ 1, got {args.seeds}, {args.jobs} and {args.budget}")
     mission = _load(args.mission)
     out = args.out or Path("results") / mission.name
     design = make_design(mission, args.design)
@@ -117,6 +119,9 @@ def cmd_validate(args) -> int:
                    f"{c['gps_flickers']['total']} flickers")
             for case, c in data["cases"].items()]
     rows.append(("certificate", f"{'certified' if data['certified'] else 'NOT certified'}: margin V_u − max V̄_c = {data['certified_margin']:.4g}"))
+    found = _falsify(mission, design, out, args.budget) if args.falsify else None
+    if found is not None:
+        rows.append(("falsification", found[0]))
     rows.append(("results", str(out / "validation.json")))
     print(_table(rows))
     failures = data["failures"]
@@ -124,7 +129,16 @@ def cmd_validate(args) -> int:
         print(f"FAILED {f['check']}: run seed {f['seed']} ({f['disturbance']}) at t = {f['time']:.3f} s, margin {f['margin']:.4g}", file=sys.stderr)
     if len(failures) > 10:
         print(f"… and {len(failures) - 10} more failures (all in validation.json)", file=sys.stderr)
-    return EXIT_OK if not failures else EXIT_FAILED
+    return EXIT_OK if not failures and not (found and found[1]) else EXIT_FAILED
+
+
+def _falsify(mission: Mission, design, out: Path, budget: int) -> tuple[str, bool]:
+    """``validate --falsify``: the search, written beside validation.json; its line and whether it broke the design."""
+    from designer import falsify
+
+    found = falsify.falsify(mission, design, budget=budget)
+    falsify.write(mission, design, found, out)
+    return falsify.line(found), found.failed
 
 
 def cmd_compare(args) -> int:

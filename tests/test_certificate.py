@@ -209,3 +209,19 @@ def test_hold_floor_scales_with_the_root_of_the_period():
     assert terms[0].e2.max() / terms[1].e2.max() == pytest.approx(4.0, rel=0.05)  # r2 ≈ h·a/(2 λ(k2))
     cont = hold_terms(mission(simulation__loop="continuous"), heuristic_design(mission()))
     assert cont.floor == 0.0 and cont.e2.size == 0 and cont.rate == 2.5
+
+
+@pytest.mark.parametrize("bound", ["sharp", "paper"])
+def test_certified_designs_stay_certified_under_the_1kHz_loop(bound):
+    # The NLP's certified design (made under either loop: the NLP does not see the hold) keeps a
+    # non-negative margin once the hold's terms are included, and the digital runs stay under V̄.
+    from designer.pipeline import make_design
+
+    m = mission(dwell__bound=bound)
+    d = make_design(m)
+    assert d.certified and m.simulation.control_rate == 1000.0
+    held, ideal = certify(m, d), certify(mission(dwell__bound=bound, simulation__loop="continuous"), d)
+    assert held.margin >= 0.0 and held.margin <= ideal.margin + 1e-12
+    for disturbance in ("worst_e1", "outward"):
+        run = simulate(m, d, [0], disturbance=disturbance, record=False)
+        assert np.all(np.interp(held.t, run.t, run.V[0]) <= held.V_bar * (1 + 1e-9) + 1e-12)
