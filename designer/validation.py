@@ -29,6 +29,9 @@ FLICKER = 0.02
 SAMPLES = 2001
 
 _TOL = 1e-7
+#: Relative tolerance of the acceleration and nominal-control checks: the NLP imposes a_max on the
+#: path and u_max at sampled ρ only, so a peak between its samples may lie a little above the limit.
+SAMPLED_TOL = 1e-3
 
 
 @dataclass(frozen=True)
@@ -94,18 +97,28 @@ def validate_design(mission: Mission, design: Design) -> list[Check]:
     checks.append(_check("dwell_u", min(dwell_u), f"least Δt_u,max(V̄) − Δt_u, s (eq. 19, {r.bound} bound)"))
     checks.append(_check("V_bar_table", -max(table), "largest relative difference of the table's V̄ from the recomputed one", 10.0))
 
-    # Speeds by finite differences of the sampled reference, and where each segment lies.
-    peak, inside_a, outside_a = 0.0, [], []
+    # Speeds, accelerations (second differences) and the nominal control ẋ̄_d − A x̄_d (central
+    # differences) of the sampled reference, and where each segment lies.
+    peak, peak_a, peak_u, inside_a, outside_a = 0.0, 0.0, 0.0, [], []
+    A = np.array(mission.A, float)
     for ph in phases:
         t = np.linspace(ph.t0, ph.t1, SAMPLES)
-        pos = reference(design, mission.path, t)[0][:, : mission.p]
-        peak = max(peak, float(np.max(np.linalg.norm(np.diff(pos, axis=0), axis=1)) / (t[1] - t[0])))
+        full = reference(design, mission.path, t)[0]
+        pos, h = full[:, : mission.p], t[1] - t[0]
+        peak = max(peak, float(np.max(np.linalg.norm(np.diff(pos, axis=0), axis=1)) / h))
+        peak_a = max(peak_a, float(np.max(np.linalg.norm(pos[2:] - 2.0 * pos[1:-1] + pos[:-2], axis=1))) / h**2)
+        velocity = np.zeros_like(full[1:-1])
+        velocity[:, : mission.p] = (pos[2:] - pos[:-2]) / (2.0 * h)
+        peak_u = max(peak_u, float(np.max(np.linalg.norm(velocity - full[1:-1] @ A.T, axis=1))))
         sd = mission.gps.signed_distance(pos)
         if ph.kind == "A":
             inside_a.append(-float(np.max(sd)))
         elif ph.kind in ("U1", "U2"):
             outside_a.append(float(np.min(sd)))
     checks.append(_check("v_max", mission.design.v_max - peak, f"v_max − peak speed by finite differences (peak {peak:.4g} m/s)"))
+    for name, limit, value, unit in (("a_max", mission.design.a_max, peak_a, "m/s²"), ("u_max", mission.design.u_max, peak_u, "")):
+        if limit is not None:
+            checks.append(_check(name, limit - value, f"{name} − peak by finite differences (peak {value:.4g}{' ' + unit if unit else ''})", limit * SAMPLED_TOL / _TOL))
     checks.append(_check("A_in_X_a", min(inside_a), "least depth of segments A inside X_a, m"))
     checks.append(_check("U1_U2_in_X_u", min(outside_a), "least distance of segments U1, U2 outside X_a, m"))
 

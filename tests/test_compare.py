@@ -7,9 +7,9 @@ import math
 import pytest
 
 from designer.compare import compare, min_feasible_v_max
-from designer.phases import PEAK_RATE
 from factories import mission
 
+PEAK_RATE = 15 / 8  # DESIGN.md §3: max S′ of the smoother step, written here (never the code's constant)
 DWELL_FROM_V_L = 0.5 * math.log((0.2025 + 0.0027) / (1e-4 + 0.0027))  # paper.yaml, s
 
 

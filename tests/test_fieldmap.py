@@ -34,6 +34,28 @@ def test_error_propagation_closed_form_for_a_scalar_drift():
     np.testing.assert_allclose(Q, dt * var[0] * (math.exp(2 * a * tau) - 1) / (2 * a) * np.eye(3), rtol=1e-8)
 
 
+def test_error_propagation_for_a_non_symmetric_drift():
+    # A non-symmetric A (a rotation plus growth): the covariance is ∫ e^{As} D e^{Aᵀs} ds, not with
+    # M and Mᵀ swapped. Independent: Van Loan's block exponential, expm([[−A, D], [0, Aᵀ]] τ) =
+    # [[·, F12], [0, F22]] with ∫₀^τ e^{As} D e^{Aᵀs} ds = F22ᵀ F12 (Van Loan 1978, Theorem 1).
+    from scipy.linalg import expm
+
+    A = np.array([[0.2, 1.3, 0.0], [-0.4, 0.1, 0.5], [0.0, 0.0, -0.3]])
+    assert not np.allclose(A, A.T)
+    tau, dt, var = 1.3, 1e-3, np.array([3e-4, 1e-4, 2e-4])
+    Phi, Gamma, Q = _error_propagation(A, tau, dt, var)
+    n = 3
+    block = np.zeros((2 * n, 2 * n))
+    block[:n, :n], block[:n, n:], block[n:, n:] = -A, np.diag(var), A.T
+    F = expm(block * tau)
+    np.testing.assert_allclose(Q, dt * F[n:, n:].T @ F[:n, n:], rtol=1e-8)
+    np.testing.assert_allclose(Phi, expm(A * tau), rtol=1e-12)
+    s = np.linspace(0.0, tau, 4001)  # Γ = ∫ e^{As} ds by the trapezoid rule on a fine grid
+    np.testing.assert_allclose(Gamma, np.trapezoid([expm(A * si) for si in s], s, axis=0), rtol=1e-6)
+    swapped = dt * sum(expm(A * si).T @ np.diag(var) @ expm(A * si) for si in np.linspace(0, tau, 200)) * tau / 200
+    assert np.abs(swapped - Q).max() > 1e-3 * np.abs(Q).max()  # the swap would be visible
+
+
 def test_observed_input_noise_matches_the_monte_carlo_second_moment(paper_runs):
     # The observer's estimate of E[e1_j²] at each sample against the mean over 12 simulated runs.
     m, d, run = paper_runs
@@ -110,8 +132,8 @@ def test_the_noisy_input_model_is_fitted_only_with_input_noise(paper_runs):
 def test_designer_map_refits_the_saved_run(tmp_path, capsys):
     out = tmp_path / "paper"
     code = main(["run", str(PAPER), "--out", str(out)])
-    assert code in (0, 1)
     summary = json.loads((out / "summary.json").read_text())
+    assert code == (0 if summary["validation"]["passed"] else 1)  # the exit code is the run's verdict
     capsys.readouterr()
     assert main(["map", str(PAPER), "--run", str(out / "run.npz"), "--out", str(tmp_path / "map")]) == 0
     refit = json.loads((tmp_path / "map" / "map.json").read_text())

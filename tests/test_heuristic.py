@@ -172,3 +172,35 @@ def test_more_cycles_when_v_max_is_lower():
             assert ph.arc_length == pytest.approx(L / 3, rel=1e-13)
     T = math.log(V0 / V_L) / LA + 3 * DT_U + 2 * math.log(V_U / V_L) / LA
     assert d.mission_time == pytest.approx(T, rel=1e-12)
+
+
+# --------------------------------------------------------------------------- property: feasible means valid
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    radius=st.floats(0.95, 25.0),
+    gap=st.floats(0.1, 8.0),
+    v_max=st.floats(1.0, 40.0),
+    w0=st.floats(0.05, 0.45),
+    w2=st.floats(0.05, 0.45),
+    bound=st.sampled_from(["sharp", "paper"]),
+)
+def test_a_feasible_heuristic_design_passes_validate_design(radius, gap, v_max, w0, w2, bound):
+    # Whatever the disk (large ones make segment A a long move, where the travel-time guard, not
+    # (18), sets its duration: issue 11 §5), the path and the weights: a heuristic design that says
+    # it is feasible must pass every check of validate_design, which recomputes them independently.
+    from hypothesis import assume
+
+    from designer.validation import validate_design
+    from factories import mission
+
+    m = mission(gps__radius=radius, path__radius=radius + gap, design__v_max=v_max, design__kind="heuristic",
+                design__weights=[w0, 1.0 - w0 - w2, w2], dwell__bound=bound)
+    d = heuristic_design(m)
+    assume(d.feasible and d.cycles <= 40)
+    failed = [(c.name, c.margin) for c in validate_design(m, d) if not c.passed]
+    assert not failed, failed

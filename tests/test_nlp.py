@@ -14,10 +14,12 @@ from designer import nlp
 from designer.dwell import rates
 from designer.heuristic import heuristic_design
 from designer.nlp import optimised_design
-from designer.phases import KINDS, PEAK_RATE, InfeasibleDesign
+from designer.phases import KINDS, InfeasibleDesign
 from designer.simulation import simulate
 from designer.validation import validate_design, validate_run
 from factories import mission as certified_mission
+
+PEAK_RATE = 15 / 8  # DESIGN.md §3: max S′ of the smoother step, written here (never the code's constant)
 
 
 def mission(**overrides):

@@ -198,3 +198,39 @@ def test_validate_run_of_the_paper_heuristic(paper, paper_run):
     # Independent evidence: the first real loss of GPS comes before the planned end of the first A.
     t_exit = run.t[np.argmax(~run.gps[0])]
     assert d.phases[0].t1 - 0.1 < t_exit < d.phases[0].t1
+
+
+# --------------------------------------------------------------------------- a_max and u_max from the sampled reference
+
+
+def _peaks(m, d):
+    """Peak acceleration (10/√3·d/T² on straight moves, DESIGN.md §3; on the circle of radius 2 the
+    tangential δS″/T² and centripetal (δS′/T)²/2 parts) and peak nominal control ‖ẋ̄_d − A x̄_d‖ with
+    the analytic ẋ̄_d of designer.trajectory, on a dense grid."""
+    from designer.trajectory import reference
+
+    rho = np.linspace(0.0, 1.0, 20001)
+    S1, S2 = 30 * rho**2 * (1 - rho) ** 2, 60 * rho * (1 - rho) * (1 - 2 * rho)
+    accel, control = 0.0, 0.0
+    for ph in d.phases:
+        T = ph.duration
+        if ph.kind == "U2":
+            a = np.hypot(ph.arc_length * S2 / T**2, (ph.arc_length * S1 / T) ** 2 / 2.0)
+            accel = max(accel, float(a.max()))
+        else:
+            accel = max(accel, 10 / math.sqrt(3) * ph.distance / T**2)
+        x, v = reference(d, m.path, ph.t0 + rho * T)
+        control = max(control, float(np.max(np.linalg.norm(v - 0.5 * x, axis=1))))
+    return accel, control
+
+
+@pytest.mark.parametrize("name", ["a_max", "u_max"])
+def test_acceleration_and_control_recomputed_from_the_reference(paper, name):
+    m, d = paper
+    peaks = dict(zip(("a_max", "u_max"), _peaks(m, d)))
+    assert "a_max" not in by_name(validate_design(m, d))  # checked only when the mission sets it
+    loose = by_name(validate_design(paper_bound(**{f"design__{name}": 1.01 * peaks[name]}), d))[name]
+    assert loose.passed and loose.margin == pytest.approx(0.01 * peaks[name], rel=0.02)
+    # 5 % under the design's real peak (issue 11 §5: an NLP scaling a_max by 0.95 went unnoticed)
+    tight = by_name(validate_design(paper_bound(**{f"design__{name}": 0.95 * peaks[name]}), d))[name]
+    assert not tight.passed and tight.margin == pytest.approx(-0.05 * peaks[name], rel=0.02)

@@ -1,0 +1,45 @@
+"""The phase table (designer/phases.py): the planned bound Design.bound against the closed forms."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from designer.dwell import rates
+from designer.heuristic import heuristic_design
+from factories import mission
+
+GBAR = 0.06 * math.sqrt(3)
+
+
+def planned(bound, V0, kind, tau):
+    """V̄ after τ s of a phase started at V0: eq. (22) in A; without GPS eq. (24) (paper: λ_u = 2,
+    c = ḡ²/4) or the comparison lemma on √(2V̄) (sharp: μ(A) = 0.5), DESIGN.md §2, §2b."""
+    if kind == "A":
+        return V0 * math.exp(-5.0 * tau)
+    if bound == "paper":
+        c = GBAR**2 / 4
+        return (V0 + c) * math.exp(2.0 * tau) - c
+    r = math.exp(0.5 * tau) * math.sqrt(2 * V0) + GBAR * math.expm1(0.5 * tau) / 0.5
+    return 0.5 * r * r
+
+
+@pytest.mark.parametrize("bound", ["paper", "sharp"])
+def test_design_bound_follows_the_table(bound):
+    m = mission(dwell__bound=bound, design__kind="heuristic")
+    d = heuristic_design(m)
+    r = rates(m)
+    times, expected = [], []
+    for ph in d.phases:
+        for frac in (0.0, 0.3, 0.999):
+            times.append(ph.t0 + frac * ph.duration)
+            expected.append(planned(bound, ph.V_start, ph.kind, frac * ph.duration))
+    end = d.mission_time
+    times += [end + 0.2]
+    expected += [d.phases[-1].V_end * math.exp(-5.0 * 0.2)]  # after the end: at rest in X_a, decaying
+    np.testing.assert_allclose(d.bound(r, np.array(times)), expected, rtol=1e-10)
+    # and the table itself is consistent: each phase ends where its law takes it
+    for ph in d.phases:
+        assert ph.V_end == pytest.approx(planned(bound, ph.V_start, ph.kind, ph.duration), rel=1e-10)
