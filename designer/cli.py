@@ -45,6 +45,8 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("--out", type=Path, help="output folder (default: results/<mission name>)")
     val.add_argument("--jobs", type=int, default=1, help="processes to spread the runs over (default 1)")
     val.add_argument("--force", action="store_true", help=FORCE_HELP)
+    val.add_argument("--falsify", action="store_true", help="also search for the disturbance that breaks the design (designer.falsify)")
+    val.add_argument("--budget", type=int, default=2000, help="with --falsify: simulated runs of the search (default 2000)")
     cmp_ = sub.add_parser("compare", help="heuristic against optimised design on the same seeds")
     cmp_.add_argument("mission", type=Path, help="mission YAML file")
     cmp_.add_argument("--seeds", type=int, default=3, help="disturbance seeds simulated for each design (default 3)")
@@ -128,6 +130,8 @@ def cmd_validate(args) -> int:
 
     if not 1 <= args.jobs <= MAX_JOBS:
         raise MissionError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
+    if args.budget < 1:
+        raise MissionError(f"--budget must be ≥ 1, got {args.budget}")
     mission = _load(args.mission)
     seeds = _seeds(mission, args.seeds)
     dest = _destination(args, Path("results") / mission.name)
@@ -136,7 +140,12 @@ def cmd_validate(args) -> int:
     print(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
           f"{args.seeds} random runs and the worst cases", file=sys.stderr)
     result = campaign(mission, design, seeds, jobs=args.jobs, progress=print_progress)
-    write_validation(mission, design, result, dest)
+    found = None
+    if args.falsify:
+        from designer import falsify
+
+        found = falsify.falsify(mission, design, budget=args.budget)
+    write_validation(mission, design, result, dest, falsification=found)
     data = report(mission, design, result)
     rows = [(case, f"{c['passed']}/{c['runs']} passed, max V/V_u {c['max_V_ratio']['max']:.3f} (seed {c['max_V_ratio']['worst_seed']}), "
                    f"X_u stays {c['stays_in_X_u']['violations']}/{c['stays_in_X_u']['count']} over bound (least margin {c['stays_in_X_u']['least_margin']:.3f} s), "
@@ -144,6 +153,10 @@ def cmd_validate(args) -> int:
                    f"{c['gps_flickers']['total']} flickers")
             for case, c in data["cases"].items()]
     rows.append(("certificate", f"{'certified' if data['certified'] else 'NOT certified'}: margin V_u − max V̄_c = {data['certified_margin']:.4g}"))
+    if found is not None:
+        from designer import falsify
+
+        rows.append(("falsification", falsify.line(found)))
     rows.append(("results", str(out / "validation.json")))
     print(_table(rows))
     failures = data["failures"]
@@ -151,7 +164,7 @@ def cmd_validate(args) -> int:
         print(f"FAILED {f['check']}: run seed {f['seed']} ({f['disturbance']}) at t = {f['time']:.3f} s, margin {f['margin']:.4g}", file=sys.stderr)
     if len(failures) > 10:
         print(f"… and {len(failures) - 10} more failures (all in validation.json)", file=sys.stderr)
-    return EXIT_OK if not failures else EXIT_FAILED
+    return EXIT_OK if not failures and not (found is not None and found.failed) else EXIT_FAILED
 
 
 def cmd_compare(args) -> int:

@@ -255,9 +255,10 @@ def write_files(out, writers: dict) -> Path:
     return outputs.write_files(_destination(out), writers)
 
 
-def write_validation(mission, design, result, out) -> Path:
+def write_validation(mission, design, result, out, falsification=None) -> Path:
     """Write ``validation.json`` and its figures (the histogram of the worst V/V_u per run, V(t) of
-    the worst run against the planned and certified bounds) into ``out``."""
+    the worst run against the planned and certified bounds) into ``out``; with ``falsification``
+    (a :class:`designer.falsify.Falsification`) also its report and ``fig_falsification.png``."""
     from designer.dwell import rates
     from designer.montecarlo import WORST_CASES, report
     from designer.simulation import simulate
@@ -268,11 +269,17 @@ def write_validation(mission, design, result, out) -> Path:
     run = simulate(mission, design, [worst.seed], disturbance=worst.disturbance)
     cert = certify(mission, design)
     cases = {case: result.of(case)[0].max_V_ratio for case in WORST_CASES}
-    return write_files(out, {
+    writers = {
         "fig_validation_hist.png": lambda p: _save(plots.worst_ratio_histogram(ratios, cases), p),
         "fig_validation_worst.png": lambda p: _save(plots.worst_run(mission, design, run, rates(mission), cert.t, cert.V_bar), p),
-        "validation.json": lambda p: write_json(p, data),
-    })
+    }
+    if falsification is not None:
+        from designer import falsify
+
+        data["falsification"] = falsify.report(falsification)
+        writers["fig_falsification.png"] = lambda p: _save(falsify.plot(mission, design, falsification)[0], p)
+    writers["validation.json"] = lambda p: write_json(p, data)
+    return write_files(out, writers)
 
 
 def write_comparison(table: dict, out) -> Path:
