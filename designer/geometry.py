@@ -961,6 +961,10 @@ class Circle:
         """Curvature, 1/metres, shape of ``s``."""
         return np.full(np.shape(s), 1.0 / self.radius)
 
+    def curvature_vector(self, s: np.ndarray) -> np.ndarray:
+        """d²point/ds² = d tangent/ds, 1/metres, shape (..., 2): towards the centre, length 1/radius."""
+        return (np.asarray(self.center) - self.point(s)) / self.radius**2
+
     def closest_arclength(self, point: np.ndarray) -> float:
         """Arc length of the path point nearest ``point`` (shape (2,)), in [0, length)."""
         d = np.asarray(point, float) - np.asarray(self.center)
@@ -1054,6 +1058,10 @@ class Polyline:
     def curvature(self, s: np.ndarray) -> np.ndarray:
         """0 everywhere (the corners are not counted), shape of ``s``."""
         return np.zeros(np.shape(s))
+
+    def curvature_vector(self, s: np.ndarray) -> np.ndarray:
+        """d²point/ds², 1/metres, shape (..., p): 0 on the segments (the corners are not counted)."""
+        return np.zeros(np.shape(s) + (self.dim,))
 
     def closest_arclength(self, point: np.ndarray) -> float:
         """Exact: the projection on the nearest segment (ties: the first)."""
@@ -1394,6 +1402,14 @@ class Spline:
         n1 = np.sum(d1 * d1, axis=-1)
         cross2 = np.maximum(n1 * np.sum(d2 * d2, axis=-1) - np.sum(d1 * d2, axis=-1) ** 2, 0.0)
         return np.sqrt(cross2) / n1**1.5
+
+    def curvature_vector(self, s: np.ndarray) -> np.ndarray:
+        """d²point/ds² = C''·u'² + C'·u'' with u' = 1/|C'|, u'' = −(C'·C'')/|C'|⁴, 1/metres,
+        shape (..., p): the part of C'' normal to C', over |C'|²."""
+        u = self._u(s)
+        d1, d2 = self._cs(u, 1), self._cs(u, 2)
+        n1 = np.sum(d1 * d1, axis=-1)[..., None]
+        return d2 / n1 - d1 * np.sum(d1 * d2, axis=-1)[..., None] / n1**2
 
     def closest_arclength(self, point: np.ndarray) -> float:
         """The nearest of the dense arc-length nodes, refined by a bounded scalar search around the

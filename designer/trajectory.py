@@ -2,7 +2,7 @@
 
 Every phase is a smoother-step segment: a straight blend ``H(S(ρ), end, start)`` or, on the path,
 the progress ``s + S(ρ)·δ``. ``S′`` and ``S″`` vanish at both ends, so the reference is C² at every
-joint; its derivative is computed analytically.
+joint; its first and second derivatives are computed analytically.
 """
 
 from __future__ import annotations
@@ -33,6 +33,13 @@ def blend(S: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
     return S * np.asarray(q, float) + (1.0 - S) * np.asarray(r, float)
 
 
+def phase_index(design: Design, t: np.ndarray) -> np.ndarray:
+    """Index of the phase each time of ``t`` (s, shape (k,)) falls in; times before the first phase
+    or after the last are given the first or the last."""
+    starts = np.array([ph.t0 for ph in design.phases])
+    return np.clip(np.searchsorted(starts, np.asarray(t, float), side="right") - 1, 0, len(design.phases) - 1)
+
+
 def reference(design: Design, path, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The reference state and its time derivative at times ``t``.
 
@@ -51,8 +58,7 @@ def reference(design: Design, path, t: np.ndarray) -> tuple[np.ndarray, np.ndarr
     t = np.atleast_1d(np.asarray(t, float))
     phases = design.phases
     p = len(phases[0].start)
-    starts = np.array([ph.t0 for ph in phases])
-    index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(phases) - 1)
+    index = phase_index(design, t)
     pos = np.empty((t.size, p))
     vel = np.empty((t.size, p))
     for i, ph in enumerate(phases):
@@ -71,3 +77,42 @@ def reference(design: Design, path, t: np.ndarray) -> tuple[np.ndarray, np.ndarr
             vel[sel] = dS[:, None] * np.subtract(ph.end, ph.start)
     rest = np.broadcast_to(np.asarray(design.rest, float), (t.size, len(design.rest)))
     return np.hstack([pos, rest]), np.hstack([vel, np.zeros_like(rest)])
+
+
+def acceleration(design: Design, path, t: np.ndarray) -> np.ndarray:
+    """The second time derivative of the reference at times ``t``, analytic.
+
+    On a straight segment ``ẍ̄_d = S″(ρ)/T² · (end − start)``; on the path, with progress
+    ``σ = s + S(ρ)·δ``, ``ẍ̄_d = tangent(σ)·σ̈ + curvature_vector(σ)·σ̇²``. The reference is at rest
+    before the first and after the last phase (zero acceleration there).
+
+    Parameters
+    ----------
+    design : Design, the phase table
+    path : the mission's path (``tangent``, ``curvature_vector``)
+    t : ndarray, shape (k,), s
+
+    Returns
+    -------
+    ndarray, shape (k, n), m/s² in the position components, 0 in the rest of the state
+    """
+    t = np.atleast_1d(np.asarray(t, float))
+    phases = design.phases
+    p = len(phases[0].start)
+    index = phase_index(design, t)
+    acc = np.zeros((t.size, len(design.rest) + p))
+    for i, ph in enumerate(phases):
+        sel = np.nonzero(index == i)[0]
+        if sel.size == 0:
+            continue
+        rho = (t[sel] - ph.t0) / ph.duration
+        moving = (rho >= 0.0) & (rho <= 1.0)
+        dS = np.where(moving, smoother_step(rho, 1) / ph.duration, 0.0)
+        ddS = np.where(moving, smoother_step(rho, 2) / ph.duration**2, 0.0)
+        if ph.kind == "U2":
+            s = ph.arc_start + smoother_step(rho) * ph.arc_length
+            acc[sel, :p] = (path.tangent(s) * (ddS * ph.arc_length)[:, None]
+                            + path.curvature_vector(s) * ((dS * ph.arc_length) ** 2)[:, None])
+        else:
+            acc[sel, :p] = ddS[:, None] * np.subtract(ph.end, ph.start)
+    return acc

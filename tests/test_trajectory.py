@@ -10,7 +10,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from designer.heuristic import heuristic_design
-from designer.trajectory import blend, reference, smoother_step
+from designer.geometry import Circle, Polyline, Spline
+from designer.trajectory import acceleration, blend, reference, smoother_step
 from factories import mission
 
 unit = st.floats(0.0, 1.0, allow_nan=False)
@@ -189,3 +190,43 @@ def test_reference_rests_before_and_after(paper):
     np.testing.assert_allclose(x[0], [0.2, 0.3, math.pi / 6], atol=1e-15)
     np.testing.assert_allclose(x[1, :2], d.phases[-1].end, atol=1e-13)
     np.testing.assert_allclose(v, 0.0, atol=0.0)
+
+
+# --------------------------------------------------------------------------- acceleration
+
+
+def test_acceleration_matches_central_differences_of_the_velocity(paper):
+    m, d = paper
+    t = np.random.default_rng(11).uniform(-0.5, d.mission_time + 0.5, 2000)
+    h = 1e-6
+    fd = (reference(d, m.path, t + h)[1] - reference(d, m.path, t - h)[1]) / (2 * h)
+    a = acceleration(d, m.path, t)
+    assert a.shape == (t.size, m.n)
+    np.testing.assert_allclose(a, fd, rtol=1e-5, atol=1e-4)
+    assert np.abs(a).max() > 10.0  # the test is not vacuous: the paper's segments brake hard
+
+
+def test_acceleration_on_U2_of_a_circle_is_centripetal_at_the_peak_speed(paper):
+    m, d = paper
+    u2 = next(ph for ph in d.phases if ph.kind == "U2")
+    tm = u2.t0 + 0.5 * u2.duration  # S″ = 0 and S′ = 15/8: all of it centripetal, v²/R
+    a = acceleration(d, m.path, np.array([tm]))[0, :2]
+    x = reference(d, m.path, np.array([tm]))[0][0, :2]
+    v = 15 / 8 * u2.arc_length / u2.duration
+    np.testing.assert_allclose(a, -x / 2.0 * v**2 / 2.0, rtol=1e-12)
+
+
+@pytest.mark.parametrize("path", [
+    Circle((0.5, -1.0), 2.0),
+    Polyline(((0.0, 0.0), (3.0, 0.0), (3.0, 2.0))),
+    Spline(((0.0, 0.0), (2.0, 1.0), (4.0, -1.0), (6.0, 0.5))),
+    Spline(((0.0, 0.0, 0.0), (2.0, 1.0, 0.5), (4.0, -1.0, 1.0), (6.0, 0.5, 0.0)), closed=True),
+], ids=["circle", "polyline", "spline", "closed_spline_3d"])
+def test_curvature_vector_is_the_second_arclength_derivative(path):
+    s = np.linspace(0.05, path.length - 0.05, 97)
+    s = s[np.all(np.abs(s[:, None] - getattr(path, "vertex_arclengths", np.array([-1.0]))[None, :]) > 1e-3, axis=1)]
+    h = 1e-4
+    fd = (path.point(s + h) - 2 * path.point(s) + path.point(s - h)) / h**2
+    k = path.curvature_vector(s)
+    np.testing.assert_allclose(k, fd, atol=2e-5)
+    np.testing.assert_allclose(np.linalg.norm(k, axis=-1), path.curvature(s), rtol=1e-7, atol=1e-12)
