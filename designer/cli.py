@@ -1,30 +1,69 @@
-"""Command line: ``designer run``, ``designer check``, ``designer validate``, ``designer compare``, ``designer map``.
+"""Command line: designer run, check, validate, compare, map, reproduce and export.
 
-Exit codes: 0 success; 1 the run completed but validation failed; 2 bad input or an infeasible
-mission (a one-line message on stderr, never a traceback).
+Exit codes: 0 success; 1 the run completed but validation failed (or, for reproduce, a number
+differs); 2 bad input or an infeasible mission (a one-line message on stderr, never a traceback).
+
+Messages go through :mod:`logging` on the ``designer`` logger: ``--quiet`` shows only warnings and
+errors, ``--verbose`` adds debug lines. Progress lines are logged at INFO, so code that prints
+progress of its own (the NLP's) should log it on a child of that logger, or ask :func:`quiet`.
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 from pathlib import Path
 
+from designer import __version__
 from designer.mission import Mission, MissionError, load_mission
 from designer.phases import InfeasibleDesign
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
+log = logging.getLogger("designer")
+
+DESCRIPTION = ("Design, optimise and prove GPS-switching trajectories for an agent mapping a scalar field "
+               "in a GPS-denied region.")
+EPILOG = ("exit codes: 0 done and validated; 1 done, but a validation check failed (reproduce: a number "
+          "differs); 2 bad input or an infeasible mission")
+
+
+def quiet() -> bool:
+    """Whether the user asked for ``--quiet``: progress and INFO lines of the ``designer`` logger are off."""
+    return not log.isEnabledFor(logging.INFO)
+
+
+def configure_logging(verbose: bool = False, quiet: bool = False) -> None:
+    """Send the ``designer`` logger's messages to stderr, bare: WARNING and up with ``quiet``,
+    DEBUG and up with ``verbose``, INFO and up otherwise."""
+    level = logging.WARNING if quiet else logging.DEBUG if verbose else logging.INFO
+    log.setLevel(level)
+    if not any(getattr(h, "designer_cli", False) for h in log.handlers):
+        handler = logging.StreamHandler()
+        handler.designer_cli = True
+        log.addHandler(handler)
+        log.propagate = False
+    for handler in log.handlers:
+        if getattr(handler, "designer_cli", False):
+            handler.setStream(sys.stderr)  # the current stderr (tests capture it)
+            handler.setFormatter(logging.Formatter("%(message)s" if not verbose else "%(levelname)s %(name)s: %(message)s"))
+
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="designer", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = argparse.ArgumentParser(prog="designer", description=DESCRIPTION, epilog=EPILOG)
+    parser.add_argument("--version", action="version", version=f"designer {__version__}")
+    talk = parser.add_mutually_exclusive_group()
+    talk.add_argument("-q", "--quiet", action="store_true", help="only warnings and errors on stderr (no progress)")
+    talk.add_argument("-v", "--verbose", action="store_true", help="also debug messages on stderr")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     run = sub.add_parser("run", help="design, simulate, validate and map a mission; write results/<mission>/")
     run.add_argument("mission", type=Path, help="mission YAML file")
     run.add_argument("--out", type=Path, help="output folder (default: results/<mission name>)")
     run.add_argument("--design", choices=("heuristic", "optimised"), help="override the mission's design.kind")
-    check = sub.add_parser("check", help="only validate the mission file")
+    check = sub.add_parser("check", help="validate the mission file and estimate from necessary bounds whether it is feasible")
     check.add_argument("mission", type=Path, help="mission YAML file")
+    check.add_argument("--show", action="store_true", help="print the resolved mission, every default filled in (YAML)")
     val = sub.add_parser("validate", help="prove the design under many random disturbances and the worst cases")
     val.add_argument("mission", type=Path, help="mission YAML file")
     val.add_argument("--seeds", type=int, default=200, help="random disturbance draws (default 200)")
@@ -44,13 +83,23 @@ def _parser() -> argparse.ArgumentParser:
                                               "seeds and map each run (map_seeds.json/.md, fig_map_seeds.png)")
     mp.add_argument("--design", choices=("heuristic", "optimised"), help="with --seeds: override the mission's design.kind")
     mp.add_argument("--out", type=Path, help="output folder (default: the run's folder, or results/<mission name>)")
+    rep = sub.add_parser("reproduce", help="rerun a results folder from its summary.json provenance and report every "
+                                           "number that differs")
+    rep.add_argument("folder", type=Path, help="results folder holding summary.json (e.g. results/paper)")
+    rep.add_argument("--rtol", type=float, default=1e-6, help="relative tolerance of a number (default 1e-6)")
+    rep.add_argument("--atol", type=float, default=1e-9, help="absolute tolerance of a number (default 1e-9)")
+    exp = sub.add_parser("export", help="the reference trajectory sampled at a controller rate, for a real robot")
+    exp.add_argument("folder", type=Path, help="results folder holding summary.json (e.g. results/paper)")
+    exp.add_argument("--rate", type=float, default=50.0, help="samples per second (default 50 Hz)")
+    exp.add_argument("--format", choices=("csv", "json"), default="csv", help="file format (default csv)")
+    exp.add_argument("--out", type=Path, help="output file (default: FOLDER/reference.csv or .json)")
     return parser
 
 
 def _load(path: Path) -> Mission:
     mission = load_mission(path)
     for warning in mission.warnings:
-        print(f"warning: {warning}", file=sys.stderr)
+        log.warning(f"warning: {warning}")
     return mission
 
 
@@ -65,8 +114,25 @@ def _table(rows: list[tuple[str, str]]) -> str:
 
 
 def cmd_check(args) -> int:
+    from designer.feasibility import necessary_bounds
+
     m = _load(args.mission)
+    if args.show:
+        from designer.provenance import mission_yaml
+
+        print(mission_yaml(m), end="")
+        return EXIT_OK
     print(f"{args.mission}: ok — mission {m.name!r}, n = {m.n}, design {m.design.kind}, v_max {m.design.v_max:g} m/s")
+    nb = necessary_bounds(m)
+    print(f"necessary: needs v_max ≥ {nb.v_max_any:.3g} m/s (≥ {nb.v_max_capped:.3g} m/s with at most "
+          f"{nb.max_cycles} cycles): out {nb.d_out:.3g} m to the path and back {nb.d_back:.3g} m to a cushion "
+          f"within Δt_u = {nb.dwell:.4g} s outside GPS")
+    problems = nb.problems(m)
+    for problem in problems:
+        print(f"infeasible: {problem}")
+    if problems:
+        return EXIT_BAD_INPUT
+    print("these bounds are necessary, not sufficient: `designer run` finds out whether a design exists")
     return EXIT_OK
 
 
@@ -105,10 +171,10 @@ def cmd_validate(args) -> int:
     mission = _load(args.mission)
     out = args.out or Path("results") / mission.name
     design = make_design(mission, args.design)
-    print(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
-          f"{args.seeds} random runs and the worst cases", file=sys.stderr)
+    log.info(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
+             f"{args.seeds} random runs and the worst cases")
     seeds = _seeds(mission, args.seeds)
-    result = campaign(mission, design, seeds, jobs=args.jobs, progress=print_progress)
+    result = campaign(mission, design, seeds, jobs=args.jobs, progress=None if quiet() else print_progress)
     write_validation(mission, design, result, out)
     data = report(mission, design, result)
     rows = [(case, f"{c['passed']}/{c['runs']} passed, max V/V_u {c['max_V_ratio']['max']:.3f} (seed {c['max_V_ratio']['worst_seed']}), "
@@ -117,7 +183,8 @@ def cmd_validate(args) -> int:
                    f"{c['gps_flickers']['total']} flickers")
             for case, c in data["cases"].items()]
     rows.append(("certificate", f"{'certified' if data['certified'] else 'NOT certified'}: margin V_u − max V̄_c = {data['certified_margin']:.4g}"))
-    rows.append(("results", str(out / "validation.json")))
+    written = [out / "validation.json", *sorted(out.glob("fig_validation_*"))]
+    rows.append(("results", ", ".join(str(p) for p in written if p.exists())))
     print(_table(rows))
     failures = data["failures"]
     for f in failures[:10]:
@@ -135,13 +202,13 @@ def cmd_compare(args) -> int:
         raise MissionError(f"--seeds and --max-cycles must be ≥ 1, got {args.seeds} and {args.max_cycles}")
     mission = _load(args.mission)
     out = args.out or Path("results") / mission.name
-    print(f"{mission.name}: comparing designs on {args.seeds} seeds (the v_max bisections take a while)", file=sys.stderr)
+    log.info(f"{mission.name}: comparing designs on {args.seeds} seeds (the v_max bisections take a while)")
     table = compare(mission, seeds=_seeds(mission, args.seeds), max_cycles=args.max_cycles)
     write_comparison(table, out)
     print(markdown(table), end="")
     print(f"results: {out / 'compare.json'}, {out / 'compare.md'}, {out / 'fig_compare.png'}")
-    failed = [k for k, v in table.items() if isinstance(v, dict) and not v.get("passed", True)]
-    return EXIT_OK if not failed else EXIT_FAILED
+    # The comparison completed: a design failing validation is a finding (the table names it), not an error.
+    return EXIT_OK
 
 
 def cmd_map_study(args) -> int:
@@ -157,8 +224,8 @@ def cmd_map_study(args) -> int:
     mission = _load(args.mission)
     out = args.out or Path("results") / mission.name
     design = make_design(mission, args.design)
-    print(f"{mission.name}: {design.kind} design; mapping {args.seeds} runs", file=sys.stderr)
-    study = map_study(mission, design, _seeds(mission, args.seeds), progress=print_progress)
+    log.info(f"{mission.name}: {design.kind} design; mapping {args.seeds} runs")
+    study = map_study(mission, design, _seeds(mission, args.seeds), progress=None if quiet() else print_progress)
     write_map_study(study, out)
     print(markdown(study_report(study)), end="")
     print(f"results: {out / 'map_seeds.json'}, {out / 'map_seeds.md'}, {out / 'fig_map_seeds.png'}")
@@ -196,10 +263,33 @@ def cmd_map(args) -> int:
     return EXIT_OK
 
 
+def cmd_reproduce(args) -> int:
+    from designer.provenance import reproduce
+
+    differences, checked = reproduce(args.folder, rtol=args.rtol, atol=args.atol)
+    for diff in differences:
+        print(f"differs: {diff}")
+    verdict = "all agree" if not differences else f"{len(differences)} differ"
+    print(f"{args.folder}: {checked} numbers compared (rtol {args.rtol:g}, atol {args.atol:g}): {verdict}")
+    return EXIT_OK if not differences else EXIT_FAILED
+
+
+def cmd_export(args) -> int:
+    from designer.export import export_folder
+
+    if not args.rate > 0:
+        raise MissionError(f"--rate must be > 0 Hz, got {args.rate:g}")
+    path, count = export_folder(args.folder, rate=args.rate, fmt=args.format, out=args.out)
+    print(f"{path}: {count} samples at {args.rate:g} Hz")
+    return EXIT_OK
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    configure_logging(verbose=args.verbose, quiet=args.quiet)
     try:
-        commands = {"run": cmd_run, "check": cmd_check, "validate": cmd_validate, "compare": cmd_compare, "map": cmd_map}
+        commands = {"run": cmd_run, "check": cmd_check, "validate": cmd_validate, "compare": cmd_compare, "map": cmd_map,
+                    "reproduce": cmd_reproduce, "export": cmd_export}
         return commands[args.command](args)
     except (MissionError, InfeasibleDesign) as exc:
         print(f"error: {exc}", file=sys.stderr)

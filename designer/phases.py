@@ -19,6 +19,16 @@ PEAK_RATE = 15.0 / 8.0
 #: Kinds of phase, in the order of one cycle (DESIGN.md §3).
 KINDS = ("A", "U1", "U2", "U3")
 
+#: Names of the position axes, in the order of the state's position components.
+AXES = "xyz"
+
+
+def table_columns(p: int) -> tuple[str, ...]:
+    """Columns of the flat phase table (:meth:`Design.to_rows`, ``phases.csv``) for ``p``-D positions."""
+    points = tuple(f"{name}_{axis}_m" for name in ("start", "end") for axis in AXES[:p])
+    return ("cycle", "kind", "t_start_s", "t_end_s", "duration_s", *points, "arc_start_m", "arc_length_m",
+            "V_bar_start", "V_bar_end", "peak_speed_m_s", "with_gps")
+
 
 def as_point(values) -> tuple[float, ...]:
     """A position as a tuple of plain floats (phase tables are serialised as they are)."""
@@ -105,6 +115,7 @@ class Design:
 
     @property
     def cycles(self) -> int:
+        """Number of cycles (each A, U1, U2, U3)."""
         return 1 + max(p.cycle for p in self.phases)
 
     @property
@@ -114,7 +125,46 @@ class Design:
 
     @property
     def peak_speed(self) -> float:
+        """Largest peak speed of the reference over all phases, m/s."""
         return max(p.peak_speed for p in self.phases)
+
+    def to_rows(self) -> list[dict]:
+        """The phase table as flat rows, one dict per phase, keys named with their units.
+
+        Returns
+        -------
+        list of dict, each with the keys of :func:`table_columns` (``p`` the position dimension):
+        ``cycle``, ``kind``; ``t_start_s``, ``t_end_s``, ``duration_s`` (s); ``start_x_m``,
+        ``start_y_m`` [, ``start_z_m``] and ``end_x_m`` … (m); ``arc_start_m``, ``arc_length_m``
+        (m, None off the path); ``V_bar_start``, ``V_bar_end`` (the planned bounds V̄ on the
+        Lyapunov function, dimensionless); ``peak_speed_m_s`` (m/s); ``with_gps`` (bool).
+        """
+        p = len(self.phases[0].start)
+        rows = []
+        for ph in self.phases:
+            row = {"cycle": ph.cycle, "kind": ph.kind, "t_start_s": ph.t0, "t_end_s": ph.t1, "duration_s": ph.duration}
+            for name, point in (("start", ph.start), ("end", ph.end)):
+                row.update({f"{name}_{axis}_m": float(v) for axis, v in zip(AXES[:p], point)})
+            row["arc_start_m"] = None if math.isnan(ph.arc_start) else ph.arc_start
+            row["arc_length_m"] = None if math.isnan(ph.arc_length) else ph.arc_length
+            row.update({"V_bar_start": ph.V_start, "V_bar_end": ph.V_end, "peak_speed_m_s": ph.peak_speed,
+                        "with_gps": ph.with_gps})
+            rows.append(row)
+        return rows
+
+    def to_dataframe(self):
+        """The phase table as a ``pandas.DataFrame`` with the columns of :meth:`to_rows`.
+
+        Raises
+        ------
+        ImportError
+            When pandas is not installed (it is optional: :meth:`to_rows` needs nothing).
+        """
+        try:
+            import pandas
+        except ImportError:
+            raise ImportError("Design.to_dataframe needs pandas (pip install pandas); Design.to_rows() does not") from None
+        return pandas.DataFrame(self.to_rows(), columns=table_columns(len(self.phases[0].start)))
 
     def bound(self, rates, t: np.ndarray) -> np.ndarray:
         """The planned bound V̄ at times ``t`` (s, shape (k,)): eq. (22) in A phases, eq. (24) elsewhere.

@@ -6,8 +6,10 @@ them.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -69,7 +71,21 @@ class Result:
 
     @property
     def passed(self) -> bool:
+        """Whether every design check and every check of the run passed."""
         return all(c.passed for c in self.design_checks + self.run_checks)
+
+    def summary(self) -> dict:
+        """The content of ``summary.json`` (see ``designer/schemas/summary.schema.json``)."""
+        from designer.report import summary
+
+        return summary(self)
+
+    def write(self, folder: str | os.PathLike) -> Path:
+        """Write ``summary.json``, ``phases.csv``, ``run.npz`` and the figures into ``folder``
+        (replaced only once complete); returns the folder."""
+        from designer.report import write_results
+
+        return write_results(self, folder)
 
 
 def run_mission(mission: Mission, kind: str | None = None) -> Result:

@@ -21,11 +21,9 @@ import numpy as np
 from designer import plots
 from designer.certificate import certify
 from designer.fieldmap import FieldMap
-from designer.phases import Design
+from designer.phases import Design, table_columns
 from designer.pipeline import Result
 from designer.validation import exit_levels, run_summary
-
-PHASE_COLUMNS = ("cycle", "kind", "t0", "t1", "duration", "start", "end", "arc_start", "arc_length", "V_start", "V_end", "peak_speed")
 
 
 def design_summary(design: Design, mission) -> dict:
@@ -63,8 +61,14 @@ def map_summary(fmap: FieldMap, mission) -> dict:
     return out
 
 
-def summary(result: Result) -> dict:
-    """The machine-readable summary of a pipeline run (the contract later tools read)."""
+def summary(result: Result, command: list[str] | None = None) -> dict:
+    """The machine-readable summary of a pipeline run (the contract later tools read; its schema is
+    ``designer/schemas/summary.schema.json``).
+
+    command : the command line recorded in ``provenance`` (default ``sys.argv``)
+    """
+    from designer.provenance import provenance
+
     m, r = result.mission, result.rates
     checks = [{**c.to_dict(), "scope": "design"} for c in result.design_checks]
     checks += [{**c.to_dict(), "scope": "run"} for c in result.run_checks]
@@ -87,6 +91,7 @@ def summary(result: Result) -> dict:
         },
         "map": map_summary(result.fieldmap, m),
         "timing": dict(result.timing),
+        "provenance": provenance(m, kind=result.design.kind, seeds=list(result.run.seeds), command=command),
     }
 
 
@@ -108,14 +113,14 @@ def write_json(path: Path, data: dict) -> None:
 
 
 def write_phases_csv(path: Path, design: Design) -> None:
+    """The phase table as CSV: the columns of :meth:`designer.phases.Design.to_rows`, units in the
+    headers, one coordinate per column; an empty cell where a phase has no arc."""
+    columns = table_columns(len(design.phases[0].start))
     with path.open("w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=PHASE_COLUMNS, extrasaction="ignore")
+        writer = csv.DictWriter(fh, fieldnames=columns)
         writer.writeheader()
-        for ph in design.phases:
-            row = ph.to_row()
-            row["start"] = " ".join(f"{v:.9g}" for v in ph.start)
-            row["end"] = " ".join(f"{v:.9g}" for v in ph.end)
-            writer.writerow({k: ("" if row[k] is None else row[k]) for k in PHASE_COLUMNS})
+        for row in design.to_rows():
+            writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
 
 
 def _save(ax_or_axes, path: Path) -> None:

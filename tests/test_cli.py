@@ -57,7 +57,7 @@ def test_run_writes_phase_table_and_figures(paper_run):
         rows = list(csv.DictReader(fh))
     assert len(rows) == 4 * summary["design"]["cycles"] == len(summary["design"]["phases"])
     assert [r["kind"] for r in rows[:4]] == ["A", "U1", "U2", "U3"]
-    assert float(rows[-1]["t1"]) == pytest.approx(summary["design"]["mission_time"])
+    assert float(rows[-1]["t_end_s"]) == pytest.approx(summary["design"]["mission_time"])
     for name in FIGURES:
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000, name

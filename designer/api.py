@@ -1,0 +1,180 @@
+"""The Python API: one function per step of the pipeline, re-exported by ``import designer``.
+
+::
+
+    import designer
+
+    m = designer.load_mission("problems/paper.yaml")
+    m = m.replace("design.v_max", 6.0)             # checked like the file: a bad value raises
+    d = designer.design(m, kind="heuristic")       # a Design: its phase table is d.to_rows()
+    run = designer.simulate(m, d, seed=3)          # one closed-loop run under random disturbance
+    fmap = designer.fit_map(m, d, run)             # the GP maps of the field from its samples
+    result = designer.run(m)                       # all of it at once, validated and timed
+    result.write("runs/paper")                     # summary.json, phases.csv, run.npz, figures
+
+Every function takes and returns the frozen dataclasses of the modules it calls; nothing here
+computes anything itself. The optimiser (CasADi) is imported only when an optimised design is made.
+"""
+
+from __future__ import annotations
+
+import numbers
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+from designer.fieldmap import FieldMap
+from designer.mission import Mission, load_mission
+from designer.montecarlo import Campaign
+from designer.phases import Design
+from designer.pipeline import Result, make_design, run_mission
+from designer.simulation import Run
+
+__all__ = ["load_mission", "design", "simulate", "validate", "fit_map", "run", "Validation"]
+
+
+def design(mission: Mission, kind: str | None = None) -> Design:
+    """Design the switching trajectory of ``mission``.
+
+    Parameters
+    ----------
+    mission : Mission, from :func:`load_mission` (or :meth:`Mission.replace`)
+    kind : "heuristic" (the paper's fixed weights, milliseconds) or "optimised" (the multi-phase
+        NLP, seconds); default the mission's ``design.kind``
+
+    Returns
+    -------
+    Design, the phase table (times in s, positions in m, the bounds V̄ dimensionless); see
+    :meth:`Design.to_rows` and :meth:`Design.to_dataframe`.
+
+    Raises
+    ------
+    InfeasibleDesign
+        When no design of that kind meets the mission's constraints; the message says which
+        limit is broken and what would fix it.
+    """
+    return make_design(mission, kind)
+
+
+def _seed_list(mission: Mission, seed: int | Sequence[int] | None) -> list[int]:
+    if seed is None:
+        return [mission.simulation.seed]
+    return [int(seed)] if isinstance(seed, numbers.Integral) else [int(s) for s in seed]
+
+
+def simulate(mission: Mission, design: Design, seed: int | Sequence[int] | None = None, *,
+             disturbance: str = "random") -> Run:
+    """Simulate the closed loop (plant, observer, controller, GPS switching) following ``design``.
+
+    Parameters
+    ----------
+    seed : int, or a sequence of int for several runs at once (default the mission's
+        ``simulation.seed``); each run draws its disturbance and sensor noise from its own seed
+    disturbance : "random" (the mission's uniform model), "worst_e1", "outward" or "none"
+
+    Returns
+    -------
+    Run, the runs on the first axis of every array: ``t`` (s, shape (N+1,)), ``x``, ``x_hat``
+    (state units, shape (K, N+1, n)), ``V`` (shape (K, N+1)), ``gps`` (bool), ``measurements``.
+    """
+    from designer.simulation import simulate as _simulate
+
+    return _simulate(mission, design, _seed_list(mission, seed), disturbance=disturbance)
+
+
+@dataclass(frozen=True)
+class Validation:
+    """The proof of a design under many disturbances (what ``designer validate`` writes).
+
+    mission : Mission; design : Design
+    campaign : designer.montecarlo.Campaign, every run with its checks
+    """
+
+    mission: Mission
+    design: Design
+    campaign: Campaign
+
+    @property
+    def passed(self) -> bool:
+        """Whether every run passed every check."""
+        return self.campaign.passed
+
+    @property
+    def certified_margin(self) -> float:
+        """``V_u − max V̄_c`` of the certified bound (dimensionless; ≥ 0: the bound is proven)."""
+        return self.campaign.certified_margin
+
+    def report(self) -> dict:
+        """The content of ``validation.json`` (see ``designer/schemas/validation.schema.json``)."""
+        from designer.montecarlo import report
+
+        return report(self.mission, self.design, self.campaign)
+
+    def write(self, folder: str | os.PathLike) -> list[Path]:
+        """Write ``validation.json`` and its figures into ``folder``; returns the files written."""
+        from designer.report import write_validation
+
+        return write_validation(self.mission, self.design, self.campaign, folder)
+
+
+def validate(mission: Mission, design: Design, seeds: int | Sequence[int] = 200, *, jobs: int = 1,
+             progress: Callable[[int, int], None] | None = None) -> Validation:
+    """Simulate ``design`` under random disturbances and the two worst cases, and check every run.
+
+    Parameters
+    ----------
+    seeds : int, that many seeds from the mission's ``simulation.seed`` up; or the seeds themselves
+    jobs : int, processes to spread the runs over
+    progress : called as ``progress(done, total)`` after each batch of runs
+
+    Returns
+    -------
+    Validation, with ``passed``, ``certified_margin``, ``report()`` and ``write(folder)``.
+    """
+    from designer.montecarlo import campaign
+
+    if isinstance(seeds, numbers.Integral):
+        seeds = [mission.simulation.seed + i for i in range(seeds)]
+    return Validation(mission, design, campaign(mission, design, list(seeds), jobs=jobs, progress=progress))
+
+
+def fit_map(mission: Mission, design: Design, run: Run, *, input_noise: str | None = None, index: int = 0) -> FieldMap:
+    """The GP maps of the field from the samples of run ``index``.
+
+    Parameters
+    ----------
+    input_noise : what the noisy-input model is given: "observed", "corrected" or "design"
+        (default the mission's ``map.input_noise``)
+
+    Returns
+    -------
+    FieldMap, with the grid (m), the true field, and per model (``true_positions``,
+    ``estimated_positions``, ``noisy_input``) the mean and standard deviation (field units) and
+    its metrics (nRMSE dimensionless, NLPD in nats).
+    """
+    from designer.fieldmap import fit_map as _fit_map
+    from designer.fieldmap import input_noise as _input_noise
+    from designer.simulation import Measurements
+
+    if not run.measurements:
+        raise ValueError("the run was simulated with record=False: it has no measurements to map")
+    kind = input_noise or mission.map.input_noise
+    noises = _input_noise(mission, design, run, index)
+    if kind not in noises:
+        raise ValueError(f"input_noise must be one of {', '.join(noises)}, got {kind!r}")
+    measurements: Measurements = run.measurements[index]
+    return _fit_map(mission, measurements, noises[kind])
+
+
+def run(mission: Mission, kind: str | None = None) -> Result:
+    """Design, simulate, validate and map ``mission``: what ``designer run`` does.
+
+    Returns
+    -------
+    Result, every stage's output (``design``, ``run``, ``design_checks``, ``run_checks``,
+    ``fieldmap``), ``passed``, ``timing`` (s per stage), ``summary()`` (the content of
+    ``summary.json``) and ``write(folder)``.
+    """
+    return run_mission(mission, kind)
+

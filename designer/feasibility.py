@@ -1,0 +1,114 @@
+"""A quick feasibility estimate: what no design of the mission can beat (``designer check``).
+
+The argument, for any design of the four-segment family (heuristic or optimised, certified or not):
+
+1. Each cycle leaves ``X_a`` (U1 starts at an exit point in the closure of ``X_a``), reaches the
+   path, follows an arc of length ``δ`` (U2), and returns to a cushion at least ``cushion_depth``
+   deep inside a GPS region (U3).
+2. The signed distance ``sd`` to ``∂X_a`` is 1-Lipschitz, so U1 spans at least
+   ``d_out = min over the path of sd`` and U3 at least ``d_back = d_out + cushion_depth``.
+3. A smoother-step segment over a distance ``d`` in a time ``T`` peaks at ``15/8 · d / T``
+   (DESIGN.md §3), so under ``v_max`` it takes at least ``15/8 · d / v_max``.
+4. U1, U2 and U3 count as time without GPS in either accounting, so together they last at most
+   ``D = Δt_u`` from ``V̄ = 0`` to ``V_u`` (eq. 19, or the sharp bound): no exit level is lower.
+   (The optimiser with ``exit_level: fixed`` counts its dwell from ``V_l``, shorter; the heuristic
+   counts from its actual exit level, which a long move inside ``X_a`` can take below ``V_l``.)
+5. The arcs cover the path, so with at most ``N`` cycles one arc is at least ``L / N`` long.
+
+Hence ``v_max ≥ 15/8 · (d_out + d_back) / D`` for any number of cycles, and
+``v_max ≥ 15/8 · (d_out + d_back + L/N) / D`` with at most ``N = design.max_cycles`` cycles (the
+optimiser's cap). Under ``a_max`` alone a segment takes at least ``√(10/√3 · d / a_max)`` (the
+peak of ``|S″|`` is ``10/√3``), which gives a least ``a_max`` the same way. These are necessary,
+not sufficient: a design may need more (the heuristic's fixed weights, the certified accounting).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from designer.dwell import rates
+from designer.geometry import Circle, Disk
+from designer.mission import Mission
+from designer.phases import PEAK_RATE
+
+#: Peak of |S″(ρ)| of the smoother step: a straight segment's peak acceleration is PEAK_ACCEL · d / T².
+PEAK_ACCEL = 10.0 / math.sqrt(3.0)
+
+
+@dataclass(frozen=True)
+class Necessary:
+    """Necessary conditions of a mission (see the module docstring for the proof).
+
+    d_out : float, m, least distance from X_a to the path (every U1 is at least this long)
+    d_back : float, m, least distance from the path to a cushion point (every U3)
+    arc : float, m, the least longest arc with at most ``max_cycles`` cycles, ``L / max_cycles``
+    max_cycles : int, the cycle cap (``design.max_cycles``)
+    dwell : float, s, the longest stay outside GPS, from V̄ = 0 to V_u (``math.inf``: unbounded)
+    v_max_any : float, m/s, least v_max with any number of cycles
+    v_max_capped : float, m/s, least v_max with at most ``max_cycles`` cycles
+    a_max_any : float, m/s², least a_max with any number of cycles (without a speed limit)
+    """
+
+    d_out: float
+    d_back: float
+    arc: float
+    max_cycles: int
+    dwell: float
+    v_max_any: float
+    v_max_capped: float
+    a_max_any: float
+
+    def problems(self, mission: Mission) -> list[str]:
+        """The mission's limits that break these conditions, each with what would fix it."""
+        d = mission.design
+        trip = (f"out {self.d_out:.4g} m and back {self.d_back:.4g} m within the dwell bound "
+                f"Δt_u = {self.dwell:.4g} s")
+        out = []
+        if d.v_max < self.v_max_any * (1 - 1e-12):
+            out.append(f"design.v_max {d.v_max:g} m/s is too slow: a round trip {trip} needs v_max ≥ "
+                       f"{self.v_max_any:.4g} m/s; raise design.v_max, or lower design.cushion_depth, or allow a "
+                       f"longer stay outside GPS (a larger bounds.V_u, a smaller disturbance)")
+        elif d.v_max < self.v_max_capped * (1 - 1e-12):
+            out.append(f"design.v_max {d.v_max:g} m/s is too slow for at most {self.max_cycles} cycles: "
+                       f"{trip} plus an arc of {self.arc:.4g} m needs v_max ≥ {self.v_max_capped:.4g} m/s; "
+                       f"raise design.v_max or design.max_cycles")
+        if d.a_max is not None and d.a_max < self.a_max_any * (1 - 1e-12):
+            out.append(f"design.a_max {d.a_max:g} m/s² is too low: a round trip {trip} needs a_max ≥ "
+                       f"{self.a_max_any:.4g} m/s²; raise design.a_max")
+        return out
+
+
+def path_clearance(mission: Mission) -> float:
+    """A lower bound on the distance from ``X_a`` to the path, m (exact for a circle around a disk).
+
+    Otherwise the least signed distance of path samples, less half their arc spacing: the signed
+    distance is 1-Lipschitz along an arc-length parametrised path.
+    """
+    gps, path = mission.gps, mission.path
+    if isinstance(gps, Disk) and isinstance(path, Circle):
+        dc = float(np.linalg.norm(np.subtract(path.center, gps.center)))
+        return abs(dc - path.radius) - gps.radius
+    k = int(min(200_000, max(4001, math.ceil(path.length / 0.002) + 1)))
+    return max(0.0, float(np.min(gps.signed_distance(path.samples(k)))) - 0.5 * path.length / (k - 1))
+
+
+def necessary_bounds(mission: Mission) -> Necessary:
+    """The least ``v_max`` (and ``a_max``) any design of ``mission`` needs, from distances and the dwell bound.
+
+    Returns
+    -------
+    Necessary, with the distances (m), the longest dwell (s) and the least limits (m/s, m/s²).
+    """
+    r = rates(mission)
+    d_out = path_clearance(mission)
+    d_back = d_out + mission.design.cushion_depth
+    dwell = r.dt_u_max(0.0)
+    cap = mission.design.max_cycles
+    arc = mission.path.length / cap
+    v_any = PEAK_RATE * (d_out + d_back) / dwell
+    v_capped = PEAK_RATE * (d_out + d_back + arc) / dwell
+    a_any = (math.sqrt(PEAK_ACCEL * d_out) + math.sqrt(PEAK_ACCEL * d_back)) ** 2 / dwell**2
+    return Necessary(d_out, d_back, arc, cap, dwell, v_any, v_capped, a_any)
