@@ -34,20 +34,26 @@ def quiet() -> bool:
     return not log.isEnabledFor(logging.INFO)
 
 
+class _Stderr(logging.Handler):
+    """Writes each message to whatever ``sys.stderr`` is at the time (tests and callers swap it)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            print(self.format(record), file=sys.stderr, flush=True)
+        except Exception:  # noqa: BLE001 — logging must never raise (logging.Handler's own contract)
+            self.handleError(record)
+
+
 def configure_logging(verbose: bool = False, quiet: bool = False) -> None:
     """Send the ``designer`` logger's messages to stderr, bare: WARNING and up with ``quiet``,
     DEBUG and up with ``verbose``, INFO and up otherwise."""
-    level = logging.WARNING if quiet else logging.DEBUG if verbose else logging.INFO
-    log.setLevel(level)
-    if not any(getattr(h, "designer_cli", False) for h in log.handlers):
-        handler = logging.StreamHandler()
-        handler.designer_cli = True
+    log.setLevel(logging.WARNING if quiet else logging.DEBUG if verbose else logging.INFO)
+    handler = next((h for h in log.handlers if isinstance(h, _Stderr)), None)
+    if handler is None:
+        handler = _Stderr()
         log.addHandler(handler)
         log.propagate = False
-    for handler in log.handlers:
-        if getattr(handler, "designer_cli", False):
-            handler.setStream(sys.stderr)  # the current stderr (tests capture it)
-            handler.setFormatter(logging.Formatter("%(message)s" if not verbose else "%(levelname)s %(name)s: %(message)s"))
+    handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s" if verbose else "%(message)s"))
 
 
 def _parser() -> argparse.ArgumentParser:
