@@ -151,7 +151,7 @@ def heuristic_design(mission: Mission) -> Design:
     starts = arc_starts(path, mission.x_hat0[:p], delta, cycles)
 
     phases: list[Phase] = []
-    problems: list[str] = []
+    problems: list[tuple[float, str]] = []  # (how bad, what): geometry first, then the fastest segments
     t, V = 0.0, mission.V0
     here = as_point(mission.x_hat0[:p])
     nan = float("nan")
@@ -163,10 +163,10 @@ def heuristic_design(mission: Mission) -> Design:
         member = members(gps)[k]
         inside = segment_depth(member, here, exit_point_)
         if inside < -GEOMETRY_TOL:
-            problems.append(f"cycle {i} segment A: the straight move to the exit point leaves GPS region {k} by {-inside:.3g} m")
+            problems.append((math.inf, f"cycle {i} segment A: the straight move to the exit point leaves GPS region {k} by {-inside:.3g} m"))
         outside = segment_clearance(gps, exit_point_, on_path)
         if outside < -GEOMETRY_TOL:
-            problems.append(f"cycle {i} segment U1: the straight move from the exit point to the path enters X_a by {-outside:.3g} m")
+            problems.append((math.inf, f"cycle {i} segment U1: the straight move from the exit point to the path enters X_a by {-outside:.3g} m"))
         # A: long enough for V̄ to reach V_l (eq. 18) and for the move at v_max.
         travel = PEAK_RATE * float(np.linalg.norm(np.subtract(exit_point_, here))) / v_max
         dt_a = max(r.dt_a_min(V), travel)
@@ -188,14 +188,48 @@ def heuristic_design(mission: Mission) -> Design:
             V_end = float(r.growth(V, duration))
             phase = Phase(kind, i, t, duration, a, b, arc_start, arc_length, V, V_end)
             if phase.peak_speed > v_max * (1 + 1e-9):
-                problems.append(
+                problems.append((phase.peak_speed,
                     f"cycle {i} segment {kind}: weight {w:g} of Δt_u = {dt_u:.4g} s gives {duration:.4g} s "
                     f"for {phase.distance:.4g} m, which needs v_max ≥ {phase.peak_speed:.4g} m/s "
                     f"(mission has {v_max:g} m/s)"
-                )
+                ))
             phases.append(phase)
             t, V = t + duration, V_end
         here = cushion
 
     rest = as_point(mission.x_hat0[p:])
-    return Design("heuristic", tuple(phases), rest, feasible=not problems, problems=tuple(problems))
+    # Worst first; needs equal to 6 digits keep their time order (the sort is stable).
+    ordered = tuple(text for _, text in sorted(problems, key=lambda item: -float(f"{item[0]:.6g}")))
+    return Design("heuristic", tuple(phases), rest, feasible=not problems, problems=ordered)
+
+
+def explain(mission: Mission, design: Design, worst: int = 3) -> str:
+    """Why a heuristic design is infeasible, in one line: a summary naming the limit and what
+    would fix it, then the ``worst`` worst of ``design.problems`` (which are ordered worst first).
+
+    The weights it suggests are the least each segment kind needs at these distances and this
+    ``v_max``: a segment of weight ``w`` peaking at ``v`` needs ``w · v / v_max``.
+    """
+    v_max = mission.design.v_max
+    fast = [ph for ph in design.phases if ph.kind != "A" and ph.peak_speed > v_max * (1 + 1e-9)]
+    parts = []
+    if fast:
+        kinds = {kind: sum(ph.kind == kind for ph in fast) for kind in ("U1", "U2", "U3")}
+        count = ", ".join(f"{kind} ×{n}" for kind, n in kinds.items() if n)
+        outside = sum(ph.kind != "A" for ph in design.phases)
+        weights = dict(zip(("U1", "U2", "U3"), mission.design.weights))
+        least = {kind: max(weights[kind] * ph.peak_speed / v_max for ph in fast if ph.kind == kind)
+                 for kind, n in kinds.items() if n}
+        need = ", ".join(f"{kind} ≥ {w:.3g}" for kind, w in least.items())
+        parts.append(
+            f"{len(fast)} of {outside} segments outside GPS would break v_max {v_max:g} m/s ({count}): the fastest needs "
+            f"v_max ≥ {design.peak_speed:.4g} m/s. Fix: raise design.v_max, or shift design.weights (now "
+            f"{'/'.join(f'{w:g}' for w in mission.design.weights)} for U1/U2/U3) towards the slow segments — at this v_max "
+            f"they need weights {need} — or use the optimised design")
+    geometric = sum(1 for text in design.problems if "segment A:" in text or "enters X_a" in text)
+    if geometric:
+        parts.append(f"{geometric} straight moves cross a region boundary: use the optimised design, which can move the "
+                     "exit and cushion points")
+    shown = "; ".join(design.problems[:worst])
+    more = f" (and {len(design.problems) - worst} more)" if len(design.problems) > worst else ""
+    return ". ".join(parts) + f". Worst: {shown}{more}"

@@ -15,7 +15,7 @@ import numpy as np
 
 from designer.dwell import Rates, rates
 from designer.fieldmap import FieldMap, InputNoise, fit_map, input_noise
-from designer.heuristic import heuristic_design
+from designer.heuristic import explain, heuristic_design
 from designer.mission import Mission
 from designer.phases import Design, InfeasibleDesign
 from designer.simulation import Run, simulate
@@ -41,7 +41,7 @@ def make_design(mission: Mission, kind: str | None = None) -> Design:
         return optimised_design(mission)
     design = heuristic_design(mission)
     if not design.feasible:
-        raise InfeasibleDesign(f"{mission.source}: the heuristic design is infeasible: " + "; ".join(design.problems))
+        raise InfeasibleDesign(f"{mission.source}: the heuristic design is infeasible: {explain(mission, design)}")
     return design
 
 

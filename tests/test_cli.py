@@ -118,3 +118,153 @@ def test_module_entry_point_has_no_traceback(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "designer", "check", str(missing)], capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 2
     assert "file not found" in proc.stderr and "Traceback" not in proc.stderr
+
+
+# --------------------------------------------------------------------------- issue 14: the command line
+
+
+def test_version(capsys):
+    from designer import __version__
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["--version"])
+    assert exit_.value.code == 0 and capsys.readouterr().out.strip() == f"designer {__version__}"
+
+
+def test_help_has_no_restructured_text():
+    proc = subprocess.run([sys.executable, "-m", "designer", "--help"], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 0 and "``" not in proc.stdout
+    assert all(c in proc.stdout for c in ("run", "check", "reproduce", "export", "--quiet", "exit codes"))
+
+
+def test_quiet_silences_progress_and_warnings_still_show(tmp_path, capsys):
+    low = tmp_path / "low.yaml"
+    low.write_text(yaml.safe_dump(with_overrides(paper_dict(), {"disturbance.gbar": 0.01, "design.kind": "heuristic"})))
+    assert main(["check", str(low)]) == 0
+    assert "disturbance.gbar" in capsys.readouterr().err  # a warning is shown at every level
+    assert main(["-q", "check", str(low)]) == 0
+    assert "disturbance.gbar" in capsys.readouterr().err
+    from designer import cli
+
+    assert cli.quiet()
+    main(["check", str(low)])
+    assert not cli.quiet()
+
+
+def test_check_show_prints_a_mission_that_reads_back_equal(capsys):
+    from designer.mission import load_mission, parse_mission
+
+    assert main(["check", str(PAPER), "--show"]) == 0
+    shown = yaml.safe_load(capsys.readouterr().out)
+    assert shown["design"]["cushion_depth"] == pytest.approx(0.9) and shown["simulation"]["settle"] == 0.5
+    assert shown["map"]["bounds"]["noise"] == [1e-4, 10.0]  # defaults filled in
+    assert parse_mission(shown, source=str(PAPER), name="paper") == load_mission(PAPER)
+
+
+@pytest.mark.parametrize("name", ["lawnmower_field", "urban_canyon", "underwater_thermal", "pipeline_inspection"])
+def test_resolved_missions_read_back_equal(name):
+    from designer.mission import load_mission, parse_mission
+    from designer.provenance import resolved_mission
+
+    m = load_mission(ROOT / "problems" / f"{name}.yaml")
+    data = yaml.safe_load(yaml.safe_dump(resolved_mission(m)))
+    assert parse_mission(data, source=m.source, name=m.name) == m
+
+
+def test_check_estimates_the_least_v_max(tmp_path, capsys):
+    assert main(["check", str(PAPER)]) == 0
+    assert "needs v_max ≥ 1.94 m/s" in capsys.readouterr().out
+    slow = tmp_path / "slow.yaml"
+    slow.write_text(yaml.safe_dump(with_overrides(paper_dict(), {"design.v_max": 1.0})))
+    assert main(["check", str(slow)]) == 2
+    out = capsys.readouterr().out
+    assert "infeasible: design.v_max 1 m/s is too slow" in out and "raise design.v_max" in out
+
+
+def test_compare_exits_0_when_a_design_fails_validation(tmp_path, capsys, monkeypatch):
+    import designer.compare
+
+    table = {"seeds": [0], "max_cycles": 5,
+             "heuristic": {"kind": "heuristic", "error": "x: the heuristic design is infeasible: too slow", "passed": False,
+                           "min_feasible_v_max": 8.3},
+             "optimised": {"kind": "optimised", "certified_accounting": True, "mission_time": 6.0, "cycles": 2,
+                           "peak_speed": 10.0, "min_feasible_v_max": 2.6, "worst_V_ratio": 0.1, "dwell_a_margin": 0.1,
+                           "dwell_u_margin": 0.1, "certified_margin": 0.05, "feasible": True, "passed": False,
+                           "failed_checks": ["stays_in_X_a[seed 0]"]}}
+    monkeypatch.setattr(designer.compare, "compare", lambda mission, **kw: table)
+    out = tmp_path / "cmp"
+    assert main(["compare", str(PAPER), "--out", str(out)]) == 0
+    assert "no: stays_in_X_a" in capsys.readouterr().out
+    import jsonschema
+
+    from designer.schemas import schema
+
+    jsonschema.validate(json.loads((out / "compare.json").read_text()), schema("compare"))
+
+
+def test_summary_validates_against_its_schema_and_has_provenance(paper_run):
+    import jsonschema
+
+    from designer.provenance import file_sha256
+    from designer.schemas import schema
+
+    _, out = paper_run
+    summary = json.loads((out / "summary.json").read_text())
+    jsonschema.validate(summary, schema("summary"))
+    prov = summary["provenance"]
+    assert prov["mission_sha256"] == file_sha256(PAPER) and prov["design_kind"] == "heuristic"
+    assert prov["seeds"] == [0] and prov["mission"]["design"]["v_max"] == 10.0
+    import numpy
+
+    assert prov["numpy"] == numpy.__version__ and prov["python"] == ".".join(map(str, sys.version_info[:3]))
+
+
+def test_phases_csv_has_unit_columns_and_numbers(paper_run):
+    _, out = paper_run
+    with (out / "phases.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    summary = json.loads((out / "summary.json").read_text())
+    assert list(rows[0]) == ["cycle", "kind", "t_start_s", "t_end_s", "duration_s", "start_x_m", "start_y_m", "end_x_m",
+                             "end_y_m", "arc_start_m", "arc_length_m", "V_bar_start", "V_bar_end", "peak_speed_m_s", "with_gps"]
+    for row, phase in zip(rows, summary["design"]["phases"]):
+        assert [float(row["start_x_m"]), float(row["start_y_m"])] == phase["start"]
+        assert float(row["V_bar_end"]) == phase["V_end"] and float(row["duration_s"]) == phase["duration"]
+        assert (row["arc_length_m"] == "") == (phase["kind"] != "U2")
+
+
+def test_reproduce_agrees_then_names_a_changed_number(paper_run, tmp_path, capsys):
+    import shutil
+
+    _, out = paper_run
+    copy = tmp_path / "paper"
+    shutil.copytree(out, copy)
+    assert main(["reproduce", str(copy)]) == 0
+    assert "all agree" in capsys.readouterr().out
+    path = copy / "summary.json"
+    data = json.loads(path.read_text())
+    data["design"]["mission_time"] *= 1.001
+    data["validation"]["checks"][0]["passed"] = not data["validation"]["checks"][0]["passed"]
+    path.write_text(json.dumps(data))
+    assert main(["reproduce", str(copy)]) == 1
+    text = capsys.readouterr().out
+    assert "differs: design.mission_time: stored" in text and "differs: validation.checks[0].passed" in text
+    assert "2 differ" in text
+
+
+def test_reproduce_without_provenance_exits_2(tmp_path, capsys):
+    (tmp_path / "summary.json").write_text('{"design": {}}')
+    assert main(["reproduce", str(tmp_path)]) == 2
+    assert "no summary.json with a provenance block" in capsys.readouterr().err
+
+
+def test_export_writes_samples_that_match_the_run(paper_run, tmp_path, capsys):
+    _, out = paper_run
+    summary = json.loads((out / "summary.json").read_text())
+    target = tmp_path / "ref.json"
+    assert main(["export", str(out), "--rate", "20", "--format", "json", "--out", str(target)]) == 0
+    data = json.loads(target.read_text())
+    T = summary["design"]["mission_time"]
+    assert data["rate_hz"] == 20 and len(data["samples"]) == int(T * 20) + 2  # 0, 1/20, …, and T itself
+    last = data["samples"][-1]
+    assert last["t_s"] == pytest.approx(T) and [last["x_m"], last["y_m"]] == pytest.approx(summary["design"]["phases"][-1]["end"])
+    assert main(["export", str(out), "--rate", "0"]) == 2

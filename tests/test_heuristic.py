@@ -10,7 +10,7 @@ import pytest
 
 from designer.heuristic import heuristic_design
 from designer.trajectory import reference
-from factories import paper_bound
+from factories import mission, paper_bound
 
 # Paper numbers (DESIGN.md §2, §6): λ_a = 5, λ_u = 2, ḡ = 0.06√3, c = ḡ²/(2λ_u)
 LA, LU = 5.0, 2.0
@@ -172,3 +172,22 @@ def test_more_cycles_when_v_max_is_lower():
             assert ph.arc_length == pytest.approx(L / 3, rel=1e-13)
     T = math.log(V0 / V_L) / LA + 3 * DT_U + 2 * math.log(V_U / V_L) / LA
     assert d.mission_time == pytest.approx(T, rel=1e-12)
+
+
+def test_infeasibility_message_is_a_summary_and_the_worst_three():
+    from designer.pipeline import make_design
+    from designer.phases import InfeasibleDesign
+
+    m = mission(design__v_max=3.0)
+    d = heuristic_design(m)
+    needs = [float(t.split("needs v_max ≥ ")[1].split(" m/s")[0]) for t in d.problems]
+    assert needs == sorted(needs, reverse=True) and len(needs) == 10  # worst first
+    with pytest.raises(InfeasibleDesign) as err:
+        make_design(m, "heuristic")
+    text = str(err.value)
+    assert "\n" not in text and text.count("segment U") == 3 and "(and 7 more)" in text
+    assert f"the fastest needs v_max ≥ {max(needs):.4g} m/s" in text and "(U1 ×5, U3 ×5)" in text
+    # The weights it names as needed do make the design feasible (at these distances and v_max).
+    least = {k: float(text.split(f"{k} ≥ ")[1].split(",")[0].split(" ")[0]) for k in ("U1", "U3")}
+    w0, w2 = least["U1"] + 1e-3, least["U3"] + 1e-3
+    assert heuristic_design(m.replace("design.weights", [w0, 1 - w0 - w2, w2])).feasible

@@ -1,0 +1,85 @@
+"""The necessary bounds of designer/feasibility.py: closed forms, and never above what a real design achieves."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from designer.compare import min_feasible_v_max
+from designer.export import design_from_summary
+from designer.feasibility import necessary_bounds
+from designer.heuristic import heuristic_design
+from designer.mission import load_mission
+from factories import ROOT, mission
+
+MISSIONS = ["paper", "lawnmower_field", "pipeline_inspection", "urban_canyon", "underwater_thermal", "current_drift"]
+
+
+def test_paper_closed_form():
+    m = mission()
+    nb = necessary_bounds(m)
+    # Disk of radius 1 at the circle's centre, path radius 2, cushion depth 2√V_u = 0.9.
+    assert nb.d_out == pytest.approx(1.0, rel=1e-15)
+    assert nb.d_back == pytest.approx(1.9, rel=1e-15)
+    # Sharp bound from r1 = 0 to √(2 V_u): r1(t) = ḡ (e^{μt} − 1)/μ with μ = 0.5, ḡ = 0.06√3.
+    gbar, mu, r_u = 0.06 * math.sqrt(3), 0.5, math.sqrt(2 * 0.2025)
+    dwell = math.log(1 + mu * r_u / gbar) / mu
+    assert nb.dwell == pytest.approx(dwell, rel=1e-12)
+    assert nb.v_max_any == pytest.approx(15 / 8 * 2.9 / dwell, rel=1e-12)
+    assert nb.v_max_capped == pytest.approx(15 / 8 * (2.9 + 4 * math.pi / 100) / dwell, rel=1e-12)
+    assert nb.problems(m) == []
+
+
+def test_a_too_slow_mission_is_named_with_the_speed_it_needs():
+    m = mission(design__v_max=1.5)
+    (problem,) = necessary_bounds(m).problems(m)
+    assert "design.v_max 1.5 m/s is too slow" in problem and "needs v_max ≥ 1.94 m/s" in problem
+
+
+@pytest.mark.parametrize("name", MISSIONS)
+def test_the_estimate_is_below_the_heuristics_least_v_max(name):
+    m = load_mission(ROOT / "problems" / f"{name}.yaml")
+    nb = necessary_bounds(m)
+    least = min_feasible_v_max(m, "heuristic", max_cycles=10_000, tol=1e-3)
+    assert nb.v_max_any <= least
+    # ... and the estimate's ingredients hold on the heuristic design at that speed, segment by segment.
+    d = heuristic_design(m.replace("design.v_max", least))
+    assert d.feasible
+    _assert_within_the_bounds(d, nb)
+
+
+def _assert_within_the_bounds(design, nb):
+    for cycle in range(design.cycles):
+        ph = {p.kind: p for p in design.phases if p.cycle == cycle}
+        assert ph["U1"].distance >= nb.d_out * (1 - 1e-9)
+        assert ph["U3"].distance >= nb.d_back * (1 - 1e-9)
+        assert ph["U1"].duration + ph["U2"].duration + ph["U3"].duration <= nb.dwell * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("name", MISSIONS)
+def test_the_estimate_is_below_the_optimisers_least_v_max(name):
+    """Against the committed comparisons (bisections of the optimiser, minutes each) and the
+    committed optimised designs."""
+    folder = ROOT / "results" / name
+    m = load_mission(ROOT / "problems" / f"{name}.yaml")
+    table = json.loads((folder / "compare.json").read_text())
+    capped = necessary_bounds(m.replace("design.max_cycles", table["max_cycles"]))
+    for label in ("optimised", "optimised_uncertified"):
+        if label in table and table[label].get("min_feasible_v_max") is not None:
+            assert capped.v_max_capped <= table[label]["min_feasible_v_max"]
+    summary = json.loads((folder / "summary.json").read_text())
+    if summary["design"]["kind"] == "optimised":
+        d = design_from_summary(summary, m)
+        assert necessary_bounds(m).v_max_any <= d.peak_speed * (1 + 1e-6)
+        _assert_within_the_bounds(d, necessary_bounds(m))
+
+
+def test_the_path_clearance_is_a_lower_bound_off_the_closed_form():
+    # A lawn-mower path by a box pad: sampled clearance minus half the spacing, never above the truth.
+    m = load_mission(ROOT / "problems" / "lawnmower_field.yaml")
+    nb = necessary_bounds(m)
+    dense = float(np.min(m.gps.signed_distance(m.path.samples(400_001))))
+    assert nb.d_out <= dense and nb.d_out >= dense - 1e-3
