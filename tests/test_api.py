@@ -113,3 +113,39 @@ def test_phase_dataframe():
     assert isinstance(frame, pandas.DataFrame) and len(frame) == len(d.phases)
     assert list(frame.columns) == list(d.to_rows()[0])
     assert frame["duration_s"].sum() == pytest.approx(d.mission_time)
+
+
+@pytest.mark.parametrize("name", ["validation", "compare"])
+def test_committed_results_follow_the_schemas(name):
+    files = sorted((ROOT / "results").glob(f"*/{name}.json"))
+    assert files
+    for path in files:
+        jsonschema.validate(json.loads(path.read_text()), schema(name))
+
+
+def _numbers(node, path=""):
+    """Every (path, sub-schema) of a schema whose type admits a number."""
+    if isinstance(node, dict):
+        kind = node.get("type")
+        if kind == "number" or (isinstance(kind, list) and "number" in kind):
+            yield path, node
+        for key, value in node.items():
+            yield from _numbers(value, f"{path}/{key}")
+    elif isinstance(node, list):
+        for i, value in enumerate(node):
+            yield from _numbers(value, f"{path}/{i}")
+
+
+def test_schemas_are_valid_and_describe_every_number():
+    for name in ("summary", "validation", "compare"):
+        s = schema(name)
+        jsonschema.Draft202012Validator.check_schema(s)
+        numbers = list(_numbers(s))
+        assert len(numbers) > 10
+        undocumented = [path for path, node in numbers if not node.get("description")
+                        and not path.endswith("/additionalProperties") and "/items" not in path]
+        assert not undocumented, undocumented
+    text = json.dumps(schema("summary"), ensure_ascii=False)
+    assert all(unit in text for unit in ("end of the last U3, s", "m/s", "field units", "1/s"))
+    with pytest.raises(ValueError, match="schema name must be one of"):
+        schema("nope")

@@ -75,8 +75,18 @@ def test_validate_exits_1_naming_check_seed_and_time(tmp_path, capsys):
     path.write_text(yaml.safe_dump(with_overrides(paper_dict(), {"design.kind": "heuristic"})))
     out = tmp_path / "out"
     code = main(["validate", str(path), "--seeds", "3", "--out", str(out)])
-    err = capsys.readouterr().err
+    captured = capsys.readouterr()
+    err = captured.err
     assert code == 1
+    # Every file written is reported, figures included, and validation.json follows its schema.
+    written = sorted(p.name for p in out.iterdir())
+    assert written == ["fig_validation_hist.png", "fig_validation_worst.png", "validation.json"]
+    assert all(str(out / name) in captured.out for name in written)
+    import jsonschema
+
+    from designer.schemas import schema
+
+    jsonschema.validate(json.loads((out / "validation.json").read_text()), schema("validation"))
     # The paper's heuristic leaves X_a before its dwell bound (DESIGN.md §5): named with seed and time.
     assert re.search(r"FAILED stays_in_X_a: run seed \d+ \(random\) at t = \d+\.\d+ s", err)
     data = json.loads((out / "validation.json").read_text())
