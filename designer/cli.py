@@ -120,7 +120,7 @@ def _table(rows: list[tuple[str, str]]) -> str:
 
 
 def cmd_check(args) -> int:
-    from designer.feasibility import necessary_bounds
+    from designer.feasibility import necessary_bounds, optimiser_bounds
 
     m = _load(args.mission)
     if args.show:
@@ -129,11 +129,16 @@ def cmd_check(args) -> int:
         print(mission_yaml(m), end="")
         return EXIT_OK
     print(f"{args.mission}: ok — mission {m.name!r}, n = {m.n}, design {m.design.kind}, v_max {m.design.v_max:g} m/s")
-    nb = necessary_bounds(m)
-    print(f"necessary: needs v_max ≥ {nb.v_max_any:.3g} m/s (≥ {nb.v_max_capped:.3g} m/s with at most "
+    nb, opt = necessary_bounds(m), optimiser_bounds(m)
+    print(f"necessary for any design: v_max ≥ {nb.v_max_any:.3g} m/s (≥ {nb.v_max_capped:.3g} m/s with at most "
           f"{nb.max_cycles} cycles): out {nb.d_out:.3g} m to the path and back {nb.d_back:.3g} m to a cushion "
-          f"within Δt_u = {nb.dwell:.4g} s outside GPS")
+          f"within Δt_u = {nb.dwell:.4g} s outside GPS (from V̄ = 0)")
+    if opt.level > 0:
+        print(f"necessary for the optimised design (exit_level fixed: stays counted from V_l): v_max ≥ "
+              f"{opt.v_max_capped:.3g} m/s with at most {opt.max_cycles} cycles (Δt_u = {opt.dwell:.4g} s)")
     problems = nb.problems(m)
+    if not problems and m.design.kind == "optimised":
+        problems = opt.problems(m)
     for problem in problems:
         print(f"infeasible: {problem}")
     if problems:

@@ -15,6 +15,10 @@ The argument, for any design of the four-segment family (heuristic or optimised,
    counts from its actual exit level, which a long move inside ``X_a`` can take below ``V_l``.)
 5. The arcs cover the path, so with at most ``N`` cycles one arc is at least ``L / N`` long.
 
+The optimiser with ``exit_level: fixed`` counts every stay outside from ``V_l`` (the paper's
+accounting): for it ``D = Δt_u`` from ``V_l``, shorter, and the bound is the one it checks before
+solving. :func:`necessary_bounds` takes that level as ``level``.
+
 Hence ``v_max ≥ 15/8 · (d_out + d_back) / D`` for any number of cycles, and
 ``v_max ≥ 15/8 · (d_out + d_back + L/N) / D`` with at most ``N = design.max_cycles`` cycles (the
 optimiser's cap). Under ``a_max`` alone a segment takes at least ``√(10/√3 · d / a_max)`` (the
@@ -46,7 +50,8 @@ class Necessary:
     d_back : float, m, least distance from the path to a cushion point (every U3)
     arc : float, m, the least longest arc with at most ``max_cycles`` cycles, ``L / max_cycles``
     max_cycles : int, the cycle cap (``design.max_cycles``)
-    dwell : float, s, the longest stay outside GPS, from V̄ = 0 to V_u (``math.inf``: unbounded)
+    level : float, the bound V̄ the longest stay outside GPS is counted from (0, or V_l)
+    dwell : float, s, the longest stay outside GPS, from ``level`` to V_u (``math.inf``: unbounded)
     v_max_any : float, m/s, least v_max with any number of cycles
     v_max_capped : float, m/s, least v_max with at most ``max_cycles`` cycles
     a_max_any : float, m/s², least a_max with any number of cycles (without a speed limit)
@@ -56,6 +61,7 @@ class Necessary:
     d_back: float
     arc: float
     max_cycles: int
+    level: float
     dwell: float
     v_max_any: float
     v_max_capped: float
@@ -65,7 +71,7 @@ class Necessary:
         """The mission's limits that break these conditions, each with what would fix it."""
         d = mission.design
         trip = (f"out {self.d_out:.4g} m and back {self.d_back:.4g} m within the dwell bound "
-                f"Δt_u = {self.dwell:.4g} s")
+                f"Δt_u = {self.dwell:.4g} s (from V̄ = {self.level:g})")
         out = []
         if d.v_max < self.v_max_any * (1 - 1e-12):
             out.append(f"design.v_max {d.v_max:g} m/s is too slow: a round trip {trip} needs v_max ≥ "
@@ -95,8 +101,13 @@ def path_clearance(mission: Mission) -> float:
     return max(0.0, float(np.min(gps.signed_distance(path.samples(k)))) - 0.5 * path.length / (k - 1))
 
 
-def necessary_bounds(mission: Mission) -> Necessary:
+def necessary_bounds(mission: Mission, level: float = 0.0) -> Necessary:
     """The least ``v_max`` (and ``a_max``) any design of ``mission`` needs, from distances and the dwell bound.
+
+    Parameters
+    ----------
+    level : the bound V̄ from which a stay outside GPS is counted: 0 (the default) holds for every
+        design; :func:`optimiser_bounds` gives the optimiser's
 
     Returns
     -------
@@ -105,10 +116,16 @@ def necessary_bounds(mission: Mission) -> Necessary:
     r = rates(mission)
     d_out = path_clearance(mission)
     d_back = d_out + mission.design.cushion_depth
-    dwell = r.dt_u_max(0.0)
+    dwell = r.dt_u_max(level)
     cap = mission.design.max_cycles
     arc = mission.path.length / cap
     v_any = PEAK_RATE * (d_out + d_back) / dwell
     v_capped = PEAK_RATE * (d_out + d_back + arc) / dwell
     a_any = (math.sqrt(PEAK_ACCEL * d_out) + math.sqrt(PEAK_ACCEL * d_back)) ** 2 / dwell**2
-    return Necessary(d_out, d_back, arc, cap, dwell, v_any, v_capped, a_any)
+    return Necessary(d_out, d_back, arc, cap, level, dwell, v_any, v_capped, a_any)
+
+
+def optimiser_bounds(mission: Mission) -> Necessary:
+    """:func:`necessary_bounds` under the optimiser's accounting: with ``exit_level: fixed`` it
+    counts every stay outside GPS from ``V_l``, otherwise from the actual exit level (≥ 0)."""
+    return necessary_bounds(mission, mission.V_l if mission.design.exit_level == "fixed" else 0.0)

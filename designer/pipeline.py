@@ -49,6 +49,11 @@ def make_design(mission: Mission, kind: str | None = None) -> Design:
 class Result:
     """Everything one run of the pipeline produced.
 
+    mission : Mission; rates : designer.dwell.Rates (λ_a, growth rate in 1/s)
+    design : Design, the phase table (s, m, dimensionless V̄)
+    run : Run, the simulated run (t in s, states in state units, V dimensionless)
+    design_checks, run_checks : list of Check, each with its margin in the unit its detail names
+    fieldmap : FieldMap, the GP maps (field units on a grid in m)
     input_noises : dict of kind → InputNoise, every kind :func:`designer.fieldmap.input_noise` gives,
         so a saved run can be refitted with any
     timing : dict of stage name → wall-clock seconds

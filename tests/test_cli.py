@@ -173,12 +173,20 @@ def test_resolved_missions_read_back_equal(name):
 
 def test_check_estimates_the_least_v_max(tmp_path, capsys):
     assert main(["check", str(PAPER)]) == 0
-    assert "needs v_max ≥ 1.94 m/s" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "necessary for any design: v_max ≥ 1.94 m/s" in out and "optimised design" in out and "v_max ≥ 2.12 m/s" in out
     slow = tmp_path / "slow.yaml"
     slow.write_text(yaml.safe_dump(with_overrides(paper_dict(), {"design.v_max": 1.0})))
     assert main(["check", str(slow)]) == 2
     out = capsys.readouterr().out
     assert "infeasible: design.v_max 1 m/s is too slow" in out and "raise design.v_max" in out
+    # Between the two bounds: no optimised design (exits fixed at V_l), a heuristic one is not excluded.
+    between = tmp_path / "between.yaml"
+    between.write_text(yaml.safe_dump(with_overrides(paper_dict(), {"design.v_max": 2.05})))
+    assert main(["check", str(between)]) == 2
+    assert "too slow for at most 100 cycles" in capsys.readouterr().out
+    between.write_text(yaml.safe_dump(with_overrides(paper_dict(), {"design.v_max": 2.05, "design.kind": "heuristic"})))
+    assert main(["check", str(between)]) == 0
 
 
 def test_compare_exits_0_when_a_design_fails_validation(tmp_path, capsys, monkeypatch):

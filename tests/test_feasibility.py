@@ -10,7 +10,7 @@ import pytest
 
 from designer.compare import min_feasible_v_max
 from designer.export import design_from_summary
-from designer.feasibility import necessary_bounds
+from designer.feasibility import necessary_bounds, optimiser_bounds
 from designer.heuristic import heuristic_design
 from designer.mission import load_mission
 from factories import ROOT, mission
@@ -31,6 +31,13 @@ def test_paper_closed_form():
     assert nb.v_max_any == pytest.approx(15 / 8 * 2.9 / dwell, rel=1e-12)
     assert nb.v_max_capped == pytest.approx(15 / 8 * (2.9 + 4 * math.pi / 100) / dwell, rel=1e-12)
     assert nb.problems(m) == []
+    # The optimiser (exit_level fixed) counts from V_l: r1 from √(2 V_l), the sharp bound's closed form.
+    opt = optimiser_bounds(m)
+    r_l = math.sqrt(2 * 1e-4)
+    dwell_l = math.log((r_u + gbar / mu) / (r_l + gbar / mu)) / mu
+    assert opt.level == 1e-4 and opt.dwell == pytest.approx(dwell_l, rel=1e-12) and dwell_l < dwell
+    assert opt.v_max_capped == pytest.approx(15 / 8 * (2.9 + 4 * math.pi / 100) / dwell_l, rel=1e-12)
+    assert optimiser_bounds(mission(design__exit_level="free")).level == 0.0
 
 
 def test_a_too_slow_mission_is_named_with_the_speed_it_needs():
@@ -66,7 +73,8 @@ def test_the_estimate_is_below_the_optimisers_least_v_max(name):
     folder = ROOT / "results" / name
     m = load_mission(ROOT / "problems" / f"{name}.yaml")
     table = json.loads((folder / "compare.json").read_text())
-    capped = necessary_bounds(m.replace("design.max_cycles", table["max_cycles"]))
+    capped = optimiser_bounds(m.replace("design.max_cycles", table["max_cycles"]))
+    assert capped.v_max_capped >= necessary_bounds(m.replace("design.max_cycles", table["max_cycles"])).v_max_capped
     for label in ("optimised", "optimised_uncertified"):
         if label in table and table[label].get("min_feasible_v_max") is not None:
             assert capped.v_max_capped <= table[label]["min_feasible_v_max"]
