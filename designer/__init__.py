@@ -4,7 +4,7 @@ The Python API (:mod:`designer.api`)::
 
     import designer
     m = designer.load_mission("problems/paper.yaml")
-    d = designer.design(m.replace("design.v_max", 6.0), kind="heuristic")
+    d = designer.design(m.replace("design.v_max", 8.0), kind="heuristic")
 
 ``import designer`` itself is instant: each name below is imported on first use (CasADi, with the
 geometry of a mission, only then).

@@ -5,15 +5,15 @@
     import designer
 
     m = designer.load_mission("problems/paper.yaml")
-    m = m.replace("design.v_max", 6.0)             # checked like the file: a bad value raises
+    m = m.replace("design.v_max", 8.0)             # checked like the file: a bad value raises
     d = designer.design(m, kind="heuristic")       # a Design: its phase table is d.to_rows()
     run = designer.simulate(m, d, seed=3)          # one closed-loop run under random disturbance
     fmap = designer.fit_map(m, d, run)             # the GP maps of the field from its samples
-    result = designer.run(m)                       # all of it at once, validated and timed
+    result = designer.run(m, kind="heuristic")     # all of it at once, validated and timed
     result.write("runs/paper")                     # summary.json, phases.csv, run.npz, figures
 
 Every function takes and returns the frozen dataclasses of the modules it calls; nothing here
-computes anything itself. The optimiser (CasADi) is imported only when an optimised design is made.
+computes anything itself. The optimiser (designer.nlp) is imported only when an optimised design is made.
 """
 
 from __future__ import annotations
@@ -155,7 +155,6 @@ def fit_map(mission: Mission, design: Design, run: Run, *, input_noise: str | No
     """
     from designer.fieldmap import fit_map as _fit_map
     from designer.fieldmap import input_noise as _input_noise
-    from designer.simulation import Measurements
 
     if not run.measurements:
         raise ValueError("the run was simulated with record=False: it has no measurements to map")
@@ -163,8 +162,7 @@ def fit_map(mission: Mission, design: Design, run: Run, *, input_noise: str | No
     noises = _input_noise(mission, design, run, index)
     if kind not in noises:
         raise ValueError(f"input_noise must be one of {', '.join(noises)}, got {kind!r}")
-    measurements: Measurements = run.measurements[index]
-    return _fit_map(mission, measurements, noises[kind])
+    return _fit_map(mission, run.measurements[index], noises[kind])
 
 
 def run(mission: Mission, kind: str | None = None) -> Result:
