@@ -111,8 +111,8 @@ class Validation:
 
         return report(self.mission, self.design, self.campaign)
 
-    def write(self, folder: str | os.PathLike) -> list[Path]:
-        """Write ``validation.json`` and its figures into ``folder``; returns the files written."""
+    def write(self, folder: str | os.PathLike) -> Path:
+        """Write ``validation.json`` and its figures (``fig_validation_*``) into ``folder``; returns the folder."""
         from designer.report import write_validation
 
         return write_validation(self.mission, self.design, self.campaign, folder)
