@@ -1,20 +1,25 @@
-"""Command line: ``designer run``, ``designer check``, ``designer validate``, ``designer compare``, ``designer map``.
+"""Command line: designer run, check, validate, compare, map, reproduce and export.
 
-Exit codes: 0 success; 1 the run completed but validation failed; 2 bad input, an infeasible
-mission or an output folder designer may not write (a one-line message on stderr, never a
-traceback); 3 an internal error (one line naming the cause; the traceback goes to
-``designer-error.log`` in the output folder, or to stderr with ``--debug``); 130 interrupted by
-Ctrl-C (nothing half-written).
+Exit codes: 0 success; 1 the run completed but validation failed (or, for reproduce, a number
+differs); 2 bad input, an infeasible mission or an output folder designer may not write (a one-line
+message on stderr, never a traceback); 3 an internal error (one line naming the cause; the traceback
+goes to ``designer-error.log`` in the output folder, or to stderr with ``--debug``); 130 interrupted
+by Ctrl-C (nothing half-written).
+
+Messages go through :mod:`logging` on the ``designer`` logger: ``--quiet`` shows only warnings and
+errors, ``--verbose`` adds debug lines. Progress lines are logged at INFO, so code that prints
+progress of its own (the NLP's) should log it on a child of that logger, or ask :func:`quiet`.
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 import traceback
 from pathlib import Path
 
-from designer import interrupt, outputs
+from designer import __version__, interrupt, outputs
 from designer.mission import Mission, MissionError, load_mission
 from designer.phases import InfeasibleDesign
 
@@ -27,17 +32,56 @@ MAX_MESSAGE = 500
 
 FORCE_HELP = "write into an --out folder designer did not write (its other files are kept)"
 
+log = logging.getLogger("designer")
+
+DESCRIPTION = ("Design, optimise and prove GPS-switching trajectories for an agent mapping a scalar field "
+               "in a GPS-denied region.")
+EPILOG = ("exit codes: 0 done and validated; 1 done, but a validation check failed (reproduce: a number "
+          "differs); 2 bad input or an infeasible mission")
+
+
+def quiet() -> bool:
+    """Whether the user asked for ``--quiet``: progress and INFO lines of the ``designer`` logger are off."""
+    return not log.isEnabledFor(logging.INFO)
+
+
+class _Stderr(logging.Handler):
+    """Writes each message to whatever ``sys.stderr`` is at the time (tests and callers swap it)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            print(self.format(record), file=sys.stderr, flush=True)
+        except Exception:  # noqa: BLE001 — logging must never raise (logging.Handler's own contract)
+            self.handleError(record)
+
+
+def configure_logging(verbose: bool = False, quiet: bool = False) -> None:
+    """Send the ``designer`` logger's messages to stderr, bare: WARNING and up with ``quiet``,
+    DEBUG and up with ``verbose``, INFO and up otherwise."""
+    log.setLevel(logging.WARNING if quiet else logging.DEBUG if verbose else logging.INFO)
+    handler = next((h for h in log.handlers if isinstance(h, _Stderr)), None)
+    if handler is None:
+        handler = _Stderr()
+        log.addHandler(handler)
+        log.propagate = False
+    handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s" if verbose else "%(message)s"))
+
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="designer", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = argparse.ArgumentParser(prog="designer", description=DESCRIPTION, epilog=EPILOG)
+    parser.add_argument("--version", action="version", version=f"designer {__version__}")
+    talk = parser.add_mutually_exclusive_group()
+    talk.add_argument("-q", "--quiet", action="store_true", help="only warnings and errors on stderr (no progress)")
+    talk.add_argument("-v", "--verbose", action="store_true", help="also debug messages on stderr")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     run = sub.add_parser("run", help="design, simulate, validate and map a mission; write results/<mission>/")
     run.add_argument("mission", type=Path, help="mission YAML file")
     run.add_argument("--out", type=Path, help="output folder (default: results/<mission name>)")
     run.add_argument("--design", choices=("heuristic", "optimised"), help="override the mission's design.kind")
     run.add_argument("--force", action="store_true", help=FORCE_HELP)
-    check = sub.add_parser("check", help="only validate the mission file")
+    check = sub.add_parser("check", help="validate the mission file and estimate from necessary bounds whether it is feasible")
     check.add_argument("mission", type=Path, help="mission YAML file")
+    check.add_argument("--show", action="store_true", help="print the resolved mission, every default filled in (YAML)")
     val = sub.add_parser("validate", help="prove the design under many random disturbances and the worst cases")
     val.add_argument("mission", type=Path, help="mission YAML file")
     val.add_argument("--seeds", type=int, default=200, help="random disturbance draws (default 200)")
@@ -62,13 +106,23 @@ def _parser() -> argparse.ArgumentParser:
     mp.add_argument("--design", choices=("heuristic", "optimised"), help="with --seeds: override the mission's design.kind")
     mp.add_argument("--out", type=Path, help="output folder (default: the run's folder, or results/<mission name>)")
     mp.add_argument("--force", action="store_true", help=FORCE_HELP)
+    rep = sub.add_parser("reproduce", help="rerun a results folder from its summary.json provenance and report every "
+                                           "number that differs")
+    rep.add_argument("folder", type=Path, help="results folder holding summary.json (e.g. results/paper)")
+    rep.add_argument("--rtol", type=float, default=1e-6, help="relative tolerance of a number (default 1e-6)")
+    rep.add_argument("--atol", type=float, default=1e-9, help="absolute tolerance of a number (default 1e-9)")
+    exp = sub.add_parser("export", help="the reference trajectory sampled at a controller rate, for a real robot")
+    exp.add_argument("folder", type=Path, help="results folder holding summary.json (e.g. results/paper)")
+    exp.add_argument("--rate", type=float, default=50.0, help="samples per second (default 50 Hz)")
+    exp.add_argument("--format", choices=("csv", "json"), default="csv", help="file format (default csv)")
+    exp.add_argument("--out", type=Path, help="output file (default: FOLDER/reference.csv or .json)")
     return parser
 
 
 def _load(path: Path) -> Mission:
     mission = load_mission(path)
     for warning in mission.warnings:
-        print(f"warning: {warning}", file=sys.stderr)
+        log.warning(f"warning: {warning}")
     return mission
 
 
@@ -92,8 +146,30 @@ def _table(rows: list[tuple[str, str]]) -> str:
 
 
 def cmd_check(args) -> int:
+    from designer.feasibility import necessary_bounds, optimiser_bounds
+
     m = _load(args.mission)
+    if args.show:
+        from designer.provenance import mission_yaml
+
+        print(mission_yaml(m), end="")
+        return EXIT_OK
     print(f"{args.mission}: ok — mission {m.name!r}, n = {m.n}, design {m.design.kind}, v_max {m.design.v_max:g} m/s")
+    nb, opt = necessary_bounds(m), optimiser_bounds(m)
+    print(f"necessary for any design: v_max ≥ {nb.v_max_any:.3g} m/s (≥ {nb.v_max_capped:.3g} m/s with at most "
+          f"{nb.max_cycles} cycles): out {nb.d_out:.3g} m to the path and back {nb.d_back:.3g} m to a cushion "
+          f"within Δt_u = {nb.dwell:.4g} s outside GPS (from V̄ = 0)")
+    if opt.level > 0:
+        print(f"necessary for the optimised design (exit_level fixed: stays counted from V_l): v_max ≥ "
+              f"{opt.v_max_capped:.3g} m/s with at most {opt.max_cycles} cycles (Δt_u = {opt.dwell:.4g} s)")
+    problems = nb.problems(m)
+    if not problems and m.design.kind == "optimised":
+        problems = opt.problems(m)
+    for problem in problems:
+        print(f"infeasible: {problem}")
+    if problems:
+        return EXIT_BAD_INPUT
+    print("these bounds are necessary, not sufficient: `designer run` finds out whether a design exists")
     return EXIT_OK
 
 
@@ -137,9 +213,9 @@ def cmd_validate(args) -> int:
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
     design = make_design(mission, args.design)
-    print(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
-          f"{args.seeds} random runs and the worst cases", file=sys.stderr)
-    result = campaign(mission, design, seeds, jobs=args.jobs, progress=print_progress)
+    log.info(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
+             f"{args.seeds} random runs and the worst cases")
+    result = campaign(mission, design, seeds, jobs=args.jobs, progress=None if quiet() else print_progress)
     found = None
     if args.falsify:
         from designer import falsify
@@ -157,7 +233,8 @@ def cmd_validate(args) -> int:
         from designer import falsify
 
         rows.append(("falsification", falsify.line(found)))
-    rows.append(("results", str(out / "validation.json")))
+    written = [out / "validation.json", *sorted(out.glob("fig_validation_*")), *sorted(out.glob("fig_falsification*"))]
+    rows.append(("results", ", ".join(str(p) for p in written if p.exists())))
     print(_table(rows))
     failures = data["failures"]
     for f in failures[:10]:
@@ -177,13 +254,13 @@ def cmd_compare(args) -> int:
     seeds = _seeds(mission, args.seeds)
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
-    print(f"{mission.name}: comparing designs on {args.seeds} seeds (the v_max bisections take a while)", file=sys.stderr)
+    log.info(f"{mission.name}: comparing designs on {args.seeds} seeds (the v_max bisections take a while)")
     table = compare(mission, seeds=seeds, max_cycles=args.max_cycles)
     write_comparison(table, dest)
     print(markdown(table), end="")
     print(f"results: {out / 'compare.json'}, {out / 'compare.md'}, {out / 'fig_compare.png'}")
-    failed = [k for k, v in table.items() if isinstance(v, dict) and not v.get("passed", True)]
-    return EXIT_OK if not failed else EXIT_FAILED
+    # The comparison completed: a design failing validation is a finding (the table names it), not an error.
+    return EXIT_OK
 
 
 def cmd_map_study(args) -> int:
@@ -199,8 +276,8 @@ def cmd_map_study(args) -> int:
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
     design = make_design(mission, args.design)
-    print(f"{mission.name}: {design.kind} design; mapping {args.seeds} runs", file=sys.stderr)
-    study = map_study(mission, design, seeds, progress=print_progress)
+    log.info(f"{mission.name}: {design.kind} design; mapping {args.seeds} runs")
+    study = map_study(mission, design, seeds, progress=None if quiet() else print_progress)
     write_map_study(study, dest)
     print(markdown(study_report(study)), end="")
     print(f"results: {out / 'map_seeds.json'}, {out / 'map_seeds.md'}, {out / 'fig_map_seeds.png'}")
@@ -242,13 +319,36 @@ def _say(message: str) -> None:
     print(line if len(line) <= MAX_MESSAGE else line[: MAX_MESSAGE - 1] + "…", file=sys.stderr)
 
 
+def cmd_reproduce(args) -> int:
+    from designer.provenance import reproduce
+
+    differences, checked = reproduce(args.folder, rtol=args.rtol, atol=args.atol)
+    for diff in differences:
+        print(f"differs: {diff}")
+    verdict = "all agree" if not differences else f"{len(differences)} differ"
+    print(f"{args.folder}: {checked} numbers compared (rtol {args.rtol:g}, atol {args.atol:g}): {verdict}")
+    return EXIT_OK if not differences else EXIT_FAILED
+
+
+def cmd_export(args) -> int:
+    from designer.export import export_folder
+
+    if not args.rate > 0:
+        raise MissionError(f"--rate must be > 0 Hz, got {args.rate:g}")
+    path, count = export_folder(args.folder, rate=args.rate, fmt=args.format, out=args.out)
+    print(f"{path}: {count} samples at {args.rate:g} Hz")
+    return EXIT_OK
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv  # accepted anywhere on the line: a traceback on stderr instead of the log
     args = _parser().parse_args([a for a in argv if a != "--debug"])
+    configure_logging(verbose=args.verbose, quiet=args.quiet)
     interrupt.install()
     try:
-        commands = {"run": cmd_run, "check": cmd_check, "validate": cmd_validate, "compare": cmd_compare, "map": cmd_map}
+        commands = {"run": cmd_run, "check": cmd_check, "validate": cmd_validate, "compare": cmd_compare, "map": cmd_map,
+                    "reproduce": cmd_reproduce, "export": cmd_export}
         return commands[args.command](args)
     except (MissionError, InfeasibleDesign) as exc:
         _say(f"error: {exc}")
@@ -264,8 +364,8 @@ def main(argv: list[str] | None = None) -> int:
             traceback.print_exc()
             _say(f"internal error: {cause}")
         else:
-            log = outputs.write_error_log(getattr(args, "destination", None), traceback.format_exc())
-            _say(f"internal error: {cause[:200]} (traceback in {log})")
+            logfile = outputs.write_error_log(getattr(args, "destination", None), traceback.format_exc())
+            _say(f"internal error: {cause[:200]} (traceback in {logfile})")
         return EXIT_INTERNAL
 
 
