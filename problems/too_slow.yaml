@@ -1,8 +1,8 @@
 # An infeasible mission, kept as an example of the error it gives: the pipeline inspection of
-# pipeline_inspection.yaml with a slow crawler (0.4 m/s). The path comes 0.5 m from the stations,
+# pipeline_inspection.yaml with a slow crawler (0.2 m/s). The path comes 0.5 m from the stations,
 # but going out to it, along a 1/100 of it and back to a cushion 0.6 m deep, all within one dwell
-# outside GPS (5.7 s), needs at least 0.56 m/s even with 100 cycles: `designer run` exits with
-# code 2 and the message "v_max 0.4 m/s cannot carry the agent out to the path and back within
+# outside GPS (13.55 s under the sharp bound), needs at least 0.236 m/s even with 100 cycles:
+# `designer run` exits with code 2 and the message "v_max 0.2 m/s cannot carry the agent out to the path and back within
 # the dwell bound ...".
 name: too_slow
 
@@ -45,7 +45,7 @@ initial:
 
 design:
   kind: optimised
-  v_max: 0.4               # m/s: too slow
+  v_max: 0.2               # m/s: too slow
 
 sensor:
   sigma: 0.05

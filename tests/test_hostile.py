@@ -143,7 +143,6 @@ def test_check_refuses_what_run_could_not_run(world, capsys, overrides, needle):
     ({"sensor.rate": 0.1}, "sensor.rate: the run took 0 measurements"),
     ({"field.sources": [[-2.0, 0.0, 0.0], [2.0, 0.0, 0.0]]}, "field: the field is flat"),
     ({"map.band": 1e-5}, "map.band: no grid point lies within 1e-05 m of the path"),
-    ({"disturbance.high": 1e6}, "the heuristic design needs"),
     ({"simulation.dt": 1e-5, "simulation.settle": 1e4}, "more than designer allows (1000000)"),
 ])
 def test_run_refuses_before_writing_what_it_cannot_map_or_simulate(world, capsys, overrides, needle):
@@ -152,6 +151,16 @@ def test_run_refuses_before_writing_what_it_cannot_map_or_simulate(world, capsys
     assert main(["check", str(bad)]) == 0
     capsys.readouterr()
     _refused(world, ["run", bad], capsys, needle)
+
+
+def test_a_hopeless_disturbance_is_refused_by_check_and_run(world, capsys):
+    # ḡ ≈ 1.7e6: the dwell bound outside GPS is well under a microsecond. `check` says so from the
+    # necessary bounds (exit 2), and `run` refuses it before writing anything.
+    root, _ = world
+    bad = _mission(root, {"disturbance.high": 1e6})
+    assert main(["check", str(bad)]) == 2
+    assert "is too slow" in capsys.readouterr().out
+    _refused(world, ["run", bad], capsys, "the heuristic design needs")
 
 
 def test_memory_is_estimated_before_allocating():

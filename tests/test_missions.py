@@ -70,7 +70,7 @@ def test_infeasible_mission_exits_2_naming_v_max(capsys):
     code = main(["run", str(PROBLEMS / "too_slow.yaml"), "--out", "unused"])
     err = capsys.readouterr().err
     assert code == 2
-    assert err.startswith("error: v_max 0.4 m/s cannot carry the agent out to the path and back within the dwell bound")
+    assert err.startswith("error: v_max 0.2 m/s cannot carry the agent out to the path and back within the dwell bound")
     assert "\n" == err[-1] and err.count("\n") == 1
 
 
