@@ -9,9 +9,11 @@ GPS fix under the mission's disturbance model; or the positions the observer pre
 the covariance of their error; or the design's guarantee ‖x − x̂‖ ≤ √(2V̄(t)), read as two
 standard deviations per axis. The hyperparameters of every model are fitted within ``map.bounds``,
 or fixed to ``map.hyperparameters``. All models are judged on a grid over the whole domain — far
-from the path that mostly measures extrapolation — and on the band of grid points within ``band``
-metres of the path, where the data are: RMSE, nRMSE, the fraction of band points within ±2σ, and
-the mean negative log predictive density.
+from the path that mostly measures extrapolation — and on test points laid along the band of
+half-width ``band`` around the path, where the data are (:func:`band_points`: every band/2 of arc,
+at five offsets across it, so a long survey is judged along all of its path, not on the few grid
+points a coarse grid drops near it): RMSE, nRMSE, the fraction of band points within ±2σ, and the
+mean negative log predictive density.
 """
 
 from __future__ import annotations
@@ -20,7 +22,6 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.linalg import expm
-from scipy.spatial import cKDTree
 from threadpoolctl import threadpool_limits
 
 from designer.certificate import certify
@@ -43,7 +44,7 @@ class Metrics:
     """How well one model matches the field.
 
     rmse, nrmse : float, on the domain grid (nRMSE = RMSE / (max h − min h) over the grid)
-    rmse_band, nrmse_band : float, on the band around the path
+    rmse_band, nrmse_band : float, on the band's test points (normalised by the same grid range)
     calibration_band : float, fraction of band points whose error lies within ±2σ of the model
     nlpd_band : float, mean negative log predictive density of the truth on the band, nats
     """
@@ -72,7 +73,7 @@ class FieldMap:
 
     xs, ys : ndarray, shape (g,), metres, grid axes
     truth : ndarray, shape (g, g), the true field on the grid (``truth[j, i]`` at ``(xs[i], ys[j])``)
-    band : ndarray of bool, shape (g, g), grid points within the band around the path
+    band_points : ndarray, shape (k, 2), metres, the test points of the band (:func:`band_points`)
     models : dict of name → Model
     measurements : Measurements
     """
@@ -80,34 +81,64 @@ class FieldMap:
     xs: np.ndarray
     ys: np.ndarray
     truth: np.ndarray
-    band: np.ndarray
+    band_points: np.ndarray
     models: dict[str, Model]
     measurements: Measurements
 
 
-def metrics(truth: np.ndarray, mean: np.ndarray, std: np.ndarray, band: np.ndarray) -> Metrics:
-    """RMSE, nRMSE, 2σ calibration and NLPD of a prediction against the truth (all shape (g, g))."""
+def metrics(truth: np.ndarray, mean: np.ndarray, band_truth: np.ndarray, band_mean: np.ndarray,
+            band_std: np.ndarray) -> Metrics:
+    """RMSE and nRMSE of a prediction on the grid (``truth``, ``mean``: any shape), and RMSE, nRMSE,
+    2σ calibration and NLPD on the band's test points (``band_*``: shape (k,)); both nRMSEs are
+    normalised by the range of the truth over the grid."""
     span = float(truth.max() - truth.min())
-    err = mean - truth
-    rmse = float(np.sqrt(np.mean(err**2)))
-    rmse_band = float(np.sqrt(np.mean(err[band] ** 2)))
-    var = np.maximum(std[band], 1e-12) ** 2
-    nlpd = float(np.mean(0.5 * np.log(2 * np.pi * var) + 0.5 * err[band] ** 2 / var))
-    calibration = float(np.mean(np.abs(err[band]) <= 2.0 * std[band]))
+    rmse = float(np.sqrt(np.mean((mean - truth) ** 2)))
+    err = band_mean - band_truth
+    rmse_band = float(np.sqrt(np.mean(err**2)))
+    var = np.maximum(band_std, 1e-12) ** 2
+    nlpd = float(np.mean(0.5 * np.log(2 * np.pi * var) + 0.5 * err**2 / var))
+    calibration = float(np.mean(np.abs(err) <= 2.0 * band_std))
     return Metrics(rmse, rmse / span, rmse_band, rmse_band / span, calibration, nlpd)
 
 
-def grid(mission: Mission) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The test grid: axes ``xs, ys`` (g,), points (g·g, 2), and the band mask (g, g)."""
+def grid(mission: Mission) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The test grid: axes ``xs, ys`` (g,) and points (g·g, 2), ``points[j·g + i] = (xs[i], ys[j])``."""
     (x0, x1), (y0, y1) = mission.field.domain
     g = mission.map.grid
     xs, ys = np.linspace(x0, x1, g), np.linspace(y0, y1, g)
     X, Y = np.meshgrid(xs, ys)
-    points = np.column_stack([X.ravel(), Y.ravel()])
-    spacing = min(x1 - x0, y1 - y0) / (g - 1)
-    path_points = mission.path.samples(max(200, int(4 * mission.path.length / spacing)))
-    dist, _ = cKDTree(path_points).query(points)
-    return xs, ys, points, (dist <= mission.map.band).reshape(g, g)
+    return xs, ys, np.column_stack([X.ravel(), Y.ravel()])
+
+
+#: Most test points on the band; a longer path gets its stations spaced wider than band/2.
+BAND_POINTS_MAX = 20_000
+
+#: Offsets across the path of the band's test points, in units of the band's half-width.
+BAND_OFFSETS = (-1.0, -0.5, 0.0, 0.5, 1.0)
+
+
+def band_points(mission: Mission) -> np.ndarray:
+    """The test points of the band, shape (k, 2), metres: stations every ``band/2`` of arc along the
+    path (wider apart past :data:`BAND_POINTS_MAX` points), each with points at 0, ±band/2 and ±band
+    along the path's normal, kept where they lie in the field's domain. Every point is within
+    ``band`` of the path, and the band is covered evenly however long the path is."""
+    path, band = mission.path, mission.map.band
+    stations = int(np.ceil(path.length / (band / 2.0))) + 1
+    stations = max(3, min(stations, BAND_POINTS_MAX // len(BAND_OFFSETS)))
+    xy = np.asarray(path.samples(stations), float)[:, :2]
+    # Tangents by central differences of the evenly spaced stations: one-sided at an open path's
+    # ends; a closed path's last station is its first, so it is dropped and the differences wrap.
+    if path.closed:
+        xy = xy[:-1]
+        tangent = np.roll(xy, -1, axis=0) - np.roll(xy, 1, axis=0)
+    else:
+        tangent = np.gradient(xy, axis=0)
+    norm = np.linalg.norm(tangent, axis=1, keepdims=True)
+    normal = np.divide(tangent[:, ::-1] * [-1.0, 1.0], norm, out=np.zeros_like(tangent), where=norm > 0)
+    points = (xy[None] + band * np.asarray(BAND_OFFSETS)[:, None, None] * normal[None]).reshape(-1, 2)
+    (x0, x1), (y0, y1) = mission.field.domain[:2]
+    inside = (points[:, 0] >= x0) & (points[:, 0] <= x1) & (points[:, 1] >= y0) & (points[:, 1] <= y1)
+    return np.unique(points[inside], axis=0)
 
 
 @dataclass(frozen=True)
@@ -210,8 +241,11 @@ def fit_map(mission: Mission, measurements: Measurements, noise: InputNoise | No
 
 
 def _fit_map(mission: Mission, measurements: Measurements, noise: InputNoise | None) -> FieldMap:
-    xs, ys, points, band = grid(mission)
-    truth = mission.field.value(points).reshape(band.shape)
+    xs, ys, points = grid(mission)
+    shape = (ys.size, xs.size)
+    truth = mission.field.value(points).reshape(shape)
+    band = band_points(mission)
+    band_truth = mission.field.value(band)
     options = dict(
         mean=mission.map.mean, restarts=mission.map.restarts, seed=mission.simulation.seed,
         bounds=mission.map.bounds, fixed=mission.map.hyperparameters,
@@ -224,10 +258,21 @@ def _fit_map(mission: Mission, measurements: Measurements, noise: InputNoise | N
         gps["noisy_input"], _ = fit_noisy_input_gp(noise.positions, measurements.z, noise.var, **options)
     models = {}
     for name, gp in gps.items():
-        mean, std = gp.predict(points)
-        mean, std = mean.reshape(band.shape), std.reshape(band.shape)
-        models[name] = Model(gp, mean, std, metrics(truth, mean, std, band))
+        mean, std = _predict(gp, points)
+        band_mean, band_std = _predict(gp, band)
+        models[name] = Model(gp, mean.reshape(shape), std.reshape(shape),
+                             metrics(truth, mean.reshape(shape), band_truth, band_mean, band_std))
     return FieldMap(xs, ys, truth, band, models, measurements)
+
+
+#: Test points predicted at once: bounds the (samples × points) matrices of the predictive std.
+PREDICT_CHUNK = 4096
+
+
+def _predict(gp: GaussianProcess, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and std at ``points`` (k, 2), in chunks of :data:`PREDICT_CHUNK` points."""
+    parts = [gp.predict(points[i:i + PREDICT_CHUNK]) for i in range(0, len(points), PREDICT_CHUNK)]
+    return np.concatenate([m for m, _ in parts]), np.concatenate([s for _, s in parts])
 
 
 class ProjectedPath:

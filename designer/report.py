@@ -49,7 +49,7 @@ def map_summary(fmap: FieldMap, mission) -> dict:
     """The map part of ``summary.json``: which input noise the noisy-input model was given (None
     without that model), whether the hyperparameters were fixed by ``map.hyperparameters`` rather
     than fitted, and per model its metrics and hyperparameters."""
-    out: dict = {"measurements": int(fmap.measurements.z.size), "band_points": int(fmap.band.sum()),
+    out: dict = {"measurements": int(fmap.measurements.z.size), "band_points": len(fmap.band_points),
                  "input_noise": mission.map.input_noise if "noisy_input" in fmap.models else None,
                  "hyperparameters_fixed": mission.map.hyperparameters is not None}
     for name, model in fmap.models.items():

@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 import yaml
 
 from designer.cli import main
-from designer.fieldmap import InputNoise, _error_propagation, fit_map, grid, input_noise, metrics
+from designer.fieldmap import (BAND_OFFSETS, BAND_POINTS_MAX, InputNoise, _error_propagation, band_points, fit_map,
+                               grid, input_noise, metrics)
+from designer.geometry import Circle
 from designer.gp import Hyperparameters
 from designer.pipeline import make_design, run_mission
 from designer.report import load_run, save_run, summary
@@ -72,27 +75,67 @@ def test_design_bound_holds_at_every_sample(paper_runs):
         assert np.all(np.linalg.norm(ms.true - ms.estimated, axis=1) <= bound)
 
 
-def test_band_is_the_annulus_around_the_circle():
+def test_band_points_cover_the_annulus_around_the_circle():
+    m = mission()  # the path is the circle of radius 2, the band's half-width 0.5
+    pts = band_points(m)
+    r, angle = np.hypot(pts[:, 0], pts[:, 1]), np.arctan2(pts[:, 1], pts[:, 0])
+    # Five rings across the band (r = 2 + band · offset), each with a station every band/2 of arc.
+    np.testing.assert_allclose(np.unique(np.round(r, 9)), 2.0 + 0.5 * np.array(BAND_OFFSETS), atol=1e-6)
+    on_path = np.sort(angle[np.abs(r - 2.0) < 1e-9])
+    gaps = np.diff(np.concatenate([on_path, [on_path[0] + 2 * np.pi]])) * 2.0
+    assert gaps.max() <= 0.25 + 1e-9 and gaps.min() > 0.2
+
+
+def test_band_points_follow_a_long_path_not_the_grid():
+    # A 150 m loop in a 304 m domain: the 50 × 50 grid puts a point every 6 m, a band of 0.5 m
+    # catches a handful; the band's points lie along all of the loop, every one within the band.
     m = mission()
-    xs, ys, points, band = grid(m)
-    r = np.hypot(points[:, 0], points[:, 1]).reshape(band.shape)
-    # The path is the circle of radius 2 (sampled densely): the band is |r − 2| ≤ 0.5 up to the sampling.
-    assert np.all(band[np.abs(r - 2.0) <= 0.49]) and not np.any(band[np.abs(r - 2.0) > 0.51])
+    m = replace(m, path=Circle((0.0, 0.0), 150.0), field=replace(m.field, domain=((-152.0, 152.0), (-152.0, 152.0))))
+    pts = band_points(m)
+    r = np.hypot(pts[:, 0], pts[:, 1])
+    assert np.all(np.abs(r - 150.0) <= 0.5 + 1e-9)
+    # Capped at BAND_POINTS_MAX, the stations are evenly spread over the whole turn.
+    assert 0.9 * BAND_POINTS_MAX <= len(pts) <= BAND_POINTS_MAX
+    hist, _ = np.histogram(np.arctan2(pts[:, 1], pts[:, 0]), bins=36)
+    assert hist.min() >= 0.9 * hist.mean()
+    xs, ys, grid_points = grid(m)
+    assert np.sum(np.abs(np.hypot(*grid_points.T) - 150.0) <= 0.5) < 60
+
+
+def test_band_points_stay_in_the_domain():
+    m = mission()
+    m = replace(m, field=replace(m.field, domain=((-5.0, 5.0), (0.0, 5.0))))
+    pts, whole = band_points(m), band_points(mission())
+    assert pts[:, 1].min() >= 0.0
+    np.testing.assert_array_equal(pts, whole[whole[:, 1] >= 0.0])
 
 
 def test_metrics_by_hand():
     truth = np.array([[0.0, 1.0], [2.0, 4.0]])
     mean = truth + np.array([[0.1, -0.2], [0.0, 0.5]])
-    std = np.array([[0.1, 0.05], [1.0, 0.2]])
-    band = np.array([[True, True], [False, True]])
-    got = metrics(truth, mean, std, band)
+    band_truth = np.array([0.0, 1.0, 4.0])
+    band_mean = band_truth + np.array([0.1, -0.2, 0.5])
+    band_std = np.array([0.1, 0.05, 0.2])
+    got = metrics(truth, mean, band_truth, band_mean, band_std)
     err = np.array([0.1, -0.2, 0.0, 0.5])
     assert got.rmse == pytest.approx(math.sqrt(np.mean(err**2)))
     assert got.nrmse == pytest.approx(got.rmse / 4.0)
     assert got.rmse_band == pytest.approx(math.sqrt((0.01 + 0.04 + 0.25) / 3))
+    assert got.nrmse_band == pytest.approx(got.rmse_band / 4.0)
     assert got.calibration_band == pytest.approx(1 / 3)  # only |0.1| ≤ 2·0.1
     nlpd = np.mean([0.5 * math.log(2 * math.pi * s**2) + 0.5 * e**2 / s**2 for e, s in ((0.1, 0.1), (-0.2, 0.05), (0.5, 0.2))])
     assert got.nlpd_band == pytest.approx(nlpd)
+
+
+def test_band_metrics_are_the_models_on_the_band_points(paper_runs):
+    # An independent computation: predict at band_points directly and recompute the RMSE.
+    m, d, run = paper_runs
+    fmap = fit_map(m, run.measurements[0])
+    np.testing.assert_array_equal(fmap.band_points, band_points(m))
+    for model in fmap.models.values():
+        mean = model.gp.predict(fmap.band_points, return_std=False)
+        rmse = math.sqrt(np.mean((mean - m.field.value(fmap.band_points)) ** 2))
+        assert model.metrics.rmse_band == pytest.approx(rmse, rel=1e-10)
 
 
 def test_the_noisy_input_model_is_fitted_only_with_input_noise(paper_runs):
