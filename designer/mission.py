@@ -50,11 +50,13 @@ class Field:
         field units
     gamma : float, 1/m², decay constant
     domain : ((x_min, x_max), (y_min, y_max)[, (z_min, z_max)]), metres, where the map is judged
+    units : str, the field's unit for labels (e.g. "µg/m³"); "" when not given
     """
 
     sources: tuple[tuple[float, ...], ...]
     gamma: float
     domain: tuple[tuple[float, float], ...]
+    units: str = ""
 
     @property
     def dim(self) -> int:
@@ -81,7 +83,7 @@ class Field:
         sources = tuple(
             tuple(s[k] for k in keep) + (s[-1] * math.exp(-self.gamma * (value - s[axis]) ** 2),) for s in self.sources
         )
-        return Field(sources, self.gamma, tuple(self.domain[k] for k in keep))
+        return Field(sources, self.gamma, tuple(self.domain[k] for k in keep), self.units)
 
 
 @dataclass(frozen=True)
@@ -574,8 +576,11 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     for axis, (lo, hi) in zip(axes, dom):
         if not lo < hi:
             fs.fail(f"{axis}: min must be < max, got [{lo:g}, {hi:g}]", "domain")
+    units = fs.raw("units", "")
+    if not isinstance(units, str):
+        fs.fail(f"must be a string (a unit for the figures' labels, e.g. \"µg/m³\"), got {units!r}", "units")
     fs.done()
-    field_ = Field(tuple(parsed_sources), gamma, dom)
+    field_ = Field(tuple(parsed_sources), gamma, dom, units.strip())
 
     # initial state: fixes n
     ins = top.section("initial")

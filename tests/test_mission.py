@@ -12,8 +12,8 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from designer.gp import HyperparameterBounds, Hyperparameters
-from designer.mission import Mission, MissionError, load_mission, parse_mission
-from factories import PAPER, addresses, mutate, paper_dict, with_overrides
+from designer.mission import Field, Mission, MissionError, load_mission, parse_mission
+from factories import PAPER, addresses, mission, mutate, paper_dict, with_overrides
 
 
 # --------------------------------------------------------------------------- the paper's mission
@@ -178,6 +178,7 @@ BAD = [
     ("hyperparameters-with-bounds", _overrides(map__hyperparameters={"amplitude": 2.0, "length_scale": 1.0, "noise": 0.05}, map__bounds={"noise": [0.01, 0.1]}),
      "map.hyperparameters", "cannot be combined with map.bounds"),
     ("input-noise-choice", _overrides(map__input_noise="estimated"), "map.input_noise", "must be one of observed, corrected, design, got 'estimated'"),
+    ("units-not-string", _overrides(field__units=3), "field.units", "must be a string"),
 ]
 
 
@@ -301,3 +302,10 @@ def test_random_mutations_raise_only_mission_error(data):
         assert str(exc).startswith("fuzz.yaml: ")
     else:
         assert isinstance(result, Mission)
+
+
+def test_field_units_default_empty_and_kept_through_a_slice():
+    assert mission().field.units == ""
+    field = mission(field__units=" µg/m³ ").field
+    assert field.units == "µg/m³"
+    assert Field(((0.0, 0.0, 0.0, 1.0),), 1.0, ((0, 1),) * 3, "K").slice(2, 0.5).units == "K"
