@@ -11,6 +11,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from designer.dwell import Rates  # noqa: E402
 from designer.fieldmap import FieldMap  # noqa: E402
@@ -18,9 +19,76 @@ from designer.mission import Mission  # noqa: E402
 from designer.phases import Design  # noqa: E402
 from designer.simulation import Run  # noqa: E402
 
+#: Formats a figure can be written in, and the resolution of its raster (PNG) copy.
+FORMATS = ("png", "pdf", "svg")
+DEFAULT_DPI = 170
+
+#: The formats and dpi figures are written in (see :func:`set_output`); PNG always, since the
+#: run report embeds it.
+_output = {"formats": ("png",), "dpi": DEFAULT_DPI}
+
 _GPS_COLOUR = "#d9f0d3"
+_PHASE_COLOURS = {"A": "#4daf4a", "U1": "#ff7f00", "U2": "#377eb8", "U3": "#e41a1c"}
 _LABELS = {"true_positions": "GP on true positions", "estimated_positions": "GP on estimated positions",
            "noisy_input": "noisy-input GP"}
+
+
+def parse_formats(text: str) -> tuple[str, ...]:
+    """The formats of ``--format png,pdf,svg``, PNG first and always included.
+
+    Raises
+    ------
+    ValueError
+        Naming the unknown format, when one is not in :data:`FORMATS`.
+    """
+    asked = [f.strip().lower().lstrip(".") for f in text.split(",") if f.strip()]
+    unknown = [f for f in asked if f not in FORMATS]
+    if unknown:
+        raise ValueError(f"--format: unknown format {unknown[0]!r}; choose from {', '.join(FORMATS)} (comma-separated)")
+    return ("png",) + tuple(dict.fromkeys(f for f in asked if f != "png"))
+
+
+def set_output(formats: tuple[str, ...] = ("png",), dpi: int = DEFAULT_DPI) -> None:
+    """Set the formats (PNG is always written) and the PNG resolution (dots per inch) of every
+    figure :func:`save` writes from now on."""
+    _output["formats"] = parse_formats(",".join(formats))
+    _output["dpi"] = int(dpi)
+
+
+def save(ax_or_axes, path) -> None:
+    """Write the figure of ``ax_or_axes`` at ``path`` (a .png) and, beside it with the same stem, in
+    every other format of :func:`set_output`; then close it."""
+    from pathlib import Path
+
+    path = Path(path)
+    fig = np.ravel(ax_or_axes)[0].figure
+    for fmt in _output["formats"]:
+        target = path if fmt == "png" else path.with_suffix("." + fmt)
+        fig.savefig(target, format=fmt, dpi=_output["dpi"], bbox_inches="tight")
+    plt.close(fig)
+
+
+def _field_label(units: str, what: str = "h") -> str:
+    """An axis or colour-bar label for a field quantity: ``"h (µg/m³)"``, or ``"h"`` without units."""
+    return f"{what} ({units})" if units else what
+
+
+def _levels(lo: float, hi: float, n: int = 20) -> np.ndarray:
+    """Contour levels covering ``lo`` to ``hi`` at round steps (so the colour bar's ticks are round)."""
+    return MaxNLocator(n).tick_values(lo, hi if hi > lo else lo + 1.0)
+
+
+def _colourbar(mappable, axes, label: str):
+    """A colour bar for ``axes`` with at most 6 round ticks."""
+    bar = np.ravel(axes)[-1].figure.colorbar(mappable, ax=list(np.ravel(axes)), shrink=0.85, label=label)
+    bar.locator = MaxNLocator(6)
+    bar.update_ticks()
+    return bar
+
+
+def _legend_below(ax, ncol: int = 3, **kw):
+    """A legend under the axes, off the data."""
+    return ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=ncol, fontsize=8, frameon=False, **kw)
 
 
 def _short_label(model: str) -> str:
@@ -76,102 +144,198 @@ def shade_gps(ax, t: np.ndarray, gps: np.ndarray) -> None:
             first = False
 
 
-def field_surface(mission: Mission, ax=None):
-    """Fig. 1: the true field as a 3-D surface over the domain (a 3-D mission: on the survey plane
-    through the path's mean depth)."""
-    ax = _axes(ax, projection="3d", figsize=(7, 5.5))
-    (x0, x1), (y0, y1) = mission.field.domain[:2]
-    X, Y = np.meshgrid(np.linspace(x0, x1, 120), np.linspace(y0, y1, 120))
-    title = "True scalar field"
+def _survey_field(mission: Mission, X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, str]:
+    """The true field on the grid ``X, Y`` (a 3-D mission: on the survey plane through the path's
+    mean depth) and a note saying which plane."""
     if mission.field.dim == 3:
         z0 = float(mission.path.samples(2001)[:, 2].mean())
-        H = mission.field.value(np.stack([X, Y, np.full_like(X, z0)], axis=-1))
-        title += f" on the survey plane z = {z0:.3g} m"
-    else:
-        H = mission.field.value(np.stack([X, Y], axis=-1))
-    ax.plot_surface(X, Y, H, cmap="viridis", linewidth=0, antialiased=True)
-    ax.set(xlabel="x (m)", ylabel="y (m)", zlabel="h", title=title)
-    return ax
+        return mission.field.value(np.stack([X, Y, np.full_like(X, z0)], axis=-1)), f" on the survey plane z = {z0:.3g} m"
+    return mission.field.value(np.stack([X, Y], axis=-1)), ""
 
 
-def _trajectory_panel(ax, mission: Mission, design: Design, run: Run, axes=(0, 1)) -> None:
+def field_surface(mission: Mission, axes=None):
+    """Fig. 1: the true field as a 3-D surface over the domain, drawn to the domain's proportions,
+    beside its map seen from above with the path, sharing one colour bar in the field's unit."""
+    if axes is None:
+        fig = plt.figure(figsize=(12.5, 5.2), constrained_layout=True)
+        axes = [fig.add_subplot(1, 2, 1, projection="3d"), fig.add_subplot(1, 2, 2)]
+    surf_ax, map_ax = axes
+    (x0, x1), (y0, y1) = mission.field.domain[:2]
+    X, Y = np.meshgrid(np.linspace(x0, x1, 120), np.linspace(y0, y1, 120))
+    H, plane = _survey_field(mission, X, Y)
+    levels = _levels(float(H.min()), float(H.max()))
+    label = _field_label(mission.field.units)
+    surf_ax.plot_surface(X, Y, H, cmap="viridis", linewidth=0, antialiased=True, vmin=levels[0], vmax=levels[-1])
+    span = max(x1 - x0, y1 - y0)
+    surf_ax.set_box_aspect(((x1 - x0) / span, (y1 - y0) / span, 0.5))
+    for axis in (surf_ax.xaxis, surf_ax.yaxis, surf_ax.zaxis):
+        axis.set_major_locator(MaxNLocator(5))
+    surf_ax.set(xlabel="x (m)", ylabel="y (m)", zlabel=label, title="True scalar field" + plane)
+    surf_ax.tick_params(labelsize=8)
+    cs = map_ax.contourf(X, Y, H, levels=levels, cmap="viridis")
+    _draw_path(map_ax, mission)
+    map_ax.set(aspect="equal", xlim=(x0, x1), ylim=(y0, y1), xlabel="x (m)", ylabel="y (m)", title="Seen from above, with the path")
+    map_ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=8, frameon=False)
+    _colourbar(cs, [map_ax], label)
+    return axes
+
+
+def _frame(ax, mission: Mission, seen: np.ndarray) -> None:
+    """Axis limits holding every point of ``seen`` (what was flown, the start, the cushions) and the
+    GPS region near them, with a margin; equal aspect."""
+    lo, hi = seen.min(axis=0), seen.max(axis=0)
+    extent = float(max(np.max(hi - lo), 1e-9))
+    if mission.gps.dim == 2:
+        near = []
+        for outline in _outlines(mission.gps):
+            outline = np.asarray(outline, float)
+            keep = np.all((outline >= lo - 0.5 * extent) & (outline <= hi + 0.5 * extent), axis=1)
+            near.append(outline[keep])
+        near = np.vstack(near + [seen])
+        lo, hi = near.min(axis=0), near.max(axis=0)
+    pad = 0.06 * float(max(np.max(hi - lo), 1e-9))
+    ax.set(xlim=(lo[0] - pad, hi[0] + pad), ylim=(lo[1] - pad, hi[1] + pad), aspect="equal")
+
+
+def _trajectory_panel(ax, mission: Mission, design: Design, run: Run, axes=(0, 1), labels: bool = True) -> None:
     i, j = axes
     names = "xyz"
+    label = (lambda text: text) if labels else (lambda text: None)
     _draw_gps(ax, mission, axes)
-    _draw_path(ax, mission, axes)
-    ax.plot(run.x_d[:, i], run.x_d[:, j], color="k", lw=1.0, label=r"desired $\bar{x}_d$")
-    ax.plot(run.x[0, :, i], run.x[0, :, j], color="tab:blue", lw=1.2, label="true $x$")
-    ax.plot(run.x_hat[0, :, i], run.x_hat[0, :, j], color="tab:orange", lw=1.0, ls=":", label=r"estimate $\hat{x}$")
-    ax.plot(mission.x0[i], mission.x0[j], "o", color="tab:blue", ms=5)
+    _draw_path(ax, mission, axes, label=label("path $x_d$"))
+    ax.plot(run.x_d[:, i], run.x_d[:, j], color="k", lw=1.0, label=label(r"desired $\bar{x}_d$"))
+    ax.plot(run.x[0, :, i], run.x[0, :, j], color="tab:blue", lw=1.2, label=label("true $x$"))
+    ax.plot(run.x_hat[0, :, i], run.x_hat[0, :, j], color="tab:orange", lw=1.0, ls=":", label=label(r"estimate $\hat{x}$"))
+    ax.plot(mission.x0[i], mission.x0[j], "o", color="tab:blue", ms=6, mec="k", label=label("start $x_0$"), zorder=5)
     cushions = np.array([ph.end for ph in design.phases if ph.kind == "U3"])
-    ax.plot(cushions[:, i], cushions[:, j], "x", color="tab:red", label="cushion points")
-    # Frame what was flown (path, reference, agent) with a margin, within the field's domain.
-    seen = np.vstack([mission.path.samples(400), run.x_d[:, : mission.p], run.x[0, :, : mission.p]])
-    limits = []
-    for k in (i, j):
-        lo, hi = float(seen[:, k].min()), float(seen[:, k].max())
-        pad = 0.12 * max(hi - lo, 1.0)
-        d0, d1 = mission.field.domain[k]
-        limits.append((max(lo - pad, d0), min(hi + pad, d1)))
-    ax.set(xlim=limits[0], ylim=limits[1], aspect="equal", xlabel=f"{names[i]} (m)", ylabel=f"{names[j]} (m)")
+    ax.plot(cushions[:, i], cushions[:, j], "x", color="tab:red", ms=7, mew=1.5, label=label("cushion points"), zorder=5)
+    seen = np.vstack([mission.path.samples(400)[:, [i, j]], run.x_d[:, [i, j]], run.x[0][:, [i, j]],
+                      np.asarray(mission.x0)[None, [i, j]], cushions[:, [i, j]]])
+    if (i, j) == (0, 1):
+        _frame(ax, mission, seen)
+    else:
+        ax.set(aspect="equal")
+    ax.set(xlabel=f"{names[i]} (m)", ylabel=f"{names[j]} (m)")
+
+
+#: Above this ratio of the flown extent to the zoom window (± 6 × the largest position error) the
+#: trajectory gets a zoomed inset at that error: at that scale x, x̂ and x̄_d are one line.
+ZOOM_RATIO = 40.0
+
+
+def _zoom_inset(ax, mission: Mission, design: Design, run: Run) -> None:
+    """An inset magnifying the moment of the largest estimation error ‖x − x̂‖, when the whole
+    mission is too large for the errors to show."""
+    p = mission.p
+    err = np.linalg.norm(run.x[0, :, :p] - run.x_hat[0, :, :p], axis=1)
+    k = int(np.argmax(err))
+    seen = np.vstack([run.x[0, :, :2], mission.path.samples(400)[:, :2]])
+    extent = float(np.max(seen.max(axis=0) - seen.min(axis=0)))
+    half = max(6.0 * float(err[k]), extent / 400.0)
+    if extent < ZOOM_RATIO * half:
+        return
+    zoom = ax.inset_axes([0.62, 0.62, 0.36, 0.36])
+    _trajectory_panel(zoom, mission, design, run, (0, 1), labels=False)
+    c = run.x[0, k, :2]
+    zoom.set(xlim=(c[0] - half, c[0] + half), ylim=(c[1] - half, c[1] + half), xlabel="", ylabel="")
+    zoom.set_title(f"zoom: largest ‖x − x̂‖ = {err[k]:.3g} m at t = {run.t[k]:.1f} s", fontsize=7)
+    zoom.tick_params(labelsize=6)
+    ax.indicate_inset_zoom(zoom, edgecolor="0.3")
 
 
 def trajectory(mission: Mission, design: Design, run: Run, ax=None):
-    """Fig. 2: true, estimated and desired trajectories over the path and the GPS region, within
-    the field's domain. A 3-D mission gets two panels: the x–y projection and the x–z one."""
-    title = f"Trajectory ({design.kind}, {design.cycles} cycles, {design.mission_time:.2f} s)"
+    """Fig. 2: true, estimated and desired trajectories over the path and the GPS region, framed to
+    hold the path, the flight, the start, the cushion points and the GPS region near them (the
+    legend under the plot). A long mission gets a zoomed inset at its largest estimation error.
+    A 3-D mission gets two panels: the x–y projection and the x–z one."""
+    title = f"Trajectory ({design.kind}, {design.cycles} cycle{'s' if design.cycles != 1 else ''}, {design.mission_time:.2f} s)"
     if mission.p == 3:
         if ax is None:
-            _, ax = plt.subplots(2, 1, figsize=(7.0, 9.0), constrained_layout=True)
+            _, ax = plt.subplots(2, 1, figsize=(7.0, 10.0), constrained_layout=True)
         top, side = ax
         _trajectory_panel(top, mission, design, run, (0, 1))
-        _trajectory_panel(side, mission, design, run, (0, 2))
+        _trajectory_panel(side, mission, design, run, (0, 2), labels=False)
         top.set_title(title + ": x–y projection")
         side.set_title("x–z projection (GPS region shaded)")
-        top.legend(loc="upper right", fontsize=7)
+        _legend_below(side, ncol=4)
         return ax
-    ax = _axes(ax, figsize=(6.4, 6.4))
+    ax = _axes(ax, figsize=(7.0, 7.4))
     _trajectory_panel(ax, mission, design, run, (0, 1))
+    _zoom_inset(ax, mission, design, run)
     ax.set_title(title)
-    ax.legend(loc="upper right", fontsize=8)
+    _legend_below(ax, ncol=4)
     return ax
 
 
 def gp_means(mission: Mission, fmap: FieldMap, axes=None):
-    """Fig. 3: the truth beside the GP mean of each model."""
+    """Fig. 3: the truth beside the GP mean of each model, on one colour scale in the field's unit."""
     names = list(fmap.models)
     if axes is None:
         _, axes = plt.subplots(1, 1 + len(names), figsize=(4.6 * (1 + len(names)), 4.4), constrained_layout=True)
-    levels = np.linspace(fmap.truth.min(), fmap.truth.max(), 21)
+    levels = _levels(float(fmap.truth.min()), float(fmap.truth.max()))
     panels = [("true field", fmap.truth)] + [(_LABELS.get(n, n), fmap.models[n].mean) for n in names]
     for ax, (title, values) in zip(axes, panels):
         cs = ax.contourf(fmap.xs, fmap.ys, values, levels=levels, cmap="viridis", extend="both")
         _draw_path(ax, mission, color="w", label=None)
         ax.set(aspect="equal", xlabel="x (m)", ylabel="y (m)", title=title)
-    axes[-1].figure.colorbar(cs, ax=list(axes), shrink=0.85, label="h")
+    _colourbar(cs, axes, _field_label(mission.field.units))
     return axes
 
 
-def errors(run: Run, ax=None):
-    """Fig. 4: the norms of the estimation error e1 and the tracking error e2, GPS phases shaded."""
-    ax = _axes(ax, figsize=(8, 4))
+#: e2 counts as identically zero when it stays below this fraction of the largest ‖e1‖ (what is left
+#: is the integrator's rounding).
+E2_ZERO = 1e-6
+
+
+def errors(run: Run, p: int | None = None, axes=None):
+    """Fig. 4: the estimation error e1 = x − x̂ (position, metres; the other state components apart,
+    in their own units) and the tracking error e2 = x̂ − x̄_d, GPS phases shaded.
+
+    p : number of position components of the state (default: all of it). e2 is drawn only when it
+    is not identically zero: the controller makes ė2 = −k2 e2, so e2 ≡ 0 whenever x̂ starts on x̄_d.
+    """
+    n = run.e1.shape[-1]
+    p = n if p is None else p
+    rest = n > p
+    if axes is None:
+        _, axes = plt.subplots(2 if rest else 1, 1, figsize=(8, 6.2 if rest else 4), sharex=True,
+                               constrained_layout=True, squeeze=False)
+        axes = axes[:, 0]
+    axes = np.atleast_1d(axes)
+    ax = axes[0]
     shade_gps(ax, run.t, run.gps[0])
-    ax.plot(run.t, np.linalg.norm(run.e1[0], axis=1), label=r"$\|e_1\| = \|x - \hat{x}\|$")
-    ax.plot(run.t, np.linalg.norm(run.e2[0], axis=1), label=r"$\|e_2\| = \|\hat{x} - \bar{x}_d\|$")
-    ax.set(xlabel="t (s)", ylabel="error norm", title="Estimation and tracking errors", xlim=(run.t[0], run.t[-1]))
-    ax.legend()
-    return ax
+    ax.plot(run.t, np.linalg.norm(run.e1[0][:, :p], axis=1), label=r"position error $\|x - \hat{x}\|$")
+    e2 = float(np.max(np.linalg.norm(run.e2[0], axis=1)))
+    note = ""
+    if e2 > E2_ZERO * max(float(np.max(np.linalg.norm(run.e1[0], axis=1))), 1e-300):
+        ax.plot(run.t, np.linalg.norm(run.e2[0][:, :p], axis=1), label=r"tracking error $\|\hat{x} - \bar{x}_d\|$")
+    else:
+        note = ("\n" + r"tracking error $e_2 = \hat{x} - \bar{x}_d \equiv 0$ ($\hat{x}$ starts on $\bar{x}_d$ and $\dot{e}_2 = -k_2 e_2$;"
+                + f" at most {e2:.1e} here, from the integrator): not drawn")
+    ax.set(ylabel="position error (m)", title="Estimation and tracking errors" + note, xlim=(run.t[0], run.t[-1]))
+    ax.title.set_fontsize(10)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    if rest:
+        ax = axes[1]
+        shade_gps(ax, run.t, run.gps[0])
+        for k in range(p, n):
+            ax.plot(run.t, np.abs(run.e1[0][:, k]), label=f"$|e_{{1,{k + 1}}}|$ (state component {k + 1})")
+        ax.set(ylabel="non-position error (its state unit)", xlim=(run.t[0], run.t[-1]))
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    axes[-1].set_xlabel("t (s)")
+    return axes
 
 
 def measurements(mission: Mission, fmap: FieldMap, ax=None):
     """Fig. 5: where the samples were taken (true) and where the agent recorded them (estimated)."""
-    ax = _axes(ax, figsize=(6.4, 6.0))
-    ax.contourf(fmap.xs, fmap.ys, fmap.truth, levels=21, cmap="viridis")
+    ax = _axes(ax, figsize=(6.6, 6.6))
+    cs = ax.contourf(fmap.xs, fmap.ys, fmap.truth, levels=_levels(float(fmap.truth.min()), float(fmap.truth.max())), cmap="viridis")
     m = fmap.measurements
-    ax.plot(m.true[:, 0], m.true[:, 1], "k.", ms=5, label="true sample positions")
-    ax.plot(m.estimated[:, 0], m.estimated[:, 1], "r+", ms=5, label="recorded (estimated) positions")
+    ax.plot(m.true[:, 0], m.true[:, 1], "k.", ms=4, label="true sample positions")
+    ax.plot(m.estimated[:, 0], m.estimated[:, 1], "r+", ms=4, label="recorded (estimated) positions")
     ax.set(aspect="equal", xlabel="x (m)", ylabel="y (m)", title=f"{m.z.size} measurements over the true field")
-    ax.legend(loc="upper right", fontsize=8)
+    _legend_below(ax, ncol=2)
+    ax.figure.colorbar(cs, ax=ax, shrink=0.8, label=_field_label(mission.field.units), ticks=MaxNLocator(6))
     return ax
 
 
@@ -180,27 +344,30 @@ def map_metrics(fmap: FieldMap, axes=None):
     NLPD on the band."""
     names = list(fmap.models)
     if axes is None:
-        _, axes = plt.subplots(1, 3, figsize=(15, 4.2), constrained_layout=True)
+        _, axes = plt.subplots(1, 3, figsize=(15, 4.4), constrained_layout=True)
     x = np.arange(len(names))
     ticks = [_short_label(n) for n in names]
     metric = lambda key: [getattr(fmap.models[n].metrics, key) for n in names]  # noqa: E731
     ax = axes[0]
     bars = ax.bar(x - 0.2, metric("nrmse"), 0.4, label="domain grid (mostly extrapolation)")
-    bars_b = ax.bar(x + 0.2, metric("nrmse_band"), 0.4, label="band around the path")
+    bars_b = ax.bar(x + 0.2, metric("nrmse_band"), 0.4, label=f"band around the path ({len(fmap.band_points)} points)")
     ax.bar_label(bars, fmt="%.3f", fontsize=8)
     ax.bar_label(bars_b, fmt="%.3f", fontsize=8)
-    ax.set(ylabel="nRMSE", title="Normalised RMSE", ylim=(0, 1.3 * max(metric("nrmse"))))
-    ax.legend(fontsize=8, loc="upper center", ncol=2)
+    ax.set(ylabel="nRMSE (RMSE / range of the field)", title="Normalised RMSE",
+           ylim=(0, 1.15 * max(metric("nrmse") + metric("nrmse_band"))))
+    _legend_below(ax, ncol=1)
     ax = axes[1]
     bars = ax.bar(x, metric("calibration_band"), 0.5, color="tab:green")
-    ax.bar_label(bars, fmt="%.3f", fontsize=8)
+    # Inside the bars: above them the labels would sit on the ideal line.
+    ax.bar_label(bars, fmt="%.3f", fontsize=8, label_type="center", color="w", fontweight="bold")
     ax.axhline(0.9545, color="k", ls="--", lw=1, label="ideal for a Gaussian (0.954)")
-    ax.set(ylim=(0, 1.08), ylabel="fraction within ±2σ", title="2σ calibration on the band")
-    ax.legend(fontsize=8, loc="lower right")
+    ax.set(ylim=(0, 1.05), ylabel="fraction within ±2σ", title="2σ calibration on the band")
+    _legend_below(ax, ncol=1)
     ax = axes[2]
     bars = ax.bar(x, metric("nlpd_band"), 0.5, color="tab:purple")
     ax.bar_label(bars, fmt="%.3f", fontsize=8)
-    ax.set(ylabel="nats", title="Mean negative log predictive density on the band")
+    ax.set(ylabel="nats (lower is better)", title="Mean negative log predictive density on the band")
+    ax.margins(y=0.15)
     for ax in axes:
         ax.set_xticks(x, ticks, fontsize=9)
     return axes
@@ -214,20 +381,20 @@ def map_study(study, axes=None):
 
     names = list(study.metrics)
     if axes is None:
-        _, axes = plt.subplots(1, 3, figsize=(15, 4.4), constrained_layout=True)
+        _, axes = plt.subplots(1, 3, figsize=(15, 4.6), constrained_layout=True)
     ticks = [_short_label(n) for n in names]
     jitter = np.random.default_rng(0).uniform(-0.12, 0.12, len(study.seeds))
-    for ax, metric, title in ((axes[0], "nrmse_band", "nRMSE on the band"),
-                              (axes[1], "calibration_band", "2σ calibration on the band")):
+    for ax, metric, title, ylabel in ((axes[0], "nrmse_band", "nRMSE on the band", "nRMSE (RMSE / range of the field)"),
+                                      (axes[1], "calibration_band", "2σ calibration on the band", "fraction within ±2σ")):
         data = [study.column(n, metric) for n in names]
         ax.boxplot(data, widths=0.5, showfliers=False)
         for i, v in enumerate(data):
             ax.plot(i + 1 + jitter, v, ".", color="tab:blue", alpha=0.5, ms=4)
         ax.set_xticks(np.arange(1, len(names) + 1), ticks, fontsize=9)
-        ax.set(title=f"{title}, {len(study.seeds)} runs")
+        ax.set(title=f"{title}, {len(study.seeds)} runs", ylabel=ylabel)
     axes[1].axhspan(*CALIBRATION_RANGE, color="tab:green", alpha=0.15, label="0.9 – 0.99")
     axes[1].axhline(0.9545, color="k", ls="--", lw=1, label="ideal for a Gaussian (0.954)")
-    axes[1].legend(fontsize=8, loc="lower right")
+    _legend_below(axes[1], ncol=2)
     ax = axes[2]
     base = study.column("estimated_positions", "nrmse_band")
     for n in names:
@@ -236,9 +403,9 @@ def map_study(study, axes=None):
     values = np.concatenate([study.column(n, "nrmse_band") for n in names])
     lim = [0.95 * values.min(), 1.05 * values.max()]
     ax.plot(lim, lim, "k--", lw=1, label="equal")
-    ax.set(xlim=lim, ylim=lim, xlabel="nRMSE band, GP on estimated positions", ylabel="nRMSE band",
-           title="Run by run (below the line: better)")
-    ax.legend(fontsize=8)
+    ax.set(xlim=lim, ylim=lim, xlabel="nRMSE band, GP on estimated positions", ylabel="nRMSE band, other model",
+           title="Run by run (below the line: better)", aspect="equal")
+    _legend_below(ax, ncol=2)
     return axes
 
 
@@ -247,14 +414,14 @@ def _model_maps(mission: Mission, fmap: FieldMap, values: dict, title: str, cmap
     if axes is None:
         _, axes = plt.subplots(1, len(names), figsize=(4.6 * len(names), 4.4), constrained_layout=True)
     top = max(float(np.max(np.abs(v))) for v in values.values())
-    levels = np.linspace(-top, top, 21) if symmetric else np.linspace(0.0, top, 21)
+    levels = _levels(-top, top) if symmetric else _levels(0.0, top)
     m = fmap.measurements
     for ax, name in zip(np.ravel(axes), names):
         cs = ax.contourf(fmap.xs, fmap.ys, values[name], levels=levels, cmap=cmap)
         _draw_path(ax, mission, color="k", label=None)
         ax.plot(m.estimated[:, 0], m.estimated[:, 1], "w.", ms=3)
         ax.set(aspect="equal", xlabel="x (m)", ylabel="y (m)", title=f"{title}: {_LABELS.get(name, name)}")
-    np.ravel(axes)[-1].figure.colorbar(cs, ax=list(np.ravel(axes)), shrink=0.85, label=label)
+    _colourbar(cs, axes, _field_label(mission.field.units, label))
     return axes
 
 
@@ -271,31 +438,39 @@ def gp_error(mission: Mission, fmap: FieldMap, axes=None):
 
 def lyapunov(mission: Mission, design: Design, run: Run, rates: Rates, ax=None):
     """V(t) of the run against V_u, V_l and the design's planned bound V̄(t), GPS phases shaded."""
-    ax = _axes(ax, figsize=(8, 4))
+    ax = _axes(ax, figsize=(8, 4.4))
     shade_gps(ax, run.t, run.gps[0])
     ax.semilogy(run.t, np.maximum(run.V[0], 1e-16), color="tab:blue", label="V(t), simulated")
     ax.semilogy(run.t, design.bound(rates, run.t), color="k", ls="--", lw=1.0, label=r"planned bound $\bar{V}(t)$")
     ax.axhline(mission.V_u, color="tab:red", label="$V_u$")
     ax.axhline(mission.V_l, color="tab:green", label="$V_l$")
-    ax.set(xlabel="t (s)", ylabel="V", title="Lyapunov function against its bounds", xlim=(run.t[0], run.t[-1]),
+    ax.set(xlabel="t (s)", ylabel="V (m²)", title="Lyapunov function against its bounds", xlim=(run.t[0], run.t[-1]),
            ylim=(max(1e-10, float(np.min(run.V[0][run.V[0] > 0])) / 2), 2 * mission.V_u))
-    ax.legend(fontsize=8, loc="lower right")
+    _legend_outside(ax)
     return ax
 
 
+def _legend_outside(ax):
+    """A legend to the right of the axes, off the data."""
+    return ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+
+
 def worst_ratio_histogram(random_ratios: np.ndarray, worst_cases: dict[str, float], ax=None):
-    """Histogram of the largest V/V_u of each random run, with the worst cases marked."""
-    ax = _axes(ax, figsize=(7, 4))
-    ax.hist(random_ratios, bins=40, color="tab:blue", alpha=0.8, label=f"{random_ratios.size} random runs")
+    """Histogram of the largest V/V_u of each random run on a logarithmic axis, so the random runs,
+    the worst cases and the limit V = V_u are all readable on one panel."""
+    ax = _axes(ax, figsize=(8, 4.2))
+    values = np.concatenate([np.asarray(random_ratios, float), list(worst_cases.values()), [1.0]])
+    values = values[values > 0]
+    lo, hi = float(values.min()) / 1.3, float(values.max()) * 1.3
+    bins = np.geomspace(lo, hi, 60)
+    ax.hist(random_ratios, bins=bins, color="tab:blue", alpha=0.8, label=f"{np.size(random_ratios)} random runs")
     for (name, value), colour in zip(worst_cases.items(), ("tab:red", "tab:purple", "tab:brown")):
         ax.axvline(value, color=colour, ls="--", label=f"{name}: {value:.3f}")
-    ax.axvline(1.0, color="k", lw=1.5, label="$V = V_u$")
-    ax.set(xlabel="largest V / V_u after the first exit", ylabel="runs", title="Worst V/V_u per run")
-    ax.legend(fontsize=8, loc="upper right")
-    zoom = ax.inset_axes([0.42, 0.12, 0.3, 0.45])
-    zoom.hist(random_ratios, bins=30, color="tab:blue", alpha=0.8)
-    zoom.set_title("random runs, zoomed", fontsize=8)
-    zoom.tick_params(labelsize=7)
+    ax.axvline(1.0, color="k", lw=1.5, label="$V = V_u$ (the limit)")
+    ax.set_xscale("log")
+    ax.set(xlim=(lo, hi), xlabel="largest V / V_u after the first exit (log scale)", ylabel="random runs",
+           title="Worst V/V_u per run: random draws and the worst cases")
+    _legend_outside(ax)
     return ax
 
 
@@ -306,26 +481,105 @@ def worst_run(mission: Mission, design: Design, run: Run, rates: Rates, certifie
     if certified_t is not None:
         ax.semilogy(certified_t, certified_V, color="tab:purple", ls="-.", lw=1.0, label=r"certified bound $\bar{V}_c(t)$")
         ax.set_ylim(top=max(2 * mission.V_u, 1.5 * float(np.max(certified_V))))
-        ax.legend(fontsize=8, loc="lower right")
+        _legend_outside(ax)
     ax.set_title(title or f"Worst run: seed {run.seeds[0]}, {run.disturbance} disturbance")
     return ax
 
 
+def phase_timeline(mission: Mission, design: Design, run: Run, rates: Rates, certified_t=None, certified_V=None, axes=None):
+    """The phase timeline: the phases A/U1/U2/U3 over the mission (top), V̄(t) and the simulated
+    V(t) against V_u and V_l (middle), and the GPS flag of the run beside the design's A phases
+    (bottom), on one time axis; at the right, cycle by cycle, each phase over the time since the
+    cycle began, so a mission of a hundred cycles stays readable."""
+    if axes is None:
+        fig = plt.figure(figsize=(13, 7.2), constrained_layout=True)
+        grid = fig.add_gridspec(3, 2, width_ratios=(2.4, 1), height_ratios=(0.7, 2.2, 0.8))
+        strip = fig.add_subplot(grid[0, 0])
+        axes = [strip, fig.add_subplot(grid[1, 0], sharex=strip), fig.add_subplot(grid[2, 0], sharex=strip),
+                fig.add_subplot(grid[:, 1])]
+    strip, v_ax, gps_ax, cyc_ax = axes
+    for ph in design.phases:
+        strip.broken_barh([(ph.t0, ph.duration)], (0, 1), color=_PHASE_COLOURS[ph.kind], lw=0)
+    if design.cycles <= 12:
+        for c in range(design.cycles):
+            first = next(ph for ph in design.phases if ph.cycle == c)
+            strip.text(first.t0, 1.08, f"cycle {c + 1}", fontsize=7, va="bottom")
+    strip.set(ylim=(0, 1.45), yticks=[], title=f"Phase timeline: {design.kind} design, {design.cycles} "
+              f"cycle{'s' if design.cycles != 1 else ''}, {design.mission_time:.2f} s")
+    handles = [plt.Rectangle((0, 0), 1, 1, color=_PHASE_COLOURS[k]) for k in _PHASE_COLOURS]
+    names = ["A (in GPS)", "U1 (out to the path)", "U2 (along the path)", "U3 (back to the cushion)"]
+    strip.legend(handles, names, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
+    plt.setp(strip.get_xticklabels(), visible=False)
+    shade_gps(v_ax, run.t, run.gps[0])
+    v_ax.semilogy(run.t, np.maximum(run.V[0], 1e-16), color="tab:blue", lw=1.0, label="V(t), simulated")
+    v_ax.semilogy(run.t, design.bound(rates, run.t), color="k", ls="--", lw=1.0, label=r"planned $\bar{V}(t)$")
+    if certified_t is not None:
+        v_ax.semilogy(certified_t, certified_V, color="tab:purple", ls="-.", lw=1.0, label=r"certified $\bar{V}_c(t)$")
+    v_ax.axhline(mission.V_u, color="tab:red", lw=1.0, label="$V_u$")
+    v_ax.axhline(mission.V_l, color="tab:green", lw=1.0, label="$V_l$")
+    positive = run.V[0][run.V[0] > 0]
+    v_ax.set(ylabel="V (m²)", ylim=(max(1e-10, float(positive.min()) / 2 if positive.size else 1e-10), 3 * mission.V_u))
+    _legend_outside(v_ax)
+    plt.setp(v_ax.get_xticklabels(), visible=False)
+    planned = np.zeros(run.t.size, bool)
+    for ph in design.phases:
+        if ph.with_gps:
+            planned |= (run.t >= ph.t0) & (run.t < ph.t1)
+    planned |= run.t >= design.mission_time
+    gps_ax.fill_between(run.t, 0, planned.astype(float), step="post", color=_PHASE_COLOURS["A"], alpha=0.3, lw=0,
+                        label="planned (A phases)")
+    gps_ax.step(run.t, run.gps[0].astype(float), where="post", color="k", lw=1.0, label="simulated GPS flag")
+    gps_ax.set(ylim=(-0.1, 1.25), yticks=[0, 1], yticklabels=["no", "yes"], ylabel="GPS", xlabel="t (s)",
+               xlim=(run.t[0], run.t[-1]))
+    _legend_outside(gps_ax)
+    for ph in design.phases:
+        start = next(q.t0 for q in design.phases if q.cycle == ph.cycle)
+        cyc_ax.broken_barh([(ph.t0 - start, ph.duration)], (ph.cycle + 0.6, 0.8), color=_PHASE_COLOURS[ph.kind], lw=0)
+    cyc_ax.set(ylim=(design.cycles + 0.5, 0.5), xlabel="time since the cycle began (s)", ylabel="cycle",
+               title="Phases cycle by cycle")
+    cyc_ax.yaxis.set_major_locator(MaxNLocator(integer=True, nbins=12))
+    cyc_ax.set_xlim(left=0)
+    return axes
+
+
 def comparison(table: dict, axes=None):
-    """The compared designs side by side: mission time, least feasible v_max, worst V/V_u, map nRMSE on the band."""
-    labels = [k for k in ("heuristic", "optimised", "optimised_uncertified") if k in table and "error" not in table[k]]
+    """The compared designs side by side — mission time, least feasible v_max, worst V/V_u, map
+    nRMSE on the band — each marked passed or failed, on the seeds the comparison used. When no
+    design can fly the mission, one panel: the least feasible v_max of each against the mission's."""
+    order = [k for k in ("heuristic", "optimised", "optimised_uncertified") if k in table]
     names = {"heuristic": "heuristic", "optimised": "optimised" + (" (cert.)" if table.get("optimised", {}).get("certified_accounting") else ""),
              "optimised_uncertified": "optimised (uncert.)"}
+    seeds = len(table.get("seeds", []))
+    colours = {"heuristic": "tab:grey", "optimised": "tab:blue", "optimised_uncertified": "tab:cyan"}
+    flown = [k for k in order if "error" not in table[k]]
+    mark = lambda k: ("✓ passed" if table[k].get("passed") else ("✗ cannot fly it" if "error" in table[k] else "✗ failed"))  # noqa: E731
+    title = f"Designs compared on {seeds} disturbance seed{'s' if seeds != 1 else ''} (✓ passed validation, ✗ failed)"
+    if not flown:
+        ax = _axes(axes if axes is None else np.ravel(axes)[0], figsize=(6.4, 4.2))
+        values = [table[k].get("min_feasible_v_max", np.nan) for k in order]
+        bars = ax.bar(range(len(order)), values, color=[colours[k] for k in order])
+        ax.bar_label(bars, labels=["none found" if not np.isfinite(v) else f"{v:.3g}" for v in values], fontsize=8)
+        v_max = table.get("v_max")
+        if v_max is not None:
+            ax.axhline(v_max, color="tab:red", ls="--", lw=1, label=f"the mission's v_max ({v_max:g} m/s)")
+            ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+        ax.set_xticks(range(len(order)), [f"{names[k]}\n{mark(k)}" for k in order], fontsize=8)
+        ax.set(ylabel="least feasible v_max (m/s)",
+               title=f"No design can fly the mission: the v_max each would need\n(≤ {table.get('max_cycles', 100)} cycles)")
+        ax.title.set_fontsize(10)
+        ax.margins(y=0.15)
+        return ax
     panels = [("mission time (s)", lambda e: e["mission_time"]),
               ("least feasible v_max (m/s)", lambda e: e["min_feasible_v_max"]),
               ("worst V / V_u in simulation", lambda e: e["worst_V_ratio"]),
               ("map nRMSE on the band\n(GP on estimated positions)", lambda e: e.get("map", {}).get("estimated_positions", {}).get("nrmse_band", np.nan))]
     if axes is None:
-        _, axes = plt.subplots(1, len(panels), figsize=(4.0 * len(panels), 3.8), constrained_layout=True)
-    colours = ["tab:grey", "tab:blue", "tab:cyan"]
-    for ax, (title, value) in zip(axes, panels):
-        bars = ax.bar(range(len(labels)), [value(table[k]) for k in labels], color=colours[: len(labels)])
+        _, axes = plt.subplots(1, len(panels), figsize=(4.0 * len(panels), 4.2), constrained_layout=True)
+    for ax, (panel, value) in zip(axes, panels):
+        bars = ax.bar(range(len(flown)), [value(table[k]) for k in flown], color=[colours[k] for k in flown])
         ax.bar_label(bars, fmt="%.3g", fontsize=8)
-        ax.set_xticks(range(len(labels)), [names[k] for k in labels], rotation=20, fontsize=8)
-        ax.set_title(title, fontsize=10)
+        ax.set_xticks(range(len(flown)), [f"{names[k]}\n{mark(k)}" for k in flown], fontsize=8)
+        ax.set_title(panel, fontsize=10)
+        ax.margins(y=0.15)
+    axes[0].figure.suptitle(title, fontsize=11)
     return axes

@@ -15,7 +15,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 
 from designer import plots
@@ -118,10 +117,7 @@ def write_phases_csv(path: Path, design: Design) -> None:
             writer.writerow({k: ("" if row[k] is None else row[k]) for k in PHASE_COLUMNS})
 
 
-def _save(ax_or_axes, path: Path) -> None:
-    fig = np.ravel(ax_or_axes)[0].figure
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
+_save = plots.save
 
 
 def figures(result: Result, folder: Path) -> None:
@@ -129,7 +125,7 @@ def figures(result: Result, folder: Path) -> None:
     m, d, run, fmap = result.mission, result.design, result.run, result.fieldmap
     _save(plots.field_surface(m), folder / "fig1_field.png")
     _save(plots.trajectory(m, d, run), folder / "fig2_trajectory.png")
-    _save(plots.errors(run), folder / "fig4_errors.png")
+    _save(plots.errors(run, m.p), folder / "fig4_errors.png")
     for name, draw in map_figures(m, fmap).items():
         draw(folder / name)
     if d.certified:
