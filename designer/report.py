@@ -20,6 +20,7 @@ import numpy as np
 from designer import plots
 from designer.certificate import certify
 from designer.fieldmap import FieldMap
+from designer.htmlreport import write_report
 from designer.phases import Design
 from designer.pipeline import Result
 from designer.validation import exit_levels, run_summary
@@ -188,6 +189,7 @@ def write_results(result: Result, out: str | os.PathLike) -> Path:
         write_phases_csv(tmp / "phases.csv", result.design)
         save_run(tmp / "run.npz", result)
         write_json(tmp / "summary.json", summary(result))
+        write_report(result, tmp)  # report.html, report.md and their timeline figure
         replace_folder(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
