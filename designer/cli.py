@@ -44,6 +44,9 @@ def _parser() -> argparse.ArgumentParser:
                                               "seeds and map each run (map_seeds.json/.md, fig_map_seeds.png)")
     mp.add_argument("--design", choices=("heuristic", "optimised"), help="with --seeds: override the mission's design.kind")
     mp.add_argument("--out", type=Path, help="output folder (default: the run's folder, or results/<mission name>)")
+    for name in ("run", "validate", "compare", "map"):
+        sub.choices[name].add_argument("--format", help="figure formats, comma-separated from png, pdf, svg (default png; png is always written)")
+        sub.choices[name].add_argument("--dpi", type=int, help="resolution of the PNG figures (default 170)")
     return parser
 
 
@@ -196,11 +199,28 @@ def cmd_map(args) -> int:
     return EXIT_OK
 
 
+def _figure_output(args):
+    """The figure formats and dpi of ``--format`` and ``--dpi``, for the command's duration."""
+    from contextlib import nullcontext
+
+    if not (getattr(args, "format", None) or getattr(args, "dpi", None)):
+        return nullcontext()
+    from designer import plots
+
+    if args.dpi is not None and not 10 <= args.dpi <= 1200:
+        raise MissionError(f"--dpi: must be between 10 and 1200, got {args.dpi}")
+    try:
+        return plots.output(plots.parse_formats(args.format or "png"), args.dpi or plots.DEFAULT_DPI)
+    except ValueError as exc:
+        raise MissionError(str(exc)) from None
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         commands = {"run": cmd_run, "check": cmd_check, "validate": cmd_validate, "compare": cmd_compare, "map": cmd_map}
-        return commands[args.command](args)
+        with _figure_output(args):
+            return commands[args.command](args)
     except (MissionError, InfeasibleDesign) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -6,6 +6,8 @@ what it drew on. The Agg backend is used: figures are files, never windows.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -55,6 +57,17 @@ def set_output(formats: tuple[str, ...] = ("png",), dpi: int = DEFAULT_DPI) -> N
     _output["dpi"] = int(dpi)
 
 
+@contextmanager
+def output(formats: tuple[str, ...] = ("png",), dpi: int = DEFAULT_DPI):
+    """:func:`set_output` for the duration of a ``with`` block; the previous settings come back after."""
+    before = dict(_output)
+    set_output(formats, dpi)
+    try:
+        yield
+    finally:
+        _output.update(before)
+
+
 def save(ax_or_axes, path) -> None:
     """Write the figure of ``ax_or_axes`` at ``path`` (a .png) and, beside it with the same stem, in
     every other format of :func:`set_output`; then close it."""
@@ -73,15 +86,19 @@ def _field_label(units: str, what: str = "h") -> str:
     return f"{what} ({units})" if units else what
 
 
+#: Steps of contour levels and colour-bar ticks: 1, 2, 2.5 or 5 times a power of ten.
+_ROUND = (1, 2, 2.5, 5, 10)
+
+
 def _levels(lo: float, hi: float, n: int = 20) -> np.ndarray:
     """Contour levels covering ``lo`` to ``hi`` at round steps (so the colour bar's ticks are round)."""
-    return MaxNLocator(n).tick_values(lo, hi if hi > lo else lo + 1.0)
+    return MaxNLocator(n, steps=_ROUND).tick_values(lo, hi if hi > lo else lo + 1.0)
 
 
 def _colourbar(mappable, axes, label: str):
     """A colour bar for ``axes`` with at most 6 round ticks."""
     bar = np.ravel(axes)[-1].figure.colorbar(mappable, ax=list(np.ravel(axes)), shrink=0.85, label=label)
-    bar.locator = MaxNLocator(6)
+    bar.locator = MaxNLocator(6, steps=_ROUND)
     bar.update_ticks()
     return bar
 
@@ -220,27 +237,31 @@ def _trajectory_panel(ax, mission: Mission, design: Design, run: Run, axes=(0, 1
 
 #: Above this ratio of the flown extent to the zoom window (± 6 × the largest position error) the
 #: trajectory gets a zoomed inset at that error: at that scale x, x̂ and x̄_d are one line.
-ZOOM_RATIO = 40.0
+ZOOM_RATIO = 10.0
 
 
 def _zoom_inset(ax, mission: Mission, design: Design, run: Run) -> None:
-    """An inset magnifying the moment of the largest estimation error ‖x − x̂‖, when the whole
-    mission is too large for the errors to show."""
+    """An inset beside the plot magnifying the moment of the largest estimation error ‖x − x̂‖ away
+    from GPS, when the mission is too large for the errors to show; its window is boxed on the plot."""
     p = mission.p
     err = np.linalg.norm(run.x[0, :, :p] - run.x_hat[0, :, :p], axis=1)
-    k = int(np.argmax(err))
+    blind = ~run.gps[0]
+    if not np.any(blind):
+        return
+    k = int(np.flatnonzero(blind)[np.argmax(err[blind])])
     seen = np.vstack([run.x[0, :, :2], mission.path.samples(400)[:, :2]])
     extent = float(np.max(seen.max(axis=0) - seen.min(axis=0)))
     half = max(6.0 * float(err[k]), extent / 400.0)
     if extent < ZOOM_RATIO * half:
         return
-    zoom = ax.inset_axes([0.62, 0.62, 0.36, 0.36])
+    zoom = ax.inset_axes([1.06, 0.45, 0.55, 0.55])  # beside the axes, off the data
     _trajectory_panel(zoom, mission, design, run, (0, 1), labels=False)
     c = run.x[0, k, :2]
     zoom.set(xlim=(c[0] - half, c[0] + half), ylim=(c[1] - half, c[1] + half), xlabel="", ylabel="")
-    zoom.set_title(f"zoom: largest ‖x − x̂‖ = {err[k]:.3g} m at t = {run.t[k]:.1f} s", fontsize=7)
-    zoom.tick_params(labelsize=6)
-    ax.indicate_inset_zoom(zoom, edgecolor="0.3")
+    zoom.set_title(f"zoom (boxed): the largest ‖x − x̂‖ without GPS,\n{err[k]:.3g} m at t = {run.t[k]:.2f} s", fontsize=8)
+    zoom.tick_params(labelsize=7)
+    ax.add_patch(plt.Rectangle((c[0] - half, c[1] - half), 2 * half, 2 * half, fill=False, ec="0.2", lw=1.0, zorder=6))
+    ax.annotate("zoom", (c[0] + half, c[1] + half), fontsize=7, color="0.2", xytext=(2, 2), textcoords="offset points")
 
 
 def trajectory(mission: Mission, design: Design, run: Run, ax=None):
@@ -335,7 +356,7 @@ def measurements(mission: Mission, fmap: FieldMap, ax=None):
     ax.plot(m.estimated[:, 0], m.estimated[:, 1], "r+", ms=4, label="recorded (estimated) positions")
     ax.set(aspect="equal", xlabel="x (m)", ylabel="y (m)", title=f"{m.z.size} measurements over the true field")
     _legend_below(ax, ncol=2)
-    ax.figure.colorbar(cs, ax=ax, shrink=0.8, label=_field_label(mission.field.units), ticks=MaxNLocator(6))
+    ax.figure.colorbar(cs, ax=ax, shrink=0.8, label=_field_label(mission.field.units), ticks=MaxNLocator(6, steps=_ROUND))
     return ax
 
 
@@ -518,7 +539,8 @@ def phase_timeline(mission: Mission, design: Design, run: Run, rates: Rates, cer
     v_ax.axhline(mission.V_u, color="tab:red", lw=1.0, label="$V_u$")
     v_ax.axhline(mission.V_l, color="tab:green", lw=1.0, label="$V_l$")
     positive = run.V[0][run.V[0] > 0]
-    v_ax.set(ylabel="V (m²)", ylim=(max(1e-10, float(positive.min()) / 2 if positive.size else 1e-10), 3 * mission.V_u))
+    # Below V_l / 1000 lies only the sliding mode's rounding noise.
+    v_ax.set(ylabel="V (m²)", ylim=(max(mission.V_l * 1e-3, float(positive.min()) / 2 if positive.size else 0.0), 3 * mission.V_u))
     _legend_outside(v_ax)
     plt.setp(v_ax.get_xticklabels(), visible=False)
     planned = np.zeros(run.t.size, bool)

@@ -221,11 +221,20 @@ def write_files(out: str | os.PathLike, writers: dict) -> Path:
             staged.append((tmp, out / name))
             write(tmp)
         for tmp, final in staged:
-            os.replace(tmp, final)
+            for part in _with_formats(tmp):  # a figure's copies in the other --format formats
+                os.replace(part, final.with_suffix(part.suffix))
     finally:
         for tmp, _ in staged:
-            tmp.unlink(missing_ok=True)
+            for part in _with_formats(tmp):
+                part.unlink(missing_ok=True)
     return out
+
+
+def _with_formats(path: Path) -> list[Path]:
+    """``path`` and those of its siblings of the same stem in the other figure formats that exist
+    (:func:`designer.plots.save` writes them)."""
+    others = [path.with_suffix("." + fmt) for fmt in plots.FORMATS if "." + fmt != path.suffix]
+    return [path] + [p for p in others if p.exists()]
 
 
 def write_validation(mission, design, result, out: str | os.PathLike) -> Path:
