@@ -202,7 +202,7 @@ def _frame(ax, mission: Mission, seen: np.ndarray) -> None:
     GPS region near them, with a margin; equal aspect."""
     lo, hi = seen.min(axis=0), seen.max(axis=0)
     extent = float(max(np.max(hi - lo), 1e-9))
-    if mission.gps.dim == 2:
+    if mission.gps.dim == 2:  # a 3-D region's section is shaded where it falls in the frame
         near = []
         for outline in _outlines(mission.gps):
             outline = np.asarray(outline, float)
@@ -228,10 +228,7 @@ def _trajectory_panel(ax, mission: Mission, design: Design, run: Run, axes=(0, 1
     ax.plot(cushions[:, i], cushions[:, j], "x", color="tab:red", ms=7, mew=1.5, label=label("cushion points"), zorder=5)
     seen = np.vstack([mission.path.samples(400)[:, [i, j]], run.x_d[:, [i, j]], run.x[0][:, [i, j]],
                       np.asarray(mission.x0)[None, [i, j]], cushions[:, [i, j]]])
-    if (i, j) == (0, 1):
-        _frame(ax, mission, seen)
-    else:
-        ax.set(aspect="equal")
+    _frame(ax, mission, seen)
     ax.set(xlabel=f"{names[i]} (m)", ylabel=f"{names[j]} (m)")
 
 
@@ -278,7 +275,9 @@ def trajectory(mission: Mission, design: Design, run: Run, ax=None):
         _trajectory_panel(side, mission, design, run, (0, 2), labels=False)
         top.set_title(title + ": x–y projection")
         side.set_title("x–z projection (GPS region shaded)")
-        _legend_below(side, ncol=4)
+        handles, labels = top.get_legend_handles_labels()
+        extra = [(h, lab) for h, lab in zip(*side.get_legend_handles_labels()) if lab not in labels]
+        _legend_below(side, ncol=4, handles=handles + [h for h, _ in extra], labels=labels + [lab for _, lab in extra])
         return ax
     ax = _axes(ax, figsize=(7.0, 7.4))
     _trajectory_panel(ax, mission, design, run, (0, 1))
