@@ -225,7 +225,8 @@ def _trajectory_panel(ax, mission: Mission, design: Design, run: Run, axes=(0, 1
     ax.plot(run.x_hat[0, :, i], run.x_hat[0, :, j], color="tab:orange", lw=1.0, ls=":", label=label(r"estimate $\hat{x}$"))
     ax.plot(mission.x0[i], mission.x0[j], "o", color="tab:blue", ms=6, mec="k", label=label("start $x_0$"), zorder=5)
     cushions = np.array([ph.end for ph in design.phases if ph.kind == "U3"])
-    ax.plot(cushions[:, i], cushions[:, j], "x", color="tab:red", ms=7, mew=1.5, label=label("cushion points"), zorder=5)
+    size = 7 if len(cushions) <= 30 else 4  # a hundred cycles' marks would hide the path
+    ax.plot(cushions[:, i], cushions[:, j], "x", color="tab:red", ms=size, mew=1.5 * size / 7, label=label("cushion points"), zorder=5)
     seen = np.vstack([mission.path.samples(400)[:, [i, j]], run.x_d[:, [i, j]], run.x[0][:, [i, j]],
                       np.asarray(mission.x0)[None, [i, j]], cushions[:, [i, j]]])
     _frame(ax, mission, seen)
@@ -506,30 +507,68 @@ def worst_run(mission: Mission, design: Design, run: Run, rates: Rates, certifie
     return ax
 
 
+#: Past this many cycles the timeline's V(t) and GPS panels show a window of three cycles around
+#: the critical one (where V comes closest to V_u); the strip above still shows the whole mission.
+TIMELINE_CYCLES = 8
+
+
+def _cycle_spans(design: Design) -> list[tuple[float, float]]:
+    """Start and end time (s) of each cycle."""
+    return [(min(ph.t0 for ph in design.phases if ph.cycle == c), max(ph.t1 for ph in design.phases if ph.cycle == c))
+            for c in range(design.cycles)]
+
+
+def timeline_window(design: Design, run: Run) -> tuple[float, float, int]:
+    """The time window (s) the timeline's V(t) and GPS panels show, and the critical cycle (0-based):
+    the whole run for a short mission; past :data:`TIMELINE_CYCLES` cycles, three median cycle
+    lengths from one before the excursion of the cycle in which the run's V peaks highest away
+    from GPS."""
+    spans = _cycle_spans(design)
+    # The peak of V away from GPS: from each cycle's U1 to its end (V0 at t = 0 is not a peak).
+    away = [min(ph.t0 for ph in design.phases if ph.cycle == c and ph.kind != "A") for c in range(design.cycles)]
+    peaks = [float(np.max(run.V[0][(run.t >= a) & (run.t < b)], initial=0.0)) for a, (_, b) in zip(away, spans)]
+    worst = int(np.argmax(peaks))
+    if design.cycles <= TIMELINE_CYCLES:
+        return float(run.t[0]), float(run.t[-1]), worst
+    # Three cycles of the median length, the critical excursion in the middle one (a cycle's A
+    # phase can be far longer than the rest: the first often flies out from deep inside X_a).
+    typical = float(np.median([b - a for a, b in spans]))
+    start = max(float(run.t[0]), away[worst] - typical)
+    return start, min(float(run.t[-1]), start + 3 * typical), worst
+
+
 def phase_timeline(mission: Mission, design: Design, run: Run, rates: Rates, certified_t=None, certified_V=None, axes=None):
     """The phase timeline: the phases A/U1/U2/U3 over the mission (top), V̄(t) and the simulated
     V(t) against V_u and V_l (middle), and the GPS flag of the run beside the design's A phases
-    (bottom), on one time axis; at the right, cycle by cycle, each phase over the time since the
-    cycle began, so a mission of a hundred cycles stays readable."""
+    (bottom); at the right, cycle by cycle, each phase over the time since the cycle began. A
+    mission of more than :data:`TIMELINE_CYCLES` cycles shows V(t) and the GPS flag over three
+    cycles' time around the critical one (:func:`timeline_window`), boxed on the strip above."""
     if axes is None:
         fig = plt.figure(figsize=(13, 7.2), constrained_layout=True)
         grid = fig.add_gridspec(3, 2, width_ratios=(2.4, 1), height_ratios=(0.7, 2.2, 0.8))
         strip = fig.add_subplot(grid[0, 0])
-        axes = [strip, fig.add_subplot(grid[1, 0], sharex=strip), fig.add_subplot(grid[2, 0], sharex=strip),
-                fig.add_subplot(grid[:, 1])]
+        v_ax = fig.add_subplot(grid[1, 0])
+        axes = [strip, v_ax, fig.add_subplot(grid[2, 0], sharex=v_ax), fig.add_subplot(grid[:, 1])]
     strip, v_ax, gps_ax, cyc_ax = axes
+    t0, t1, worst = timeline_window(design, run)
+    long = design.cycles > TIMELINE_CYCLES
     for ph in design.phases:
         strip.broken_barh([(ph.t0, ph.duration)], (0, 1), color=_PHASE_COLOURS[ph.kind], lw=0)
-    if design.cycles <= 12:
-        for c in range(design.cycles):
-            first = next(ph for ph in design.phases if ph.cycle == c)
-            strip.text(first.t0, 1.08, f"cycle {c + 1}", fontsize=7, va="bottom")
-    strip.set(ylim=(0, 1.45), yticks=[], title=f"Phase timeline: {design.kind} design, {design.cycles} "
-              f"cycle{'s' if design.cycles != 1 else ''}, {design.mission_time:.2f} s")
+    if not long:
+        for c, (start, _) in enumerate(_cycle_spans(design)):
+            strip.text(start, 1.08, f"cycle {c + 1}", fontsize=7, va="bottom")
+    else:
+        strip.add_patch(plt.Rectangle((t0, -0.04), t1 - t0, 1.08, fill=False, ec="k", lw=1.2, clip_on=False))
+        strip.text(t1, 1.08, f" boxed, below: around cycle {worst + 1}, where V peaks highest without GPS",
+                   fontsize=7, va="bottom", ha="right" if t1 > 0.6 * run.t[-1] else "left")
+    strip.set(ylim=(0, 1.45), yticks=[], xlim=(run.t[0], run.t[-1]), xlabel="t (s)" if long else None,
+              title=f"Phase timeline: {design.kind} design, {design.cycles} cycle{'s' if design.cycles != 1 else ''}, "
+                    f"{design.mission_time:.2f} s")
     handles = [plt.Rectangle((0, 0), 1, 1, color=_PHASE_COLOURS[k]) for k in _PHASE_COLOURS]
     names = ["A (in GPS)", "U1 (out to the path)", "U2 (along the path)", "U3 (back to the cushion)"]
     strip.legend(handles, names, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
-    plt.setp(strip.get_xticklabels(), visible=False)
+    if not long:
+        plt.setp(strip.get_xticklabels(), visible=False)
     shade_gps(v_ax, run.t, run.gps[0])
     v_ax.semilogy(run.t, np.maximum(run.V[0], 1e-16), color="tab:blue", lw=1.0, label="V(t), simulated")
     v_ax.semilogy(run.t, design.bound(rates, run.t), color="k", ls="--", lw=1.0, label=r"planned $\bar{V}(t)$")
@@ -550,16 +589,25 @@ def phase_timeline(mission: Mission, design: Design, run: Run, rates: Rates, cer
     gps_ax.fill_between(run.t, 0, planned.astype(float), step="post", color=_PHASE_COLOURS["A"], alpha=0.3, lw=0,
                         label="planned (A phases)")
     gps_ax.step(run.t, run.gps[0].astype(float), where="post", color="k", lw=1.0, label="simulated GPS flag")
-    gps_ax.set(ylim=(-0.1, 1.25), yticks=[0, 1], yticklabels=["no", "yes"], ylabel="GPS", xlabel="t (s)",
-               xlim=(run.t[0], run.t[-1]))
+    gps_ax.set(ylim=(-0.1, 1.25), yticks=[0, 1], yticklabels=["no", "yes"], ylabel="GPS", xlabel="t (s)", xlim=(t0, t1))
     _legend_outside(gps_ax)
+    spans = _cycle_spans(design)
     for ph in design.phases:
-        start = next(q.t0 for q in design.phases if q.cycle == ph.cycle)
-        cyc_ax.broken_barh([(ph.t0 - start, ph.duration)], (ph.cycle + 0.6, 0.8), color=_PHASE_COLOURS[ph.kind], lw=0)
+        cyc_ax.broken_barh([(ph.t0 - spans[ph.cycle][0], ph.duration)], (ph.cycle + 0.6, 0.8), color=_PHASE_COLOURS[ph.kind], lw=0)
     cyc_ax.set(ylim=(design.cycles + 0.5, 0.5), xlabel="time since the cycle began (s)", ylabel="cycle",
                title="Phases cycle by cycle")
     cyc_ax.yaxis.set_major_locator(MaxNLocator(integer=True, nbins=12))
-    cyc_ax.set_xlim(left=0)
+    lengths = np.array([b - a for a, b in spans])
+    typical = float(np.sort(lengths)[-2]) if lengths.size > 2 else float(lengths.max())
+    if lengths.max() > 1.5 * typical:
+        # One cycle (often the first, flying out from deep inside the GPS region) far longer than
+        # the rest would squash them all: cut it at the axis and say how long it is.
+        cyc_ax.set_xlim(0, 1.15 * typical)
+        for c in np.flatnonzero(lengths > 1.15 * typical):
+            cyc_ax.text(1.13 * typical, c + 1, f"{lengths[c]:.1f} s →", fontsize=7, ha="right", va="center",
+                        bbox=dict(fc="w", ec="none", pad=0.5))
+    else:
+        cyc_ax.set_xlim(left=0)
     return axes
 
 

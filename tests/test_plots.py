@@ -17,7 +17,7 @@ from designer.heuristic import heuristic_design
 from designer.mapstudy import METRICS, MapStudy
 from designer.mission import load_mission
 from designer.report import write_files
-from designer.simulation import simulate
+from designer.simulation import Run, simulate
 from factories import PAPER, ROOT, mission
 
 
@@ -233,3 +233,27 @@ def test_comparison_when_no_design_can_fly_shows_the_v_max_each_needs():
     assert not isinstance(ax, np.ndarray) and len(ax.figure.axes) == 1
     assert [p.get_height() for p in ax.patches] == [4.6, 3.1]
     assert "least feasible v_max" in ax.get_ylabel() and "50 cycles" in ax.get_title()
+
+
+def test_a_long_timeline_shows_three_cycles_around_the_critical_one():
+    # 22 cycles of the heuristic on a 30 m loop; a made-up run whose V is the planned bound, halved,
+    # except in cycle 12 (index 11), where it peaks highest.
+    m = mission(gps__radius=28.8, path__radius=30.0, field__domain=[[-32.0, 32.0], [-32.0, 32.0]])
+    d = heuristic_design(m)
+    assert d.cycles > plots.TIMELINE_CYCLES
+    t = np.linspace(0.0, d.mission_time + 0.5, 20_001)
+    V = 0.5 * d.bound(rates(m), t)
+    u1 = {ph.cycle: ph.t0 for ph in d.phases if ph.kind == "U1"}
+    end = {ph.cycle: ph.t1 for ph in d.phases if ph.kind == "U3"}
+    V[(t >= u1[11]) & (t < end[11])] *= 1.5
+    gps = np.zeros(t.size, bool)
+    for ph in d.phases:
+        gps |= (t >= ph.t0) & (t < ph.t1) & (ph.kind == "A")
+    run = Run(t, None, None, np.zeros((t.size, m.n)), V[None], gps[None], (0,), "random", ())
+    t0, t1, worst = plots.timeline_window(d, run)
+    assert worst == 11
+    start = {ph.cycle: ph.t0 for ph in d.phases if ph.kind == "A"}
+    typical = np.median([end[c] - start[c] for c in range(d.cycles)])
+    assert t0 < u1[11] < end[11] < t1 and t1 - t0 == pytest.approx(3 * typical, rel=1e-6)
+    strip, v_ax, gps_ax, _ = plots.phase_timeline(m, d, run, rates(m))
+    assert v_ax.get_xlim() == pytest.approx((t0, t1)) and strip.get_xlim() == pytest.approx((t[0], t[-1]))
