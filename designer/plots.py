@@ -627,7 +627,10 @@ def comparison(table: dict, axes=None):
         ax = _axes(axes if axes is None else np.ravel(axes)[0], figsize=(6.4, 4.2))
         values = [table[k].get("min_feasible_v_max", np.nan) for k in order]
         bars = ax.bar(range(len(order)), values, color=[colours[k] for k in order])
-        ax.bar_label(bars, labels=["none found" if not np.isfinite(v) else f"{v:.3g}" for v in values], fontsize=8)
+        ax.bar_label(bars, labels=[f"{v:.3g}" if np.isfinite(v) else "" for v in values], fontsize=8)
+        for i, v in enumerate(values):
+            if not np.isfinite(v):
+                ax.text(i, 0, "none found:\nthe limit is\nnot v_max", ha="center", va="bottom", fontsize=8)
         v_max = table.get("v_max")
         if v_max is not None:
             ax.axhline(v_max, color="tab:red", ls="--", lw=1, label=f"the mission's v_max ({v_max:g} m/s)")
@@ -650,5 +653,8 @@ def comparison(table: dict, axes=None):
         ax.set_xticks(range(len(flown)), [f"{names[k]}\n{mark(k)}" for k in flown], fontsize=8)
         ax.set_title(panel, fontsize=10)
         ax.margins(y=0.15)
+    grounded = [f"{names[k]} (needs v_max ≥ {table[k]['min_feasible_v_max']:.3g} m/s)" for k in order if k not in flown]
+    if grounded:
+        title += "\ncannot fly the mission at its v_max: " + ", ".join(grounded)
     axes[0].figure.suptitle(title, fontsize=11)
     return axes
