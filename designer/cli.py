@@ -30,6 +30,9 @@ MAX_SEEDS, MAX_JOBS = 100_000, 256
 MAX_MESSAGE = 500
 
 
+#: The commands that draw figures, and so take --format and --dpi.
+FIGURE_COMMANDS = ("run", "validate", "compare", "map")
+
 FORCE_HELP = "write into an --out folder designer did not write (its other files are kept)"
 
 log = logging.getLogger("designer")
@@ -116,6 +119,9 @@ def _parser() -> argparse.ArgumentParser:
     exp.add_argument("--rate", type=float, default=50.0, help="samples per second (default 50 Hz)")
     exp.add_argument("--format", choices=("csv", "json"), default="csv", help="file format (default csv)")
     exp.add_argument("--out", type=Path, help="output file (default: FOLDER/reference.csv or .json)")
+    for name in FIGURE_COMMANDS:
+        sub.choices[name].add_argument("--format", help="figure formats, comma-separated from png, pdf, svg (default png; png is always written)")
+        sub.choices[name].add_argument("--dpi", type=int, help="resolution of the PNG figures (default 170)")
     return parser
 
 
@@ -340,6 +346,22 @@ def cmd_export(args) -> int:
     return EXIT_OK
 
 
+def _figure_output(args):
+    """The figure formats and dpi of ``--format`` and ``--dpi``, for the command's duration."""
+    from contextlib import nullcontext
+
+    if args.command not in FIGURE_COMMANDS or not (args.format or args.dpi):
+        return nullcontext()
+    from designer import plots
+
+    if args.dpi is not None and not 10 <= args.dpi <= 1200:
+        raise MissionError(f"--dpi: must be between 10 and 1200, got {args.dpi}")
+    try:
+        return plots.output(plots.parse_formats(args.format or "png"), args.dpi or plots.DEFAULT_DPI)
+    except ValueError as exc:
+        raise MissionError(str(exc)) from None
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv  # accepted anywhere on the line: a traceback on stderr instead of the log
@@ -349,7 +371,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         commands = {"run": cmd_run, "check": cmd_check, "validate": cmd_validate, "compare": cmd_compare, "map": cmd_map,
                     "reproduce": cmd_reproduce, "export": cmd_export}
-        return commands[args.command](args)
+        with _figure_output(args):
+            return commands[args.command](args)
     except (MissionError, InfeasibleDesign) as exc:
         _say(f"error: {exc}")
         return EXIT_BAD_INPUT

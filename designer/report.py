@@ -13,12 +13,12 @@ import os
 import time
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 
 from designer import outputs, plots
 from designer.certificate import certify
 from designer.fieldmap import FieldMap
+from designer.htmlreport import write_report
 from designer.phases import Design, table_columns
 from designer.pipeline import Result
 from designer.validation import exit_levels, run_summary
@@ -45,7 +45,7 @@ def map_summary(fmap: FieldMap, mission) -> dict:
     """The map part of ``summary.json``: which input noise the noisy-input model was given (None
     without that model), whether the hyperparameters were fixed by ``map.hyperparameters`` rather
     than fitted, and per model its metrics and hyperparameters."""
-    out: dict = {"measurements": int(fmap.measurements.z.size), "band_points": int(fmap.band.sum()),
+    out: dict = {"measurements": int(fmap.measurements.z.size), "band_points": len(fmap.band_points),
                  "input_noise": mission.map.input_noise if "noisy_input" in fmap.models else None,
                  "hyperparameters_fixed": mission.map.hyperparameters is not None}
     for name, model in fmap.models.items():
@@ -121,10 +121,7 @@ def write_phases_csv(path: Path, design: Design) -> None:
             writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
 
 
-def _save(ax_or_axes, path: Path) -> None:
-    fig = np.ravel(ax_or_axes)[0].figure
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
+_save = plots.save
 
 
 def figures(result: Result, folder: Path) -> None:
@@ -132,7 +129,7 @@ def figures(result: Result, folder: Path) -> None:
     m, d, run, fmap = result.mission, result.design, result.run, result.fieldmap
     _save(plots.field_surface(m), folder / "fig1_field.png")
     _save(plots.trajectory(m, d, run), folder / "fig2_trajectory.png")
-    _save(plots.errors(run), folder / "fig4_errors.png")
+    _save(plots.errors(run, m.p), folder / "fig4_errors.png")
     for name, draw in map_figures(m, fmap).items():
         draw(folder / name)
     if d.certified:
@@ -231,7 +228,7 @@ def load_run(path: str | os.PathLike, mission=None):
 #: The files ``designer run`` owns in a results folder (the rest belongs to the other commands).
 RUN_FILES = frozenset({"summary.json", "phases.csv", "run.npz", *(f"fig{i}_{n}.png" for i, n in (
     (1, "field"), (2, "trajectory"), (3, "gp_mean"), (4, "errors"), (5, "measurements"), (6, "rmse"),
-    (7, "lyapunov"), (8, "gp_std"), (9, "gp_error")))})
+    (7, "lyapunov"), (8, "gp_std"), (9, "gp_error"), (10, "timeline"))), "report.html", "report.md"})
 
 
 def _destination(out) -> outputs.Destination:
@@ -249,6 +246,7 @@ def write_results(result: Result, out) -> Path:
         write_phases_csv(folder / "phases.csv", result.design)
         save_run(folder / "run.npz", result)
         write_json(folder / "summary.json", summary(result))
+        write_report(result, folder)  # report.html, report.md and their timeline figure
 
     return outputs.replace(_destination(out), build, RUN_FILES)
 

@@ -142,7 +142,6 @@ def test_check_refuses_what_run_could_not_run(world, capsys, overrides, needle):
 @pytest.mark.parametrize("overrides, needle", [
     ({"sensor.rate": 0.1}, "sensor.rate: the run took 0 measurements"),
     ({"field.sources": [[-2.0, 0.0, 0.0], [2.0, 0.0, 0.0]]}, "field: the field is flat"),
-    ({"map.band": 1e-5}, "map.band: no grid point lies within 1e-05 m of the path"),
     ({"simulation.dt": 1e-5, "simulation.settle": 1e4}, "more than designer allows (1000000)"),
 ])
 def test_run_refuses_before_writing_what_it_cannot_map_or_simulate(world, capsys, overrides, needle):
@@ -161,6 +160,18 @@ def test_a_hopeless_disturbance_is_refused_by_check_and_run(world, capsys):
     assert main(["check", str(bad)]) == 2
     assert "is too slow" in capsys.readouterr().out
     _refused(world, ["run", bad], capsys, "the heuristic design needs")
+
+
+def test_a_tiny_band_still_has_test_points_on_the_path():
+    # Issue 12: map.band 1e-9 gave NaN metrics on a grid with no point that near the path; the band's
+    # test points are now laid along the path itself (designer.fieldmap.band_points).
+    from designer.fieldmap import band_points
+    from factories import mission
+
+    m = mission(map__band=1e-6)  # the least band designer accepts
+    pts = band_points(m)
+    assert len(pts) > 100
+    assert np.all(np.abs(np.hypot(pts[:, 0], pts[:, 1]) - 2.0) <= 1e-6 * (1 + 1e-9))  # within the band
 
 
 def test_memory_is_estimated_before_allocating():
