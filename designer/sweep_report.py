@@ -22,7 +22,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from designer.mission import Mission  # noqa: E402
-from designer.report import _save, write_files  # noqa: E402
+from designer.plots import save as _save  # noqa: E402
+from designer.report import write_files  # noqa: E402
 from designer.sweep import Sweep, cell  # noqa: E402
 from designer.weights import speed_key  # noqa: E402
 
