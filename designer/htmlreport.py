@@ -181,8 +181,8 @@ def _map_note(summary: dict, units: str) -> str:
 # --------------------------------------------------------------------------- HTML
 
 
-def _html_table(head: list[str], rows: list[list[str]], numeric_from: int = 1) -> str:
-    out = ["<table><tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head) + "</tr>"]
+def _html_table(head: list[str] | None, rows: list[list[str]], numeric_from: int = 1) -> str:
+    out = ["<table>" + ("<tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head) + "</tr>" if head else "")]
     for row in rows:
         cells = []
         for k, cell in enumerate(row):
@@ -205,7 +205,7 @@ def _looks_numeric(text: str) -> bool:
 
 
 def _html_pairs(rows: list[tuple[str, str]]) -> str:
-    return _html_table(["", ""], [[k, v] for k, v in rows], numeric_from=99).replace("<tr><th></th><th></th></tr>\n", "", 1)
+    return _html_table(None, [[k, v] for k, v in rows], numeric_from=99)
 
 
 def _html_figure(folder: Path, name: str, caption: str) -> str:
