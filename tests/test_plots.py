@@ -13,6 +13,7 @@ import pytest
 from designer import plots
 from designer.cli import main
 from designer.dwell import rates
+from designer.fieldmap import fit_map
 from designer.heuristic import heuristic_design
 from designer.mapstudy import METRICS, MapStudy
 from designer.mission import load_mission
@@ -257,3 +258,30 @@ def test_a_long_timeline_shows_three_cycles_around_the_critical_one():
     assert t0 < u1[11] < end[11] < t1 and t1 - t0 == pytest.approx(3 * typical, rel=1e-6)
     strip, v_ax, gps_ax, _ = plots.phase_timeline(m, d, run, rates(m))
     assert v_ax.get_xlim() == pytest.approx((t0, t1)) and strip.get_xlim() == pytest.approx((t[0], t[-1]))
+
+
+def _clear_of_axes(ax, legend) -> bool:
+    """Whether the legend's box lies wholly outside the axes' box (so it covers no data)."""
+    ax.figure.canvas.draw()
+    a, b = ax.get_window_extent(), legend.get_window_extent()
+    return b.x0 >= a.x1 or b.x1 <= a.x0 or b.y0 >= a.y1 or b.y1 <= a.y0
+
+
+def test_legends_of_fig5_fig6_fig7_are_off_the_data(paper):
+    m, d, run = paper
+    fmap = fit_map(m, run.measurements[0])
+    ax = plots.measurements(m, fmap)
+    assert _clear_of_axes(ax, ax.get_legend())
+    ax = plots.lyapunov(m, d, run, rates(m))
+    assert _clear_of_axes(ax, ax.get_legend())
+    axes = plots.map_metrics(fmap)
+    assert all(_clear_of_axes(a, a.get_legend()) for a in axes[:2])
+    # The calibration's value labels sit inside their bars, clear of the ideal line at 0.954.
+    bars = axes[1].patches
+    labels = [t for t in axes[1].texts]
+    assert len(labels) == len(bars)
+    axes[1].figure.canvas.draw()
+    ideal = axes[1].transData.transform((0.0, 0.9545))[1]
+    for bar, text in zip(bars, labels):
+        tb, bb = text.get_window_extent(), bar.get_window_extent()
+        assert bb.y0 <= tb.y0 and tb.y1 <= bb.y1 and tb.y1 < ideal
