@@ -102,7 +102,8 @@ def mission_words(mission: Mission, design) -> str:
     """The mission in one paragraph of plain words."""
     f = mission.field
     units = f" in {f.units}" if f.units else ""
-    return (f"An agent with a {mission.n}-component state ({mission.p} of them position, metres) starts at "
+    parts = "all of them position" if mission.n == mission.p else f"{mission.p} of them position"
+    return (f"An agent with a {mission.n}-component state ({parts}, in metres) starts at "
             f"{_point(mission.x0[:mission.p])} inside the GPS region, {_region(mission.gps)}. It must survey "
             f"the path, {_path(mission.path)}, which lies outside GPS, and map a scalar field{units} of "
             f"{len(f.sources)} Gaussian source{'s' if len(f.sources) != 1 else ''} while its Lyapunov function V "
@@ -110,6 +111,11 @@ def mission_words(mission: Mission, design) -> str:
             f"{design.kind} design does it in {design.cycles} cycle{'s' if design.cycles != 1 else ''} of "
             f"A → U1 → U2 → U3 (regain GPS, go out to the path, follow it, come back to a cushion point), "
             f"{design.mission_time:.3f} s in all.")
+
+
+def _headline(design) -> str:
+    return (f"{design.kind} design, {design.cycles} cycle{'s' if design.cycles != 1 else ''}, "
+            f"mission time {design.mission_time:.3f} s")
 
 
 def _rows(summary: dict, mission: Mission) -> dict[str, list[tuple[str, str]]]:
@@ -140,7 +146,7 @@ def _rows(summary: dict, mission: Mission) -> dict[str, list[tuple[str, str]]]:
         ] + [("problem", text) for text in d["problems"]],
         "Validation": [
             ("verdict", "PASSED" if v["passed"] else "FAILED: " + ", ".join(v["failed"])),
-            ("max V / V_u", f"{v['max_V_ratio']:.4f} (max V {v['max_V']:.4g} m², V_u {v['V_u']:.4g} m²)"),
+            ("max V / V_u", f"{v['max_V_ratio']:.4g} (max V {v['max_V']:.4g} m², V_u {v['V_u']:.4g} m²)"),
             ("dwell violations", str(v["dwell_violations"])),
             ("GPS flickers", f"{v['gps_flickers']} (GPS lost and regained within one stay)"),
         ],
@@ -232,7 +238,7 @@ def _html(result, summary: dict, folder: Path) -> str:
     timing = [(k, f"{t:.2f} s") for k, t in summary["timing"].items()]
     body = [
         f"<h1>Run report: {html.escape(m.name)}</h1>",
-        f"<p>{html.escape(d.kind)} design, {d.cycles} cycles, mission time {d.mission_time:.3f} s; validation {verdict}.</p>",
+        f"<p>{html.escape(_headline(d))}; validation {verdict}.</p>",
         "<h2>Mission</h2>", f"<p>{html.escape(mission_words(m, d))}</p>", _html_pairs(rows["Mission"]), figs("Mission"),
         "<h2>Design</h2>", _html_pairs(rows["Design"]), "<h3>Phase table</h3>", phases,
         "<h2>Phase timeline</h2>", figs("Phase timeline"),
@@ -264,7 +270,7 @@ def _markdown(result, summary: dict, folder: Path) -> str:
     verdict = "PASSED" if summary["validation"]["passed"] else "FAILED"
     parts = [
         f"# Run report: {m.name}",
-        f"{d.kind} design, {d.cycles} cycles, mission time {d.mission_time:.3f} s; validation {verdict}.",
+        f"{_headline(d)}; validation {verdict}.",
         "## Mission", mission_words(m, d), pairs(rows["Mission"]), figs("Mission"),
         "## Design", pairs(rows["Design"]), "### Phase table", _md_table(*_phase_table(d)),
         "## Phase timeline", figs("Phase timeline"),
