@@ -125,18 +125,20 @@ def validate(mission: Mission, design: Design, seeds: int | Sequence[int] = 200,
     Parameters
     ----------
     seeds : int, that many seeds from the mission's ``simulation.seed`` up; or the seeds themselves
-    jobs : int, processes to spread the runs over
+    jobs : int, worker processes of a local Dask cluster to spread the runs over (1: this process)
     progress : called as ``progress(done, total)`` after each batch of runs
 
     Returns
     -------
     Validation, with ``passed``, ``certified_margin``, ``report()`` and ``write(folder)``.
     """
+    from designer.cluster import open_pool
     from designer.montecarlo import campaign
 
     if isinstance(seeds, numbers.Integral):
-        seeds = [mission.simulation.seed + i for i in range(seeds)]
-    return Validation(mission, design, campaign(mission, design, list(seeds), jobs=jobs, progress=progress))
+        seeds = range(mission.simulation.seed, mission.simulation.seed + seeds)
+    with open_pool(jobs) as pool:
+        return Validation(mission, design, campaign(mission, design, seeds, pool=pool, progress=progress))
 
 
 def fit_map(mission: Mission, design: Design, run: Run, *, input_noise: str | None = None, index: int = 0) -> FieldMap:

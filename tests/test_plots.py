@@ -200,13 +200,17 @@ def test_field_surface_keeps_the_domain_proportions_and_names_the_unit():
 
 
 def test_validation_histogram_holds_every_run_and_the_worst_cases():
+    from designer.montecarlo import RATIO_EDGES
+
     ratios = np.random.default_rng(1).uniform(0.02, 0.05, 200)
+    counts, _ = np.histogram(ratios, RATIO_EDGES)  # as a campaign keeps them
     cases = {"worst_e1": 0.8, "outward": 0.3}
-    ax = plots.worst_ratio_histogram(ratios, cases)
+    ax = plots.worst_ratio_histogram(RATIO_EDGES, counts, cases)
     assert ax.get_xscale() == "log"
     lo, hi = ax.get_xlim()
     assert lo < ratios.min() and max(cases.values()) < hi and 1.0 < hi
-    assert sum(p.get_height() for p in ax.patches) == ratios.size  # no run falls outside the bins
+    (steps,) = [p for p in ax.patches if hasattr(p, "get_data")]
+    assert steps.get_data().values.sum() == ratios.size  # no run falls outside the bins
     assert ax.get_ylabel() == "random runs"
 
 
