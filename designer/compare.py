@@ -16,7 +16,7 @@ from designer.certificate import certify
 from designer.fieldmap import fit_map
 from designer.heuristic import heuristic_design
 from designer.mission import Mission
-from designer.nlp import optimised_design
+from designer.optimise import optimised_design
 from designer.phases import Design, InfeasibleDesign
 from designer.pipeline import make_design
 from designer.simulation import Run, simulate

@@ -112,6 +112,8 @@ class DesignSettings:
     certified : bool, count every moment the reference is within the error radius of X_u as without GPS
     certificate : "tracked" (error radius √(2V̄): the reference starts at x̂(0), so e2 ≡ 0 by
         eq. 17 and ‖x − x̄_d‖ = ‖e1‖ ≤ √(2V)) or "worst_case" (radius 2√V̄ for any e2, DESIGN.md §5)
+    cycles : int or None, pin the NLP's cycle count (None: search it, up to ``max_cycles``)
+    solver_options : tuple of (name, value), IPOPT options overriding the optimiser's defaults
     """
 
     kind: str
@@ -127,6 +129,8 @@ class DesignSettings:
     max_cycles: int = 100
     certified: bool = False
     certificate: str = "tracked"
+    cycles: int | None = None
+    solver_options: tuple[tuple[str, str | float | int | bool], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -501,6 +505,19 @@ def _hyperparameter_bounds(section: "_Section") -> HyperparameterBounds:
     return HyperparameterBounds(**pairs)  # finite (_number) with 0 < lo < hi: valid by construction
 
 
+def _solver_options(dg: "_Section") -> tuple:
+    """``design.solver_options``: a mapping of IPOPT option names (strings) to scalar values."""
+    options = dg.raw("solver_options", {})
+    if not isinstance(options, dict):
+        dg.fail(f"must be a mapping of IPOPT option names to values, got {_kind(options)}", "solver_options")
+    for name, value in options.items():
+        if not isinstance(name, str):
+            dg.fail(f"option names must be strings, got {_kind(name)} {name!r}", "solver_options")
+        if not isinstance(value, (str, int, float, bool)):
+            dg.fail(f"{name}: must be a number, string or boolean, got {_kind(value)}", "solver_options")
+    return tuple(sorted(options.items()))
+
+
 def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission") -> Mission:
     """Validate a mission given as the mapping read from YAML (see :func:`load_mission`)."""
     top = _Section(data, "", source)
@@ -636,10 +653,12 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     max_cycles = dg.integer("max_cycles", 100, at_least=1)
     certified = dg.boolean("certified", kind == "optimised")
     certificate = dg.choice("certificate", ("tracked", "worst_case"), "tracked")
+    cycles = dg.integer("cycles", at_least=1) if dg.has("cycles") else dg.raw("cycles", None)
+    solver_options = _solver_options(dg)
     dg.done()
     design_settings = DesignSettings(
         kind, weights, v_max, depth, a_max, u_max, exit_level, free_points, objective, energy_weight, max_cycles,
-        certified, certificate,
+        certified, certificate, cycles, solver_options,
     )
 
     ss = top.section("sensor")

@@ -34,7 +34,7 @@ def make_design(mission: Mission, kind: str | None = None) -> Design:
     if kind not in DESIGN_KINDS:
         raise ValueError(f"design kind must be one of {', '.join(DESIGN_KINDS)}, got {kind!r}")
     if kind == "optimised":
-        from designer.nlp import optimised_design  # CasADi is loaded only when an NLP is solved
+        from designer.optimise import optimised_design  # CasADi is loaded only when an NLP is solved
 
         return optimised_design(mission)
     design = heuristic_design(mission)

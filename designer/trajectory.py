@@ -17,7 +17,12 @@ def smoother_step(rho: np.ndarray, derivative: int = 0) -> np.ndarray:
 
     rho : ndarray, any shape; values outside [0, 1] are clipped (the segment is at rest there).
     """
-    r = np.clip(np.asarray(rho, float), 0.0, 1.0)
+    return smoother_polynomial(np.clip(np.asarray(rho, float), 0.0, 1.0), derivative)
+
+
+def smoother_polynomial(r, derivative: int = 0):
+    """The polynomial of :func:`smoother_step` (or its derivative) without the clipping: works on
+    any numeric or symbolic (CasADi) ``r``, as the optimiser writes it into its constraints."""
     if derivative == 0:
         return r**3 * (10.0 + r * (-15.0 + 6.0 * r))
     if derivative == 1:

@@ -15,7 +15,7 @@ from designer.fieldmap import map_inputs
 from designer.geometry import Box, Disk, HalfSpace, Polyline, Union
 from designer.heuristic import arc_starts, cushion_point, exit_point, heuristic_design
 from designer.mission import load_mission
-from designer.nlp import optimised_design
+from designer.optimise import optimised_design
 from designer.pipeline import make_design
 from designer.simulation import simulate
 from designer.validation import exit_levels, validate_design, validate_run
@@ -149,7 +149,7 @@ L_SHAPE = {"shape": "polygon", "vertices": [[-3.6, -3.6], [-0.2, -3.6], [-0.2, -
 
 
 def test_non_convex_gps_region_keeps_the_heuristic_points():
-    from designer.nlp import optimised_design
+    from designer.optimise import optimised_design
 
     m = _variant("lawnmower_field", gps=L_SHAPE, initial={"x": [-2.9, -2.9], "x_hat": [-2.85, -2.95]})
     d = optimised_design(m, cycles=4)

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from designer import nlp
+from designer import optimise
 from designer.dwell import rates
 from designer.heuristic import heuristic_design
-from designer.nlp import optimised_design
+from designer.optimise import optimised_design
 from designer.phases import KINDS, PEAK_RATE, InfeasibleDesign
 from designer.simulation import simulate
 from designer.validation import validate_design, validate_run
@@ -148,7 +148,7 @@ def test_single_cycle_closed_form():
     assert [ph.duration for ph in d.phases] == pytest.approx(expected, abs=1e-6)
     assert d.mission_time == pytest.approx(sum(expected), abs=1e-6)
     assert d.phases[1].end == pytest.approx((2.2, 0.0), abs=1e-6)  # the path point nearest the disk
-    assert [c["cycles"] for c in d.solver["candidates"]] == [1, 2, 3]
+    assert [c["cycles"] for c in d.solver["candidates"]] == [1, 2]  # the bound, then its neighbour
 
 
 # --------------------------------------------------------------------------- the phase table
@@ -212,15 +212,17 @@ def test_solver_report(paper_design):
     assert s["status"] == "Solve_Succeeded"
     assert s["iterations"] > 0 and s["solve_time"] > 0 and s["constraint_violation"] < 1e-8
     rows = s["candidates"]
-    assert [row["cycles"] for row in rows] == [2, 3, 4]
+    assert [row["cycles"] for row in rows] == [2, 3]  # the least count, confirmed by its neighbour
     assert all({"cycles", "status", "mission_time"} <= row.keys() for row in rows)
     assert min(row["mission_time"] for row in rows) == pytest.approx(paper_design.mission_time)
 
 
 def test_problem_is_built_once_per_count(paper):
     faster = replace(paper, design=replace(paper.design, v_max=12.0))
-    assert nlp.problem(paper, 3) is nlp.problem(faster, 3)
-    assert nlp.problem(paper, 3) is not nlp.problem(paper, 4)
+    built, _ = optimise.problem(paper, optimise.plan(paper, 3))
+    again, seconds = optimise.problem(faster, optimise.plan(faster, 3))
+    assert again is built and seconds == 0.0  # v_max is a parameter: the same problem, not rebuilt
+    assert optimise.problem(paper, optimise.plan(paper, 4))[0] is not built
     assert optimised_design(faster, cycles=3).mission_time < optimised_design(paper, cycles=3).mission_time
 
 

@@ -1,0 +1,130 @@
+"""Necessary conditions of a mission (DESIGN.md §4): what no design can beat, and the missions
+that no cycle count can fly (raised before any NLP is built)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from designer.dwell import rates
+from designer.geometry import Circle, Disk
+from designer.mission import Mission
+from designer.optimise.guesses import arc_time, segment_time
+from designer.phases import PEAK_RATE, InfeasibleDesign
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """Cheap necessary conditions of a mission.
+
+    d_out : float, m, least distance from ∂X_a to the path (U1)
+    d_back : float, m, least distance from the path to a cushion point (U3)
+    dwell : float, s, the longest stay in X_u the exit-level accounting allows (19)
+    least_cycles : int, fewest cycles that can cover the path at v_max (0 when none can)
+    """
+
+    d_out: float
+    d_back: float
+    dwell: float
+    least_cycles: int
+
+
+def longest_stay(mission: Mission) -> float:
+    """The longest stay outside X_a any design may make, s: from V_l (exit level fixed) or from
+    V̄ = 0 (the least level any exit can have), up to V_u by (19)."""
+    r = rates(mission)
+    start = mission.V_l if mission.design.exit_level == "fixed" else 0.0
+    try:
+        return float(r.dt_u_max(start))
+    except (ZeroDivisionError, ValueError):  # no disturbance: V̄ = 0 never grows
+        return math.inf
+
+
+def necessary_bounds(mission: Mission) -> Bounds:
+    """Least distances out and back, the longest dwell, and the fewest cycles.
+
+    Every cycle's stay outside X_a covers U1 (at least ``d_out``), its arc and U3 (at least
+    ``d_back``) within ``dwell``, each at most at v_max (and a_max): the arcs one stay can cover
+    are bounded, hence the count (a certified design counts even more time as outside).
+
+    For a disk and a circle in closed form; otherwise ``d_out`` is the least signed distance of
+    densely sampled path points from X_a (less half the sample spacing, so still a lower bound),
+    and ``d_back = d_out + cushion_depth`` (the depth is 1-Lipschitz, so no point that deep lies
+    nearer to the path).
+    """
+    gps, path = mission.gps, mission.path
+    if isinstance(gps, Disk) and isinstance(path, Circle):
+        dc = float(np.linalg.norm(np.subtract(path.center, gps.center)))
+        nearest = abs(dc - path.radius)  # least distance of a path point from the disk's centre
+        d_out = nearest - gps.radius
+        d_back = nearest - (gps.radius - mission.design.cushion_depth)
+    else:
+        k = int(min(200_000, max(4001, math.ceil(path.length / 0.002) + 1)))
+        d_out = max(0.0, float(np.min(gps.signed_distance(path.samples(k)))) - 0.5 * path.length / (k - 1))
+        d_back = d_out + mission.design.cushion_depth
+    dwell = longest_stay(mission)
+    spare = dwell - segment_time(d_out, mission) - segment_time(d_back, mission)
+    if spare <= 0 or arc_time(path.length / mission.design.max_cycles, mission) > spare:
+        return Bounds(d_out, d_back, dwell, 0)
+    if arc_time(path.length, mission) <= spare:
+        return Bounds(d_out, d_back, dwell, 1)
+    lo, hi = path.length / mission.design.max_cycles, path.length  # the longest arc one cycle can follow
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if arc_time(mid, mission) <= spare else (lo, mid)
+    return Bounds(d_out, d_back, dwell, max(1, math.ceil(path.length / lo - 1e-9)))
+
+
+def _rest_control(mission: Mission, positions: np.ndarray) -> np.ndarray:
+    """‖A x̄_d‖ with the reference at rest at ``positions`` (k, p): the nominal control there."""
+    rest = np.broadcast_to(np.asarray(mission.x_hat0[mission.p:], float), (len(positions), mission.n - mission.p))
+    full = np.hstack([positions, rest])
+    return np.linalg.norm(full @ np.array(mission.A, float).T, axis=1)
+
+
+def raise_if_hopeless(mission: Mission, bounds: Bounds, max_cycles: int) -> None:
+    """Raise InfeasibleDesign when even ``max_cycles`` cycles cannot make the round trip in time,
+    or when u_max cannot hold the reference at rest where every design stops (start, path)."""
+    d = mission.design
+    if d.u_max is not None:
+        start = float(_rest_control(mission, np.array([mission.x_hat0[: mission.p]]))[0])
+        if start > d.u_max:
+            raise InfeasibleDesign(
+                f"u_max {d.u_max:g} cannot hold the reference at rest at x̂(0): the nominal control there is "
+                f"‖A x̂(0)‖ = {start:.4g}"
+            )
+        k = 4096
+        spacing = mission.path.length / k
+        on_path = float(_rest_control(mission, mission.path.samples(k + 1)).min()) - mission.L_f * spacing / 2
+        if on_path > d.u_max:
+            raise InfeasibleDesign(
+                f"u_max {d.u_max:g} cannot hold the reference at rest on the path (where U1 ends): the "
+                f"nominal control there is at least ‖A x̄_d‖ = {on_path:.4g}"
+            )
+    arc = mission.path.length / max_cycles
+    D = bounds.dwell
+    trip = f"(out {bounds.d_out:.4g} m, back {bounds.d_back:.4g} m, arc {arc:.4g} m per cycle with {max_cycles} cycles)"
+    need_v = PEAK_RATE * (bounds.d_out + bounds.d_back + arc) / D
+    if d.v_max < need_v * (1 - 1e-12):
+        raise InfeasibleDesign(
+            f"v_max {d.v_max:g} m/s cannot carry the agent out to the path and back within the dwell "
+            f"bound {D:.4g} s: it needs at least {need_v:.4g} m/s {trip}"
+        )
+    if d.a_max is not None:
+        # Under a_max alone every time is (a constant)/√a_max: the least a_max makes their sum D.
+        unit_a = replace(mission, design=replace(d, v_max=math.inf, a_max=1.0))
+        root_sum = segment_time(bounds.d_out, unit_a) + segment_time(bounds.d_back, unit_a) + arc_time(arc, unit_a)
+        need_a = (root_sum / D) ** 2
+        if d.a_max < need_a * (1 - 1e-12):
+            raise InfeasibleDesign(
+                f"a_max {d.a_max:g} m/s² cannot carry the agent out to the path and back within the dwell "
+                f"bound {D:.4g} s: it needs at least {need_a:.4g} m/s² {trip}"
+            )
+        t = segment_time(bounds.d_out, mission) + segment_time(bounds.d_back, mission) + arc_time(arc, mission)
+        if t > D * (1 + 1e-12):
+            raise InfeasibleDesign(
+                f"v_max {d.v_max:g} m/s with a_max {d.a_max:g} m/s² cannot carry the agent out to the path "
+                f"and back within the dwell bound {D:.4g} s: the round trip takes at least {t:.4g} s {trip}"
+            )

@@ -1,0 +1,286 @@
+"""The optimised design: the search over cycle counts, and the phase table of the best solve.
+
+The count is searched from the least count the necessary bounds allow (designer.optimise.bounds):
+steps of 1, 2, 4, … upward while the mission gets faster, then a bisection of the bracket found,
+then the winner's neighbours are confirmed. Each count starts from its nearest solved count's
+solution resampled to it (neighbouring optima are nearly alike cycle by cycle); a solve that fails
+is retried from a constructed start (or the heuristic's) and from the solution of the paper's
+problem at that count,
+and a count that fails from every start is reported and stepped over, never the end of the search.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from designer.dwell import rates
+from designer.heuristic import heuristic_design, members
+from designer.mission import Mission
+from designer.optimise.bounds import necessary_bounds, raise_if_hopeless
+from designer.optimise.guesses import Start, constructed, from_design, parameters, resampled
+from designer.optimise.plan import Plan, leaf_kind, plan, polyline_segments
+from designer.optimise.solve import Attempt, failure_message, quiet, say, solve
+from designer.phases import PEAK_RATE, Design, InfeasibleDesign, Phase, as_point
+
+
+class _Search:
+    """The solves of one design: every attempt per count, and the best per count."""
+
+    def __init__(self, mission: Mission, solver_options: dict | None, fail_at: frozenset = frozenset()):
+        self.mission = mission
+        self.options = solver_options
+        self.solves: list[Attempt] = []
+        self.best: dict[int, Attempt | None] = {}
+        self.fail_at = fail_at  # counts whose solves are made to fail (tests of the search)
+        self._heuristic = None
+
+    def heuristic(self) -> Design | None:
+        if self._heuristic is None:
+            try:
+                self._heuristic = heuristic_design(self.mission)
+            except (ValueError, ZeroDivisionError):
+                self._heuristic = False
+        return self._heuristic or None
+
+    def _run(self, mission: Mission, geo: Plan, start: Start) -> Attempt:
+        if geo.segments is not None:  # the polyline segments holding the start's own arc ends
+            geo = replace(geo, segments=polyline_segments(mission.path, start.starts, start.deltas))
+        tried = solve(mission, geo, start, self.options)
+        if geo.cycles in self.fail_at and mission is self.mission:
+            for a in tried:
+                a.success, a.status = False, "Injected_Failure"
+        self.solves.extend(tried)
+        return tried[-1]
+
+    def cold_start(self, mission: Mission, geo: Plan) -> Start:
+        """The heuristic's table when it has this count and plan, else a constructed start."""
+        h = self.heuristic()
+        if h is not None and h.feasible and h.cycles == geo.cycles and geo == plan(mission, geo.cycles):
+            return from_design(h, "heuristic")
+        return constructed(mission, geo)
+
+    def count(self, N: int, geo: Plan | None = None) -> Attempt | None:
+        """The best feasible solve of ``N`` cycles (None when every start fails)."""
+        if geo is None and N in self.best:
+            return self.best[N]
+        m = self.mission
+        geo = plan(m, N) if geo is None else geo
+        d = m.design
+        starts = []
+        near = self._nearest(N)
+        if near is not None:
+            starts.append(lambda: resampled(near.as_start(m, ""), N, m.path.length, f"from {near.cycles} cycles"))
+        starts.append(lambda: self.cold_start(m, geo))
+        if d.certified or d.exit_level != "fixed":
+            starts.append(lambda: self._paper_start(geo))
+        result = None
+        for make in starts:
+            start = make()
+            if start is None:
+                continue
+            a = self._run(m, geo, start)
+            if a.feasible:
+                result = a
+                break
+        if result is None:
+            say(f"optimise: {N:4d} cycles  failed from every start")
+        if geo == plan(m, N):
+            self.best[N] = result
+        return result
+
+    def _paper_start(self, geo: Plan) -> Start | None:
+        """The solution of the paper's problem (uncertified, exit at V_l) at the same count."""
+        d = self.mission.design
+        base = replace(self.mission, design=replace(d, certified=False, exit_level="fixed"))
+        a = self._run(base, geo, self.cold_start(base, geo))
+        return a.as_start(base, "paper problem") if a.feasible else None
+
+    def _nearest(self, N: int) -> Attempt | None:
+        solved = [a for n, a in self.best.items() if a is not None]
+        return min(solved, key=lambda a: (abs(a.cycles - N), a.cycles), default=None)
+
+    def time(self, N: int) -> float:
+        a = self.count(N)
+        return a.mission_time if a is not None else math.inf
+
+
+def _search_counts(search: _Search, lo: int, hi: int) -> int | None:
+    """The best count in [lo, hi]: step up 1, 2, 4, … while faster, bisect the bracket, confirm
+    the winner's neighbours. Counts that fail count as infinitely slow but are stepped over."""
+    f = search.time
+    n, step = lo, 1
+    best, prev = None, None
+    while n <= hi:
+        t = f(n)
+        if best is not None and t > f(best) and math.isfinite(f(best)):
+            break
+        if math.isfinite(t) and (best is None or t < f(best)):
+            prev, best = best, n
+        n, step = n + step, step * 2
+    if best is None:
+        return None
+    a, b = (prev if prev is not None else best), min(n, hi)
+    m = best
+    while b - a > 2:
+        x = (a + m) // 2 if m - a >= b - m else (m + b + 1) // 2
+        if x in (a, m, b):
+            break
+        if f(x) < f(m):
+            a, m, b = (a, x, m) if x < m else (m, x, b)
+        else:
+            a, b = (x, b) if x < m else (a, x)
+    # Confirm the winner's neighbours (and walk on while one is faster).
+    while True:
+        around = [k for k in (m - 1, m + 1) if lo <= k <= hi]
+        better = min(around, key=f, default=m)
+        if f(better) < f(m) - 1e-9:
+            m = better
+            continue
+        return m
+
+
+def optimised_design(mission: Mission, cycles: int | None = None, *, solver_options: dict | None = None,
+                     quiet_progress: bool | None = None, _fail_at: frozenset = frozenset()) -> Design:
+    """Design the switching trajectory by the multi-phase NLP (DESIGN.md §4).
+
+    Parameters
+    ----------
+    mission : Mission
+    cycles : int or None, pin the number of cycles (default ``mission.design.cycles``; when that
+        is None too, the count is searched, see the module docstring)
+    solver_options : dict, IPOPT options overriding the defaults and ``design.solver_options``
+    quiet_progress : bool, silence (True) or print (False) the progress lines on stderr; None
+        keeps the caller's setting (designer.optimise.solve.quiet)
+
+    Returns
+    -------
+    Design, kind "optimised", with ``solver`` = {"status", "iterations", "solve_time" (s, every
+    solve), "build_time", "constraint_violation", "cycles", "warm_start", "candidates" (the best
+    solve per count tried), "solves" (every IPOPT solve: count, status, iterations, seconds,
+    violation, start), "least_cycles", "iteration_limit" (solves that ended there)}
+
+    Raises
+    ------
+    InfeasibleDesign
+        When no count is feasible; the message names the constraint group and by how much.
+    """
+    if quiet_progress is not None:
+        with quiet(quiet_progress):
+            return optimised_design(mission, cycles, solver_options=solver_options, _fail_at=_fail_at)
+    pinned = cycles if cycles is not None else mission.design.cycles
+    max_cycles = mission.design.max_cycles if pinned is None else pinned
+    bounds = necessary_bounds(mission)
+    raise_if_hopeless(mission, bounds, max_cycles)
+    search = _Search(mission, solver_options, _fail_at)
+    if pinned is not None:
+        best_n = pinned if search.count(pinned) is not None else None
+    else:
+        best_n = _search_counts(search, max(1, bounds.least_cycles), max_cycles)
+    if best_n is None:
+        raise InfeasibleDesign(failure_message(mission, search.solves))
+    best = _member_search(search, search.best[best_n])
+    return _design_from(mission, best, search, bounds.least_cycles)
+
+
+def _member_search(search: _Search, best: Attempt) -> Attempt:
+    """With several GPS regions, choose the region each cycle returns to (DESIGN.md: the one that
+    makes the mission fastest). The count search used the nearest region per cycle (the
+    heuristic's rule); at the best count, one greedy pass tries every other region for each cycle
+    in turn and keeps a change that shortens the mission. Not an exhaustive search over all
+    ``M^N`` assignments."""
+    mission = search.mission
+    leaves = members(mission.gps)
+    geo = best.problem.plan
+    if len(leaves) < 2 or geo.kind != "free":
+        return best
+    N = best.cycles
+    returns = list(geo.return_member)
+    reach = mission.design.v_max * necessary_bounds(mission).dwell / PEAK_RATE  # farthest one dwell can go
+    path, depth = mission.path, mission.design.cushion_depth
+    for i in range(N):
+        r_i = path.point(geo.starts[i] + geo.delta)
+        q_i = path.point(geo.starts[i])
+        out_i = float(leaves[geo.exit_member[i]].signed_distance(q_i))
+        for m in range(len(leaves)):
+            if m == returns[i]:
+                continue
+            # Skip regions this cycle cannot reach back, or the next cycle cannot start from, in one dwell.
+            back = float(leaves[m].signed_distance(r_i)) + depth
+            if out_i + geo.delta + back > reach:
+                continue
+            if i + 1 < N and depth + float(leaves[m].signed_distance(path.point(geo.starts[i + 1]))) > reach:
+                continue
+            trial = returns.copy()
+            trial[i] = m
+            try:
+                g = plan(mission, N, tuple(trial))
+            except (ValueError, ZeroDivisionError):
+                continue
+            if any(leaf_kind(leaves[k]) == "other" for k in g.return_member):
+                continue
+            a = search.count(N, g)
+            if a is not None and a.mission_time < best.mission_time - 1e-9:
+                best, returns = a, trial
+    return best
+
+
+def _design_from(mission: Mission, attempt: Attempt, search: _Search, least_cycles: int) -> Design:
+    """The phase table of a solution, with V̄ propagated exactly from V(0) (eqs. 22, 24)."""
+    prob, x = attempt.problem, attempt.x
+    r = rates(mission)
+    named = prob.evaluate(x=x, p=parameters(mission))
+    exits, cushions = np.array(named["exit"]), np.array(named["cushion"])
+    qs, rs = np.array(named["q"]), np.array(named["r"])
+    val = {name: x[ix] for name, ix in prob.variables.items()}
+    p = mission.p
+    nan = float("nan")
+    phases: list[Phase] = []
+    t, V = 0.0, mission.V0
+    here = as_point(mission.x_hat0[:p])
+    for i in range(prob.cycles):
+        exit_point, cushion = as_point(exits[:, i]), as_point(cushions[:, i])
+        on_path, leave = as_point(qs[:, i]), as_point(rs[:, i])
+        s_i, d_i = float(val["s"][i]), float(val["delta"][i])
+        segments = (
+            ("A", here, exit_point, nan, nan, float(val["T_A"][i])),
+            ("U1", exit_point, on_path, nan, nan, float(val["T_U1"][i])),
+            ("U2", on_path, leave, s_i, d_i, float(val["T_U2"][i])),
+            ("U3", leave, cushion, nan, nan, float(val["T_U3"][i])),
+        )
+        for kind, a, b, arc_start, arc_length, duration in segments:
+            V_end = float(r.decay(V, duration) if kind == "A" else r.growth(V, duration))
+            phases.append(Phase(kind, i, t, duration, a, b, arc_start, arc_length, V, V_end))
+            t, V = t + duration, V_end
+        here = cushion
+    candidates = []
+    for n in sorted(search.best):
+        a = search.best[n]
+        tried = [s for s in search.solves if s.cycles == n]
+        row = {"cycles": n, "feasible": a is not None, "mission_time": a.mission_time if a else None,
+               "status": a.status if a else tried[-1].status if tried else "?",
+               "iterations": sum(s.iterations for s in tried), "solve_time": sum(s.solve_time for s in tried),
+               "build_time": sum(s.build_time for s in tried), "solves": len(tried)}
+        candidates.append(row)
+    solves = [s.row() for s in search.solves]
+    solver = {
+        "status": attempt.status,
+        "iterations": attempt.iterations,
+        "solve_time": sum(s.solve_time for s in search.solves),
+        "build_time": sum(s.build_time for s in search.solves),
+        "constraint_violation": attempt.violation,
+        "cycles": prob.cycles,
+        "warm_start": attempt.start,
+        "exit_level": mission.design.exit_level,
+        "certified": mission.design.certified,
+        "geometry": prob.plan.kind,
+        "return_regions": list(prob.plan.return_member),
+        "least_cycles": least_cycles,
+        "iteration_limit": sum(s.status == "Maximum_Iterations_Exceeded" for s in search.solves),
+        "candidates": candidates,
+        "solves": solves,
+    }
+    rest = as_point(mission.x_hat0[p:])
+    return Design("optimised", tuple(phases), rest, feasible=attempt.feasible, solver=solver, certified=mission.design.certified)
