@@ -12,6 +12,7 @@ from pathlib import Path
 
 from designer.mission import Mission, MissionError, load_mission
 from designer.phases import InfeasibleDesign
+from designer.progress import quiet
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -44,6 +45,8 @@ def _parser() -> argparse.ArgumentParser:
                                               "seeds and map each run (map_seeds.json/.md, fig_map_seeds.png)")
     mp.add_argument("--design", choices=("heuristic", "optimised"), help="with --seeds: override the mission's design.kind")
     mp.add_argument("--out", type=Path, help="output folder (default: the run's folder, or results/<mission name>)")
+    for command in sub.choices.values():
+        command.add_argument("--quiet", action="store_true", help="no progress lines (NLP solves, bisection steps) on stderr")
     return parser
 
 
@@ -200,7 +203,8 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         commands = {"run": cmd_run, "check": cmd_check, "validate": cmd_validate, "compare": cmd_compare, "map": cmd_map}
-        return commands[args.command](args)
+        with quiet(args.quiet):
+            return commands[args.command](args)
     except (MissionError, InfeasibleDesign) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

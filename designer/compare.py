@@ -19,6 +19,7 @@ from designer.mission import Mission
 from designer.optimise import optimised_design
 from designer.phases import Design, InfeasibleDesign
 from designer.pipeline import make_design
+from designer.progress import say
 from designer.simulation import Run, simulate
 from designer.validation import exit_levels, run_summary, validate_design, validate_run
 
@@ -30,17 +31,24 @@ def _with_v_max(mission: Mission, v_max: float) -> Mission:
     return replace(mission, design=replace(mission.design, v_max=float(v_max)))
 
 
-def _feasible(mission: Mission, kind: str, max_cycles: int) -> bool:
-    """Whether ``kind`` can plan ``mission`` with at most ``max_cycles`` cycles."""
+def _feasible(mission: Mission, kind: str, max_cycles: int, warm: list) -> bool:
+    """Whether ``kind`` can plan ``mission`` with at most ``max_cycles`` cycles.
+
+    warm : list holding the last feasible optimised design of the bisection (its start for the
+        next solve; replaced by this solve's design when feasible)
+    """
     if kind == "heuristic":
         design = heuristic_design(mission)
         return design.feasible and design.cycles <= max_cycles
     # Feasibility grows with the cycle count (an extra cycle with an empty arc is always possible
     # once one round trip is), so pinning the count at max_cycles decides "at most max_cycles".
+    # The problem is built once (v_max is a parameter) and each solve starts from the last feasible one.
     try:
-        return optimised_design(mission, cycles=max_cycles).feasible
+        design = optimised_design(mission, cycles=max_cycles, warm=warm[0] if warm else None)
     except InfeasibleDesign:
         return False
+    warm[:] = [design]
+    return design.feasible
 
 
 def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, tol: float = 1e-3) -> float:
@@ -48,6 +56,7 @@ def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, to
 
     Bisection on ``v_max`` (every other setting as in ``mission``), stopped when the bracket is
     narrower than ``tol`` relative to its upper end; returns the upper end (a feasible value).
+    Prints one progress line per step (designer.progress).
 
     Raises
     ------
@@ -57,9 +66,16 @@ def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, to
     """
     if kind not in KINDS:
         raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    warm: list = []
+
+    def feasible(v: float) -> bool:
+        ok = _feasible(_with_v_max(mission, v), kind, max_cycles, warm)
+        say(f"compare: {kind} v_max {v:.6g} m/s {'feasible' if ok else 'infeasible'} with ≤ {max_cycles} cycles")
+        return ok
+
     hi = mission.design.v_max
     for _ in range(11):
-        if _feasible(_with_v_max(mission, hi), kind, max_cycles):
+        if feasible(hi):
             break
         hi *= 2.0
     else:
@@ -69,7 +85,7 @@ def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, to
     lo = 0.0
     while hi - lo > tol * hi:
         mid = 0.5 * (lo + hi)
-        if _feasible(_with_v_max(mission, mid), kind, max_cycles):
+        if feasible(mid):
             hi = mid
         else:
             lo = mid

@@ -29,7 +29,8 @@ from designer.optimise.bounds import Bounds, necessary_bounds
 from designer.optimise.builder import clear_cache, problem
 from designer.optimise.plan import Plan, plan
 from designer.optimise.search import optimised_design
-from designer.optimise.solve import IPOPT_OPTIONS, Attempt, quiet
+from designer.optimise.solve import IPOPT_OPTIONS, Attempt
+from designer.progress import quiet
 
 __all__ = ["Attempt", "Bounds", "IPOPT_OPTIONS", "Plan", "clear_cache", "necessary_bounds", "optimised_design",
            "plan", "problem", "quiet"]

@@ -77,9 +77,11 @@ def arc_time(delta: float, mission: Mission) -> float:
 
 def constructed(mission: Mission, geo: Plan) -> Start:
     """Equal arcs from the plan's start, through the plan's exit and cushion points, each segment as
-    fast as the limits allow and each A long enough for (18)."""
+    fast as the limits allow and each A long enough for (18) — for a certified design counted to
+    the last moment GPS is certain (see :func:`_certified_stay`)."""
     r = rates(mission)
     path, p = mission.path, mission.p
+    leaves = [mission.gps] if geo.kind == "disk" else members(mission.gps)
     here, V = np.asarray(mission.x_hat0[:p], float), mission.V0
     durations = []
     for i in range(geo.cycles):
@@ -89,8 +91,13 @@ def constructed(mission: Mission, geo: Plan) -> Start:
         t1 = max(segment_time(float(np.linalg.norm(q - b)), mission), 10 * T_MIN)
         t2 = max(arc_time(geo.delta, mission), 10 * T_MIN)
         t3 = max(segment_time(float(np.linalg.norm(cushion - rr)), mission), 10 * T_MIN)
+        if mission.design.certified:
+            leaf = leaves[0 if geo.kind == "disk" else geo.exit_member[i]]
+            t_a, V_exit = _certified_stay(mission, leaf, here, b, V, t_a)
+        else:
+            V_exit = float(r.decay(V, t_a))
         durations.append((t_a, t1, t2, t3))
-        here, V = cushion, float(r.growth(r.decay(V, t_a), t1 + t2 + t3))
+        here, V = cushion, float(r.growth(V_exit, t1 + t2 + t3))
     return Start(np.array(durations), np.array(geo.starts, float), np.full(geo.cycles, geo.delta),
                  np.array(geo.exits, float), np.array(geo.cushions, float), "constructed")
 
@@ -183,6 +190,31 @@ def _certain_fraction(mission: Mission, leaf, a_start, exit_pt, ell_in: float, T
     return lo
 
 
+def _certified_stay(mission: Mission, leaf, a_start, exit_pt, V: float, least: float) -> tuple[float, float]:
+    """The shortest A of at least ``least`` s whose certain part brings V̄ to V_l (18), and V̄ at
+    its end (the uncertain tail grows it by eq. 24); ``least`` itself when none up to 2¹⁰ times it does."""
+    r = rates(mission)
+
+    def certain_level(T):
+        rho = _certain_fraction(mission, leaf, a_start, exit_pt, math.log(V), T, r.lambda_a)
+        return rho, float(r.decay(V, rho * T))
+
+    def done(T):
+        return certain_level(T)[1] <= mission.V_l
+
+    lo, hi = least, least
+    while not done(hi) and hi < least * 1024:
+        lo, hi = hi, hi * 2.0
+    if not done(hi):
+        hi = least
+    elif hi > least:
+        for _ in range(30):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if done(mid) else (mid, hi)
+    rho, V_certain = certain_level(hi)
+    return hi, float(r.growth(V_certain, (1.0 - rho) * hi))
+
+
 def pack(mission: Mission, prob: Problem, start: Start) -> np.ndarray:
     """The decision vector of ``start`` for ``prob``, with ℓ (and ρ*) carried consistently."""
     r = rates(mission)
@@ -213,7 +245,7 @@ def pack(mission: Mission, prob: Problem, start: Start) -> np.ndarray:
         ell, here = ell_ret, cushions[i]
     values.update(T_A=T[:, 0], T_U1=T[:, 1], T_U2=T[:, 2], T_U3=T[:, 3], s=start.starts, delta=start.deltas,
                   cushion=np.ravel(cushions), **exit_variables(mission, geo, exits))
-    x0 = 0.5 * (np.clip(np.zeros_like(prob.lbx), prob.lbx, prob.ubx))
+    x0 = np.zeros_like(prob.lbx)
     for name, ix in prob.variables.items():
         x0[ix] = np.asarray(values[name], float)
     return np.clip(x0, prob.lbx, prob.ubx)

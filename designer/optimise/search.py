@@ -22,16 +22,23 @@ from designer.mission import Mission
 from designer.optimise.bounds import necessary_bounds, raise_if_hopeless
 from designer.optimise.guesses import Start, constructed, from_design, parameters, resampled
 from designer.optimise.plan import Plan, leaf_kind, plan, polyline_segments
-from designer.optimise.solve import Attempt, failure_message, quiet, say, solve
+from designer.optimise.solve import Attempt, failure_message, solve
+from designer.progress import quiet, say
 from designer.phases import PEAK_RATE, Design, InfeasibleDesign, Phase, as_point
+
+
+#: IPOPT options of the last retry of a count (the caller's own options still win).
+RETRY_OPTIONS = {"mu_strategy": "adaptive"}
 
 
 class _Search:
     """The solves of one design: every attempt per count, and the best per count."""
 
-    def __init__(self, mission: Mission, solver_options: dict | None, fail_at: frozenset = frozenset()):
+    def __init__(self, mission: Mission, solver_options: dict | None, fail_at: frozenset = frozenset(),
+                 warm: Design | None = None):
         self.mission = mission
         self.options = solver_options
+        self.warm = warm
         self.solves: list[Attempt] = []
         self.best: dict[int, Attempt | None] = {}
         self.fail_at = fail_at  # counts whose solves are made to fail (tests of the search)
@@ -45,10 +52,11 @@ class _Search:
                 self._heuristic = False
         return self._heuristic or None
 
-    def _run(self, mission: Mission, geo: Plan, start: Start) -> Attempt:
+    def _run(self, mission: Mission, geo: Plan, start: Start, retry: dict | None = None) -> Attempt:
         if geo.segments is not None:  # the polyline segments holding the start's own arc ends
             geo = replace(geo, segments=polyline_segments(mission.path, start.starts, start.deltas))
-        tried = solve(mission, geo, start, self.options)
+        own = dict(mission.design.solver_options)  # the mission's own options win over a retry's
+        tried = solve(mission, geo, start, {**{k: v for k, v in (retry or {}).items() if k not in own}, **(self.options or {})})
         if geo.cycles in self.fail_at and mission is self.mission:
             for a in tried:
                 a.success, a.status = False, "Injected_Failure"
@@ -70,18 +78,24 @@ class _Search:
         geo = plan(m, N) if geo is None else geo
         d = m.design
         starts = []
+        if self.warm is not None and self.warm.cycles == N:
+            starts.append(lambda: from_design(self.warm, "given design"))
         near = self._nearest(N)
         if near is not None:
             starts.append(lambda: resampled(near.as_start(m, ""), N, m.path.length, f"from {near.cycles} cycles"))
         starts.append(lambda: self.cold_start(m, geo))
         if d.certified or d.exit_level != "fixed":
             starts.append(lambda: self._paper_start(geo))
+        starts = [(make, None) for make in starts]
+        # Last, the cold start again with IPOPT's other barrier update (it converges where the
+        # default stalls on some problems, and stalls on others).
+        starts.append((lambda: self.cold_start(m, geo), RETRY_OPTIONS))
         result = None
-        for make in starts:
+        for make, retry in starts:
             start = make()
             if start is None:
                 continue
-            a = self._run(m, geo, start)
+            a = self._run(m, geo, start, retry)
             if a.feasible:
                 result = a
                 break
@@ -143,7 +157,8 @@ def _search_counts(search: _Search, lo: int, hi: int) -> int | None:
 
 
 def optimised_design(mission: Mission, cycles: int | None = None, *, solver_options: dict | None = None,
-                     quiet_progress: bool | None = None, _fail_at: frozenset = frozenset()) -> Design:
+                     quiet_progress: bool | None = None, warm: Design | None = None,
+                     _fail_at: frozenset = frozenset()) -> Design:
     """Design the switching trajectory by the multi-phase NLP (DESIGN.md §4).
 
     Parameters
@@ -153,7 +168,9 @@ def optimised_design(mission: Mission, cycles: int | None = None, *, solver_opti
         is None too, the count is searched, see the module docstring)
     solver_options : dict, IPOPT options overriding the defaults and ``design.solver_options``
     quiet_progress : bool, silence (True) or print (False) the progress lines on stderr; None
-        keeps the caller's setting (designer.optimise.solve.quiet)
+        keeps the caller's setting (designer.progress.quiet)
+    warm : Design, a table to start its own count from first (e.g. the last feasible design of a
+        ``v_max`` bisection)
 
     Returns
     -------
@@ -169,12 +186,12 @@ def optimised_design(mission: Mission, cycles: int | None = None, *, solver_opti
     """
     if quiet_progress is not None:
         with quiet(quiet_progress):
-            return optimised_design(mission, cycles, solver_options=solver_options, _fail_at=_fail_at)
+            return optimised_design(mission, cycles, solver_options=solver_options, warm=warm, _fail_at=_fail_at)
     pinned = cycles if cycles is not None else mission.design.cycles
     max_cycles = mission.design.max_cycles if pinned is None else pinned
     bounds = necessary_bounds(mission)
     raise_if_hopeless(mission, bounds, max_cycles)
-    search = _Search(mission, solver_options, _fail_at)
+    search = _Search(mission, solver_options, _fail_at, warm)
     if pinned is not None:
         best_n = pinned if search.count(pinned) is not None else None
     else:

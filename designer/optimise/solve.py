@@ -2,22 +2,21 @@
 
 The IPOPT options live in :data:`IPOPT_OPTIONS`; a mission's ``design.solver_options`` and the
 ``solver_options`` of a Python call override them key by key. Every solve prints one line on
-stderr (count, status, iterations, seconds, mission time) unless silenced by :func:`quiet`.
+stderr (count, status, iterations, seconds, mission time) unless silenced by
+:func:`designer.progress.quiet`.
 """
 
 from __future__ import annotations
 
-import contextvars
 import math
-import sys
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
 
 from designer.mission import Mission
+from designer.progress import say
 from designer.optimise.builder import Problem, problem
 from designer.optimise.guesses import Start, from_solution, pack, parameters
 from designer.optimise.plan import Plan, segment_of
@@ -37,7 +36,7 @@ IPOPT_OPTIONS = {
     "acceptable_tol": 1e-6,
     "acceptable_constr_viol_tol": 1e-9,
     "acceptable_iter": 8,
-    "max_iter": 300,
+    "max_iter": 400,
 }
 
 #: A solution is feasible when no constraint row is violated by more than this (its row's unit).
@@ -45,25 +44,6 @@ FEASIBLE_VIOLATION = 1e-8
 
 #: Rounds of moving polyline arc ends across vertices (see :func:`solve`).
 SEGMENT_ROUNDS = 6
-
-_QUIET: contextvars.ContextVar[bool] = contextvars.ContextVar("designer_optimise_quiet", default=False)
-
-
-@contextmanager
-def quiet(on: bool = True):
-    """Silence (or, with ``on=False``, restore) the progress lines within the block."""
-    token = _QUIET.set(on)
-    try:
-        yield
-    finally:
-        _QUIET.reset(token)
-
-
-def say(line: str) -> None:
-    """One progress line on stderr, unless silenced."""
-    if not _QUIET.get():
-        print(line, file=sys.stderr, flush=True)
-
 
 def options(mission: Mission, overrides: dict | None = None) -> dict:
     """IPOPT's options: the defaults, then the mission's ``design.solver_options``, then ``overrides``."""

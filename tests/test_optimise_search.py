@@ -1,0 +1,166 @@
+"""The optimiser's cycle search, starts, options and progress (designer.optimise): the search
+against brute force over pinned counts, an injected failure, warm against cold starts, no solve
+ending at the iteration limit, and the mission file's design.cycles and design.solver_options."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from designer.dwell import rates
+from designer.mission import MissionError, parse_mission
+from designer.optimise import optimised_design
+from designer.optimise.constraints import growth_law
+from designer.optimise.search import _Search
+from designer.phases import InfeasibleDesign
+from factories import mission, paper_dict, with_overrides
+
+
+def loop(R: float, certified: bool = True, **overrides):
+    """A circle 1 m outside a GPS disk of radius R (the paper's agent): the certified optimum
+    needs more cycles than the provable least count."""
+    c = [(1.0 if certified else 0.5) - R, 0.3]
+    return mission(design__certified=certified, gps__center=c, gps__radius=R, path__center=c, path__radius=R + 1.0,
+                   field__domain=[[c[0] - R - 3, c[0] + R + 3], [-R - 3, R + 3]], **overrides)
+
+
+# Module scope: one search and one brute force over the pinned counts (about 8 s together on a
+# loaded machine), shared by the tests below.
+@pytest.fixture(scope="module")
+def small_loop():
+    m = loop(9.0)
+    searched = optimised_design(m)
+    least = searched.solver["least_cycles"]
+    pinned = {}
+    for n in range(least, least + 5):
+        try:
+            pinned[n] = optimised_design(m, cycles=n).mission_time
+        except InfeasibleDesign:
+            pinned[n] = math.inf
+    return m, searched, pinned
+
+
+def test_search_finds_the_best_pinned_count(small_loop):
+    m, searched, pinned = small_loop
+    best = min(pinned, key=pinned.get)
+    assert searched.cycles == best > searched.solver["least_cycles"]  # not simply the bound
+    assert searched.mission_time == pytest.approx(pinned[best], rel=1e-6)
+
+
+def test_every_solve_is_reported(small_loop):
+    _, searched, _ = small_loop
+    solves = searched.solver["solves"]
+    assert len(solves) >= len(searched.solver["candidates"])
+    for row in solves:
+        assert {"cycles", "status", "iterations", "solve_time", "constraint_violation", "start"} <= row.keys()
+    assert searched.solver["iteration_limit"] == sum(r["status"] == "Maximum_Iterations_Exceeded" for r in solves)
+
+
+@pytest.mark.parametrize("offset", [0, 1])  # the least count (on the way up), the winner's upper neighbour
+def test_an_injected_failure_does_not_stop_the_search(small_loop, offset):
+    m, searched, pinned = small_loop
+    broken = searched.solver["least_cycles"] if offset == 0 else searched.cycles + 1
+    d = optimised_design(m, _fail_at=frozenset({broken}))
+    assert d.cycles == searched.cycles
+    assert d.mission_time == pytest.approx(searched.mission_time, rel=1e-6)
+    failed = [r for r in d.solver["solves"] if r["cycles"] == broken and r["status"] == "Injected_Failure"]
+    assert len({r["start"] for r in failed}) >= 2  # retried from another start before it was stepped over
+    assert not any(c["feasible"] for c in d.solver["candidates"] if c["cycles"] == broken)
+
+
+def test_warm_start_reaches_the_cold_optimum():
+    m = loop(9.0)
+    search = _Search(m, None)
+    search.count(9)
+    warm = search.count(10)
+    assert warm.start == "from 9 cycles"
+    cold = optimised_design(m, cycles=10)
+    assert cold.solver["warm_start"] != "from 9 cycles"
+    assert warm.mission_time == pytest.approx(cold.mission_time, rel=1e-4)
+
+
+def test_no_certified_solve_ends_at_the_iteration_limit():
+    m = loop(15.0)
+    statuses = []
+    for n in (12, 14, 16):
+        try:
+            d = optimised_design(m, cycles=n)
+            statuses += [r["status"] for r in d.solver["solves"]]
+        except InfeasibleDesign:
+            statuses.append("infeasible")
+    assert "Maximum_Iterations_Exceeded" not in statuses, statuses
+    assert "infeasible" not in statuses
+
+
+def test_paper_bars():
+    assert optimised_design(mission()).mission_time == pytest.approx(6.5919, abs=1e-4)
+    assert optimised_design(mission(design__certified=False)).mission_time == pytest.approx(6.0725, abs=1e-4)
+
+
+# --------------------------------------------------------------------------- the growth law
+
+
+@pytest.mark.parametrize("T", [1e-3, 0.3, 2.0])
+@pytest.mark.parametrize("V", [1e-6, 1e-4, 0.1])
+def test_growth_law_is_eq_24(V, T):
+    # The NLP's log form against eq. (24) written out: (V + c)·e^{λ_u T} − c.
+    r = rates(mission())
+    law = growth_law(r)
+    expected = (V + r.c) * math.exp(r.lambda_u * T) - r.c
+    assert math.exp(float(law.log_grown(math.log(V), T))) == pytest.approx(expected, rel=1e-12)
+    assert float(law.log_q(math.log(V))) == pytest.approx(math.log(V))
+
+
+# --------------------------------------------------------------------------- the mission file
+
+
+def parse(**overrides):
+    return parse_mission(with_overrides(paper_dict(), overrides), source="paper.yaml")
+
+
+def test_design_cycles_pins_the_count():
+    m = parse(**{"design.cycles": 4})
+    assert m.design.cycles == 4
+    d = optimised_design(m)
+    assert d.cycles == 4 and [c["cycles"] for c in d.solver["candidates"]] == [4]
+
+
+@pytest.mark.parametrize("value, message", [(0, "must be ≥ 1, got 0"), (2.5, "must be an integer"),
+                                            ("many", "must be an integer")])
+def test_bad_design_cycles_say_why(value, message):
+    with pytest.raises(MissionError, match=f"paper.yaml: design.cycles: {message}"):
+        parse(**{"design.cycles": value})
+
+
+@pytest.mark.parametrize("value, message", [
+    ([1, 2], "design.solver_options: must be a mapping of IPOPT option names to values, got a list"),
+    ({"max_iter": [1]}, "design.solver_options: max_iter: must be a number, string or boolean"),
+    ({1: 2}, "design.solver_options: option names must be strings"),
+])
+def test_bad_solver_options_say_why(value, message):
+    with pytest.raises(MissionError, match=message):
+        parse(**{"design.solver_options": value})
+
+
+def test_solver_options_reach_ipopt():
+    m = parse(**{"design.solver_options": {"max_iter": 2}, "design.certified": False})
+    assert dict(m.design.solver_options) == {"max_iter": 2}
+    with pytest.raises(InfeasibleDesign, match="Maximum_Iterations_Exceeded"):
+        optimised_design(m, cycles=2)
+    # the Python call overrides the mission file
+    assert optimised_design(m, cycles=2, solver_options={"max_iter": 400}).mission_time == pytest.approx(6.0725, abs=1e-4)
+
+
+# --------------------------------------------------------------------------- progress
+
+
+def test_one_progress_line_per_solve_and_quiet_silences_them(capsys):
+    m = mission(design__certified=False)
+    d = optimised_design(m, quiet_progress=False)
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("optimise:")]
+    assert len(lines) == len(d.solver["solves"]) > 0
+    assert all("cycles" in line and " it " in line and "mission" in line for line in lines)
+    optimised_design(m, quiet_progress=True)
+    assert capsys.readouterr().err == ""
+
