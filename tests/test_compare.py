@@ -8,7 +8,7 @@ import pytest
 
 from designer.compare import compare, min_feasible_v_max
 from designer.phases import PEAK_RATE
-from factories import mission
+from factories import paper_bound as mission
 
 DWELL_FROM_V_L = 0.5 * math.log((0.2025 + 0.0027) / (1e-4 + 0.0027))  # paper.yaml, s
 

@@ -17,11 +17,11 @@ from designer.optimise import optimised_design
 from designer.phases import KINDS, PEAK_RATE, InfeasibleDesign
 from designer.simulation import simulate
 from designer.validation import validate_design, validate_run
-from factories import mission as certified_mission
+from factories import paper_bound as certified_mission
 
 
 def mission(**overrides):
-    """The paper's mission under the paper's accounting (uncertified), with overrides."""
+    """The paper's mission under the paper's accounting (uncertified, eq. 24), with overrides."""
     return certified_mission(design__certified=False, **overrides)
 
 # Hand-derived figures of problems/paper.yaml (DESIGN.md §2, §6): λ_a = 5, λ_u = 2, c = ḡ²/(2λ_u)

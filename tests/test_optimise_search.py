@@ -65,7 +65,7 @@ def test_an_injected_failure_does_not_stop_the_search(small_loop, offset):
     assert d.cycles == searched.cycles
     assert d.mission_time == pytest.approx(searched.mission_time, rel=1e-6)
     failed = [r for r in d.solver["solves"] if r["cycles"] == broken and r["status"] == "Injected_Failure"]
-    assert len({r["start"] for r in failed}) >= 2  # retried from another start before it was stepped over
+    assert len(failed) >= 2  # retried (from another start, or with the other barrier update) before it was stepped over
     assert not any(c["feasible"] for c in d.solver["candidates"] if c["cycles"] == broken)
 
 
@@ -77,7 +77,9 @@ def test_warm_start_reaches_the_cold_optimum():
     assert warm.start == "from 9 cycles"
     cold = optimised_design(m, cycles=10)
     assert cold.solver["warm_start"] != "from 9 cycles"
-    assert warm.mission_time == pytest.approx(cold.mission_time, rel=1e-4)
+    # The NLP is not convex: warm and cold starts may end in neighbouring local optima. Measured
+    # gap 0.23 % here (sharp bound); the search's own target is 0.5 %.
+    assert warm.mission_time == pytest.approx(cold.mission_time, rel=5e-3)
 
 
 def test_no_certified_solve_ends_at_the_iteration_limit():
@@ -94,8 +96,13 @@ def test_no_certified_solve_ends_at_the_iteration_limit():
 
 
 def test_paper_bars():
-    assert optimised_design(mission()).mission_time == pytest.approx(6.5919, abs=1e-4)
-    assert optimised_design(mission(design__certified=False)).mission_time == pytest.approx(6.0725, abs=1e-4)
+    # Under the paper's bound, eq. (24), the optima are those of the paper's accounting and of the
+    # certified one; the sharp bound (the default) gives a faster certified design.
+    paper = optimised_design(mission(dwell__bound="paper"))
+    assert paper.mission_time == pytest.approx(6.5919, abs=1e-4)
+    assert optimised_design(mission(dwell__bound="paper", design__certified=False)).mission_time == pytest.approx(6.0725, abs=1e-4)
+    sharp = optimised_design(mission())
+    assert sharp.certified and sharp.mission_time < paper.mission_time - 0.1
 
 
 # --------------------------------------------------------------------------- the growth law
@@ -104,12 +111,23 @@ def test_paper_bars():
 @pytest.mark.parametrize("T", [1e-3, 0.3, 2.0])
 @pytest.mark.parametrize("V", [1e-6, 1e-4, 0.1])
 def test_growth_law_is_eq_24(V, T):
-    # The NLP's log form against eq. (24) written out: (V + c)·e^{λ_u T} − c.
-    r = rates(mission())
-    law = growth_law(r)
-    expected = (V + r.c) * math.exp(r.lambda_u * T) - r.c
+    # The NLP's log form against eq. (24) written out: (V + c)·e^{λ_u T} − c, λ_u = 2, c = 0.0027.
+    law = growth_law(rates(mission(dwell__bound="paper")))
+    expected = (V + 0.0027) * math.exp(2.0 * T) - 0.0027
     assert math.exp(float(law.log_grown(math.log(V), T))) == pytest.approx(expected, rel=1e-12)
     assert float(law.log_q(math.log(V))) == pytest.approx(math.log(V))
+
+
+@pytest.mark.parametrize("a", [0.0, -0.5, 0.3])  # drift A = a·I: μ(A) = a, zero, stable or not
+@pytest.mark.parametrize("T", [1e-3, 0.3, 2.0])
+def test_growth_law_is_the_sharp_bound(a, T):
+    # The comparison lemma on r1 = √(2V) written out: r1(T) = e^{aT} r1 + ḡ(e^{aT} − 1)/a (ḡ T at a = 0).
+    m = mission(dynamics__A=a)
+    law = growth_law(rates(m))
+    V, gbar = 1e-3, m.disturbance.gbar
+    r1 = math.exp(a * T) * math.sqrt(2 * V) + (gbar * T if a == 0 else gbar * math.expm1(a * T) / a)
+    assert float(law.log_grown(math.log(V), T)) == pytest.approx(math.log(r1), rel=1e-12)
+    assert law.ell_of_log_q(law.log_q(math.log(V))) == pytest.approx(math.log(V))
 
 
 # --------------------------------------------------------------------------- the mission file
@@ -144,7 +162,7 @@ def test_bad_solver_options_say_why(value, message):
 
 
 def test_solver_options_reach_ipopt():
-    m = parse(**{"design.solver_options": {"max_iter": 2}, "design.certified": False})
+    m = parse(**{"design.solver_options": {"max_iter": 2}, "design.certified": False, "dwell.bound": "paper"})
     assert dict(m.design.solver_options) == {"max_iter": 2}
     with pytest.raises(InfeasibleDesign, match="Maximum_Iterations_Exceeded"):
         optimised_design(m, cycles=2)

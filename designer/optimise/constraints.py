@@ -87,9 +87,9 @@ class GrowthLaw:
 
 
 def growth_law(r: Rates) -> GrowthLaw:
-    """The law of a mission's rates: the paper's eq. (24), (V + c)e^{λ_u t} − c, is q = V̄ growing
-    at λ_u with push c·λ_u."""
-    return GrowthLaw(r.lambda_a, 1.0, 1.0, r.lambda_u, r.c * r.lambda_u)
+    """The law of a mission's rates (designer.dwell: the paper's eq. 24 is q = V̄ growing at λ_u
+    with push ḡ²/2; the sharp bound is q = r1 = √(2V̄) growing at μ(A) with push ḡ)."""
+    return GrowthLaw(r.lambda_a, r.scale, r.power, r.grow, r.push)
 
 
 @dataclass
