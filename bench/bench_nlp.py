@@ -1,4 +1,4 @@
-"""Benchmark of the optimised design (designer.nlp): prints, asserts nothing.
+"""Benchmark of the optimised design (designer.optimise): prints, asserts nothing.
 
     PYTHONPATH=. python bench/bench_nlp.py
 
@@ -7,8 +7,12 @@
 2. an independent search for the best 2-cycle design of the family (a dense grid for the exit
    level fixed, a multi-start SLSQP for free) and the NLP's gap to it;
 3. the least v_max either kind can plan for (≤ 100 cycles);
-4. long missions (a circle around a large disk) with 10, 50 and 200 cycles: solve time, pinned
-   count and full search.
+4. certified long missions (a circle around a large disk) of 10, 20, 50, 100 and 200 cycles and
+   problems/lawnmower_survey.yaml: the search's time, time per solve, iterations, the count chosen
+   and the best pinned count within ±5 of it; then the pinned sweep 10, 20, …, 200 and its
+   iteration-limit endings.
+
+    PYTHONPATH=. python bench/bench_nlp.py [--quick]   (--quick: sections 4 only, up to 50 cycles)
 """
 
 from __future__ import annotations
@@ -23,12 +27,13 @@ import numpy as np
 import yaml
 from scipy.optimize import minimize
 
-from designer import nlp
+from designer import optimise
 from designer.compare import min_feasible_v_max
 from designer.dwell import rates
 from designer.heuristic import heuristic_design
 from designer.mission import Mission, load_mission, parse_mission
-from designer.nlp import optimised_design
+from designer.optimise import optimised_design
+from designer.progress import quiet
 from designer.phases import PEAK_RATE
 from designer.simulation import simulate
 from designer.validation import validate_design, validate_run
@@ -129,7 +134,7 @@ def main() -> None:
     print("\n1. optimised designs of paper.yaml")
     for level in ("fixed", "below_V_l", "free"):
         m = with_design(paper, exit_level=level)
-        nlp._CACHE.clear()
+        optimise.clear_cache()
         d, cold = timed(optimised_design, m)
         _, warm = timed(optimised_design, m)
         failed = [c.name for c in validate_design(m, d) if not c.passed]
@@ -163,37 +168,53 @@ def main() -> None:
                 fails[c.name] = min(fails.get(c.name, math.inf), c.margin)
         print(f"  {dist:8s}: least margins " + ", ".join(f"{n} {v:+.4f}" for n, v in fails.items()))
 
-    print("\n4. long missions (build included when cold)")
-    for n in (10, 50, 200):
-        m = long_mission(n)
-        bounds = nlp.necessary_bounds(m)
-        nlp._CACHE.clear()
-        d, cold = timed(optimised_design, m, cycles=bounds.least_cycles)
-        _, warm = timed(optimised_design, m, cycles=bounds.least_cycles)
-        nlp._CACHE.clear()
-        ds, search = timed(optimised_design, m)
-        failed = [c.name for c in validate_design(m, d) if not c.passed]
-        print(f"  {n:3d} cycles (L = {m.path.length:.0f} m): pinned {cold:.3f} s cold (build "
-              f"{d.solver['build_time']:.3f} s, {d.solver['iterations']} iterations) / {warm:.3f} s warm; "
-              f"search {search:.3f} s over {[c['cycles'] for c in ds.solver['candidates']]} -> {ds.cycles} cycles, "
-              f"{ds.mission_time:.2f} s; validate_design failures {failed or 'none'}")
+    survey(quick=False)
 
-    print("\n5. certified designs (the price of the certificate)")
-    for level in ("fixed", "free"):
-        m = with_design(certified_paper, exit_level=level)
-        u = optimised_design(with_design(m, certified=False))
-        nlp._CACHE.clear()
-        d, cold = timed(optimised_design, m)
-        print(f"  paper, exit {level:5s}: certified {d.mission_time:.4f} s vs uncertified {u.mission_time:.4f} s "
-              f"(+{d.mission_time / u.mission_time - 1:.1%}), ratio to heuristic {d.mission_time / h.mission_time:.4f}; "
-              f"search {cold:.3f} s over {[c['cycles'] for c in d.solver['candidates']]}")
-    for n in (10, 50):
+
+def survey(quick: bool) -> None:
+    """Section 4: the search at survey scale against pinned counts."""
+    print("\n4. certified long missions: the search against the best pinned count within ±5")
+    print("  mission        | search s | solves | s/solve | iterations | chosen | time s     | best pinned ±5 | gap")
+    cases = [(f"long {n}", long_mission(n, certified=True)) for n in ((10, 20, 50) if quick else (10, 20, 50, 100, 200))]
+    survey_file = ROOT / "problems" / "lawnmower_survey.yaml"
+    cases.append(("lawnmower", load_mission(survey_file)))
+    data = yaml.safe_load(survey_file.read_text())
+    data.setdefault("dwell", {})["bound"] = "paper"  # eq. (24): short stays, so many cycles
+    data["design"]["v_max"] = 5.0
+    cases.append(("lawnmower (24)", parse_mission(data, source=str(survey_file), name="lawnmower_paper_bound")))
+    for label, m in cases:
+        optimise.clear_cache()
+        with quiet():
+            d, search = timed(optimised_design, m)
+            solves = d.solver["solves"]
+            pinned = {}
+            for k in range(max(1, d.cycles - 5), d.cycles + 6):
+                try:
+                    pinned[k] = optimised_design(m, cycles=k).mission_time
+                except Exception:  # noqa: BLE001 - an infeasible count is simply not a candidate
+                    pinned[k] = math.inf
+        best = min(pinned, key=pinned.get)
+        print(f"  {label:14s} | {search:8.2f} | {len(solves):6d} | {search / len(solves):7.2f} | "
+              f"{sum(r['iterations'] for r in solves):10d} | {d.cycles:6d} | {d.mission_time:10.3f} | "
+              f"{best:4d}: {pinned[best]:9.3f} | {d.mission_time / pinned[best] - 1:+.3%}")
+    print("\n   pinned sweep: certified long mission sized for n cycles, pinned at 1.16 n (about its optimum)")
+    limit, total = 0, 0
+    for n in range(10, 60 if quick else 210, 10):
         m = long_mission(n, certified=True)
-        nlp._CACHE.clear()
-        d, search = timed(optimised_design, m)
-        print(f"  long {n:3d}: certified {d.cycles} cycles, {d.mission_time:.2f} s; search {search:.3f} s over "
-              f"{len(d.solver['candidates'])} counts")
+        k = round(1.16 * n)
+        with quiet():
+            try:
+                d, t = timed(optimised_design, m, cycles=k)
+                rows, status = d.solver["solves"], f"{d.mission_time:.3f} s"
+            except Exception as exc:  # noqa: BLE001
+                rows, status, t = [], f"infeasible: {str(exc)[:60]}", math.nan
+        hits = sum(r["status"] == "Maximum_Iterations_Exceeded" for r in rows)
+        limit, total = limit + hits, total + len(rows)
+        print(f"  n {n:3d} pinned {k:3d}: {len(rows)} solves, {hits} at the iteration limit, {t:.2f} s, {status}")
+    print(f"  iteration-limit endings: {limit} of {total} solves")
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    survey(quick=True) if "--quick" in sys.argv else main()
