@@ -1,4 +1,4 @@
-"""The optimised design (designer.nlp): the multi-phase NLP against closed forms, an independent
+"""The optimised design (designer.optimise): the multi-phase NLP against closed forms, an independent
 search, the heuristic, the phase-table validation and simulation."""
 
 from __future__ import annotations
@@ -14,10 +14,12 @@ from designer import optimise
 from designer.dwell import rates
 from designer.heuristic import heuristic_design
 from designer.optimise import optimised_design
-from designer.phases import KINDS, PEAK_RATE, InfeasibleDesign
+from designer.phases import KINDS, InfeasibleDesign
 from designer.simulation import simulate
 from designer.validation import validate_design, validate_run
 from factories import paper_bound as certified_mission
+
+PEAK_RATE = 15 / 8  # DESIGN.md §3: max S′ of the smoother step, written here (never the code's constant)
 
 
 def mission(**overrides):
@@ -67,7 +69,7 @@ def test_paper_exit_free_beats_heuristic_by_30_percent(paper):
 
 def _relaxed_optimum(m, exit_level: str, starts: int = 40) -> float:
     """The least mission time of ANY 2-cycle design of the family on the concentric paper geometry,
-    by a multi-start SLSQP over the durations and the arc split (independent of designer.nlp).
+    by a multi-start SLSQP over the durations and the arc split (independent of designer.optimise).
 
     Distances are replaced by their least values (U1 ≥ R_p − R_g, U3 ≥ R_p − (R_g − depth), the
     first A ≥ R_g − |x̂(0)|, the second ≥ depth), so the value is a lower bound for the family."""

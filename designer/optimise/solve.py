@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 import casadi as ca
 import numpy as np
 
+from designer import interrupt
 from designer.mission import Mission
 from designer.progress import say
 from designer.optimise.builder import Problem, problem
@@ -115,6 +116,7 @@ def solve_from(mission: Mission, geo: Plan, start: Start, solver_options: dict |
     x0 = pack(mission, prob, start)
     clock = time.perf_counter()
     sol = solver(x0=x0, p=pv, lbx=prob.lbx, ubx=prob.ubx, lbg=prob.lbg, ubg=prob.ubg)
+    interrupt.check()  # IPOPT may have swallowed a Ctrl-C
     elapsed = time.perf_counter() - clock
     stats = solver.stats()
     x = np.array(sol["x"]).ravel()
