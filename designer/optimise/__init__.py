@@ -6,6 +6,7 @@ by IPOPT through CasADi. The modules, in the order a design is made:
     plan         how a cycle count treats the geometry (members, faces, held points)
     constraints  the constraint groups of one cycle, one function each
     builder      per-cycle CasADi Functions, assembled per count, and their cache
+    derivatives  IPOPT's Jacobian, gradient and Hessian from per-cycle SX blocks
     guesses      start points: constructed, from a table, from a neighbouring count, consistent
     bounds       the necessary bounds (least cycle count) and the hopeless missions
     solve        one IPOPT solve, its options and progress lines

@@ -64,6 +64,8 @@ class Problem:
     evaluate : casadi.Function (x, p) → exit, cushion, q, r (p, N), mission_time
     build_time : float, s, the time spent building it (per-cycle Functions included)
     solvers : dict of IPOPT options (frozen) → the nlpsol built for them (see designer.optimise.solve)
+    parts : how it was assembled (cycle keys, variable offsets, cycle data, first constraint row of
+        each cycle, the tiling rows): what designer.optimise.derivatives needs
     """
 
     cycles: int
@@ -82,6 +84,7 @@ class Problem:
     evaluate: ca.Function
     build_time: float
     solvers: dict = field(default_factory=dict)
+    parts: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -118,8 +121,11 @@ _CYCLES: "OrderedDict[tuple, CycleFunction]" = OrderedDict()
 
 def clear_cache() -> None:
     """Forget every built problem and per-cycle Function (benchmarks measure cold builds)."""
+    from designer.optimise import derivatives  # it builds on this module
+
     _PROBLEMS.clear()
     _CYCLES.clear()
+    derivatives.clear()
 
 
 def structure(mission: Mission) -> tuple:
@@ -375,6 +381,7 @@ def _assemble(mission: Mission, geo: Plan) -> Problem:
     ell_in = [ca.MX(math.log(mission.V0))] + [X[int(ret_ix[i])] for i in range(N - 1)]
 
     g_parts, lbg, ubg, groups, units = [], [], [], {}, {}
+    row_start = [0] * N
     total, energy = 0, 0
     outputs = {name: [None] * N for name in ("exit", "cushion", "q", "r")}
     for k, f in fns.items():
@@ -390,7 +397,7 @@ def _assemble(mission: Mission, geo: Plan) -> Problem:
                 outputs[name][i] = res[3 + j][:, col]
         per_cycle = f.cycle.size1_out(0)
         for col in range(len(idx)):
-            at = start + col * per_cycle
+            at = row_start[idx[col]] = start + col * per_cycle
             for name, n, lb, ub, unit in f.rows:
                 groups.setdefault(name, []).extend(range(at, at + n))
                 units[name] = unit
@@ -412,12 +419,15 @@ def _assemble(mission: Mission, geo: Plan) -> Problem:
         units[name] = "m"
         lbg.append(np.full(expr.numel(), lb)), ubg.append(np.full(expr.numel(), ub))
 
+    tiling_start = sum(part.numel() for part in g_parts[: len(fns)])
     g = ca.vertcat(*g_parts)
     f_obj = total + (P[PARAMS.index("energy_weight")] * energy if mission.design.objective == "time_energy" else 0)
     named = {name: ca.horzcat(*cols) for name, cols in outputs.items()}
     evaluate = ca.Function("evaluate", [X, P], [*named.values(), total], ["x", "p"], [*named.keys(), "mission_time"])
+    parts = {"keys": keys, "offsets": offsets, "data": data, "row_start": row_start, "tiling_start": tiling_start,
+             "tiling": ca.vertcat(*g_parts[len(fns):])}
     return Problem(N, geo, X, P, f_obj, g, variables, {n: np.array(ix, int) for n, ix in groups.items()}, units,
-                   lbx, ubx, np.concatenate(lbg), np.concatenate(ubg), evaluate, time.perf_counter() - clock)
+                   lbx, ubx, np.concatenate(lbg), np.concatenate(ubg), evaluate, time.perf_counter() - clock, parts=parts)
 
 
 def _mapped(fns, keys, call):

@@ -19,6 +19,7 @@ from designer import interrupt
 from designer.mission import Mission
 from designer.progress import say
 from designer.optimise.builder import Problem, problem
+from designer.optimise.derivatives import derivative_functions
 from designer.optimise.guesses import Start, from_solution, pack, parameters
 from designer.optimise.plan import Plan, segment_of
 
@@ -54,15 +55,18 @@ def options(mission: Mission, overrides: dict | None = None) -> dict:
     return out
 
 
-def _solver(prob: Problem, opts: dict) -> tuple[ca.Function, float]:
-    """The nlpsol of ``prob`` for IPOPT options ``opts`` (built once per set) and its build time."""
+def _solver(mission: Mission, prob: Problem, opts: dict) -> tuple[ca.Function, float]:
+    """The nlpsol of ``prob`` for IPOPT options ``opts`` (built once per set) and its build time;
+    its derivatives come from the per-cycle blocks (designer.optimise.derivatives)."""
     key = tuple(sorted(opts.items()))
     if key in prob.solvers:
         return prob.solvers[key], 0.0
     clock = time.perf_counter()
     nlp = {"x": prob.x, "p": prob.p, "f": prob.f, "g": prob.g}
+    if "derivatives" not in prob.parts:  # the same for every set of options
+        prob.parts["derivatives"] = derivative_functions(mission, prob)
     solver = ca.nlpsol(f"designer_nlp_{prob.cycles}", "ipopt", nlp, {"ipopt": dict(opts), "print_time": False,
-                                                                               "show_eval_warnings": False})
+                                                                  "show_eval_warnings": False, **prob.parts["derivatives"]})
     prob.solvers[key] = solver
     return solver, time.perf_counter() - clock
 
@@ -111,7 +115,7 @@ class Attempt:
 def solve_from(mission: Mission, geo: Plan, start: Start, solver_options: dict | None = None) -> Attempt:
     """Solve the NLP of ``geo`` from ``start`` once; prints the progress line."""
     prob, build = problem(mission, geo)
-    solver, build_solver = _solver(prob, options(mission, solver_options))
+    solver, build_solver = _solver(mission, prob, options(mission, solver_options))
     pv = parameters(mission)
     x0 = pack(mission, prob, start)
     clock = time.perf_counter()
