@@ -8,7 +8,7 @@ by Ctrl-C (nothing half-written).
 
 Messages go through :mod:`logging` on the ``designer`` logger: ``--quiet`` shows only warnings and
 errors, ``--verbose`` adds debug lines. Progress lines are logged at INFO, so code that prints
-progress of its own (the NLP's) should log it on a child of that logger, or ask :func:`quiet`.
+progress of its own (the NLP's, designer.progress) is silenced by the same flag.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from designer import __version__, interrupt, outputs
 from designer.cluster import ClusterError
 from designer.mission import Mission, MissionError, load_mission
 from designer.phases import InfeasibleDesign
+from designer.progress import quiet
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: Most disturbance seeds one command simulates (validate, compare, map --seeds), and most processes.
@@ -44,7 +45,7 @@ EPILOG = ("exit codes: 0 done and validated; 1 done, but a validation check fail
           "differs); 2 bad input or an infeasible mission")
 
 
-def quiet() -> bool:
+def _silent() -> bool:
     """Whether the user asked for ``--quiet``: progress and INFO lines of the ``designer`` logger are off."""
     return not log.isEnabledFor(logging.INFO)
 
@@ -137,6 +138,8 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--jobs", type=int, help="worker processes of a local Dask cluster (default: one per core; 1: this process)")
     sw.add_argument("--scheduler", help="run on the existing Dask cluster at this address (tcp://HOST:PORT)")
     sw.add_argument("--resume", action="store_true", help="keep the rows of an earlier run of this sweep in --out; compute the rest")
+    for command in sub.choices.values():  # --quiet after the command too (as before it)
+        command.add_argument("--quiet", dest="quiet_here", action="store_true", help="only warnings and errors on stderr (no progress)")
     return parser
 
 
@@ -239,7 +242,7 @@ def cmd_validate(args) -> int:
     log.info(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
              f"{args.seeds} random runs and the worst cases")
     with open_pool(args.jobs, args.scheduler) as pool:
-        result = campaign(mission, design, seeds, pool=pool, progress=None if quiet() else print_progress)
+        result = campaign(mission, design, seeds, pool=pool, progress=None if _silent() else print_progress)
         if pool.losses().workers:
             log.warning(f"  {pool.losses()}; every batch completed")
     found = None
@@ -334,7 +337,7 @@ def cmd_map_study(args) -> int:
     out = dest.path
     design = make_design(mission, args.design)
     log.info(f"{mission.name}: {design.kind} design; mapping {args.seeds} runs")
-    study = map_study(mission, design, seeds, progress=None if quiet() else print_progress)
+    study = map_study(mission, design, seeds, progress=None if _silent() else print_progress)
     write_map_study(study, dest)
     print(markdown(study_report(study)), end="")
     print(f"results: {out / 'map_seeds.json'}, {out / 'map_seeds.md'}, {out / 'fig_map_seeds.png'}")
@@ -417,12 +420,13 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv  # accepted anywhere on the line: a traceback on stderr instead of the log
     args = _parser().parse_args([a for a in argv if a != "--debug"])
+    args.quiet = args.quiet or args.quiet_here
     configure_logging(verbose=args.verbose, quiet=args.quiet)
     interrupt.install()
     try:
         commands = {"run": cmd_run, "check": cmd_check, "validate": cmd_validate, "compare": cmd_compare, "map": cmd_map,
                     "sweep": cmd_sweep, "reproduce": cmd_reproduce, "export": cmd_export}
-        with _figure_output(args):
+        with _figure_output(args), quiet(args.quiet):
             return commands[args.command](args)
     except (MissionError, InfeasibleDesign, ClusterError) as exc:
         _say(f"error: {exc}")

@@ -146,9 +146,12 @@ def test_quiet_silences_progress_and_warnings_still_show(tmp_path, capsys):
     assert "disturbance.gbar" in capsys.readouterr().err
     from designer import cli
 
-    assert cli.quiet()
+    assert cli._silent()
     main(["check", str(low)])
-    assert not cli.quiet()
+    assert not cli._silent()
+    # after the command too
+    assert main(["check", str(low), "--quiet"]) == 0 and cli._silent()
+    main(["check", str(low)])
 
 
 def test_check_show_prints_a_mission_that_reads_back_equal(capsys):
