@@ -6,14 +6,16 @@ them.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from designer.dwell import Rates, rates
 from designer.fieldmap import FieldMap, InputNoise, fit_map, input_noise
-from designer.heuristic import heuristic_design
+from designer.heuristic import explain, heuristic_design
 from designer.mission import Mission
 from designer.phases import Design, InfeasibleDesign
 from designer.simulation import Run, simulate
@@ -34,12 +36,12 @@ def make_design(mission: Mission, kind: str | None = None) -> Design:
     if kind not in DESIGN_KINDS:
         raise ValueError(f"design kind must be one of {', '.join(DESIGN_KINDS)}, got {kind!r}")
     if kind == "optimised":
-        from designer.nlp import optimised_design  # CasADi is loaded only when an NLP is solved
+        from designer.optimise import optimised_design  # CasADi is loaded only when an NLP is solved
 
         return optimised_design(mission)
     design = heuristic_design(mission)
     if not design.feasible:
-        raise InfeasibleDesign(f"{mission.source}: the heuristic design is infeasible: " + "; ".join(design.problems))
+        raise InfeasibleDesign(f"{mission.source}: the heuristic design is infeasible: {explain(mission, design)}")
     return design
 
 
@@ -47,6 +49,11 @@ def make_design(mission: Mission, kind: str | None = None) -> Design:
 class Result:
     """Everything one run of the pipeline produced.
 
+    mission : Mission; rates : designer.dwell.Rates (λ_a, growth rate in 1/s)
+    design : Design, the phase table (s, m, dimensionless V̄)
+    run : Run, the simulated run (t in s, states in state units, V dimensionless)
+    design_checks, run_checks : list of Check, each with its margin in the unit its detail names
+    fieldmap : FieldMap, the GP maps (field units on a grid in m)
     input_noises : dict of kind → InputNoise, every kind :func:`designer.fieldmap.input_noise` gives,
         so a saved run can be refitted with any
     timing : dict of stage name → wall-clock seconds
@@ -69,7 +76,21 @@ class Result:
 
     @property
     def passed(self) -> bool:
+        """Whether every design check and every check of the run passed."""
         return all(c.passed for c in self.design_checks + self.run_checks)
+
+    def summary(self) -> dict:
+        """The content of ``summary.json`` (see ``designer/schemas/summary.schema.json``)."""
+        from designer.report import summary
+
+        return summary(self)
+
+    def write(self, folder: str | os.PathLike) -> Path:
+        """Write ``summary.json``, ``phases.csv``, ``run.npz`` and the figures into ``folder``
+        (replaced only once complete); returns the folder."""
+        from designer.report import write_results
+
+        return write_results(self, folder)
 
 
 def run_mission(mission: Mission, kind: str | None = None) -> Result:

@@ -87,7 +87,7 @@ def test_write_files_moves_every_format_into_place(tmp_path):
 
     with plots.output(("svg",)):
         write_files(tmp_path, {"fig_x.png": draw})
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig_x.png", "fig_x.svg"]
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name != ".designer-results") == ["fig_x.png", "fig_x.svg"]
 
 
 def test_cli_rejects_an_unknown_format(capsys):
@@ -146,10 +146,15 @@ def test_errors_split_position_from_heading_and_explain_e2(paper):
     axes = plots.errors(run, m.p)
     assert len(axes) == 2  # position (m), then the heading component apart
     top = axes[0]
-    (line,) = top.get_lines()
+    line, *tracking = top.get_lines()
     np.testing.assert_allclose(line.get_ydata(), np.linalg.norm(run.e1[0][:, :2], axis=1))
+    # e2 is drawn only when it is not ≈ 0 (the digital loop's hold makes it small but non-zero)
+    e2 = np.linalg.norm(run.e2[0][:, :2], axis=1)
+    if tracking:
+        np.testing.assert_allclose(tracking[0].get_ydata(), e2)
+    else:
+        assert "not drawn" in top.get_title()
     assert top.get_ylabel() == "position error (m)"
-    assert r"\equiv 0" in top.get_title()  # e2 = x̂ − x̄_d stays at the integrator's rounding
     np.testing.assert_allclose(axes[1].get_lines()[0].get_ydata(), np.abs(run.e1[0][:, 2]))
     # A tracking error that is not zero is drawn, not explained away.
     shifted = replace(run, x_hat=run.x_hat + 0.01)
@@ -196,13 +201,17 @@ def test_field_surface_keeps_the_domain_proportions_and_names_the_unit():
 
 
 def test_validation_histogram_holds_every_run_and_the_worst_cases():
+    from designer.montecarlo import RATIO_EDGES
+
     ratios = np.random.default_rng(1).uniform(0.02, 0.05, 200)
+    counts, _ = np.histogram(ratios, RATIO_EDGES)  # as a campaign keeps them
     cases = {"worst_e1": 0.8, "outward": 0.3}
-    ax = plots.worst_ratio_histogram(ratios, cases)
+    ax = plots.worst_ratio_histogram(RATIO_EDGES, counts, cases)
     assert ax.get_xscale() == "log"
     lo, hi = ax.get_xlim()
     assert lo < ratios.min() and max(cases.values()) < hi and 1.0 < hi
-    assert sum(p.get_height() for p in ax.patches) == ratios.size  # no run falls outside the bins
+    (steps,) = [p for p in ax.patches if hasattr(p, "get_data")]
+    assert steps.get_data().values.sum() == ratios.size  # no run falls outside the bins
     assert ax.get_ylabel() == "random runs"
 
 
