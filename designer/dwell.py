@@ -89,8 +89,9 @@ class Rates:
     def growth(self, V: float | np.ndarray, dt: float | np.ndarray) -> float | np.ndarray:
         """Bound on V after ``dt`` s without GPS: eq. (24) (paper) or the comparison lemma (sharp)."""
         dt = np.asarray(dt, float)
-        q = self.carried(V) * np.exp(self.grow * dt) + self.push * dt * expm1_ratio(self.grow * dt)
-        out = self.level(q)
+        with np.errstate(over="ignore"):  # a bound past any float is +inf, as it should read
+            q = self.carried(V) * np.exp(self.grow * dt) + self.push * dt * expm1_ratio(self.grow * dt)
+            out = self.level(q)
         return out if np.ndim(out) else float(out)
 
     def dt_a_min(self, V_entry: float, V_exit: float | None = None) -> float:
