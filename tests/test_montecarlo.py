@@ -79,7 +79,7 @@ def test_validate_exits_1_naming_check_seed_and_time(tmp_path, capsys):
     err = captured.err
     assert code == 1
     # Every file written is reported, figures included, and validation.json follows its schema.
-    written = sorted(p.name for p in out.iterdir())
+    written = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
     assert written == ["fig_validation_hist.png", "fig_validation_worst.png", "validation.json"]
     assert all(str(out / name) in captured.out for name in written)
     import jsonschema
@@ -94,7 +94,9 @@ def test_validate_exits_1_naming_check_seed_and_time(tmp_path, capsys):
     assert {"worst_e1", "outward"} <= set(data["cases"])
     for name in ("fig_validation_hist.png", "fig_validation_worst.png"):
         assert (out / name).stat().st_size > 10_000
-    assert not [p for p in out.iterdir() if p.name.startswith(".")]
+    from designer.outputs import MARKER
+
+    assert [p.name for p in out.iterdir() if p.name.startswith(".")] == [MARKER]  # no leftovers beside the marker
 
 
 def test_validate_rejects_bad_arguments(tmp_path, capsys):
