@@ -212,32 +212,32 @@ def heuristic_design(mission: Mission) -> Design:
 
 
 def explain(mission: Mission, design: Design, worst: int = 3) -> str:
-    """Why a heuristic design is infeasible, in one line: a summary naming the limit and what
-    would fix it, then the ``worst`` worst of ``design.problems`` (which are ordered worst first).
+    """Why a heuristic design is infeasible, in one short line: a summary naming the limit and what
+    would fix it, then the ``worst`` worst problems (``design.problems`` has them all, worst first).
 
     The weights it suggests are the least each segment kind needs at these distances and this
     ``v_max``: a segment of weight ``w`` peaking at ``v`` needs ``w · v / v_max``.
     """
     v_max = mission.design.v_max
-    fast = [ph for ph in design.phases if ph.kind != "A" and ph.peak_speed > v_max * (1 + 1e-9)]
-    parts = []
+    fast = sorted((ph for ph in design.phases if ph.kind != "A" and ph.peak_speed > v_max * (1 + 1e-9)),
+                  key=lambda ph: -float(f"{ph.peak_speed:.6g}"))
+    geometric = [text for text in design.problems if "segment A:" in text or "enters X_a" in text]
+    parts, clauses = [], list(geometric)
     if fast:
         kinds = {kind: sum(ph.kind == kind for ph in fast) for kind in ("U1", "U2", "U3")}
-        count = ", ".join(f"{kind} ×{n}" for kind, n in kinds.items() if n)
-        outside = sum(ph.kind != "A" for ph in design.phases)
         weights = dict(zip(("U1", "U2", "U3"), mission.design.weights))
         least = {kind: max(weights[kind] * ph.peak_speed / v_max for ph in fast if ph.kind == kind)
                  for kind, n in kinds.items() if n}
-        need = ", ".join(f"{kind} ≥ {w:.3g}" for kind, w in least.items())
+        outside = sum(ph.kind != "A" for ph in design.phases)
         parts.append(
-            f"{len(fast)} of {outside} segments outside GPS would break v_max {v_max:g} m/s ({count}): the fastest needs "
-            f"v_max ≥ {design.peak_speed:.4g} m/s. Fix: raise design.v_max, or shift design.weights (now "
-            f"{'/'.join(f'{w:g}' for w in mission.design.weights)} for U1/U2/U3) towards the slow segments — at this v_max "
-            f"they need weights {need} — or use the optimised design")
-    geometric = sum(1 for text in design.problems if "segment A:" in text or "enters X_a" in text)
+            f"{len(fast)} of {outside} segments outside GPS break v_max {v_max:g} m/s "
+            f"({', '.join(f'{k} ×{n}' for k, n in kinds.items() if n)}), the fastest needs v_max ≥ {design.peak_speed:.4g} m/s. "
+            f"Fix: raise design.v_max, or give design.weights {', '.join(f'{k} ≥ {w:.3g}' for k, w in least.items())} "
+            f"(now {'/'.join(f'{w:g}' for w in mission.design.weights)} for U1/U2/U3), or use the optimised design")
+        clauses += [f"cycle {ph.cycle} {ph.kind}, {ph.distance:.4g} m in {ph.duration:.4g} s: {ph.peak_speed:.4g} m/s"
+                    for ph in fast]
     if geometric:
-        parts.append(f"{geometric} straight moves cross a region boundary: use the optimised design, which can move the "
+        parts.append(f"{len(geometric)} straight moves cross a region boundary: the optimised design can move the "
                      "exit and cushion points")
-    shown = "; ".join(design.problems[:worst])
-    more = f" (and {len(design.problems) - worst} more)" if len(design.problems) > worst else ""
-    return ". ".join(parts) + f". Worst: {shown}{more}"
+    more = f" (and {len(clauses) - worst} more)" if len(clauses) > worst else ""
+    return ". ".join(parts) + f". Worst: {'; '.join(clauses[:worst])}{more}"

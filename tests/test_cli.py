@@ -109,7 +109,7 @@ def test_infeasible_heuristic_exits_2_naming_the_segment(tmp_path, capsys):
     slow.write_text(yaml.safe_dump(with_overrides(paper_dict(), {"design.v_max": 6.0, "design.kind": "heuristic"})))
     assert main(["run", str(slow), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
-    assert "segment U3" in err and "needs v_max ≥" in err
+    assert "cycle 0 U3, 1.9 m in" in err and "needs v_max ≥" in err
     assert not (tmp_path / "out").exists()
 
 

@@ -86,7 +86,7 @@ def test_an_infeasible_heuristic_is_reported_with_the_v_max_it_needs():
     m = paper_bound(design__v_max=6.0)
     table = compare(m, seeds=(0,), max_cycles=5, tol=1e-2, map_metrics=None)
     h = table["heuristic"]
-    assert "segment U3" in h["error"] and not h["passed"]
+    assert "cycle 0 U3, 1.9 m in" in h["error"] and not h["passed"]
     assert h["min_feasible_v_max"] == pytest.approx(PEAK_RATE * 1.9 / (0.2 * DWELL_FROM_V_L), rel=1e-2)
     assert table["optimised"]["passed"]
     text = markdown(table)

@@ -185,7 +185,7 @@ def test_infeasibility_message_is_a_summary_and_the_worst_three():
     with pytest.raises(InfeasibleDesign) as err:
         make_design(m, "heuristic")
     text = str(err.value)
-    assert "\n" not in text and text.count("segment U") == 3 and "(and 7 more)" in text
+    assert "\n" not in text and text.count("; cycle ") == 2 and "(and 7 more)" in text and len(text) < 500
     assert f"the fastest needs v_max ≥ {max(needs):.4g} m/s" in text and "(U1 ×5, U3 ×5)" in text
     # The weights it names as needed do make the design feasible (at these distances and v_max).
     least = {k: float(text.split(f"{k} ≥ ")[1].split(",")[0].split(" ")[0]) for k in ("U1", "U3")}
