@@ -27,6 +27,8 @@ from designer.mission import Mission, MissionError, parse_mission
 
 #: Keys of summary.json that a rerun cannot reproduce: wall-clock times and the provenance itself.
 UNREPRODUCIBLE = ("timing", "provenance")
+#: Wall-clock seconds inside other sections (the optimiser's statistics), skipped wherever they are.
+WALL_CLOCK = ("build_time", "solve_time")
 
 
 def _plain(value: Any) -> Any:
@@ -214,9 +216,12 @@ def flatten(data: Any, prefix: str = "") -> dict[str, Any]:
 
 def differences(old: dict, new: dict, *, rtol: float = 1e-6, atol: float = 1e-9) -> tuple[list[str], int]:
     """The leaves of two summaries that differ (numbers beyond ``atol + rtol·|old|``), and how many
-    leaves were compared. Timing and provenance are left out."""
-    a = flatten({k: v for k, v in old.items() if k not in UNREPRODUCIBLE})
-    b = flatten({k: v for k, v in new.items() if k not in UNREPRODUCIBLE})
+    leaves were compared. Timing, the solver's wall-clock times and provenance are left out."""
+    def leaves(summary: dict) -> dict:
+        flat = flatten({k: v for k, v in summary.items() if k not in UNREPRODUCIBLE})
+        return {k: v for k, v in flat.items() if k.rsplit(".", 1)[-1] not in WALL_CLOCK}
+
+    a, b = leaves(old), leaves(new)
     out = []
     for key in sorted(set(a) | set(b)):
         if key not in a or key not in b:

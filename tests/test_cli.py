@@ -276,3 +276,16 @@ def test_export_writes_samples_that_match_the_run(paper_run, tmp_path, capsys):
     last = data["samples"][-1]
     assert last["t_s"] == pytest.approx(T) and [last["x_m"], last["y_m"]] == pytest.approx(summary["design"]["phases"][-1]["end"])
     assert main(["export", str(out), "--rate", "0"]) == 2
+
+
+def test_differences_skip_wall_clock_times_but_not_the_mission_time():
+    from designer.provenance import differences
+
+    old = {"design": {"mission_time": 6.5, "solver": {"solve_time": 1.0, "candidates": [{"build_time": 0.1, "cycles": 2}]}},
+           "timing": {"map": 0.3}}
+    new = {"design": {"mission_time": 6.5, "solver": {"solve_time": 2.0, "candidates": [{"build_time": 0.2, "cycles": 3}]}},
+           "timing": {"map": 0.1}}
+    diffs, count = differences(old, new)
+    assert diffs == ["design.solver.candidates[0].cycles: stored 2, rerun 3"] and count == 2
+    new["design"]["mission_time"] = 6.5 * (1 + 1e-7)  # within rtol 1e-6
+    assert differences(old, new, rtol=1e-6)[0] == ["design.solver.candidates[0].cycles: stored 2, rerun 3"]
