@@ -30,6 +30,9 @@ MAX_SEEDS, MAX_JOBS = 100_000, 256
 MAX_MESSAGE = 500
 
 
+#: The commands that draw figures, and so take --format and --dpi.
+FIGURE_COMMANDS = ("run", "validate", "compare", "map")
+
 FORCE_HELP = "write into an --out folder designer did not write (its other files are kept)"
 
 log = logging.getLogger("designer")
@@ -89,6 +92,8 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("--out", type=Path, help="output folder (default: results/<mission name>)")
     val.add_argument("--jobs", type=int, default=1, help="processes to spread the runs over (default 1)")
     val.add_argument("--force", action="store_true", help=FORCE_HELP)
+    val.add_argument("--falsify", action="store_true", help="also search for the disturbance that breaks the design (designer.falsify)")
+    val.add_argument("--budget", type=int, default=2000, help="with --falsify: simulated runs of the search (default 2000)")
     cmp_ = sub.add_parser("compare", help="heuristic against optimised design on the same seeds")
     cmp_.add_argument("mission", type=Path, help="mission YAML file")
     cmp_.add_argument("--seeds", type=int, default=3, help="disturbance seeds simulated for each design (default 3)")
@@ -114,6 +119,9 @@ def _parser() -> argparse.ArgumentParser:
     exp.add_argument("--rate", type=float, default=50.0, help="samples per second (default 50 Hz)")
     exp.add_argument("--format", choices=("csv", "json"), default="csv", help="file format (default csv)")
     exp.add_argument("--out", type=Path, help="output file (default: FOLDER/reference.csv or .json)")
+    for name in FIGURE_COMMANDS:
+        sub.choices[name].add_argument("--format", help="figure formats, comma-separated from png, pdf, svg (default png; png is always written)")
+        sub.choices[name].add_argument("--dpi", type=int, help="resolution of the PNG figures (default 170)")
     return parser
 
 
@@ -204,6 +212,8 @@ def cmd_validate(args) -> int:
 
     if not 1 <= args.jobs <= MAX_JOBS:
         raise MissionError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
+    if args.budget < 1:
+        raise MissionError(f"--budget must be ≥ 1, got {args.budget}")
     mission = _load(args.mission)
     seeds = _seeds(mission, args.seeds)
     dest = _destination(args, Path("results") / mission.name)
@@ -212,7 +222,12 @@ def cmd_validate(args) -> int:
     log.info(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
              f"{args.seeds} random runs and the worst cases")
     result = campaign(mission, design, seeds, jobs=args.jobs, progress=None if quiet() else print_progress)
-    write_validation(mission, design, result, dest)
+    found = None
+    if args.falsify:
+        from designer import falsify
+
+        found = falsify.falsify(mission, design, budget=args.budget)
+    write_validation(mission, design, result, dest, falsification=found)
     data = report(mission, design, result)
     rows = [(case, f"{c['passed']}/{c['runs']} passed, max V/V_u {c['max_V_ratio']['max']:.3f} (seed {c['max_V_ratio']['worst_seed']}), "
                    f"X_u stays {c['stays_in_X_u']['violations']}/{c['stays_in_X_u']['count']} over bound (least margin {c['stays_in_X_u']['least_margin']:.3f} s), "
@@ -220,7 +235,11 @@ def cmd_validate(args) -> int:
                    f"{c['gps_flickers']['total']} flickers")
             for case, c in data["cases"].items()]
     rows.append(("certificate", f"{'certified' if data['certified'] else 'NOT certified'}: margin V_u − max V̄_c = {data['certified_margin']:.4g}"))
-    written = [out / "validation.json", *sorted(out.glob("fig_validation_*"))]
+    if found is not None:
+        from designer import falsify
+
+        rows.append(("falsification", falsify.line(found)))
+    written = [out / "validation.json", *sorted(out.glob("fig_validation_*")), *sorted(out.glob("fig_falsification*"))]
     rows.append(("results", ", ".join(str(p) for p in written if p.exists())))
     print(_table(rows))
     failures = data["failures"]
@@ -228,7 +247,7 @@ def cmd_validate(args) -> int:
         print(f"FAILED {f['check']}: run seed {f['seed']} ({f['disturbance']}) at t = {f['time']:.3f} s, margin {f['margin']:.4g}", file=sys.stderr)
     if len(failures) > 10:
         print(f"… and {len(failures) - 10} more failures (all in validation.json)", file=sys.stderr)
-    return EXIT_OK if not failures else EXIT_FAILED
+    return EXIT_OK if not failures and not (found is not None and found.failed) else EXIT_FAILED
 
 
 def cmd_compare(args) -> int:
@@ -300,6 +319,12 @@ def cmd_map(args) -> int:
     return EXIT_OK
 
 
+def _say(message: str) -> None:
+    """One line on stderr, however long or multi-line the message."""
+    line = " ".join(str(message).split())
+    print(line if len(line) <= MAX_MESSAGE else line[: MAX_MESSAGE - 1] + "…", file=sys.stderr)
+
+
 def cmd_reproduce(args) -> int:
     from designer.provenance import reproduce
 
@@ -321,10 +346,20 @@ def cmd_export(args) -> int:
     return EXIT_OK
 
 
-def _say(message: str) -> None:
-    """One line on stderr, however long or multi-line the message."""
-    line = " ".join(str(message).split())
-    print(line if len(line) <= MAX_MESSAGE else line[: MAX_MESSAGE - 1] + "…", file=sys.stderr)
+def _figure_output(args):
+    """The figure formats and dpi of ``--format`` and ``--dpi``, for the command's duration."""
+    from contextlib import nullcontext
+
+    if args.command not in FIGURE_COMMANDS or not (args.format or args.dpi):
+        return nullcontext()
+    from designer import plots
+
+    if args.dpi is not None and not 10 <= args.dpi <= 1200:
+        raise MissionError(f"--dpi: must be between 10 and 1200, got {args.dpi}")
+    try:
+        return plots.output(plots.parse_formats(args.format or "png"), args.dpi or plots.DEFAULT_DPI)
+    except ValueError as exc:
+        raise MissionError(str(exc)) from None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -336,7 +371,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         commands = {"run": cmd_run, "check": cmd_check, "validate": cmd_validate, "compare": cmd_compare, "map": cmd_map,
                     "reproduce": cmd_reproduce, "export": cmd_export}
-        return commands[args.command](args)
+        with _figure_output(args):
+            return commands[args.command](args)
     except (MissionError, InfeasibleDesign) as exc:
         _say(f"error: {exc}")
         return EXIT_BAD_INPUT

@@ -32,6 +32,8 @@ PATH_SHAPES = ("circle", "polyline", "lawnmower", "spline")
 #: and the position-error variances ``map.input_noise`` may give the noisy-input model.
 HYPERPARAMETERS = ("amplitude", "length_scale", "noise")
 INPUT_NOISES = ("observed", "corrected", "design")
+#: How the observer and controller run in simulation (designer.simulation).
+LOOPS = ("digital", "continuous")
 #: Growth bounds of V̄ without GPS (designer.dwell): the comparison lemma, or the paper's eq. (24).
 DWELL_BOUNDS = ("sharp", "paper")
 
@@ -135,11 +137,13 @@ class Field:
         field units
     gamma : float, 1/m², decay constant
     domain : ((x_min, x_max), (y_min, y_max)[, (z_min, z_max)]), metres, where the map is judged
+    units : str, the field's unit for labels (e.g. "µg/m³"); "" when not given
     """
 
     sources: tuple[tuple[float, ...], ...]
     gamma: float
     domain: tuple[tuple[float, float], ...]
+    units: str = ""
 
     @property
     def dim(self) -> int:
@@ -166,7 +170,7 @@ class Field:
         sources = tuple(
             tuple(s[k] for k in keep) + (s[-1] * math.exp(-self.gamma * (value - s[axis]) ** 2),) for s in self.sources
         )
-        return Field(sources, self.gamma, tuple(self.domain[k] for k in keep))
+        return Field(sources, self.gamma, tuple(self.domain[k] for k in keep), self.units)
 
 
 @dataclass(frozen=True)
@@ -227,11 +231,32 @@ class Sensor:
 
 @dataclass(frozen=True)
 class SimulationSettings:
-    """Closed-loop simulation: fixed step ``dt`` (s), disturbance ``seed``, ``settle`` s simulated past the mission end."""
+    """Closed-loop simulation (designer.simulation).
+
+    dt : float, s, the plant's integration step (RK4), over which the disturbance is held
+    seed : int, the disturbance seed of the first run
+    settle : float, s simulated past the mission end
+    control_rate : float, Hz, rate of the digital observer and controller; its period
+        ``1/control_rate`` is a whole multiple of ``dt`` (the plant takes that many steps per period)
+    loop : "digital" (observer and controller sampled at ``control_rate``, their outputs u and v_r
+        and the GPS flag held between samples) or "continuous" (re-evaluated at every RK4 stage)
+    """
 
     dt: float
     seed: int
     settle: float
+    control_rate: float = 1000.0
+    loop: str = "digital"
+
+    @property
+    def control_period(self) -> float:
+        """The hold ``h = 1/control_rate``, s."""
+        return 1.0 / self.control_rate
+
+    @property
+    def substeps(self) -> int:
+        """Plant steps per control period, ``h/dt`` (a whole number)."""
+        return max(1, round(self.control_period / self.dt))
 
 
 @dataclass(frozen=True)
@@ -791,8 +816,11 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     for axis, (lo, hi) in zip(axes, dom):
         if not lo < hi:
             fs.fail(f"{axis}: min must be < max, got [{lo:g}, {hi:g}]", "domain")
+    units = fs.raw("units", "")
+    if not isinstance(units, str):
+        fs.fail(f"must be a string (a unit for the figures' labels, e.g. \"µg/m³\"), got {units!r}", "units")
     fs.done()
-    field_ = Field(tuple(parsed_sources), gamma, dom)
+    field_ = Field(tuple(parsed_sources), gamma, dom, units.strip())
 
     # initial state: fixes n
     ins = top.section("initial")
@@ -889,8 +917,15 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     sensor = Sensor(ss.number("sigma", positive=True), ss.number("rate", positive=True))
     ss.done()
     sim = top.section("simulation")
+    dt = sim.number("dt", 1e-3, positive=True)
+    control_rate = sim.number("control_rate", 1.0 / dt, positive=True)
+    ratio = 1.0 / (control_rate * dt)
+    if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
+        sim.fail(f"the control period 1/control_rate = {1.0 / control_rate:.6g} s must be a whole multiple of "
+                 f"simulation.dt = {dt:g} s (got {ratio:.6g} steps); set control_rate to 1/(k·dt)", "control_rate")
     simulation = SimulationSettings(
-        sim.number("dt", 1e-3, positive=True), sim.integer("seed", 0), sim.number("settle", 0.5, at_least=0.0)
+        dt, sim.integer("seed", 0), sim.number("settle", 0.5, at_least=0.0), control_rate,
+        sim.choice("loop", LOOPS, "digital"),
     )
     sim.done()
     if sensor.rate * simulation.dt > 1.0:

@@ -37,7 +37,8 @@ KNOWN_FILES = frozenset({
     "map_seeds.json", "map_seeds.md", "designer-error.log",
     *(f"fig{i}_{name}.png" for i, name in ((1, "field"), (2, "trajectory"), (3, "gp_mean"), (4, "errors"),
                                             (5, "measurements"), (6, "rmse"), (7, "lyapunov"), (8, "gp_std"),
-                                            (9, "gp_error"))),
+                                            (9, "gp_error"), (10, "timeline"))),
+    "report.html", "report.md", "fig_falsification.png",
     "fig_validation_hist.png", "fig_validation_worst.png", "fig_compare.png", "fig_map_seeds.png",
 })
 #: The error log the command line writes into the output folder on an internal error.
