@@ -135,6 +135,15 @@ def test_help_has_no_restructured_text():
     proc = subprocess.run([sys.executable, "-m", "designer", "--help"], capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0 and "``" not in proc.stdout
     assert all(c in proc.stdout for c in ("run", "check", "reproduce", "export", "--quiet", "exit codes"))
+    import argparse
+
+    from designer.cli import _parser
+
+    parser = _parser()
+    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices
+    for name, sub in commands.items():
+        text = sub.format_help()
+        assert not any(mark in text for mark in ("``", ":func:", ":class:", ":meth:")), name
 
 
 def test_quiet_silences_progress_and_warnings_still_show(tmp_path, capsys):
