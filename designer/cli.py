@@ -42,7 +42,7 @@ log = logging.getLogger("designer")
 DESCRIPTION = ("Design, optimise and prove GPS-switching trajectories for an agent mapping a scalar field "
                "in a GPS-denied region.")
 EPILOG = ("exit codes: 0 done and validated; 1 done, but a validation check failed (reproduce: a number "
-          "differs); 2 bad input or an infeasible mission")
+          "differs); 2 bad input, an infeasible mission or a refused output folder; 3 internal error; 130 interrupted")
 
 
 def _silent() -> bool:
