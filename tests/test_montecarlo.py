@@ -150,3 +150,20 @@ def test_certified_free_exit_level_passes_the_outward_push(bound):
         assert r.passed, (case, r.failures)
         a_stays = [row for row in r.summary["stays"] if row["region"] == "X_a"]
         assert all(row["margin"] > 0 for row in a_stays)
+
+
+def test_a_long_certified_loop_passes_its_worst_cases():
+    # Issue 11 §4: a loop 1.2 m outside a large GPS disk (the paper's agent, v_max 10, a 2 Hz
+    # sensor, dt 2 ms), where the old optimiser's certified 116-cycle design failed a stay in X_u.
+    # Here 20 m / 21.2 m (about 14 cycles, to stay fast): every stay within its bound under both
+    # worst cases and random draws, though the agent flickers across the boundary at its exits.
+    from designer.pipeline import make_design
+
+    m = mission(gps__radius=20.0, path__radius=21.2, simulation__dt=0.002, sensor__rate=2.0,
+                field__domain=[[-25.0, 25.0], [-25.0, 25.0]])
+    d = make_design(m)
+    assert d.certified and d.cycles >= 10
+    for case, seeds in (("worst_e1", [0]), ("outward", [0]), ("random", [0, 1])):
+        for r in simulate_batch(m, d, seeds, case):
+            assert r.passed, (case, r.seed, r.failures)
+            assert r.max_V_ratio < 1.0
