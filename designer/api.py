@@ -138,8 +138,7 @@ def validate(mission: Mission, design: Design, seeds: int | Sequence[int] = 200,
     if isinstance(seeds, numbers.Integral):
         seeds = range(mission.simulation.seed, mission.simulation.seed + seeds)
     with open_pool(jobs) as pool:
-        return Validation(mission, design, campaign(mission, design, seeds if isinstance(seeds, range) else list(seeds),
-                                                    pool=pool, progress=progress))
+        return Validation(mission, design, campaign(mission, design, seeds, pool=pool, progress=progress))
 
 
 def fit_map(mission: Mission, design: Design, run: Run, *, input_noise: str | None = None, index: int = 0) -> FieldMap:

@@ -8,7 +8,7 @@ by Ctrl-C (nothing half-written).
 
 Messages go through :mod:`logging` on the ``designer`` logger: ``--quiet`` shows only warnings and
 errors, ``--verbose`` adds debug lines. Progress lines are logged at INFO, so code that prints
-progress of its own (the NLP's) should log it on a child of that logger, or ask :func:`quiet`.
+progress of its own (the NLP's, designer.progress) is silenced by the same flag.
 """
 
 from __future__ import annotations
@@ -23,10 +23,11 @@ from designer import __version__, interrupt, outputs
 from designer.cluster import ClusterError
 from designer.mission import Mission, MissionError, load_mission
 from designer.phases import InfeasibleDesign
+from designer.progress import quiet
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: Most disturbance seeds one command simulates (validate, compare, map --seeds), and most processes.
-MAX_SEEDS, MAX_JOBS = 100_000, 256
+MAX_SEEDS, MAX_JOBS = 10_000_000, 256
 #: Longest message printed (a message should name the field, not repeat the whole input).
 MAX_MESSAGE = 500
 
@@ -41,10 +42,10 @@ log = logging.getLogger("designer")
 DESCRIPTION = ("Design, optimise and prove GPS-switching trajectories for an agent mapping a scalar field "
                "in a GPS-denied region.")
 EPILOG = ("exit codes: 0 done and validated; 1 done, but a validation check failed (reproduce: a number "
-          "differs); 2 bad input or an infeasible mission")
+          "differs); 2 bad input, an infeasible mission or a refused output folder; 3 internal error; 130 interrupted")
 
 
-def quiet() -> bool:
+def _silent() -> bool:
     """Whether the user asked for ``--quiet``: progress and INFO lines of the ``designer`` logger are off."""
     return not log.isEnabledFor(logging.INFO)
 
@@ -111,6 +112,19 @@ def _parser() -> argparse.ArgumentParser:
     mp.add_argument("--design", choices=("heuristic", "optimised"), help="with --seeds: override the mission's design.kind")
     mp.add_argument("--out", type=Path, help="output folder (default: the run's folder, or results/<mission name>)")
     mp.add_argument("--force", action="store_true", help=FORCE_HELP)
+    rep = sub.add_parser("reproduce", help="rerun a results folder from its summary.json provenance and report every "
+                                           "number that differs")
+    rep.add_argument("folder", type=Path, help="results folder holding summary.json (e.g. results/paper)")
+    rep.add_argument("--rtol", type=float, default=1e-6, help="relative tolerance of a number (default 1e-6)")
+    rep.add_argument("--atol", type=float, default=1e-9, help="absolute tolerance of a number (default 1e-9)")
+    exp = sub.add_parser("export", help="the reference trajectory sampled at a controller rate, for a real robot")
+    exp.add_argument("folder", type=Path, help="results folder holding summary.json (e.g. results/paper)")
+    exp.add_argument("--rate", type=float, default=50.0, help="samples per second (default 50 Hz)")
+    exp.add_argument("--format", choices=("csv", "json"), default="csv", help="file format (default csv)")
+    exp.add_argument("--out", type=Path, help="output file (default: FOLDER/reference.csv or .json)")
+    for name in FIGURE_COMMANDS:
+        sub.choices[name].add_argument("--format", help="figure formats, comma-separated from png, pdf, svg (default png; png is always written)")
+        sub.choices[name].add_argument("--dpi", type=int, help="resolution of the PNG figures (default 170)")
     sw = sub.add_parser("sweep", help="design, check and map a mission at every point of a parameter grid")
     sw.add_argument("mission", type=Path, help="mission YAML file")
     sw.add_argument("--vary", action="append", default=[], metavar="KEY=VALUES",
@@ -125,19 +139,8 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--jobs", type=int, help="worker processes of a local Dask cluster (default: one per core; 1: this process)")
     sw.add_argument("--scheduler", help="run on the existing Dask cluster at this address (tcp://HOST:PORT)")
     sw.add_argument("--resume", action="store_true", help="keep the rows of an earlier run of this sweep in --out; compute the rest")
-    rep = sub.add_parser("reproduce", help="rerun a results folder from its summary.json provenance and report every "
-                                           "number that differs")
-    rep.add_argument("folder", type=Path, help="results folder holding summary.json (e.g. results/paper)")
-    rep.add_argument("--rtol", type=float, default=1e-6, help="relative tolerance of a number (default 1e-6)")
-    rep.add_argument("--atol", type=float, default=1e-9, help="absolute tolerance of a number (default 1e-9)")
-    exp = sub.add_parser("export", help="the reference trajectory sampled at a controller rate, for a real robot")
-    exp.add_argument("folder", type=Path, help="results folder holding summary.json (e.g. results/paper)")
-    exp.add_argument("--rate", type=float, default=50.0, help="samples per second (default 50 Hz)")
-    exp.add_argument("--format", choices=("csv", "json"), default="csv", help="file format (default csv)")
-    exp.add_argument("--out", type=Path, help="output file (default: FOLDER/reference.csv or .json)")
-    for name in FIGURE_COMMANDS:
-        sub.choices[name].add_argument("--format", help="figure formats, comma-separated from png, pdf, svg (default png; png is always written)")
-        sub.choices[name].add_argument("--dpi", type=int, help="resolution of the PNG figures (default 170)")
+    for command in sub.choices.values():  # --quiet after the command too (as before it)
+        command.add_argument("--quiet", dest="quiet_here", action="store_true", help="only warnings and errors on stderr (no progress)")
     return parser
 
 
@@ -150,7 +153,7 @@ def _load(path: Path) -> Mission:
 
 def _seeds(mission: Mission, count: int) -> range:
     """The disturbance seeds of a campaign: ``count`` of them from the mission's own seed up (a
-    range: a long campaign holds no list of its seeds)."""
+    range: a campaign streams them in batches, so memory does not grow with ``count``)."""
     if not 1 <= count <= MAX_SEEDS:
         raise MissionError(f"--seeds must be between 1 and {MAX_SEEDS}, got {count}")
     return range(mission.simulation.seed, mission.simulation.seed + count)
@@ -240,9 +243,9 @@ def cmd_validate(args) -> int:
     log.info(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
              f"{args.seeds} random runs and the worst cases")
     with open_pool(args.jobs, args.scheduler) as pool:
-        result = campaign(mission, design, seeds, pool=pool, progress=None if quiet() else print_progress)
+        result = campaign(mission, design, seeds, pool=pool, progress=None if _silent() else print_progress)
         if pool.losses().workers:
-            log.info(f"  {pool.losses()}; every batch completed")
+            log.warning(f"  {pool.losses()}; every batch completed")
     found = None
     if args.falsify:
         from designer import falsify
@@ -307,7 +310,7 @@ def cmd_sweep(args) -> int:
     with open_pool(args.jobs, args.scheduler) as pool:
         log.info(f"{mission.name}: {len(spec.points())} points × {len(spec.designs)} design(s) on "
                  f"{'this process' if pool.client is None else f'{pool.workers} Dask worker(s)'}")
-        sweep = run_sweep(mission, spec, out, pool=pool, resume=args.resume, progress=None if quiet() else print_progress)
+        sweep = run_sweep(mission, spec, out, pool=pool, resume=args.resume, progress=None if _silent() else print_progress)
     write_sweep(mission, sweep, dest)
     rows = [("rows", f"{len(sweep.rows)} ({sweep.computed} computed now), {sum(bool(r['feasible']) for r in sweep.rows)} feasible, "
                      f"{len(sweep.failed)} not computed")]
@@ -338,7 +341,7 @@ def cmd_map_study(args) -> int:
     out = dest.path
     design = make_design(mission, args.design)
     log.info(f"{mission.name}: {design.kind} design; mapping {args.seeds} runs")
-    study = map_study(mission, design, seeds, progress=None if quiet() else print_progress)
+    study = map_study(mission, design, seeds, progress=None if _silent() else print_progress)
     write_map_study(study, dest)
     print(markdown(study_report(study)), end="")
     print(f"results: {out / 'map_seeds.json'}, {out / 'map_seeds.md'}, {out / 'fig_map_seeds.png'}")
@@ -421,12 +424,13 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv  # accepted anywhere on the line: a traceback on stderr instead of the log
     args = _parser().parse_args([a for a in argv if a != "--debug"])
+    args.quiet = args.quiet or args.quiet_here
     configure_logging(verbose=args.verbose, quiet=args.quiet)
     interrupt.install()
     try:
         commands = {"run": cmd_run, "check": cmd_check, "validate": cmd_validate, "compare": cmd_compare, "map": cmd_map,
                     "sweep": cmd_sweep, "reproduce": cmd_reproduce, "export": cmd_export}
-        with _figure_output(args):
+        with _figure_output(args), quiet(args.quiet):
             return commands[args.command](args)
     except (MissionError, InfeasibleDesign, ClusterError) as exc:
         _say(f"error: {exc}")

@@ -490,15 +490,14 @@ def _regroup(edges: np.ndarray, counts: np.ndarray, bins: int) -> tuple[np.ndarr
 
 def worst_ratio_histogram(edges: np.ndarray, counts: np.ndarray, worst_cases: dict[str, float], ax=None):
     """Histogram of the largest V/V_u of each random run (``counts`` per bin of the geometric
-    ``edges``, as a campaign keeps them, designer.montecarlo.RATIO_EDGES) on a logarithmic axis, so
-    the random runs, the worst cases and the limit V = V_u are all readable on one panel."""
+    ``edges``, as a campaign keeps them) on a logarithmic axis, so the random runs, the worst cases
+    and the limit V = V_u are all readable on one panel."""
     ax = _axes(ax, figsize=(8, 4.2))
     wide_edges, wide = _regroup(np.asarray(edges, float), np.asarray(counts), 60)
-    values = np.concatenate([wide_edges[[0, -1]] if wide.sum() else [], list(worst_cases.values()), [1.0]])
-    values = values[values > 0]
-    lo, hi = float(values.min()) / 1.3, float(values.max()) * 1.3
-    ax.hist(wide_edges[:-1], bins=wide_edges, weights=wide, color="tab:blue", alpha=0.8,
-            label=f"{int(np.sum(counts))} random runs")
+    marks = [v for v in worst_cases.values() if v > 0] + [1.0]
+    lo = min([float(wide_edges[0])] + marks) / 1.3 if counts.sum() else min(marks) / 1.3
+    hi = max([float(wide_edges[-1])] + marks) * 1.3
+    ax.stairs(wide, wide_edges, fill=True, color="tab:blue", alpha=0.8, label=f"{int(np.sum(counts))} random runs")
     for (name, value), colour in zip(worst_cases.items(), ("tab:red", "tab:purple", "tab:brown")):
         ax.axvline(value, color=colour, ls="--", label=f"{name}: {value:.3f}")
     ax.axvline(1.0, color="k", lw=1.5, label="$V = V_u$ (the limit)")

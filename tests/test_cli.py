@@ -109,7 +109,7 @@ def test_infeasible_heuristic_exits_2_naming_the_segment(tmp_path, capsys):
     slow.write_text(yaml.safe_dump(with_overrides(paper_dict(), {"design.v_max": 6.0, "design.kind": "heuristic"})))
     assert main(["run", str(slow), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
-    assert "segment U3" in err and "needs v_max ≥" in err
+    assert "cycle 0 U3, 1.9 m in" in err and "needs v_max ≥" in err
     assert not (tmp_path / "out").exists()
 
 
@@ -135,6 +135,15 @@ def test_help_has_no_restructured_text():
     proc = subprocess.run([sys.executable, "-m", "designer", "--help"], capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0 and "``" not in proc.stdout
     assert all(c in proc.stdout for c in ("run", "check", "reproduce", "export", "--quiet", "exit codes"))
+    import argparse
+
+    from designer.cli import _parser
+
+    parser = _parser()
+    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices
+    for name, sub in commands.items():
+        text = sub.format_help()
+        assert not any(mark in text for mark in ("``", ":func:", ":class:", ":meth:")), name
 
 
 def test_quiet_silences_progress_and_warnings_still_show(tmp_path, capsys):
@@ -146,9 +155,12 @@ def test_quiet_silences_progress_and_warnings_still_show(tmp_path, capsys):
     assert "disturbance.gbar" in capsys.readouterr().err
     from designer import cli
 
-    assert cli.quiet()
+    assert cli._silent()
     main(["check", str(low)])
-    assert not cli.quiet()
+    assert not cli._silent()
+    # after the command too
+    assert main(["check", str(low), "--quiet"]) == 0 and cli._silent()
+    main(["check", str(low)])
 
 
 def test_check_show_prints_a_mission_that_reads_back_equal(capsys):
@@ -276,3 +288,16 @@ def test_export_writes_samples_that_match_the_run(paper_run, tmp_path, capsys):
     last = data["samples"][-1]
     assert last["t_s"] == pytest.approx(T) and [last["x_m"], last["y_m"]] == pytest.approx(summary["design"]["phases"][-1]["end"])
     assert main(["export", str(out), "--rate", "0"]) == 2
+
+
+def test_differences_skip_wall_clock_times_but_not_the_mission_time():
+    from designer.provenance import differences
+
+    old = {"design": {"mission_time": 6.5, "solver": {"solve_time": 1.0, "candidates": [{"build_time": 0.1, "cycles": 2}]}},
+           "timing": {"map": 0.3}}
+    new = {"design": {"mission_time": 6.5, "solver": {"solve_time": 2.0, "candidates": [{"build_time": 0.2, "cycles": 3}]}},
+           "timing": {"map": 0.1}}
+    diffs, count = differences(old, new)
+    assert diffs == ["design.solver.candidates[0].cycles: stored 2, rerun 3"] and count == 2
+    new["design"]["mission_time"] = 6.5 * (1 + 1e-7)  # within rtol 1e-6
+    assert differences(old, new, rtol=1e-6)[0] == ["design.solver.candidates[0].cycles: stored 2, rerun 3"]
