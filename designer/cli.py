@@ -135,6 +135,7 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--validate", type=int, default=0, metavar="K", help="random seeds per point and design, with the worst cases (default 0)")
     sw.add_argument("--least-v-max", action="store_true", help="also bisect each point's least feasible v_max (slow)")
     sw.add_argument("--out", type=Path, help="output folder (default: results/<mission name>/sweep)")
+    sw.add_argument("--force", action="store_true", help=FORCE_HELP)
     sw.add_argument("--jobs", type=int, help="worker processes of a local Dask cluster (default: one per core; 1: this process)")
     sw.add_argument("--scheduler", help="run on the existing Dask cluster at this address (tcp://HOST:PORT)")
     sw.add_argument("--resume", action="store_true", help="keep the rows of an earlier run of this sweep in --out; compute the rest")
@@ -297,17 +298,20 @@ def cmd_sweep(args) -> int:
     from designer.sweep import check_keys, make_spec, print_progress, run_sweep
     from designer.sweep_report import best, write_sweep
 
-    if args.jobs is not None and args.jobs < 1:
-        raise MissionError(f"--jobs must be ≥ 1, got {args.jobs}")
+    if args.jobs is not None and not 1 <= args.jobs <= MAX_JOBS:
+        raise MissionError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
+    if not 0 <= args.validate <= MAX_SEEDS:
+        raise MissionError(f"--validate must be between 0 and {MAX_SEEDS}, got {args.validate}")
     mission = _load(args.mission)
     spec = make_spec(args.vary, zip=args.zip, design=args.design, validate=args.validate, least_v_max=args.least_v_max)
     check_keys(mission, spec)
-    out = args.out or Path("results") / mission.name / "sweep"
+    dest = _destination(args, Path("results") / mission.name / "sweep")
+    out = dest.path
     with open_pool(args.jobs, args.scheduler) as pool:
-        print(f"{mission.name}: {len(spec.points())} points × {len(spec.designs)} design(s) on "
-              f"{'this process' if pool.client is None else f'{pool.workers} Dask worker(s)'}", file=sys.stderr)
-        sweep = run_sweep(mission, spec, out, pool=pool, resume=args.resume, progress=print_progress)
-    write_sweep(mission, sweep, out)
+        log.info(f"{mission.name}: {len(spec.points())} points × {len(spec.designs)} design(s) on "
+                 f"{'this process' if pool.client is None else f'{pool.workers} Dask worker(s)'}")
+        sweep = run_sweep(mission, spec, out, pool=pool, resume=args.resume, progress=None if _silent() else print_progress)
+    write_sweep(mission, sweep, dest)
     rows = [("rows", f"{len(sweep.rows)} ({sweep.computed} computed now), {sum(bool(r['feasible']) for r in sweep.rows)} feasible, "
                      f"{len(sweep.failed)} not computed")]
     if sweep.losses.workers:

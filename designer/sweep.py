@@ -31,6 +31,7 @@ from typing import Any, Callable, Iterable, Sequence
 
 import yaml
 
+from designer import outputs
 from designer.cluster import Losses, Pool
 from designer.mission import Mission, MissionError
 from designer.phases import InfeasibleDesign
@@ -363,7 +364,7 @@ def run_sweep(
     progress : called as ``progress(done, total, infeasible, failed)`` after each row
     """
     pool = pool or Pool()
-    out.mkdir(parents=True, exist_ok=True)
+    out = Path(out)
     csv_path, manifest_path = out / "sweep.csv", out / "sweep.json"
     manifest = spec.manifest(mission)
     points = spec.points()
@@ -377,7 +378,9 @@ def run_sweep(
             key = (row["point"], row["design"])
             if wanted.get(key) == [cell(row[k]) for k in spec.keys] and row["feasible"] is not None:
                 done[key] = row
-    manifest_path.write_text(json.dumps(manifest, indent=2) + "\n")
+    # The manifest goes in through designer.outputs, which marks the folder as designer's: a sweep
+    # killed before its summary is written can still be resumed there.
+    outputs.write_files(outputs.Destination(out), {"sweep.json": lambda p: p.write_text(json.dumps(manifest, indent=2) + "\n")})
     write_rows(csv_path, spec, sorted(done.values(), key=lambda r: (r["point"], spec.designs.index(r["design"]))))
     todo = [t for t in tasks if (t[0], t[2]) not in done]
     rows = dict(done)

@@ -68,7 +68,8 @@ def test_falsification_finds_the_heuristic_early_exit():
     d = heuristic_design(m)
     found = falsify.falsify(m, d, pieces=20, budget=120)
     draws = campaign(m, d, [0, 1, 2])
-    worst_draw = max(-min(row["margin"] for row in r.summary["stays"]) for r in draws.of("random"))
+    random = draws.cases["random"]
+    worst_draw = -min(least[0] for least in (random.stays_u[2], random.stays_a[2]) if least is not None)
     assert worst_draw > 0
     assert found.failed and found.overrun >= worst_draw
     assert found.within_certified_bound  # the bound on V holds even though the dwell check fails
