@@ -384,3 +384,20 @@ def test_the_module_entry_point_exits_3_without_a_traceback(tmp_path):
     assert proc.returncode == 3 and "Traceback" not in proc.stderr
     assert proc.stderr.count("\n") == 1 and "internal error: RuntimeError: boom" in proc.stderr
     assert "RuntimeError: boom" in (tmp_path / "out" / outputs.ERROR_LOG).read_text()
+
+
+def test_the_readme_states_every_limit():
+    import re
+
+    from designer.mission import LIMITS
+
+    text = (ROOT / "README.md").read_text()
+    rows = text[text.index("### Limits"):].split("\n\n")[2].splitlines()[2:]
+    numbers = lambda cell: {float(x) for x in re.findall(r"-?\d+(?:\.\d*)?(?:e[-+]?\d+)?", cell)}  # noqa: E731
+    for key, (lo, hi) in LIMITS.items():
+        head, short = key.rsplit(".", 1)
+        cells = next(c for c in (r.split("|") for r in rows)
+                     if f"`{key}`" in c[1] or (f"`{head}." in c[1] and f"`.{short}`" in c[1]))
+        _, keys, least, most, _ = cells
+        row = "|".join(cells)
+        assert lo in numbers(least) and hi in numbers(most), (key, row)
