@@ -158,8 +158,8 @@ def cmd_compare(args) -> int:
     from designer.compare import compare, markdown
     from designer.report import write_comparison
 
-    if not 1 <= args.max_cycles <= 10_000:
-        raise MissionError(f"--max-cycles must be between 1 and 10000, got {args.max_cycles}")
+    if not 1 <= args.max_cycles <= 1000:
+        raise MissionError(f"--max-cycles must be between 1 and 1000, got {args.max_cycles}")
     mission = _load(args.mission)
     seeds = _seeds(mission, args.seeds)
     dest = _destination(args, Path("results") / mission.name)

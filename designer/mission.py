@@ -74,7 +74,7 @@ LIMITS = {
     "design.u_max": (1e-6, 1e6),
     "design.cushion_depth": (1e-6, MAGNITUDE),
     "design.energy_weight": (0.0, 1e6),
-    "design.max_cycles": (1, 10_000),
+    "design.max_cycles": (1, 1000),
     "sensor.sigma": (1e-9, 1e6),
     "sensor.rate": (1e-6, 1e6),
     "simulation.dt": (1e-5, 1.0),
@@ -85,8 +85,12 @@ LIMITS = {
     "map.band": (1e-6, MAGNITUDE),
     **{f"map.hyperparameters.{k}": (1e-6, 1e6) for k in ("amplitude", "length_scale", "noise")},
 }
-#: The shortest path, m (a path shorter than a micrometre has nothing to map).
+#: The shortest path, m.
 MIN_PATH_LENGTH = 1e-3
+#: Most state components, field sources and members of a GPS union.
+MAX_STATE, MAX_SOURCES, MAX_MEMBERS = 50, 1000, 100
+#: Most ``simulation.dt`` times the fastest rate of the closed loop (RK4 is stable up to 2.78).
+MAX_STEP_RATE = 2.5
 #: Most memory the simulation or the map may need, bytes; a mission needing more is refused with the figure.
 MEMORY_BUDGET = 4 * 2**30
 #: Most characters of a mission name (it names the results folder).
@@ -637,6 +641,8 @@ def _region(section: "_Section"):
         items = section.raw("regions")
         if not isinstance(items, list) or not items:
             section.fail(f"must be a non-empty list of region mappings, got {_kind(items)}", "regions")
+        if len(items) > MAX_MEMBERS:
+            section.fail(f"{len(items)} regions, more than designer allows ({MAX_MEMBERS})", "regions")
         members = []
         for i, item in enumerate(items):
             sub = _Section(item, f"{section.name('regions')}[{i}]", section.source)
@@ -705,7 +711,10 @@ def _hyperparameter_bounds(section: "_Section") -> HyperparameterBounds:
             continue
         pair = section.vector(key)
         if len(pair) != 2 or not 0.0 < pair[0] < pair[1]:
-            section.fail(f"must be [lo, hi] with 0 < lo < hi, got [{', '.join(f'{v:g}' for v in pair)}]", key)
+            section.fail(f"must be [lo, hi] with 0 < lo < hi, got [{', '.join(f'{v:g}' for v in pair[:4])}]", key)
+        least, most = LIMITS[f"map.hyperparameters.{key}"]
+        if not least <= pair[0] < pair[1] <= most:
+            section.fail(f"must lie in [{least:g}, {most:g}] (designer's limits), got [{pair[0]:g}, {pair[1]:g}]", key)
         pairs[key] = pair
     section.done()
     return HyperparameterBounds(**pairs)  # finite (_number) with 0 < lo < hi: valid by construction
@@ -750,6 +759,8 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     coords = "[x, y, intensity]" if p == 2 else "[x, y, z, intensity]"
     if not isinstance(sources, list) or not sources:
         fs.fail(f"must be a non-empty list of {coords}", "sources")
+    if len(sources) > MAX_SOURCES:
+        fs.fail(f"{len(sources)} sources, more than designer allows ({MAX_SOURCES})", "sources")
     parsed_sources = []
     for i, s in enumerate(sources):
         if not isinstance(s, list) or len(s) != p + 1:
@@ -774,6 +785,8 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     if len(x0) < gps.dim:
         ins.fail(f"must have at least the {gps.dim} position components, got {len(x0)}", "x")
     n = len(x0)
+    if n > MAX_STATE:
+        ins.fail(f"{n} state components, more than designer allows ({MAX_STATE})", "x")
     x_hat0 = ins.vector("x_hat", n)
     for key, value in (("x", x0), ("x_hat", x_hat0)):
         if not gps.contains(np.array(value[: gps.dim])):
@@ -867,6 +880,10 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
         sim.number("dt", 1e-3, positive=True), sim.integer("seed", 0), sim.number("settle", 0.5, at_least=0.0)
     )
     sim.done()
+    fastest = max(float(np.linalg.norm(np.subtract(A, k1), 2)), float(np.linalg.norm(np.array(k2), 2)), L_f)
+    if fastest * simulation.dt > MAX_STEP_RATE:
+        sim.fail(f"{simulation.dt:g} s is too long a step for the closed loop's fastest rate {fastest:g} 1/s "
+                 f"(‖A − k1‖₂, ‖k2‖₂, ‖A‖₂): the simulation would diverge; use at most {MAX_STEP_RATE / fastest:.3g} s", "dt")
     if sensor.rate * simulation.dt > 1.0:
         ss.fail(f"must be ≤ 1/simulation.dt = {1.0 / simulation.dt:g} Hz (one sample per simulation step at most), "
                 f"got {sensor.rate:g}", "rate")

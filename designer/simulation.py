@@ -24,8 +24,8 @@ from designer.trajectory import reference
 
 #: Disturbance models a run can be simulated under.
 DISTURBANCES = ("random", "worst_e1", "outward", "none")
-#: Most steps of one simulation (about 3 minutes at the measured 0.17 ms a step).
-MAX_STEPS = 1_000_000
+#: Most steps of one simulation (about 35 s at the measured 0.17 ms a step of one run).
+MAX_STEPS = 200_000
 
 
 @dataclass(frozen=True)
@@ -168,6 +168,10 @@ def simulate(
         x = x + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
         xh = xh + dt / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
 
+    if not np.all(np.isfinite(V)):
+        k = int(np.argmax(~np.all(np.isfinite(V), axis=0)))
+        raise MissionError(f"{mission.source}: the simulation diverged (non-finite state at t = {t[k]:.4g} s): "
+                           "lower simulation.dt or the gains")
     measurements: tuple[Measurements, ...] = ()
     if record:
         measurements = tuple(

@@ -123,6 +123,14 @@ def test_an_accepted_name_is_one_folder_inside_results(name):
     ({"disturbance.high": 1.5e308}, "disturbance.high: must lie in [-1e+06, 1e+06]"),
     ({"map.band": 1e-9}, "map.band: must lie in"),
     ({"path.radius": 1e-300}, "path.radius: must lie in"),
+    ({"map.bounds": {"length_scale": [1e-300, 1.0]}}, "map.bounds.length_scale: must lie in [1e-06, 1e+06]"),
+    ({"gains.k1": 1000.0, "gains.k2": 1000.0}, "simulation.dt: 0.01 s is too long a step"),
+    ({"initial.x": [0.1] * 10_000, "initial.x_hat": [0.1] * 10_000}, "initial.x: 10000 state components"),
+    ({"field.sources": [[0.0, 0.0, 1.0]] * 5000}, "field.sources: 5000 sources"),
+    ({"gps": {"shape": "union", "regions": [{"shape": "disk", "center": [0.0, 3.0 * k], "radius": 1.0} for k in range(500)]}},
+     "gps.regions: 500 regions"),
+    ({"design.max_cycles": 10**9}, "design.max_cycles: must lie in [1, 1000]"),
+    ({"map.grid": 2.5}, "map.grid: must be an integer, got float 2.5"),
     ({"gps.radius": 10**400}, "gps.radius: must be finite"),
     ({"simulation.seed": 2**70}, "simulation.seed: must lie in"),
     ({"path": {"shape": "polyline", "points": [[-4e6, 0.5], [4e6, 0.5]]}}, "path: enters the GPS region (its segment 0"),
@@ -144,7 +152,7 @@ def test_check_refuses_what_run_could_not_run(world, capsys, overrides, needle):
     ({"field.sources": [[-2.0, 0.0, 0.0], [2.0, 0.0, 0.0]]}, "field: the field is flat"),
     ({"map.band": 1e-5}, "map.band: no grid point lies within 1e-05 m of the path"),
     ({"disturbance.high": 1e6}, "the heuristic design needs"),
-    ({"simulation.dt": 1e-5, "simulation.settle": 1e4}, "more than designer allows (1000000)"),
+    ({"simulation.dt": 1e-5, "simulation.settle": 1e4}, "more than designer allows (200000)"),
 ])
 def test_run_refuses_before_writing_what_it_cannot_map_or_simulate(world, capsys, overrides, needle):
     root, _ = world
@@ -260,7 +268,7 @@ def test_out_at_a_users_folder_or_file_is_refused(world, capsys):
     (["validate", "{m}", "--seeds", "0"], "--seeds must be between 1"),
     (["validate", "{m}", "--jobs", "100000"], "--jobs must be between 1 and 256"),
     (["compare", "{m}", "--seeds", "-1"], "--seeds must be between 1"),
-    (["compare", "{m}", "--max-cycles", "1000000000"], "--max-cycles must be between 1 and 10000"),
+    (["compare", "{m}", "--max-cycles", "1000000000"], "--max-cycles must be between 1 and 1000"),
     (["map", "{m}", "--seeds", "10000000000"], "--seeds must be between 1"),
     (["map", "{m}", "--run", "{root}/nope.npz"], "no saved run"),
     (["map", "{m}", "--design", "heuristic"], "--design is for --seeds"),
