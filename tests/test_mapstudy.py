@@ -79,7 +79,7 @@ def test_designer_map_seeds_writes_the_study(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--seeds", "0"], "--seeds must be ≥ 1"),
+    (["--seeds", "0"], "--seeds must be between 1 and"),
     (["--seeds", "2", "--run", "x.npz"], "--run and --seeds exclude each other"),
     (["--design", "heuristic"], "--design is for --seeds"),
 ])
