@@ -84,7 +84,7 @@ def test_validate_exits_1_naming_check_seed_and_time(tmp_path, capsys):
     assert {"worst_e1", "outward"} <= set(data["cases"])
     for name in ("fig_validation_hist.png", "fig_validation_worst.png"):
         assert (out / name).stat().st_size > 10_000
-    assert not [p for p in out.iterdir() if p.name.startswith(".")]
+    assert not [p for p in out.iterdir() if p.name.startswith(".") and p.name != ".designer-results"]  # the marker stays
 
 
 def test_validate_rejects_bad_arguments(tmp_path, capsys):
