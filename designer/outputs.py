@@ -292,7 +292,8 @@ def write_error_log(dest: Destination | None, text: str) -> Path:
 
     if dest is not None:
         full = Path(os.path.abspath(dest.path))
-        if dest.force or not os.path.lexists(full) or is_results_folder(full):
+        writable = is_results_folder(full) or (dest.force and full.is_dir() and not full.is_symlink())
+        if writable or not os.path.lexists(full):  # never replace a user's file or link just to log
             try:
                 if os.path.isdir(full):
                     log = full / ERROR_LOG

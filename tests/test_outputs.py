@@ -188,3 +188,11 @@ def test_the_error_log_goes_into_designer_folders_only(tmp_path, result):
     assert log.parent != user and log.read_text() == "Traceback …"
     log.unlink()
     assert sorted(p.name for p in user.iterdir()) == ["notes.txt"]
+
+
+def test_the_error_log_never_replaces_a_file_even_with_force(tmp_path):
+    afile = tmp_path / "file.txt"
+    afile.write_text("mine")
+    log = outputs.write_error_log(Destination(afile, force=True), "Traceback …")
+    assert afile.read_text() == "mine" and log.parent != tmp_path
+    log.unlink()
