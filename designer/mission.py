@@ -8,6 +8,7 @@ broken rule raises :class:`MissionError` with a one-line message naming the file
 
 from __future__ import annotations
 
+import copy
 import math
 import os
 import re
@@ -31,6 +32,10 @@ PATH_SHAPES = ("circle", "polyline", "lawnmower", "spline")
 #: and the position-error variances ``map.input_noise`` may give the noisy-input model.
 HYPERPARAMETERS = ("amplitude", "length_scale", "noise")
 INPUT_NOISES = ("observed", "corrected", "design")
+#: How the observer and controller run in simulation (designer.simulation).
+LOOPS = ("digital", "continuous")
+#: Growth bounds of V̄ without GPS (designer.dwell): the comparison lemma, or the paper's eq. (24).
+DWELL_BOUNDS = ("sharp", "paper")
 
 #: Arc-length spacing of the samples with which a curved path (circle, spline) is checked to stay out
 #: of the GPS region, m (polylines are checked exactly, segment against region).
@@ -136,11 +141,13 @@ class Field:
         field units
     gamma : float, 1/m², decay constant
     domain : ((x_min, x_max), (y_min, y_max)[, (z_min, z_max)]), metres, where the map is judged
+    units : str, the field's unit for labels (e.g. "µg/m³"); "" when not given
     """
 
     sources: tuple[tuple[float, ...], ...]
     gamma: float
     domain: tuple[tuple[float, float], ...]
+    units: str = ""
 
     @property
     def dim(self) -> int:
@@ -167,7 +174,7 @@ class Field:
         sources = tuple(
             tuple(s[k] for k in keep) + (s[-1] * math.exp(-self.gamma * (value - s[axis]) ** 2),) for s in self.sources
         )
-        return Field(sources, self.gamma, tuple(self.domain[k] for k in keep))
+        return Field(sources, self.gamma, tuple(self.domain[k] for k in keep), self.units)
 
 
 @dataclass(frozen=True)
@@ -201,6 +208,8 @@ class DesignSettings:
     certified : bool, count every moment the reference is within the error radius of X_u as without GPS
     certificate : "tracked" (error radius √(2V̄): the reference starts at x̂(0), so e2 ≡ 0 by
         eq. 17 and ‖x − x̄_d‖ = ‖e1‖ ≤ √(2V)) or "worst_case" (radius 2√V̄ for any e2, DESIGN.md §5)
+    cycles : int or None, pin the NLP's cycle count (None: search it, up to ``max_cycles``)
+    solver_options : tuple of (name, value), IPOPT options overriding the optimiser's defaults
     """
 
     kind: str
@@ -216,6 +225,8 @@ class DesignSettings:
     max_cycles: int = 100
     certified: bool = False
     certificate: str = "tracked"
+    cycles: int | None = None
+    solver_options: tuple[tuple[str, str | float | int | bool], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -228,11 +239,32 @@ class Sensor:
 
 @dataclass(frozen=True)
 class SimulationSettings:
-    """Closed-loop simulation: fixed step ``dt`` (s), disturbance ``seed``, ``settle`` s simulated past the mission end."""
+    """Closed-loop simulation (designer.simulation).
+
+    dt : float, s, the plant's integration step (RK4), over which the disturbance is held
+    seed : int, the disturbance seed of the first run
+    settle : float, s simulated past the mission end
+    control_rate : float, Hz, rate of the digital observer and controller; its period
+        ``1/control_rate`` is a whole multiple of ``dt`` (the plant takes that many steps per period)
+    loop : "digital" (observer and controller sampled at ``control_rate``, their outputs u and v_r
+        and the GPS flag held between samples) or "continuous" (re-evaluated at every RK4 stage)
+    """
 
     dt: float
     seed: int
     settle: float
+    control_rate: float = 1000.0
+    loop: str = "digital"
+
+    @property
+    def control_period(self) -> float:
+        """The hold ``h = 1/control_rate``, s."""
+        return 1.0 / self.control_rate
+
+    @property
+    def substeps(self) -> int:
+        """Plant steps per control period, ``h/dt`` (a whole number)."""
+        return max(1, round(self.control_period / self.dt))
 
 
 @dataclass(frozen=True)
@@ -286,7 +318,9 @@ class Mission:
     sensor: Sensor
     simulation: SimulationSettings
     map: MapSettings
+    dwell_bound: str = "sharp"
     warnings: tuple[str, ...] = field(default=(), compare=False)
+    raw: Any = field(default=None, compare=False, repr=False)
 
     @property
     def n(self) -> int:
@@ -302,6 +336,27 @@ class Mission:
     def L_f(self) -> float:
         """Lipschitz constant of ``f(x) = A x``: the spectral norm ``‖A‖₂``."""
         return float(np.linalg.norm(np.array(self.A), 2))
+
+    def replace(self, key: str, value: Any) -> "Mission":
+        """A copy with the mission-file entry ``key`` (dotted, e.g. ``"design.v_max"``) set to ``value``.
+
+        The changed file is checked exactly as :func:`load_mission` checks a file, so a bad value
+        raises :class:`MissionError` naming the field (unlike ``dataclasses.replace``).
+        """
+        data = copy.deepcopy(self.raw) if isinstance(self.raw, dict) else {}
+        parts = key.split(".")
+        if not all(parts):
+            raise MissionError(f"{self.source}: {key!r}: not a dotted mission-file key such as 'design.v_max'")
+        node = data
+        for depth, part in enumerate(parts[:-1]):
+            child = node.get(part)
+            if child is None:
+                child = node[part] = {}
+            if not isinstance(child, dict):
+                raise MissionError(f"{self.source}: {'.'.join(parts[: depth + 1])}: is not a section, cannot set {key}")
+            node = child
+        node[parts[-1]] = value
+        return parse_mission(data, source=self.source, name=self.name)
 
     @property
     def V0(self) -> float:
@@ -720,6 +775,19 @@ def _hyperparameter_bounds(section: "_Section") -> HyperparameterBounds:
     return HyperparameterBounds(**pairs)  # finite (_number) with 0 < lo < hi: valid by construction
 
 
+def _solver_options(dg: "_Section") -> tuple:
+    """``design.solver_options``: a mapping of IPOPT option names (strings) to scalar values."""
+    options = dg.raw("solver_options", {})
+    if not isinstance(options, dict):
+        dg.fail(f"must be a mapping of IPOPT option names to values, got {_kind(options)}", "solver_options")
+    for name, value in options.items():
+        if not isinstance(name, str):
+            dg.fail(f"option names must be strings, got {_kind(name)} {name!r}", "solver_options")
+        if not isinstance(value, (str, int, float, bool)):
+            dg.fail(f"{name}: must be a number, string or boolean, got {_kind(value)}", "solver_options")
+    return tuple(sorted(options.items()))
+
+
 def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission") -> Mission:
     """Validate a mission given as the mapping read from YAML (see :func:`load_mission`)."""
     top = _Section(data, "", source)
@@ -776,8 +844,11 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     for axis, (lo, hi) in zip(axes, dom):
         if not lo < hi:
             fs.fail(f"{axis}: min must be < max, got [{lo:g}, {hi:g}]", "domain")
+    units = fs.raw("units", "")
+    if not isinstance(units, str):
+        fs.fail(f"must be a string (a unit for the figures' labels, e.g. \"µg/m³\"), got {units!r}", "units")
     fs.done()
-    field_ = Field(tuple(parsed_sources), gamma, dom)
+    field_ = Field(tuple(parsed_sources), gamma, dom, units.strip())
 
     # initial state: fixes n
     ins = top.section("initial")
@@ -866,18 +937,27 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     max_cycles = dg.integer("max_cycles", 100, at_least=1)
     certified = dg.boolean("certified", kind == "optimised")
     certificate = dg.choice("certificate", ("tracked", "worst_case"), "tracked")
+    cycles = dg.integer("cycles", at_least=1) if dg.has("cycles") else dg.raw("cycles", None)
+    solver_options = _solver_options(dg)
     dg.done()
     design_settings = DesignSettings(
         kind, weights, v_max, depth, a_max, u_max, exit_level, free_points, objective, energy_weight, max_cycles,
-        certified, certificate,
+        certified, certificate, cycles, solver_options,
     )
 
     ss = top.section("sensor")
     sensor = Sensor(ss.number("sigma", positive=True), ss.number("rate", positive=True))
     ss.done()
     sim = top.section("simulation")
+    dt = sim.number("dt", 1e-3, positive=True)
+    control_rate = sim.number("control_rate", 1.0 / dt, positive=True)
+    ratio = 1.0 / (control_rate * dt)
+    if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) < 1:
+        sim.fail(f"the control period 1/control_rate = {1.0 / control_rate:.6g} s must be a whole multiple of "
+                 f"simulation.dt = {dt:g} s (got {ratio:.6g} steps); set control_rate to 1/(k·dt)", "control_rate")
     simulation = SimulationSettings(
-        sim.number("dt", 1e-3, positive=True), sim.integer("seed", 0), sim.number("settle", 0.5, at_least=0.0)
+        dt, sim.integer("seed", 0), sim.number("settle", 0.5, at_least=0.0), control_rate,
+        sim.choice("loop", LOOPS, "digital"),
     )
     sim.done()
     fastest = max(float(np.linalg.norm(np.subtract(A, k1), 2)), float(np.linalg.norm(np.array(k2), 2)), L_f)
@@ -903,11 +983,14 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     input_noise = ms.choice("input_noise", INPUT_NOISES, "observed")
     ms.done()
     map_settings = MapSettings(restarts, mean, map_grid, band, hyper_bounds, hyperparameters, input_noise)
+    dw = top.section("dwell", required=False)
+    dwell_bound = dw.choice("bound", DWELL_BOUNDS, "sharp")
+    dw.done()
     top.done()
 
     return Mission(
         name=mission_name, source=source, field=field_, gps=gps, path=path, A=A,
         disturbance=Disturbance(low, high, gbar), k1=k1, k2=k2, V_u=V_u, V_l=V_l, x0=x0, x_hat0=x_hat0,
         design=design_settings, sensor=sensor, simulation=simulation,
-        map=map_settings, warnings=tuple(warnings),
+        map=map_settings, dwell_bound=dwell_bound, warnings=tuple(warnings), raw=copy.deepcopy(data),
     )

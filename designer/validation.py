@@ -29,6 +29,9 @@ FLICKER = 0.02
 SAMPLES = 2001
 
 _TOL = 1e-7
+#: Relative tolerance of the acceleration and nominal-control checks: the NLP imposes a_max on the
+#: path and u_max at sampled ρ only, so a peak between its samples may lie a little above the limit.
+SAMPLED_TOL = 1e-3
 
 
 @dataclass(frozen=True)
@@ -81,32 +84,41 @@ def validate_design(mission: Mission, design: Design) -> list[Check]:
     for ph in phases:
         table.append(abs(ph.V_start - V) / max(V, 1e-300))
         if ph.kind == "A":
-            need = math.log(max(V / level, 1.0)) / r.lambda_a  # eq. (18)
-            dwell_a.append(ph.duration - need)
-            V = V * math.exp(-r.lambda_a * ph.duration)
+            dwell_a.append(ph.duration - r.dt_a_min(V, level))  # eq. (18)
+            V = r.decay(V, ph.duration)
         else:
             if ph.kind == "U1":
                 group = [q for q in phases if q.cycle == ph.cycle and q.kind != "A"]
-                allowed = math.log((mission.V_u + r.c) / (V + r.c)) / r.lambda_u  # eq. (19)
+                allowed = r.dt_u_max(V)  # eq. (19), under the mission's growth bound
                 dwell_u.append(allowed - sum(q.duration for q in group))
-            V = (V + r.c) * math.exp(r.lambda_u * ph.duration) - r.c
+            V = r.growth(V, ph.duration)
         table.append(abs(ph.V_end - V) / max(V, 1e-300))
     checks.append(_check("dwell_a", min(dwell_a), f"least Δt_a − (1/λ_a) ln(max(V̄/{'V_u' if level == mission.V_u else 'V_l'}, 1)), s (eq. 18)"))
-    checks.append(_check("dwell_u", min(dwell_u), "least (1/λ_u) ln((V_u + c)/(V̄ + c)) − Δt_u, s (eq. 19)"))
+    checks.append(_check("dwell_u", min(dwell_u), f"least Δt_u,max(V̄) − Δt_u, s (eq. 19, {r.bound} bound)"))
     checks.append(_check("V_bar_table", -max(table), "largest relative difference of the table's V̄ from the recomputed one", 10.0))
 
-    # Speeds by finite differences of the sampled reference, and where each segment lies.
-    peak, inside_a, outside_a = 0.0, [], []
+    # Speeds, accelerations (second differences) and the nominal control ẋ̄_d − A x̄_d (central
+    # differences) of the sampled reference, and where each segment lies.
+    peak, peak_a, peak_u, inside_a, outside_a = 0.0, 0.0, 0.0, [], []
+    A = np.array(mission.A, float)
     for ph in phases:
         t = np.linspace(ph.t0, ph.t1, SAMPLES)
-        pos = reference(design, mission.path, t)[0][:, : mission.p]
-        peak = max(peak, float(np.max(np.linalg.norm(np.diff(pos, axis=0), axis=1)) / (t[1] - t[0])))
+        full = reference(design, mission.path, t)[0]
+        pos, h = full[:, : mission.p], t[1] - t[0]
+        peak = max(peak, float(np.max(np.linalg.norm(np.diff(pos, axis=0), axis=1)) / h))
+        peak_a = max(peak_a, float(np.max(np.linalg.norm(pos[2:] - 2.0 * pos[1:-1] + pos[:-2], axis=1))) / h**2)
+        velocity = np.zeros_like(full[1:-1])
+        velocity[:, : mission.p] = (pos[2:] - pos[:-2]) / (2.0 * h)
+        peak_u = max(peak_u, float(np.max(np.linalg.norm(velocity - full[1:-1] @ A.T, axis=1))))
         sd = mission.gps.signed_distance(pos)
         if ph.kind == "A":
             inside_a.append(-float(np.max(sd)))
         elif ph.kind in ("U1", "U2"):
             outside_a.append(float(np.min(sd)))
     checks.append(_check("v_max", mission.design.v_max - peak, f"v_max − peak speed by finite differences (peak {peak:.4g} m/s)"))
+    for name, limit, value, unit in (("a_max", mission.design.a_max, peak_a, "m/s²"), ("u_max", mission.design.u_max, peak_u, "")):
+        if limit is not None:
+            checks.append(_check(name, limit - value, f"{name} − peak by finite differences (peak {value:.4g}{' ' + unit if unit else ''})", limit * SAMPLED_TOL / _TOL))
     checks.append(_check("A_in_X_a", min(inside_a), "least depth of segments A inside X_a, m"))
     checks.append(_check("U1_U2_in_X_u", min(outside_a), "least distance of segments U1, U2 outside X_a, m"))
 
@@ -132,10 +144,26 @@ def validate_design(mission: Mission, design: Design) -> list[Check]:
 
 
 def exit_levels(mission: Mission, design: Design) -> list[float]:
-    """The level V̄ each cycle's stay in X_a is planned to reach: V_l, or the table's where the mission frees it."""
-    if mission.design.exit_level == "free":
-        return [ph.V_end for ph in design.phases if ph.kind == "A"]
-    return [mission.V_l] * design.cycles
+    """The level V̄ each cycle's stay in X_a is planned to reach before GPS may be lost.
+
+    V_l, unless the mission frees the level. Then, for a design under the paper's accounting, the
+    table's V̄ at the end of A; for a certified design, the certified bound at the last moment of
+    each A at which GPS is certain: the real agent may leave X_a there (that is what the
+    certificate allows), and its stay then lasts at least the certain stretch, in which the
+    certified bound falls from above the real V to this level.
+    """
+    if mission.design.exit_level != "free":
+        return [mission.V_l] * design.cycles
+    a_phases = [ph for ph in design.phases if ph.kind == "A"]
+    if not design.certified:
+        return [ph.V_end for ph in a_phases]
+    cert = certify(mission, design)
+    ends = cert.t[1:]
+    levels = []
+    for ph in a_phases:
+        certain = np.nonzero(cert.with_gps & (ends <= ph.t1 + 1e-9) & (ends > ph.t0 + 1e-9))[0]
+        levels.append(float(cert.V_bar[certain[-1] + 1]) if certain.size else ph.V_end)
+    return levels
 
 
 # --------------------------------------------------------------------------- the run
@@ -182,7 +210,8 @@ def stays(t: np.ndarray, gps: np.ndarray, V: np.ndarray) -> tuple[list[Stay], in
 def stay_margins(mission: Mission, periods: list[Stay], levels: list[float] | None = None) -> list[dict]:
     """Each real stay against its dwell bound, recomputed from the real V at its start.
 
-    A stay in X_u may last at most (1/λ_u) ln((V_u + c)/(V + c)) (eq. 19); the k-th stay in X_a
+    A stay in X_u may last at most the time the mission's growth bound takes from V to V_u (eq. 19);
+    the k-th stay in X_a
     that ends (every one but an open last one) must last at least (1/λ_a) ln(max(V/level_k, 1))
     (eq. 18), with ``levels`` from :func:`exit_levels` (default V_l).
     """
@@ -191,12 +220,12 @@ def stay_margins(mission: Mission, periods: list[Stay], levels: list[float] | No
     k = 0
     for i, s in enumerate(periods):
         if not s.with_gps:
-            bound = math.log((mission.V_u + r.c) / (s.V_start + r.c)) / r.lambda_u
+            bound = r.dt_u_max(s.V_start)
             margin = bound - s.duration
         elif i < len(periods) - 1:
             level = levels[min(k, len(levels) - 1)] if levels else mission.V_l
             k += 1
-            bound = math.log(max(s.V_start / level, 1.0)) / r.lambda_a
+            bound = r.dt_a_min(s.V_start, level)
             margin = s.duration - bound
         else:
             continue

@@ -10,7 +10,7 @@ import pytest
 
 from designer.heuristic import heuristic_design
 from designer.trajectory import reference
-from factories import mission
+from factories import mission, paper_bound
 
 # Paper numbers (DESIGN.md §2, §6): λ_a = 5, λ_u = 2, ḡ = 0.06√3, c = ḡ²/(2λ_u)
 LA, LU = 5.0, 2.0
@@ -25,7 +25,7 @@ L = 2 * math.pi * R_PATH
 
 @pytest.fixture(scope="module")
 def paper():
-    m = mission()
+    m = paper_bound()
     return m, heuristic_design(m)
 
 
@@ -129,7 +129,7 @@ def _needed(problems, kind):
 
 
 def test_infeasible_small_v_max():
-    m = mission(design__v_max=6.0)
+    m = paper_bound(design__v_max=6.0)
     d = heuristic_design(m)
     assert not d.feasible
     # U3 runs 1.9 m (path radius 2 → cushion at radius 1 − 0.9 = 0.1) in 0.2 Δt_u:
@@ -147,7 +147,7 @@ def test_infeasible_small_v_max():
 
 
 def test_infeasible_weights():
-    m = mission(design__weights=[0.05, 0.9, 0.05])
+    m = paper_bound(design__weights=[0.05, 0.9, 0.05])
     d = heuristic_design(m)
     assert not d.feasible
     need_u3 = 15 / 8 * 1.9 / (0.05 * DT_U)  # 33.2 m/s
@@ -163,7 +163,7 @@ def test_infeasible_weights():
 
 def test_more_cycles_when_v_max_is_lower():
     # v_max = 9 is enough for U3 (8.296) but δ_max = 9·0.6·Δt_u/1.875 = 6.18 m < L/2 → N = 3
-    m = mission(design__v_max=9.0)
+    m = paper_bound(design__v_max=9.0)
     d = heuristic_design(m)
     assert d.feasible
     assert d.cycles == math.ceil(L / (9.0 * 0.6 * DT_U / (15 / 8))) == 3
@@ -172,3 +172,53 @@ def test_more_cycles_when_v_max_is_lower():
             assert ph.arc_length == pytest.approx(L / 3, rel=1e-13)
     T = math.log(V0 / V_L) / LA + 3 * DT_U + 2 * math.log(V_U / V_L) / LA
     assert d.mission_time == pytest.approx(T, rel=1e-12)
+
+
+# --------------------------------------------------------------------------- property: feasible means valid
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    radius=st.floats(0.95, 25.0),
+    gap=st.floats(0.1, 8.0),
+    v_max=st.floats(1.0, 40.0),
+    w0=st.floats(0.05, 0.45),
+    w2=st.floats(0.05, 0.45),
+    bound=st.sampled_from(["sharp", "paper"]),
+)
+def test_a_feasible_heuristic_design_passes_validate_design(radius, gap, v_max, w0, w2, bound):
+    # Whatever the disk (large ones make segment A a long move, where the travel-time guard, not
+    # (18), sets its duration: issue 11 §5), the path and the weights: a heuristic design that says
+    # it is feasible must pass every check of validate_design, which recomputes them independently.
+    from hypothesis import assume
+
+    from designer.validation import validate_design
+
+    m = mission(gps__radius=radius, path__radius=radius + gap, design__v_max=v_max, design__kind="heuristic",
+                design__weights=[w0, 1.0 - w0 - w2, w2], dwell__bound=bound)
+    d = heuristic_design(m)
+    assume(d.feasible and d.cycles <= 40)
+    failed = [(c.name, c.margin) for c in validate_design(m, d) if not c.passed]
+    assert not failed, failed
+
+
+def test_infeasibility_message_is_a_summary_and_the_worst_three():
+    from designer.pipeline import make_design
+    from designer.phases import InfeasibleDesign
+
+    m = mission(design__v_max=3.0)
+    d = heuristic_design(m)
+    needs = [float(t.split("needs v_max ≥ ")[1].split(" m/s")[0]) for t in d.problems]
+    assert needs == sorted(needs, reverse=True) and len(needs) == 10  # worst first
+    with pytest.raises(InfeasibleDesign) as err:
+        make_design(m, "heuristic")
+    text = str(err.value)
+    assert "\n" not in text and text.count("segment U") == 3 and "(and 7 more)" in text
+    assert f"the fastest needs v_max ≥ {max(needs):.4g} m/s" in text and "(U1 ×5, U3 ×5)" in text
+    # The weights it names as needed do make the design feasible (at these distances and v_max).
+    least = {k: float(text.split(f"{k} ≥ ")[1].split(",")[0].split(" ")[0]) for k in ("U1", "U3")}
+    w0, w2 = least["U1"] + 1e-3, least["U3"] + 1e-3
+    assert heuristic_design(m.replace("design.weights", [w0, 1 - w0 - w2, w2])).feasible
