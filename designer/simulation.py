@@ -36,8 +36,9 @@ from designer.trajectory import reference
 
 #: Disturbance models a run can be simulated under.
 DISTURBANCES = ("random", "worst_e1", "outward", "none", "signal")
-#: Most steps of one simulation (about 35 s at the measured 0.17 ms a step of one run).
-MAX_STEPS = 200_000
+#: Most steps of one simulation (about 14 minutes at the measured 0.17 ms a step of one run): a
+#: survey of hundreds of cycles at a 2 ms step needs some 10⁵–10⁶.
+MAX_STEPS = 5_000_000
 
 
 @dataclass(frozen=True)

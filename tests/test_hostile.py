@@ -150,7 +150,7 @@ def test_check_refuses_what_run_could_not_run(world, capsys, overrides, needle):
 @pytest.mark.parametrize("overrides, needle", [
     ({"sensor.rate": 0.1}, "sensor.rate: the run took 0 measurements"),
     ({"field.sources": [[-2.0, 0.0, 0.0], [2.0, 0.0, 0.0]]}, "field: the field is flat"),
-    ({"simulation.dt": 1e-5, "simulation.settle": 1e4}, "more than designer allows (200000)"),
+    ({"simulation.dt": 1e-5, "simulation.settle": 1e4}, "more than designer allows (5000000)"),
 ])
 def test_run_refuses_before_writing_what_it_cannot_map_or_simulate(world, capsys, overrides, needle):
     root, _ = world
@@ -284,7 +284,7 @@ def test_out_at_a_users_folder_or_file_is_refused(world, capsys):
 
 
 @pytest.mark.parametrize("argv, needle", [
-    (["validate", "{m}", "--seeds", "1000000000"], "--seeds must be between 1 and 100000"),
+    (["validate", "{m}", "--seeds", "1000000000"], "--seeds must be between 1 and 10000000"),
     (["validate", "{m}", "--seeds", "0"], "--seeds must be between 1"),
     (["validate", "{m}", "--jobs", "100000"], "--jobs must be between 1 and 256"),
     (["compare", "{m}", "--seeds", "-1"], "--seeds must be between 1"),
