@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import os
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -40,57 +40,36 @@ def make_design(mission: Mission, kind: str | None = None) -> Design:
         from designer.optimise import optimised_design  # CasADi is loaded only when an NLP is solved
 
         design = optimised_design(mission)
-        return held_design(mission, design, optimised_design) if design.certified else design
+        return held_design(mission, design) if design.certified else design
     design = heuristic_design(mission)
     if not design.feasible:
         raise InfeasibleDesign(f"{mission.source}: the heuristic design is infeasible: {explain(mission, design)}")
     return design
 
 
-#: Most times a certified design is solved again with a lower exit level before giving up.
-HOLD_RETRIES = 4
+def held_design(mission: Mission, design: Design) -> Design:
+    """The certified design, if the full certificate (designer.certificate.certify) agrees.
 
+    The NLP's certified accounting is that of the continuous loop. Under the digital loop the hold
+    decays ‖e1‖ only down to a floor, adds a tracking error e2 and samples the GPS flag
+    (designer.certificate); the NLP does not model them yet, so its design is checked here, and a
+    design the certificate finds short is refused rather than reported as certified.
 
-def held_design(mission: Mission, design: Design, solve) -> Design:
-    """The certified design, checked by the full certificate (designer.certificate.certify) and,
-    where that finds it short, solved again with a lower exit level until it passes.
-
-    The NLP's certified accounting is that of the continuous loop. The digital loop's hold decays
-    ‖e1‖ only down to a floor ``R`` and adds a tracking error ``e2`` and a sampled GPS flag
-    (designer.certificate), which the NLP does not see. Leaving at ``V̄ = ½(√(2V_l) − R)²`` instead
-    of ``V_l`` covers the floor (the certified ‖e1‖ is then at most ``√(2V_l)`` where the NLP's is
-    ``√(2V_l) − R``), and a lower level still covers the rest; the table's dwell and every check
-    stay those of the mission. Each retry is recorded in ``design.solver["hold_retries"]``.
-
-    solve : the optimiser, ``solve(mission) -> Design``
+    Raises
+    ------
+    InfeasibleDesign
+        Naming the certified margin and what would fix it (a faster control loop).
     """
-    from designer.certificate import certify, hold_terms
+    from designer.certificate import certify
 
     cert = certify(mission, design)
-    if cert.certified or mission.simulation.loop != "digital":
+    if cert.certified:
         return design
-    floor = hold_terms(mission, design).floor
-    radius = math.sqrt(2.0 * mission.V_l)
-    level = 0.5 * max(radius - floor, 0.25 * radius) ** 2
-    retries = []
-    for _ in range(HOLD_RETRIES):
-        tighter = mission.replace("bounds.V_l", level)
-        try:
-            candidate = solve(tighter)
-        except InfeasibleDesign as exc:
-            retries.append({"exit_level": level, "certified_margin": None, "error": str(exc)[:200]})
-            break
-        cert = certify(mission, candidate)
-        retries.append({"exit_level": level, "certified_margin": cert.margin, "mission_time": candidate.mission_time})
-        if cert.certified:
-            solver = dict(candidate.solver or {}, hold_retries=retries)
-            return replace(candidate, solver=solver)
-        level *= 0.25
     raise InfeasibleDesign(
-        f"{mission.source}: the optimised design is certified by the NLP's continuous accounting but not under the "
-        f"digital loop's hold (control rate {1.0 / mission.simulation.control_period:g} Hz): certified margin "
-        f"{cert.margin:.3g} after {len(retries)} retries with a lower exit level; raise simulation.control_rate "
-        "(and lower simulation.dt) or use simulation.loop: continuous"
+        f"{mission.source}: the optimised design ({design.cycles} cycles, {design.mission_time:.4g} s) is certified "
+        f"by the NLP's accounting of the continuous loop but not under the digital loop's hold at "
+        f"{1.0 / mission.simulation.control_period:g} Hz: certified margin V_u − max V̄_c = {cert.margin:.3g}; "
+        "raise simulation.control_rate (lowering simulation.dt with it) or set simulation.loop: continuous"
     )
 
 

@@ -2,8 +2,9 @@
 # (air quality along a fence line, say) on a 150 m loop that runs 1.2 m outside a large GPS-covered
 # site (a disk of radius 148.8 m, e.g. the reach of a local RTK base station). Each excursion can
 # follow only a few metres of the loop before the estimate must be corrected, so the design has
-# over a hundred cycles (issue 10's and 11's long certified loop). A 2 Hz sensor and a 2 ms
-# simulation step keep the run's files small.
+# about a hundred cycles (issue 10's and 11's long certified loop). A 2 Hz sensor keeps the run's
+# files small; the controller runs at 1 kHz (simulation.dt 1 ms): at 500 Hz the hold of the digital
+# loop (designer/certificate.py) costs more than this design's certified margin.
 name: perimeter_loop
 
 field:
@@ -57,7 +58,7 @@ sensor:
   rate: 2.0                # Hz
 
 simulation:
-  dt: 0.002
+  dt: 0.001                # s; the control rate defaults to 1/dt = 1 kHz
   seed: 0
 
 map:

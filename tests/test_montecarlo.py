@@ -167,3 +167,22 @@ def test_a_long_certified_loop_passes_its_worst_cases():
         for r in simulate_batch(m, d, seeds, case):
             assert r.passed, (case, r.seed, r.failures)
             assert r.max_V_ratio < 1.0
+
+
+@pytest.mark.parametrize("dt", [0.002, 0.008])
+def test_a_design_called_certified_passes_the_held_certificate(dt):
+    # Issue 11 §3: a certified design must pass every check it is judged by. The NLP models the
+    # continuous loop; make_design checks its design under the digital loop's hold and refuses it
+    # (exit 2, naming the margin and the fix) when the certificate finds it short: at 500 Hz the
+    # paper's design keeps a margin, at 125 Hz it does not.
+    from designer.certificate import certify
+    from designer.phases import InfeasibleDesign
+    from designer.pipeline import make_design
+
+    m = mission(simulation__dt=dt)
+    try:
+        d = make_design(m)
+    except InfeasibleDesign as exc:
+        assert dt == 0.008 and "simulation.control_rate" in str(exc) and "margin" in str(exc)
+        return
+    assert dt == 0.002 and certify(m, d).certified
