@@ -6,7 +6,6 @@ them.
 
 from __future__ import annotations
 
-import math
 import os
 import time
 from dataclasses import dataclass
