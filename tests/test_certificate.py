@@ -225,3 +225,118 @@ def test_certified_designs_stay_certified_under_the_1kHz_loop(bound):
     for disturbance in ("worst_e1", "outward"):
         run = simulate(m, d, [0], disturbance=disturbance, record=False)
         assert np.all(np.interp(held.t, run.t, run.V[0]) <= held.V_bar * (1 + 1e-9) + 1e-12)
+
+
+# --------------------------------------------------------------------------- the hold's terms in closed form
+
+H = 0.01  # a 100 Hz loop
+
+
+def _held_mission(**overrides):
+    return mission(simulation__control_rate=1 / H, **overrides)
+
+
+def _straight(a, b, T):
+    nan = float("nan")
+    return Design("heuristic", (Phase("A", 0, 0.0, T, a, b, nan, nan, 0.1, 0.1),), (math.pi / 6,), True)
+
+
+def _e2_recursion(a, b, T, periods):
+    """‖e2‖ per control period for one straight smoother-step move, from the docstring's recursion
+    with the move's analytic speed S′d/T and acceleration S″d/T² (A = 0.5 I, k2 = 3 I), written here."""
+    d = np.linalg.norm(np.subtract(b, a))
+    alpha, gamma = 0.5, math.exp(0.5 * H)
+    theta = (1 - 3 * H) + 0.5 * H**2 * alpha * gamma * 3
+    out, rho = [], 0.0
+    for k in range(periods):
+        r = np.clip(np.linspace(k * H, (k + 1) * H, 101) / T, 0, 1)
+        v = float(np.max(30 * r**2 * (1 - r) ** 2)) * d / T
+        acc = float(np.max(np.abs(60 * r * (1 - r) * (1 - 2 * r)))) * d / T**2
+        drive = 0.5 * H**2 * (alpha * gamma * v + acc)
+        out.append(rho + 0.5 * H**2 * alpha * gamma * 3 * rho + drive)
+        rho = theta * rho + drive
+    return np.array(out)
+
+
+def _floor_and_rate():
+    """R and ℓ of the docstring for the paper's gains at h = 10 ms: π = ‖A − k1‖ = 2.5, κ1 = 3, n = 3."""
+    gbar, gamma = 0.06 * math.sqrt(3), math.exp(0.5 * H)
+    b = gbar * (1 + math.sqrt(3))
+    kappa = H * gamma / (1 - H * gamma * 2.5)
+    ell = 5.0 / 2 - kappa * 2.5 * 3
+    c = kappa * b * (2.5 + 3)
+    return (c + math.sqrt(c * c + 4 * ell * kappa * b * b)) / (2 * ell), ell
+
+
+@pytest.mark.parametrize("bound", ["sharp", "paper"])
+def test_hold_terms_in_closed_form(bound):
+    from designer.certificate import hold_terms
+
+    m = _held_mission(dwell__bound=bound, **BIG_DISK)
+    a, b, T = (0.2, 0.3), (20.0, 5.0), 2.0
+    hold = hold_terms(m, _straight(a, b, T))
+    R, ell = _floor_and_rate()
+    assert hold.floor == pytest.approx(R, rel=1e-12) and hold.rate == pytest.approx(ell, rel=1e-12)
+    expected = _e2_recursion(a, b, T, hold.e2.size)
+    # The code samples the acceleration 4 times a period and widens each difference to its
+    # neighbours (up to h/4 into the next period): a little above the exact peaks, never below.
+    assert np.all(hold.e2 >= expected * (1 - 1e-9))
+    np.testing.assert_allclose(hold.e2, expected, rtol=0.15, atol=1e-12)
+
+
+BIG_DISK = dict(gps__radius=50.0, path__radius=60.0)
+
+
+def test_held_bound_rests_on_its_floor_when_the_estimate_starts_exact():
+    # x(0) = x̂(0): ‖e1‖ starts at 0 but is only sure to stay under the floor R; V̄ = ½R² + ½ r2².
+    m = _held_mission(initial__x=[0.2, 0.3, math.pi / 6], **BIG_DISK)
+    assert m.V0 == 0.0
+    d = _straight((0.2, 0.3), (20.0, 5.0), 2.0)
+    cert = certify(m, d)
+    R, _ = _floor_and_rate()
+    assert cert.with_gps.all()
+    above = cert.V_bar - 0.5 * R**2
+    e2 = cert.hold.e2[np.minimum((cert.t / H + 1e-9).astype(int), cert.hold.e2.size - 1)]
+    assert np.all(above[1:] >= 0.5 * e2[1:] ** 2 * (1 - 1e-9))  # e2 counted in V̄ at every step
+    assert np.all(above <= 0.5 * cert.hold.e2.max() ** 2 * (1 + 1e-9))
+
+
+def test_held_certificate_loses_gps_where_the_window_says():
+    # A radial move out to the boundary of the unit disk (paper.yaml), then on outwards: GPS is
+    # certain up to the first step whose window [t_k − h, t_{k+1}] comes within r̄1 + r2 of X_u,
+    # with r̄1(t) = R + (r̄1(0) − R) e^{−ℓ t} while it is certain (closed form), the depth 1 − ‖p‖.
+    m = _held_mission()
+    start = np.array([0.2, 0.3])
+    edge = start / np.linalg.norm(start)
+    T = 1.5
+    nan = float("nan")
+    d = Design("heuristic", (Phase("A", 0, 0.0, T, tuple(start), tuple(edge), nan, nan, 0.1, 0.1),
+                             Phase("U1", 0, T, 0.5, tuple(edge), tuple(2 * edge), nan, nan, 0.1, 0.1)), (math.pi / 6,), True)
+    cert = certify(m, d)
+    R, ell = _floor_and_rate()
+    t = cert.t
+    S = lambda r: 6 * r**5 - 15 * r**4 + 10 * r**3  # noqa: E731
+    rad = np.where(t <= T, np.linalg.norm(start) + S(np.clip(t / T, 0, 1)) * (1 - np.linalg.norm(start)), 1 + S(np.clip((t - T) / 0.5, 0, 1)))
+    depth = 1 - rad
+    r1 = R + (math.sqrt(2 * m.V0) - R) * np.exp(-ell * t)
+    back = round(H / (t[1] - t[0]))
+    e2 = cert.hold.e2
+    first = None
+    for k in range(t.size - 1):
+        lo = max(0, k - back)
+        p0, p1 = min(int(t[lo] / H), e2.size - 1), min(math.ceil(t[k + 1] / H) + 1, e2.size)
+        if depth[lo : k + 2].min() < r1[lo] + e2[p0:p1].max():
+            first = k
+            break
+    assert first is not None and 0.5 < t[first] < T
+    assert cert.with_gps[:first].all() and not cert.with_gps[first], (first, np.argmin(cert.with_gps))
+
+
+def test_margin_is_taken_at_the_largest_bound():
+    # A reference resting deep inside X_a: V̄ only decays, so its largest value is V(0) and the margin
+    # V_u − V(0) — not V_u minus the last value.
+    m = paper_bound(simulation__loop="continuous")
+    nan = float("nan")
+    inside = Design("heuristic", (Phase("A", 0, 0.0, 1.0, (0.2, 0.3), (0.2, 0.3), nan, nan, m.V0, m.V0),), (0.5,), True)
+    assert certify(m, inside).margin == pytest.approx(m.V_u - m.V0, rel=1e-12)
+    assert certify(mission(), inside).margin == pytest.approx(m.V_u - m.V0, rel=1e-12)

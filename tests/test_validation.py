@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from designer.heuristic import heuristic_design
-from designer.phases import Design
+from designer.phases import Design, Phase
 from designer.simulation import simulate
 from designer.validation import FLICKER, stays, validate_design, validate_run
 from factories import paper_bound
@@ -82,6 +82,21 @@ def test_too_short_A(paper):
     checks = validate_design(m, retimed(d, ph))
     assert failing(checks) == ["dwell_a"]
     assert by_name(checks)["dwell_a"].margin == pytest.approx(-0.05, abs=1e-9)
+
+
+def test_dwell_u_runs_from_the_carried_bound(paper):
+    # A 0.05 s short leaves X_a at V̄ = V_l·e^{0.25}: from there (19) allows less than from V_l, so the
+    # stay in X_u the table keeps (sized from V_l) is too long by the difference.
+    m, d = paper
+    ph = list(d.phases)
+    ph[4] = dataclasses.replace(ph[4], duration=ph[4].duration - 0.05)
+    checks = by_name(validate_design(m.replace("design.exit_level", "free"), retimed(d, ph)))
+    V_exit = V_L * math.exp(LA * 0.05)
+    shortfall = math.log((V_U + C) / (V_exit + C)) / LU - math.log((V_U + C) / (V_L + C)) / LU
+    assert not checks["dwell_u"].passed and checks["dwell_u"].margin == pytest.approx(shortfall, rel=1e-6)
+    # with the exit level free, (18) asks only to stay under V_u: every A passes by its whole length
+    assert checks["dwell_a"].passed
+    assert checks["dwell_a"].margin == pytest.approx(min(p.duration for p in ph if p.kind == "A"), rel=1e-12)
 
 
 def test_too_long_U(paper):
@@ -174,6 +189,30 @@ def test_stays_long_excursions_are_not_flickers():
     assert [(s.with_gps, s.t0, s.t1) for s in result] == [(True, 0.0, 0.3), (False, 0.3, 0.35), (True, 0.35, 1.0)]
 
 
+def test_stays_keep_a_short_last_stay():
+    # A short stay at the very end is the run's end, not a flicker between two stays.
+    t = np.round(np.arange(1001) * 1e-3, 12)
+    gps = np.ones(t.size, bool)
+    gps[300:995] = False
+    result, flickers = stays(t, gps, np.zeros(t.size))
+    assert flickers == 0
+    assert [(s.with_gps, s.t0, s.t1) for s in result] == [(True, 0.0, 0.3), (False, 0.3, 0.995), (True, 0.995, 1.0)]
+
+
+def test_stay_margins_from_the_real_V_at_the_start(paper):
+    # A stay in X_u from V = 0.01 may last (1/λ_u) ln((V_u + c)/(0.01 + c)) (eq. 19, paper bound); one
+    # in X_a from V = 0.05 must last (1/λ_a) ln(0.05/V_l) (eq. 18). The last, open stay is not judged.
+    from designer.validation import Stay, stay_margins
+
+    m, _ = paper
+    rows = stay_margins(m, [Stay(True, 0.0, 2.0, 0.05), Stay(False, 2.0, 3.0, 0.01), Stay(True, 3.0, 3.1, 0.2)])
+    assert [r["region"] for r in rows] == ["X_a", "X_u"]
+    assert rows[0]["bound"] == pytest.approx(math.log(0.05 / V_L) / LA, rel=1e-12)
+    assert rows[0]["margin"] == pytest.approx(2.0 - math.log(0.05 / V_L) / LA, rel=1e-12)
+    assert rows[1]["bound"] == pytest.approx(math.log((V_U + C) / (0.01 + C)) / LU, rel=1e-12)
+    assert rows[1]["margin"] == pytest.approx(rows[1]["bound"] - 1.0, rel=1e-12)
+
+
 # --------------------------------------------------------------------------- validate_run
 
 
@@ -222,6 +261,28 @@ def _peaks(m, d):
         x, v = reference(d, m.path, ph.t0 + rho * T)
         control = max(control, float(np.max(np.linalg.norm(v - 0.5 * x, axis=1))))
     return accel, control
+
+
+def test_nominal_control_on_a_radial_move():
+    # A fast move straight out from x̂(0) (ẋ̄_d ∥ x̄_d, so ‖ẋ̄_d − A x̄_d‖ and ‖ẋ̄_d + A x̄_d‖ differ; on
+    # the circle they are equal), then a slow cycle. The peak by the analytic ẋ̄_d on a dense grid.
+    from designer.trajectory import reference
+
+    m = paper_bound(design__u_max=10.0)
+    nan = float("nan")
+    a, b = (0.2, 0.3), (0.6, 0.9)
+    p0, p1 = tuple(m.path.point(0.0)), tuple(m.path.point(0.1))
+    phases = (Phase("A", 0, 0.0, 0.4, a, b, nan, nan, 0.1, 0.1), Phase("U1", 0, 0.4, 5.0, b, p0, nan, nan, 0.1, 0.1),
+              Phase("U2", 0, 5.4, 5.0, p0, p1, 0.0, 0.1, 0.1, 0.1), Phase("U3", 0, 10.4, 5.0, p1, (0.5, 0.0), nan, nan, 0.1, 0.1))
+    d = Design("heuristic", phases, (math.pi / 6,), True)
+    rho = np.linspace(0, 1, 20001)
+    peak = {}
+    for sign in (-1, 1):
+        peak[sign] = max(float(np.max(np.linalg.norm((lambda x, v: v + sign * 0.5 * x)(*reference(d, m.path, ph.t0 + rho * ph.duration)), axis=1)))
+                         for ph in phases)
+    assert abs(peak[1] - peak[-1]) > 0.05 * peak[-1]  # the sign of A x̄_d shows
+    check = by_name(validate_design(m, d))["u_max"]
+    assert check.margin == pytest.approx(10.0 - peak[-1], rel=1e-5)
 
 
 @pytest.mark.parametrize("name", ["a_max", "u_max"])
