@@ -65,10 +65,10 @@ MUTANTS = [
     Mutant("trajectory", "30.0 * r**2 * (1.0 - r) ** 2", "30.0 * r**2 * (1.0 - r)", "S′ wrong power"),
     Mutant("trajectory", "60.0 * r * (1.0 - r) * (1.0 - 2.0 * r)", "30.0 * r * (1.0 - r) * (1.0 - 2.0 * r)", "S″ halved"),
     Mutant("trajectory", "S * np.asarray(q, float) + (1.0 - S) * np.asarray(r, float)", "S * np.asarray(r, float) + (1.0 - S) * np.asarray(q, float)", "blend reversed"),
-    Mutant("trajectory", 'np.searchsorted(starts, t, side="right") - 1', 'np.searchsorted(starts, t, side="left") - 1', "phase lookup off by one at joints"),
-    Mutant("trajectory", "dS = smoother_step(rho, 1) / ph.duration", "dS = smoother_step(rho, 1)", "ẋ̄_d not divided by T"),
+    Mutant("trajectory", "smoother_step(rho, 1) / ph.duration", "smoother_step(rho, 1)", "ẋ̄_d not divided by T"),
+    Mutant("trajectory", "vel[sel] = dS[:, None] * np.subtract(ph.end, ph.start)", "vel[sel] = dS[:, None] * np.subtract(ph.start, ph.end)", "straight velocity reversed"),
+    Mutant("trajectory", "np.hstack([vel, np.zeros_like(rest)])", "np.hstack([vel, rest])", "the resting components move"),
     Mutant("trajectory", "path.tangent(s) * (dS * ph.arc_length)[:, None]", "path.tangent(s) * dS[:, None]", "path speed without δ"),
-    Mutant("trajectory", "np.where((rho < 0.0) | (rho > 1.0), 0.0, dS)", "np.where(rho < 0.0, 0.0, dS)", "moving after the last phase"),
     Mutant("trajectory", "s = ph.arc_start + S * ph.arc_length", "s = ph.arc_start + rho * ph.arc_length", "path progress linear in ρ"),
     # certificate: the continuous accounting and the hold
     Mutant("certificate", "shallow = np.minimum(depth[:-1], depth[1:])", "shallow = np.maximum(depth[:-1], depth[1:])", "a step safe if either end is deep"),
@@ -104,6 +104,10 @@ MUTANTS = [
     Mutant("validation", "first_exit = next((s.t0 for s in periods if not s.with_gps), 0.0)", "first_exit = 0.0", "max V counted from t = 0"),
     Mutant("validation", "tol = 2.0 * math.sqrt(mission.V_u)", "tol = 4.0 * math.sqrt(mission.V_u)", "path covered within twice the radius"),
 ]
+
+#: Tried and left out as equivalent: the phase lookup's ``side="left"`` (at a joint both phases give
+#: the same point and a zero velocity: the reference is C²) and dropping the ``rho > 1`` mask of
+#: ẋ̄_d (S′ is clipped to 0 there anyway).
 
 #: Mutants of the NLP's constraint groups, to add once the optimiser subpackage (issue 10) is on
 #: main, with tests/test_nlp.py: a_max on straight segments scaled by 0.95 (killed by validate_design's

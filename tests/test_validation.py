@@ -146,6 +146,26 @@ def test_speed_above_v_max(paper):
     assert by_name(checks)["v_max"].margin == pytest.approx(10.0 - 15 / 8 * 2 * math.pi / 1.1, abs=1e-3)
 
 
+def test_a_hair_over_v_max_fails(paper):
+    # The checks tolerate 1e-7 (rounding), not more: v_max 0.1 mm/s under the real peak fails.
+    m, d = paper
+    peak = 10.0 - by_name(validate_design(m, d))["v_max"].margin
+    check = by_name(validate_design(paper_bound(design__v_max=peak - 1e-4), d))["v_max"]
+    assert not check.passed and check.margin == pytest.approx(-1e-4, rel=1e-6)
+
+
+def test_path_covered_within_the_error_radius(paper):
+    # A trajectory 1 m outside the whole circle misses every path point by 1 m > 2√V_u = 0.9 m.
+    from designer.simulation import Run
+
+    m, _ = paper
+    t = np.linspace(0.0, 2 * math.pi, 2001)
+    x = np.column_stack([3 * np.cos(t), 3 * np.sin(t), np.zeros_like(t)])[None]
+    run = Run(t, x, x, x[0], np.zeros((1, t.size)), np.zeros((1, t.size), bool), (0,), "none", ())
+    check = by_name(validate_run(m, run))["path_covered"]
+    assert not check.passed and check.margin == pytest.approx(0.9 - 1.0, abs=1e-4)  # 2001 points on the circle
+
+
 def test_arc_missing(paper):
     m, d = paper
     checks = validate_design(m, dataclasses.replace(d, phases=d.phases[:4]))  # only the first half circle
