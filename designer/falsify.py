@@ -215,23 +215,3 @@ def plot(mission: Mission, design: Design, result: Falsification, axes=None):
     bottom.set_ylabel("V / V_u")
     bottom.legend(loc="upper right", fontsize="small")
     return axes
-
-
-def write(mission: Mission, design: Design, result: Falsification, out) -> None:
-    """Add ``falsification`` to ``out/validation.json`` and write ``out/fig_falsification.png``."""
-    import json
-    from pathlib import Path
-
-    import matplotlib.pyplot as plt
-
-    from designer.report import write_json
-
-    folder = Path(out)
-    path = folder / "validation.json"
-    data = json.loads(path.read_text()) if path.exists() else {}
-    data["falsification"] = report(result)
-    write_json(path, data)
-    axes = plot(mission, design, result)
-    axes[0].figure.tight_layout()
-    axes[0].figure.savefig(folder / "fig_falsification.png", dpi=120)
-    plt.close(axes[0].figure)
