@@ -5,7 +5,8 @@
 Each mutation is a single-line edit (an exact substring of the module, replaced) that a tired
 engineer could make: a sign, a factor of two, min for max, a dropped term, an off-by-one. The
 package and its tests are copied to a temporary folder; each mutant is applied to the copy, the
-test modules concerned are run there (``pytest -x``), and the copy restored. A mutant is killed
+test modules concerned are run there (``pytest -x``, hypothesis seeded: a flaky property test
+must not count as a kill), and the copy restored; the unmutated copy must pass first. A mutant is killed
 when the tests fail (or time out). Prints each mutant's fate and the kill rate per module; a
 survivor is either a missing test or an equivalent mutant (the docstring of the list says which
 ones are known to be equivalent). Never asserts: it is a measurement, like the benchmarks.
@@ -65,7 +66,7 @@ MUTANTS = [
     Mutant("trajectory", "30.0 * r**2 * (1.0 - r) ** 2", "30.0 * r**2 * (1.0 - r)", "S′ wrong power"),
     Mutant("trajectory", "60.0 * r * (1.0 - r) * (1.0 - 2.0 * r)", "30.0 * r * (1.0 - r) * (1.0 - 2.0 * r)", "S″ halved"),
     Mutant("trajectory", "S * np.asarray(q, float) + (1.0 - S) * np.asarray(r, float)", "S * np.asarray(r, float) + (1.0 - S) * np.asarray(q, float)", "blend reversed"),
-    Mutant("trajectory", "smoother_step(rho, 1) / ph.duration", "smoother_step(rho, 1)", "ẋ̄_d not divided by T"),
+    Mutant("trajectory", "S, dS = smoother_step(rho), smoother_step(rho, 1) / ph.duration", "S, dS = smoother_step(rho), smoother_step(rho, 1)", "ẋ̄_d not divided by T"),
     Mutant("trajectory", "vel[sel] = dS[:, None] * np.subtract(ph.end, ph.start)", "vel[sel] = dS[:, None] * np.subtract(ph.start, ph.end)", "straight velocity reversed"),
     Mutant("trajectory", "np.hstack([vel, np.zeros_like(rest)])", "np.hstack([vel, rest])", "the resting components move"),
     Mutant("trajectory", "path.tangent(s) * (dS * ph.arc_length)[:, None]", "path.tangent(s) * dS[:, None]", "path speed without δ"),
@@ -125,6 +126,11 @@ def run(mutants: list[Mutant], timeout: float) -> list[tuple[Mutant, str, float]
         copy.mkdir()
         for part in ("designer", "tests", "problems"):
             shutil.copytree(ROOT / part, copy / part, ignore=shutil.ignore_patterns("__pycache__", ".hypothesis"))
+        for module in sorted({m.module for m in mutants}):  # the unmutated copy must pass first
+            proc = subprocess.run([sys.executable, "-m", "pytest", *TESTS[module], "-x", "-q", "-p", "no:cacheprovider", "--hypothesis-seed=0"],
+                                  cwd=copy, capture_output=True, timeout=timeout)
+            if proc.returncode != 0:
+                raise SystemExit(f"the tests of {module} fail without any mutation:\n{proc.stdout.decode()[-2000:]}")
         for m in mutants:
             path = copy / "designer" / f"{m.module}.py"
             original = path.read_text()
@@ -134,7 +140,7 @@ def run(mutants: list[Mutant], timeout: float) -> list[tuple[Mutant, str, float]
             path.write_text(original.replace(m.old, m.new))
             start = time.perf_counter()
             try:
-                proc = subprocess.run([sys.executable, "-m", "pytest", *TESTS[m.module], "-x", "-q", "-p", "no:cacheprovider"],
+                proc = subprocess.run([sys.executable, "-m", "pytest", *TESTS[m.module], "-x", "-q", "-p", "no:cacheprovider", "--hypothesis-seed=0"],
                                       cwd=copy, capture_output=True, timeout=timeout)
                 fate = "killed" if proc.returncode != 0 else "SURVIVED"
             except subprocess.TimeoutExpired:
