@@ -1,4 +1,4 @@
-"""Command line: designer run, check, validate, compare, map, reproduce and export.
+"""Command line: designer run, check, validate, compare, map, sweep, reproduce and export.
 
 Exit codes: 0 success; 1 the run completed but validation failed (or, for reproduce, a number
 differs); 2 bad input, an infeasible mission or an output folder designer may not write (a one-line
@@ -8,7 +8,7 @@ by Ctrl-C (nothing half-written).
 
 Messages go through :mod:`logging` on the ``designer`` logger: ``--quiet`` shows only warnings and
 errors, ``--verbose`` adds debug lines. Progress lines are logged at INFO, so code that prints
-progress of its own (the NLP's) should log it on a child of that logger, or ask :func:`quiet`.
+progress of its own (the NLP's, designer.progress) is silenced by the same flag.
 """
 
 from __future__ import annotations
@@ -20,12 +20,14 @@ import traceback
 from pathlib import Path
 
 from designer import __version__, interrupt, outputs
+from designer.cluster import ClusterError
 from designer.mission import Mission, MissionError, load_mission
 from designer.phases import InfeasibleDesign
+from designer.progress import quiet
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: Most disturbance seeds one command simulates (validate, compare, map --seeds), and most processes.
-MAX_SEEDS, MAX_JOBS = 100_000, 256
+MAX_SEEDS, MAX_JOBS = 10_000_000, 256
 #: Longest message printed (a message should name the field, not repeat the whole input).
 MAX_MESSAGE = 500
 
@@ -40,10 +42,10 @@ log = logging.getLogger("designer")
 DESCRIPTION = ("Design, optimise and prove GPS-switching trajectories for an agent mapping a scalar field "
                "in a GPS-denied region.")
 EPILOG = ("exit codes: 0 done and validated; 1 done, but a validation check failed (reproduce: a number "
-          "differs); 2 bad input or an infeasible mission")
+          "differs); 2 bad input, an infeasible mission or a refused output folder; 3 internal error; 130 interrupted")
 
 
-def quiet() -> bool:
+def _silent() -> bool:
     """Whether the user asked for ``--quiet``: progress and INFO lines of the ``designer`` logger are off."""
     return not log.isEnabledFor(logging.INFO)
 
@@ -90,7 +92,8 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("--seeds", type=int, default=200, help="random disturbance draws (default 200)")
     val.add_argument("--design", choices=("heuristic", "optimised"), help="override the mission's design.kind")
     val.add_argument("--out", type=Path, help="output folder (default: results/<mission name>)")
-    val.add_argument("--jobs", type=int, default=1, help="processes to spread the runs over (default 1)")
+    val.add_argument("--jobs", type=int, default=1, help="worker processes of a local Dask cluster to spread the runs over (default 1: this process)")
+    val.add_argument("--scheduler", help="run the batches on the existing Dask cluster at this address (tcp://HOST:PORT)")
     val.add_argument("--force", action="store_true", help=FORCE_HELP)
     val.add_argument("--falsify", action="store_true", help="also search for the disturbance that breaks the design (designer.falsify)")
     val.add_argument("--budget", type=int, default=2000, help="with --falsify: simulated runs of the search (default 2000)")
@@ -122,6 +125,21 @@ def _parser() -> argparse.ArgumentParser:
     for name in FIGURE_COMMANDS:
         sub.choices[name].add_argument("--format", help="figure formats, comma-separated from png, pdf, svg (default png; png is always written)")
         sub.choices[name].add_argument("--dpi", type=int, help="resolution of the PNG figures (default 170)")
+    sw = sub.add_parser("sweep", help="design, check and map a mission at every point of a parameter grid")
+    sw.add_argument("mission", type=Path, help="mission YAML file")
+    sw.add_argument("--vary", action="append", default=[], metavar="KEY=VALUES",
+                    help="a mission-file entry and its values: a list (design.v_max=4,6,8), a range LO:HI:N "
+                         "(design.v_max=2:10:9) or simplex:STEP (design.weights=simplex:0.1); repeat for a grid")
+    sw.add_argument("--zip", action="store_true", help="walk the --vary lists together instead of over their full grid")
+    sw.add_argument("--design", choices=("heuristic", "optimised", "both"), default="both", help="designs at each point (default both)")
+    sw.add_argument("--validate", type=int, default=0, metavar="K", help="random seeds per point and design, with the worst cases (default 0)")
+    sw.add_argument("--least-v-max", action="store_true", help="also bisect each point's least feasible v_max (slow)")
+    sw.add_argument("--out", type=Path, help="output folder (default: results/<mission name>/sweep)")
+    sw.add_argument("--jobs", type=int, help="worker processes of a local Dask cluster (default: one per core; 1: this process)")
+    sw.add_argument("--scheduler", help="run on the existing Dask cluster at this address (tcp://HOST:PORT)")
+    sw.add_argument("--resume", action="store_true", help="keep the rows of an earlier run of this sweep in --out; compute the rest")
+    for command in sub.choices.values():  # --quiet after the command too (as before it)
+        command.add_argument("--quiet", dest="quiet_here", action="store_true", help="only warnings and errors on stderr (no progress)")
     return parser
 
 
@@ -132,11 +150,12 @@ def _load(path: Path) -> Mission:
     return mission
 
 
-def _seeds(mission: Mission, count: int) -> list[int]:
-    """The disturbance seeds of a campaign: ``count`` of them from the mission's own seed up."""
+def _seeds(mission: Mission, count: int) -> range:
+    """The disturbance seeds of a campaign: ``count`` of them from the mission's own seed up (a
+    range: a campaign streams them in batches, so memory does not grow with ``count``)."""
     if not 1 <= count <= MAX_SEEDS:
         raise MissionError(f"--seeds must be between 1 and {MAX_SEEDS}, got {count}")
-    return [mission.simulation.seed + i for i in range(count)]
+    return range(mission.simulation.seed, mission.simulation.seed + count)
 
 
 def _destination(args, default: Path) -> outputs.Destination:
@@ -206,6 +225,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_validate(args) -> int:
+    from designer.cluster import open_pool
     from designer.montecarlo import campaign, print_progress, report
     from designer.pipeline import make_design
     from designer.report import write_validation
@@ -221,7 +241,10 @@ def cmd_validate(args) -> int:
     design = make_design(mission, args.design)
     log.info(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
              f"{args.seeds} random runs and the worst cases")
-    result = campaign(mission, design, seeds, jobs=args.jobs, progress=None if quiet() else print_progress)
+    with open_pool(args.jobs, args.scheduler) as pool:
+        result = campaign(mission, design, seeds, pool=pool, progress=None if _silent() else print_progress)
+        if pool.losses().workers:
+            log.warning(f"  {pool.losses()}; every batch completed")
     found = None
     if args.falsify:
         from designer import falsify
@@ -245,8 +268,8 @@ def cmd_validate(args) -> int:
     failures = data["failures"]
     for f in failures[:10]:
         print(f"FAILED {f['check']}: run seed {f['seed']} ({f['disturbance']}) at t = {f['time']:.3f} s, margin {f['margin']:.4g}", file=sys.stderr)
-    if len(failures) > 10:
-        print(f"… and {len(failures) - 10} more failures (all in validation.json)", file=sys.stderr)
+    if data["failure_count"] > 10:
+        print(f"… and {data['failure_count'] - 10} more failures (validation.json lists the first {len(failures)})", file=sys.stderr)
     return EXIT_OK if not failures and not (found is not None and found.failed) else EXIT_FAILED
 
 
@@ -269,6 +292,37 @@ def cmd_compare(args) -> int:
     return EXIT_OK
 
 
+def cmd_sweep(args) -> int:
+    from designer.cluster import open_pool
+    from designer.sweep import check_keys, make_spec, print_progress, run_sweep
+    from designer.sweep_report import best, write_sweep
+
+    if args.jobs is not None and args.jobs < 1:
+        raise MissionError(f"--jobs must be ≥ 1, got {args.jobs}")
+    mission = _load(args.mission)
+    spec = make_spec(args.vary, zip=args.zip, design=args.design, validate=args.validate, least_v_max=args.least_v_max)
+    check_keys(mission, spec)
+    out = args.out or Path("results") / mission.name / "sweep"
+    with open_pool(args.jobs, args.scheduler) as pool:
+        print(f"{mission.name}: {len(spec.points())} points × {len(spec.designs)} design(s) on "
+              f"{'this process' if pool.client is None else f'{pool.workers} Dask worker(s)'}", file=sys.stderr)
+        sweep = run_sweep(mission, spec, out, pool=pool, resume=args.resume, progress=print_progress)
+    write_sweep(mission, sweep, out)
+    rows = [("rows", f"{len(sweep.rows)} ({sweep.computed} computed now), {sum(bool(r['feasible']) for r in sweep.rows)} feasible, "
+                     f"{len(sweep.failed)} not computed")]
+    if sweep.losses.workers:
+        rows.append(("workers", f"{sweep.losses}; the sweep completed"))
+    for design in spec.designs:
+        b = best(sweep, design)
+        rows.append((design, "infeasible at every point" if b is None else
+                     f"fastest {b['mission_time']:.3f} s at " + ", ".join(f"{k} = {b[k]}" for k in spec.keys)))
+    rows.append(("results", f"{out / 'sweep.csv'}, {out / 'sweep.md'}"))
+    print(_table(rows))
+    for r in sweep.failed:
+        print(f"NOT COMPUTED point {r['point']} {r['design']}: {r['reason']}", file=sys.stderr)
+    return EXIT_OK if not sweep.failed else EXIT_FAILED
+
+
 def cmd_map_study(args) -> int:
     from designer.mapstudy import map_study, markdown, study_report
     from designer.montecarlo import print_progress
@@ -283,7 +337,7 @@ def cmd_map_study(args) -> int:
     out = dest.path
     design = make_design(mission, args.design)
     log.info(f"{mission.name}: {design.kind} design; mapping {args.seeds} runs")
-    study = map_study(mission, design, seeds, progress=None if quiet() else print_progress)
+    study = map_study(mission, design, seeds, progress=None if _silent() else print_progress)
     write_map_study(study, dest)
     print(markdown(study_report(study)), end="")
     print(f"results: {out / 'map_seeds.json'}, {out / 'map_seeds.md'}, {out / 'fig_map_seeds.png'}")
@@ -366,14 +420,15 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv  # accepted anywhere on the line: a traceback on stderr instead of the log
     args = _parser().parse_args([a for a in argv if a != "--debug"])
+    args.quiet = args.quiet or args.quiet_here
     configure_logging(verbose=args.verbose, quiet=args.quiet)
     interrupt.install()
     try:
         commands = {"run": cmd_run, "check": cmd_check, "validate": cmd_validate, "compare": cmd_compare, "map": cmd_map,
-                    "reproduce": cmd_reproduce, "export": cmd_export}
-        with _figure_output(args):
+                    "sweep": cmd_sweep, "reproduce": cmd_reproduce, "export": cmd_export}
+        with _figure_output(args), quiet(args.quiet):
             return commands[args.command](args)
-    except (MissionError, InfeasibleDesign) as exc:
+    except (MissionError, InfeasibleDesign, ClusterError) as exc:
         _say(f"error: {exc}")
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

@@ -476,15 +476,28 @@ def _legend_outside(ax):
     return ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
 
 
-def worst_ratio_histogram(random_ratios: np.ndarray, worst_cases: dict[str, float], ax=None):
-    """Histogram of the largest V/V_u of each random run on a logarithmic axis, so the random runs,
-    the worst cases and the limit V = V_u are all readable on one panel."""
+def _regroup(edges: np.ndarray, counts: np.ndarray, bins: int) -> tuple[np.ndarray, np.ndarray]:
+    """Fine histogram ``counts`` over ``edges``, cut to its occupied bins and summed into about ``bins`` bins."""
+    occupied = np.nonzero(counts)[0]
+    if occupied.size == 0:
+        return edges[:2], counts[:1]
+    counts = counts[occupied[0] : occupied[-1] + 1]
+    edges = edges[occupied[0] : occupied[-1] + 2]
+    group = max(1, -(-counts.size // bins))
+    summed = np.concatenate([counts, np.zeros(-counts.size % group, counts.dtype)]).reshape(-1, group).sum(axis=1)
+    return np.append(edges[: summed.size * group : group], edges[-1]), summed
+
+
+def worst_ratio_histogram(edges: np.ndarray, counts: np.ndarray, worst_cases: dict[str, float], ax=None):
+    """Histogram of the largest V/V_u of each random run (``counts`` per bin of the geometric
+    ``edges``, as a campaign keeps them) on a logarithmic axis, so the random runs, the worst cases
+    and the limit V = V_u are all readable on one panel."""
     ax = _axes(ax, figsize=(8, 4.2))
-    values = np.concatenate([np.asarray(random_ratios, float), list(worst_cases.values()), [1.0]])
-    values = values[values > 0]
-    lo, hi = float(values.min()) / 1.3, float(values.max()) * 1.3
-    bins = np.geomspace(lo, hi, 60)
-    ax.hist(random_ratios, bins=bins, color="tab:blue", alpha=0.8, label=f"{np.size(random_ratios)} random runs")
+    wide_edges, wide = _regroup(np.asarray(edges, float), np.asarray(counts), 60)
+    marks = [v for v in worst_cases.values() if v > 0] + [1.0]
+    lo = min([float(wide_edges[0])] + marks) / 1.3 if counts.sum() else min(marks) / 1.3
+    hi = max([float(wide_edges[-1])] + marks) * 1.3
+    ax.stairs(wide, wide_edges, fill=True, color="tab:blue", alpha=0.8, label=f"{int(np.sum(counts))} random runs")
     for (name, value), colour in zip(worst_cases.items(), ("tab:red", "tab:purple", "tab:brown")):
         ax.axvline(value, color=colour, ls="--", label=f"{name}: {value:.3f}")
     ax.axvline(1.0, color="k", lw=1.5, label="$V = V_u$ (the limit)")
@@ -615,11 +628,11 @@ def comparison(table: dict, axes=None):
     """The compared designs side by side — mission time, least feasible v_max, worst V/V_u, map
     nRMSE on the band — each marked passed or failed, on the seeds the comparison used. When no
     design can fly the mission, one panel: the least feasible v_max of each against the mission's."""
-    order = [k for k in ("heuristic", "optimised", "optimised_uncertified") if k in table]
-    names = {"heuristic": "heuristic", "optimised": "optimised" + (" (cert.)" if table.get("optimised", {}).get("certified_accounting") else ""),
+    order = [k for k in ("heuristic", "heuristic_best", "optimised", "optimised_uncertified") if k in table]
+    names = {"heuristic": "heuristic", "heuristic_best": "heuristic\n(best weights)", "optimised": "optimised" + (" (cert.)" if table.get("optimised", {}).get("certified_accounting") else ""),
              "optimised_uncertified": "optimised (uncert.)"}
     seeds = len(table.get("seeds", []))
-    colours = {"heuristic": "tab:grey", "optimised": "tab:blue", "optimised_uncertified": "tab:cyan"}
+    colours = {"heuristic": "tab:grey", "heuristic_best": "tab:olive", "optimised": "tab:blue", "optimised_uncertified": "tab:cyan"}
     flown = [k for k in order if "error" not in table[k]]
     mark = lambda k: ("✓ passed" if table[k].get("passed") else ("✗ cannot fly it" if "error" in table[k] else "✗ failed"))  # noqa: E731
     title = f"Designs compared on {seeds} disturbance seed{'s' if seeds != 1 else ''} (✓ passed validation, ✗ failed)"

@@ -263,17 +263,17 @@ def write_validation(mission, design, result, out, falsification=None) -> Path:
     the worst run against the planned and certified bounds) into ``out``; with ``falsification``
     (a :class:`designer.falsify.Falsification`) also its report and ``fig_falsification.png``."""
     from designer.dwell import rates
-    from designer.montecarlo import WORST_CASES, report
+    from designer.montecarlo import RATIO_EDGES, WORST_CASES, report
     from designer.simulation import simulate
 
     data = report(mission, design, result)
-    ratios = np.array([r.max_V_ratio for r in result.of("random")])
-    worst = max(result.runs, key=lambda r: r.max_V_ratio)
-    run = simulate(mission, design, [worst.seed], disturbance=worst.disturbance)
+    disturbance, seed, _ = result.worst
+    run = simulate(mission, design, [seed], disturbance=disturbance)
     cert = certify(mission, design)
-    cases = {case: result.of(case)[0].max_V_ratio for case in WORST_CASES}
+    cases = {case: result.cases[case].worst[0] for case in WORST_CASES}
+    counts = result.cases["random"].histogram if "random" in result.cases else np.zeros(RATIO_EDGES.size - 1, int)
     writers = {
-        "fig_validation_hist.png": lambda p: _save(plots.worst_ratio_histogram(ratios, cases), p),
+        "fig_validation_hist.png": lambda p: _save(plots.worst_ratio_histogram(RATIO_EDGES, counts, cases), p),
         "fig_validation_worst.png": lambda p: _save(plots.worst_run(mission, design, run, rates(mission), cert.t, cert.V_bar), p),
     }
     if falsification is not None:
