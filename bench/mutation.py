@@ -11,8 +11,8 @@ when the tests fail (or time out). Prints each mutant's fate and the kill rate p
 survivor is either a missing test or an equivalent mutant (the docstring of the list says which
 ones are known to be equivalent). Never asserts: it is a measurement, like the benchmarks.
 
-Not yet covered: the NLP's constraint groups (designer/nlp.py is being split into a subpackage;
-see NLP_LATER for the mutants to add once it lands).
+The NLP's constraint groups (designer/optimise/constraints.py) are mutated too; their tests
+(tests/test_nlp.py) solve many NLPs, so ``--module constraints`` takes minutes per mutant.
 """
 
 from __future__ import annotations
@@ -42,7 +42,11 @@ TESTS = {
     "trajectory": ["tests/test_trajectory.py"],
     "certificate": ["tests/test_certificate.py"],
     "validation": ["tests/test_validation.py"],
+    "constraints": ["tests/test_nlp.py"],
 }
+
+#: Where a module lives, when not at designer/<module>.py.
+FILES = {"constraints": "optimise/constraints.py"}
 
 MUTANTS = [
     # dwell: rates and the two growth laws
@@ -104,19 +108,20 @@ MUTANTS = [
     Mutant("validation", 'checks.append(_check("path_coverage", coverage - 1.0,', 'checks.append(_check("path_coverage", coverage - 0.9,', "90 % coverage passes"),
     Mutant("validation", "first_exit = next((s.t0 for s in periods if not s.with_gps), 0.0)", "first_exit = 0.0", "max V counted from t = 0"),
     Mutant("validation", "tol = 2.0 * math.sqrt(mission.V_u)", "tol = 4.0 * math.sqrt(mission.V_u)", "path covered within twice the radius"),
+    # the NLP's constraint groups (designer/optimise/constraints.py; tests/test_nlp.py is slow)
+    Mutant("constraints", "PEAK_ACCEL * norm(b - a) / c.a_max)", "PEAK_ACCEL * norm(b - a) / (c.a_max / 0.95))", "a_max on straight segments scaled by 0.95"),
+    Mutant("constraints", "((c.delta * S(rho, 2)) ** 2", "((0.5 * c.delta * S(rho, 2)) ** 2", "the arc's S″ halved"),
+    Mutant("constraints", "k = PEAK_RATE * (1.0 + MARGIN)", "k = 1.8 * (1.0 + MARGIN)", "peak speed 1.8 for 15/8"),
+    Mutant("constraints", 'start = math.log(V_l) if exit_level == "fixed" else certain', "start = math.log(V_l)", "(19) from V_l whatever the exit level"),
+    Mutant("constraints", "+ 0.5 * (c.ell_in - lambda_a * rho_j * c.T_A)", "+ (c.ell_in - lambda_a * rho_j * c.T_A)", "certified radius ∝ V̄ instead of √V̄"),
+    Mutant("constraints", "c.ell_exit - c.ell_in + law.lambda_a * c.T_A", "c.ell_exit - c.ell_in + 2.0 * law.lambda_a * c.T_A", "decay in A twice too fast"),
+    Mutant("constraints", "u_T = -ca.mtimes(ca.DM(A), full) * T", "u_T = ca.mtimes(ca.DM(A), full) * T", "u = ẋ̄_d + A x̄_d"),
 ]
 
 #: Tried and left out as equivalent: the phase lookup's ``side="left"`` (at a joint both phases give
 #: the same point and a zero velocity: the reference is C²) and dropping the ``rho > 1`` mask of
 #: ẋ̄_d (S′ is clipped to 0 there anyway).
 
-#: Mutants of the NLP's constraint groups, to add once the optimiser subpackage (issue 10) is on
-#: main, with tests/test_nlp.py: a_max on straight segments scaled by 0.95 (killed by validate_design's
-#: a_max check since this branch); the NLP's own S″ halved; PEAK_RATE for the U2 speed group
-#: replaced by 1.8; the dwell group (19) written from V_l instead of the carried ln V̄; the
-#: certified depth's factor √2 for 2; the cushion depth's 2√V_u halved; the arc coverage group's
-#: sum off by one cycle.
-NLP_LATER = ("a_max straight ×0.95", "S″ halved", "U2 peak 1.8", "(19) from V_l", "certified radius factor", "cushion ½", "coverage off by one")
 
 
 def run(mutants: list[Mutant], timeout: float) -> list[tuple[Mutant, str, float]]:
@@ -132,7 +137,7 @@ def run(mutants: list[Mutant], timeout: float) -> list[tuple[Mutant, str, float]
             if proc.returncode != 0:
                 raise SystemExit(f"the tests of {module} fail without any mutation:\n{proc.stdout.decode()[-2000:]}")
         for m in mutants:
-            path = copy / "designer" / f"{m.module}.py"
+            path = copy / "designer" / FILES.get(m.module, f"{m.module}.py")
             original = path.read_text()
             if original.count(m.old) != 1:
                 out.append((m, f"NOT APPLIED ({original.count(m.old)} matches)", 0.0))
@@ -162,7 +167,6 @@ def main() -> None:
     if args.list:
         for m in mutants:
             print(f"{m.module:<12} {m.what}")
-        print(f"(later, the NLP: {', '.join(NLP_LATER)})")
         return
     results = run(mutants, args.timeout)
     print()
