@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from designer import falsify
 from designer.cli import main
 from designer.heuristic import heuristic_design
-from designer.montecarlo import campaign
+from designer.montecarlo import simulate_batch
 from designer.pipeline import make_design
 from designer.simulation import simulate
 import yaml
@@ -67,8 +67,8 @@ def test_falsification_finds_the_heuristic_early_exit():
     m = paper_bound(design__kind="heuristic", **COARSE)
     d = heuristic_design(m)
     found = falsify.falsify(m, d, pieces=20, budget=120)
-    draws = campaign(m, d, [0, 1, 2])
-    worst_draw = max(-min(row["margin"] for row in r.summary["stays"]) for r in draws.of("random"))
+    draws = simulate_batch(m, d, [0, 1, 2], "random")
+    worst_draw = max(-min(row["margin"] for row in r.summary["stays"]) for r in draws)
     assert worst_draw > 0
     assert found.failed and found.overrun >= worst_draw
     assert found.within_certified_bound  # the bound on V holds even though the dwell check fails
