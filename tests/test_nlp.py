@@ -162,6 +162,7 @@ VARIANTS = {
     "v_max_5": {"design__v_max": 5.0},
     "below_V_l": {"design__exit_level": "below_V_l"},
     "a_max_30": {"design__a_max": 30.0},
+    "a_max_12": {"design__a_max": 12.0},  # binds on the arc too (its tangential δS″/T²)
     "u_max_20": {"design__u_max": 20.0},
     "time_energy": {"design__objective": "time_energy", "design__energy_weight": 0.05},
     "cushion_0.95": {"design__cushion_depth": 0.95},
