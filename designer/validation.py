@@ -30,8 +30,9 @@ SAMPLES = 2001
 
 _TOL = 1e-7
 #: Relative tolerance of the acceleration and nominal-control checks: the NLP imposes a_max on the
-#: path and u_max at sampled ρ only, so a peak between its samples may lie a little above the limit.
-SAMPLED_TOL = 1e-3
+#: path and u_max at sampled ρ only, so a peak between its samples may lie a little above the limit
+#: (0.3 % for u_max = 6 on paper.yaml). A wrong constant (5 % and more) still fails.
+SAMPLED_TOL = 1e-2
 
 
 @dataclass(frozen=True)

@@ -164,6 +164,7 @@ VARIANTS = {
     "a_max_30": {"design__a_max": 30.0},
     "a_max_12": {"design__a_max": 12.0},  # binds on the arc too (its tangential δS″/T²)
     "u_max_20": {"design__u_max": 20.0},
+    "u_max_6": {"design__u_max": 6.0},  # binds on the radial moves, where the sign of A x̄_d matters
     "time_energy": {"design__objective": "time_energy", "design__energy_weight": 0.05},
     "cushion_0.95": {"design__cushion_depth": 0.95},
 }
