@@ -14,8 +14,7 @@ from hypothesis import strategies as st
 from designer import falsify
 from designer.cli import main
 from designer.heuristic import heuristic_design
-from designer.montecarlo import campaign
-from designer.pipeline import make_design
+from designer.montecarlo import simulate_batch
 from designer.simulation import simulate
 import yaml
 
@@ -67,9 +66,8 @@ def test_falsification_finds_the_heuristic_early_exit():
     m = paper_bound(design__kind="heuristic", **COARSE)
     d = heuristic_design(m)
     found = falsify.falsify(m, d, pieces=20, budget=120)
-    draws = campaign(m, d, [0, 1, 2])
-    random = draws.cases["random"]
-    worst_draw = -min(least[0] for least in (random.stays_u[2], random.stays_a[2]) if least is not None)
+    draws = simulate_batch(m, d, [0, 1, 2], "random")
+    worst_draw = max(-min(row["margin"] for row in r.summary["stays"]) for r in draws)
     assert worst_draw > 0
     assert found.failed and found.overrun >= worst_draw
     assert found.within_certified_bound  # the bound on V holds even though the dwell check fails
@@ -82,8 +80,11 @@ def test_falsification_cannot_break_a_certified_design(bound):
     # lifts V over the certified bound V̄(t) with the hold's terms, nor over V_u. (At 250 Hz the hold
     # costs the paper-bound design its last 0.3 % of margin: max V̄ = 1.003 V_u; at 1 kHz it stays
     # certified, tests/test_certificate.py.)
+    # The NLP's own design (make_design refuses it at 250 Hz: its held certificate is short).
+    from designer.optimise import optimised_design
+
     m = mission(dwell__bound=bound, **COARSE)
-    d = make_design(m)
+    d = optimised_design(m)
     assert d.certified and m.simulation.loop == "digital"
     found = falsify.falsify(m, d, pieces=20, budget=100, ball=True)
     assert found.within_certified_bound and found.excess > -1e-6  # V = V̄ at t = 0: the check is live
