@@ -180,12 +180,16 @@ def survey(quick: bool) -> None:
     cases.append(("lawnmower", load_mission(survey_file)))
     data = yaml.safe_load(survey_file.read_text())
     data.setdefault("dwell", {})["bound"] = "paper"  # eq. (24): short stays, so many cycles
-    data["design"]["v_max"] = 5.0
+    data["design"]["v_max"] = 12.0  # its farthest point needs ≥ 9.2 m/s under eq. (24)
     cases.append(("lawnmower (24)", parse_mission(data, source=str(survey_file), name="lawnmower_paper_bound")))
     for label, m in cases:
         optimise.clear_cache()
         with quiet():
-            d, search = timed(optimised_design, m)
+            try:
+                d, search = timed(optimised_design, m)
+            except Exception as exc:  # noqa: BLE001 - report and go on
+                print(f"  {label:14s} | infeasible: {str(exc)[:120]}")
+                continue
             solves = d.solver["solves"]
             pinned = {}
             for k in range(max(1, d.cycles - 5), d.cycles + 6):

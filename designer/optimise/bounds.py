@@ -21,6 +21,7 @@ class Bounds:
 
     d_out : float, m, least distance from ∂X_a to the path (U1)
     d_back : float, m, least distance from the path to a cushion point (U3)
+    d_far : float, m, distance from X_a of the path point farthest from it
     dwell : float, s, the longest stay in X_u the exit-level accounting allows (19)
     least_cycles : int, fewest cycles that can cover the path at v_max (0 when none can)
     """
@@ -29,6 +30,7 @@ class Bounds:
     d_back: float
     dwell: float
     least_cycles: int
+    d_far: float = 0.0
 
 
 def longest_stay(mission: Mission) -> float:
@@ -60,21 +62,24 @@ def necessary_bounds(mission: Mission) -> Bounds:
         nearest = abs(dc - path.radius)  # least distance of a path point from the disk's centre
         d_out = nearest - gps.radius
         d_back = nearest - (gps.radius - mission.design.cushion_depth)
+        d_far = dc + path.radius - gps.radius
     else:
         k = int(min(200_000, max(4001, math.ceil(path.length / 0.002) + 1)))
-        d_out = max(0.0, float(np.min(gps.signed_distance(path.samples(k)))) - 0.5 * path.length / (k - 1))
+        depth = gps.signed_distance(path.samples(k))
+        d_out = max(0.0, float(np.min(depth)) - 0.5 * path.length / (k - 1))
+        d_far = max(0.0, float(np.max(depth)) - 0.5 * path.length / (k - 1))
         d_back = d_out + mission.design.cushion_depth
     dwell = longest_stay(mission)
     spare = dwell - segment_time(d_out, mission) - segment_time(d_back, mission)
     if spare <= 0 or arc_time(path.length / mission.design.max_cycles, mission) > spare:
-        return Bounds(d_out, d_back, dwell, 0)
+        return Bounds(d_out, d_back, dwell, 0, d_far)
     if arc_time(path.length, mission) <= spare:
-        return Bounds(d_out, d_back, dwell, 1)
+        return Bounds(d_out, d_back, dwell, 1, d_far)
     lo, hi = path.length / mission.design.max_cycles, path.length  # the longest arc one cycle can follow
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if arc_time(mid, mission) <= spare else (lo, mid)
-    return Bounds(d_out, d_back, dwell, max(1, math.ceil(path.length / lo - 1e-9)))
+    return Bounds(d_out, d_back, dwell, max(1, math.ceil(path.length / lo - 1e-9)), d_far)
 
 
 def _rest_control(mission: Mission, positions: np.ndarray) -> np.ndarray:
@@ -111,6 +116,14 @@ def raise_if_hopeless(mission: Mission, bounds: Bounds, max_cycles: int) -> None
         raise InfeasibleDesign(
             f"v_max {d.v_max:g} m/s cannot carry the agent out to the path and back within the dwell "
             f"bound {D:.4g} s: it needs at least {need_v:.4g} m/s {trip}"
+        )
+    # Some stay must reach the path's farthest point and come back to the cushion depth: at least
+    # d_far out and d_far + depth back, each stretch at most at v_max (15/8 · distance / time).
+    far = PEAK_RATE * (2.0 * bounds.d_far + d.cushion_depth) / D
+    if d.v_max < far * (1 - 1e-12):
+        raise InfeasibleDesign(
+            f"v_max {d.v_max:g} m/s cannot reach the path's farthest point ({bounds.d_far:.4g} m from the GPS "
+            f"region) and come back within the dwell bound {D:.4g} s: it needs at least {far:.4g} m/s"
         )
     if d.a_max is not None:
         # Under a_max alone every time is (a constant)/√a_max: the least a_max makes their sum D.

@@ -79,7 +79,7 @@ class _Search:
         d = m.design
         starts = []
         if self.warm is not None and self.warm.cycles == N:
-            starts.append(lambda: from_design(self.warm, "given design"))
+            starts.append(lambda: _slowed(from_design(self.warm, "given design"), self.warm.peak_speed / d.v_max))
         near = self._nearest(N)
         if near is not None:
             starts.append(lambda: resampled(near.as_start(m, ""), N, m.path.length, f"from {near.cycles} cycles"))
@@ -119,6 +119,12 @@ class _Search:
     def time(self, N: int) -> float:
         a = self.count(N)
         return a.mission_time if a is not None else math.inf
+
+
+def _slowed(start: Start, factor: float) -> Start:
+    """``start`` with every duration stretched by ``factor`` (when > 1): a design for a faster agent
+    made to keep a lower v_max (the v_max bisection's start)."""
+    return replace(start, durations=start.durations * max(1.0, factor))
 
 
 def _search_counts(search: _Search, lo: int, hi: int) -> int | None:
