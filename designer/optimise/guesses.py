@@ -169,25 +169,19 @@ def exit_variables(mission: Mission, geo: Plan, exits: np.ndarray) -> dict:
 
 
 def _certain_fraction(mission: Mission, leaf, a_start, exit_pt, ell_in: float, T_A: float, lambda_a: float) -> float:
-    """The largest ρ* ≤ RHO_MAX whose sampled points of A are r(V̄) deep (by bisection; 0 if none)."""
+    """The largest ρ* ≤ RHO_MAX (on a grid of 256 steps) up to which the sampled points of A are
+    r(V̄) deep (0 if none), all candidates evaluated at once."""
     a_start, exit_pt = np.asarray(a_start, float), np.asarray(exit_pt, float)
-
-    def holds(rho):
-        rho_j = CERTIFY_SIGMA * rho
-        pos = a_start[None, :] + smoother_step(rho_j)[:, None] * (exit_pt - a_start)[None, :]
-        depth = -np.asarray(leaf.signed_distance(pos), float)
-        radius = np.array([error_radius(mission, math.exp(ell_in - lambda_a * rj * T_A)) for rj in rho_j])
-        return bool(np.all(depth >= radius * (1.0 + CERTIFY_MARGIN)))
-
-    if holds(RHO_MAX):
+    unit = error_radius(mission, 1.0) * (1.0 + CERTIFY_MARGIN)  # the radius grows as √V̄
+    rho = RHO_MAX * np.linspace(0.0, 1.0, 257)
+    rho_j = rho[:, None] * CERTIFY_SIGMA[None, :]  # (candidates, samples)
+    pos = a_start + smoother_step(rho_j)[..., None] * (exit_pt - a_start)
+    depth = -np.asarray(leaf.signed_distance(pos.reshape(-1, len(a_start))), float).reshape(rho_j.shape)
+    holds = np.all(depth >= unit * np.exp(0.5 * (ell_in - lambda_a * rho_j * T_A)), axis=1)
+    if holds.all():
         return RHO_MAX
-    if not holds(0.0):
-        return 0.0
-    lo, hi = 0.0, RHO_MAX
-    for _ in range(30):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if holds(mid) else (lo, mid)
-    return lo
+    first_bad = int(np.argmin(holds))
+    return float(rho[first_bad - 1]) if first_bad > 0 else 0.0
 
 
 def _certified_stay(mission: Mission, leaf, a_start, exit_pt, V: float, least: float) -> tuple[float, float]:
@@ -208,7 +202,7 @@ def _certified_stay(mission: Mission, leaf, a_start, exit_pt, V: float, least: f
     if not done(hi):
         hi = least
     elif hi > least:
-        for _ in range(30):
+        for _ in range(12):
             mid = 0.5 * (lo + hi)
             lo, hi = (lo, mid) if done(mid) else (mid, hi)
     rho, V_certain = certain_level(hi)
