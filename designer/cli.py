@@ -1,50 +1,99 @@
-"""Command line: ``designer run``, ``designer check``, ``designer validate``, ``designer compare``, ``designer map``.
+"""Command line: designer run, check, validate, compare, map, sweep, reproduce and export.
 
-Exit codes: 0 success; 1 the run completed but validation failed; 2 bad input, an infeasible
-mission or an output folder designer may not write (a one-line message on stderr, never a
-traceback); 3 an internal error (one line naming the cause; the traceback goes to
-``designer-error.log`` in the output folder, or to stderr with ``--debug``); 130 interrupted by
-Ctrl-C (nothing half-written).
+Exit codes: 0 success; 1 the run completed but validation failed (or, for reproduce, a number
+differs); 2 bad input, an infeasible mission or an output folder designer may not write (a one-line
+message on stderr, never a traceback); 3 an internal error (one line naming the cause; the traceback
+goes to ``designer-error.log`` in the output folder, or to stderr with ``--debug``); 130 interrupted
+by Ctrl-C (nothing half-written).
+
+Messages go through :mod:`logging` on the ``designer`` logger: ``--quiet`` shows only warnings and
+errors, ``--verbose`` adds debug lines. Progress lines are logged at INFO, so code that prints
+progress of its own (the NLP's, designer.progress) is silenced by the same flag.
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 import traceback
 from pathlib import Path
 
-from designer import interrupt, outputs
+from designer import __version__, interrupt, outputs
+from designer.cluster import ClusterError
 from designer.mission import Mission, MissionError, load_mission
 from designer.phases import InfeasibleDesign
 from designer.progress import quiet
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: Most disturbance seeds one command simulates (validate, compare, map --seeds), and most processes.
-MAX_SEEDS, MAX_JOBS = 100_000, 256
+MAX_SEEDS, MAX_JOBS = 10_000_000, 256
 #: Longest message printed (a message should name the field, not repeat the whole input).
 MAX_MESSAGE = 500
 
 
+#: The commands that draw figures, and so take --format and --dpi.
+FIGURE_COMMANDS = ("run", "validate", "compare", "map")
+
 FORCE_HELP = "write into an --out folder designer did not write (its other files are kept)"
+
+log = logging.getLogger("designer")
+
+DESCRIPTION = ("Design, optimise and prove GPS-switching trajectories for an agent mapping a scalar field "
+               "in a GPS-denied region.")
+EPILOG = ("exit codes: 0 done and validated; 1 done, but a validation check failed (reproduce: a number "
+          "differs); 2 bad input, an infeasible mission or a refused output folder; 3 internal error; 130 interrupted")
+
+
+def _silent() -> bool:
+    """Whether the user asked for ``--quiet``: progress and INFO lines of the ``designer`` logger are off."""
+    return not log.isEnabledFor(logging.INFO)
+
+
+class _Stderr(logging.Handler):
+    """Writes each message to whatever ``sys.stderr`` is at the time (tests and callers swap it)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            print(self.format(record), file=sys.stderr, flush=True)
+        except Exception:  # noqa: BLE001 — logging must never raise (logging.Handler's own contract)
+            self.handleError(record)
+
+
+def configure_logging(verbose: bool = False, quiet: bool = False) -> None:
+    """Send the ``designer`` logger's messages to stderr, bare: WARNING and up with ``quiet``,
+    DEBUG and up with ``verbose``, INFO and up otherwise."""
+    log.setLevel(logging.WARNING if quiet else logging.DEBUG if verbose else logging.INFO)
+    handler = next((h for h in log.handlers if isinstance(h, _Stderr)), None)
+    if handler is None:
+        handler = _Stderr()
+        log.addHandler(handler)
+        log.propagate = False
+    handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s" if verbose else "%(message)s"))
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="designer", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = argparse.ArgumentParser(prog="designer", description=DESCRIPTION, epilog=EPILOG)
+    parser.add_argument("--version", action="version", version=f"designer {__version__}")
+    talk = parser.add_mutually_exclusive_group()
+    talk.add_argument("-q", "--quiet", action="store_true", help="only warnings and errors on stderr (no progress)")
+    talk.add_argument("-v", "--verbose", action="store_true", help="also debug messages on stderr")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     run = sub.add_parser("run", help="design, simulate, validate and map a mission; write results/<mission>/")
     run.add_argument("mission", type=Path, help="mission YAML file")
     run.add_argument("--out", type=Path, help="output folder (default: results/<mission name>)")
     run.add_argument("--design", choices=("heuristic", "optimised"), help="override the mission's design.kind")
     run.add_argument("--force", action="store_true", help=FORCE_HELP)
-    check = sub.add_parser("check", help="only validate the mission file")
+    check = sub.add_parser("check", help="validate the mission file and estimate from necessary bounds whether it is feasible")
     check.add_argument("mission", type=Path, help="mission YAML file")
+    check.add_argument("--show", action="store_true", help="print the resolved mission, every default filled in (YAML)")
     val = sub.add_parser("validate", help="prove the design under many random disturbances and the worst cases")
     val.add_argument("mission", type=Path, help="mission YAML file")
     val.add_argument("--seeds", type=int, default=200, help="random disturbance draws (default 200)")
     val.add_argument("--design", choices=("heuristic", "optimised"), help="override the mission's design.kind")
     val.add_argument("--out", type=Path, help="output folder (default: results/<mission name>)")
-    val.add_argument("--jobs", type=int, default=1, help="processes to spread the runs over (default 1)")
+    val.add_argument("--jobs", type=int, default=1, help="worker processes of a local Dask cluster to spread the runs over (default 1: this process)")
+    val.add_argument("--scheduler", help="run the batches on the existing Dask cluster at this address (tcp://HOST:PORT)")
     val.add_argument("--force", action="store_true", help=FORCE_HELP)
     val.add_argument("--falsify", action="store_true", help="also search for the disturbance that breaks the design (designer.falsify)")
     val.add_argument("--budget", type=int, default=2000, help="with --falsify: simulated runs of the search (default 2000)")
@@ -63,23 +112,50 @@ def _parser() -> argparse.ArgumentParser:
     mp.add_argument("--design", choices=("heuristic", "optimised"), help="with --seeds: override the mission's design.kind")
     mp.add_argument("--out", type=Path, help="output folder (default: the run's folder, or results/<mission name>)")
     mp.add_argument("--force", action="store_true", help=FORCE_HELP)
-    for command in sub.choices.values():
-        command.add_argument("--quiet", action="store_true", help="no progress lines (NLP solves, bisection steps) on stderr")
+    rep = sub.add_parser("reproduce", help="rerun a results folder from its summary.json provenance and report every "
+                                           "number that differs")
+    rep.add_argument("folder", type=Path, help="results folder holding summary.json (e.g. results/paper)")
+    rep.add_argument("--rtol", type=float, default=1e-6, help="relative tolerance of a number (default 1e-6)")
+    rep.add_argument("--atol", type=float, default=1e-9, help="absolute tolerance of a number (default 1e-9)")
+    exp = sub.add_parser("export", help="the reference trajectory sampled at a controller rate, for a real robot")
+    exp.add_argument("folder", type=Path, help="results folder holding summary.json (e.g. results/paper)")
+    exp.add_argument("--rate", type=float, default=50.0, help="samples per second (default 50 Hz)")
+    exp.add_argument("--format", choices=("csv", "json"), default="csv", help="file format (default csv)")
+    exp.add_argument("--out", type=Path, help="output file (default: FOLDER/reference.csv or .json)")
+    for name in FIGURE_COMMANDS:
+        sub.choices[name].add_argument("--format", help="figure formats, comma-separated from png, pdf, svg (default png; png is always written)")
+        sub.choices[name].add_argument("--dpi", type=int, help="resolution of the PNG figures (default 170)")
+    sw = sub.add_parser("sweep", help="design, check and map a mission at every point of a parameter grid")
+    sw.add_argument("mission", type=Path, help="mission YAML file")
+    sw.add_argument("--vary", action="append", default=[], metavar="KEY=VALUES",
+                    help="a mission-file entry and its values: a list (design.v_max=4,6,8), a range LO:HI:N "
+                         "(design.v_max=2:10:9) or simplex:STEP (design.weights=simplex:0.1); repeat for a grid")
+    sw.add_argument("--zip", action="store_true", help="walk the --vary lists together instead of over their full grid")
+    sw.add_argument("--design", choices=("heuristic", "optimised", "both"), default="both", help="designs at each point (default both)")
+    sw.add_argument("--validate", type=int, default=0, metavar="K", help="random seeds per point and design, with the worst cases (default 0)")
+    sw.add_argument("--least-v-max", action="store_true", help="also bisect each point's least feasible v_max (slow)")
+    sw.add_argument("--out", type=Path, help="output folder (default: results/<mission name>/sweep)")
+    sw.add_argument("--jobs", type=int, help="worker processes of a local Dask cluster (default: one per core; 1: this process)")
+    sw.add_argument("--scheduler", help="run on the existing Dask cluster at this address (tcp://HOST:PORT)")
+    sw.add_argument("--resume", action="store_true", help="keep the rows of an earlier run of this sweep in --out; compute the rest")
+    for command in sub.choices.values():  # --quiet after the command too (as before it)
+        command.add_argument("--quiet", dest="quiet_here", action="store_true", help="only warnings and errors on stderr (no progress)")
     return parser
 
 
 def _load(path: Path) -> Mission:
     mission = load_mission(path)
     for warning in mission.warnings:
-        print(f"warning: {warning}", file=sys.stderr)
+        log.warning(f"warning: {warning}")
     return mission
 
 
-def _seeds(mission: Mission, count: int) -> list[int]:
-    """The disturbance seeds of a campaign: ``count`` of them from the mission's own seed up."""
+def _seeds(mission: Mission, count: int) -> range:
+    """The disturbance seeds of a campaign: ``count`` of them from the mission's own seed up (a
+    range: a campaign streams them in batches, so memory does not grow with ``count``)."""
     if not 1 <= count <= MAX_SEEDS:
         raise MissionError(f"--seeds must be between 1 and {MAX_SEEDS}, got {count}")
-    return [mission.simulation.seed + i for i in range(count)]
+    return range(mission.simulation.seed, mission.simulation.seed + count)
 
 
 def _destination(args, default: Path) -> outputs.Destination:
@@ -95,8 +171,30 @@ def _table(rows: list[tuple[str, str]]) -> str:
 
 
 def cmd_check(args) -> int:
+    from designer.feasibility import necessary_bounds, optimiser_bounds
+
     m = _load(args.mission)
+    if args.show:
+        from designer.provenance import mission_yaml
+
+        print(mission_yaml(m), end="")
+        return EXIT_OK
     print(f"{args.mission}: ok — mission {m.name!r}, n = {m.n}, design {m.design.kind}, v_max {m.design.v_max:g} m/s")
+    nb, opt = necessary_bounds(m), optimiser_bounds(m)
+    print(f"necessary for any design: v_max ≥ {nb.v_max_any:.3g} m/s (≥ {nb.v_max_capped:.3g} m/s with at most "
+          f"{nb.max_cycles} cycles): out {nb.d_out:.3g} m to the path and back {nb.d_back:.3g} m to a cushion "
+          f"within Δt_u = {nb.dwell:.4g} s outside GPS (from V̄ = 0)")
+    if opt.level > 0:
+        print(f"necessary for the optimised design (exit_level fixed: stays counted from V_l): v_max ≥ "
+              f"{opt.v_max_capped:.3g} m/s with at most {opt.max_cycles} cycles (Δt_u = {opt.dwell:.4g} s)")
+    problems = nb.problems(m)
+    if not problems and m.design.kind == "optimised":
+        problems = opt.problems(m)
+    for problem in problems:
+        print(f"infeasible: {problem}")
+    if problems:
+        return EXIT_BAD_INPUT
+    print("these bounds are necessary, not sufficient: `designer run` finds out whether a design exists")
     return EXIT_OK
 
 
@@ -127,6 +225,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_validate(args) -> int:
+    from designer.cluster import open_pool
     from designer.montecarlo import campaign, print_progress, report
     from designer.pipeline import make_design
     from designer.report import write_validation
@@ -140,9 +239,12 @@ def cmd_validate(args) -> int:
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
     design = make_design(mission, args.design)
-    print(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
-          f"{args.seeds} random runs and the worst cases", file=sys.stderr)
-    result = campaign(mission, design, seeds, jobs=args.jobs, progress=print_progress)
+    log.info(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
+             f"{args.seeds} random runs and the worst cases")
+    with open_pool(args.jobs, args.scheduler) as pool:
+        result = campaign(mission, design, seeds, pool=pool, progress=None if _silent() else print_progress)
+        if pool.losses().workers:
+            log.warning(f"  {pool.losses()}; every batch completed")
     found = None
     if args.falsify:
         from designer import falsify
@@ -160,13 +262,14 @@ def cmd_validate(args) -> int:
         from designer import falsify
 
         rows.append(("falsification", falsify.line(found)))
-    rows.append(("results", str(out / "validation.json")))
+    written = [out / "validation.json", *sorted(out.glob("fig_validation_*")), *sorted(out.glob("fig_falsification*"))]
+    rows.append(("results", ", ".join(str(p) for p in written if p.exists())))
     print(_table(rows))
     failures = data["failures"]
     for f in failures[:10]:
         print(f"FAILED {f['check']}: run seed {f['seed']} ({f['disturbance']}) at t = {f['time']:.3f} s, margin {f['margin']:.4g}", file=sys.stderr)
-    if len(failures) > 10:
-        print(f"… and {len(failures) - 10} more failures (all in validation.json)", file=sys.stderr)
+    if data["failure_count"] > 10:
+        print(f"… and {data['failure_count'] - 10} more failures (validation.json lists the first {len(failures)})", file=sys.stderr)
     return EXIT_OK if not failures and not (found is not None and found.failed) else EXIT_FAILED
 
 
@@ -180,13 +283,44 @@ def cmd_compare(args) -> int:
     seeds = _seeds(mission, args.seeds)
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
-    print(f"{mission.name}: comparing designs on {args.seeds} seeds (the v_max bisections take a while)", file=sys.stderr)
+    log.info(f"{mission.name}: comparing designs on {args.seeds} seeds (the v_max bisections take a while)")
     table = compare(mission, seeds=seeds, max_cycles=args.max_cycles)
     write_comparison(table, dest)
     print(markdown(table), end="")
     print(f"results: {out / 'compare.json'}, {out / 'compare.md'}, {out / 'fig_compare.png'}")
-    failed = [k for k, v in table.items() if isinstance(v, dict) and not v.get("passed", True)]
-    return EXIT_OK if not failed else EXIT_FAILED
+    # The comparison completed: a design failing validation is a finding (the table names it), not an error.
+    return EXIT_OK
+
+
+def cmd_sweep(args) -> int:
+    from designer.cluster import open_pool
+    from designer.sweep import check_keys, make_spec, print_progress, run_sweep
+    from designer.sweep_report import best, write_sweep
+
+    if args.jobs is not None and args.jobs < 1:
+        raise MissionError(f"--jobs must be ≥ 1, got {args.jobs}")
+    mission = _load(args.mission)
+    spec = make_spec(args.vary, zip=args.zip, design=args.design, validate=args.validate, least_v_max=args.least_v_max)
+    check_keys(mission, spec)
+    out = args.out or Path("results") / mission.name / "sweep"
+    with open_pool(args.jobs, args.scheduler) as pool:
+        print(f"{mission.name}: {len(spec.points())} points × {len(spec.designs)} design(s) on "
+              f"{'this process' if pool.client is None else f'{pool.workers} Dask worker(s)'}", file=sys.stderr)
+        sweep = run_sweep(mission, spec, out, pool=pool, resume=args.resume, progress=print_progress)
+    write_sweep(mission, sweep, out)
+    rows = [("rows", f"{len(sweep.rows)} ({sweep.computed} computed now), {sum(bool(r['feasible']) for r in sweep.rows)} feasible, "
+                     f"{len(sweep.failed)} not computed")]
+    if sweep.losses.workers:
+        rows.append(("workers", f"{sweep.losses}; the sweep completed"))
+    for design in spec.designs:
+        b = best(sweep, design)
+        rows.append((design, "infeasible at every point" if b is None else
+                     f"fastest {b['mission_time']:.3f} s at " + ", ".join(f"{k} = {b[k]}" for k in spec.keys)))
+    rows.append(("results", f"{out / 'sweep.csv'}, {out / 'sweep.md'}"))
+    print(_table(rows))
+    for r in sweep.failed:
+        print(f"NOT COMPUTED point {r['point']} {r['design']}: {r['reason']}", file=sys.stderr)
+    return EXIT_OK if not sweep.failed else EXIT_FAILED
 
 
 def cmd_map_study(args) -> int:
@@ -202,8 +336,8 @@ def cmd_map_study(args) -> int:
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
     design = make_design(mission, args.design)
-    print(f"{mission.name}: {design.kind} design; mapping {args.seeds} runs", file=sys.stderr)
-    study = map_study(mission, design, seeds, progress=print_progress)
+    log.info(f"{mission.name}: {design.kind} design; mapping {args.seeds} runs")
+    study = map_study(mission, design, seeds, progress=None if _silent() else print_progress)
     write_map_study(study, dest)
     print(markdown(study_report(study)), end="")
     print(f"results: {out / 'map_seeds.json'}, {out / 'map_seeds.md'}, {out / 'fig_map_seeds.png'}")
@@ -245,16 +379,56 @@ def _say(message: str) -> None:
     print(line if len(line) <= MAX_MESSAGE else line[: MAX_MESSAGE - 1] + "…", file=sys.stderr)
 
 
+def cmd_reproduce(args) -> int:
+    from designer.provenance import reproduce
+
+    differences, checked = reproduce(args.folder, rtol=args.rtol, atol=args.atol)
+    for diff in differences:
+        print(f"differs: {diff}")
+    verdict = "all agree" if not differences else f"{len(differences)} differ"
+    print(f"{args.folder}: {checked} numbers compared (rtol {args.rtol:g}, atol {args.atol:g}): {verdict}")
+    return EXIT_OK if not differences else EXIT_FAILED
+
+
+def cmd_export(args) -> int:
+    from designer.export import export_folder
+
+    if not args.rate > 0:
+        raise MissionError(f"--rate must be > 0 Hz, got {args.rate:g}")
+    path, count = export_folder(args.folder, rate=args.rate, fmt=args.format, out=args.out)
+    print(f"{path}: {count} samples at {args.rate:g} Hz")
+    return EXIT_OK
+
+
+def _figure_output(args):
+    """The figure formats and dpi of ``--format`` and ``--dpi``, for the command's duration."""
+    from contextlib import nullcontext
+
+    if args.command not in FIGURE_COMMANDS or not (args.format or args.dpi):
+        return nullcontext()
+    from designer import plots
+
+    if args.dpi is not None and not 10 <= args.dpi <= 1200:
+        raise MissionError(f"--dpi: must be between 10 and 1200, got {args.dpi}")
+    try:
+        return plots.output(plots.parse_formats(args.format or "png"), args.dpi or plots.DEFAULT_DPI)
+    except ValueError as exc:
+        raise MissionError(str(exc)) from None
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv  # accepted anywhere on the line: a traceback on stderr instead of the log
     args = _parser().parse_args([a for a in argv if a != "--debug"])
+    args.quiet = args.quiet or args.quiet_here
+    configure_logging(verbose=args.verbose, quiet=args.quiet)
     interrupt.install()
     try:
-        commands = {"run": cmd_run, "check": cmd_check, "validate": cmd_validate, "compare": cmd_compare, "map": cmd_map}
-        with quiet(args.quiet):
+        commands = {"run": cmd_run, "check": cmd_check, "validate": cmd_validate, "compare": cmd_compare, "map": cmd_map,
+                    "sweep": cmd_sweep, "reproduce": cmd_reproduce, "export": cmd_export}
+        with _figure_output(args), quiet(args.quiet):
             return commands[args.command](args)
-    except (MissionError, InfeasibleDesign) as exc:
+    except (MissionError, InfeasibleDesign, ClusterError) as exc:
         _say(f"error: {exc}")
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
@@ -268,8 +442,8 @@ def main(argv: list[str] | None = None) -> int:
             traceback.print_exc()
             _say(f"internal error: {cause}")
         else:
-            log = outputs.write_error_log(getattr(args, "destination", None), traceback.format_exc())
-            _say(f"internal error: {cause[:200]} (traceback in {log})")
+            logfile = outputs.write_error_log(getattr(args, "destination", None), traceback.format_exc())
+            _say(f"internal error: {cause[:200]} (traceback in {logfile})")
         return EXIT_INTERNAL
 
 

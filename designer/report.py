@@ -13,17 +13,15 @@ import os
 import time
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 
 from designer import outputs, plots
 from designer.certificate import certify
 from designer.fieldmap import FieldMap
-from designer.phases import Design
+from designer.htmlreport import write_report
+from designer.phases import Design, table_columns
 from designer.pipeline import Result
 from designer.validation import exit_levels, run_summary
-
-PHASE_COLUMNS = ("cycle", "kind", "t0", "t1", "duration", "start", "end", "arc_start", "arc_length", "V_start", "V_end", "peak_speed")
 
 
 def design_summary(design: Design, mission) -> dict:
@@ -47,7 +45,7 @@ def map_summary(fmap: FieldMap, mission) -> dict:
     """The map part of ``summary.json``: which input noise the noisy-input model was given (None
     without that model), whether the hyperparameters were fixed by ``map.hyperparameters`` rather
     than fitted, and per model its metrics and hyperparameters."""
-    out: dict = {"measurements": int(fmap.measurements.z.size), "band_points": int(fmap.band.sum()),
+    out: dict = {"measurements": int(fmap.measurements.z.size), "band_points": len(fmap.band_points),
                  "input_noise": mission.map.input_noise if "noisy_input" in fmap.models else None,
                  "hyperparameters_fixed": mission.map.hyperparameters is not None}
     for name, model in fmap.models.items():
@@ -61,8 +59,14 @@ def map_summary(fmap: FieldMap, mission) -> dict:
     return out
 
 
-def summary(result: Result) -> dict:
-    """The machine-readable summary of a pipeline run (the contract later tools read)."""
+def summary(result: Result, command: list[str] | None = None) -> dict:
+    """The machine-readable summary of a pipeline run (the contract later tools read; its schema is
+    ``designer/schemas/summary.schema.json``).
+
+    command : the command line recorded in ``provenance`` (default ``sys.argv``)
+    """
+    from designer.provenance import provenance
+
     m, r = result.mission, result.rates
     checks = [{**c.to_dict(), "scope": "design"} for c in result.design_checks]
     checks += [{**c.to_dict(), "scope": "run"} for c in result.run_checks]
@@ -85,6 +89,7 @@ def summary(result: Result) -> dict:
         },
         "map": map_summary(result.fieldmap, m),
         "timing": dict(result.timing),
+        "provenance": provenance(m, kind=result.design.kind, seeds=list(result.run.seeds), command=command),
     }
 
 
@@ -106,20 +111,17 @@ def write_json(path: Path, data: dict) -> None:
 
 
 def write_phases_csv(path: Path, design: Design) -> None:
+    """The phase table as CSV: the columns of :meth:`designer.phases.Design.to_rows`, units in the
+    headers, one coordinate per column; an empty cell where a phase has no arc."""
+    columns = table_columns(len(design.phases[0].start))
     with path.open("w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=PHASE_COLUMNS, extrasaction="ignore")
+        writer = csv.DictWriter(fh, fieldnames=columns)
         writer.writeheader()
-        for ph in design.phases:
-            row = ph.to_row()
-            row["start"] = " ".join(f"{v:.9g}" for v in ph.start)
-            row["end"] = " ".join(f"{v:.9g}" for v in ph.end)
-            writer.writerow({k: ("" if row[k] is None else row[k]) for k in PHASE_COLUMNS})
+        for row in design.to_rows():
+            writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
 
 
-def _save(ax_or_axes, path: Path) -> None:
-    fig = np.ravel(ax_or_axes)[0].figure
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
+_save = plots.save
 
 
 def figures(result: Result, folder: Path) -> None:
@@ -127,7 +129,7 @@ def figures(result: Result, folder: Path) -> None:
     m, d, run, fmap = result.mission, result.design, result.run, result.fieldmap
     _save(plots.field_surface(m), folder / "fig1_field.png")
     _save(plots.trajectory(m, d, run), folder / "fig2_trajectory.png")
-    _save(plots.errors(run), folder / "fig4_errors.png")
+    _save(plots.errors(run, m.p), folder / "fig4_errors.png")
     for name, draw in map_figures(m, fmap).items():
         draw(folder / name)
     if d.certified:
@@ -226,7 +228,7 @@ def load_run(path: str | os.PathLike, mission=None):
 #: The files ``designer run`` owns in a results folder (the rest belongs to the other commands).
 RUN_FILES = frozenset({"summary.json", "phases.csv", "run.npz", *(f"fig{i}_{n}.png" for i, n in (
     (1, "field"), (2, "trajectory"), (3, "gp_mean"), (4, "errors"), (5, "measurements"), (6, "rmse"),
-    (7, "lyapunov"), (8, "gp_std"), (9, "gp_error")))})
+    (7, "lyapunov"), (8, "gp_std"), (9, "gp_error"), (10, "timeline"))), "report.html", "report.md"})
 
 
 def _destination(out) -> outputs.Destination:
@@ -244,6 +246,7 @@ def write_results(result: Result, out) -> Path:
         write_phases_csv(folder / "phases.csv", result.design)
         save_run(folder / "run.npz", result)
         write_json(folder / "summary.json", summary(result))
+        write_report(result, folder)  # report.html, report.md and their timeline figure
 
     return outputs.replace(_destination(out), build, RUN_FILES)
 
@@ -260,17 +263,17 @@ def write_validation(mission, design, result, out, falsification=None) -> Path:
     the worst run against the planned and certified bounds) into ``out``; with ``falsification``
     (a :class:`designer.falsify.Falsification`) also its report and ``fig_falsification.png``."""
     from designer.dwell import rates
-    from designer.montecarlo import WORST_CASES, report
+    from designer.montecarlo import RATIO_EDGES, WORST_CASES, report
     from designer.simulation import simulate
 
     data = report(mission, design, result)
-    ratios = np.array([r.max_V_ratio for r in result.of("random")])
-    worst = max(result.runs, key=lambda r: r.max_V_ratio)
-    run = simulate(mission, design, [worst.seed], disturbance=worst.disturbance)
+    disturbance, seed, _ = result.worst
+    run = simulate(mission, design, [seed], disturbance=disturbance)
     cert = certify(mission, design)
-    cases = {case: result.of(case)[0].max_V_ratio for case in WORST_CASES}
+    cases = {case: result.cases[case].worst[0] for case in WORST_CASES}
+    counts = result.cases["random"].histogram if "random" in result.cases else np.zeros(RATIO_EDGES.size - 1, int)
     writers = {
-        "fig_validation_hist.png": lambda p: _save(plots.worst_ratio_histogram(ratios, cases), p),
+        "fig_validation_hist.png": lambda p: _save(plots.worst_ratio_histogram(RATIO_EDGES, counts, cases), p),
         "fig_validation_worst.png": lambda p: _save(plots.worst_run(mission, design, run, rates(mission), cert.t, cert.V_bar), p),
     }
     if falsification is not None:
