@@ -4,6 +4,7 @@ ending at the iteration limit, and the mission file's design.cycles and design.s
 
 from __future__ import annotations
 
+import logging
 import math
 
 import pytest
@@ -173,7 +174,8 @@ def test_solver_options_reach_ipopt():
 # --------------------------------------------------------------------------- progress
 
 
-def test_one_progress_line_per_solve_and_quiet_silences_them(capsys):
+def test_one_progress_line_per_solve_and_quiet_silences_them(capsys, caplog):
+    caplog.set_level(logging.INFO, logger="designer")  # the lines follow the designer logger (designer.progress)
     m = mission(design__certified=False)
     d = optimised_design(m, quiet_progress=False)
     lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("optimise:")]

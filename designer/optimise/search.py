@@ -4,9 +4,9 @@ The count is searched from the least count the necessary bounds allow (designer.
 steps of 1, 2, 4, … upward while the mission gets faster, then a bisection of the bracket found,
 then the winner's neighbours are confirmed. Each count starts from its nearest solved count's
 solution resampled to it (neighbouring optima are nearly alike cycle by cycle); a solve that fails
-is retried from a constructed start (or the heuristic's) and from the solution of the paper's
-problem at that count,
-and a count that fails from every start is reported and stepped over, never the end of the search.
+is retried from a constructed start (or the heuristic's), from the solution of the paper's problem
+at that count, and with IPOPT's other barrier update; a count that fails from every start is
+reported and stepped over, never the end of the search.
 """
 
 from __future__ import annotations
@@ -173,8 +173,8 @@ def optimised_design(mission: Mission, cycles: int | None = None, *, solver_opti
     cycles : int or None, pin the number of cycles (default ``mission.design.cycles``; when that
         is None too, the count is searched, see the module docstring)
     solver_options : dict, IPOPT options overriding the defaults and ``design.solver_options``
-    quiet_progress : bool, silence (True) or print (False) the progress lines on stderr; None
-        keeps the caller's setting (designer.progress.quiet)
+    quiet_progress : bool, silence (True) or allow (False) the progress lines on stderr; None
+        keeps the caller's setting (designer.progress: they also need the ``designer`` logger at INFO)
     warm : Design, a table to start its own count from first (e.g. the last feasible design of a
         ``v_max`` bisection)
 
