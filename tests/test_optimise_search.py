@@ -4,6 +4,7 @@ ending at the iteration limit, and the mission file's design.cycles and design.s
 
 from __future__ import annotations
 
+import logging
 import math
 
 import pytest
@@ -173,7 +174,8 @@ def test_solver_options_reach_ipopt():
 # --------------------------------------------------------------------------- progress
 
 
-def test_one_progress_line_per_solve_and_quiet_silences_them(capsys):
+def test_one_progress_line_per_solve_and_quiet_silences_them(capsys, caplog):
+    caplog.set_level(logging.INFO, logger="designer")  # the lines follow the designer logger (designer.progress)
     m = mission(design__certified=False)
     d = optimised_design(m, quiet_progress=False)
     lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("optimise:")]
@@ -182,3 +184,15 @@ def test_one_progress_line_per_solve_and_quiet_silences_them(capsys):
     optimised_design(m, quiet_progress=True)
     assert capsys.readouterr().err == ""
 
+
+
+def test_a_path_too_far_for_v_max_is_hopeless():
+    # problems/lawnmower_survey.yaml under eq. (24): 9.21 s outside GPS; its far sweep ends lie about
+    # 21 m from the pad, so a stay there needs ≥ 15/8 · (2 · 21 + 2.83) / 9.21 ≈ 9.1 m/s.
+    from designer.mission import load_mission
+    from factories import ROOT
+
+    m = load_mission(ROOT / "problems" / "lawnmower_survey.yaml")
+    slow = m.replace("dwell.bound", "paper").replace("design.v_max", 5.0)
+    with pytest.raises(InfeasibleDesign, match=r"v_max 5 m/s cannot reach the path's farthest point \(2\d\.\d+ m .* needs at least 9\.\d+ m/s"):
+        optimised_design(slow)
