@@ -9,7 +9,6 @@ kind can still plan for.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 from typing import Callable, Sequence
 
 from designer.certificate import certify
@@ -29,7 +28,7 @@ KINDS = ("heuristic", "optimised")
 
 
 def _with_v_max(mission: Mission, v_max: float) -> Mission:
-    return replace(mission, design=replace(mission.design, v_max=float(v_max)))
+    return mission.replace("design.v_max", float(v_max))
 
 
 def _feasible(mission: Mission, kind: str, max_cycles: int, warm: list) -> bool:
@@ -96,17 +95,20 @@ def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, to
 def _variants(mission: Mission) -> list[tuple[str, Mission, str]]:
     """(label, mission, kind) of every design compared: the heuristic with the mission's weights and
     with the fastest weights of the simplex (designer.weights), the optimised design as the
-    mission asks for it, and — when that one is certified — the uncertified optimum beside it, so
-    the price of the certificate shows."""
+    mission asks for it, — when that one is certified — the uncertified optimum beside it, so
+    the price of the certificate shows, and the optimum under the other dwell bound (the sharp one
+    of DESIGN.md §2b against the paper's eq. 24), so what the bound buys shows."""
     rows = [("heuristic", mission, "heuristic")]
     try:
         weights, _ = best_weights(mission)
-        rows.append(("heuristic_best", replace(mission, design=replace(mission.design, weights=weights)), "heuristic"))
+        rows.append(("heuristic_best", mission.replace("design.weights", list(weights)), "heuristic"))
     except InfeasibleDesign:
         pass  # no weights make the heuristic feasible: its own row says what v_max it needs
     rows.append(("optimised", mission, "optimised"))
     if mission.design.certified:
-        rows.append(("optimised_uncertified", replace(mission, design=replace(mission.design, certified=False)), "optimised"))
+        rows.append(("optimised_uncertified", mission.replace("design.certified", False), "optimised"))
+    other = "paper" if mission.dwell_bound == "sharp" else "sharp"
+    rows.append((f"optimised_{other}_bound", mission.replace("dwell.bound", other), "optimised"))
     return rows
 
 
@@ -184,9 +186,14 @@ def compare(
         if map_metrics is not None:
             entry["map"] = map_metrics(m, d, run)
         out[label] = entry
+    out["dwell_bound"] = mission.dwell_bound
     if "mission_time" in out["heuristic"] and "mission_time" in out["optimised"]:
         out["ratio"] = out["optimised"]["mission_time"] / out["heuristic"]["mission_time"]
     return out
+
+
+#: The compared designs, in the order they are shown.
+LABELS = ("heuristic", "heuristic_best", "optimised", "optimised_uncertified", "optimised_paper_bound", "optimised_sharp_bound")
 
 
 def best_label(table: dict) -> str:
@@ -196,9 +203,10 @@ def best_label(table: dict) -> str:
 
 def markdown(table: dict) -> str:
     """The comparison as a Markdown table, one column per design."""
-    labels = [k for k in ("heuristic", "heuristic_best", "optimised", "optimised_uncertified") if k in table]
+    labels = [k for k in LABELS if k in table]
     head = {"heuristic": "heuristic", "heuristic_best": f"heuristic, best weights ({best_label(table)})", "optimised": "optimised" + (" (certified)" if table["optimised"].get("certified_accounting") else ""),
-            "optimised_uncertified": "optimised (uncertified)"}
+            "optimised_uncertified": "optimised (uncertified)",
+            "optimised_paper_bound": "optimised, paper's bound (24)", "optimised_sharp_bound": "optimised, sharp bound"}
     rows = [
         ("mission time (s)", "mission_time", "{:.3f}"),
         ("cycles", "cycles", "{}"),

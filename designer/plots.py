@@ -628,11 +628,14 @@ def comparison(table: dict, axes=None):
     """The compared designs side by side — mission time, least feasible v_max, worst V/V_u, map
     nRMSE on the band — each marked passed or failed, on the seeds the comparison used. When no
     design can fly the mission, one panel: the least feasible v_max of each against the mission's."""
-    order = [k for k in ("heuristic", "heuristic_best", "optimised", "optimised_uncertified") if k in table]
+    order = [k for k in ("heuristic", "heuristic_best", "optimised", "optimised_uncertified", "optimised_paper_bound",
+                         "optimised_sharp_bound") if k in table]
     names = {"heuristic": "heuristic", "heuristic_best": "heuristic\n(best weights)", "optimised": "optimised" + (" (cert.)" if table.get("optimised", {}).get("certified_accounting") else ""),
-             "optimised_uncertified": "optimised (uncert.)"}
+             "optimised_uncertified": "optimised (uncert.)", "optimised_paper_bound": "optimised\n(paper's bound)",
+             "optimised_sharp_bound": "optimised\n(sharp bound)"}
     seeds = len(table.get("seeds", []))
-    colours = {"heuristic": "tab:grey", "heuristic_best": "tab:olive", "optimised": "tab:blue", "optimised_uncertified": "tab:cyan"}
+    colours = {"heuristic": "tab:grey", "heuristic_best": "tab:olive", "optimised": "tab:blue", "optimised_uncertified": "tab:cyan",
+               "optimised_paper_bound": "tab:purple", "optimised_sharp_bound": "tab:purple"}
     flown = [k for k in order if "error" not in table[k]]
     mark = lambda k: ("✓ passed" if table[k].get("passed") else ("✗ cannot fly it" if "error" in table[k] else "✗ failed"))  # noqa: E731
     title = f"Designs compared on {seeds} disturbance seed{'s' if seeds != 1 else ''} (✓ passed validation, ✗ failed)"
