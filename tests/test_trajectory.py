@@ -48,7 +48,9 @@ def test_smoother_step_derivatives_by_finite_differences(rho):
     h2 = 1e-4
     d2 = (S_closed(rho + h2) - 2 * S_closed(rho) + S_closed(rho - h2)) / h2**2
     assert float(smoother_step(rho, 1)) == pytest.approx(d1, abs=1e-8)
-    assert float(smoother_step(rho, 2)) == pytest.approx(d2, abs=1e-6)
+    # the second difference's own error: truncation h²/12·|S⁗| ≤ 3e-7 plus round-off of terms up
+    # to 15 in size over h² (measured up to 1.1e-6 over 20,000 points)
+    assert float(smoother_step(rho, 2)) == pytest.approx(d2, abs=3e-6)
     h = 1e-5
     fd2 = (float(smoother_step(rho + h, 1)) - float(smoother_step(rho - h, 1))) / (2 * h)
     assert float(smoother_step(rho, 2)) == pytest.approx(fd2, abs=1e-7)
