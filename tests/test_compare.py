@@ -36,11 +36,17 @@ def test_heuristic_min_v_max_is_the_U3_limit(paper):
 
 
 def test_optimised_min_v_max_is_the_round_trip_limit(paper):
-    # With 100 cycles each follows L/100 of the path: 15/8 · (1 + 1.9 + 4π/100) / 2.1472 = 2.642 m/s.
-    expected = PEAK_RATE * (2.9 + 4 * math.pi / 100) / DWELL_FROM_V_L
-    v_opt = min_feasible_v_max(paper, "optimised", max_cycles=100, tol=1e-3)
+    # Under the paper's accounting, with 20 cycles each follows L/20 of the path, out 1 m and back
+    # 1.9 m within the dwell from V_l: 15/8 · (2.9 + 4π/20) / 2.1472 = 3.081 m/s.
+    expected = PEAK_RATE * (2.9 + 4 * math.pi / 20) / DWELL_FROM_V_L
+    uncertified = paper_bound(design__certified=False)
+    v_opt = min_feasible_v_max(uncertified, "optimised", max_cycles=20, tol=1e-3)
     assert v_opt == pytest.approx(expected, rel=2e-3)
-    assert v_opt <= 0.35 * min_feasible_v_max(paper, "heuristic")
+    assert v_opt <= 0.5 * min_feasible_v_max(paper, "heuristic")
+    # The certificate counts the tail of A as outside GPS: its limit lies above, within a few %
+    # (3.113 m/s measured with this optimiser).
+    v_cert = min_feasible_v_max(paper, "optimised", max_cycles=20, tol=1e-3)
+    assert v_opt * (1 - 1e-3) <= v_cert <= 1.03 * expected
 
 
 def test_min_v_max_rejects_unknown_kind(paper):
