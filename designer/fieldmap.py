@@ -191,13 +191,11 @@ def input_noise(mission: Mission, design: Design, run: Run, index: int = 0) -> d
     gps, t = run.gps[index], run.t
     e1 = run.x[index] - run.x_hat[index]
     k = np.clip(np.searchsorted(t, meas.t, side="right") - 1, 0, t.size - 1)
-    drift, cov = np.empty((meas.t.size, p)), np.empty((meas.t.size, p))
-    for i, ki in enumerate(k):
-        fixes = np.nonzero(gps[: ki + 1])[0]
-        last = fixes[-1] if fixes.size else 0
-        Phi, Gamma, Q = _error_propagation(A, t[ki] - t[last], dt, var_g)
-        drift[i] = (Phi @ e1[last] + Gamma @ mean_g)[:p]
-        cov[i] = np.diag(Q)[:p]
+    # The last step with GPS at or before each step (step 0 when there is none yet).
+    last = np.maximum.accumulate(np.where(gps, np.arange(t.size), 0))[k]
+    Phi, Gamma, Q = error_propagation(A, t[k] - t[last], dt, var_g)
+    drift = (np.einsum("kij,kj->ki", Phi, e1[last]) + Gamma @ mean_g)[:, :p]
+    cov = np.diagonal(Q, axis1=1, axis2=2)[:, :p]
     return {
         "observed": InputNoise(meas.estimated, drift**2 + cov),
         "corrected": InputNoise(meas.estimated + drift, cov),
@@ -205,21 +203,59 @@ def input_noise(mission: Mission, design: Design, run: Run, index: int = 0) -> d
     }
 
 
-def _error_propagation(A: np.ndarray, tau: float, dt: float, var_g: np.ndarray, nodes: int = 64):
-    """Φ = e^{Aτ}, Γ = ∫₀^τ e^{As} ds and Q = dt ∫₀^τ e^{As} diag(var_g) e^{Aᵀs} ds (Simpson's rule):
-    the mean map, the drift of a constant disturbance, and the covariance of step-held white draws."""
+def error_propagation(A: np.ndarray, tau: np.ndarray, dt: float, var_g: np.ndarray):
+    """Φ = e^{Aτ}, Γ = ∫₀^τ e^{As} ds and Q = dt ∫₀^τ e^{As} diag(var_g) e^{Aᵀs} ds at each τ:
+    the mean map, the drift of a constant disturbance, and the covariance of step-held white draws.
+
+    Exact (to rounding): the offsets are visited in increasing order and each is reached from the
+    previous one by the step δ between them, with Φ(τ+δ) = Φ(τ)Φ(δ), Γ(τ+δ) = Γ(τ) + Φ(τ)Γ(δ) and
+    Q(τ+δ) = Q(τ) + Φ(τ)Q(δ)Φ(τ)ᵀ (split the integral at τ). Each distinct step costs two block
+    exponentials (:func:`_step`); samples at a fixed rate repeat the same few steps.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n), 1/s
+    tau : ndarray, shape (k,), s, ≥ 0, the times since the last GPS fix
+    dt : float, s, the simulation step (the disturbance is held over each step)
+    var_g : ndarray, shape (n,), the variance of each disturbance component
+
+    Returns
+    -------
+    Phi, Gamma, Q : ndarray, shape (k, n, n) each (Γ in s, Q in state units²)
+    """
+    tau = np.asarray(tau, float)
     n = A.shape[0]
-    if tau <= 0.0:
-        return np.eye(n), np.zeros((n, n)), np.zeros((n, n))
-    aug = np.zeros((2 * n, 2 * n))
-    aug[:n, :n], aug[:n, n:] = A, np.eye(n)
-    E = expm(aug * tau)  # [[e^{Aτ}, ∫e^{As}ds], [0, I]]
-    s = np.linspace(0.0, tau, 2 * nodes + 1)
-    w = np.ones(s.size)
-    w[1:-1:2], w[2:-1:2] = 4.0, 2.0
-    w *= (s[1] - s[0]) / 3.0
-    Q = sum(wi * (M := expm(A * si)) @ np.diag(var_g) @ M.T for wi, si in zip(w, s)) * dt
-    return E[:n, :n], E[:n, n:], Q
+    Phi, Gamma, Q = np.empty((tau.size, n, n)), np.empty((tau.size, n, n)), np.empty((tau.size, n, n))
+    steps: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    P, G, C, at = np.eye(n), np.zeros((n, n)), np.zeros((n, n)), 0.0
+    order = np.argsort(tau, kind="stable")
+    for i in order:
+        delta = float(tau[i]) - at
+        if delta > 0.0:
+            # Steps equal to rounding (offsets on the dt grid differ by rounding only) share one.
+            key = round(delta / dt, 6) if dt > 0 else delta
+            if key not in steps:
+                steps[key] = _step(A, delta, var_g)
+            Pd, Gd, Cd = steps[key]
+            P, G, C = P @ Pd, G + P @ Gd, C + P @ Cd @ P.T
+            at = float(tau[i])
+        Phi[i], Gamma[i], Q[i] = P, G, dt * C
+    return Phi, Gamma, Q
+
+
+def _step(A: np.ndarray, delta: float, var_g: np.ndarray):
+    """e^{Aδ}, ∫₀^δ e^{As} ds and ∫₀^δ e^{As} diag(var_g) e^{Aᵀs} ds by block exponentials:
+    expm([[A, I], [0, 0]] δ) = [[e^{Aδ}, Γ], [0, I]], and Van Loan's (1978, Theorem 1)
+    expm([[−A, D], [0, Aᵀ]] δ) = [[·, F12], [0, F22]] with the integral = F22ᵀ F12."""
+    n = A.shape[0]
+    mean = np.zeros((2 * n, 2 * n))
+    mean[:n, :n], mean[:n, n:] = A, np.eye(n)
+    E = expm(mean * delta)
+    cov = np.zeros((2 * n, 2 * n))
+    cov[:n, :n], cov[:n, n:], cov[n:, n:] = -A, np.diag(var_g), A.T
+    F = expm(cov * delta)
+    C = F[n:, n:].T @ F[:n, n:]
+    return E[:n, :n], E[:n, n:], 0.5 * (C + C.T)
 
 
 def fit_map(mission: Mission, measurements: Measurements, noise: InputNoise | None = None) -> FieldMap:

@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from designer.cli import main
-from designer.fieldmap import (BAND_OFFSETS, BAND_POINTS_MAX, InputNoise, _error_propagation, band_points, fit_map,
+from designer.fieldmap import (BAND_OFFSETS, BAND_POINTS_MAX, InputNoise, band_points, error_propagation, fit_map,
                                grid, input_noise, metrics)
 from designer.geometry import Circle
 from designer.gp import Hyperparameters
@@ -28,35 +28,71 @@ def paper_runs():
     return m, d, simulate(m, d, list(range(12)))
 
 
+def _simpson_propagation(A, tau, dt, var, nodes=64):
+    """The former per-sample computation, kept as an independent check: Φ = e^{Aτ} and
+    Q = dt ∫₀^τ e^{As} D e^{Aᵀs} ds by Simpson's rule on 2·nodes intervals."""
+    from scipy.linalg import expm
+
+    s = np.linspace(0.0, tau, 2 * nodes + 1)
+    w = np.ones(s.size)
+    w[1:-1:2], w[2:-1:2] = 4.0, 2.0
+    w *= (s[1] - s[0]) / 3.0
+    return expm(A * tau), dt * sum(wi * expm(A * si) @ np.diag(var) @ expm(A * si).T for wi, si in zip(w, s))
+
+
 def test_error_propagation_closed_form_for_a_scalar_drift():
-    # A = a I: Φ = e^{aτ}, Γ = (e^{aτ} − 1)/a, Q = dt·σ²·(e^{2aτ} − 1)/(2a).
-    a, tau, dt, var = 0.5, 1.7, 1e-3, np.array([3e-4, 3e-4, 3e-4])
-    Phi, Gamma, Q = _error_propagation(a * np.eye(3), tau, dt, var)
-    np.testing.assert_allclose(Phi, math.exp(a * tau) * np.eye(3), rtol=1e-12)
-    np.testing.assert_allclose(Gamma, (math.exp(a * tau) - 1) / a * np.eye(3), rtol=1e-12)
-    np.testing.assert_allclose(Q, dt * var[0] * (math.exp(2 * a * tau) - 1) / (2 * a) * np.eye(3), rtol=1e-8)
+    # A = a I: Φ = e^{aτ}, Γ = (e^{aτ} − 1)/a, Q = dt·σ²·(e^{2aτ} − 1)/(2a) per axis, at offsets
+    # given out of order, repeated, on the dt grid (shared steps) and off it.
+    a, dt, var = 0.5, 1e-3, np.array([3e-4, 3e-4, 3e-4])
+    tau = np.array([1.7, 0.0, 0.05, 1.7, 0.1, 0.15, 2.3456, 0.2, 0.05])
+    Phi, Gamma, Q = error_propagation(a * np.eye(3), tau, dt, var)
+    grow = np.exp(a * tau)[:, None, None]
+    np.testing.assert_allclose(Phi, grow * np.eye(3), rtol=1e-12)
+    np.testing.assert_allclose(Gamma, (grow - 1) / a * np.eye(3), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(Q, dt * var[0] * (grow**2 - 1) / (2 * a) * np.eye(3), rtol=1e-10, atol=1e-20)
 
 
 def test_error_propagation_for_a_non_symmetric_drift():
     # A non-symmetric A (a rotation plus growth): the covariance is ∫ e^{As} D e^{Aᵀs} ds, not with
-    # M and Mᵀ swapped. Independent: Van Loan's block exponential, expm([[−A, D], [0, Aᵀ]] τ) =
-    # [[·, F12], [0, F22]] with ∫₀^τ e^{As} D e^{Aᵀs} ds = F22ᵀ F12 (Van Loan 1978, Theorem 1).
+    # A and Aᵀ swapped. Independent: Φ by one expm per offset, Γ by the trapezoid rule and Q by
+    # the former Simpson computation, each on a fine grid; 400 offsets reached step by step.
     from scipy.linalg import expm
 
     A = np.array([[0.2, 1.3, 0.0], [-0.4, 0.1, 0.5], [0.0, 0.0, -0.3]])
     assert not np.allclose(A, A.T)
-    tau, dt, var = 1.3, 1e-3, np.array([3e-4, 1e-4, 2e-4])
-    Phi, Gamma, Q = _error_propagation(A, tau, dt, var)
-    n = 3
-    block = np.zeros((2 * n, 2 * n))
-    block[:n, :n], block[:n, n:], block[n:, n:] = -A, np.diag(var), A.T
-    F = expm(block * tau)
-    np.testing.assert_allclose(Q, dt * F[n:, n:].T @ F[:n, n:], rtol=1e-8)
-    np.testing.assert_allclose(Phi, expm(A * tau), rtol=1e-12)
-    s = np.linspace(0.0, tau, 4001)  # Γ = ∫ e^{As} ds by the trapezoid rule on a fine grid
-    np.testing.assert_allclose(Gamma, np.trapezoid([expm(A * si) for si in s], s, axis=0), rtol=1e-6)
-    swapped = dt * sum(expm(A * si).T @ np.diag(var) @ expm(A * si) for si in np.linspace(0, tau, 200)) * tau / 200
-    assert np.abs(swapped - Q).max() > 1e-3 * np.abs(Q).max()  # the swap would be visible
+    dt, var = 1e-3, np.array([3e-4, 1e-4, 2e-4])
+    tau = np.concatenate([np.arange(400) * 0.05 % 1.3, [1.3]])
+    Phi, Gamma, Q = error_propagation(A, tau, dt, var)
+    for i in (0, 7, 26, 150, 399, 400):
+        Phi_i, Q_i = _simpson_propagation(A, tau[i], dt, var)
+        np.testing.assert_allclose(Phi[i], Phi_i, rtol=1e-11, atol=1e-13)
+        np.testing.assert_allclose(Q[i], Q_i, rtol=1e-8, atol=1e-18)
+        s = np.linspace(0.0, tau[i], 4001)
+        np.testing.assert_allclose(Gamma[i], np.trapezoid([expm(A * si) for si in s], s, axis=0), rtol=1e-6, atol=1e-12)
+    s = np.linspace(0, tau[-1], 200)
+    swapped = dt * sum(expm(A * si).T @ np.diag(var) @ expm(A * si) for si in s) * tau[-1] / 200
+    assert np.abs(swapped - Q[-1]).max() > 1e-3 * np.abs(Q[-1]).max()  # the swap would be visible
+
+
+def test_input_noise_is_the_per_sample_propagation_from_the_last_fix(paper_runs):
+    # input_noise's vectorised last-fix search and its propagation, against the direct reading of
+    # its docstring sample by sample: the last GPS step before the sample, and Simpson's Q from it.
+    m, d, run = paper_runs
+    noise = input_noise(m, d, run, 3)
+    meas, t, gps, e1 = run.measurements[3], run.t, run.gps[3], run.x[3] - run.x_hat[3]
+    A, dt = np.array(m.A), m.simulation.dt
+    lo, hi = m.disturbance.low, m.disturbance.high
+    var = np.full(m.n, (hi - lo) ** 2 / 12.0)
+    for i in range(0, meas.t.size, 5):
+        ki = min(max(int(np.searchsorted(t, meas.t[i], side="right")) - 1, 0), t.size - 1)
+        fixes = np.nonzero(gps[: ki + 1])[0]
+        last = fixes[-1] if fixes.size else 0
+        Phi, Q = _simpson_propagation(A, t[ki] - t[last], dt, var)
+        _, Gamma, _ = error_propagation(A, np.array([t[ki] - t[last]]), dt, var)
+        drift = (Phi @ e1[last] + Gamma[0] @ np.full(m.n, (lo + hi) / 2.0))[: m.p]
+        np.testing.assert_allclose(noise["corrected"].positions[i], meas.estimated[i] + drift, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(noise["corrected"].var[i], np.diag(Q)[: m.p], rtol=1e-8, atol=1e-18)
+        np.testing.assert_allclose(noise["observed"].var[i], drift**2 + np.diag(Q)[: m.p], rtol=1e-8, atol=1e-18)
 
 
 def test_observed_input_noise_matches_the_monte_carlo_second_moment(paper_runs):
