@@ -70,8 +70,8 @@ def main() -> None:
     t0 = time.perf_counter()
     design = make_design(loop_mission(20.0))
     designed = time.perf_counter()
-    # About 7.1 samples per Hz on this loop (3547 at 20 Hz): one simulation serves every size.
-    rate = max(20.0, max(args.sizes) / 7.1 * 1.05)
+    # About 177 samples per Hz on this loop (3547 at 20 Hz): one simulation serves every size.
+    rate = max(20.0, max(args.sizes) / 177.0 * 1.05)
     mission = loop_mission(rate)
     run = simulate(mission, design)
     available = run.measurements[0].z.size

@@ -34,6 +34,8 @@ from scipy.optimize import minimize
 from scipy.spatial.distance import cdist
 
 __all__ = [
+    "MAX_EXACT",
+    "SOR_SUBSET",
     "GaussianProcess",
     "HyperparameterBounds",
     "Hyperparameters",
@@ -51,6 +53,13 @@ _JITTER_START = 1e-10
 #: double precision handles for any positive semi-definite matrix.
 _JITTER_CAP = 1e-6
 _LOG_2PI = float(np.log(2.0 * np.pi))
+#: Largest data set fitted exactly by ``approximation="auto"``. Each LML evaluation of an exact fit
+#: costs O(m³) (a 1000-sample one ~0.2 s on one core, a fit ~80 of them per start); above this the
+#: subset of regressors fits its hyperparameters on :data:`SOR_SUBSET` samples, so a map's cost
+#: stops growing as m³. The paper's 47 samples, and any mission up to this count, are exact.
+MAX_EXACT = 1000
+#: Samples on which the SoR approximation fits its hyperparameters (a random subset, seeded).
+SOR_SUBSET = 500
 
 
 @dataclass(frozen=True)
@@ -600,7 +609,8 @@ def fit_gp(
     seed: int = 0,
     extra_noise_var: FloatArray | None = None,
     approximation: Literal["auto", "exact", "sor"] = "auto",
-    max_exact: int = 3000,
+    max_exact: int = MAX_EXACT,
+    subset: int = SOR_SUBSET,
     inducing: int = 300,
     initial: Hyperparameters | None = None,
 ) -> GaussianProcess:
@@ -626,9 +636,11 @@ def fit_gp(
         Known per-sample noise variances added to ``noise**2``, field units squared.
     approximation : {"auto", "exact", "sor"}, default "auto"
         ``"auto"`` is exact for ``m <= max_exact`` and SoR otherwise.
-    max_exact : int, default 3000
-        Largest data set handled exactly by ``"auto"``; also the size of the
-        random subset on which SoR hyperparameters are fitted.
+    max_exact : int, default :data:`MAX_EXACT` (1000)
+        Largest data set handled exactly by ``"auto"``.
+    subset : int, default :data:`SOR_SUBSET` (500)
+        Size of the random subset on which SoR hyperparameters are fitted
+        (all samples when there are fewer).
     inducing : int, default 300
         Number of SoR inducing points (farthest-point subset of ``X``).
     initial : Hyperparameters, optional
@@ -651,7 +663,7 @@ def fit_gp(
     variance is the projected-process one (R&W §8.3.4), which, unlike the
     plain SoR variance, reverts to the prior away from the inducing points.
     Hyperparameters are fitted with the exact LML on a random subset of
-    ``max_exact`` samples; ``inducing`` points are chosen from ``X`` by
+    ``subset`` samples; ``inducing`` points are chosen from ``X`` by
     farthest-point sampling.
     """
     X = _as_inputs(X, "X")
@@ -665,6 +677,7 @@ def fit_gp(
     for name, value, least in (
         ("restarts", restarts, 0),
         ("max_exact", max_exact, 1),
+        ("subset", subset, 1),
         ("inducing", inducing, 1),
     ):
         if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < least:
@@ -687,8 +700,8 @@ def fit_gp(
     if fixed is not None:
         theta, n_restarts, converged = fixed.as_array(), 0, True
     else:
-        if use_sor and m > max_exact:
-            idx = np.sort(subset_rng.choice(m, size=max_exact, replace=False))
+        if use_sor and m > subset:
+            idx = np.sort(subset_rng.choice(m, size=subset, replace=False))
         else:
             idx = np.arange(m)
         objective = _LMLObjective(X[idx], yc[idx], None if extra is None else extra[idx])

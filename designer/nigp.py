@@ -21,6 +21,8 @@ from typing import Literal
 import numpy as np
 
 from designer.gp import (
+    MAX_EXACT,
+    SOR_SUBSET,
     FloatArray,
     GaussianProcess,
     HyperparameterBounds,
@@ -83,7 +85,8 @@ def fit_noisy_input_gp(
     max_iter: int = 20,
     tol: float = 1e-4,
     approximation: Literal["auto", "exact", "sor"] = "auto",
-    max_exact: int = 3000,
+    max_exact: int = MAX_EXACT,
+    subset: int = SOR_SUBSET,
     inducing: int = 300,
 ) -> tuple[GaussianProcess, NIGPInfo]:
     """Fit a GP whose training inputs carry known Gaussian noise.
@@ -97,7 +100,7 @@ def fit_noisy_input_gp(
     input_var : ndarray, shape (m,) or (m, p)
         Input-noise variance per sample, metres squared: isotropic if (m,),
         per axis if (m, p).
-    mean, restarts, bounds, fixed, seed, approximation, max_exact, inducing
+    mean, restarts, bounds, fixed, seed, approximation, max_exact, subset, inducing
         As in :func:`designer.gp.fit_gp`. Restarts are used only for the
         initial plain fit; later refits are warm-started from the previous
         hyperparameters.
@@ -146,6 +149,7 @@ def fit_noisy_input_gp(
         seed=seed,
         approximation=approximation,
         max_exact=max_exact,
+        subset=subset,
         inducing=inducing,
     )
     gp = fit_gp(X, y, restarts=restarts, **options)

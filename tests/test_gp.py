@@ -12,6 +12,7 @@ from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
 from designer.gp import (
+    MAX_EXACT,
     GaussianProcess,
     HyperparameterBounds,
     Hyperparameters,
@@ -341,6 +342,34 @@ def test_sor_auto_prediction_error_against_exact():
     m_s, s_s = sor.predict(Xs)
     assert np.max(np.abs(m_s - m_e)) < 0.02 * np.ptp(y)
     assert np.all(np.isfinite(s_s)) and np.all(s_s >= 0.0)
+
+
+def test_auto_is_exact_up_to_max_exact_and_sor_above():
+    # The stated switch: MAX_EXACT samples (and the paper's 47) are fitted exactly, bit for bit as
+    # approximation="exact"; one more sample goes to SoR.
+    hp = Hyperparameters(1.0, 0.8, 0.05)
+    X, y = circle_data(MAX_EXACT + 1, seed=24)
+    at = fit_gp(X[:-1], y[:-1], fixed=hp)
+    exact = fit_gp(X[:-1], y[:-1], fixed=hp, approximation="exact")
+    assert at.approximation_ == "exact"
+    np.testing.assert_array_equal(at.predict(X[:50])[1], exact.predict(X[:50])[1])
+    assert fit_gp(X, y, fixed=hp).approximation_ == "sor"
+    X47, y47 = circle_data(47, seed=25)
+    small, exact47 = fit_gp(X47, y47, restarts=2), fit_gp(X47, y47, restarts=2, approximation="exact")
+    assert small.approximation_ == "exact" and small.hyperparameters_ == exact47.hyperparameters_
+
+
+def test_sor_fits_its_hyperparameters_on_the_subset():
+    # A subset as large as the data is all of it: the SoR search then runs the exact search (same
+    # objective, same starts) and finds the same hyperparameters; a smaller subset differs.
+    X, y = circle_data(300, seed=26)
+    exact = fit_gp(X, y, restarts=1, approximation="exact", seed=3)
+    whole = fit_gp(X, y, restarts=1, approximation="sor", subset=300, inducing=60, seed=3)
+    part = fit_gp(X, y, restarts=1, approximation="sor", subset=80, inducing=60, seed=3)
+    assert whole.approximation_ == part.approximation_ == "sor"
+    assert whole.hyperparameters_ == exact.hyperparameters_
+    assert part.hyperparameters_ != exact.hyperparameters_
+    assert part.hyperparameters_.length_scale == pytest.approx(exact.hyperparameters_.length_scale, rel=0.3)
 
 
 # ---------------------------------------------------------------------------

@@ -147,3 +147,16 @@ def test_nigp_is_better_calibrated_than_plain_gp_on_perturbed_inputs():
             hits.append(np.abs(mean - truth) <= 2.0 * std)
     cal_gp, cal_nigp = np.mean(hits_gp), np.mean(hits_nigp)
     assert abs(cal_nigp - 0.95) < abs(cal_gp - 0.95), (cal_nigp, cal_gp)
+
+
+def test_large_data_sets_use_the_subset_of_regressors_throughout():
+    # Above max_exact every fit of the NIGP loop is SoR (hyperparameters on the subset), and its map
+    # stays close to the exact NIGP's.
+    X, y = circle_problem(400, seed=30)
+    var = np.full(400, 0.15**2)
+    Xs = 2.0 * np.c_[np.cos(np.linspace(0, 6, 60)), np.sin(np.linspace(0, 6, 60))]
+    exact, _ = fit_noisy_input_gp(X, y, var, restarts=1, approximation="exact")
+    sor, info = fit_noisy_input_gp(X, y, var, restarts=1, max_exact=200, subset=200, inducing=120)
+    assert exact.approximation_ == "exact" and sor.approximation_ == "sor"
+    np.testing.assert_array_equal(sor.extra_noise_var_, info.extra_noise_var)
+    assert np.max(np.abs(sor.predict(Xs, False) - exact.predict(Xs, False))) < 0.05 * np.ptp(y)
