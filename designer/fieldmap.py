@@ -26,13 +26,13 @@ from threadpoolctl import threadpool_limits
 
 from designer.certificate import certify
 from designer.dwell import rates
-from designer.gp import GaussianProcess, fit_gp
+from designer.gp import MAX_EXACT, SOR_SUBSET, GaussianProcess, fit_gp
 from designer.mission import Mission, MissionError, check_memory
 from designer.nigp import fit_noisy_input_gp
 from designer.phases import Design
 from designer.simulation import Measurements, Run
 
-#: Below this many samples the GP runs on one BLAS thread (see fit_map).
+#: GPs whose largest factorised matrix is smaller than this run on one BLAS thread (see fit_map).
 SMALL_GP = 2000
 #: The fewest measurements a map is fitted to.
 MIN_MEASUREMENTS = 2
@@ -272,8 +272,10 @@ def fit_map(mission: Mission, measurements: Measurements, noise: InputNoise | No
                            f"({mission.sensor.rate:g} Hz while on the path); a map needs at least {MIN_MEASUREMENTS}: "
                            "raise sensor.rate (or lower design.v_max: a slower agent spends longer on the path)")
     # Small GPs run on one BLAS thread: their matrices are tiny, and a second thread spinning on a
-    # busy 2-core machine slowed the paper's map from 0.08 s to 2–9 s (measured).
-    threads = 1 if measurements.z.size < SMALL_GP else None
+    # busy 2-core machine slowed the paper's map from 0.08 s to 2–9 s (measured). Above MAX_EXACT
+    # samples the largest matrix factorised is the SoR subset's, small again.
+    m = measurements.z.size
+    threads = 1 if (m if m <= MAX_EXACT else SOR_SUBSET) < SMALL_GP else None
     mission, measurements = map_inputs(mission, measurements)
     if noise is not None:
         noise = InputNoise(np.asarray(noise.positions)[:, :2], np.asarray(noise.var)[:, :2])
