@@ -6,7 +6,11 @@ field scaled by 75 to the loop), heuristic design with weights [0.3, 0.4, 0.3], 
 size takes every k-th measurement of that run (a lower sensor rate, same run). ``--root`` puts
 another checkout first on the path, to time an older version of the map on the same mission::
 
-    python bench/bench_map.py [--sizes 500 2000 5000] [--root /work/main] [--kinds input_noise fit_map]
+    python bench/bench_map.py [--sizes 500 2000 5000] [--root /work/main] [--stages input_noise fit_map]
+    python bench/bench_map.py --compare /work/main [--budget 600]   # and the ratios old / new
+
+With ``--compare`` the other checkout runs first in a subprocess (killed after ``--budget`` seconds;
+the sizes it finished are compared), then this one.
 """
 
 from __future__ import annotations
@@ -21,6 +25,8 @@ parser.add_argument("--sizes", type=int, nargs="+", default=[500, 2000, 5000])
 parser.add_argument("--root", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."),
                     help="checkout whose designer/ is timed (default: this one)")
 parser.add_argument("--stages", nargs="+", default=["input_noise", "fit_map"], choices=["input_noise", "fit_map"])
+parser.add_argument("--compare", metavar="ROOT", help="time ROOT's designer first and print the ratios ROOT / this")
+parser.add_argument("--budget", type=float, default=600.0, help="seconds given to --compare's run")
 args = parser.parse_args()
 sys.path.insert(0, os.path.abspath(args.root))
 
@@ -65,7 +71,27 @@ def subsample(run, keep: np.ndarray):
     return replace(run, measurements=(sub,) + run.measurements[1:])
 
 
+def compare() -> dict[int, list[float]]:
+    """Run this script on ``--compare``'s checkout; its rows by sample count (input_noise, fit_map, total s)."""
+    import subprocess
+
+    command = [sys.executable, os.path.abspath(__file__), "--root", args.compare, "--sizes", *map(str, args.sizes),
+               "--stages", *args.stages]
+    try:
+        out = subprocess.run(command, capture_output=True, text=True, timeout=args.budget).stdout
+    except subprocess.TimeoutExpired as stopped:
+        out = (stopped.stdout or b"").decode()
+    print(out, end="")
+    rows = {}
+    for line in out.splitlines():
+        cells = line.split()
+        if len(cells) >= 4 and cells[0].isdigit():
+            rows[int(cells[0])] = [float(c) for c in cells[1:4]]
+    return rows
+
+
 def main() -> None:
+    before = compare() if args.compare else {}
     print(f"designer from {os.path.dirname(designer.__file__)}")
     t0 = time.perf_counter()
     design = make_design(loop_mission(20.0))
@@ -97,6 +123,12 @@ def main() -> None:
         times["fit_map"] = time.perf_counter() - start
         print(f"{keep.size:>8}{times['input_noise']:>15.2f}{times['fit_map']:>11.2f}"
               f"{sum(times.values()):>10.2f}  {kinds}", flush=True)
+        if keep.size in before:
+            old = before[keep.size]
+            ratios = [o / max(n, 1e-9) for o, n in zip(old, [times["input_noise"], times["fit_map"], sum(times.values())])]
+            print(f"{'old/new':>8}" + "".join(f"{r:>{w}.1f}×" for r, w in zip(ratios, (14, 10, 9))), flush=True)
+        elif args.compare:
+            print(f"{'old/new':>8}  (the other checkout did not finish this size in {args.budget:g} s)", flush=True)
 
 
 if __name__ == "__main__":
