@@ -26,7 +26,7 @@ from threadpoolctl import threadpool_limits
 
 from designer.certificate import certify
 from designer.dwell import rates
-from designer.gp import MAX_EXACT, SOR_SUBSET, GaussianProcess, fit_gp
+from designer.gp import INDUCING, MAX_EXACT, SOR_SUBSET, GaussianProcess, fit_gp
 from designer.mission import Mission, MissionError, check_memory
 from designer.nigp import fit_noisy_input_gp
 from designer.phases import Design
@@ -287,9 +287,14 @@ def _fit_map(mission: Mission, measurements: Measurements, noise: InputNoise | N
     m, g = measurements.z.size, mission.map.grid
     band = band_points(mission)
     k = len(band)
-    # Prediction holds a (grid² + band points, m) kernel matrix and its solve, fitting an (m, m) one per restart.
+    # Prediction holds a (grid² + band points, basis) kernel matrix and its solve, fitting an (s, s)
+    # one per restart: basis = s = m for an exact GP; above MAX_EXACT the SoR's inducing points and
+    # subset, plus its (inducing, m) cross-covariances.
+    exact = m <= MAX_EXACT
+    basis, s = (m, m) if exact else (min(INDUCING, m), SOR_SUBSET)
     check_memory(mission.source, f"the map ({m} samples, a {g}×{g} grid, {k} band points)",
-                 8.0 * (3 * (g * g + k) * m + 6 * m * m), "lower map.grid or sensor.rate")
+                 8.0 * (3 * (g * g + k) * basis + 6 * s * s + (0 if exact else 3 * basis * m)),
+                 "lower map.grid or sensor.rate")
     if not k:
         raise MissionError(f"{mission.source}: map.band: no test point within {mission.map.band:g} m of the path "
                            "lies in field.domain: widen field.domain to cover the path")

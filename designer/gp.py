@@ -36,6 +36,7 @@ from scipy.spatial.distance import cdist
 __all__ = [
     "MAX_EXACT",
     "SOR_SUBSET",
+    "INDUCING",
     "GaussianProcess",
     "HyperparameterBounds",
     "Hyperparameters",
@@ -60,6 +61,8 @@ _LOG_2PI = float(np.log(2.0 * np.pi))
 MAX_EXACT = 1000
 #: Samples on which the SoR approximation fits its hyperparameters (a random subset, seeded).
 SOR_SUBSET = 500
+#: Inducing points of the SoR approximation (a farthest-point subset of the samples).
+INDUCING = 300
 
 
 @dataclass(frozen=True)
@@ -611,7 +614,7 @@ def fit_gp(
     approximation: Literal["auto", "exact", "sor"] = "auto",
     max_exact: int = MAX_EXACT,
     subset: int = SOR_SUBSET,
-    inducing: int = 300,
+    inducing: int = INDUCING,
     initial: Hyperparameters | None = None,
 ) -> GaussianProcess:
     """Fit a SE-kernel GP by maximum marginal likelihood.
@@ -641,7 +644,7 @@ def fit_gp(
     subset : int, default :data:`SOR_SUBSET` (500)
         Size of the random subset on which SoR hyperparameters are fitted
         (all samples when there are fewer).
-    inducing : int, default 300
+    inducing : int, default :data:`INDUCING` (300)
         Number of SoR inducing points (farthest-point subset of ``X``).
     initial : Hyperparameters, optional
         First start of the optimiser instead of the data-driven guess (clipped

@@ -21,6 +21,7 @@ from typing import Literal
 import numpy as np
 
 from designer.gp import (
+    INDUCING,
     MAX_EXACT,
     SOR_SUBSET,
     FloatArray,
@@ -87,7 +88,7 @@ def fit_noisy_input_gp(
     approximation: Literal["auto", "exact", "sor"] = "auto",
     max_exact: int = MAX_EXACT,
     subset: int = SOR_SUBSET,
-    inducing: int = 300,
+    inducing: int = INDUCING,
 ) -> tuple[GaussianProcess, NIGPInfo]:
     """Fit a GP whose training inputs carry known Gaussian noise.
 

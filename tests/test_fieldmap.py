@@ -303,3 +303,31 @@ def test_designer_map_honours_the_input_noise_setting(design_noise_result, tmp_p
     mission_file.write_text(yaml.safe_dump(with_overrides(paper_dict(), {"map.input_noise": "design"})))
     assert main(["map", str(mission_file), "--run", str(tmp_path / "old.npz")]) == 2
     assert "map.input_noise" in capsys.readouterr().err
+
+
+def test_memory_of_a_large_map_is_the_sor_one(monkeypatch):
+    # Above MAX_EXACT the map holds the SoR's matrices, not (m, m) ones: 20 000 samples must not be
+    # refused for the 19 GB an exact GP would need.
+    import designer.fieldmap as fieldmap
+    from designer.gp import INDUCING, MAX_EXACT, SOR_SUBSET
+    from designer.simulation import Measurements
+
+    asked = []
+
+    class Asked(Exception):
+        pass
+
+    def spy(source, what, need, advice):
+        asked.append(need)
+        raise Asked
+
+    monkeypatch.setattr(fieldmap, "check_memory", spy)
+    m = mission()
+    for size in (40, 20_000):
+        xy = np.random.default_rng(0).uniform(-2, 2, (size, 2))
+        with pytest.raises(Asked):
+            fit_map(m, Measurements(np.arange(size) * 0.01, xy, xy, np.zeros(size), np.zeros(size)))
+    k, g2 = len(band_points(m)), m.map.grid**2
+    assert asked[0] == 8.0 * (3 * (g2 + k) * 40 + 6 * 40 * 40)
+    assert 20_000 > MAX_EXACT
+    assert asked[1] == 8.0 * (3 * (g2 + k) * INDUCING + 6 * SOR_SUBSET**2 + 3 * INDUCING * 20_000)
