@@ -116,8 +116,9 @@ def test_corrected_positions_remove_the_monte_carlo_mean_error(paper_runs):
     np.testing.assert_allclose(drift, errors.mean(axis=0), rtol=0.05, atol=5e-4)
     residual = np.stack([ms.true - n["corrected"].positions for n, ms in zip(noises, run.measurements)])
     assert np.sqrt(np.mean(residual**2)) < 0.05 * np.sqrt(np.mean(errors**2))
+    # The spread over 12 runs is itself uncertain (±20 % per sample): compare it over all samples.
     predicted_var = np.mean([n["corrected"].var for n in noises], axis=0)
-    np.testing.assert_allclose(np.sqrt(predicted_var), residual.std(axis=0), rtol=0.5, atol=2e-4)
+    assert np.sqrt(predicted_var.mean()) == pytest.approx(np.sqrt(residual.var(axis=0).mean()), rel=0.35)
     for n, ms in zip(noises, run.measurements):  # the second moment is the drift² plus the covariance
         np.testing.assert_allclose(n["observed"].var, (n["corrected"].positions - ms.estimated) ** 2 + n["corrected"].var,
                                    rtol=1e-12)
