@@ -213,7 +213,9 @@ def cmd_run(args) -> int:
     rows = [
         ("mission", f"{mission.name} ({mission.source})"),
         ("design", f"{d['kind']}, {d['cycles']} cycles, mission time {d['mission_time']:.3f} s, peak speed {d['peak_speed']:.3f} m/s"),
-        ("dwell", f"λ_a {s['dwell']['lambda_a']:g}, λ_u {s['dwell']['lambda_u']:g}, Δt_a ≥ {s['dwell']['dt_a_min']:.4f} s, Δt_u ≤ {s['dwell']['dt_u_max']:.4f} s"),
+        ("dwell", f"{s['dwell']['bound']} bound, λ_a {s['dwell']['lambda_a']:g}, "
+                  + (f"μ(A) {s['dwell']['grow']:g}" if s['dwell']['bound'] == "sharp" else f"λ_u {s['dwell']['lambda_u']:g}")
+                  + f", Δt_a ≥ {s['dwell']['dt_a_min']:.4f} s, Δt_u ≤ {s['dwell']['dt_u_max']:.4f} s"),
         ("simulation", f"max V/V_u {v['max_V_ratio']:.3f}, {v['dwell_violations']} dwell violations, {v['gps_flickers']} GPS flickers"),
         ("map", f"{mp['measurements']} samples; nRMSE grid/band: "
                 + ", ".join(f"{k} {mp[k]['nrmse']:.3f}/{mp[k]['nrmse_band']:.3f}" for k in mp if isinstance(mp[k], dict))),
