@@ -63,7 +63,11 @@ def test_compare_reports_every_design(paper):
 
     assert paper.design.certified  # paper.yaml asks for the optimised design, certified by default
     result = compare(paper, seeds=(0,), max_cycles=20, tol=1e-2, map_metrics=map_metrics)
-    assert seen == [("heuristic", False), ("heuristic", False), ("optimised", True), ("optimised", False)]
+    assert seen == [("heuristic", False), ("heuristic", False), ("optimised", True), ("optimised", False), ("optimised", True)]
+    # paper_bound() asks for eq. (24): the last row is the optimum under the sharp bound, faster.
+    sharp = result["optimised_sharp_bound"]
+    assert result["dwell_bound"] == "paper" and sharp["certified_margin"] >= 0
+    assert sharp["mission_time"] < result["optimised"]["mission_time"]
     h, o, u = result["heuristic"], result["optimised"], result["optimised_uncertified"]
     best = result["heuristic_best"]  # the heuristic with the fastest weights of the simplex (designer.weights)
     assert best["mission_time"] <= h["mission_time"] + 1e-9 and h["weights"] == [0.2, 0.6, 0.2]
