@@ -630,8 +630,8 @@ def comparison(table: dict, axes=None):
     design can fly the mission, one panel: the least feasible v_max of each against the mission's."""
     order = [k for k in ("heuristic", "heuristic_best", "optimised", "optimised_uncertified", "optimised_paper_bound",
                          "optimised_sharp_bound") if k in table]
-    names = {"heuristic": "heuristic", "heuristic_best": "heuristic\n(best weights)", "optimised": "optimised" + (" (cert.)" if table.get("optimised", {}).get("certified_accounting") else ""),
-             "optimised_uncertified": "optimised (uncert.)", "optimised_paper_bound": "optimised\n(paper's bound)",
+    names = {"heuristic": "heuristic", "heuristic_best": "heuristic\n(best weights)", "optimised": "optimised" + ("\n(certified)" if table.get("optimised", {}).get("certified_accounting") else ""),
+             "optimised_uncertified": "optimised\n(uncertified)", "optimised_paper_bound": "optimised\n(paper's bound)",
              "optimised_sharp_bound": "optimised\n(sharp bound)"}
     seeds = len(table.get("seeds", []))
     colours = {"heuristic": "tab:grey", "heuristic_best": "tab:olive", "optimised": "tab:blue", "optimised_uncertified": "tab:cyan",
@@ -666,7 +666,7 @@ def comparison(table: dict, axes=None):
     for ax, (panel, value) in zip(axes, panels):
         bars = ax.bar(range(len(flown)), [value(table[k]) for k in flown], color=[colours[k] for k in flown])
         ax.bar_label(bars, fmt="%.3g", fontsize=8)
-        ax.set_xticks(range(len(flown)), [f"{names[k]}\n{mark(k)}" for k in flown], fontsize=8)
+        ax.set_xticks(range(len(flown)), [f"{names[k]}\n{mark(k)}" for k in flown], fontsize=7 if len(flown) > 4 else 8)
         ax.set_title(panel, fontsize=10)
         ax.margins(y=0.15)
     grounded = [f"{names[k]} (needs v_max ≥ {table[k]['min_feasible_v_max']:.3g} m/s)" for k in order if k not in flown]
