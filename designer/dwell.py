@@ -28,10 +28,6 @@ import numpy as np
 
 from designer.mission import Mission
 
-#: The growth bounds a mission may choose (``dwell.bound``).
-BOUNDS = ("sharp", "paper")
-
-
 def log_norm(matrix) -> float:
     """Logarithmic 2-norm ``μ(M) = λ_max((M + Mᵀ)/2)``, 1/s: ``D⁺‖e‖ ≤ μ(M)‖e‖`` along ``ė = M e``."""
     m = np.asarray(matrix, float)
@@ -76,7 +72,7 @@ class Rates:
 
     def carried(self, V):
         """The carried quantity ``q`` of a bound ``V`` (V itself, or the error radius √(2V))."""
-        return (self.scale * np.asarray(V, float)) ** self.power if self.power != 1.0 else self.scale * np.asarray(V, float)
+        return (self.scale * np.asarray(V, float)) ** self.power
 
     def level(self, q):
         """The bound ``V`` of a carried quantity ``q`` (inverse of :meth:`carried`)."""
@@ -121,13 +117,13 @@ class Rates:
 
 def rates(mission: Mission) -> Rates:
     """The dwell-time constants of a mission (DESIGN.md §2, §2b) under its ``dwell.bound``."""
-    lam2 = float(np.min(np.linalg.eigvalsh(_sym(mission.k2))))
     lambda_u = 2.0 * mission.L_f + 1.0
     gbar = mission.disturbance.gbar
     c = gbar**2 / (2.0 * lambda_u)
     A = np.array(mission.A, float)
     if mission.dwell_bound == "paper":
         lam1 = float(np.min(np.linalg.eigvalsh(_sym(mission.k1))))
+        lam2 = float(np.min(np.linalg.eigvalsh(_sym(mission.k2))))
         lambda_a = 2.0 * min(lam1 - mission.L_f, lam2)
         return Rates("paper", lambda_a, lambda_u, c, gbar, mission.V_u, mission.V_l, 1.0, 1.0, lambda_u, 0.5 * gbar**2)
     # With GPS the sliding term cancels g (ḡ‖e1‖₁ ≥ e1ᵀg), so ‖e1‖ decays at −μ(A − k1) and V = ½‖e1‖²
