@@ -120,32 +120,81 @@ PEAK_SAMPLES = 4
 PEAK_ALLOWANCE = 1e-3
 
 
-def hold_terms(mission: Mission, design: Design) -> Hold:
-    """The hold's terms for ``mission``'s loop (none, rate λ_a/2, for the continuous loop)."""
+@dataclass(frozen=True)
+class Loop:
+    """The design-independent constants of a mission's loop (module docstring).
+
+    period : float, s, the control period h (0 for the continuous loop)
+    rate : float, 1/s, the rate ℓ at which ‖e1‖ − floor decays with GPS (λ_a/2 when continuous)
+    floor : float, m, the floor R of that decay (0 when continuous; inf when the hold is too slow)
+    theta : float, the e2 filter's pole θ (ρ_{k+1} = θ ρ_k + drive_k)
+    alpha_gamma : float, 1/s, αγ = ‖A‖ e^{‖A‖h}
+    k2_norm : float, 1/s, ‖k2‖
+    """
+
+    period: float
+    rate: float
+    floor: float
+    theta: float = 0.0
+    alpha_gamma: float = 0.0
+    k2_norm: float = 0.0
+
+    def drive(self, speed, accel):
+        """The e2 filter's input ``(h²/2)(αγ v + a)`` (m) for peak speed ``v`` and acceleration ``a``."""
+        return 0.5 * self.period**2 * (self.alpha_gamma * speed + accel)
+
+    def e2_within(self, rho, drive):
+        """The bound on ‖e2‖ within a period entered with ‖e2‖ ≤ ``rho`` (m)."""
+        return rho + 0.5 * self.period**2 * self.alpha_gamma * self.k2_norm * rho + drive
+
+    def e2_bound(self, speed: float, accel: float) -> float:
+        """A bound on ‖e2‖ (m) at every moment of any reference whose speed stays within ``speed``
+        (m/s) and acceleration within ``accel`` (m/s²): the filter's fixed point ``ρ ≤ drive/(1 − θ)``
+        (ρ_k rises monotonically to it from ρ_0 = 0), then the excursion within a period."""
+        if self.period == 0.0:
+            return 0.0
+        if not self.theta < 1.0:
+            return math.inf
+        drive = self.drive(speed * (1.0 + PEAK_ALLOWANCE), accel * (1.0 + PEAK_ALLOWANCE))
+        return float(self.e2_within(drive / (1.0 - self.theta), drive))
+
+
+def loop_constants(mission: Mission) -> Loop:
+    """The loop's constants for ``mission`` (none, rate λ_a/2, for the continuous loop)."""
     r = rates(mission)
     if mission.simulation.loop == "continuous":
-        return Hold(0.0, np.zeros(0), 0.0, 0.5 * r.lambda_a)
+        return Loop(0.0, 0.5 * r.lambda_a, 0.0)
     h, n = mission.simulation.control_period, mission.n
     A, k1, k2 = (np.array(x, float) for x in (mission.A, mission.k1, mission.k2))
     alpha, kappa1, k2n = (float(np.linalg.norm(x, 2)) for x in (A, k1, k2))
     pi = float(np.linalg.norm(A - k1, 2))
     gamma = math.exp(alpha * h)
-    periods = math.ceil(design.mission_time / h) + 1
-    speed, accel = reference_peaks(mission, design, h, periods)
     m2 = float(np.linalg.norm(np.eye(n) - h * k2, 2))
     theta = m2 + 0.5 * h**2 * alpha * gamma * k2n
     kappa = h * gamma / (1.0 - h * gamma * pi) if h * gamma * pi < 1.0 else math.inf
     ell = 0.5 * r.lambda_a - kappa * pi * kappa1
     if m2 > 1.0 or theta >= 1.0 or not ell > 0.0:  # the hold is too slow for these gains
-        return Hold(h, np.full(periods, math.inf), math.inf, 0.0)
-    drive = 0.5 * h**2 * (alpha * gamma * speed + accel)
-    # ρ_{k+1} = θ ρ_k + drive_k from ρ_0 = 0 (samples), then the excursion within each period.
-    rho = lfilter([0.0, 1.0], [1.0, -theta], drive)
-    e2 = rho + 0.5 * h**2 * alpha * gamma * k2n * rho + drive
+        return Loop(h, 0.0, math.inf, math.inf, alpha * gamma, k2n)
     b = r.gbar * (1.0 + math.sqrt(n))
     c = kappa * b * (pi + kappa1)
     floor = (c + math.sqrt(c * c + 4.0 * ell * kappa * b * b)) / (2.0 * ell)
-    return Hold(h, e2, floor, ell)
+    return Loop(h, ell, floor, theta, alpha * gamma, k2n)
+
+
+def hold_terms(mission: Mission, design: Design) -> Hold:
+    """The hold's terms for ``mission``'s loop along ``design`` (none, rate λ_a/2, when continuous)."""
+    loop = loop_constants(mission)
+    if loop.period == 0.0:
+        return Hold(0.0, np.zeros(0), 0.0, loop.rate)
+    h = loop.period
+    periods = math.ceil(design.mission_time / h) + 1
+    if not math.isfinite(loop.floor):
+        return Hold(h, np.full(periods, math.inf), math.inf, 0.0)
+    speed, accel = reference_peaks(mission, design, h, periods)
+    drive = loop.drive(speed, accel)
+    # ρ_{k+1} = θ ρ_k + drive_k from ρ_0 = 0 (samples), then the excursion within each period.
+    rho = lfilter([0.0, 1.0], [1.0, -loop.theta], drive)
+    return Hold(h, loop.e2_within(rho, drive), loop.floor, loop.rate)
 
 
 def reference_peaks(mission: Mission, design: Design, h: float, periods: int) -> tuple[np.ndarray, np.ndarray]:

@@ -171,18 +171,13 @@ def test_a_long_certified_loop_passes_its_worst_cases():
 
 @pytest.mark.parametrize("dt", [0.002, 0.008])
 def test_a_design_called_certified_passes_the_held_certificate(dt):
-    # Issue 11 §3: a certified design must pass every check it is judged by. The NLP models the
-    # continuous loop; make_design checks its design under the digital loop's hold and refuses it
-    # (exit 2, naming the margin and the fix) when the certificate finds it short: at 500 Hz the
-    # paper's design keeps a margin, at 125 Hz it does not.
+    # Issue 11 §3: a certified design must pass every check it is judged by. The NLP keeps the
+    # digital loop's hold allowance (designer.optimise.hold), and make_design checks the design
+    # under the hold's certificate all the same (exit 2, naming the margin and the fix, if short):
+    # at 500 Hz and at 125 Hz the paper's certified design keeps a margin.
     from designer.certificate import certify
-    from designer.phases import InfeasibleDesign
     from designer.pipeline import make_design
 
     m = mission(simulation__dt=dt)
-    try:
-        d = make_design(m)
-    except InfeasibleDesign as exc:
-        assert dt == 0.008 and "simulation.control_rate" in str(exc) and "margin" in str(exc)
-        return
-    assert dt == 0.002 and certify(m, d).certified
+    d = make_design(m)
+    assert d.certified and certify(m, d).certified

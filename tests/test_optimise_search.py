@@ -9,6 +9,7 @@ import math
 
 import pytest
 
+from designer.certificate import certify
 from designer.dwell import rates
 from designer.mission import MissionError, parse_mission
 from designer.optimise import optimised_design
@@ -97,13 +98,21 @@ def test_no_certified_solve_ends_at_the_iteration_limit():
 
 
 def test_paper_bars():
-    # Under the paper's bound, eq. (24), the optima are those of the paper's accounting and of the
-    # certified one; the sharp bound (the default) gives a faster certified design.
-    paper = optimised_design(mission(dwell__bound="paper"))
+    # The continuous loop under the paper's bound, eq. (24): the optima of the paper's accounting
+    # and of the certified one; the sharp bound gives a faster certified design.
+    continuous = {"simulation__loop": "continuous"}
+    paper = optimised_design(mission(dwell__bound="paper", **continuous))
     assert paper.mission_time == pytest.approx(6.5919, abs=1e-4)
-    assert optimised_design(mission(dwell__bound="paper", design__certified=False)).mission_time == pytest.approx(6.0725, abs=1e-4)
-    sharp = optimised_design(mission())
+    uncertified = mission(dwell__bound="paper", design__certified=False, **continuous)
+    assert optimised_design(uncertified).mission_time == pytest.approx(6.0725, abs=1e-4)
+    sharp = optimised_design(mission(**continuous))
     assert sharp.certified and sharp.mission_time < paper.mission_time - 0.1
+    # The digital loop (the default) keeps the hold's allowance: the digital certificate passes,
+    # it costs time over the continuous loop, and the sharp bound still beats eq. (24)'s optimum.
+    m = mission()
+    digital = optimised_design(m)
+    assert certify(m, digital).margin >= 0.0
+    assert sharp.mission_time < digital.mission_time < paper.mission_time
 
 
 # --------------------------------------------------------------------------- the growth law

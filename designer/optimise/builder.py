@@ -5,8 +5,8 @@ A cycle's constraints depend on the cycle before it only through ``ℓ_in`` (ln 
 Function per *kind of cycle* (the plan's treatment of the member it leaves and returns to) holds
 every per-cycle group; a count's NLP maps it over the cycles in an MX graph and adds the tiling.
 The per-cycle Functions are cached across counts and the assembled problems per count, so the
-cycle search and the ``v_max`` bisection (v_max, a_max, u_max, the energy weight and the cushion
-depth are parameters) pay the tracing once.
+cycle search and the ``v_max`` bisection (v_max, a_max, u_max, the energy weight, the cushion
+depth and the hold's allowance are parameters) pay the tracing once.
 
 Per cycle the decision variables are
 
@@ -29,11 +29,12 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from designer.certificate import error_radius
+from designer.certificate import loop_constants
 from designer.dwell import rates
 from designer.heuristic import members
 from designer.mission import Mission
 from designer.optimise import constraints as cg
+from designer.optimise import hold
 from designer.optimise.plan import Plan, faces, leaf_kind, max_curvature
 
 #: Least duration of any segment, s: keeps every ρ = (t − t0)/T well defined.
@@ -47,7 +48,7 @@ RHO_MAX = 0.999
 CACHE_SIZE = 48
 
 #: The parameters of every problem, in order.
-PARAMS = ("v_max", "a_max", "u_max", "energy_weight", "cushion_depth")
+PARAMS = ("v_max", "a_max", "u_max", "energy_weight", "cushion_depth", "hold_e2", "hold_V")
 
 
 @dataclass
@@ -129,12 +130,12 @@ def clear_cache() -> None:
 
 
 def structure(mission: Mission) -> tuple:
-    """Everything that shapes the NLP except the parameters (v_max, a_max, u_max, weight, depth)."""
+    """Everything that shapes the NLP except the parameters (:data:`PARAMS`)."""
     d = mission.design
     return (
         mission.gps, mission.path, mission.x_hat0, mission.A, rates(mission), mission.V_u, mission.V_l,
         mission.V0, d.exit_level, d.free_points, d.objective, d.a_max is not None, d.u_max is not None,
-        d.certified, d.certificate,
+        d.certified, d.certificate, loop_constants(mission), mission.simulation.dt,
     )
 
 
@@ -242,12 +243,14 @@ def _build_cycle(mission: Mission, key: tuple) -> CycleFunction:
     exit_pt, cushion, depth_of, geometry_rows = _geometry(mission, key, var, par, q, r, a_start)
     c = cg.Cycle(var["T_A"], var["T_U1"], var["T_U2"], var["T_U3"], s, delta, ell_in, var["log_V_exit"],
                  var["log_V_return"], var.get("rho_certain"), var.get("log_V_certain"), a_start, exit_pt, q, r,
-                 cushion, par["v_max"], par["a_max"], par["u_max"], par["energy_weight"], par["cushion_depth"])
+                 cushion, par["v_max"], par["a_max"], par["u_max"], par["energy_weight"], par["cushion_depth"],
+                 par["hold_e2"], par["hold_V"])
     law = cg.growth_law(rates(mission))
-    rows += cg.linkage(c, law)
+    decay, radius = hold.forms(mission)
+    rows += cg.linkage(c, law, decay)
     if d.certified:
-        rows += cg.certified_depth(c, depth_of, math.log(error_radius(mission, 1.0)), law.lambda_a)
-    rows += cg.dwell(c, law, d.exit_level, mission.V_l, mission.V_u)
+        rows += cg.certified_depth(c, depth_of, radius)
+    rows += cg.dwell(c, law, decay, d.exit_level, mission.V_l, mission.V_u)
     rows += cg.speed(c)
     if d.a_max is not None:
         rows += cg.acceleration(c, max_curvature(path))

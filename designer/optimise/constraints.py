@@ -10,6 +10,12 @@ The carried quantity is ``ℓ = ln V̄``. With GPS it decays linearly (eq. 22): 
 ``q(T) = q0·e^{g T} + push·T·φ(g T)``, ``φ(x) = (e^x − 1)/x`` (eq. 24 for the paper's bound); the
 NLP writes it in logarithms: ``ln q(ℓ_after) ≥ ln(e^{ln q(ℓ_before) + g T} + push·T·φ(g T))``.
 Every linkage is an inequality: a larger V̄ is still a bound, so the NLP may only be conservative.
+
+A certified design under the digital loop (designer.certificate) keeps the hold's allowance: with
+GPS the bound ``r1 = √(2V̄)`` on ‖e1‖ falls as ``r1(T) ≤ r1(0) e^{−ℓT} + R`` (:class:`Decay`), the
+error radius grows by the bound on ‖e2‖ (from the parameter ``hold_e2``, the bound entering A) and
+by the reference's travel over a control period, and ``V̄ = ½r1² + ½‖e2‖²`` keeps ``½‖e2‖²``
+(``hold_V``) below V_u.
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from designer.certificate import PEAK_ALLOWANCE
 from designer.dwell import Rates
 from designer.phases import PEAK_RATE
 from designer.trajectory import smoother_polynomial as S
@@ -86,6 +93,39 @@ class GrowthLaw:
         return log_q / self.power - math.log(self.scale)
 
 
+@dataclass(frozen=True)
+class Decay:
+    """How V̄ falls with GPS certain, in the form the NLP writes it.
+
+    rate : 1/s, the rate ℓ of ``r1 = √(2V̄)``: λ_a/2 (eq. 22) or the digital loop's
+    floor : m, the floor R: ``r1(T) ≤ r1(0) e^{−ℓT} + R`` (0: eq. 22 exactly, ``ℓ_T = ℓ_0 − λ_a T``)
+    period : s, the control period h: the flag may be decided one period before a moment
+    """
+
+    rate: float
+    floor: float = 0.0
+    period: float = 0.0
+
+    def ell_after(self, ell, T):
+        """ln V̄ of ``r1(0) e^{−ℓT}`` after ``T`` s with GPS certain from ℓ = ln V̄, floor left out
+        (eq. 22 when the floor is 0)."""
+        return ell - 2.0 * self.rate * T
+
+    def floored(self, ell):
+        """ln V̄ of ``r1 + R`` for ℓ = ln V̄ of r1 (a CasADi expression or a float): the bound the
+        growth without GPS starts from."""
+        if self.floor == 0.0:
+            return ell
+        return 2.0 * ca.log(ca.exp(0.5 * (ell + math.log(2.0))) + self.floor) - math.log(2.0)
+
+
+def decay_law(lambda_a: float, loop=None) -> Decay:
+    """The decay of a certified design under ``loop`` (designer.certificate.Loop; None: eq. 22)."""
+    if loop is None or loop.period == 0.0:
+        return Decay(0.5 * lambda_a)
+    return Decay(loop.rate, loop.floor, loop.period)
+
+
 def growth_law(r: Rates) -> GrowthLaw:
     """The law of a mission's rates (designer.dwell: the paper's eq. 24 is q = V̄ growing at λ_u
     with push ḡ²/2; the sharp bound is q = r1 = √(2V̄) growing at μ(A) with push ḡ)."""
@@ -101,7 +141,7 @@ class Cycle:
     rho, ell_certain : certified only: the fraction ρ* of A with GPS certain and ln V̄ at its end
     a_start, exit, q, r, cushion : where A starts, where it leaves X_a, where U2 starts and ends,
         where U3 ends
-    v_max, a_max, u_max, energy_weight, depth : the parameters
+    v_max, a_max, u_max, energy_weight, depth, hold_e2, hold_V : the parameters
     """
 
     T_A: ca.SX
@@ -125,6 +165,8 @@ class Cycle:
     u_max: ca.SX
     energy_weight: ca.SX
     depth: ca.SX
+    hold_e2: ca.SX
+    hold_V: ca.SX
 
     @property
     def T_U(self):
@@ -141,50 +183,93 @@ def norm(d):
     return ca.sqrt(ca.sumsqr(d) + EPS_M**2)
 
 
-def linkage(c: Cycle, law: GrowthLaw) -> list:
-    """V_decay, V_tail, V_growth: ℓ carried across the phases (eqs. 22, 24), in ln q or ln V̄."""
+def linkage(c: Cycle, law: GrowthLaw, decay: Decay) -> list:
+    """V_decay, V_tail, V_growth: ℓ carried across the phases (eqs. 22, 24), in ln q or ln V̄.
+
+    ``decay`` applies to the certain part of a certified design's A (the whole A otherwise falls at λ_a)."""
     rows = []
     if c.rho is None:
         rows.append(("V_decay", c.ell_exit - c.ell_in + law.lambda_a * c.T_A, 0.0, math.inf, "ln V̄"))
         leave = c.ell_exit
     else:
         # GPS certain on [0, ρ*·T_A] of A; the tail of A counts as possibly without GPS.
-        rows.append(("V_decay", c.ell_certain - c.ell_in + law.lambda_a * c.rho * c.T_A, 0.0, math.inf, "ln V̄"))
-        tail = law.log_q(c.ell_exit) - law.log_grown(c.ell_certain, (1.0 - c.rho) * c.T_A)
+        rows.append(("V_decay", c.ell_certain - decay.ell_after(c.ell_in, c.rho * c.T_A), 0.0, math.inf, "ln V̄"))
+        tail = law.log_q(c.ell_exit) - law.log_grown(decay.floored(c.ell_certain), (1.0 - c.rho) * c.T_A)
         rows.append(("V_tail", tail, 0.0, math.inf, "ln q"))
         leave = c.ell_exit
     rows.append(("V_growth", law.log_q(c.ell_return) - law.log_grown(leave, c.T_U), 0.0, math.inf, "ln q"))
+    if c.rho is not None and decay.period > 0.0 and law.grow < 0.0:
+        # The digital certificate never lets the bound fall without GPS certain (it may with μ(A) < 0).
+        rows.append(("V_no_fall", c.ell_return - decay.floored(c.ell_certain), 0.0, math.inf, "ln V̄"))
     return rows
 
 
-def dwell(c: Cycle, law: GrowthLaw, exit_level: str, V_l: float, V_u: float) -> list:
+def dwell(c: Cycle, law: GrowthLaw, decay: Decay, exit_level: str, V_l: float, V_u: float) -> list:
     """dwell_a (18): V̄ ≤ V_l when GPS is (last certainly) left, in seconds of missing decay;
-    dwell_u (19): V̄ ≤ V_u at the end of the time possibly without GPS, in ln q."""
+    dwell_u (19): V̄ ≤ V_u − hold_V at the end of the time possibly without GPS, in ln q, grown
+    from the floored level (``decay``) of a certified design."""
     certain = c.ell_exit if c.rho is None else c.ell_certain
     uncertain = c.T_U if c.rho is None else c.T_U + (1.0 - c.rho) * c.T_A
     rows = []
     if exit_level in ("fixed", "below_V_l"):
         rows.append(("dwell_a", (certain - math.log(V_l)) / law.lambda_a + MARGIN, -math.inf, 0.0, "s"))
-    start = math.log(V_l) if exit_level == "fixed" else certain
+    start = decay.floored(math.log(V_l) if exit_level == "fixed" else certain)
     end = law.log_grown(start, uncertain * (1.0 + MARGIN))
-    rows.append(("dwell_u", end - law.log_q(math.log(V_u)), -math.inf, 0.0, "ln q"))
+    rows.append(("dwell_u", end - law.log_q(ca.log(V_u - c.hold_V)), -math.inf, 0.0, "ln q"))
     return rows
 
 
-def certified_depth(c: Cycle, depth_of, log_radius_unit: float, lambda_a: float) -> list:
-    """The reference is at least r(V̄) deep inside X_a at sampled points of [0, ρ*] of A, with V̄
-    decaying there; in log form, ``ln depth ≥ ln r(V̄) = ln r(1) + ½ ℓ``.
+@dataclass(frozen=True)
+class Radius:
+    """The error radius the certified_depth rows ask for at a moment of A (m).
+
+    radius_unit : r(1), the error radius of V̄ = 1 (the radius grows as √V̄), m
+    decay : the fall of V̄ with GPS
+    loop : designer.certificate.Loop of the digital loop (None: continuous). The flag is decided up
+        to a control period h before a moment and holds a plant step after it, so the radius takes
+        the bound one period earlier and grows by the reference's travel over ``h + step`` (its
+        speed there, plus its peak acceleration's term); and it adds the bound on ‖e2‖: the bound
+        ``e2_in`` entering A, fading at the e2 filter's pole, plus what A's own motion drives
+    step : s, the plant's step
+    """
+
+    radius_unit: float
+    decay: Decay
+    loop: object = None
+    step: float = 0.0
+
+    def __call__(self, ell_in, t, rho, speed, T_A, e2_in, exp=ca.exp):
+        """At ``t`` s into an A of ``T_A`` s at fraction ``rho`` of it, entered with ℓ = ``ell_in``
+        and ‖e2‖ ≤ ``e2_in``; ``speed`` = d/T_A, m/s (CasADi, or numpy with ``exp=np.exp``)."""
+        d = self.decay
+        h = 0.0 if self.loop is None else self.loop.period
+        per_metre = self.radius_unit / math.sqrt(2.0)  # the error radius of an error of 1 m
+        r1 = self.radius_unit * exp(0.5 * ell_in - d.rate * (t - h)) + per_metre * d.floor
+        radius = (1.0 + CERTIFY_MARGIN) * r1
+        if h == 0.0:
+            return radius
+        loop, tau = self.loop, (h + self.step) * (1.0 + PEAK_ALLOWANCE)
+        drive = loop.drive(PEAK_RATE * speed, PEAK_ACCEL * speed / T_A) * (1.0 + PEAK_ALLOWANCE)
+        fade = -math.log(loop.theta) / h
+        travel = S(rho, 1) * speed * tau + 0.5 * PEAK_ACCEL * speed / T_A * tau**2
+        e2 = loop.e2_within(e2_in * exp(-fade * (t - 2.0 * h)) + drive / (1.0 - loop.theta), drive)
+        return radius + travel + per_metre * e2
+
+
+def certified_depth(c: Cycle, depth_of, radius: Radius) -> list:
+    """The reference is at least the error radius (:class:`Radius`) deep inside X_a at sampled
+    points of [0, ρ*] of A, with V̄ decaying there; in log form, ``ln depth ≥ ln radius``.
 
     depth_of : (position (p, 1), S value) → column of depths (m; one row per face of a polygon)
-    log_radius_unit : ln r(1), the error radius of V̄ = 1 (the radius grows as √V̄)
     """
     rows = []
+    speed = norm(c.exit - c.a_start) / c.T_A
     for sigma in CERTIFY_SIGMA:
         rho_j = sigma * c.rho
         S_j = S(rho_j)
         pos = c.a_start + S_j * (c.exit - c.a_start)
-        log_r = log_radius_unit + math.log(1.0 + CERTIFY_MARGIN) + 0.5 * (c.ell_in - lambda_a * rho_j * c.T_A)
-        rows.append(ca.log(depth_of(pos, S_j)) - log_r)
+        need = radius(c.ell_in, rho_j * c.T_A, rho_j, speed, c.T_A, c.hold_e2)
+        rows.append(ca.log(depth_of(pos, S_j)) - ca.log(need))
     return [("certified_depth", ca.vertcat(*rows), 0.0, math.inf, "ln m")]
 
 

@@ -14,12 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from designer.certificate import error_radius
 from designer.dwell import rates
 from designer.heuristic import members
 from designer.mission import Mission
 from designer.optimise.builder import RHO_MAX, T_MIN, Problem, PARAMS
-from designer.optimise.constraints import ACCEL_RHO, CERTIFY_MARGIN, CERTIFY_SIGMA, PEAK_ACCEL
+from designer.optimise.constraints import ACCEL_RHO, CERTIFY_SIGMA, EPS_M, PEAK_ACCEL
+from designer.optimise.hold import Allowance
 from designer.optimise.plan import Plan, leaf_kind
 from designer.phases import PEAK_RATE, Design
 from designer.trajectory import smoother_step
@@ -47,11 +47,12 @@ class Start:
         return len(self.starts)
 
 
-def parameters(mission: Mission) -> np.ndarray:
+def parameters(mission: Mission, hold: Allowance) -> np.ndarray:
     """The parameter vector of a problem (unused ones get a harmless 1), in :data:`PARAMS` order."""
     d = mission.design
     values = {"v_max": d.v_max, "a_max": d.a_max or 1.0, "u_max": d.u_max or 1.0,
-              "energy_weight": d.energy_weight, "cushion_depth": d.cushion_depth}
+              "energy_weight": d.energy_weight, "cushion_depth": d.cushion_depth,
+              "hold_e2": hold.e2, "hold_V": hold.V}
     return np.array([values[name] for name in PARAMS], float)
 
 
@@ -75,7 +76,7 @@ def arc_time(delta: float, mission: Mission) -> float:
     return t
 
 
-def constructed(mission: Mission, geo: Plan) -> Start:
+def constructed(mission: Mission, geo: Plan, hold: Allowance) -> Start:
     """Equal arcs from the plan's start, through the plan's exit and cushion points, each segment as
     fast as the limits allow and each A long enough for (18) — for a certified design counted to
     the last moment GPS is certain (see :func:`_certified_stay`)."""
@@ -93,7 +94,7 @@ def constructed(mission: Mission, geo: Plan) -> Start:
         t3 = max(segment_time(float(np.linalg.norm(cushion - rr)), mission), 10 * T_MIN)
         if mission.design.certified:
             leaf = leaves[0 if geo.kind == "disk" else geo.exit_member[i]]
-            t_a, V_exit = _certified_stay(mission, leaf, here, b, V, t_a)
+            t_a, V_exit = _certified_stay(mission, leaf, here, b, V, t_a, hold)
         else:
             V_exit = float(r.decay(V, t_a))
         durations.append((t_a, t1, t2, t3))
@@ -110,9 +111,9 @@ def from_design(design: Design, source: str) -> Start:
                  np.array([ph.end for ph in by["A"]], float), np.array([ph.end for ph in by["U3"]], float), source)
 
 
-def from_solution(mission: Mission, prob: Problem, x: np.ndarray, source: str) -> Start:
-    """The start of a solved problem's decision vector ``x``."""
-    named = prob.evaluate(x=x, p=parameters(mission))
+def from_solution(prob: Problem, x: np.ndarray, pv: np.ndarray, source: str) -> Start:
+    """The start of a solved problem's decision vector ``x`` (solved with parameters ``pv``)."""
+    named = prob.evaluate(x=x, p=pv)
     v = {name: x[ix] for name, ix in prob.variables.items()}
     return Start(np.column_stack([v["T_A"], v["T_U1"], v["T_U2"], v["T_U3"]]), v["s"], v["delta"],
                  np.array(named["exit"]).T, np.array(named["cushion"]).T, source)
@@ -168,30 +169,30 @@ def exit_variables(mission: Mission, geo: Plan, exits: np.ndarray) -> dict:
     return {"exit_arc": np.unwrap(angles) * np.array(radii) if angles else [], "exit_point": points}
 
 
-def _certain_fraction(mission: Mission, leaf, a_start, exit_pt, ell_in: float, T_A: float, lambda_a: float) -> float:
+def _certain_fraction(mission: Mission, leaf, a_start, exit_pt, ell_in: float, T_A: float, hold: Allowance) -> float:
     """The largest ρ* ≤ RHO_MAX (on a grid of 256 steps) up to which the sampled points of A are
-    r(V̄) deep (0 if none), all candidates evaluated at once."""
+    as deep as the NLP's certified_depth rows ask (0 if none), all candidates evaluated at once."""
     a_start, exit_pt = np.asarray(a_start, float), np.asarray(exit_pt, float)
-    unit = error_radius(mission, 1.0) * (1.0 + CERTIFY_MARGIN)  # the radius grows as √V̄
     rho = RHO_MAX * np.linspace(0.0, 1.0, 257)
     rho_j = rho[:, None] * CERTIFY_SIGMA[None, :]  # (candidates, samples)
     pos = a_start + smoother_step(rho_j)[..., None] * (exit_pt - a_start)
     depth = -np.asarray(leaf.signed_distance(pos.reshape(-1, len(a_start))), float).reshape(rho_j.shape)
-    holds = np.all(depth >= unit * np.exp(0.5 * (ell_in - lambda_a * rho_j * T_A)), axis=1)
+    speed = max(float(np.linalg.norm(exit_pt - a_start)), EPS_M) / T_A
+    holds = np.all(depth >= hold.radius(ell_in, rho_j * T_A, rho_j, speed, T_A, hold.e2, np.exp), axis=1)
     if holds.all():
         return RHO_MAX
     first_bad = int(np.argmin(holds))
     return float(rho[first_bad - 1]) if first_bad > 0 else 0.0
 
 
-def _certified_stay(mission: Mission, leaf, a_start, exit_pt, V: float, least: float) -> tuple[float, float]:
+def _certified_stay(mission: Mission, leaf, a_start, exit_pt, V: float, least: float, hold: Allowance) -> tuple[float, float]:
     """The shortest A of at least ``least`` s whose certain part brings V̄ to V_l (18), and V̄ at
     its end (the uncertain tail grows it by eq. 24); ``least`` itself when none up to 2¹⁰ times it does."""
     r = rates(mission)
 
     def certain_level(T):
-        rho = _certain_fraction(mission, leaf, a_start, exit_pt, math.log(V), T, r.lambda_a)
-        return rho, float(r.decay(V, rho * T))
+        rho = _certain_fraction(mission, leaf, a_start, exit_pt, math.log(V), T, hold)
+        return rho, math.exp(hold.decay.ell_after(math.log(V), rho * T))
 
     def done(T):
         return certain_level(T)[1] <= mission.V_l
@@ -206,10 +207,10 @@ def _certified_stay(mission: Mission, leaf, a_start, exit_pt, V: float, least: f
             mid = 0.5 * (lo + hi)
             lo, hi = (lo, mid) if done(mid) else (mid, hi)
     rho, V_certain = certain_level(hi)
-    return hi, float(r.growth(V_certain, (1.0 - rho) * hi))
+    return hi, float(r.growth(math.exp(hold.decay.floored(math.log(V_certain))), (1.0 - rho) * hi))
 
 
-def pack(mission: Mission, prob: Problem, start: Start) -> np.ndarray:
+def pack(mission: Mission, prob: Problem, start: Start, hold: Allowance) -> np.ndarray:
     """The decision vector of ``start`` for ``prob``, with ℓ (and ρ*) carried consistently."""
     r = rates(mission)
     geo = prob.plan
@@ -226,9 +227,10 @@ def pack(mission: Mission, prob: Problem, start: Start) -> np.ndarray:
         T_A, T_U = T[i, 0], T[i, 1:].sum()
         if mission.design.certified:
             leaf = leaves[0 if geo.kind == "disk" else geo.exit_member[i]]
-            rho = _certain_fraction(mission, leaf, here, exits[i], ell, T_A, r.lambda_a)
-            ell_c = ell - r.lambda_a * rho * T_A
-            ell_exit = math.log(max(float(r.growth(math.exp(ell_c), (1.0 - rho) * T_A)), 1e-300))
+            rho = _certain_fraction(mission, leaf, here, exits[i], ell, T_A, hold)
+            ell_c = float(hold.decay.ell_after(ell, rho * T_A))
+            floored = float(hold.decay.floored(ell_c))
+            ell_exit = math.log(max(float(r.growth(math.exp(floored), (1.0 - rho) * T_A)), 1e-300))
             values["rho_certain"].append(rho)
             values["log_V_certain"].append(float(np.clip(ell_c, lo, hi)))
         else:

@@ -7,6 +7,11 @@ solution resampled to it (neighbouring optima are nearly alike cycle by cycle); 
 is retried from a constructed start (or the heuristic's), from the solution of the paper's problem
 at that count, and with IPOPT's other barrier update; a count that fails from every start is
 reported and stepped over, never the end of the search.
+
+A certified design under the digital loop keeps the hold's allowance (designer.optimise.hold).
+When the mission leaves the acceleration free, its bound on ‖e2‖ is first taken from the
+heuristic's reference; the winner is then re-solved with the bound of its own reference until it
+keeps the allowance it was solved with.
 """
 
 from __future__ import annotations
@@ -16,11 +21,13 @@ from dataclasses import replace
 
 import numpy as np
 
+from designer.certificate import hold_terms
 from designer.dwell import rates
 from designer.heuristic import heuristic_design, members
 from designer.mission import Mission
 from designer.optimise.bounds import necessary_bounds, raise_if_hopeless
-from designer.optimise.guesses import Start, constructed, from_design, parameters, resampled
+from designer.optimise.guesses import Start, constructed, from_design, resampled
+from designer.optimise.hold import Allowance, allowance
 from designer.optimise.plan import Plan, leaf_kind, plan, polyline_segments
 from designer.optimise.solve import Attempt, failure_message, solve
 from designer.progress import quiet, say
@@ -29,6 +36,10 @@ from designer.phases import PEAK_RATE, Design, InfeasibleDesign, Phase, as_point
 
 #: IPOPT options of the last retry of a count (the caller's own options still win).
 RETRY_OPTIONS = {"mu_strategy": "adaptive"}
+
+#: Re-solves of the winner with its own reference's bound on ‖e2‖, and the slack kept on it.
+HOLD_ROUNDS = 4
+HOLD_SLACK = 1.05
 
 
 class _Search:
@@ -43,6 +54,15 @@ class _Search:
         self.best: dict[int, Attempt | None] = {}
         self.fail_at = fail_at  # counts whose solves are made to fail (tests of the search)
         self._heuristic = None
+        self.hold = self._first_allowance()
+
+    def _first_allowance(self) -> Allowance:
+        """The a-priori allowance, or (acceleration free) the one of the heuristic's reference."""
+        m = self.mission
+        if m.design.a_max is not None or not m.design.certified or m.simulation.loop == "continuous":
+            return allowance(m)
+        h = self.heuristic()
+        return allowance(m, HOLD_SLACK * float(hold_terms(m, h).e2.max()) if h is not None else 0.0)
 
     def heuristic(self) -> Design | None:
         if self._heuristic is None:
@@ -56,7 +76,9 @@ class _Search:
         if geo.segments is not None:  # the polyline segments holding the start's own arc ends
             geo = replace(geo, segments=polyline_segments(mission.path, start.starts, start.deltas))
         own = dict(mission.design.solver_options)  # the mission's own options win over a retry's
-        tried = solve(mission, geo, start, {**{k: v for k, v in (retry or {}).items() if k not in own}, **(self.options or {})})
+        hold = self.hold if mission is self.mission else allowance(mission)
+        options = {**{k: v for k, v in (retry or {}).items() if k not in own}, **(self.options or {})}
+        tried = solve(mission, geo, start, hold, options)
         if geo.cycles in self.fail_at and mission is self.mission:
             for a in tried:
                 a.success, a.status = False, "Injected_Failure"
@@ -68,7 +90,7 @@ class _Search:
         h = self.heuristic()
         if h is not None and h.feasible and h.cycles == geo.cycles and geo == plan(mission, geo.cycles):
             return from_design(h, "heuristic")
-        return constructed(mission, geo)
+        return constructed(mission, geo, self.hold if mission is self.mission else allowance(mission))
 
     def count(self, N: int, geo: Plan | None = None) -> Attempt | None:
         """The best feasible solve of ``N`` cycles (None when every start fails)."""
@@ -82,7 +104,7 @@ class _Search:
             starts.append(lambda: _slowed(from_design(self.warm, "given design"), self.warm.peak_speed / d.v_max))
         near = self._nearest(N)
         if near is not None:
-            starts.append(lambda: resampled(near.as_start(m, ""), N, m.path.length, f"from {near.cycles} cycles"))
+            starts.append(lambda: resampled(near.as_start(""), N, m.path.length, f"from {near.cycles} cycles"))
         starts.append(lambda: self.cold_start(m, geo))
         if d.certified or d.exit_level != "fixed":
             starts.append(lambda: self._paper_start(geo))
@@ -110,7 +132,7 @@ class _Search:
         d = self.mission.design
         base = replace(self.mission, design=replace(d, certified=False, exit_level="fixed"))
         a = self._run(base, geo, self.cold_start(base, geo))
-        return a.as_start(base, "paper problem") if a.feasible else None
+        return a.as_start("paper problem") if a.feasible else None
 
     def _nearest(self, N: int) -> Attempt | None:
         solved = [a for n, a in self.best.items() if a is not None]
@@ -183,7 +205,8 @@ def optimised_design(mission: Mission, cycles: int | None = None, *, solver_opti
     Design, kind "optimised", with ``solver`` = {"status", "iterations", "solve_time" (s, every
     solve), "build_time", "constraint_violation", "cycles", "warm_start", "candidates" (the best
     solve per count tried), "solves" (every IPOPT solve: count, status, iterations, seconds,
-    violation, start), "least_cycles", "iteration_limit" (solves that ended there)}
+    violation, start), "least_cycles", "iteration_limit" (solves that ended there), "hold_e2" (m,
+    the bound on ‖e2‖ the certified NLP kept for the digital loop's hold; 0 when none)}
 
     Raises
     ------
@@ -204,8 +227,28 @@ def optimised_design(mission: Mission, cycles: int | None = None, *, solver_opti
         best_n = _search_counts(search, max(1, bounds.least_cycles), max_cycles)
     if best_n is None:
         raise InfeasibleDesign(failure_message(mission, search.solves))
-    best = _member_search(search, search.best[best_n])
+    best = _held(search, _member_search(search, search.best[best_n]))
     return _design_from(mission, best, search, bounds.least_cycles)
+
+
+def _held(search: _Search, best: Attempt) -> Attempt:
+    """``best`` re-solved (from itself) with its own reference's bound on ‖e2‖ until it keeps the
+    allowance it was solved with (only when the mission leaves the acceleration free; see the
+    module docstring). A re-solve that fails leaves the last winner: the certificate of the
+    digital loop (designer.pipeline.held_design) then says what it lacks."""
+    m = search.mission
+    if m.design.a_max is not None or not m.design.certified or m.simulation.loop == "continuous":
+        return best
+    for _ in range(HOLD_ROUNDS):
+        e2 = float(hold_terms(m, _design_from(m, best, search, 0)).e2.max())
+        if e2 <= best.hold.e2:
+            return best
+        search.hold = allowance(m, HOLD_SLACK * e2)
+        again = search._run(m, best.problem.plan, best.as_start("own hold"))
+        if not again.feasible:
+            return best
+        best = again
+    return best
 
 
 def _member_search(search: _Search, best: Attempt) -> Attempt:
@@ -254,7 +297,7 @@ def _design_from(mission: Mission, attempt: Attempt, search: _Search, least_cycl
     """The phase table of a solution, with V̄ propagated exactly from V(0) (eqs. 22, 24)."""
     prob, x = attempt.problem, attempt.x
     r = rates(mission)
-    named = prob.evaluate(x=x, p=parameters(mission))
+    named = prob.evaluate(x=x, p=attempt.params)
     exits, cushions = np.array(named["exit"]), np.array(named["cushion"])
     qs, rs = np.array(named["q"]), np.array(named["r"])
     val = {name: x[ix] for name, ix in prob.variables.items()}
@@ -301,6 +344,7 @@ def _design_from(mission: Mission, attempt: Attempt, search: _Search, least_cycl
         "geometry": prob.plan.kind,
         "return_regions": list(prob.plan.return_member),
         "least_cycles": least_cycles,
+        "hold_e2": attempt.hold.e2,
         "iteration_limit": sum(s.status == "Maximum_Iterations_Exceeded" for s in search.solves),
         "candidates": candidates,
         "solves": solves,

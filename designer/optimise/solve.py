@@ -21,6 +21,7 @@ from designer.progress import say
 from designer.optimise.builder import Problem, problem
 from designer.optimise.derivatives import derivative_functions
 from designer.optimise.guesses import Start, from_solution, pack, parameters
+from designer.optimise.hold import Allowance
 from designer.optimise.plan import Plan, segment_of
 
 #: IPOPT's options (its own names). The tolerances fit the problem: every constraint row is in
@@ -80,6 +81,7 @@ class Attempt:
     violation : the largest constraint violation; worst_group, worst_violation name its group
     mission_time : s (of the solution, feasible or not)
     start : where the solve started (Start.source)
+    hold : the hold's allowance it was solved with; params : its parameter vector
     """
 
     cycles: int
@@ -96,6 +98,8 @@ class Attempt:
     lam_g: np.ndarray
     start: str
     problem: Problem
+    hold: Allowance
+    params: np.ndarray
 
     @property
     def feasible(self) -> bool:
@@ -108,16 +112,17 @@ class Attempt:
                 "constraint_violation": self.violation, "worst_group": self.worst_group or None,
                 "mission_time": self.mission_time if self.feasible else None, "start": self.start}
 
-    def as_start(self, mission: Mission, source: str) -> Start:
-        return from_solution(mission, self.problem, self.x, source)
+    def as_start(self, source: str) -> Start:
+        return from_solution(self.problem, self.x, self.params, source)
 
 
-def solve_from(mission: Mission, geo: Plan, start: Start, solver_options: dict | None = None) -> Attempt:
-    """Solve the NLP of ``geo`` from ``start`` once; prints the progress line."""
+def solve_from(mission: Mission, geo: Plan, start: Start, hold: Allowance, solver_options: dict | None = None) -> Attempt:
+    """Solve the NLP of ``geo`` from ``start`` once, keeping the hold's allowance ``hold``; prints
+    the progress line."""
     prob, build = problem(mission, geo)
     solver, build_solver = _solver(mission, prob, options(mission, solver_options))
-    pv = parameters(mission)
-    x0 = pack(mission, prob, start)
+    pv = parameters(mission, hold)
+    x0 = pack(mission, prob, start, hold)
     clock = time.perf_counter()
     sol = solver(x0=x0, p=pv, lbx=prob.lbx, ubx=prob.ubx, lbg=prob.lbg, ubg=prob.ubg)
     interrupt.check()  # IPOPT may have swallowed a Ctrl-C
@@ -138,6 +143,7 @@ def solve_from(mission: Mission, geo: Plan, start: Start, solver_options: dict |
         iterations=int(stats.get("iter_count", -1)), solve_time=elapsed, build_time=build + build_solver,
         violation=float(viol.max()) if viol.size else 0.0, worst_group=worst_group, worst_violation=worst,
         mission_time=total, x=x, lam_g=np.array(sol["lam_g"]).ravel(), start=start.source, problem=prob,
+        hold=hold, params=pv,
     )
     say(f"optimise: {attempt.cycles:4d} cycles  {attempt.status:<28s} {attempt.iterations:4d} it  {elapsed:6.2f} s"
         + (f" (+{attempt.build_time:.2f} s build)" if attempt.build_time else "")
@@ -145,11 +151,11 @@ def solve_from(mission: Mission, geo: Plan, start: Start, solver_options: dict |
     return attempt
 
 
-def solve(mission: Mission, geo: Plan, start: Start, solver_options: dict | None = None) -> list[Attempt]:
+def solve(mission: Mission, geo: Plan, start: Start, hold: Allowance, solver_options: dict | None = None) -> list[Attempt]:
     """Solve from ``start``; on a polyline, arc ends that the solution pushes against a vertex
     are moved to the neighbouring segment and the problem re-solved from the solution, up to
     :data:`SEGMENT_ROUNDS` times, while it gets faster. Returns every solve, the best last."""
-    tried = [solve_from(mission, geo, start, solver_options)]
+    tried = [solve_from(mission, geo, start, hold, solver_options)]
     best = tried[0]
     for _ in range(SEGMENT_ROUNDS):
         g = best.problem.plan
@@ -158,7 +164,7 @@ def solve(mission: Mission, geo: Plan, start: Start, solver_options: dict | None
         moved = _moved_segments(mission, best)
         if moved is None:
             break
-        trial = solve_from(mission, replace(g, segments=moved), best.as_start(mission, best.start), solver_options)
+        trial = solve_from(mission, replace(g, segments=moved), best.as_start(best.start), hold, solver_options)
         tried.append(trial)
         if not (trial.feasible and trial.mission_time < best.mission_time - 1e-9):
             break

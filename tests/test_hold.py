@@ -1,0 +1,98 @@
+"""The hold's allowance of a certified NLP (designer.optimise.hold) against independent computations."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from designer.certificate import certify, hold_terms, loop_constants
+from designer.optimise import optimised_design
+from designer.optimise.constraints import CERTIFY_MARGIN, Decay
+from designer.optimise.hold import allowance, forms
+from designer.phases import Design, InfeasibleDesign, Phase
+from factories import mission
+
+H = 0.002  # a 500 Hz loop
+
+
+def test_e2_bound_is_the_filters_fixed_point_and_covers_every_period():
+    # ρ_{k+1} = θ ρ_k + drive from ρ_0 = 0 rises to drive/(1 − θ); within a period ‖e2‖ ≤ ρ(1 +
+    # h²αγ‖k2‖/2) + drive. Written out for A = 0.5 I, k2 = 3 I (α = 0.5, γ = e^{αh}).
+    m = mission(simulation__dt=H)
+    v, a = 10.0, 40.0
+    alpha, gamma = 0.5, math.exp(0.5 * H)
+    theta = (1 - 3 * H) + 0.5 * H**2 * alpha * gamma * 3
+    drive = 0.5 * H**2 * (alpha * gamma * v + a) * (1 + 1e-3) ** 0  # the bound's own allowance aside
+    rho = drive / (1 - theta)
+    expected = rho * (1 + 0.5 * H**2 * alpha * gamma * 3) + drive
+    assert loop_constants(m).e2_bound(v, a) == pytest.approx(expected, rel=2e-3)
+    assert loop_constants(m).e2_bound(v, a) >= expected
+    # Against the certificate's own per-period bound along a straight move at its peak speed and
+    # acceleration (15/8 d/T, 10/√3 d/T²).
+    d, T = 20.0, 2.0
+    nan = float("nan")
+    move = Design("heuristic", (Phase("A", 0, 0.0, T, (0.2, 0.3), (0.2 + d, 0.3), nan, nan, 0.1, 0.1),), (math.pi / 6,), True)
+    peak_v, peak_a = 15 / 8 * d / T, 10 / math.sqrt(3) * d / T**2
+    assert hold_terms(m, move).e2.max() <= loop_constants(m).e2_bound(peak_v, peak_a)
+
+
+@pytest.mark.parametrize("ell, T", [(math.log(0.2), 0.0), (math.log(1e-4), 0.7), (math.log(3e-6), 2.5)])
+def test_decay_with_a_floor(ell, T):
+    # r1 = √(2V̄) falls as r1 e^{−ℓT}; the growth starts from r1 + R: V̄ = ½(√(2V̄) + R)².
+    rate, R = 2.4, 0.006
+    law = Decay(rate, R, H)
+    r1 = math.sqrt(2 * math.exp(ell)) * math.exp(-rate * T)
+    assert math.exp(law.ell_after(ell, T)) == pytest.approx(0.5 * r1**2, rel=1e-12)
+    assert math.exp(float(law.floored(ell))) == pytest.approx(0.5 * (math.sqrt(2 * math.exp(ell)) + R) ** 2, rel=1e-12)
+    assert Decay(rate).floored(ell) == ell
+
+
+def test_continuous_loop_keeps_eq_22_and_the_plain_radius():
+    m = mission(simulation__loop="continuous")
+    decay, radius = forms(m)
+    assert decay == Decay(2.5) and radius.loop is None  # λ_a = 5: V̄ falls as e^{−5t}
+    ell, t = math.log(0.01), 0.4
+    expected = (1 + CERTIFY_MARGIN) * math.sqrt(2 * 0.01 * math.exp(-5 * t))
+    assert float(radius(ell, t, 0.5, 1.0, 1.0, 0.0)) == pytest.approx(expected, rel=1e-12)
+    assert allowance(m).e2 == 0.0 and allowance(mission(design__certified=False)).radius.loop is None
+
+
+def test_digital_radius_adds_the_floor_the_travel_and_e2():
+    m = mission(simulation__dt=H)
+    decay, radius = forms(m)
+    loop = loop_constants(m)
+    assert decay.rate == loop.rate and decay.floor == loop.floor and decay.period == H
+    ell, t, rho, speed, T_A = math.log(1e-4), 1.0, 0.9, 2.0, 1.5
+    plain = forms(mission(simulation__loop="continuous"))[1](ell, t, rho, speed, T_A, 0.0)
+    held = radius(ell, t, rho, speed, T_A, 0.0)
+    travel = 30 * rho**2 * (1 - rho) ** 2 * speed * 2 * H  # S′(ρ) d/T over h + dt, at least
+    assert held > plain + loop.floor + travel
+    # The bound entering A fades at the e2 filter's pole: ‖e2‖ entering at 1 cm adds ≈ 1 cm·θ^{t/h}.
+    faded = radius(ell, t, rho, speed, T_A, 0.01) - held
+    assert faded == pytest.approx(0.01 * loop.theta ** ((t - 2 * H) / H) * (1 + 0.5 * H**2 * loop.alpha_gamma * 3), rel=1e-6)
+
+
+def test_a_slow_loop_is_refused_with_its_field():
+    # h = 0.2 s: κ = hγ/(1 − hγπ) passes 1/3, so ℓ = λ_a/2 − κπκ1 ≤ 0 (π = 2.5, κ1 = 3).
+    with pytest.raises(InfeasibleDesign, match=r"simulation\.control_rate 5 Hz is too slow"):
+        forms(mission(simulation__dt=0.1, simulation__control_rate=5.0, sensor__rate=2.0))
+
+
+def _ring(R: float, **overrides):
+    c = [1.0 - R, 0.3]
+    return mission(gps__center=c, gps__radius=R, path__center=c, path__radius=R + 1.0,
+                   field__domain=[[c[0] - R - 3, c[0] + R + 3], [-R - 3, R + 3]], **overrides)
+
+
+def test_certified_loop_at_500_hz_passes_the_digital_certificate():
+    # Issue 11 §4: the NLP of the continuous loop gives a design the 500 Hz certificate refuses;
+    # keeping the hold's allowance, the NLP's design passes it, at a small cost in time.
+    m = _ring(9.0, simulation__dt=H)
+    held = optimised_design(m, cycles=7)
+    continuous = optimised_design(_ring(9.0, simulation__dt=H, simulation__loop="continuous"), cycles=7)
+    assert certify(m, continuous).margin < 0.0 <= certify(m, held).margin
+    assert continuous.mission_time < held.mission_time < 1.05 * continuous.mission_time
+    # Without a_max, the winner keeps the bound on ‖e2‖ of its own reference.
+    assert 0.0 < hold_terms(m, held).e2.max() <= held.solver["hold_e2"]
