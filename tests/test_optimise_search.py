@@ -188,8 +188,10 @@ def test_one_progress_line_per_solve_and_quiet_silences_them(capsys, caplog):
     m = mission(design__certified=False)
     d = optimised_design(m, quiet_progress=False)
     lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("optimise:")]
-    assert len(lines) == len(d.solver["solves"]) > 0
-    assert all("cycles" in line and " it " in line and "mission" in line for line in lines)
+    solves = [line for line in lines if " it " in line]
+    assert len(solves) == len(d.solver["solves"]) > 0
+    assert all("cycles" in line and "mission" in line for line in solves)
+    assert all("failed from every start" in line for line in lines if " it " not in line)
     optimised_design(m, quiet_progress=True)
     assert capsys.readouterr().err == ""
 

@@ -54,6 +54,7 @@ class _Search:
         self.best: dict[int, Attempt | None] = {}
         self.fail_at = fail_at  # counts whose solves are made to fail (tests of the search)
         self._heuristic = None
+        self.skimmed: set[int] = set()  # counts failed from the first starts only
         self.hold = self._first_allowance()
 
     def _first_allowance(self) -> Allowance:
@@ -92,10 +93,13 @@ class _Search:
             return from_design(h, "heuristic")
         return constructed(mission, geo, self.hold if mission is self.mission else allowance(mission))
 
-    def count(self, N: int, geo: Plan | None = None) -> Attempt | None:
-        """The best feasible solve of ``N`` cycles (None when every start fails)."""
-        if geo is None and N in self.best:
+    def count(self, N: int, geo: Plan | None = None, thorough: bool = True) -> Attempt | None:
+        """The best feasible solve of ``N`` cycles (None when every start fails). Not ``thorough``:
+        only the neighbour's and the constructed start (a count that fails from them is marked
+        :attr:`skimmed`, and tried again thoroughly when asked)."""
+        if geo is None and N in self.best and (thorough <= (N not in self.skimmed)):
             return self.best[N]
+        self.skimmed.discard(N)
         m = self.mission
         geo = plan(m, N) if geo is None else geo
         d = m.design
@@ -112,6 +116,8 @@ class _Search:
         # Last, the cold start again with IPOPT's other barrier update (it converges where the
         # default stalls on some problems, and stalls on others).
         starts.append((lambda: self.cold_start(m, geo), RETRY_OPTIONS))
+        if not thorough:
+            starts = starts[:2] if near is not None else starts[:1]
         result = None
         for make, retry in starts:
             start = make()
@@ -122,7 +128,9 @@ class _Search:
                 result = a
                 break
         if result is None:
-            say(f"optimise: {N:4d} cycles  failed from every start")
+            say(f"optimise: {N:4d} cycles  failed from every start" + ("" if thorough else " tried so far (more if needed)"))
+            if not thorough:
+                self.skimmed.add(N)
         if geo == plan(m, N):
             self.best[N] = result
         return result
@@ -138,8 +146,8 @@ class _Search:
         solved = [a for n, a in self.best.items() if a is not None]
         return min(solved, key=lambda a: (abs(a.cycles - N), a.cycles), default=None)
 
-    def time(self, N: int) -> float:
-        a = self.count(N)
+    def time(self, N: int, thorough: bool = True) -> float:
+        a = self.count(N, thorough=thorough)
         return a.mission_time if a is not None else math.inf
 
 
@@ -151,20 +159,18 @@ def _slowed(start: Start, factor: float) -> Start:
 
 def _search_counts(search: _Search, lo: int, hi: int) -> int | None:
     """The best count in [lo, hi]: step up 1, 2, 4, … while faster, bisect the bracket, confirm
-    the winner's neighbours. Counts that fail count as infinitely slow but are stepped over."""
+    the winner's neighbours. Counts that fail count as infinitely slow but are stepped over.
+
+    Below the first feasible count the steps try only the first starts of each count (counts
+    below the least feasible one fail from every start, and that is most of the cost at survey
+    scale); the winner's lower neighbour is then tried thoroughly, and if no count was feasible
+    the steps are tried thoroughly again."""
     f = search.time
-    n, step = lo, 1
-    best, prev = None, None
-    while n <= hi:
-        t = f(n)
-        if best is not None and t > f(best) and math.isfinite(f(best)):
-            break
-        if math.isfinite(t) and (best is None or t < f(best)):
-            prev, best = best, n
-        n, step = n + step, step * 2
+    best = _step_up(search, lo, hi, thorough=False) or _step_up(search, lo, hi, thorough=True)
     if best is None:
         return None
-    a, b = (prev if prev is not None else best), min(n, hi)
+    prev, best, n = best
+    a, b = prev, min(n, hi)
     m = best
     while b - a > 2:
         x = (a + m) // 2 if m - a >= b - m else (m + b + 1) // 2
@@ -182,6 +188,24 @@ def _search_counts(search: _Search, lo: int, hi: int) -> int | None:
             m = better
             continue
         return m
+
+
+def _step_up(search: _Search, lo: int, hi: int, thorough: bool) -> tuple | None:
+    """Steps of 1, 2, 4, … from ``lo`` while the mission gets faster: (the count tried before the
+    best one, or the best itself when it came first; the best count; the count the steps stopped
+    at); None when none was feasible. Before the first feasible count, counts are tried
+    ``thorough``ly or not."""
+    n, step = lo, 1
+    best, prev, last = None, None, None
+    f = search.time
+    while n <= hi:
+        t = f(n, thorough=thorough or best is not None)
+        if best is not None and t > f(best) and math.isfinite(f(best)):
+            break
+        if math.isfinite(t) and (best is None or t < f(best)):
+            prev, best = last, n
+        last, n, step = n, n + step, step * 2
+    return None if best is None else (best if prev is None else prev, best, n)
 
 
 def optimised_design(mission: Mission, cycles: int | None = None, *, solver_options: dict | None = None,
