@@ -25,7 +25,8 @@ from threadpoolctl import threadpool_info, threadpool_limits
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from designer.gp import HyperparameterBounds, _initial_guess, fit_gp  # noqa: E402
+from designer.gp import HyperparameterBounds, fit_gp  # noqa: E402
+from designer.likelihood import initial_guess  # noqa: E402
 from designer.mission import load_mission  # noqa: E402
 
 PAPER_FIELD = load_mission(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "problems", "paper.yaml")).field
@@ -60,7 +61,7 @@ def run_ours(X, y, Xs, approximation: str):
 
 def run_sklearn(X, y, Xs, bounds: HyperparameterBounds):
     b = bounds.as_array()
-    start = _initial_guess(X, y, b[:, 0], b[:, 1])  # our first start, for a like-for-like race
+    start = initial_guess(X, y, b[:, 0], b[:, 1])  # our first start, for a like-for-like race
     kernel = ConstantKernel(start[0] ** 2, tuple(b[0] ** 2)) * RBF(start[1], tuple(b[1])) + WhiteKernel(
         start[2] ** 2, tuple(b[2] ** 2)
     )

@@ -26,11 +26,12 @@ from threadpoolctl import threadpool_limits
 
 from designer.certificate import certify
 from designer.dwell import rates
-from designer.gp import INDUCING, MAX_EXACT, SOR_SUBSET, GaussianProcess, fit_gp
+from designer.gp import MAX_EXACT, GaussianProcess, fit_gp
 from designer.mission import Mission, MissionError, check_memory
 from designer.nigp import fit_noisy_input_gp
 from designer.phases import Design
 from designer.simulation import Measurements, Run
+from designer.sor import INDUCING, SOR_SUBSET
 
 #: GPs whose largest factorised matrix is smaller than this run on one BLAS thread (see fit_map).
 SMALL_GP = 2000

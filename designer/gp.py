@@ -11,417 +11,40 @@ scale, ``sigma_n`` (field units) the homoscedastic observation-noise standard
 deviation and ``s_i >= 0`` an optional known per-sample extra noise variance
 (field units squared; the noisy-input GP in :mod:`designer.nigp` uses it).
 
-Hyperparameters are fitted by maximising the log marginal likelihood (LML) in
+Hyperparameters are fitted by maximising the log marginal likelihood in
 log space with L-BFGS-B and analytic gradients (Rasmussen & Williams 2006,
 "Gaussian Processes for Machine Learning", hereafter R&W, Alg. 2.1 and
-eq. 5.9). For large data sets a subset-of-regressors approximation is used
-(R&W §8.3); see :func:`fit_gp`.
+eq. 5.9; :mod:`designer.likelihood`). For large data sets a subset-of-regressors
+approximation is used (R&W §8.3; :mod:`designer.sor`); see :func:`fit_gp`. The kernel
+and its Cholesky factorisation are in :mod:`designer.kernels`, the hyperparameters in
+:mod:`designer.hyperparameters`.
 
-All linear algebra goes through Cholesky factorisations; the explicit inverse
-of the covariance matrix is formed only (via LAPACK ``dpotri``) to evaluate
-the trace in the LML gradient, never in the predictive equations.
+All linear algebra goes through Cholesky factorisations; no inverse of the
+covariance matrix is formed in the predictive equations.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from numpy.typing import NDArray
-from scipy.linalg import lapack, solve_triangular
-from scipy.optimize import minimize
-from scipy.spatial.distance import cdist
+from scipy.linalg import solve_triangular
 
-__all__ = [
-    "MAX_EXACT",
-    "SOR_SUBSET",
-    "INDUCING",
-    "GaussianProcess",
-    "HyperparameterBounds",
-    "Hyperparameters",
-    "fit_gp",
-    "log_marginal_likelihood",
-    "se_kernel",
-]
+from designer.hyperparameters import HyperparameterBounds, Hyperparameters
+from designer.kernels import FloatArray, as_inputs, cho_solve, cholesky_with_jitter, se_from_sqdist, sqdist
+from designer.likelihood import as_extra_noise, as_targets, fit_hyperparameters, log_density
+from designer.sor import INDUCING, SOR_SUBSET, fitting_subset, sor_factors
 
-FloatArray = NDArray[np.float64]
+# The hyperparameters and the SoR sizes are part of fit_gp's signature, so they are importable from
+# here too; their homes are designer.hyperparameters and designer.sor.
+__all__ = ["MAX_EXACT", "SOR_SUBSET", "INDUCING", "GaussianProcess", "HyperparameterBounds", "Hyperparameters", "fit_gp"]
 
-#: First jitter, relative to the mean of the covariance diagonal.
-_JITTER_START = 1e-10
-#: Largest jitter tried, relative to the mean of the covariance diagonal. At
-#: this level the condition number is at most ~m * 1e6, which Cholesky in
-#: double precision handles for any positive semi-definite matrix.
-_JITTER_CAP = 1e-6
-_LOG_2PI = float(np.log(2.0 * np.pi))
 #: Largest data set fitted exactly by ``approximation="auto"``. Each LML evaluation of an exact fit
 #: costs O(m³) (a 1000-sample one ~0.2 s on one core, a fit ~80 of them per start); above this the
 #: subset of regressors fits its hyperparameters on :data:`SOR_SUBSET` samples, so a map's cost
 #: stops growing as m³. The paper's 47 samples, and any mission up to this count, are exact.
 MAX_EXACT = 1000
-#: Samples on which the SoR approximation fits its hyperparameters (a random subset, seeded).
-SOR_SUBSET = 500
-#: Inducing points of the SoR approximation (a farthest-point subset of the samples).
-INDUCING = 300
-
-
-@dataclass(frozen=True)
-class Hyperparameters:
-    """Squared-exponential GP hyperparameters.
-
-    Parameters
-    ----------
-    amplitude : float
-        ``alpha`` > 0, signal standard deviation, field units.
-    length_scale : float
-        ``beta`` > 0, correlation length, metres.
-    noise : float
-        ``sigma_n`` >= 0, observation-noise standard deviation, field units.
-        Zero is allowed for interpolation with fixed hyperparameters (the fit
-        then relies on jitter if the covariance matrix is singular).
-    """
-
-    amplitude: float
-    length_scale: float
-    noise: float
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not np.isfinite(value):
-                raise ValueError(f"Hyperparameters.{f.name} must be finite, got {value!r}")
-        if self.amplitude <= 0.0:
-            raise ValueError(f"Hyperparameters.amplitude must be > 0, got {self.amplitude!r}")
-        if self.length_scale <= 0.0:
-            raise ValueError(
-                f"Hyperparameters.length_scale must be > 0, got {self.length_scale!r}"
-            )
-        if self.noise < 0.0:
-            raise ValueError(f"Hyperparameters.noise must be >= 0, got {self.noise!r}")
-
-    def as_array(self) -> FloatArray:
-        """Return ``[amplitude, length_scale, noise]`` as an array of shape (3,)."""
-        return np.array([self.amplitude, self.length_scale, self.noise], dtype=float)
-
-
-@dataclass(frozen=True)
-class HyperparameterBounds:
-    """Box bounds ``(lo, hi)`` for each hyperparameter, in natural units.
-
-    Parameters
-    ----------
-    amplitude : tuple of float
-        Bounds on ``alpha``, field units.
-    length_scale : tuple of float
-        Bounds on ``beta``, metres.
-    noise : tuple of float
-        Bounds on ``sigma_n``, field units.
-
-    Raises
-    ------
-    ValueError
-        If a bound is non-finite, ``lo <= 0`` or ``lo >= hi``; the message
-        names the field.
-    """
-
-    amplitude: tuple[float, float] = (1e-2, 1e2)
-    length_scale: tuple[float, float] = (1e-2, 1e2)
-    noise: tuple[float, float] = (1e-4, 1e1)
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            pair = getattr(self, f.name)
-            if len(pair) != 2:
-                raise ValueError(f"HyperparameterBounds.{f.name} must be a (lo, hi) pair")
-            lo, hi = pair
-            if not (np.isfinite(lo) and np.isfinite(hi)):
-                raise ValueError(f"HyperparameterBounds.{f.name} must be finite, got {pair!r}")
-            if lo <= 0.0:
-                raise ValueError(
-                    f"HyperparameterBounds.{f.name} lower bound must be > 0, got {lo!r}"
-                )
-            if lo >= hi:
-                raise ValueError(f"HyperparameterBounds.{f.name} needs lo < hi, got {pair!r}")
-
-    def as_array(self) -> FloatArray:
-        """Return the bounds as an array of shape (3, 2), rows in hyperparameter order."""
-        return np.array([self.amplitude, self.length_scale, self.noise], dtype=float)
-
-
-# ---------------------------------------------------------------------------
-# validation helpers
-# ---------------------------------------------------------------------------
-
-
-def _as_inputs(X: object, name: str, p: int | None = None) -> FloatArray:
-    arr = np.asarray(X, dtype=float)
-    if arr.ndim != 2:
-        raise ValueError(f"{name} must be a 2-D array of shape (m, p), got shape {arr.shape}")
-    if arr.shape[0] < 1 or arr.shape[1] < 1:
-        raise ValueError(f"{name} must have at least one row and one column, got shape {arr.shape}")
-    if p is not None and arr.shape[1] != p:
-        raise ValueError(f"{name} must have {p} columns, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must contain only finite values")
-    return arr
-
-
-def _as_targets(y: object, m: int) -> FloatArray:
-    arr = np.asarray(y, dtype=float)
-    if arr.shape != (m,):
-        raise ValueError(f"y must have shape ({m},) to match X, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError("y must contain only finite values")
-    return arr
-
-
-def _as_extra_noise(extra_noise_var: object, m: int) -> FloatArray | None:
-    if extra_noise_var is None:
-        return None
-    arr = np.asarray(extra_noise_var, dtype=float)
-    if arr.shape != (m,):
-        raise ValueError(f"extra_noise_var must have shape ({m},), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)) or np.any(arr < 0.0):
-        raise ValueError("extra_noise_var must be finite and non-negative")
-    return arr
-
-
-def _readonly(arr: FloatArray) -> FloatArray:
-    arr = np.array(arr, dtype=float)  # own copy, so freezing cannot affect the caller
-    arr.setflags(write=False)
-    return arr
-
-
-# ---------------------------------------------------------------------------
-# kernel and Cholesky
-# ---------------------------------------------------------------------------
-
-
-def _sqdist(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Squared Euclidean distances, shape (len(a), len(b)), metres^2.
-
-    ``cdist`` sums squared differences directly, so the diagonal of
-    ``_sqdist(X, X)`` is exactly zero and small distances keep full relative
-    precision (the ``|a|^2 + |b|^2 - 2 a.b`` expansion loses both).
-    """
-    return cdist(a, b, "sqeuclidean")
-
-
-def _se_from_sqdist(d2: FloatArray, amplitude: float, length_scale: float) -> FloatArray:
-    out = d2 * (-0.5 / length_scale**2)
-    np.exp(out, out=out)
-    out *= amplitude**2
-    return out
-
-
-def se_kernel(
-    a: FloatArray, b: FloatArray, amplitude: float, length_scale: float
-) -> FloatArray:
-    """Squared-exponential covariance ``alpha^2 exp(-|a_i - b_j|^2 / (2 beta^2))``.
-
-    Parameters
-    ----------
-    a : ndarray, shape (m, p)
-        First set of inputs, metres.
-    b : ndarray, shape (k, p)
-        Second set of inputs, metres.
-    amplitude : float
-        ``alpha`` > 0, field units.
-    length_scale : float
-        ``beta`` > 0, metres.
-
-    Returns
-    -------
-    ndarray, shape (m, k)
-        Covariances, field units squared.
-    """
-    a = _as_inputs(a, "a")
-    b = _as_inputs(b, "b", p=a.shape[1])
-    if not (np.isfinite(amplitude) and amplitude > 0.0):
-        raise ValueError(f"amplitude must be finite and > 0, got {amplitude!r}")
-    if not (np.isfinite(length_scale) and length_scale > 0.0):
-        raise ValueError(f"length_scale must be finite and > 0, got {length_scale!r}")
-    return _se_from_sqdist(_sqdist(a, b), amplitude, length_scale)
-
-
-def _cholesky_with_jitter(
-    K_signal: FloatArray, noise_diag: FloatArray, out: FloatArray | None = None
-) -> tuple[FloatArray, float]:
-    """Lower Cholesky factor of ``K_signal + diag(noise_diag) (+ jitter I)``.
-
-    Jitter is added only if the plain factorisation fails: it starts at
-    ``1e-10 * mean(diag)`` and grows tenfold up to ``1e-6 * mean(diag)``.
-
-    Parameters
-    ----------
-    K_signal : ndarray, shape (n, n)
-        Symmetric signal covariance, C-contiguous; not modified.
-    noise_diag : ndarray, shape (n,)
-        Diagonal noise variances added to ``K_signal``.
-    out : ndarray, shape (n, n), optional
-        C-contiguous work buffer reused to hold the factor.
-
-    Returns
-    -------
-    L : ndarray, shape (n, n)
-        Lower-triangular factor (Fortran-ordered, strict upper triangle zero).
-    jitter : float
-        Jitter added to the diagonal (0.0 if none was needed).
-
-    Raises
-    ------
-    ValueError
-        If factorisation fails even at the largest jitter.
-    """
-    n = K_signal.shape[0]
-    if out is None:
-        out = np.empty_like(K_signal)
-    diag = np.diag(K_signal) + noise_diag
-    mean_diag = float(np.mean(diag))
-    jitter = 0.0
-    while True:
-        np.copyto(out, K_signal)
-        out.flat[:: n + 1] = diag + jitter
-        # out is symmetric and C-ordered, so out.T is the same matrix in the
-        # Fortran order LAPACK wants: it is factorised in place, without a copy.
-        L, info = lapack.dpotrf(out.T, lower=1, clean=1, overwrite_a=1)
-        if info == 0:
-            return L, jitter
-        if info < 0:  # argument error: a bug, not a numerical failure
-            raise RuntimeError(f"dpotrf argument error {info}")
-        jitter = _JITTER_START * mean_diag if jitter == 0.0 else 10.0 * jitter
-        if not np.isfinite(jitter) or jitter > _JITTER_CAP * mean_diag * (1.0 + 1e-9):
-            raise ValueError(
-                "covariance matrix is not positive definite even with jitter "
-                f"{_JITTER_CAP:g} * mean(diag); check for non-finite or degenerate inputs"
-            )
-
-
-def _cho_solve(L: FloatArray, b: FloatArray) -> FloatArray:
-    x, info = lapack.dpotrs(L, b, lower=1)
-    if info != 0:
-        raise RuntimeError(f"dpotrs argument error {info}")
-    return x
-
-
-# ---------------------------------------------------------------------------
-# log marginal likelihood
-# ---------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, eq=False)
-class _LMLResult:
-    value: float
-    gradient: FloatArray  # wrt log(amplitude, length_scale, noise)
-
-
-class _LMLObjective:
-    """LML of a fixed data set as a function of the hyperparameters.
-
-    The squared-distance matrix and the work buffers are built once and reused
-    in every evaluation, which is what makes repeated L-BFGS-B evaluations
-    cheap: each one costs one Cholesky factorisation (``dpotrf``), one
-    Cholesky-based inverse (``dpotri``) and O(m^2) elementwise work.
-    """
-
-    def __init__(self, X: FloatArray, y: FloatArray, extra_noise_var: FloatArray | None):
-        self.m = X.shape[0]
-        self.y = y
-        self.extra = np.zeros(self.m) if extra_noise_var is None else extra_noise_var
-        self.d2 = _sqdist(X, X)
-        self._ks = np.empty_like(self.d2)
-        self._work = np.empty_like(self.d2)
-        self._tmp = np.empty_like(self.d2)
-
-    def evaluate(self, theta: FloatArray) -> _LMLResult:
-        """LML and gradient at natural-unit ``theta = [alpha, beta, sigma_n]``."""
-        amp, ell, noise = (float(v) for v in theta)
-        ks = self._ks
-        np.multiply(self.d2, -0.5 / ell**2, out=ks)
-        np.exp(ks, out=ks)
-        ks *= amp**2
-        # Jitter, if needed, is treated as a constant by the gradient.
-        L, _ = _cholesky_with_jitter(ks, noise**2 + self.extra, out=self._work)
-
-        # R&W Alg. 2.1: alpha = K^-1 y via the Cholesky factor, and
-        # log p(y|X) = -y^T alpha / 2 - sum(log diag L) - (m/2) log 2 pi.
-        alpha = _cho_solve(L, self.y)
-        log_det_half = float(np.sum(np.log(np.diag(L))))
-        value = -0.5 * float(self.y @ alpha) - log_det_half - 0.5 * self.m * _LOG_2PI
-
-        # R&W eq. 5.9: d LML / d theta_j = tr((alpha alpha^T - K^-1) dK/dtheta_j) / 2.
-        # K^-1 comes from the Cholesky factor (dpotri, in place, lower triangle
-        # only). dK/dtheta_j is symmetric, so each trace is an elementwise sum:
-        #   tr(A S) = sum_ij A_ij S_ij, and alpha^T S alpha for the rank-one part.
-        kinv, info = lapack.dpotri(L, lower=1, overwrite_c=1)
-        if info != 0:
-            raise RuntimeError(f"dpotri failed with info {info}")
-        # kinv holds the lower triangle of K^-1 in Fortran order (zeros above);
-        # its transpose is the same numbers as a C-ordered upper triangle, which
-        # lines up element-for-element with the C-ordered symmetric S matrices.
-        kinv_flat = kinv.T.ravel()
-        kinv_diag = np.diag(kinv)
-
-        def trace_sym(S: FloatArray) -> float:
-            # sum of (full symmetric K^-1) * S from one triangle: 2*triangle - diagonal
-            return 2.0 * float(np.dot(kinv_flat, S.ravel())) - float(kinv_diag @ np.diag(S))
-
-        # dK/dlog(alpha) = 2 K_signal
-        g_amp = float(alpha @ (ks @ alpha)) - trace_sym(ks)
-        # dK/dlog(beta) = K_signal * D2 / beta^2
-        tmp = np.multiply(ks, self.d2, out=self._tmp)
-        g_ell = 0.5 * (float(alpha @ (tmp @ alpha)) - trace_sym(tmp)) / ell**2
-        # dK/dlog(sigma_n) = 2 sigma_n^2 I (the known extra noise does not depend on theta)
-        g_noise = noise**2 * (float(alpha @ alpha) - float(np.sum(kinv_diag)))
-        return _LMLResult(value, np.array([g_amp, g_ell, g_noise]))
-
-
-def log_marginal_likelihood(
-    log_theta: FloatArray,
-    X: FloatArray,
-    y: FloatArray,
-    *,
-    extra_noise_var: FloatArray | None = None,
-) -> tuple[float, FloatArray]:
-    """Log marginal likelihood of a zero-mean SE-kernel GP and its gradient.
-
-    Parameters
-    ----------
-    log_theta : ndarray, shape (3,)
-        ``log([amplitude, length_scale, noise])`` (field units, metres, field units).
-    X : ndarray, shape (m, p)
-        Training inputs, metres.
-    y : ndarray, shape (m,)
-        Training targets, field units (subtract any prior mean beforehand).
-    extra_noise_var : ndarray, shape (m,), optional
-        Known per-sample noise variances added to the diagonal, field units squared.
-
-    Returns
-    -------
-    lml : float
-        ``log p(y | X, theta)`` (R&W Alg. 2.1), nats.
-    gradient : ndarray, shape (3,)
-        Derivative of ``lml`` with respect to ``log_theta`` (R&W eq. 5.9).
-
-    Notes
-    -----
-    If the covariance matrix is numerically singular, jitter is added to its
-    diagonal exactly as in :func:`fit_gp`, and the gradient treats it as a
-    constant.
-    """
-    log_theta = np.asarray(log_theta, dtype=float)
-    if log_theta.shape != (3,) or not np.all(np.isfinite(log_theta)):
-        raise ValueError(f"log_theta must be a finite array of shape (3,), got {log_theta!r}")
-    X = _as_inputs(X, "X")
-    y = _as_targets(y, X.shape[0])
-    extra = _as_extra_noise(extra_noise_var, X.shape[0])
-    res = _LMLObjective(X, y, extra).evaluate(np.exp(log_theta))
-    return res.value, res.gradient
-
-
-# ---------------------------------------------------------------------------
-# fitted model
-# ---------------------------------------------------------------------------
 
 
 @dataclass(frozen=True, eq=False)
@@ -497,9 +120,9 @@ class GaussianProcess:
             Posterior standard deviation of h (observation noise excluded),
             field units. Only if ``return_std``.
         """
-        Xs = _as_inputs(Xs, "Xs", p=self.X_train_.shape[1])
+        Xs = as_inputs(Xs, "Xs", p=self.X_train_.shape[1])
         hp = self.hyperparameters_
-        ks = _se_from_sqdist(_sqdist(Xs, self._basis), hp.amplitude, hp.length_scale)
+        ks = se_from_sqdist(sqdist(Xs, self._basis), hp.amplitude, hp.length_scale)
         mean = self.mean_ + ks @ self._weights
         if not return_std:
             return mean
@@ -531,74 +154,11 @@ class GaussianProcess:
         ndarray, shape (k, p)
             Gradient, field units per metre.
         """
-        Xs = _as_inputs(Xs, "Xs", p=self.X_train_.shape[1])
+        Xs = as_inputs(Xs, "Xs", p=self.X_train_.shape[1])
         hp = self.hyperparameters_
-        kw = _se_from_sqdist(_sqdist(Xs, self._basis), hp.amplitude, hp.length_scale)
+        kw = se_from_sqdist(sqdist(Xs, self._basis), hp.amplitude, hp.length_scale)
         kw *= self._weights
         return (kw @ self._basis - kw.sum(axis=1)[:, None] * Xs) / hp.length_scale**2
-
-
-# ---------------------------------------------------------------------------
-# fitting
-# ---------------------------------------------------------------------------
-
-
-def _initial_guess(X: FloatArray, y: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
-    """Data-driven start: alpha = std(y), beta = 0.15 * extent, sigma_n = 0.1 std(y)."""
-    sd = float(np.std(y))
-    extent = float(np.max(np.ptp(X, axis=0)))
-    return np.clip(np.array([sd, 0.15 * extent, 0.1 * sd]), lo, hi)
-
-
-def _optimise(
-    objective: _LMLObjective,
-    starts: list[FloatArray],
-    lo: FloatArray,
-    hi: FloatArray,
-) -> tuple[FloatArray, bool]:
-    """Maximise the LML from each start (natural units).
-
-    Returns the best hyperparameters evaluated over all runs and whether
-    L-BFGS-B reported success for the run that found them. L-BFGS-B evaluates
-    each start first, so the result is never worse than any start.
-    """
-    log_bounds = list(zip(np.log(lo), np.log(hi)))
-    best_theta, best_value, best_run = starts[0], -np.inf, 0
-
-    def neg(log_theta: FloatArray) -> tuple[float, FloatArray]:
-        nonlocal best_theta, best_value, best_run
-        # exp(log(hi)) can exceed hi by an ulp; clipping keeps every reported
-        # optimum inside the bounds.
-        theta = np.clip(np.exp(log_theta), lo, hi)
-        res = objective.evaluate(theta)
-        if res.value > best_value:
-            best_theta, best_value, best_run = theta, res.value, run
-        return -res.value, -res.gradient
-
-    success = []
-    for run, start in enumerate(starts):
-        opt = minimize(neg, np.log(start), jac=True, method="L-BFGS-B", bounds=log_bounds)
-        success.append(bool(opt.success))
-    return best_theta, success[best_run]
-
-
-def _farthest_points(X: FloatArray, n: int) -> FloatArray:
-    """Greedy farthest-point subset of ``X`` with at most ``n`` distinct rows.
-
-    Starts at the first sample (the start of the path) and repeatedly adds the
-    sample farthest from those chosen, so the inducing set covers the path
-    evenly whatever the sampling density. Stops early if all remaining
-    samples coincide with chosen ones.
-    """
-    chosen = [0]
-    dmin = np.sum((X - X[0]) ** 2, axis=1)
-    while len(chosen) < n:
-        i = int(np.argmax(dmin))
-        if dmin[i] == 0.0:
-            break
-        chosen.append(i)
-        np.minimum(dmin, np.sum((X - X[i]) ** 2, axis=1), out=dmin)
-    return X[np.sort(chosen)]
 
 
 def fit_gp(
@@ -660,19 +220,72 @@ def fit_gp(
     ``beta = 0.15 * max extent of X``, ``sigma_n = 0.1 std(y)``, clipped into
     the bounds; the best of all starts and their L-BFGS-B optima is kept.
 
-    Subset of regressors (R&W §8.3.1): with inducing inputs ``u`` and
-    ``Lambda = diag(sigma_n^2 + extra_noise_var)``, the predictive mean is
-    ``k_u*^T (K_uu + K_uf Lambda^-1 K_fu)^-1 K_uf Lambda^-1 y`` and the
-    variance is the projected-process one (R&W §8.3.4), which, unlike the
-    plain SoR variance, reverts to the prior away from the inducing points.
-    Hyperparameters are fitted with the exact LML on a random subset of
-    ``subset`` samples; ``inducing`` points are chosen from ``X`` by
-    farthest-point sampling.
+    Above ``max_exact`` samples (or with ``approximation="sor"``) the model is the
+    subset-of-regressors approximation of :mod:`designer.sor`, its hyperparameters fitted with
+    the exact LML on a random subset of ``subset`` samples.
     """
-    X = _as_inputs(X, "X")
+    X, y, extra = _checked(X, y, extra_noise_var, mean, approximation, restarts, max_exact, subset, inducing,
+                           bounds, fixed, initial)
+    use_sor = approximation == "sor" or (approximation == "auto" and X.shape[0] > max_exact)
+    mu = float(np.mean(y)) if mean == "constant" else 0.0
+    yc = y - mu
+    if fixed is not None:
+        theta, n_restarts, converged = fixed.as_array(), 0, True
+    else:
+        theta, converged = _fitted_hyperparameters(X, yc, extra, use_sor, bounds, restarts, initial, subset, seed)
+        n_restarts = restarts
+    hp = Hyperparameters(*(float(v) for v in theta))
+    fitted = dict(X_train_=_readonly(X), y_train_=_readonly(y), hyperparameters_=hp, mean_=mu, n_restarts_=n_restarts,
+                  converged_=converged, extra_noise_var_=None if extra is None else _readonly(extra))
+    noise_diag = np.broadcast_to(hp.noise**2 + (0.0 if extra is None else extra), y.shape)
+    if use_sor:
+        return _sor_model(fitted, X, yc, noise_diag, hp, inducing)
+    return _exact_model(fitted, X, yc, noise_diag, hp)
+
+
+def _fitted_hyperparameters(
+    X: FloatArray,
+    yc: FloatArray,
+    extra: FloatArray | None,
+    use_sor: bool,
+    bounds: HyperparameterBounds,
+    restarts: int,
+    initial: Hyperparameters | None,
+    subset: int,
+    seed: int,
+) -> tuple[FloatArray, bool]:
+    """The maximum-LML hyperparameters ``[alpha, beta, sigma_n]`` of :func:`fit_gp` (on the SoR's
+    fitting subset if ``use_sor``) and whether L-BFGS-B converged for them
+    (:func:`designer.likelihood.fit_hyperparameters`)."""
+    # Independent streams, so the restart draws do not depend on whether a subset is drawn.
+    subset_rng, restart_rng = (
+        np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2)
+    )
+    idx = fitting_subset(X.shape[0], subset, subset_rng) if use_sor else np.arange(X.shape[0])
+    return fit_hyperparameters(X[idx], yc[idx], None if extra is None else extra[idx], bounds, restarts, initial,
+                               restart_rng)
+
+
+def _checked(
+    X: object,
+    y: object,
+    extra_noise_var: object,
+    mean: object,
+    approximation: object,
+    restarts: object,
+    max_exact: object,
+    subset: object,
+    inducing: object,
+    bounds: object,
+    fixed: object,
+    initial: object,
+) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+    """The arguments of :func:`fit_gp` checked: ``X``, ``y`` and ``extra_noise_var`` as float
+    arrays; a ValueError naming the first bad argument otherwise."""
+    X = as_inputs(X, "X")
     m = X.shape[0]
-    y = _as_targets(y, m)
-    extra = _as_extra_noise(extra_noise_var, m)
+    y = as_targets(y, m)
+    extra = as_extra_noise(extra_noise_var, m)
     if mean not in ("zero", "constant"):
         raise ValueError(f"mean must be 'zero' or 'constant', got {mean!r}")
     if approximation not in ("auto", "exact", "sor"):
@@ -691,98 +304,48 @@ def fit_gp(
         raise ValueError(f"fixed must be a Hyperparameters or None, got {type(fixed).__name__}")
     if initial is not None and not isinstance(initial, Hyperparameters):
         raise ValueError(f"initial must be a Hyperparameters or None, got {type(initial).__name__}")
+    return X, y, extra
 
-    use_sor = approximation == "sor" or (approximation == "auto" and m > max_exact)
-    mu = float(np.mean(y)) if mean == "constant" else 0.0
-    yc = y - mu
-    # Independent streams, so the restart draws do not depend on whether a subset is drawn.
-    subset_rng, restart_rng = (
-        np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2)
-    )
 
-    if fixed is not None:
-        theta, n_restarts, converged = fixed.as_array(), 0, True
-    else:
-        if use_sor and m > subset:
-            idx = np.sort(subset_rng.choice(m, size=subset, replace=False))
-        else:
-            idx = np.arange(m)
-        objective = _LMLObjective(X[idx], yc[idx], None if extra is None else extra[idx])
-        b = bounds.as_array()
-        lo, hi = b[:, 0], b[:, 1]
-        first = (
-            np.clip(initial.as_array(), lo, hi)
-            if initial is not None
-            else _initial_guess(X[idx], yc[idx], lo, hi)
-        )
-        random_starts = np.exp(restart_rng.uniform(np.log(lo), np.log(hi), size=(restarts, 3)))
-        theta, converged = _optimise(objective, [first, *random_starts], lo, hi)
-        n_restarts = restarts
-        del objective  # release its m x m work buffers before building the final factors
-    hp = Hyperparameters(*(float(v) for v in theta))
-
-    common = dict(
-        X_train_=_readonly(X),
-        y_train_=_readonly(y),
-        hyperparameters_=hp,
-        mean_=mu,
-        n_restarts_=n_restarts,
-        converged_=converged,
-        extra_noise_var_=None if extra is None else _readonly(extra),
-    )
-    noise_diag = hp.noise**2 + (0.0 if extra is None else extra)
-    if not use_sor:
-        ks = _se_from_sqdist(_sqdist(X, X), hp.amplitude, hp.length_scale)
-        L, jitter = _cholesky_with_jitter(ks, np.broadcast_to(noise_diag, (m,)))
-        alpha = _cho_solve(L, yc)  # R&W Alg. 2.1
-        lml = -0.5 * float(yc @ alpha) - float(np.sum(np.log(np.diag(L)))) - 0.5 * m * _LOG_2PI
-        return GaussianProcess(
-            **common,
-            log_marginal_likelihood_=lml,
-            jitter_=jitter,
-            approximation_="exact",
-            inducing_points_=None,
-            _basis=_readonly(X),
-            _weights=_readonly(alpha),
-            _chol=_readonly(L),
-            _chol_b=None,
-        )
-
-    U = _farthest_points(X, min(inducing, m))
-    n = U.shape[0]
-    lam = np.broadcast_to(noise_diag, (m,))
-    if np.any(lam <= 0.0):
-        raise ValueError("the SoR approximation needs positive noise on every sample")
-    kuu = _se_from_sqdist(_sqdist(U, U), hp.amplitude, hp.length_scale)
-    Luu, jitter = _cholesky_with_jitter(kuu, np.zeros(n))
-    kuf = _se_from_sqdist(_sqdist(U, X), hp.amplitude, hp.length_scale)
-    # V = Luu^-1 K_uf; B = I + V Lambda^-1 V^T = Luu^-1 (K_uu + K_uf Lambda^-1 K_fu) Luu^-T,
-    # so everything reduces to n x n Cholesky solves.
-    V = solve_triangular(Luu, kuf, lower=True, check_finite=False)
-    Vs = V / np.sqrt(lam)
-    B = Vs @ Vs.T
-    B.flat[:: n + 1] += 1.0
-    LB, info = lapack.dpotrf(B, lower=1, clean=1)
-    if info != 0:
-        raise ValueError("SoR matrix I + V Lambda^-1 V^T is not positive definite")
-    r = solve_triangular(LB, V @ (yc / lam), lower=True, check_finite=False)
-    # weights c with mean = k_u*^T c: c = Luu^-T LB^-T r
-    c = solve_triangular(LB, r, lower=True, trans="T", check_finite=False)
-    c = solve_triangular(Luu, c, lower=True, trans="T", check_finite=False)
-    # DTC LML, log N(y | 0, Q_ff + Lambda), by the matrix determinant and
-    # inversion lemmas: |Q + Lambda| = |B| |Lambda|,
-    # y^T (Q + Lambda)^-1 y = y^T Lambda^-1 y - |r|^2.
-    quad = float(yc @ (yc / lam)) - float(r @ r)
-    logdet = 2.0 * float(np.sum(np.log(np.diag(LB)))) + float(np.sum(np.log(lam)))
-    lml = -0.5 * (quad + logdet + m * _LOG_2PI)
+def _exact_model(fitted: dict, X: FloatArray, yc: FloatArray, noise_diag: FloatArray,
+                 hp: Hyperparameters) -> GaussianProcess:
+    """The exact GP at ``hp``: ``fitted`` (the model's data and fit fields) plus the Cholesky
+    factor of ``K + Lambda`` and the weights ``(K + Lambda)^-1 yc`` (R&W Alg. 2.1)."""
+    ks = se_from_sqdist(sqdist(X, X), hp.amplitude, hp.length_scale)
+    L, jitter = cholesky_with_jitter(ks, noise_diag)
+    alpha = cho_solve(L, yc)  # R&W Alg. 2.1
     return GaussianProcess(
-        **common,
-        log_marginal_likelihood_=lml,
+        **fitted,
+        log_marginal_likelihood_=log_density(yc, alpha, L),
         jitter_=jitter,
-        approximation_="sor",
-        inducing_points_=_readonly(U),
-        _basis=_readonly(U),
-        _weights=_readonly(c),
-        _chol=_readonly(Luu),
-        _chol_b=_readonly(LB),
+        approximation_="exact",
+        inducing_points_=None,
+        _basis=_readonly(X),
+        _weights=_readonly(alpha),
+        _chol=_readonly(L),
+        _chol_b=None,
     )
+
+
+def _sor_model(fitted: dict, X: FloatArray, yc: FloatArray, noise_diag: FloatArray, hp: Hyperparameters,
+               inducing: int) -> GaussianProcess:
+    """The SoR approximation at ``hp`` (:func:`designer.sor.sor_factors`) on ``inducing`` points:
+    ``fitted`` (the model's data and fit fields) plus its factors."""
+    sor = sor_factors(X, yc, noise_diag, hp, inducing)
+    return GaussianProcess(
+        **fitted,
+        log_marginal_likelihood_=sor.log_marginal_likelihood,
+        jitter_=sor.jitter,
+        approximation_="sor",
+        inducing_points_=_readonly(sor.inducing),
+        _basis=_readonly(sor.inducing),
+        _weights=_readonly(sor.weights),
+        _chol=_readonly(sor.chol_uu),
+        _chol_b=_readonly(sor.chol_b),
+    )
+
+
+def _readonly(arr: FloatArray) -> FloatArray:
+    arr = np.array(arr, dtype=float)  # own copy, so freezing cannot affect the caller
+    arr.setflags(write=False)
+    return arr

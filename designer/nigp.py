@@ -20,18 +20,11 @@ from typing import Literal
 
 import numpy as np
 
-from designer.gp import (
-    INDUCING,
-    MAX_EXACT,
-    SOR_SUBSET,
-    FloatArray,
-    GaussianProcess,
-    HyperparameterBounds,
-    Hyperparameters,
-    _as_inputs,
-    _as_targets,
-    fit_gp,
-)
+from designer.gp import MAX_EXACT, GaussianProcess, fit_gp
+from designer.hyperparameters import HyperparameterBounds, Hyperparameters
+from designer.kernels import FloatArray, as_inputs
+from designer.likelihood import as_targets
+from designer.sor import INDUCING, SOR_SUBSET
 
 __all__ = ["NIGPInfo", "fit_noisy_input_gp"]
 
@@ -71,6 +64,35 @@ def _relative_change(new: FloatArray, old: FloatArray) -> float:
     if diff == 0.0:
         return 0.0
     return diff / scale if scale > 0.0 else np.inf
+
+
+def _hyperparameter_change(new: Hyperparameters, old: Hyperparameters) -> float:
+    """The largest relative change of a hyperparameter, ``max_j |new_j - old_j| / old_j`` (0 if equal)."""
+    old_theta = old.as_array()
+    step = np.abs(new.as_array() - old_theta)
+    # where= skips unchanged entries, e.g. a fixed zero noise
+    return float(np.max(np.divide(step, old_theta, out=np.zeros(3), where=step > 0)))
+
+
+def _checked(X: object, y: object, input_var: object, max_iter: object, tol: object
+             ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The arguments of :func:`fit_noisy_input_gp` checked: ``X`` (m, p), ``y`` (m,) and the input-noise
+    variances per axis, shape (m, p); a ValueError naming the first bad argument otherwise."""
+    X = as_inputs(X, "X")
+    m, p = X.shape
+    y = as_targets(y, m)
+    var = np.asarray(input_var, dtype=float)
+    if var.shape == (m,):
+        var = np.repeat(var[:, None], p, axis=1)
+    elif var.shape != (m, p):
+        raise ValueError(f"input_var must have shape ({m},) or ({m}, {p}), got shape {var.shape}")
+    if not np.all(np.isfinite(var)) or np.any(var < 0.0):
+        raise ValueError("input_var must be finite and non-negative")
+    if not isinstance(max_iter, (int, np.integer)) or isinstance(max_iter, bool) or max_iter < 1:
+        raise ValueError(f"max_iter must be an integer >= 1, got {max_iter!r}")
+    if not (np.isfinite(tol) and tol > 0.0):
+        raise ValueError(f"tol must be finite and > 0, got {tol!r}")
+    return X, y, var
 
 
 def fit_noisy_input_gp(
@@ -128,33 +150,11 @@ def fit_noisy_input_gp(
     so the previous GP is kept; in particular, zero input noise returns the
     plain :func:`fit_gp` result.
     """
-    X = _as_inputs(X, "X")
-    m, p = X.shape
-    y = _as_targets(y, m)
-    var = np.asarray(input_var, dtype=float)
-    if var.shape == (m,):
-        var = np.repeat(var[:, None], p, axis=1)
-    elif var.shape != (m, p):
-        raise ValueError(f"input_var must have shape ({m},) or ({m}, {p}), got shape {var.shape}")
-    if not np.all(np.isfinite(var)) or np.any(var < 0.0):
-        raise ValueError("input_var must be finite and non-negative")
-    if not isinstance(max_iter, (int, np.integer)) or isinstance(max_iter, bool) or max_iter < 1:
-        raise ValueError(f"max_iter must be an integer >= 1, got {max_iter!r}")
-    if not (np.isfinite(tol) and tol > 0.0):
-        raise ValueError(f"tol must be finite and > 0, got {tol!r}")
-
-    options = dict(
-        mean=mean,
-        bounds=bounds,
-        fixed=fixed,
-        seed=seed,
-        approximation=approximation,
-        max_exact=max_exact,
-        subset=subset,
-        inducing=inducing,
-    )
+    X, y, var = _checked(X, y, input_var, max_iter, tol)
+    options = dict(mean=mean, bounds=bounds, fixed=fixed, seed=seed, approximation=approximation,
+                   max_exact=max_exact, subset=subset, inducing=inducing)
     gp = fit_gp(X, y, restarts=restarts, **options)
-    extra = np.zeros(m)
+    extra = np.zeros(X.shape[0])
     converged = False
     for iterations in range(1, max_iter + 1):  # max_iter >= 1: the loop body always runs
         slopes = gp.mean_gradient(X)
@@ -162,19 +162,9 @@ def fit_noisy_input_gp(
         if np.array_equal(new_extra, extra):
             converged = True
             break
-        new_gp = fit_gp(
-            X,
-            y,
-            restarts=0,
-            initial=gp.hyperparameters_,
-            extra_noise_var=new_extra,
-            **options,
-        )
-        old_theta = gp.hyperparameters_.as_array()
-        step = np.abs(new_gp.hyperparameters_.as_array() - old_theta)
-        # where= skips unchanged entries, e.g. a fixed zero noise
-        theta_change = float(np.max(np.divide(step, old_theta, out=np.zeros(3), where=step > 0)))
-        change = max(_relative_change(new_extra, extra), theta_change)
+        new_gp = fit_gp(X, y, restarts=0, initial=gp.hyperparameters_, extra_noise_var=new_extra, **options)
+        change = max(_relative_change(new_extra, extra),
+                     _hyperparameter_change(new_gp.hyperparameters_, gp.hyperparameters_))
         gp, extra = new_gp, new_extra
         if change < tol:
             converged = True

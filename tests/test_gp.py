@@ -11,16 +11,10 @@ from hypothesis import strategies as st
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
-from designer.gp import (
-    MAX_EXACT,
-    GaussianProcess,
-    HyperparameterBounds,
-    Hyperparameters,
-    _initial_guess,
-    fit_gp,
-    log_marginal_likelihood,
-    se_kernel,
-)
+from designer.gp import MAX_EXACT, GaussianProcess, fit_gp
+from designer.hyperparameters import HyperparameterBounds, Hyperparameters
+from designer.kernels import se_kernel
+from designer.likelihood import initial_guess, log_marginal_likelihood
 from factories import paper_field
 
 
@@ -180,7 +174,7 @@ def test_optimum_in_bounds_and_no_worse_than_data_driven_start():
     bounds = HyperparameterBounds()
     gp = fit_gp(X, y, restarts=0, bounds=bounds)
     b = bounds.as_array()
-    start = Hyperparameters(*_initial_guess(X, y, b[:, 0], b[:, 1]))
+    start = Hyperparameters(*initial_guess(X, y, b[:, 0], b[:, 1]))
     theta = gp.hyperparameters_.as_array()
     assert np.all(theta >= b[:, 0]) and np.all(theta <= b[:, 1])
     assert gp.log_marginal_likelihood_ >= lml_at(start, X, y)
@@ -207,7 +201,7 @@ def test_data_driven_start_is_clipped_into_bounds():
     X = np.random.default_rng(25).uniform(0.0, 1e4, (20, 2))  # extent 1e4 m: beta guess too long
     for scale in (1e-9, 1e9):  # std(y) below and above the amplitude/noise bounds
         y = scale * np.random.default_rng(26).standard_normal(20)
-        start = _initial_guess(X, y, lo, hi)
+        start = initial_guess(X, y, lo, hi)
         assert np.all(start >= lo) and np.all(start <= hi)
         assert start[1] == hi[1]
 
@@ -231,7 +225,7 @@ def test_fitted_lml_at_least_sklearn_optimum():
     bounds = HyperparameterBounds()
     b = bounds.as_array()
     ours = fit_gp(X, y, restarts=3, bounds=bounds)
-    start = _initial_guess(X, y, b[:, 0], b[:, 1])
+    start = initial_guess(X, y, b[:, 0], b[:, 1])
     kernel = ConstantKernel(start[0] ** 2, tuple(b[0] ** 2)) * RBF(start[1], tuple(b[1])) + WhiteKernel(
         start[2] ** 2, tuple(b[2] ** 2)
     )
