@@ -310,7 +310,8 @@ def test_memory_of_a_large_map_is_the_sor_one(monkeypatch):
     # Above MAX_EXACT the map holds the SoR's matrices, not (m, m) ones: 20 000 samples must not be
     # refused for the 19 GB an exact GP would need.
     import designer.fieldmap as fieldmap
-    from designer.gp import INDUCING, MAX_EXACT, SOR_SUBSET
+    from designer.gp import MAX_EXACT
+    from designer.sor import INDUCING, SOR_SUBSET
     from designer.simulation import Measurements
 
     asked = []

@@ -6,8 +6,6 @@ import dataclasses
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
@@ -16,32 +14,12 @@ from designer.hyperparameters import HyperparameterBounds, Hyperparameters
 from designer.kernels import se_kernel
 from designer.likelihood import initial_guess, log_marginal_likelihood
 from factories import paper_field
-
-
-def circle_data(m: int, seed: int, noise: float = 0.05, jitter: float = 0.1):
-    rng = np.random.default_rng(seed)
-    t = np.sort(rng.uniform(0.0, 2 * np.pi, m))  # ordered along the path
-    X = 2.0 * np.c_[np.cos(t), np.sin(t)] + jitter * rng.standard_normal((m, 2))
-    y = paper_field(X) + noise * rng.standard_normal(m)
-    return X, y
-
-
-def random_data(m: int, p: int, seed: int):
-    rng = np.random.default_rng(seed)
-    X = rng.uniform(-3.0, 3.0, (m, p))
-    y = np.sin(X).sum(axis=1) + 0.1 * rng.standard_normal(m) + 1.5
-    return X, y
+from gpcases import assert_rel, circle_data, random_data
 
 
 def sklearn_gp(hp: Hyperparameters, alpha) -> GaussianProcessRegressor:
     kernel = ConstantKernel(hp.amplitude**2, "fixed") * RBF(hp.length_scale, "fixed")
     return GaussianProcessRegressor(kernel=kernel, alpha=alpha, optimizer=None, normalize_y=False)
-
-
-def assert_rel(a, b, rtol):
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    scale = max(float(np.max(np.abs(b))), 1e-300)
-    assert float(np.max(np.abs(a - b))) <= rtol * scale, (a, b)
 
 
 HPS = [
@@ -54,13 +32,6 @@ HPS = [
 # ---------------------------------------------------------------------------
 # agreement with scikit-learn at fixed hyperparameters
 # ---------------------------------------------------------------------------
-
-
-def test_se_kernel_matches_sklearn():
-    rng = np.random.default_rng(0)
-    a, b = rng.normal(size=(7, 3)), rng.normal(size=(5, 3))
-    kernel = ConstantKernel(1.7**2) * RBF(0.9)
-    assert_rel(se_kernel(a, b, 1.7, 0.9), kernel(a, b), 1e-13)
 
 
 @pytest.mark.parametrize("hp", HPS)
@@ -124,43 +95,6 @@ def test_heteroscedastic_noise_matches_sklearn_alpha_array():
 
 
 # ---------------------------------------------------------------------------
-# LML gradient
-# ---------------------------------------------------------------------------
-
-
-@settings(max_examples=60, deadline=None)
-@given(
-    m=st.integers(1, 9),
-    p=st.integers(1, 3),
-    seed=st.integers(0, 2**31 - 1),
-    log_amp=st.floats(np.log(0.1), np.log(10.0)),
-    log_ell=st.floats(np.log(0.2), np.log(5.0)),
-    log_noise=st.floats(np.log(0.05), np.log(2.0)),
-    heteroscedastic=st.booleans(),
-)
-def test_lml_gradient_matches_central_differences(m, p, seed, log_amp, log_ell, log_noise, heteroscedastic):
-    rng = np.random.default_rng(seed)
-    X = rng.uniform(-2.0, 2.0, (m, p))
-    y = rng.normal(0.0, 2.0, m)
-    extra = rng.uniform(0.0, 0.5, m) if heteroscedastic else None
-    log_theta = np.array([log_amp, log_ell, log_noise])
-    _, grad = log_marginal_likelihood(log_theta, X, y, extra_noise_var=extra)
-    h = 1e-5
-    fd = np.array(
-        [
-            (
-                log_marginal_likelihood(log_theta + h * e, X, y, extra_noise_var=extra)[0]
-                - log_marginal_likelihood(log_theta - h * e, X, y, extra_noise_var=extra)[0]
-            )
-            / (2 * h)
-            for e in np.eye(3)
-        ]
-    )
-    scale = 1.0 + np.max(np.abs(fd))
-    np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-6 * scale)
-
-
-# ---------------------------------------------------------------------------
 # optimisation
 # ---------------------------------------------------------------------------
 
@@ -193,17 +127,6 @@ def test_active_bounds_are_respected_and_start_is_not_beaten_by_worse_point():
     assert hp.noise == pytest.approx(0.3) and 0.3 <= hp.noise <= 1.0
     assert 0.5 <= hp.amplitude <= 3.0
     assert gp.log_marginal_likelihood_ >= lml_at(initial, X, y)
-
-
-def test_data_driven_start_is_clipped_into_bounds():
-    b = HyperparameterBounds().as_array()
-    lo, hi = b[:, 0], b[:, 1]
-    X = np.random.default_rng(25).uniform(0.0, 1e4, (20, 2))  # extent 1e4 m: beta guess too long
-    for scale in (1e-9, 1e9):  # std(y) below and above the amplitude/noise bounds
-        y = scale * np.random.default_rng(26).standard_normal(20)
-        start = initial_guess(X, y, lo, hi)
-        assert np.all(start >= lo) and np.all(start <= hi)
-        assert start[1] == hi[1]
 
 
 def test_restarts_never_lower_the_lml():
@@ -303,39 +226,8 @@ def test_model_is_immutable():
 
 
 # ---------------------------------------------------------------------------
-# subset of regressors
+# the switch to the subset of regressors
 # ---------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("heteroscedastic", [False, True])
-def test_sor_with_all_points_inducing_equals_exact(heteroscedastic):
-    # With u = X, Q_ff = K_ff, so the SoR mean and projected-process variance are exact.
-    X, y = random_data(30, 2, seed=20)
-    Xs = np.random.default_rng(21).uniform(-4, 4, (20, 2))
-    extra = np.random.default_rng(22).uniform(0.0, 0.5, 30) ** 2 if heteroscedastic else None
-    hp = Hyperparameters(1.5, 0.7, 0.1)
-    exact = fit_gp(X, y, fixed=hp, approximation="exact", extra_noise_var=extra)
-    sor = fit_gp(X, y, fixed=hp, approximation="sor", inducing=30, extra_noise_var=extra)
-    assert sor.approximation_ == "sor" and sor.inducing_points_.shape == (30, 2)
-    m_e, s_e = exact.predict(Xs)
-    m_s, s_s = sor.predict(Xs)
-    np.testing.assert_allclose(m_s, m_e, atol=1e-8 * np.ptp(y))
-    np.testing.assert_allclose(s_s, s_e, atol=1e-6)
-    assert sor.log_marginal_likelihood_ == pytest.approx(exact.log_marginal_likelihood_, rel=1e-8)
-
-
-def test_sor_auto_prediction_error_against_exact():
-    X, y = circle_data(1500, seed=22)
-    rng = np.random.default_rng(23)
-    t = rng.uniform(0, 2 * np.pi, 300)
-    Xs = (2.0 + rng.uniform(-0.2, 0.2, 300))[:, None] * np.c_[np.cos(t), np.sin(t)]
-    exact = fit_gp(X, y, restarts=0, approximation="exact")
-    sor = fit_gp(X, y, restarts=0, max_exact=600, inducing=150)  # "auto" -> SoR
-    assert exact.approximation_ == "exact" and sor.approximation_ == "sor"
-    m_e, s_e = exact.predict(Xs)
-    m_s, s_s = sor.predict(Xs)
-    assert np.max(np.abs(m_s - m_e)) < 0.02 * np.ptp(y)
-    assert np.all(np.isfinite(s_s)) and np.all(s_s >= 0.0)
 
 
 def test_auto_is_exact_up_to_max_exact_and_sor_above():
@@ -351,19 +243,6 @@ def test_auto_is_exact_up_to_max_exact_and_sor_above():
     X47, y47 = circle_data(47, seed=25)
     small, exact47 = fit_gp(X47, y47, restarts=2), fit_gp(X47, y47, restarts=2, approximation="exact")
     assert small.approximation_ == "exact" and small.hyperparameters_ == exact47.hyperparameters_
-
-
-def test_sor_fits_its_hyperparameters_on_the_subset():
-    # A subset as large as the data is all of it: the SoR search then runs the exact search (same
-    # objective, same starts) and finds the same hyperparameters; a smaller subset differs.
-    X, y = circle_data(300, seed=26)
-    exact = fit_gp(X, y, restarts=1, approximation="exact", seed=3)
-    whole = fit_gp(X, y, restarts=1, approximation="sor", subset=300, inducing=60, seed=3)
-    part = fit_gp(X, y, restarts=1, approximation="sor", subset=80, inducing=60, seed=3)
-    assert whole.approximation_ == part.approximation_ == "sor"
-    assert whole.hyperparameters_ == exact.hyperparameters_
-    assert part.hyperparameters_ != exact.hyperparameters_
-    assert part.hyperparameters_.length_scale == pytest.approx(exact.hyperparameters_.length_scale, rel=0.3)
 
 
 # ---------------------------------------------------------------------------
@@ -392,30 +271,10 @@ def test_bad_input_names_the_argument(kwargs, name):
         fit_gp(**kwargs)
 
 
-def test_bad_prediction_input_and_hyperparameters():
+def test_bad_prediction_input_names_xs():
     X, y = circle_data(10, seed=24)
     gp = fit_gp(X, y, restarts=0)
     with pytest.raises(ValueError, match="Xs"):
         gp.predict(np.zeros((3, 3)))
     with pytest.raises(ValueError, match="Xs"):
         gp.mean_gradient(np.zeros(2))
-    with pytest.raises(ValueError, match="length_scale"):
-        Hyperparameters(1.0, -1.0, 0.1)
-    with pytest.raises(ValueError, match="noise"):
-        Hyperparameters(1.0, 1.0, np.nan)
-    with pytest.raises(ValueError, match="log_theta"):
-        log_marginal_likelihood(np.zeros(2), X, y)
-
-
-@pytest.mark.parametrize(
-    ("kwargs", "name"),
-    [
-        (dict(amplitude=(0.0, 1.0)), "amplitude"),
-        (dict(length_scale=(2.0, 1.0)), "length_scale"),
-        (dict(noise=(1e-3, np.inf)), "noise"),
-        (dict(noise=(1.0, 1.0)), "noise"),
-    ],
-)
-def test_bounds_validation_names_the_field(kwargs, name):
-    with pytest.raises(ValueError, match=name):
-        HyperparameterBounds(**kwargs)
