@@ -366,6 +366,8 @@ def map_inputs(mission: Mission, measurements: Measurements) -> tuple[Mission, M
     if mission.p == 2:
         return mission, measurements
     z0 = survey_depth(mission)
+    # The sliced field and the projected path are derived objects that no mission-file entry states,
+    # so Mission.replace (which sets a file entry and re-parses the file) cannot make them.
     flat = replace(mission, field=mission.field.slice(2, z0), path=ProjectedPath(mission.path))
     projected = replace(measurements, true=measurements.true[:, :2], estimated=measurements.estimated[:, :2])
     return flat, projected

@@ -311,8 +311,8 @@ def test_memory_of_a_large_map_is_the_sor_one(monkeypatch):
     # refused for the 19 GB an exact GP would need.
     import designer.fieldmap as fieldmap
     from designer.gp import MAX_EXACT
-    from designer.sor import INDUCING, SOR_SUBSET
     from designer.simulation import Measurements
+    from designer.sor import INDUCING, SOR_SUBSET
 
     asked = []
 
