@@ -1,4 +1,4 @@
-"""Exact Gaussian-process regression with a squared-exponential kernel.
+"""Gaussian-process regression with a squared-exponential kernel: the fitted model and its fit.
 
 The model is
 
@@ -267,18 +267,8 @@ def _fitted_hyperparameters(
 
 
 def _checked(
-    X: object,
-    y: object,
-    extra_noise_var: object,
-    mean: object,
-    approximation: object,
-    restarts: object,
-    max_exact: object,
-    subset: object,
-    inducing: object,
-    bounds: object,
-    fixed: object,
-    initial: object,
+    X: object, y: object, extra_noise_var: object, mean: object, approximation: object, restarts: object,
+    max_exact: object, subset: object, inducing: object, bounds: object, fixed: object, initial: object,
 ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
     """The arguments of :func:`fit_gp` checked: ``X``, ``y`` and ``extra_noise_var`` as float
     arrays; a ValueError naming the first bad argument otherwise."""
@@ -346,6 +336,7 @@ def _sor_model(fitted: dict, X: FloatArray, yc: FloatArray, noise_diag: FloatArr
 
 
 def _readonly(arr: FloatArray) -> FloatArray:
+    """A read-only float copy of ``arr``, for the frozen model."""
     arr = np.array(arr, dtype=float)  # own copy, so freezing cannot affect the caller
     arr.setflags(write=False)
     return arr
