@@ -37,6 +37,10 @@ from designer.phases import PEAK_RATE, Design, InfeasibleDesign, Phase, as_point
 #: IPOPT options of the last retry of a count (the caller's own options still win).
 RETRY_OPTIONS = {"mu_strategy": "adaptive"}
 
+#: IPOPT's iteration limit for the first starts of a count below the first feasible one (a count
+#: that needs more is tried again with every start if it can matter, see :func:`_search_counts`).
+SKIM_ITERATIONS = 200
+
 #: Re-solves of the winner with its own reference's bound on ‖e2‖, and the slack kept on it.
 HOLD_ROUNDS = 4
 HOLD_SLACK = 1.05
@@ -117,7 +121,7 @@ class _Search:
         # default stalls on some problems, and stalls on others).
         starts.append((lambda: self.cold_start(m, geo), RETRY_OPTIONS))
         if not thorough:
-            starts = starts[:2] if near is not None else starts[:1]
+            starts = [(make, {"max_iter": SKIM_ITERATIONS}) for make, _ in starts[: 2 if near is not None else 1]]
         result = None
         for make, retry in starts:
             start = make()
