@@ -31,10 +31,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
 
 from designer.dwell import rates
-from designer.geometry import Circle, Disk
 from designer.mission import Mission
 from designer.phases import PEAK_RATE
 
@@ -95,12 +93,7 @@ def path_clearance(mission: Mission) -> float:
     Otherwise the least signed distance of path samples, less half their arc spacing: the signed
     distance is 1-Lipschitz along an arc-length parametrised path.
     """
-    gps, path = mission.gps, mission.path
-    if isinstance(gps, Disk) and isinstance(path, Circle):
-        dc = float(np.linalg.norm(np.subtract(path.center, gps.center)))
-        return abs(dc - path.radius) - gps.radius
-    k = int(min(200_000, max(4001, math.ceil(path.length / 0.002) + 1)))
-    return max(0.0, float(np.min(gps.signed_distance(path.samples(k)))) - 0.5 * path.length / (k - 1))
+    return mission.gps.path_distances(mission.path, 0.0)[0]
 
 
 def necessary_bounds(mission: Mission, level: float = 0.0) -> Necessary:

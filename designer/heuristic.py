@@ -34,7 +34,7 @@ import math
 import numpy as np
 
 from designer.dwell import rates
-from designer.geometry import Union, _flatten
+from designer.geometry import union_members
 from designer.mission import Mission
 from designer.phases import PEAK_RATE, Design, InfeasibleDesign, Phase, as_point
 
@@ -46,14 +46,9 @@ EXIT_CANDIDATES = 720
 GEOMETRY_TOL = 1e-9
 
 
-def members(region) -> list:
-    """The simple regions making up ``region`` (a union flattened; otherwise the region itself)."""
-    return _flatten(region) if isinstance(region, Union) else [region]
-
-
 def member_of(region, point) -> int:
-    """Index (into :func:`members`) of the member containing ``point``, or the nearest one."""
-    leaves = members(region)
+    """Index (into :func:`designer.geometry.union_members`) of the member containing ``point``, or the nearest one."""
+    leaves = union_members(region)
     x = np.asarray(point, float)
     return int(np.argmin([float(m.signed_distance(x)) for m in leaves]))
 
@@ -76,7 +71,7 @@ def segment_clearance(region, a, b) -> float:
 def exit_point(region, here, target) -> tuple[np.ndarray, int]:
     """The exit point of a cycle that starts at ``here`` (in X_a) and joins the path at ``target``,
     and the member it belongs to (see the module's member rule)."""
-    leaves = members(region)
+    leaves = union_members(region)
     k = member_of(region, here)
     member = leaves[k]
     target = np.asarray(target, float)
@@ -103,7 +98,7 @@ def exit_point(region, here, target) -> tuple[np.ndarray, int]:
 
 def cushion_point(region, leave, depth: float) -> np.ndarray:
     """The cushion below the boundary point of the member nearest ``leave``, at least ``depth`` deep."""
-    member = members(region)[member_of(region, leave)]
+    member = union_members(region)[member_of(region, leave)]
     b = np.asarray(member.closest_boundary_point(np.asarray(leave, float)), float)
     c = b + depth * np.asarray(member.inward_normal(b), float)
     for _ in range(200):
@@ -168,7 +163,7 @@ def heuristic_design(mission: Mission) -> Design:
         on_path = as_point(path.point(s))
         exit_np, k = exit_point(gps, here, on_path)
         exit_point_ = as_point(exit_np)
-        member = members(gps)[k]
+        member = union_members(gps)[k]
         inside = segment_depth(member, here, exit_point_)
         if inside < -GEOMETRY_TOL:
             problems.append((math.inf, f"cycle {i} segment A: the straight move to the exit point leaves GPS region {k} by {-inside:.3g} m"))

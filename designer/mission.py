@@ -21,12 +21,13 @@ from typing import Any, Callable
 import numpy as np
 import yaml
 
-from designer.geometry import Box, Circle, Disk, HalfSpace, LawnMower, Polygon, Polyline, Spline, Union, segments_meet_region
+from designer.geometry import PATHS, REGIONS, Polyline, Union, read_path, read_region, segments_meet_region, union_members
 from designer.gp import HyperparameterBounds, Hyperparameters
 
-#: Region shapes a mission file may give for ``gps.shape``, and path shapes for ``path.shape``.
-REGION_SHAPES = ("disk", "box", "polygon", "halfspace", "union")
-PATH_SHAPES = ("circle", "polyline", "lawnmower", "spline")
+#: Region shapes a mission file may give for ``gps.shape``, and path shapes for ``path.shape``
+#: (the names of designer.geometry's registry).
+REGION_SHAPES = tuple(REGIONS)
+PATH_SHAPES = tuple(PATHS)
 
 #: The GP hyperparameters a mission may fix or bound in ``map:`` (the fields of designer.gp.Hyperparameters),
 #: and the position-error variances ``map.input_noise`` may give the noisy-input model.
@@ -92,8 +93,8 @@ LIMITS = {
 }
 #: The shortest path, m.
 MIN_PATH_LENGTH = 1e-3
-#: Most state components, field sources and members of a GPS union.
-MAX_STATE, MAX_SOURCES, MAX_MEMBERS = 50, 1000, 100
+#: Most state components and field sources (the most members of a GPS union: designer.geometry.MAX_MEMBERS).
+MAX_STATE, MAX_SOURCES = 50, 1000
 #: Most ``simulation.dt`` times the fastest rate of the closed loop (RK4 is stable up to 2.78).
 MAX_STEP_RATE = 2.5
 #: Most memory the simulation or the map may need, bytes; a mission needing more is refused with the figure.
@@ -542,6 +543,31 @@ class _Section:
             self.fail("is required", key)
         return _Section(self.raw(key, {}), self.name(key), self.source)
 
+    def at(self, key: str, i: int, value: Any) -> "_Section":
+        """The reader of item ``i`` (the mapping ``value``) of the list under ``key``."""
+        return type(self)(value, f"{self.name(key)}[{i}]", self.source)
+
+    def describe(self, value: Any) -> str:
+        """What kind of YAML value ``value`` is, for messages ("a mapping", "a list", ...)."""
+        return _kind(value)
+
+    def points(self, key: str, dims: tuple[int, ...], at_least: int) -> list[tuple[float, ...]]:
+        """A list of at least ``at_least`` points, each a list of n numbers (n in ``dims``, the same for all)."""
+        value = self.raw(key)
+        if not isinstance(value, list):
+            self.fail(f"must be a list of points, got {_kind(value)}", key)
+        if len(value) < at_least:
+            self.fail(f"fewer than {at_least} points (got {len(value)})", key)
+        points = []
+        for i, item in enumerate(value):
+            if not isinstance(item, list) or len(item) not in dims:
+                allowed = " or ".join(str(d) for d in dims)
+                self.fail(f"item {i}: must be a point of {allowed} numbers, got {_show(item)}", key)
+            points.append(tuple(_number(v, lambda m, i=i: self.fail(f"item {i}: {m}", key)) for v in item))
+        if len({len(pt) for pt in points}) != 1:
+            self.fail("points must all have the same number of coordinates", key)
+        return points
+
     def number(self, key: str, default: Any = ..., *, positive: bool = False, at_least: float | None = None) -> float:
         own = self.name(key) in LIMITS  # then its own range is named instead of the general one
         value = _number(self.raw(key, default), lambda m: self.fail(m, key), math.inf if own else MAGNITUDE)
@@ -637,125 +663,6 @@ def _number(value: Any, fail: Callable[[str], None], magnitude: float = MAGNITUD
     return value
 
 
-# --------------------------------------------------------------------------- shapes
-
-
-def _geometry(section: "_Section", build: Callable, key: str | None = None):
-    """Build a geometry object; its ValueError becomes a MissionError naming the field."""
-    try:
-        return build()
-    except (ValueError, TypeError, OverflowError) as exc:
-        message = str(exc).split("\n")[0]
-        section.fail(message, key)
-
-
-def _point_list(section: "_Section", key: str, dims: tuple[int, ...], at_least: int) -> list[tuple[float, ...]]:
-    """A list of points (each a list of 2 or 3 numbers, all of the same length)."""
-    value = section.raw(key)
-    if not isinstance(value, list):
-        section.fail(f"must be a list of points, got {_kind(value)}", key)
-    if len(value) < at_least:
-        section.fail(f"fewer than {at_least} points (got {len(value)})", key)
-    points = []
-    for i, item in enumerate(value):
-        if not isinstance(item, list) or len(item) not in dims:
-            allowed = " or ".join(str(d) for d in dims)
-            section.fail(f"item {i}: must be a point of {allowed} numbers, got {_show(item)}", key)
-        points.append(tuple(_number(v, lambda m, i=i: section.fail(f"item {i}: {m}", key)) for v in item))
-    if len({len(pt) for pt in points}) != 1:
-        section.fail("points must all have the same number of coordinates", key)
-    return points
-
-
-def _region(section: "_Section"):
-    """A GPS region from its section (``shape`` and the shape's keys); unions recurse."""
-    shape = section.choice("shape", REGION_SHAPES)
-    if shape == "disk":
-        center = section.vector("center", None, [0.0, 0.0])
-        if len(center) not in (2, 3):
-            section.fail(f"must have 2 or 3 numbers, got {len(center)}", "center")
-        region = Disk(center, section.number("radius", positive=True))
-    elif shape == "box":
-        lower, upper = section.vector("lower"), section.vector("upper")
-        for key, v in (("lower", lower), ("upper", upper)):
-            if len(v) not in (2, 3):
-                section.fail(f"must have 2 or 3 numbers, got {len(v)}", key)
-        if len(lower) != len(upper):
-            section.fail(f"must have as many numbers as lower ({len(lower)}), got {len(upper)}", "upper")
-        region = _geometry(section, lambda: Box(lower, upper), "upper")
-    elif shape == "polygon":
-        vertices = _point_list(section, "vertices", (2,), 3)
-        region = _geometry(section, lambda: Polygon(vertices), "vertices")
-    elif shape == "halfspace":
-        normal = section.vector("normal")
-        if len(normal) not in (2, 3):
-            section.fail(f"must have 2 or 3 numbers, got {len(normal)}", "normal")
-        offset = section.number("offset", 0.0)
-        region = _geometry(section, lambda: HalfSpace(normal, offset), "normal")
-    else:
-        items = section.raw("regions")
-        if not isinstance(items, list) or not items:
-            section.fail(f"must be a non-empty list of region mappings, got {_kind(items)}", "regions")
-        if len(items) > MAX_MEMBERS:
-            section.fail(f"{len(items)} regions, more than designer allows ({MAX_MEMBERS})", "regions")
-        members = []
-        for i, item in enumerate(items):
-            sub = _Section(item, f"{section.name('regions')}[{i}]", section.source)
-            members.append(_region(sub))
-        dims = {m.dim for m in members}
-        if len(dims) != 1:
-            section.fail(f"the regions have different dimensions {sorted(dims)}", "regions")
-        region = _geometry(section, lambda: Union(tuple(members)), "regions")
-    section.done()
-    return region
-
-
-def _path(section: "_Section"):
-    """A survey path from its section."""
-    shape = section.choice("shape", PATH_SHAPES)
-    if shape == "circle":
-        center = section.vector("center", 2, [0.0, 0.0])
-        path = Circle(center, section.number("radius", positive=True))
-    elif shape in ("polyline", "spline"):
-        closed = section.boolean("closed", False)
-        key = "points" if shape == "polyline" else "waypoints"
-        pts = _point_list(section, key, (2, 3), 3 if closed else 2)
-        cls = Polyline if shape == "polyline" else Spline
-        path = _geometry(section, lambda: cls(tuple(pts), closed=closed), key)
-    else:
-        spacing = section.number("spacing", positive=True)
-        over = section.section("over")
-        site = over.choice("shape", ("rectangle", "polygon"))
-        if site == "rectangle":
-            lower, upper = over.vector("lower", 2), over.vector("upper", 2)
-            for i in range(2):
-                if not lower[i] < upper[i]:
-                    over.fail(f"item {i}: must exceed lower ({lower[i]:g}), got {upper[i]:g}", "upper")
-            direction = section.choice("direction", ("x", "y"), "x")
-            if section.has("angle"):
-                section.fail("applies to a polygon site; a rectangle takes direction: x or y", "angle")
-            over.done()
-            build = lambda: LawnMower.over_rectangle(lower, upper, spacing, direction)  # noqa: E731
-        else:
-            vertices = _point_list(over, "vertices", (2,), 3)
-            _geometry(over, lambda: Polygon(vertices), "vertices")
-            angle = section.number("angle", 0.0)  # degrees, counter-clockwise from +x
-            if section.has("direction"):
-                section.fail("applies to a rectangle site; a polygon takes angle (degrees)", "direction")
-            over.done()
-            build = lambda: LawnMower.over_polygon(vertices, spacing, math.radians(angle))  # noqa: E731
-        flat = _geometry(section, build, "spacing")
-        if section.has("z"):
-            z = section.number("z")
-            pts = np.asarray(flat.points, float)
-            path = Polyline(tuple(tuple(float(c) for c in row) + (z,) for row in pts), closed=False)
-        else:
-            section.raw("z", None)
-            path = flat
-    section.done()
-    return path
-
-
 def _hyperparameter_bounds(section: "_Section") -> HyperparameterBounds:
     """``map.bounds``: an optional ``[lo, hi]`` with ``0 < lo < hi`` per hyperparameter; the ones not
     given keep the defaults of :class:`designer.gp.HyperparameterBounds`."""
@@ -799,10 +706,10 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
 
     # GPS region and path (they fix the position dimension p)
     gs = top.section("gps")
-    gps = _region(gs)
+    gps = read_region(gs)
     p = gps.dim
     ps = top.section("path")
-    path = _path(ps)
+    path = read_path(ps)
     if path.dim != p:
         ps.fail(f"is {path.dim}-D but the GPS region is {p}-D")
     if not (math.isfinite(path.length) and path.length >= MIN_PATH_LENGTH):
@@ -921,10 +828,12 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     depth = dg.number("cushion_depth", min_depth, positive=True)
     if depth < min_depth * (1 - 1e-12):
         dg.fail(f"must be ≥ 2√V_u = {min_depth:g} m so the agent is surely back in X_a, got {depth:g}", "cushion_depth")
-    members = gps.regions if isinstance(gps, Union) else (gps,)
+    members = union_members(gps)  # every cushion lies in one simple member
+    nested = isinstance(gps, Union) and len(members) > len(gps.regions)
     for k, member in enumerate(members):
         if depth >= member.inradius:
-            which = "the GPS region" if len(members) == 1 else f"GPS region {k} (gps.regions item {k})"
+            item = "counting the members of nested unions in order" if nested else f"gps.regions item {k}"
+            which = "the GPS region" if len(members) == 1 else f"GPS region {k} ({item})"
             dg.fail(f"{depth:g} m does not fit inside {which} (depth available {member.inradius:g} m)", "cushion_depth")
     optional = lambda key: dg.number(key, positive=True) if dg.has(key) else dg.raw(key, None)  # noqa: E731
     a_max, u_max = optional("a_max"), optional("u_max")

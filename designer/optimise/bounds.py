@@ -9,7 +9,6 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from designer.dwell import rates
-from designer.geometry import Circle, Disk
 from designer.mission import Mission
 from designer.optimise.guesses import arc_time, segment_time
 from designer.phases import PEAK_RATE, InfeasibleDesign
@@ -51,24 +50,11 @@ def necessary_bounds(mission: Mission) -> Bounds:
     ``d_back``) within ``dwell``, each at most at v_max (and a_max): the arcs one stay can cover
     are bounded, hence the count (a certified design counts even more time as outside).
 
-    For a disk and a circle in closed form; otherwise ``d_out`` is the least signed distance of
-    densely sampled path points from X_a (less half the sample spacing, so still a lower bound),
-    and ``d_back = d_out + cushion_depth`` (the depth is 1-Lipschitz, so no point that deep lies
-    nearer to the path).
+    The distances are the region's (``path_distances``: in closed form for a disk and a circle,
+    otherwise lower bounds from densely sampled path points).
     """
-    gps, path = mission.gps, mission.path
-    if isinstance(gps, Disk) and isinstance(path, Circle):
-        dc = float(np.linalg.norm(np.subtract(path.center, gps.center)))
-        nearest = abs(dc - path.radius)  # least distance of a path point from the disk's centre
-        d_out = nearest - gps.radius
-        d_back = nearest - (gps.radius - mission.design.cushion_depth)
-        d_far = dc + path.radius - gps.radius
-    else:
-        k = int(min(200_000, max(4001, math.ceil(path.length / 0.002) + 1)))
-        depth = gps.signed_distance(path.samples(k))
-        d_out = max(0.0, float(np.min(depth)) - 0.5 * path.length / (k - 1))
-        d_far = max(0.0, float(np.max(depth)) - 0.5 * path.length / (k - 1))
-        d_back = d_out + mission.design.cushion_depth
+    path = mission.path
+    d_out, d_back, d_far = mission.gps.path_distances(path, mission.design.cushion_depth)
     dwell = longest_stay(mission)
     spare = dwell - segment_time(d_out, mission) - segment_time(d_back, mission)
     if spare <= 0 or arc_time(path.length / mission.design.max_cycles, mission) > spare:

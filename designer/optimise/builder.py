@@ -31,10 +31,10 @@ import numpy as np
 
 from designer.certificate import error_radius
 from designer.dwell import rates
-from designer.heuristic import members
+from designer.geometry import union_members
 from designer.mission import Mission
 from designer.optimise import constraints as cg
-from designer.optimise.plan import Plan, faces, leaf_kind, max_curvature
+from designer.optimise.plan import Plan
 
 #: Least duration of any segment, s: keeps every ρ = (t − t0)/T well defined.
 T_MIN = 1e-3
@@ -178,7 +178,7 @@ def cycle_data(mission: Mission, geo: Plan, i: int) -> np.ndarray:
     if geo.segments is None:
         return np.zeros(1)
     path = mission.path
-    pts, units, lens, cum = path._geom
+    pts, units, lens, cum = path.segment_table
     ks, ws, ke, we = geo.segments[i]
     L = path.length
     return np.concatenate([pts[ks], units[ks], [ws * L + cum[ks], lens[ks]], pts[ke], units[ke], [we * L + cum[ke], lens[ke]]])
@@ -196,7 +196,7 @@ def cycle_function(mission: Mission, key: tuple) -> CycleFunction:
 def _build_cycle(mission: Mission, key: tuple) -> CycleFunction:
     d = mission.design
     p, path = mission.p, mission.path
-    leaves = members(mission.gps)
+    leaves = union_members(mission.gps)
     inf = math.inf
     kind, polyline = key[0], key[0] != "fixed" and key[1]
     ell_lo, ell_hi = math.log(mission.V_l) - 30.0, math.log(mission.V_u) + 5.0
@@ -208,7 +208,7 @@ def _build_cycle(mission: Mission, key: tuple) -> CycleFunction:
     if d.certified:
         layout += [("rho_certain", 1, 0.0, RHO_MAX), ("log_V_certain", 1, ell_lo, ell_hi)]
     exit_leaf = leaves[key[2]] if kind == "free" else mission.gps
-    if (kind == "disk" and d.free_points) or (kind == "free" and leaf_kind(exit_leaf) == "disk"):
+    if (kind == "disk" and d.free_points) or (kind == "free" and exit_leaf.nlp_kind == "disk"):
         layout.append(("exit_arc", 1, -inf, inf))
     elif kind == "free":
         layout.append(("exit_point", p, -inf, inf))
@@ -229,7 +229,7 @@ def _build_cycle(mission: Mission, key: tuple) -> CycleFunction:
     rows = []
     s, delta = var["s"], var["delta"]
     if polyline:
-        # Each arc end as a point of its own straight segment, kept on it (plan.polyline_segments).
+        # Each arc end as a point of its own straight segment, kept on it (Polyline.arc_segments).
         P_s, U_s, off_s, len_s = data[:p], data[p: 2 * p], data[2 * p], data[2 * p + 1]
         P_e, U_e, off_e, len_e = data[2 * p + 2: 3 * p + 2], data[3 * p + 2: 4 * p + 2], data[4 * p + 2], data[4 * p + 3]
         a_loc, e_loc = s - off_s, s + delta - off_e
@@ -250,7 +250,7 @@ def _build_cycle(mission: Mission, key: tuple) -> CycleFunction:
     rows += cg.dwell(c, law, d.exit_level, mission.V_l, mission.V_u)
     rows += cg.speed(c)
     if d.a_max is not None:
-        rows += cg.acceleration(c, max_curvature(path))
+        rows += cg.acceleration(c, path.max_curvature())
     if d.u_max is not None:
         rows += cg.control(c, path, np.array(mission.A, float), np.asarray(mission.x_hat0[p:], float))
     rows += geometry_rows
@@ -295,10 +295,10 @@ def _geometry(mission: Mission, key: tuple, var: dict, par: dict, q, r, a_start)
 
         return exit_pt, cushion, depth_of, rows
     if kind == "free":
-        leaves = members(mission.gps)
+        leaves = union_members(mission.gps)
         _, _, exit_member, exit_face, return_member = key
         leaf, ret = leaves[exit_member], leaves[return_member]
-        if leaf_kind(leaf) == "disk":
+        if leaf.nlp_kind == "disk":
             cen, R = ca.DM(np.asarray(leaf.center, float)), leaf.radius
             theta = var["exit_arc"] / R
             exit_pt = cen + R * ca.vertcat(ca.cos(theta), ca.sin(theta))
@@ -308,7 +308,7 @@ def _geometry(mission: Mission, key: tuple, var: dict, par: dict, q, r, a_start)
                 return R - cg.norm(pos - cen)
         else:
             exit_pt = var["exit_point"]
-            fl = faces(leaf)
+            fl = leaf.faces()
             n_j, o_j = fl[exit_face]
             rows.append(("exit_on_boundary", ca.dot(ca.DM(n_j), exit_pt) - o_j, 0.0, 0.0, "m"))
             others = [f for k, f in enumerate(fl) if k != exit_face]
@@ -319,10 +319,10 @@ def _geometry(mission: Mission, key: tuple, var: dict, par: dict, q, r, a_start)
             def depth_of(pos, S_j):
                 return cg.face_rows(fl, pos)
         cushion = var["cushion"]
-        if leaf_kind(ret) == "disk":
+        if ret.nlp_kind == "disk":
             rows.append(("cushion_depth", (ret.radius - par["cushion_depth"]) - cg.norm(cushion - ca.DM(ret.center)), 0.0, inf, "m"))
         else:
-            rows.append(("cushion_depth", cg.face_rows(faces(ret), cushion, par["cushion_depth"]), 0.0, inf, "m"))
+            rows.append(("cushion_depth", cg.face_rows(ret.faces(), cushion, par["cushion_depth"]), 0.0, inf, "m"))
         if len(leaves) > 1:
             # U1 must not cross the other GPS regions: sampled points outside each of them.
             pts = ca.horzcat(*[exit_pt + t * (q - exit_pt) for t in cg.U1_SAMPLES])
@@ -332,7 +332,7 @@ def _geometry(mission: Mission, key: tuple, var: dict, par: dict, q, r, a_start)
         return exit_pt, cushion, depth_of, rows
     # "fixed": the heuristic's points, held; the depth along A is tabulated once.
     _, exit_member, start, exit_np, cushion_np, _, _ = key
-    leaf = members(mission.gps)[exit_member]
+    leaf = union_members(mission.gps)[exit_member]
     grid = np.linspace(0.0, 1.0, 401)
     seg = np.asarray(start)[None, :] + grid[:, None] * (np.asarray(exit_np) - np.asarray(start))[None, :]
     profile = ca.interpolant("depth_profile", "linear", [grid], -leaf.signed_distance(seg))

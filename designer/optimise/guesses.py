@@ -16,11 +16,11 @@ import numpy as np
 
 from designer.certificate import error_radius
 from designer.dwell import rates
-from designer.heuristic import members
+from designer.geometry import union_members
 from designer.mission import Mission
 from designer.optimise.builder import RHO_MAX, T_MIN, Problem, PARAMS
 from designer.optimise.constraints import ACCEL_RHO, CERTIFY_MARGIN, CERTIFY_SIGMA, PEAK_ACCEL
-from designer.optimise.plan import Plan, leaf_kind
+from designer.optimise.plan import Plan
 from designer.phases import PEAK_RATE, Design
 from designer.trajectory import smoother_step
 
@@ -81,7 +81,7 @@ def constructed(mission: Mission, geo: Plan) -> Start:
     the last moment GPS is certain (see :func:`_certified_stay`)."""
     r = rates(mission)
     path, p = mission.path, mission.p
-    leaves = [mission.gps] if geo.kind == "disk" else members(mission.gps)
+    leaves = [mission.gps] if geo.kind == "disk" else union_members(mission.gps)
     here, V = np.asarray(mission.x_hat0[:p], float), mission.V0
     durations = []
     for i in range(geo.cycles):
@@ -153,14 +153,14 @@ def resampled(start: Start, N: int, length: float, source: str) -> Start:
 def exit_variables(mission: Mission, geo: Plan, exits: np.ndarray) -> dict:
     """The exit decision values of points ``exits`` (N, p): arc length along a disk member's
     circle (unwrapped across cycles), the point itself on a face."""
-    leaves = [mission.gps] if geo.kind == "disk" else members(mission.gps)
+    leaves = [mission.gps] if geo.kind == "disk" else union_members(mission.gps)
     members_of = [0] * geo.cycles if geo.kind == "disk" else geo.exit_member
     if geo.kind == "fixed" or (geo.kind == "disk" and not mission.design.free_points):
         return {}
     angles, radii, points = [], [], []
     for e, m in zip(exits, members_of):
         leaf = leaves[m]
-        if leaf_kind(leaf) == "disk":
+        if leaf.nlp_kind == "disk":
             angles.append(math.atan2(e[1] - leaf.center[1], e[0] - leaf.center[0]))
             radii.append(leaf.radius)
         else:
@@ -219,7 +219,7 @@ def pack(mission: Mission, prob: Problem, start: Start) -> np.ndarray:
     exits = np.array(geo.exits, float) if fixed else np.asarray(start.exits, float)
     cushions = np.array(geo.cushions, float) if fixed else np.asarray(start.cushions, float)
     lo, hi = math.log(mission.V_l) - 30.0, math.log(mission.V_u) + 5.0
-    leaves = [mission.gps] if geo.kind == "disk" else members(mission.gps)
+    leaves = [mission.gps] if geo.kind == "disk" else union_members(mission.gps)
     values = {k: [] for k in ("log_V_exit", "log_V_return", "rho_certain", "log_V_certain")}
     ell, here = math.log(mission.V0), np.asarray(mission.x_hat0[:p], float)
     for i in range(N):

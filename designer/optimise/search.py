@@ -17,11 +17,12 @@ from dataclasses import replace
 import numpy as np
 
 from designer.dwell import rates
-from designer.heuristic import heuristic_design, members
+from designer.geometry import union_members
+from designer.heuristic import heuristic_design
 from designer.mission import Mission
 from designer.optimise.bounds import necessary_bounds, raise_if_hopeless
 from designer.optimise.guesses import Start, constructed, from_design, parameters, resampled
-from designer.optimise.plan import Plan, leaf_kind, plan, polyline_segments
+from designer.optimise.plan import Plan, plan
 from designer.optimise.solve import Attempt, failure_message, solve
 from designer.progress import quiet, say
 from designer.phases import PEAK_RATE, Design, InfeasibleDesign, Phase, as_point
@@ -54,7 +55,7 @@ class _Search:
 
     def _run(self, mission: Mission, geo: Plan, start: Start, retry: dict | None = None) -> Attempt:
         if geo.segments is not None:  # the polyline segments holding the start's own arc ends
-            geo = replace(geo, segments=polyline_segments(mission.path, start.starts, start.deltas))
+            geo = replace(geo, segments=mission.path.arc_segments(start.starts, start.deltas))
         own = dict(mission.design.solver_options)  # the mission's own options win over a retry's
         tried = solve(mission, geo, start, {**{k: v for k, v in (retry or {}).items() if k not in own}, **(self.options or {})})
         if geo.cycles in self.fail_at and mission is self.mission:
@@ -215,7 +216,7 @@ def _member_search(search: _Search, best: Attempt) -> Attempt:
     in turn and keeps a change that shortens the mission. Not an exhaustive search over all
     ``M^N`` assignments."""
     mission = search.mission
-    leaves = members(mission.gps)
+    leaves = union_members(mission.gps)
     geo = best.problem.plan
     if len(leaves) < 2 or geo.kind != "free":
         return best
@@ -242,7 +243,7 @@ def _member_search(search: _Search, best: Attempt) -> Attempt:
                 g = plan(mission, N, tuple(trial))
             except (ValueError, ZeroDivisionError):
                 continue
-            if any(leaf_kind(leaves[k]) == "other" for k in g.return_member):
+            if any(leaves[k].nlp_kind == "other" for k in g.return_member):
                 continue
             a = search.count(N, g)
             if a is not None and a.mission_time < best.mission_time - 1e-9:

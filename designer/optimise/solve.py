@@ -21,7 +21,7 @@ from designer.progress import say
 from designer.optimise.builder import Problem, problem
 from designer.optimise.derivatives import derivative_functions
 from designer.optimise.guesses import Start, from_solution, pack, parameters
-from designer.optimise.plan import Plan, segment_of
+from designer.optimise.plan import Plan
 
 #: IPOPT's options (its own names). The tolerances fit the problem: every constraint row is in
 #: seconds, metres or a logarithm (designer.optimise.constraints), and validation checks the
@@ -192,7 +192,7 @@ def _moved_segments(mission: Mission, attempt: Attempt):
         key = round(float(value) / tol)
         return float(value) + (values[key][0] * 1e3 * tol if key in values else 0.0)
 
-    moved = tuple(segment_of(path, nudged(s[i]), True) + segment_of(path, nudged(s[i] + d[i]), False) for i in range(len(s)))
+    moved = tuple(path.segment_at(nudged(s[i]), True) + path.segment_at(nudged(s[i] + d[i]), False) for i in range(len(s)))
     return None if moved == prob.plan.segments else moved
 
 
