@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 from hypothesis import given
+from hypothesis import strategies as st
 
 from designer.geometry import Box
 from shape_cases import BOX, BOX3, check_projection, coord, dense_boundary
@@ -107,3 +108,22 @@ def test_box_inward_normals_and_corner_bisector():
     samples = BOX.boundary_samples(12)
     np.testing.assert_allclose(BOX.signed_distance(samples), 0.0, atol=1e-15)
     np.testing.assert_allclose(samples[:3], [[0, 0], [1, 0], [2, 0]], atol=1e-15)  # perimeter 12, from lower
+
+
+# --------------------------------------------------------------------------- NLP form
+
+
+@given(x=st.floats(0.0, 4.0), y=st.floats(0.0, 2.0))
+def test_box_faces_give_the_depth_inside(x, y):
+    p = np.array([x, y])
+    assert BOX.nlp_kind == "faces"
+    depth = min(float(n @ p) - o for n, o in BOX.faces())
+    assert depth == pytest.approx(-float(BOX.signed_distance(p)), abs=1e-14)
+
+
+def test_box_faces_and_support():
+    normals = [tuple(n) for n, _ in BOX3.faces()]
+    assert normals == [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)]
+    assert [o for _, o in BOX3.faces()] == [-1.0, -1.0, 0.0, -4.0, 1.0, -2.0]
+    for n in (np.array([1.0, 0.0, 0.0]), np.array([-0.3, 0.7, 0.2])):
+        assert BOX3.support(n) == pytest.approx(float(np.max(BOX3.corners() @ n)), abs=1e-14)

@@ -79,3 +79,15 @@ def test_casadi_point_equals_point(path):
     v = ca.SX.sym("s")
     f = ca.Function("f", [v], [path.casadi_point(v)])
     np.testing.assert_allclose(np.array(f(0.37 * path.length)).ravel(), path.point(0.37 * path.length), atol=1e-6)
+
+
+def test_casadi_loads_only_for_an_nlp():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]  # this tree's designer, not the installed one
+    for module in ("designer.geometry", "designer.mission", "designer.heuristic"):
+        code = f"import sys, {module}; print('casadi' in sys.modules)"
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=root).stdout
+        assert out.strip() == "False", module

@@ -83,3 +83,11 @@ def test_closest_arclength_just_below_the_start_is_in_range(dy):
     c = Circle((0.0, 0.0), 2.0)
     back = c.closest_arclength(np.array([2.0, dy]))
     assert 0.0 <= back < c.length
+
+
+def test_circle_max_curvature_is_the_sampled_one():
+    from designer.geometry.shapes import Path
+
+    assert CIRCLE.max_curvature() == 1 / 1.5
+    assert Path.max_curvature(CIRCLE) == pytest.approx(1 / 1.5, rel=1e-15)
+    assert CIRCLE.arc_segments([0.0, 1.0], 0.5) is None

@@ -67,3 +67,33 @@ def test_disk_centre_maps_to_plus_x_and_vectorises():
     np.testing.assert_allclose(DISK.closest_boundary_point(pts)[0, 1], [0.5, 1.0], atol=1e-14)
     np.testing.assert_allclose(DISK.closest_boundary_point(pts)[1, 0], [-1.5, -1.0], atol=1e-14)
     assert DISK.dim == 2 and DISK.inradius == 2.0
+
+
+# --------------------------------------------------------------------------- NLP form
+
+
+def test_disk_nlp_kind_and_support():
+    assert DISK.nlp_kind == "disk" and Disk((0.0, 0.0, 0.0), 1.0).nlp_kind == "other"
+    for n in (np.array([1.0, 0.0]), np.array([-0.3, 0.7])):
+        dense = DISK.boundary_samples(100_000) @ n
+        assert DISK.support(n) == pytest.approx(float(np.max(dense)), abs=1e-8)
+    with pytest.raises(TypeError, match="not an intersection of half-spaces"):
+        DISK.faces()
+
+
+@pytest.mark.parametrize("center, radius", [((1.0, -3.0), 5.0), ((9.0, 0.0), 1.5), ((0.5, -1.0), 4.0)])
+def test_disk_path_distances_closed_form_against_sampling(center, radius):
+    from designer.geometry import Circle
+    from designer.geometry.shapes import Region
+
+    circle = Circle(center, radius)
+    exact = DISK.path_distances(circle, 0.3)
+    sampled = Region.path_distances(DISK, circle, 0.3)  # the default: dense samples, less half their spacing
+    spacing = circle.length / 4000
+    for e, s in zip(exact, sampled):
+        assert s <= e + 1e-12 and e - s <= spacing
+    assert exact[1] == pytest.approx(exact[0] + 0.3, abs=1e-14)
+    # by hand: the nearest and farthest path points lie on the line through the centres
+    dc = math.dist(center, DISK.center)
+    assert exact[0] == pytest.approx(abs(dc - radius) - DISK.radius, abs=1e-14)
+    assert exact[2] == pytest.approx(dc + radius - DISK.radius, abs=1e-14)

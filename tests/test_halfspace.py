@@ -45,3 +45,14 @@ def test_halfspace_properties():
     assert line.contains(line.patch_outline()).all()
     with pytest.raises(ValueError, match="non-zero"):
         HalfSpace((0.0, 0.0), 1.0)
+
+
+# --------------------------------------------------------------------------- NLP form
+
+
+@given(x=coord, y=coord, z=coord)
+def test_halfspace_face_gives_the_depth(x, y, z):
+    p = np.array([x, y, z])
+    (n, o), = SLANT.faces()
+    assert SLANT.nlp_kind == "faces"
+    assert float(n @ p) - o == pytest.approx(-float(SLANT.signed_distance(p)), abs=1e-12)

@@ -154,3 +154,22 @@ def test_a_polygon_at_the_vertex_limit_is_checked_quickly_and_one_more_refused()
     Polygon(tuple(map(tuple, np.column_stack([r * np.cos(theta), r * np.sin(theta)]))))
     with pytest.raises(ValueError, match="more than designer allows"):
         Polygon(tuple((float(np.cos(t)), float(np.sin(t))) for t in np.linspace(0, 6, MAX_VERTICES + 1)))
+
+
+# --------------------------------------------------------------------------- NLP form
+
+
+@settings(max_examples=60)
+@given(u=st.floats(0.0, 1.0), v=st.floats(0.0, 1.0))
+def test_convex_polygon_faces_give_the_depth_inside(u, v):
+    p = np.array([3.0 * u * (1 - v), 4.0 * v])  # the unit square folded into the triangle
+    for pg in (TRIANGLE, TRIANGLE_R):
+        assert pg.nlp_kind == "faces"
+        depth = min(float(n @ p) - o for n, o in pg.faces())
+        assert depth == pytest.approx(-brute_polygon_sd(TRIANGLE_V, *p), abs=1e-12)
+
+
+def test_non_convex_polygon_is_other_and_support_is_the_farthest_vertex():
+    assert L_SHAPE.nlp_kind == "other"
+    for n in (np.array([1.0, 0.0]), np.array([-0.3, 0.7])):
+        assert L_SHAPE.support(n) == pytest.approx(float(np.max(dense_boundary(L_V) @ n)), abs=1e-12)

@@ -66,3 +66,27 @@ def test_polyline_rejections():
     ]:
         with pytest.raises(ValueError, match=msg):
             Polyline(*args)
+
+
+# --------------------------------------------------------------------------- NLP form
+
+
+@given(s=st.floats(-20.0, 40.0), line=st.sampled_from([OPEN, LOOP]))
+def test_segment_at_holds_the_point(s, line):
+    if not line.closed:
+        s = min(max(s, 0.0), line.length)
+    pts, units, lens, cum = line.segment_table
+    for at_start in (True, False):
+        k, w = line.segment_at(s, at_start)
+        t = s - w * line.length - cum[k]
+        assert -1e-9 <= t <= lens[k] + 1e-9
+        np.testing.assert_allclose(pts[k] + units[k] * t, line.point(s), atol=1e-9)
+
+
+def test_segment_at_a_vertex_and_arc_segments():
+    assert OPEN.segment_at(3.0, True) == (1, 0)  # an arc starting at the vertex leaves along segment 1
+    assert OPEN.segment_at(3.0, False) == (0, 0)  # an arc ending there arrives along segment 0
+    assert LOOP.segment_at(12.0 + 3.0, True) == (1, 1)  # the second lap
+    assert OPEN.arc_segments([0.0, 3.0], [3.0, 4.0]) == ((0, 0, 0, 0), (1, 0, 1, 0))
+    assert OPEN.arc_segments([0.0, 5.0], 2.0) == ((0, 0, 0, 0), (1, 0, 1, 0))
+    assert OPEN.max_curvature() == 0.0

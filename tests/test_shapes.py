@@ -337,3 +337,14 @@ def test_a_long_segment_through_the_region_is_caught_where_sampling_missed_it():
     # touching counts as meeting (the path must lie in the open X_u)
     assert segments_meet_region(disk, np.array([[-2.0, 1.0]]), np.array([[2.0, 1.0]]))[0]
     assert segments_meet_region(Box((0, 0), (1, 1)), np.array([[1.0, 2.0]]), np.array([[1.0, 1.0]]))[0]
+
+
+def test_the_cushion_must_fit_in_every_member_of_nested_unions():
+    data = _data("lawnmower_field")
+    small = {"shape": "disk", "center": [-3.6, -0.5], "radius": 0.5}  # shallower than the 0.6 m cushion
+    data["gps"] = {"shape": "union", "regions": [{"shape": "disk", "center": [-1.4, -1.4], "radius": 1.0}, small]}
+    assert _error(data).endswith("design.cushion_depth: 0.6 m does not fit inside GPS region 1 (gps.regions item 1) "
+                                 "(depth available 0.5 m)")
+    data["gps"]["regions"] = [{"shape": "union", "regions": data["gps"]["regions"]}]  # the same leaves, nested
+    assert _error(data).endswith("design.cushion_depth: 0.6 m does not fit inside GPS region 1 (counting the members "
+                                 "of nested unions in order) (depth available 0.5 m)")

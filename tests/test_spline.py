@@ -77,3 +77,10 @@ def test_spline_basics_and_rejections():
     ]:
         with pytest.raises(ValueError, match=msg):
             Spline(*args)
+
+
+def test_spline_max_curvature_and_no_segments():
+    dense = RING.curvature(np.linspace(0.0, RING.length, 100_001))
+    assert RING.max_curvature() == pytest.approx(float(np.max(dense)), rel=1e-3)
+    assert RING.max_curvature() == pytest.approx(1 / R, rel=1e-3)
+    assert OPEN_SPLINE.arc_segments([0.0], 1.0) is None

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 
-from designer.geometry import Box, Disk, HalfSpace, Polygon, Union
+from designer.geometry import Box, Disk, HalfSpace, Polygon, Union, union_members
 from shape_cases import L_V, coord
 
 
@@ -58,3 +58,13 @@ def test_union_basics_and_rejections():
         Union((Disk((0, 0), 1.0), Box((3, 3, 3), (4, 4, 4))))
     with pytest.raises(NotImplementedError):
         U.casadi_depth(ca.SX.sym("x", 2))
+
+
+def test_union_members_flattens_nested_unions_in_order():
+    a, b, c = Disk((0.0, 0.0), 1.0), Disk((5.0, 0.0), 1.0), Box((-1.0, 3.0), (1.0, 4.0))
+    nested = Union((Union((a, b)), c))
+    assert union_members(nested) == [a, b, c]
+    assert union_members(a) == [a]
+    assert nested.nlp_kind == "other"
+    with pytest.raises(TypeError):
+        nested.faces()
