@@ -593,7 +593,8 @@ class _Section:
         """Refuse a value outside its :data:`LIMITS` range, naming the range."""
         lo, hi = LIMITS.get(self.name(key), (-math.inf, math.inf))
         if not lo <= value <= hi:
-            self.fail(f"must lie in [{lo:g}, {hi:g}] (designer's limits), got {value:g}", key)
+            shown = f"{value:g}" if abs(value) < 1e300 else _show(value)  # an integer past floats cannot be :g
+            self.fail(f"must lie in [{lo:g}, {hi:g}] (designer's limits), got {shown}", key)
 
     def boolean(self, key: str, default: Any = ...) -> bool:
         value = self.raw(key, default)

@@ -309,3 +309,9 @@ def test_field_units_default_empty_and_kept_through_a_slice():
     field = mission(field__units=" µg/m³ ").field
     assert field.units == "µg/m³"
     assert Field(((0.0, 0.0, 0.0, 1.0),), 1.0, ((0, 1),) * 3, "K").slice(2, 0.5).units == "K"
+
+
+def test_an_integer_too_large_for_a_float_is_a_one_line_error():
+    data = with_overrides(paper_dict(), {"simulation.seed": 10**400})
+    with pytest.raises(MissionError, match=r"^m.yaml: simulation.seed: must lie in \[0, 4.29497e\+09\] \(designer's limits\), got 1000"):
+        parse_mission(data, source="m.yaml")
