@@ -18,6 +18,7 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from designer.geometry import PATHS, REGIONS, Box, Circle, Disk, HalfSpace, LawnMower, Polygon, Polyline, Spline, Union, segments_meet_region
+from designer.geometry.shapes import SectionReader
 from designer.mission import PATH_SHAPES, REGION_SHAPES, Mission, MissionError, load_mission, parse_mission
 from factories import addresses, mutate, paper_dict, with_overrides
 
@@ -277,8 +278,11 @@ def test_the_registry_round_trips_every_yaml_name():
 class Square(Box):
     """A shape that designer does not ship: a square given by its centre and side."""
 
+    readers = []  # the section readers it was given
+
     @classmethod
     def from_yaml(cls, section):
+        cls.readers.append(section)
         (x, y), half = section.vector("center", 2), section.number("side", positive=True) / 2.0
         return cls((x - half, y - half), (x + half, y + half))
 
@@ -289,6 +293,8 @@ def test_a_shape_registered_here_is_read_from_yaml_without_touching_mission(monk
     data["gps"] = {"shape": "square", "center": [-1.5, -1.5], "side": 2.0}
     m = _parse(data)
     assert type(m.gps) is Square and m.gps == Square((-2.5, -2.5), (-0.5, -0.5))
+    wanted = [n for n in vars(SectionReader) if not n.startswith("_")] + ["source"]
+    assert wanted and all(hasattr(Square.readers[-1], n) for n in wanted)  # the mission's reader is a SectionReader
     data["gps"]["side"] = -1.0  # its own one-line errors, named by the mission's reader
     assert _error(data) == "m.yaml: gps.side: must be > 0, got -1"
     data["gps"] = {"shape": "union", "regions": [{"shape": "square", "center": [-1.5, -1.5], "side": 2.0}]}

@@ -24,7 +24,9 @@ PATHS: dict[str, type] = {}
 
 class SectionReader(Protocol):
     """What a shape's reader needs of the mission's reader of one mapping (designer.mission):
-    typed reads by key that raise the one-line mission error naming the field."""
+    typed reads by key that raise the one-line mission error naming the field; ``at`` gives the
+    reader of one mapping of a list, ``points`` reads a list of points, ``describe`` names a YAML
+    value's kind for messages ("a mapping", "a list", ...)."""
 
     source: str
 
@@ -39,6 +41,7 @@ class SectionReader(Protocol):
     def choice(self, key: str, options: tuple[str, ...], default: Any = ...) -> str: ...
     def vector(self, key: str, length: int | None = None, default: Any = ...) -> tuple[float, ...]: ...
     def points(self, key: str, dims: tuple[int, ...], at_least: int) -> list[tuple[float, ...]]: ...
+    def describe(self, value: Any) -> str: ...
     def done(self) -> None: ...
 
 
