@@ -361,19 +361,7 @@ def _assemble(mission: Mission, geo: Plan) -> Problem:
     Z = [X[int(offsets[i]): int(offsets[i + 1])] for i in range(N)]
     data = [cycle_data(mission, geo, i) for i in range(N)]
 
-    # Bounds, and the index of every variable (cycle by cycle).
-    lbx, ubx = np.empty(offsets[-1]), np.empty(offsets[-1])
-    variables: dict[str, list] = {}
-    for i, k in enumerate(keys):
-        at = offsets[i]
-        for name, n, lb, ub in fns[k].layout:
-            lbx[at: at + n], ubx[at: at + n] = lb, ub
-            variables.setdefault(name, []).extend(range(at, at + n))
-            at += n
-    variables = {name: np.array(ix, int) for name, ix in variables.items()}
-    if geo.kind == "fixed":  # the heuristic's arcs, held
-        lbx[variables["s"]] = ubx[variables["s"]] = geo.starts
-        lbx[variables["delta"]] = ubx[variables["delta"]] = geo.delta
+    lbx, ubx, variables = _variable_bounds(fns, keys, offsets, geo)
 
     # Where each cycle starts: x̂(0), then the previous cushion; ℓ enters as ln V(0), then ℓ_return.
     cushions = _mapped(fns, keys, lambda f, k, idx: f.points.map(len(idx))(
@@ -407,15 +395,7 @@ def _assemble(mission: Mission, geo: Plan) -> Problem:
                 lbg.append(np.full(n, lb)), ubg.append(np.full(n, ub))
                 at += n
 
-    # The arcs tile the whole path (an open one from the end the plan starts at).
-    s_ix, d_ix = variables["s"], variables["delta"]
-    tiling = []
-    if N > 1:
-        s, dl = X[s_ix.tolist()], X[d_ix.tolist()]
-        contiguous = (s[:-1] - s[1:] - dl[1:]) if geo.reverse else (s[1:] - s[:-1] - dl[:-1])
-        tiling.append(("arc_contiguous", contiguous, 0.0, 0.0))
-    tiling.append(("arc_coverage", ca.sum1(X[d_ix.tolist()]) - path.length, 0.0, 0.0))
-    for name, expr, lb, ub in tiling:
+    for name, expr, lb, ub in _tiling(X, variables, geo, path.length):
         start = sum(part.numel() for part in g_parts)
         g_parts.append(expr)
         groups[name] = list(range(start, start + expr.numel()))
@@ -431,6 +411,36 @@ def _assemble(mission: Mission, geo: Plan) -> Problem:
              "tiling": ca.vertcat(*g_parts[len(fns):])}
     return Problem(N, geo, X, P, f_obj, g, variables, {n: np.array(ix, int) for n, ix in groups.items()}, units,
                    lbx, ubx, np.concatenate(lbg), np.concatenate(ubg), evaluate, time.perf_counter() - clock, parts=parts)
+
+
+def _variable_bounds(fns: dict, keys: list, offsets: np.ndarray, geo: Plan) -> tuple:
+    """The bounds of the decision vector and the index of every variable, cycle by cycle."""
+    lbx, ubx = np.empty(offsets[-1]), np.empty(offsets[-1])
+    variables: dict[str, list] = {}
+    for i, k in enumerate(keys):
+        at = offsets[i]
+        for name, n, lb, ub in fns[k].layout:
+            lbx[at: at + n], ubx[at: at + n] = lb, ub
+            variables.setdefault(name, []).extend(range(at, at + n))
+            at += n
+    variables = {name: np.array(ix, int) for name, ix in variables.items()}
+    if geo.kind == "fixed":  # the heuristic's arcs, held
+        lbx[variables["s"]] = ubx[variables["s"]] = geo.starts
+        lbx[variables["delta"]] = ubx[variables["delta"]] = geo.delta
+    return lbx, ubx, variables
+
+
+def _tiling(X: ca.MX, variables: dict, geo: Plan, length: float) -> list:
+    """The rows by which the arcs tile the whole path (an open one from the end the plan starts
+    at): (name, expression, lower, upper), linear in x."""
+    s_ix, d_ix = variables["s"], variables["delta"]
+    rows = []
+    if geo.cycles > 1:
+        s, dl = X[s_ix.tolist()], X[d_ix.tolist()]
+        contiguous = (s[:-1] - s[1:] - dl[1:]) if geo.reverse else (s[1:] - s[:-1] - dl[:-1])
+        rows.append(("arc_contiguous", contiguous, 0.0, 0.0))
+    rows.append(("arc_coverage", ca.sum1(X[d_ix.tolist()]) - length, 0.0, 0.0))
+    return rows
 
 
 def _mapped(fns, keys, call):
