@@ -31,13 +31,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-
 from designer.dwell import rates
 from designer.mission import Mission
-from designer.phases import PEAK_RATE
-
-#: Peak of |S″(ρ)| of the smoother step: a straight segment's peak acceleration is PEAK_ACCEL · d / T².
-PEAK_ACCEL = 10.0 / math.sqrt(3.0)
+from designer.phases import PEAK_ACCEL, PEAK_RATE
 
 
 @dataclass(frozen=True)
@@ -53,6 +49,7 @@ class Necessary:
     v_max_any : float, m/s, least v_max with any number of cycles
     v_max_capped : float, m/s, least v_max with at most ``max_cycles`` cycles
     a_max_any : float, m/s², least a_max with any number of cycles (without a speed limit)
+    d_far : float, m, distance from X_a of the path point farthest from it
     """
 
     d_out: float
@@ -64,6 +61,7 @@ class Necessary:
     v_max_any: float
     v_max_capped: float
     a_max_any: float
+    d_far: float = 0.0
 
     def problems(self, mission: Mission) -> list[str]:
         """The mission's limits that break these conditions, each with what would fix it (``a_max``
@@ -87,13 +85,13 @@ class Necessary:
         return out
 
 
-def path_clearance(mission: Mission) -> float:
-    """A lower bound on the distance from ``X_a`` to the path, m (exact for a circle around a disk).
-
-    Otherwise the least signed distance of path samples, less half their arc spacing: the signed
-    distance is 1-Lipschitz along an arc-length parametrised path.
-    """
-    return mission.gps.path_distances(mission.path, 0.0)[0]
+def longest_stay(mission: Mission, level: float) -> float:
+    """The longest stay outside GPS from ``V̄ = level`` up to V_u by (19) or the sharp bound, s
+    (``math.inf`` without disturbance: V̄ = 0 never grows)."""
+    try:
+        return float(rates(mission).dt_u_max(level))
+    except (ZeroDivisionError, ValueError):
+        return math.inf
 
 
 def necessary_bounds(mission: Mission, level: float = 0.0) -> Necessary:
@@ -108,16 +106,14 @@ def necessary_bounds(mission: Mission, level: float = 0.0) -> Necessary:
     -------
     Necessary, with the distances (m), the longest dwell (s) and the least limits (m/s, m/s²).
     """
-    r = rates(mission)
-    d_out = path_clearance(mission)
-    d_back = d_out + mission.design.cushion_depth
-    dwell = r.dt_u_max(level)
+    d_out, d_back, d_far = mission.gps.path_distances(mission.path, mission.design.cushion_depth)
+    dwell = longest_stay(mission, level)
     cap = mission.design.max_cycles
     arc = mission.path.length / cap
     v_any = PEAK_RATE * (d_out + d_back) / dwell
     v_capped = PEAK_RATE * (d_out + d_back + arc) / dwell
     a_any = (math.sqrt(PEAK_ACCEL * d_out) + math.sqrt(PEAK_ACCEL * d_back)) ** 2 / dwell**2
-    return Necessary(d_out, d_back, arc, cap, level, dwell, v_any, v_capped, a_any)
+    return Necessary(d_out, d_back, arc, cap, level, dwell, v_any, v_capped, a_any, d_far)
 
 
 def optimiser_bounds(mission: Mission) -> Necessary:

@@ -16,6 +16,9 @@ import numpy as np
 #: Peak of S'(ρ) for the smoother step: the peak speed of a segment is PEAK_RATE · distance / duration.
 PEAK_RATE = 15.0 / 8.0
 
+#: Peak of |S″(ρ)|: the peak acceleration of a straight segment is PEAK_ACCEL · distance / duration².
+PEAK_ACCEL = 10.0 / 3.0**0.5
+
 #: Kinds of phase, in the order of one cycle (DESIGN.md §3).
 KINDS = ("A", "U1", "U2", "U3")
 

@@ -8,7 +8,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from designer.dwell import rates
+from designer.feasibility import optimiser_bounds
 from designer.mission import Mission
 from designer.optimise.guesses import arc_time, segment_time
 from designer.phases import PEAK_RATE, InfeasibleDesign
@@ -32,30 +32,17 @@ class Bounds:
     d_far: float = 0.0
 
 
-def longest_stay(mission: Mission) -> float:
-    """The longest stay outside X_a any design may make, s: from V_l (exit level fixed) or from
-    V̄ = 0 (the least level any exit can have), up to V_u by (19)."""
-    r = rates(mission)
-    start = mission.V_l if mission.design.exit_level == "fixed" else 0.0
-    try:
-        return float(r.dt_u_max(start))
-    except (ZeroDivisionError, ValueError):  # no disturbance: V̄ = 0 never grows
-        return math.inf
-
-
 def necessary_bounds(mission: Mission) -> Bounds:
-    """Least distances out and back, the longest dwell, and the fewest cycles.
+    """Least distances out and back, the longest dwell (designer.feasibility.optimiser_bounds),
+    and the fewest cycles.
 
     Every cycle's stay outside X_a covers U1 (at least ``d_out``), its arc and U3 (at least
     ``d_back``) within ``dwell``, each at most at v_max (and a_max): the arcs one stay can cover
     are bounded, hence the count (a certified design counts even more time as outside).
-
-    The distances are the region's (``path_distances``: in closed form for a disk and a circle,
-    otherwise lower bounds from densely sampled path points).
     """
     path = mission.path
-    d_out, d_back, d_far = mission.gps.path_distances(path, mission.design.cushion_depth)
-    dwell = longest_stay(mission)
+    n = optimiser_bounds(mission)
+    d_out, d_back, d_far, dwell = n.d_out, n.d_back, n.d_far, n.dwell
     spare = dwell - segment_time(d_out, mission) - segment_time(d_back, mission)
     if spare <= 0 or arc_time(path.length / mission.design.max_cycles, mission) > spare:
         return Bounds(d_out, d_back, dwell, 0, d_far)

@@ -28,11 +28,8 @@ import numpy as np
 
 from designer.certificate import PEAK_ALLOWANCE
 from designer.dwell import Rates
-from designer.phases import PEAK_RATE
+from designer.phases import PEAK_ACCEL, PEAK_RATE
 from designer.trajectory import smoother_polynomial as S
-
-#: Peak of |S″(ρ)|: the peak acceleration of a straight segment is PEAK_ACCEL · d / T².
-PEAK_ACCEL = 10.0 / math.sqrt(3.0)
 
 #: ∫₀¹ S′(ρ)² dρ: the energy ∫‖ẋ̄_d‖² dt of a segment of length d in time T is ENERGY_RATE · d² / T.
 ENERGY_RATE = 10.0 / 7.0

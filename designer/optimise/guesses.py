@@ -18,10 +18,10 @@ from designer.dwell import rates
 from designer.geometry import union_members
 from designer.mission import Mission
 from designer.optimise.builder import RHO_MAX, T_MIN, Problem, PARAMS
-from designer.optimise.constraints import ACCEL_RHO, CERTIFY_SIGMA, EPS_M, PEAK_ACCEL
+from designer.optimise.constraints import ACCEL_RHO, CERTIFY_SIGMA, EPS_M
 from designer.optimise.hold import Allowance
 from designer.optimise.plan import Plan
-from designer.phases import PEAK_RATE, Design
+from designer.phases import PEAK_ACCEL, PEAK_RATE, Design
 from designer.trajectory import smoother_step
 
 
