@@ -23,10 +23,31 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from designer.mission import Mission
+if TYPE_CHECKING:  # the mission's reader checks its gains with the functions below
+    from designer.mission import Mission
+
+
+def lipschitz_constant(A) -> float:
+    """``L_f``, the Lipschitz constant of ``f(x) = A x``: the spectral norm ``‖A‖₂``, 1/s."""
+    return float(np.linalg.norm(np.array(A), 2))
+
+
+def least_eigenvalue(matrix) -> float:
+    """``λ_min`` of the symmetric part ``(M + Mᵀ)/2`` of a gain: ``xᵀ M x ≥ λ_min ‖x‖²`` for every x."""
+    m = np.array(matrix)
+    return float(np.min(np.linalg.eigvalsh(0.5 * (m + m.T))))
+
+
+def initial_level(x0, x_hat0) -> float:
+    """``V(0) = ½‖x(0) − x̂(0)‖²``, the Lyapunov function at t = 0 (the reference starts at
+    ``x̂(0)``, so ``e2(0) = 0``)."""
+    e1 = np.subtract(x0, x_hat0)
+    return 0.5 * float(e1 @ e1)
+
 
 def log_norm(matrix) -> float:
     """Logarithmic 2-norm ``μ(M) = λ_max((M + Mᵀ)/2)``, 1/s: ``D⁺‖e‖ ≤ μ(M)‖e‖`` along ``ė = M e``."""
@@ -122,16 +143,10 @@ def rates(mission: Mission) -> Rates:
     c = gbar**2 / (2.0 * lambda_u)
     A = np.array(mission.A, float)
     if mission.dwell_bound == "paper":
-        lam1 = float(np.min(np.linalg.eigvalsh(_sym(mission.k1))))
-        lam2 = float(np.min(np.linalg.eigvalsh(_sym(mission.k2))))
+        lam1, lam2 = least_eigenvalue(mission.k1), least_eigenvalue(mission.k2)
         lambda_a = 2.0 * min(lam1 - mission.L_f, lam2)
         return Rates("paper", lambda_a, lambda_u, c, gbar, mission.V_u, mission.V_l, 1.0, 1.0, lambda_u, 0.5 * gbar**2)
     # With GPS the sliding term cancels g (ḡ‖e1‖₁ ≥ e1ᵀg), so ‖e1‖ decays at −μ(A − k1) and V = ½‖e1‖²
     # at twice that; e2 ≡ 0 needs no rate of its own.
     lambda_a = -2.0 * log_norm(A - np.array(mission.k1, float))
     return Rates("sharp", lambda_a, lambda_u, c, gbar, mission.V_u, mission.V_l, 2.0, 0.5, log_norm(A), gbar)
-
-
-def _sym(matrix: tuple[tuple[float, ...], ...]) -> np.ndarray:
-    m = np.array(matrix)
-    return 0.5 * (m + m.T)

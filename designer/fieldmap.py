@@ -27,7 +27,8 @@ from threadpoolctl import threadpool_limits
 from designer.certificate import certify
 from designer.dwell import rates
 from designer.gp import INDUCING, MAX_EXACT, SOR_SUBSET, GaussianProcess, fit_gp
-from designer.mission import Mission, MissionError, check_memory
+from designer.limits import check_memory
+from designer.mission import Mission, MissionError
 from designer.nigp import fit_noisy_input_gp
 from designer.phases import Design
 from designer.simulation import Measurements, Run

@@ -30,7 +30,8 @@ from typing import Sequence
 import numpy as np
 
 from designer.dwell import rates
-from designer.mission import Mission, MissionError, check_memory
+from designer.limits import check_memory
+from designer.mission import Mission, MissionError
 from designer.phases import Design
 from designer.trajectory import reference
 

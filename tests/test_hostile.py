@@ -19,7 +19,9 @@ from hypothesis import strategies as st
 
 from designer import interrupt, outputs, pipeline
 from designer.cli import main
-from designer.mission import MAX_DEPTH, MAX_VALUES, folder_name, load_mission, read_yaml, MissionError
+from designer.limits import folder_name
+from designer.mission import MissionError, load_mission
+from designer.safeyaml import MAX_DEPTH, MAX_VALUES, read_yaml
 from factories import ROOT, paper_dict, paper_field, with_overrides
 
 #: A quick mission: the heuristic design, a coarse step, a small map.
@@ -189,7 +191,7 @@ def test_memory_is_estimated_before_allocating():
     assert 0.1 * 2**30 < memory_needed(10**6, 1, 3) < 0.3 * 2**30
     assert memory_needed(10**6, 100, 3, record=False) > 10 * memory_needed(10**6, 1, 3, record=False)
     with pytest.raises(MissionError, match=r"the simulation \(2 runs of 7 steps\) needs 7\.0 GiB"):
-        from designer.mission import check_memory
+        from designer.limits import check_memory
         check_memory("x.yaml", "the simulation (2 runs of 7 steps)", 7.0 * 2**30, "raise simulation.dt")
 
 
@@ -417,7 +419,7 @@ def test_the_module_entry_point_exits_3_without_a_traceback(tmp_path):
 def test_the_readme_states_every_limit():
     import re
 
-    from designer.mission import LIMITS
+    from designer.limits import LIMITS
 
     text = (ROOT / "README.md").read_text()
     rows = text[text.index("### Limits"):].split("\n\n")[2].splitlines()[2:]

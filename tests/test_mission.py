@@ -12,7 +12,8 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from designer.gp import HyperparameterBounds, Hyperparameters
-from designer.mission import Field, Mission, MissionError, load_mission, parse_mission
+from designer.mission import Mission, MissionError, load_mission, parse_mission
+from designer.scalarfield import Field
 from factories import PAPER, addresses, mission, mutate, paper_dict, with_overrides
 
 
