@@ -24,6 +24,7 @@ from designer.cluster import ClusterError
 from designer.mission import Mission, MissionError, load_mission
 from designer.phases import InfeasibleDesign
 from designer.progress import quiet
+from designer.settings import DESIGN_KINDS
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: Most disturbance seeds one command simulates (validate, compare, map --seeds), and most processes.
@@ -82,7 +83,7 @@ def _parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="design, simulate, validate and map a mission; write results/<mission>/")
     run.add_argument("mission", type=Path, help="mission YAML file")
     run.add_argument("--out", type=Path, help="output folder (default: results/<mission name>)")
-    run.add_argument("--design", choices=("heuristic", "optimised"), help="override the mission's design.kind")
+    run.add_argument("--design", choices=DESIGN_KINDS, help="override the mission's design.kind")
     run.add_argument("--force", action="store_true", help=FORCE_HELP)
     check = sub.add_parser("check", help="validate the mission file and estimate from necessary bounds whether it is feasible")
     check.add_argument("mission", type=Path, help="mission YAML file")
@@ -90,7 +91,7 @@ def _parser() -> argparse.ArgumentParser:
     val = sub.add_parser("validate", help="prove the design under many random disturbances and the worst cases")
     val.add_argument("mission", type=Path, help="mission YAML file")
     val.add_argument("--seeds", type=int, default=200, help="random disturbance draws (default 200)")
-    val.add_argument("--design", choices=("heuristic", "optimised"), help="override the mission's design.kind")
+    val.add_argument("--design", choices=DESIGN_KINDS, help="override the mission's design.kind")
     val.add_argument("--out", type=Path, help="output folder (default: results/<mission name>)")
     val.add_argument("--jobs", type=int, default=1, help="worker processes of a local Dask cluster to spread the runs over (default 1: this process)")
     val.add_argument("--scheduler", help="run the batches on the existing Dask cluster at this address (tcp://HOST:PORT)")
@@ -109,7 +110,7 @@ def _parser() -> argparse.ArgumentParser:
     mp.add_argument("--run", type=Path, help="saved run (default: results/<mission name>/run.npz)")
     mp.add_argument("--seeds", type=int, help="instead of refitting the saved run, simulate this many disturbance "
                                               "seeds and map each run (map_seeds.json/.md, fig_map_seeds.png)")
-    mp.add_argument("--design", choices=("heuristic", "optimised"), help="with --seeds: override the mission's design.kind")
+    mp.add_argument("--design", choices=DESIGN_KINDS, help="with --seeds: override the mission's design.kind")
     mp.add_argument("--out", type=Path, help="output folder (default: the run's folder, or results/<mission name>)")
     mp.add_argument("--force", action="store_true", help=FORCE_HELP)
     rep = sub.add_parser("reproduce", help="rerun a results folder from its summary.json provenance and report every "
@@ -131,7 +132,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="a mission-file entry and its values: a list (design.v_max=4,6,8), a range LO:HI:N "
                          "(design.v_max=2:10:9) or simplex:STEP (design.weights=simplex:0.1); repeat for a grid")
     sw.add_argument("--zip", action="store_true", help="walk the --vary lists together instead of over their full grid")
-    sw.add_argument("--design", choices=("heuristic", "optimised", "both"), default="both", help="designs at each point (default both)")
+    sw.add_argument("--design", choices=(*DESIGN_KINDS, "both"), default="both", help="designs at each point (default both)")
     sw.add_argument("--validate", type=int, default=0, metavar="K", help="random seeds per point and design, with the worst cases (default 0)")
     sw.add_argument("--least-v-max", action="store_true", help="also bisect each point's least feasible v_max (slow)")
     sw.add_argument("--out", type=Path, help="output folder (default: results/<mission name>/sweep)")

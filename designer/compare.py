@@ -19,12 +19,10 @@ from designer.optimise import optimised_design
 from designer.phases import Design, InfeasibleDesign
 from designer.pipeline import make_design
 from designer.progress import say
+from designer.settings import DESIGN_KINDS
 from designer.simulation import Run, simulate
 from designer.validation import exit_levels, run_summary, validate_design, validate_run
 from designer.weights import best_weights
-
-#: Design kinds that :func:`compare` and :func:`min_feasible_v_max` know.
-KINDS = ("heuristic", "optimised")
 
 
 def _with_v_max(mission: Mission, v_max: float) -> Mission:
@@ -64,8 +62,8 @@ def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, to
         When no speed up to 2¹⁰ times the mission's ``v_max`` is feasible (the limit is elsewhere:
         the dwell bounds, a_max or u_max).
     """
-    if kind not in KINDS:
-        raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    if kind not in DESIGN_KINDS:
+        raise ValueError(f"kind must be one of {', '.join(DESIGN_KINDS)}, got {kind!r}")
     warm: list = []
 
     def feasible(v: float) -> bool:

@@ -366,6 +366,6 @@ def map_inputs(mission: Mission, measurements: Measurements) -> tuple[Mission, M
     if mission.p == 2:
         return mission, measurements
     z0 = survey_depth(mission)
-    flat = replace(mission, field=mission.field.slice(2, z0), path=ProjectedPath(mission.path))
+    flat = mission.on_survey_plane(z0, ProjectedPath(mission.path))
     projected = replace(measurements, true=measurements.true[:, :2], estimated=measurements.estimated[:, :2])
     return flat, projected

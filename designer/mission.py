@@ -12,6 +12,7 @@ A :class:`Mission` changes only through :meth:`Mission.replace`, which checks th
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import os
 from dataclasses import dataclass, field
@@ -106,6 +107,21 @@ class Mission:
             node = child
         node[parts[-1]] = value
         return parse_mission(data, source=self.source, name=self.name)
+
+    def on_survey_plane(self, z0: float, path: Any) -> "Mission":
+        """This 3-D mission as its 2-D map sees it (designer.fieldmap.map_inputs): the field sliced on
+        the plane ``z = z0`` (:meth:`Field.slice`, exact) and ``path``, the mission's path projected
+        to x–y. Not a mission file (its region stays 3-D), so it has none to :meth:`replace` in.
+
+        Raises
+        ------
+        ValueError
+            Unless the mission is 3-D and ``path`` is a 2-D path as long as the mission's.
+        """
+        if self.p != 3 or path.dim != 2 or path.length != self.path.length:
+            raise ValueError(f"{self.source}: the survey plane of a 3-D mission takes its path projected to x–y, "
+                             f"got a {path.dim}-D path of {path.length:g} m for a {self.p}-D mission")
+        return dataclasses.replace(self, field=self.field.slice(2, z0), path=path, raw=None)
 
     @property
     def V0(self) -> float:

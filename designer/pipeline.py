@@ -18,10 +18,9 @@ from designer.fieldmap import FieldMap, InputNoise, fit_map, input_noise
 from designer.heuristic import explain, heuristic_design
 from designer.mission import Mission
 from designer.phases import Design, InfeasibleDesign
+from designer.settings import DESIGN_KINDS
 from designer.simulation import Run, simulate
 from designer.validation import Check, exit_levels, validate_design, validate_run
-
-DESIGN_KINDS = ("heuristic", "optimised")
 
 
 def make_design(mission: Mission, kind: str | None = None) -> Design:

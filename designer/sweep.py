@@ -35,8 +35,9 @@ from designer import outputs
 from designer.cluster import Losses, Pool
 from designer.mission import Mission, MissionError
 from designer.phases import InfeasibleDesign
+from designer.settings import DESIGN_KINDS
 
-DESIGN_CHOICES = {"heuristic": ("heuristic",), "optimised": ("optimised",), "both": ("heuristic", "optimised")}
+DESIGN_CHOICES = {**{kind: (kind,) for kind in DESIGN_KINDS}, "both": DESIGN_KINDS}
 
 #: The columns of a row after the varied parameters.
 COLUMNS = ("design", "feasible", "reason", "cycles", "mission_time", "peak_speed", "min_feasible_v_max",
@@ -69,7 +70,7 @@ class Spec:
 
     varies: tuple[Vary, ...]
     zip: bool = False
-    designs: tuple[str, ...] = ("heuristic", "optimised")
+    designs: tuple[str, ...] = DESIGN_KINDS
     validate: int = 0
     least_v_max: bool = False
 

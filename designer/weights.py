@@ -8,8 +8,6 @@ that one point is not fair to the heuristic, so :func:`best_weights` searches th
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 from designer.heuristic import heuristic_design
 from designer.mission import Mission
 from designer.phases import Design, InfeasibleDesign
@@ -36,7 +34,7 @@ def best_weights(mission: Mission, step: float = 0.05) -> tuple[tuple[float, flo
     """
     best = None
     for weights in (tuple(mission.design.weights), *simplex(step)):
-        design = heuristic_design(replace(mission, design=replace(mission.design, weights=weights)))
+        design = heuristic_design(mission.replace("design.weights", list(weights)))
         if design.feasible and (best is None or speed_key(design.mission_time, design.peak_speed)
                                 < speed_key(best[1].mission_time, best[1].peak_speed)):
             best = weights, design

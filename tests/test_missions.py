@@ -4,7 +4,6 @@ says why), and closed-form checks of the geometry the new shapes add to the pipe
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -212,7 +211,7 @@ def test_current_drift_map_is_recovered_by_the_observers_predicted_positions():
     assert np.all(band(corrected, "true_positions") < 0.8 * band(corrected, "estimated_positions"))
     assert np.all(band(corrected, "noisy_input") < 0.8 * band(corrected, "estimated_positions"))
     assert np.all(nlpd(corrected, "noisy_input") < nlpd(corrected, "estimated_positions") - 0.1)
-    observed = map_study(replace(m, map=replace(m.map, input_noise="observed")), d, [0, 1, 2])
+    observed = map_study(m.replace("map.input_noise", "observed"), d, [0, 1, 2])
     assert np.all(band(observed, "noisy_input") > 0.9 * band(observed, "estimated_positions"))
 
 
@@ -224,7 +223,7 @@ def test_current_drift_noisy_input_gp_is_better_calibrated_on_the_path():
     from designer.mapstudy import map_study
 
     m = load_mission(PROBLEMS / "current_drift.yaml")
-    m = replace(m, map=replace(m.map, band=0.1, grid=101))
+    m = m.replace("map.band", 0.1).replace("map.grid", 101)
     study = map_study(m, make_design(m), [0, 1, 2])
     estimated = study.column("estimated_positions", "calibration_band").mean()
     noisy = study.column("noisy_input", "calibration_band").mean()

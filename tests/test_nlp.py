@@ -4,7 +4,6 @@ search, the heuristic, the phase-table validation and simulation."""
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -222,7 +221,7 @@ def test_solver_report(paper_design):
 
 
 def test_problem_is_built_once_per_count(paper):
-    faster = replace(paper, design=replace(paper.design, v_max=12.0))
+    faster = paper.replace("design.v_max", 12.0)
     built, _ = optimise.problem(paper, optimise.plan(paper, 3))
     again, seconds = optimise.problem(faster, optimise.plan(faster, 3))
     assert again is built and seconds == 0.0  # v_max is a parameter: the same problem, not rebuilt

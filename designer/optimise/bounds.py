@@ -127,8 +127,9 @@ def raise_if_hopeless(mission: Mission, bounds: Bounds, max_cycles: int) -> None
         )
     if d.a_max is not None:
         # Under a_max alone every time is (a constant)/√a_max: the least a_max makes their sum D.
-        unit_a = replace(mission, design=replace(d, v_max=math.inf, a_max=1.0))
-        root_sum = segment_time(bounds.d_out, unit_a) + segment_time(bounds.d_back, unit_a) + arc_time(arc, unit_a)
+        unit_a = replace(d, v_max=math.inf, a_max=1.0)
+        root_sum = (segment_time(bounds.d_out, mission, unit_a) + segment_time(bounds.d_back, mission, unit_a)
+                    + arc_time(arc, mission, unit_a))
         need_a = (root_sum / D) ** 2
         if d.a_max < need_a * (1 - 1e-12):
             raise InfeasibleDesign(

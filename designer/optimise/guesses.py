@@ -22,6 +22,7 @@ from designer.optimise.builder import RHO_MAX, T_MIN, Problem, PARAMS
 from designer.optimise.constraints import ACCEL_RHO, CERTIFY_MARGIN, CERTIFY_SIGMA, PEAK_ACCEL
 from designer.optimise.plan import Plan, leaf_kind
 from designer.phases import PEAK_RATE, Design
+from designer.settings import DesignSettings
 from designer.trajectory import smoother_step
 
 
@@ -55,18 +56,20 @@ def parameters(mission: Mission) -> np.ndarray:
     return np.array([values[name] for name in PARAMS], float)
 
 
-def segment_time(distance: float, mission: Mission) -> float:
-    """Least duration of a straight segment of ``distance`` m under v_max (and a_max), s."""
-    d = mission.design
+def segment_time(distance: float, mission: Mission, design: DesignSettings | None = None) -> float:
+    """Least duration of a straight segment of ``distance`` m under v_max (and a_max), s; those of
+    ``design`` when given (limits no mission file may set, such as an unbounded v_max), else the mission's."""
+    d = design or mission.design
     t = PEAK_RATE * distance / d.v_max
     if d.a_max is not None:
         t = max(t, math.sqrt(PEAK_ACCEL * distance / d.a_max))
     return t
 
 
-def arc_time(delta: float, mission: Mission) -> float:
-    """Least duration of U2 over an arc of ``delta`` m under v_max (and a_max with the centripetal term), s."""
-    d = mission.design
+def arc_time(delta: float, mission: Mission, design: DesignSettings | None = None) -> float:
+    """Least duration of U2 over an arc of ``delta`` m of the mission's path under v_max (and a_max with
+    the centripetal term), s; the limits of ``design`` when given, as in :func:`segment_time`."""
+    d = design or mission.design
     t = PEAK_RATE * delta / d.v_max
     if d.a_max is not None:
         kappa = float(np.max(mission.path.curvature(np.zeros(1))))

@@ -107,8 +107,7 @@ class _Search:
 
     def _paper_start(self, geo: Plan) -> Start | None:
         """The solution of the paper's problem (uncertified, exit at V_l) at the same count."""
-        d = self.mission.design
-        base = replace(self.mission, design=replace(d, certified=False, exit_level="fixed"))
+        base = self.mission.replace("design.certified", False).replace("design.exit_level", "fixed")
         a = self._run(base, geo, self.cold_start(base, geo))
         return a.as_start(base, "paper problem") if a.feasible else None
 
