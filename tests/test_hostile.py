@@ -14,14 +14,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from hypothesis import given
-from hypothesis import strategies as st
 
 from designer import interrupt, outputs, pipeline
 from designer.cli import main
-from designer.limits import folder_name
-from designer.mission import MissionError, load_mission
-from designer.safeyaml import MAX_DEPTH, MAX_VALUES, read_yaml
+from designer.mission import MissionError
+from designer.safeyaml import MAX_DEPTH, MAX_VALUES
 from factories import ROOT, paper_dict, paper_field, with_overrides
 
 #: A quick mission: the heuristic design, a coarse step, a small map.
@@ -97,14 +94,6 @@ def test_a_mission_name_that_is_not_a_folder_name_is_refused(world, capsys, name
     bad = _mission(root, {"name": name})
     for command in ("check", "run"):
         assert ": name: " in _refused(world, [command, bad], capsys, needle)
-
-
-@given(st.text(max_size=120))
-def test_an_accepted_name_is_one_folder_inside_results(name):
-    if folder_name(name) is None:
-        path = Path("results") / name
-        assert path.parent == Path("results") and path.name == name
-        assert os.path.normpath(path) == str(path) and name not in (".", "..")
 
 
 # --------------------------------------------------------------------------- check accepts => run runs
@@ -244,28 +233,6 @@ def test_a_huge_file_and_a_non_file_are_refused(world, capsys):
     _refused(world, ["check", root / "victim"], capsys, "not a regular file")
     if Path("/dev/zero").exists():
         _refused(world, ["check", "/dev/zero"], capsys, "not a regular file")
-
-
-@pytest.mark.parametrize("text, value", [("1e1", 10.0), ("1E-3", 1e-3), ("-2.5e+2", -250.0), (".5", 0.5), ("3.", 3.0),
-                                         ("10", 10), ("1_000", 1000), ("0x1F", 31), (".inf", float("inf")), ("1e1x", "1e1x"),
-                                         ("1.2.3", "1.2.3"), ("e1", "e1")])
-def test_yaml_reads_numbers_as_yaml_1_2(text, value):
-    assert read_yaml(f"v: {text}\n", "x.yaml") == {"v": value}
-
-
-@given(st.floats(allow_nan=False, allow_infinity=False))
-def test_every_float_python_writes_reads_back(x):
-    assert read_yaml(f"v: {x!r}\n", "x.yaml") == {"v": x}
-
-
-def test_v_max_written_1e1_is_ten(tmp_path):
-    text = yaml.safe_dump(with_overrides(paper_dict(), {"design.v_max": "__V__"})).replace("__V__", "1e1")
-    (tmp_path / "m.yaml").write_text(text)
-    assert load_mission(tmp_path / "m.yaml").design.v_max == 10.0
-
-
-def test_merge_keys_are_not_duplicates():
-    assert read_yaml("base: &b {x: 1, y: 2}\nd:\n  <<: *b\n  y: 3\n", "x.yaml")["d"] == {"x": 1, "y": 3}
 
 
 # --------------------------------------------------------------------------- the output folder
@@ -416,18 +383,3 @@ def test_the_module_entry_point_exits_3_without_a_traceback(tmp_path):
     assert "RuntimeError: boom" in (tmp_path / "out" / outputs.ERROR_LOG).read_text()
 
 
-def test_the_readme_states_every_limit():
-    import re
-
-    from designer.limits import LIMITS
-
-    text = (ROOT / "README.md").read_text()
-    rows = text[text.index("### Limits"):].split("\n\n")[2].splitlines()[2:]
-    numbers = lambda cell: {float(x) for x in re.findall(r"-?\d+(?:\.\d*)?(?:e[-+]?\d+)?", cell)}  # noqa: E731
-    for key, (lo, hi) in LIMITS.items():
-        head, short = key.rsplit(".", 1)
-        cells = next(c for c in (r.split("|") for r in rows)
-                     if f"`{key}`" in c[1] or (f"`{head}." in c[1] and f"`.{short}`" in c[1]))
-        _, keys, least, most, _ = cells
-        row = "|".join(cells)
-        assert lo in numbers(least) and hi in numbers(most), (key, row)

@@ -1,0 +1,83 @@
+"""designer's limits (designer/limits.py): every range of LIMITS is enforced on its key and stated
+in the README, memory is refused before it is taken, and a mission name is one safe folder name."""
+
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+
+import pytest
+import yaml
+from hypothesis import given
+from hypothesis import strategies as st
+
+from designer.errors import MissionError
+from designer.limits import LIMITS, MAX_NAME, MEMORY_BUDGET, check_memory, folder_name
+from designer.mission import parse_mission
+from designer.section import Section
+from factories import ROOT, paper_dict, with_overrides
+
+LAWNMOWER = ROOT / "problems" / "lawnmower_field.yaml"
+#: The one a mission must hold for its key to be read at all (the paper has no lawn mower and fits its map).
+NEEDS = {"path.spacing": LAWNMOWER, **{f"map.hyperparameters.{k}": "fixed" for k in ("amplitude", "length_scale", "noise")}}
+
+
+def _base(key: str) -> dict:
+    need = NEEDS.get(key)
+    if need == "fixed":
+        return with_overrides(paper_dict(), {"map.hyperparameters": {"amplitude": 1.0, "length_scale": 1.0, "noise": 0.1}})
+    return yaml.safe_load(need.read_text()) if need else paper_dict()
+
+
+@pytest.mark.parametrize("key", sorted(LIMITS))
+def test_every_limit_is_enforced_on_its_key_with_its_range(key):
+    lo, hi = LIMITS[key]
+    value = 2 * hi + 1  # an integer key stays an integer
+    with pytest.raises(MissionError) as info:
+        parse_mission(with_overrides(_base(key), {key: value}), source="x.yaml")
+    assert str(info.value) == f"x.yaml: {key}: must lie in [{lo:g}, {hi:g}] (designer's limits), got {value:g}"
+    # ... and both ends of the range are allowed.
+    head, short = key.rsplit(".", 1)
+    for end in (lo, hi):
+        reader = Section({short: end}, head, "x.yaml")
+        assert (reader.integer(short) if isinstance(end, int) else reader.number(short)) == end
+
+
+def test_memory_beyond_the_budget_is_refused_with_the_figure():
+    check_memory("x.yaml", "the map", MEMORY_BUDGET, "use a coarser map.grid")  # the budget itself is allowed
+    with pytest.raises(MissionError) as info:
+        check_memory("x.yaml", "the map", 1.5 * MEMORY_BUDGET, "use a coarser map.grid")
+    assert str(info.value) == "x.yaml: the map needs 6.0 GiB (designer allows 4 GiB): use a coarser map.grid"
+
+
+@pytest.mark.parametrize("name, problem", [
+    ("paper", None), ("a b", None), ("x" * MAX_NAME, None),
+    ("", "must be a non-empty string"), (3, "must be a non-empty string"),
+    ("x" * (MAX_NAME + 1), f"must be at most {MAX_NAME} characters (it names the results folder), got {MAX_NAME + 1}"),
+    ("..", "names the results folder: must not start with '.', nor start or end with a space or end with '.', got '..'"),
+    ("a/b", "names the results folder: must not hold / \\ : * ? \" < > | or control characters, got 'a/b'"),
+])
+def test_folder_name_says_what_is_wrong(name, problem):
+    assert folder_name(name) == problem
+
+
+@given(st.text(max_size=120))
+def test_an_accepted_name_is_one_folder_inside_results(name):
+    if folder_name(name) is None:
+        path = Path("results") / name
+        assert path.parent == Path("results") and path.name == name
+        assert os.path.normpath(path) == str(path) and name not in (".", "..")
+
+
+def test_the_readme_states_every_limit():
+    text = (ROOT / "README.md").read_text()
+    rows = text[text.index("### Limits"):].split("\n\n")[2].splitlines()[2:]
+    numbers = lambda cell: {float(x) for x in re.findall(r"-?\d+(?:\.\d*)?(?:e[-+]?\d+)?", cell)}  # noqa: E731
+    for key, (lo, hi) in LIMITS.items():
+        head, short = key.rsplit(".", 1)
+        cells = next(c for c in (r.split("|") for r in rows)
+                     if f"`{key}`" in c[1] or (f"`{head}." in c[1] and f"`.{short}`" in c[1]))
+        _, keys, least, most, _ = cells
+        row = "|".join(cells)
+        assert lo in numbers(least) and hi in numbers(most), (key, row)
