@@ -86,7 +86,8 @@ class Section:
         """Refuse a value outside its :data:`~designer.limits.LIMITS` range, naming the range."""
         lo, hi = LIMITS.get(self.name(key), (-math.inf, math.inf))
         if not lo <= value <= hi:
-            self.fail(f"must lie in [{lo:g}, {hi:g}] (designer's limits), got {value:g}", key)
+            got = f"{value:g}" if abs(value) <= 1e300 else show(value)  # an integer past any float has no :g
+            self.fail(f"must lie in [{lo:g}, {hi:g}] (designer's limits), got {got}", key)
 
     def boolean(self, key: str, default: Any = ...) -> bool:
         """``true`` or ``false``."""
