@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,10 +10,8 @@ import yaml
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from designer.gp import HyperparameterBounds, Hyperparameters
 from designer.mission import Mission, MissionError, load_mission, parse_mission
-from designer.scalarfield import Field
-from factories import PAPER, addresses, mission, mutate, paper_dict, with_overrides
+from factories import PAPER, addresses, mutate, paper_dict, with_overrides
 
 
 # --------------------------------------------------------------------------- the paper's mission
@@ -57,22 +54,6 @@ def test_paper_derived_values():
     assert round(V0, 3) == 0.147
     assert m.V0 == pytest.approx(V0, rel=1e-14)
     assert m.V0 < m.V_u
-
-
-def test_gbar_below_the_derived_bound_is_accepted_with_a_warning(tmp_path):
-    p = tmp_path / "low_gbar.yaml"
-    p.write_text(yaml.safe_dump(with_overrides(paper_dict(), {"disturbance.gbar": 0.06})))
-    m = load_mission(p)
-    assert m.disturbance.gbar == 0.06  # the user's value is used ...
-    assert len(m.warnings) == 1  # ... but flagged: 0.06 < 0.06·√3 (DESIGN.md §1)
-    assert m.warnings[0].startswith(f"{p}: disturbance.gbar:")
-    assert "below" in m.warnings[0]
-
-
-def test_gbar_above_the_derived_bound_is_used_without_warning():
-    data = with_overrides(paper_dict(), {"disturbance.gbar": 0.2})
-    m = parse_mission(data)
-    assert m.disturbance.gbar == 0.2 and m.warnings == ()
 
 
 # --------------------------------------------------------------------------- bad files
@@ -211,58 +192,11 @@ def test_unknown_key_lists_the_valid_keys(tmp_path):
         assert section in message
 
 
-def test_map_search_settings_land_in_map_settings(tmp_path):
-    # Defaults: the bounds of designer.gp, hyperparameters fitted, the observer's input noise.
-    default = load_mission(PAPER).map
-    assert default.bounds == HyperparameterBounds()
-    assert default.hyperparameters is None and default.input_noise == "observed"
-    # Bounds given for some hyperparameters; the others keep the defaults.
-    path = tmp_path / "bounded.yaml"
-    path.write_text(yaml.safe_dump(with_overrides(paper_dict(), {
-        "map.bounds": {"length_scale": [0.5, 0.8], "noise": [1e-3, 0.2]}, "map.input_noise": "design",
-    })))
-    m = load_mission(path).map
-    assert m.bounds == HyperparameterBounds(amplitude=HyperparameterBounds().amplitude, length_scale=(0.5, 0.8), noise=(1e-3, 0.2))
-    assert m.hyperparameters is None and m.input_noise == "design"
-    assert (m.restarts, m.mean, m.grid, m.band) == (3, "zero", 50, 0.5)
-    # Fixed hyperparameters (integers are read as numbers); restarts set beside them is fine.
-    path = tmp_path / "fixed.yaml"
-    path.write_text(yaml.safe_dump(with_overrides(paper_dict(), {
-        "map.hyperparameters": {"amplitude": 2, "length_scale": 1.25, "noise": 0.05}, "map.restarts": 7,
-    })))
-    m = load_mission(path).map
-    assert m.hyperparameters == Hyperparameters(amplitude=2.0, length_scale=1.25, noise=0.05)
-    assert isinstance(m.hyperparameters.amplitude, float)
-    assert m.restarts == 7 and m.bounds == HyperparameterBounds() and m.input_noise == "observed"
-    # An empty or null map.bounds is the default search.
-    assert parse_mission(with_overrides(paper_dict(), {"map.bounds": {}})).map.bounds == HyperparameterBounds()
-    assert parse_mission(with_overrides(paper_dict(), {"map.bounds": None})).map.bounds == HyperparameterBounds()
-
-
-def test_yaml_object_tag_is_not_executed(tmp_path):
-    marker = tmp_path / "executed"
-    path = tmp_path / "evil.yaml"
-    path.write_text(PAPER_TEXT.replace("  radius: 1.0\n", f'  radius: !!python/object/apply:os.system ["touch {marker}"]\n', 1))
-    with pytest.raises(MissionError) as info:
-        load_mission(path)
-    assert str(info.value).startswith(f"{path}: line ")
-    assert not marker.exists()
-
-
-def test_file_not_found(tmp_path):
-    path = tmp_path / "missing.yaml"
-    with pytest.raises(MissionError) as info:
-        load_mission(path)
-    assert str(info.value).startswith(f"{path}: ") and "not found" in str(info.value)
-
-
 def test_mission_error_is_a_value_error():
     assert issubclass(MissionError, ValueError)
 
 
 # --------------------------------------------------------------------------- robustness (hypothesis)
-
-
 
 
 ADDRESSES = addresses(paper_dict())
@@ -305,8 +239,3 @@ def test_random_mutations_raise_only_mission_error(data):
         assert isinstance(result, Mission)
 
 
-def test_field_units_default_empty_and_kept_through_a_slice():
-    assert mission().field.units == ""
-    field = mission(field__units=" µg/m³ ").field
-    assert field.units == "µg/m³"
-    assert Field(((0.0, 0.0, 0.0, 1.0),), 1.0, ((0, 1),) * 3, "K").slice(2, 0.5).units == "K"

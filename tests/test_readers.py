@@ -1,0 +1,141 @@
+"""One reader per section of a mission file (designer/readers.py): what each reads, its defaults,
+and its one-line refusals, checked against numbers worked out independently here."""
+
+from __future__ import annotations
+
+import pytest
+import yaml
+
+from designer.errors import MissionError
+from designer.geometry import Box, Disk, Union
+from designer.gp import HyperparameterBounds, Hyperparameters
+from designer.mission import load_mission, parse_mission
+from designer.readers import (
+    read_design, read_disturbance, read_dwell, read_field, read_gains, read_initial, read_simulation,
+)
+from designer.section import Section
+from factories import PAPER, paper_dict, with_overrides
+
+
+def _refusal(read) -> str:
+    with pytest.raises(MissionError) as info:
+        read()
+    return str(info.value)
+
+
+def _section(data: dict, key: str) -> Section:
+    return Section(data, key, "x.yaml")
+
+
+def test_field_reads_sources_with_a_default_domain_and_stripped_units():
+    field = read_field(_section({"sources": [[1, 2, 3]], "gamma": 0.5, "units": " K "}, "field"), 2)
+    assert field.sources == ((1.0, 2.0, 3.0),) and field.gamma == 0.5 and field.units == "K"
+    assert field.domain == ((-5.0, 5.0), (-5.0, 5.0))
+    assert _refusal(lambda: read_field(_section({"sources": [[1, 2, 3]], "gamma": 1}, "field"), 3)) == (
+        "x.yaml: field.sources: item 0: must be [x, y, z, intensity] for a 3-D mission, got [1, 2, 3]")
+    bad = {"sources": [[0, 0, 1]], "gamma": 1, "domain": [[0, 1], [2, 2]]}
+    assert _refusal(lambda: read_field(_section(bad, "field"), 2)) == "x.yaml: field.domain: y: min must be < max, got [2, 2]"
+
+
+def test_initial_state_fixes_n_and_starts_in_the_gps_region():
+    disk = Disk((0.0, 0.0), 1.0)
+    assert read_initial(_section({"x": [0.1, 0, 7], "x_hat": [0, 0.2, 0]}, "initial"), disk) == ((0.1, 0.0, 7.0), (0.0, 0.2, 0.0))
+    assert _refusal(lambda: read_initial(_section({"x": [0, 0, 0], "x_hat": [0, 0]}, "initial"), disk)) == (
+        "x.yaml: initial.x_hat: must have 3 numbers, got 2")
+    assert _refusal(lambda: read_initial(_section({"x": [0, 0], "x_hat": [2, 0]}, "initial"), disk)) == (
+        "x.yaml: initial.x_hat: position [2.0, 0.0] lies outside the GPS region; the agent starts in X_a")
+
+
+def test_gains_need_lambda_min_of_k1_above_the_norm_of_A():
+    A = ((0.0, 2.0), (0.0, 0.0))  # ‖A‖₂ = 2 (singular values 2 and 0); its eigenvalues are both 0
+    assert read_gains(_section({"k1": 2.5, "k2": 1}, "gains"), A) == (((2.5, 0.0), (0.0, 2.5)), ((1.0, 0.0), (0.0, 1.0)))
+    assert _refusal(lambda: read_gains(_section({"k1": 1.5, "k2": 1}, "gains"), A)) == (
+        "x.yaml: gains.k1: λ_min(k1) = 1.5 must exceed L_f = ‖A‖₂ = 2 so that λ_a > 0")
+    # k1's eigenvalues are 3, 3, but its symmetric part [[3, 5], [5, 3]] has λ_min = 3 − 5 = −2.
+    assert _refusal(lambda: read_gains(_section({"k1": [[3, 10], [0, 3]], "k2": 1}, "gains"), A)) == (
+        "x.yaml: gains.k1: λ_min(k1) = -2 must exceed L_f = ‖A‖₂ = 2 so that λ_a > 0")
+    assert _refusal(lambda: read_gains(_section({"k1": 3, "k2": [1, -0.5]}, "gains"), A)) == (
+        "x.yaml: gains.k2: must be positive definite, got λ_min = -0.5")
+
+
+def test_disturbance_bound_is_derived_from_the_box():
+    # g uniform in [−0.1, 0.05]⁴: ‖g‖ ≤ √4 · 0.1 = 0.2.
+    disturbance, warnings = read_disturbance(_section({"low": -0.1, "high": 0.05}, "disturbance"), 4)
+    assert (disturbance.low, disturbance.high, warnings) == (-0.1, 0.05, ())
+    assert disturbance.gbar == pytest.approx(0.2, rel=1e-15)
+    assert _refusal(lambda: read_disturbance(_section({"low": 1, "high": 0}, "disturbance"), 2)) == (
+        "x.yaml: disturbance.high: must be ≥ low = 1, got 0")
+
+
+def test_gbar_below_the_derived_bound_is_accepted_with_a_warning(tmp_path):
+    p = tmp_path / "low_gbar.yaml"
+    p.write_text(yaml.safe_dump(with_overrides(paper_dict(), {"disturbance.gbar": 0.06})))
+    m = load_mission(p)
+    assert m.disturbance.gbar == 0.06  # the user's value is used ...
+    assert len(m.warnings) == 1  # ... but flagged: 0.06 < 0.06·√3 (DESIGN.md §1)
+    assert m.warnings[0].startswith(f"{p}: disturbance.gbar:")
+    assert "below" in m.warnings[0]
+
+
+def test_gbar_above_the_derived_bound_is_used_without_warning():
+    data = with_overrides(paper_dict(), {"disturbance.gbar": 0.2})
+    m = parse_mission(data)
+    assert m.disturbance.gbar == 0.2 and m.warnings == ()
+
+
+def test_map_search_settings_land_in_map_settings(tmp_path):
+    # Defaults: the bounds of designer.gp, hyperparameters fitted, the observer's input noise.
+    default = load_mission(PAPER).map
+    assert default.bounds == HyperparameterBounds()
+    assert default.hyperparameters is None and default.input_noise == "observed"
+    # Bounds given for some hyperparameters; the others keep the defaults.
+    path = tmp_path / "bounded.yaml"
+    path.write_text(yaml.safe_dump(with_overrides(paper_dict(), {
+        "map.bounds": {"length_scale": [0.5, 0.8], "noise": [1e-3, 0.2]}, "map.input_noise": "design",
+    })))
+    m = load_mission(path).map
+    assert m.bounds == HyperparameterBounds(amplitude=HyperparameterBounds().amplitude, length_scale=(0.5, 0.8), noise=(1e-3, 0.2))
+    assert m.hyperparameters is None and m.input_noise == "design"
+    assert (m.restarts, m.mean, m.grid, m.band) == (3, "zero", 50, 0.5)
+    # Fixed hyperparameters (integers are read as numbers); restarts set beside them is fine.
+    path = tmp_path / "fixed.yaml"
+    path.write_text(yaml.safe_dump(with_overrides(paper_dict(), {
+        "map.hyperparameters": {"amplitude": 2, "length_scale": 1.25, "noise": 0.05}, "map.restarts": 7,
+    })))
+    m = load_mission(path).map
+    assert m.hyperparameters == Hyperparameters(amplitude=2.0, length_scale=1.25, noise=0.05)
+    assert isinstance(m.hyperparameters.amplitude, float)
+    assert m.restarts == 7 and m.bounds == HyperparameterBounds() and m.input_noise == "observed"
+    # An empty or null map.bounds is the default search.
+    assert parse_mission(with_overrides(paper_dict(), {"map.bounds": {}})).map.bounds == HyperparameterBounds()
+    assert parse_mission(with_overrides(paper_dict(), {"map.bounds": None})).map.bounds == HyperparameterBounds()
+
+
+def test_design_defaults_and_the_cushion_depth_in_every_member():
+    gps = Union((Disk((0.0, 0.0), 1.0), Box((3.0, 0.0), (3.5, 3.0))))  # inradii 1 and 0.25
+    d = read_design(_section({"v_max": 2.0, "cushion_depth": 0.2}, "design"), gps, 0.0025)
+    assert (d.kind, d.weights, d.exit_level, d.objective, d.certificate, d.certified) == (
+        "optimised", (0.2, 0.6, 0.2), "fixed", "time", "tracked", True)
+    assert read_design(_section({"v_max": 2.0, "kind": "heuristic"}, "design"), gps, 0.0025).certified is False
+    # The default depth is 2√V_u = 2·0.05 = 0.1 m.
+    assert read_design(_section({"v_max": 2.0}, "design"), gps, 0.0025).cushion_depth == pytest.approx(0.1, rel=1e-15)
+    assert _refusal(lambda: read_design(_section({"v_max": 2.0, "cushion_depth": 0.3}, "design"), gps, 0.0025)) == (
+        "x.yaml: design.cushion_depth: 0.3 m does not fit inside GPS region 1 (gps.regions item 1) (depth available 0.25 m)")
+    assert _refusal(lambda: read_design(_section({"v_max": 2.0, "weights": [0.2, 0.2, 0.2]}, "design"), gps, 0.0025)) == (
+        "x.yaml: design.weights: must sum to 1, got 0.6")
+
+
+def test_simulation_step_must_suit_the_closed_loop():
+    A, k1, k2 = ((0.5,),), ((3.0,),), ((40.0,),)  # rates ‖A − k1‖ = 2.5, ‖k2‖ = 40, ‖A‖ = 0.5: the fastest is 40
+    sim = read_simulation(_section({"dt": 0.01, "control_rate": 50}, "simulation"), A, k1, k2)
+    assert (sim.dt, sim.seed, sim.settle, sim.substeps, sim.loop) == (0.01, 0, 0.5, 2, "digital")
+    assert _refusal(lambda: read_simulation(_section({"dt": 0.1}, "simulation"), A, k1, k2)) == (
+        "x.yaml: simulation.dt: 0.1 s is too long a step for the closed loop's fastest rate 40 1/s "
+        f"(‖A − k1‖₂, ‖k2‖₂, ‖A‖₂): the simulation would diverge; use at most {2.5 / 40:.3g} s")
+    assert _refusal(lambda: read_simulation(_section({"dt": 0.01, "control_rate": 30}, "simulation"), A, k1, k2)) == (
+        "x.yaml: simulation.control_rate: the control period 1/control_rate = 0.0333333 s must be a whole multiple of "
+        "simulation.dt = 0.01 s (got 3.33333 steps); set control_rate to 1/(k·dt)")
+
+
+def test_dwell_bound_defaults_to_sharp():
+    assert read_dwell(_section({}, "dwell")) == "sharp" and read_dwell(_section({"bound": "paper"}, "dwell")) == "paper"
