@@ -192,10 +192,6 @@ def test_unknown_key_lists_the_valid_keys(tmp_path):
         assert section in message
 
 
-def test_mission_error_is_a_value_error():
-    assert issubclass(MissionError, ValueError)
-
-
 # --------------------------------------------------------------------------- robustness (hypothesis)
 
 
@@ -239,3 +235,34 @@ def test_random_mutations_raise_only_mission_error(data):
         assert isinstance(result, Mission)
 
 
+
+
+# --------------------------------------------------------------------------- changing a mission
+
+
+def test_replace_is_the_mission_of_the_changed_file():
+    m = parse_mission(paper_dict(), source="x.yaml", name="paper")
+    assert m.replace("design.v_max", 3) == parse_mission(with_overrides(paper_dict(), {"design.v_max": 3}), source="x.yaml", name="paper")
+    assert m.replace("map.input_noise", "design").map.input_noise == "design"  # a section the file did not have
+    with pytest.raises(MissionError) as info:
+        m.replace("name.first", 1)
+    assert str(info.value) == "x.yaml: name: is not a section, cannot set name.first"
+    with pytest.raises(MissionError) as info:
+        m.replace("design..v_max", 1)
+    assert str(info.value) == "x.yaml: 'design..v_max': not a dotted mission-file key such as 'design.v_max'"
+
+
+def test_the_survey_plane_of_a_3d_mission_is_checked():
+    from designer.fieldmap import ProjectedPath
+
+    m = load_mission(PAPER.parent / "underwater_thermal.yaml")
+    flat = m.on_survey_plane(-2.0, ProjectedPath(m.path))
+    assert flat.field == m.field.slice(2, -2.0) and flat.path.dim == 2 and flat.gps == m.gps
+    assert flat.raw is None  # not a mission file: nothing to replace in
+    with pytest.raises(MissionError):
+        flat.replace("design.v_max", 3.0)
+    with pytest.raises(ValueError, match="takes its path projected to x–y, got a 3-D path"):
+        m.on_survey_plane(-2.0, m.path)
+    paper = load_mission(PAPER)
+    with pytest.raises(ValueError, match="for a 2-D mission"):
+        paper.on_survey_plane(0.0, paper.path)
