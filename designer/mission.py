@@ -6,7 +6,8 @@ raises :class:`MissionError` with a one-line message naming the file and the fie
 
     problems/x.yaml: gps.radius: must be > 0, got -1
 
-A :class:`Mission` changes only through :meth:`Mission.replace`, which checks the changed file again.
+A :class:`Mission` changes only through its checked methods: :meth:`Mission.replace` (the changed
+file is checked again) and :meth:`Mission.on_survey_plane` (the 2-D view a 3-D mission's map takes).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from typing import Any, Callable
 import numpy as np
 
 from designer.dwell import initial_level, lipschitz_constant
-from designer.errors import MissionError, kind as _kind, show as _show
+from designer.errors import MissionError, kind as _kind, show as _show  # the shape readers' names for them
 from designer.geometry import Box, Circle, Disk, HalfSpace, LawnMower, Polygon, Polyline, Spline, Union, segments_meet_region
 from designer.limits import MAX_MEMBERS, MIN_PATH_LENGTH, folder_name
 from designer.readers import (
@@ -31,7 +32,7 @@ from designer.readers import (
 )
 from designer.safeyaml import read_file
 from designer.scalarfield import Field
-from designer.section import Section, number as _number
+from designer.section import Section, number as _number  # likewise
 from designer.settings import DesignSettings, Disturbance, MapSettings, Sensor, SimulationSettings
 
 __all__ = ["Mission", "MissionError", "load_mission", "parse_mission"]
