@@ -9,6 +9,7 @@ import math
 
 import pytest
 
+from designer.certificate import certify
 from designer.dwell import rates
 from designer.mission import MissionError, parse_mission
 from designer.optimise import optimised_design
@@ -97,13 +98,21 @@ def test_no_certified_solve_ends_at_the_iteration_limit():
 
 
 def test_paper_bars():
-    # Under the paper's bound, eq. (24), the optima are those of the paper's accounting and of the
-    # certified one; the sharp bound (the default) gives a faster certified design.
-    paper = optimised_design(mission(dwell__bound="paper"))
+    # The continuous loop under the paper's bound, eq. (24): the optima of the paper's accounting
+    # and of the certified one; the sharp bound gives a faster certified design.
+    continuous = {"simulation__loop": "continuous"}
+    paper = optimised_design(mission(dwell__bound="paper", **continuous))
     assert paper.mission_time == pytest.approx(6.5919, abs=1e-4)
-    assert optimised_design(mission(dwell__bound="paper", design__certified=False)).mission_time == pytest.approx(6.0725, abs=1e-4)
-    sharp = optimised_design(mission())
+    uncertified = mission(dwell__bound="paper", design__certified=False, **continuous)
+    assert optimised_design(uncertified).mission_time == pytest.approx(6.0725, abs=1e-4)
+    sharp = optimised_design(mission(**continuous))
     assert sharp.certified and sharp.mission_time < paper.mission_time - 0.1
+    # The digital loop (the default) keeps the hold's allowance: the digital certificate passes,
+    # it costs time over the continuous loop, and the sharp bound still beats eq. (24)'s optimum.
+    m = mission()
+    digital = optimised_design(m)
+    assert certify(m, digital).margin >= 0.0
+    assert sharp.mission_time < digital.mission_time < paper.mission_time
 
 
 # --------------------------------------------------------------------------- the growth law
@@ -179,8 +188,10 @@ def test_one_progress_line_per_solve_and_quiet_silences_them(capsys, caplog):
     m = mission(design__certified=False)
     d = optimised_design(m, quiet_progress=False)
     lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("optimise:")]
-    assert len(lines) == len(d.solver["solves"]) > 0
-    assert all("cycles" in line and " it " in line and "mission" in line for line in lines)
+    solves = [line for line in lines if " it " in line]
+    assert len(solves) == len(d.solver["solves"]) > 0
+    assert all("cycles" in line and "mission" in line for line in solves)
+    assert all("failed from every start" in line for line in lines if " it " not in line)
     optimised_design(m, quiet_progress=True)
     assert capsys.readouterr().err == ""
 
