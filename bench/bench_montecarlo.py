@@ -28,6 +28,7 @@ from designer.montecarlo import campaign
 from designer.pipeline import make_design
 from designer.simulation import simulate
 from designer.trajectory import reference
+from designer.settings import DESIGN_KINDS
 
 SAME, TIGHT = (1e-3, 1e-6), (1e-6, 1e-9)  # (rtol, atol) of solve_ivp
 PAPER = Path(__file__).resolve().parents[1] / "problems" / "paper.yaml"
@@ -69,7 +70,7 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=1000)
     parser.add_argument("--reference-runs", type=int, default=2)
     parser.add_argument("--jobs", type=int, default=1)
-    parser.add_argument("--design", choices=("heuristic", "optimised"))
+    parser.add_argument("--design", choices=DESIGN_KINDS)
     args = parser.parse_args()
 
     mission = load_mission(args.mission)

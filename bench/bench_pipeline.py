@@ -16,12 +16,13 @@ from pathlib import Path
 from designer.mission import load_mission
 from designer.pipeline import run_mission
 from designer.report import write_results
+from designer.settings import DESIGN_KINDS
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("mission", nargs="?", default=str(Path(__file__).resolve().parents[1] / "problems" / "paper.yaml"))
-    parser.add_argument("--design", choices=("heuristic", "optimised"))
+    parser.add_argument("--design", choices=DESIGN_KINDS)
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
 

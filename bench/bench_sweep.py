@@ -25,6 +25,7 @@ from designer.mission import load_mission
 from designer.montecarlo import campaign, report
 from designer.pipeline import make_design
 from designer.sweep import make_spec, run_sweep
+from designer.settings import DESIGN_KINDS
 
 PAPER = Path(__file__).resolve().parents[1] / "problems" / "paper.yaml"
 
@@ -39,7 +40,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=10_000)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--validate-dt", type=float)
-    parser.add_argument("--design", choices=("heuristic", "optimised", "both"), default="heuristic")
+    parser.add_argument("--design", choices=(*DESIGN_KINDS, "both"), default="heuristic")
     args = parser.parse_args()
 
     mission = load_mission(PAPER).replace("design.kind", "heuristic")
