@@ -19,16 +19,13 @@ computes anything itself. The optimiser (designer.nlp) is imported only when an 
 from __future__ import annotations
 
 import numbers
-import os
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Callable, Sequence
 
 from designer.fieldmap import FieldMap
 from designer.mission import Mission, load_mission
-from designer.montecarlo import Campaign
 from designer.phases import Design
-from designer.pipeline import Result, make_design, run_mission
+from designer.pipeline import Result, Validation, assess, make_design, run_mission
+from designer.pipeline import validate as validate_assessed
 from designer.simulation import Run
 
 __all__ = ["load_mission", "design", "simulate", "validate", "fit_map", "run", "Validation"]
@@ -83,41 +80,6 @@ def simulate(mission: Mission, design: Design, seed: int | Sequence[int] | None 
     return _simulate(mission, design, _seed_list(mission, seed), disturbance=disturbance)
 
 
-@dataclass(frozen=True)
-class Validation:
-    """The proof of a design under many disturbances (what ``designer validate`` writes).
-
-    mission : Mission; design : Design
-    campaign : designer.montecarlo.Campaign, every run with its checks
-    """
-
-    mission: Mission
-    design: Design
-    campaign: Campaign
-
-    @property
-    def passed(self) -> bool:
-        """Whether every run passed every check."""
-        return self.campaign.passed
-
-    @property
-    def certified_margin(self) -> float:
-        """``V_u − max V̄_c`` of the certified bound (dimensionless; ≥ 0: the bound is proven)."""
-        return self.campaign.certified_margin
-
-    def report(self) -> dict:
-        """The content of ``validation.json`` (see ``designer/schemas/validation.schema.json``)."""
-        from designer.montecarlo import report
-
-        return report(self.mission, self.design, self.campaign)
-
-    def write(self, folder: str | os.PathLike) -> Path:
-        """Write ``validation.json`` and its figures (``fig_validation_*``) into ``folder``; returns the folder."""
-        from designer.report import write_validation
-
-        return write_validation(self.mission, self.design, self.campaign, folder)
-
-
 def validate(mission: Mission, design: Design, seeds: int | Sequence[int] = 200, *, jobs: int = 1,
              progress: Callable[[int, int], None] | None = None) -> Validation:
     """Simulate ``design`` under random disturbances and the two worst cases, and check every run.
@@ -130,15 +92,14 @@ def validate(mission: Mission, design: Design, seeds: int | Sequence[int] = 200,
 
     Returns
     -------
-    Validation, with ``passed``, ``certified_margin``, ``report()`` and ``write(folder)``.
+    Validation (designer.pipeline), with ``passed``, ``certified_margin``, ``report()`` and ``write(folder)``.
     """
     from designer.cluster import open_pool
-    from designer.montecarlo import campaign
 
     if isinstance(seeds, numbers.Integral):
         seeds = range(mission.simulation.seed, mission.simulation.seed + seeds)
     with open_pool(jobs) as pool:
-        return Validation(mission, design, campaign(mission, design, seeds, pool=pool, progress=progress))
+        return validate_assessed(assess(mission, design, certify_any=True), seeds, pool=pool, progress=progress)
 
 
 def fit_map(mission: Mission, design: Design, run: Run, *, input_noise: str | None = None, index: int = 0) -> FieldMap:

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from designer import __version__, interrupt, outputs
 from designer.cluster import ClusterError
-from designer.mission import Mission, MissionError, load_mission
+from designer.mission import DESIGN_KINDS, Mission, MissionError, load_mission
 from designer.phases import InfeasibleDesign
 from designer.progress import quiet
 
@@ -38,6 +38,10 @@ FIGURE_COMMANDS = ("run", "validate", "compare", "map")
 FORCE_HELP = "write into an --out folder designer did not write (its other files are kept)"
 
 log = logging.getLogger("designer")
+
+
+class ArgumentError(ValueError):
+    """A command-line argument out of its range or at odds with another (exit code 2, like argparse's own)."""
 
 DESCRIPTION = ("Design, optimise and prove GPS-switching trajectories for an agent mapping a scalar field "
                "in a GPS-denied region.")
@@ -82,7 +86,7 @@ def _parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="design, simulate, validate and map a mission; write results/<mission>/")
     run.add_argument("mission", type=Path, help="mission YAML file")
     run.add_argument("--out", type=Path, help="output folder (default: results/<mission name>)")
-    run.add_argument("--design", choices=("heuristic", "optimised"), help="override the mission's design.kind")
+    run.add_argument("--design", choices=DESIGN_KINDS, help="override the mission's design.kind")
     run.add_argument("--force", action="store_true", help=FORCE_HELP)
     check = sub.add_parser("check", help="validate the mission file and estimate from necessary bounds whether it is feasible")
     check.add_argument("mission", type=Path, help="mission YAML file")
@@ -90,7 +94,7 @@ def _parser() -> argparse.ArgumentParser:
     val = sub.add_parser("validate", help="prove the design under many random disturbances and the worst cases")
     val.add_argument("mission", type=Path, help="mission YAML file")
     val.add_argument("--seeds", type=int, default=200, help="random disturbance draws (default 200)")
-    val.add_argument("--design", choices=("heuristic", "optimised"), help="override the mission's design.kind")
+    val.add_argument("--design", choices=DESIGN_KINDS, help="override the mission's design.kind")
     val.add_argument("--out", type=Path, help="output folder (default: results/<mission name>)")
     val.add_argument("--jobs", type=int, default=1, help="worker processes of a local Dask cluster to spread the runs over (default 1: this process)")
     val.add_argument("--scheduler", help="run the batches on the existing Dask cluster at this address (tcp://HOST:PORT)")
@@ -109,7 +113,7 @@ def _parser() -> argparse.ArgumentParser:
     mp.add_argument("--run", type=Path, help="saved run (default: results/<mission name>/run.npz)")
     mp.add_argument("--seeds", type=int, help="instead of refitting the saved run, simulate this many disturbance "
                                               "seeds and map each run (map_seeds.json/.md, fig_map_seeds.png)")
-    mp.add_argument("--design", choices=("heuristic", "optimised"), help="with --seeds: override the mission's design.kind")
+    mp.add_argument("--design", choices=DESIGN_KINDS, help="with --seeds: override the mission's design.kind")
     mp.add_argument("--out", type=Path, help="output folder (default: the run's folder, or results/<mission name>)")
     mp.add_argument("--force", action="store_true", help=FORCE_HELP)
     rep = sub.add_parser("reproduce", help="rerun a results folder from its summary.json provenance and report every "
@@ -131,7 +135,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="a mission-file entry and its values: a list (design.v_max=4,6,8), a range LO:HI:N "
                          "(design.v_max=2:10:9) or simplex:STEP (design.weights=simplex:0.1); repeat for a grid")
     sw.add_argument("--zip", action="store_true", help="walk the --vary lists together instead of over their full grid")
-    sw.add_argument("--design", choices=("heuristic", "optimised", "both"), default="both", help="designs at each point (default both)")
+    sw.add_argument("--design", choices=(*DESIGN_KINDS, "both"), default="both", help="designs at each point (default both)")
     sw.add_argument("--validate", type=int, default=0, metavar="K", help="random seeds per point and design, with the worst cases (default 0)")
     sw.add_argument("--least-v-max", action="store_true", help="also bisect each point's least feasible v_max (slow)")
     sw.add_argument("--out", type=Path, help="output folder (default: results/<mission name>/sweep)")
@@ -155,7 +159,7 @@ def _seeds(mission: Mission, count: int) -> range:
     """The disturbance seeds of a campaign: ``count`` of them from the mission's own seed up (a
     range: a campaign streams them in batches, so memory does not grow with ``count``)."""
     if not 1 <= count <= MAX_SEEDS:
-        raise MissionError(f"--seeds must be between 1 and {MAX_SEEDS}, got {count}")
+        raise ArgumentError(f"--seeds must be between 1 and {MAX_SEEDS}, got {count}")
     return range(mission.simulation.seed, mission.simulation.seed + count)
 
 
@@ -201,14 +205,13 @@ def cmd_check(args) -> int:
 
 def cmd_run(args) -> int:
     from designer.pipeline import run_mission
-    from designer.report import summary, write_results
+    from designer.report import write_results
 
     mission = _load(args.mission)
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
     result = run_mission(mission, args.design)
-    write_results(result, dest)
-    s = summary(result)
+    _, s = write_results(result, dest)
     d, v, mp = s["design"], s["validation"], s["map"]
     rows = [
         ("mission", f"{mission.name} ({mission.source})"),
@@ -229,32 +232,29 @@ def cmd_run(args) -> int:
 
 def cmd_validate(args) -> int:
     from designer.cluster import open_pool
-    from designer.montecarlo import campaign, print_progress, report
-    from designer.pipeline import make_design
+    from designer.montecarlo import print_progress
+    from designer.pipeline import assessed_design, validate
     from designer.report import write_validation
 
     if not 1 <= args.jobs <= MAX_JOBS:
-        raise MissionError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
+        raise ArgumentError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
     if args.budget < 1:
-        raise MissionError(f"--budget must be ≥ 1, got {args.budget}")
+        raise ArgumentError(f"--budget must be ≥ 1, got {args.budget}")
     mission = _load(args.mission)
     seeds = _seeds(mission, args.seeds)
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
-    design = make_design(mission, args.design)
+    assessment = assessed_design(mission, args.design, certify_any=True)
+    design = assessment.design
     log.info(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
              f"{args.seeds} random runs and the worst cases")
     with open_pool(args.jobs, args.scheduler) as pool:
-        result = campaign(mission, design, seeds, pool=pool, progress=None if _silent() else print_progress)
+        proof = validate(assessment, seeds, pool=pool, progress=None if _silent() else print_progress,
+                         budget=args.budget if args.falsify else None)
         if pool.losses().workers:
             log.warning(f"  {pool.losses()}; every batch completed")
-    found = None
-    if args.falsify:
-        from designer import falsify
-
-        found = falsify.falsify(mission, design, budget=args.budget)
-    write_validation(mission, design, result, dest, falsification=found)
-    data = report(mission, design, result)
+    write_validation(proof, dest)
+    data, found = proof.report(), proof.falsification
     rows = [(case, f"{c['passed']}/{c['runs']} passed, max V/V_u {c['max_V_ratio']['max']:.3f} (seed {c['max_V_ratio']['worst_seed']}), "
                    f"X_u stays {c['stays_in_X_u']['violations']}/{c['stays_in_X_u']['count']} over bound (least margin {c['stays_in_X_u']['least_margin']:.3f} s), "
                    f"X_a stays {c['stays_in_X_a']['violations']}/{c['stays_in_X_a']['count']} short (least margin {c['stays_in_X_a']['least_margin']:.3f} s), "
@@ -281,7 +281,7 @@ def cmd_compare(args) -> int:
     from designer.report import write_comparison
 
     if not 1 <= args.max_cycles <= 1000:
-        raise MissionError(f"--max-cycles must be between 1 and 1000, got {args.max_cycles}")
+        raise ArgumentError(f"--max-cycles must be between 1 and 1000, got {args.max_cycles}")
     mission = _load(args.mission)
     seeds = _seeds(mission, args.seeds)
     dest = _destination(args, Path("results") / mission.name)
@@ -301,9 +301,9 @@ def cmd_sweep(args) -> int:
     from designer.sweep_report import best, write_sweep
 
     if args.jobs is not None and not 1 <= args.jobs <= MAX_JOBS:
-        raise MissionError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
+        raise ArgumentError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
     if not 0 <= args.validate <= MAX_SEEDS:
-        raise MissionError(f"--validate must be between 0 and {MAX_SEEDS}, got {args.validate}")
+        raise ArgumentError(f"--validate must be between 0 and {MAX_SEEDS}, got {args.validate}")
     mission = _load(args.mission)
     spec = make_spec(args.vary, zip=args.zip, design=args.design, validate=args.validate, least_v_max=args.least_v_max)
     check_keys(mission, spec)
@@ -336,7 +336,7 @@ def cmd_map_study(args) -> int:
     from designer.report import write_map_study
 
     if args.run is not None:
-        raise MissionError("--run and --seeds exclude each other: --seeds simulates its own runs")
+        raise ArgumentError("--run and --seeds exclude each other: --seeds simulates its own runs")
     mission = _load(args.mission)
     seeds = _seeds(mission, args.seeds)
     dest = _destination(args, Path("results") / mission.name)
@@ -357,7 +357,7 @@ def cmd_map(args) -> int:
     from designer.report import load_run, map_figures, map_summary, write_files, write_json
 
     if args.design is not None:
-        raise MissionError("--design is for --seeds: a saved run keeps the design it was made with")
+        raise ArgumentError("--design is for --seeds: a saved run keeps the design it was made with")
     mission = _load(args.mission)
     run_file = args.run or Path("results") / mission.name / "run.npz"
     if not run_file.is_file():
@@ -400,7 +400,7 @@ def cmd_export(args) -> int:
     from designer.export import export_folder
 
     if not args.rate > 0:
-        raise MissionError(f"--rate must be > 0 Hz, got {args.rate:g}")
+        raise ArgumentError(f"--rate must be > 0 Hz, got {args.rate:g}")
     path, count = export_folder(args.folder, rate=args.rate, fmt=args.format, out=args.out)
     print(f"{path}: {count} samples at {args.rate:g} Hz")
     return EXIT_OK
@@ -415,11 +415,11 @@ def _figure_output(args):
     from designer import plots
 
     if args.dpi is not None and not 10 <= args.dpi <= 1200:
-        raise MissionError(f"--dpi: must be between 10 and 1200, got {args.dpi}")
+        raise ArgumentError(f"--dpi: must be between 10 and 1200, got {args.dpi}")
     try:
         return plots.output(plots.parse_formats(args.format or "png"), args.dpi or plots.DEFAULT_DPI)
     except ValueError as exc:
-        raise MissionError(str(exc)) from None
+        raise ArgumentError(str(exc)) from None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -434,7 +434,7 @@ def main(argv: list[str] | None = None) -> int:
                     "sweep": cmd_sweep, "reproduce": cmd_reproduce, "export": cmd_export}
         with _figure_output(args), quiet(args.quiet):
             return commands[args.command](args)
-    except (MissionError, InfeasibleDesign, ClusterError) as exc:
+    except (ArgumentError, MissionError, InfeasibleDesign, ClusterError) as exc:
         _say(f"error: {exc}")
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

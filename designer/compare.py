@@ -11,21 +11,16 @@ from __future__ import annotations
 import math
 from typing import Callable, Sequence
 
-from designer.certificate import certify
 from designer.fieldmap import fit_map
 from designer.heuristic import heuristic_design
-from designer.mission import Mission
+from designer.mission import DESIGN_KINDS, Mission
 from designer.optimise import optimised_design
 from designer.phases import Design, InfeasibleDesign
-from designer.pipeline import make_design
+from designer.pipeline import assessed_design, checked_run
 from designer.progress import say
-from designer.simulation import Run, simulate
-from designer.validation import exit_levels, run_summary, validate_design, validate_run
+from designer.simulation import Run
+from designer.validation import run_summary, validate_design
 from designer.weights import best_weights
-
-#: Design kinds that :func:`compare` and :func:`min_feasible_v_max` know.
-KINDS = ("heuristic", "optimised")
-
 
 def _with_v_max(mission: Mission, v_max: float) -> Mission:
     return mission.replace("design.v_max", float(v_max))
@@ -64,8 +59,8 @@ def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, to
         When no speed up to 2¹⁰ times the mission's ``v_max`` is feasible (the limit is elsewhere:
         the dwell bounds, a_max or u_max).
     """
-    if kind not in KINDS:
-        raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    if kind not in DESIGN_KINDS:
+        raise ValueError(f"kind must be one of {', '.join(DESIGN_KINDS)}, got {kind!r}")
     warm: list = []
 
     def feasible(v: float) -> bool:
@@ -112,6 +107,14 @@ def _variants(mission: Mission) -> list[tuple[str, Mission, str]]:
     return rows
 
 
+def _least_v_max(mission: Mission, kind: str, max_cycles: int, tol: float) -> float:
+    """:func:`min_feasible_v_max`, NaN when no speed is feasible."""
+    try:
+        return min_feasible_v_max(mission, kind, max_cycles=max_cycles, tol=tol)
+    except InfeasibleDesign:
+        return math.nan
+
+
 def _map_metrics(mission: Mission, design: Design, run: Run) -> dict:
     fmap = fit_map(mission, run.measurements[0])
     return {name: {"nrmse": m.metrics.nrmse, "nrmse_band": m.metrics.nrmse_band} for name, m in fmap.models.items()}
@@ -148,36 +151,29 @@ def compare(
     out: dict = {"seeds": list(seeds), "max_cycles": max_cycles}
     for label, m, kind in _variants(mission):
         try:
-            d = make_design(m, kind)
+            assessment = assessed_design(m, kind, certify_any=True)
         except InfeasibleDesign as exc:
             # It cannot fly the mission at its v_max: say so, and what v_max it would need.
-            try:
-                v_min = min_feasible_v_max(m, kind, max_cycles=max_cycles, tol=tol)
-            except InfeasibleDesign:
-                v_min = math.nan
-            out[label] = {"kind": kind, "error": str(exc), "passed": False, "min_feasible_v_max": v_min}
+            out[label] = {"kind": kind, "error": str(exc), "passed": False, "min_feasible_v_max": _least_v_max(m, kind, max_cycles, tol)}
             continue
-        checks = {c.name: c for c in validate_design(m, d)}
+        d = assessment.design
+        checks = {c.name: c for c in validate_design(m, d, assessment.certificate)}
         failed = [name for name, c in checks.items() if not c.passed]
-        run = simulate(m, d, seeds)
-        levels = exit_levels(m, d)
-        for k, seed in enumerate(run.seeds):
-            failed += [f"{c.name}[seed {seed}]" for c in validate_run(m, run, k, levels) if not c.passed]
-        try:
-            v_min = min_feasible_v_max(m, kind, max_cycles=max_cycles, tol=tol)
-        except InfeasibleDesign:
-            v_min = math.nan
+        run, run_checks = checked_run(assessment, seeds)
+        for seed, mine in zip(run.seeds, run_checks):
+            failed += [f"{c.name}[seed {seed}]" for c in mine if not c.passed]
+        levels = assessment.exit_levels
         entry = {
             "kind": kind,
             "certified_accounting": d.certified,
             "mission_time": d.mission_time,
             "cycles": d.cycles,
             "peak_speed": d.peak_speed,
-            "min_feasible_v_max": v_min,
+            "min_feasible_v_max": _least_v_max(m, kind, max_cycles, tol),
             "worst_V_ratio": max(run_summary(m, run, k, levels)["max_V_ratio"] for k in range(len(run.seeds))),
             "dwell_a_margin": checks["dwell_a"].margin,
             "dwell_u_margin": checks["dwell_u"].margin,
-            "certified_margin": certify(m, d).margin,
+            "certified_margin": assessment.certified_margin,
             "feasible": d.feasible,
             **({"weights": list(m.design.weights)} if kind == "heuristic" else {}),
             "passed": not failed,

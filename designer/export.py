@@ -31,12 +31,14 @@ def columns(p: int) -> tuple[str, ...]:
             "phase", "cycle", "gps_expected", "gps_certain", "error_radius_m")
 
 
-def reference_samples(mission: Mission, design: Design, rate: float) -> dict[str, np.ndarray]:
+def reference_samples(mission: Mission, design: Design, rate: float, certificate=None) -> dict[str, np.ndarray]:
     """The reference sampled every ``1/rate`` s from 0 to the mission time (which is always the last sample).
 
     Parameters
     ----------
     rate : float, Hz, > 0
+    certificate : the design's designer.certificate.Certificate (designer.pipeline.assess; computed
+        here when not given)
 
     Returns
     -------
@@ -55,7 +57,7 @@ def reference_samples(mission: Mission, design: Design, rate: float) -> dict[str
     pos = reference(design, mission.path, t)
     acc = acceleration(design, mission.path, t)
     k = phase_index(design, t)
-    cert = certify(mission, design)
+    cert = certify(mission, design) if certificate is None else certificate
     V_bar = np.interp(t, cert.t, cert.V_bar)
     step = np.clip(np.searchsorted(cert.t, t, side="right") - 1, 0, cert.with_gps.size - 1)
     out: dict[str, np.ndarray] = {"t_s": t}
@@ -133,8 +135,10 @@ def export_folder(folder: str | os.PathLike, *, rate: float = 50.0, fmt: str = "
     -------
     (Path, int): the file written and the number of samples.
     """
+    from designer.pipeline import assess
+
     mission, design = load_result(folder)
-    samples = reference_samples(mission, design, rate)
+    samples = reference_samples(mission, design, rate, assess(mission, design, certify_any=True).certificate)
     path = Path(out) if out is not None else Path(folder) / f"reference.{fmt}"
     meta = {"mission": mission.name, "design_kind": design.kind, "rate_hz": rate,
             "frame": "the mission's coordinates: metres, seconds", "mission_time_s": design.mission_time}

@@ -25,6 +25,7 @@ the random candidates, so the search starts no weaker than the constant pushes.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 from scipy.optimize import differential_evolution
@@ -32,7 +33,7 @@ from scipy.optimize import differential_evolution
 from designer.certificate import certify
 from designer.mission import Mission
 from designer.phases import Design
-from designer.simulation import simulate
+from designer.simulation import Run, simulate
 from designer.validation import exit_levels, run_summary
 
 #: Default number of constant pieces of the disturbance, and of simulated runs in the search.
@@ -90,16 +91,18 @@ def _signals(mission: Mission, x: np.ndarray, pieces: int, ball: bool) -> np.nda
     return mission.disturbance.gbar * z / np.maximum(norm, 1.0)
 
 
-def scores(mission: Mission, design: Design, signals: np.ndarray, cert=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def scores(mission: Mission, design: Design, signals: np.ndarray, cert=None,
+           levels: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """V/V_u after the first exit, the dwell overrun (s) and the largest (V − V̄)/V_u of each
     signal, by one batched simulation.
 
     signals : ndarray, shape (S, pieces, n)
     cert : the design's designer.certificate.Certificate (computed when not given)
+    levels : the design's exit levels (planned when not given)
     """
     cert = certify(mission, design) if cert is None else cert
+    levels = exit_levels(mission, design, cert) if levels is None else levels
     run = simulate(mission, design, [mission.simulation.seed], disturbance="signal", signal=signals, record=False)
-    levels = exit_levels(mission, design)
     ratio, overrun, excess = (np.empty(len(signals)) for _ in range(3))
     for i in range(len(signals)):
         summary = run_summary(mission, run, i, levels)
@@ -123,6 +126,7 @@ def falsify(
     budget: int = BUDGET,
     seed: int = 0,
     ball: bool = False,
+    assessment=None,
 ) -> Falsification:
     """Search for the piecewise-constant disturbance that maximises V/V_u, then the dwell overrun.
 
@@ -132,6 +136,7 @@ def falsify(
     budget : int, simulated runs in all (half per objective; at least two generations each)
     seed : int, seed of the evolution
     ball : search each piece in the ball ‖g‖ ≤ ḡ instead of the mission's box
+    assessment : the design's designer.pipeline.Assessment with its certificate (made here when not given)
     """
     if pieces < 1 or budget < 1:
         raise ValueError(f"pieces and budget must be ≥ 1, got {pieces} and {budget}")
@@ -140,14 +145,18 @@ def falsify(
     generations = max(1, budget // (2 * population) - 1)
     rng = np.random.default_rng([seed, 2])
     init = np.vstack([_corners(mission.n, pieces), rng.uniform(0.0, 1.0, (population - 2 ** mission.n, dims))])
-    cert = certify(mission, design)
+    if assessment is None:
+        from designer.pipeline import assess
+
+        assessment = assess(mission, design, certify_any=True)
+    cert, levels = assessment.certificate, assessment.exit_levels
     evaluations, excess = 0, -np.inf
     best = {}
     for objective in ("V_ratio", "overrun"):
         def cost(x, objective=objective):
             nonlocal evaluations, excess
             signals = _signals(mission, np.reshape(x, (dims, -1)), pieces, ball)
-            ratio, overrun, above = scores(mission, design, signals, cert)
+            ratio, overrun, above = scores(mission, design, signals, cert, levels)
             evaluations += len(signals)
             excess = max(excess, float(above.max()))
             return -(ratio if objective == "V_ratio" else overrun)
@@ -192,9 +201,15 @@ def report(result: Falsification) -> dict:
     }
 
 
-def plot(mission: Mission, design: Design, result: Falsification, axes=None):
-    """The worst signal for V/V_u (its components against time) and V/V_u of its run against the
-    certified bound. Returns the two axes."""
+def worst_signal_run(mission: Mission, design: Design, result: Falsification) -> Run:
+    """The run under the signal that reached the worst V/V_u (V and the GPS flag only)."""
+    return simulate(mission, design, [mission.simulation.seed], disturbance="signal", signal=result.V_signal[None], record=False)
+
+
+def plot(mission: Mission, result: Falsification, run: Run, cert, axes=None):
+    """The worst signal for V/V_u (its components against time) and V/V_u of its run
+    (:func:`worst_signal_run`) against the certified bound ``cert`` (designer.certificate.Certificate).
+    Returns the two axes."""
     import matplotlib.pyplot as plt
 
     if axes is None:
@@ -205,8 +220,6 @@ def plot(mission: Mission, design: Design, result: Falsification, axes=None):
     top.set_ylabel("disturbance g")
     top.set_title(f"falsification: worst of {result.evaluations} signals ({len(result.V_signal)} pieces, {result.space})")
     top.legend(loc="upper right", fontsize="small")
-    run = simulate(mission, design, [mission.simulation.seed], disturbance="signal", signal=result.V_signal[None], record=False)
-    cert = certify(mission, design)
     bottom.plot(run.t, run.V[0] / mission.V_u, label=f"V/V_u (worst {result.V_ratio:.3f})")
     bottom.plot(cert.t, cert.V_bar / mission.V_u, "--", label="certified bound V̄/V_u")
     bottom.axhline(1.0, color="k", lw=0.8)

@@ -156,7 +156,8 @@ class InputNoise:
     var: np.ndarray
 
 
-def input_noise(mission: Mission, design: Design, run: Run, index: int = 0) -> dict[str, InputNoise]:
+def input_noise(mission: Mission, design: Design, run: Run, index: int = 0, *,
+                certificate=None) -> dict[str, InputNoise]:
     """What the agent knows of the position error e1 = x − x̂ at each measurement of run ``index``.
 
     The observer's own estimate carries the error it measured at its last GPS fix (the last step
@@ -175,11 +176,14 @@ def input_noise(mission: Mission, design: Design, run: Run, index: int = 0) -> d
     "design" — at the estimated positions, with the guaranteed bound ‖e1‖ ≤ √(2V̄(t)) (V̄ the design's
         planned bound, the certified one for certified designs) read as two standard deviations
         per axis: (√(2V̄)/2)².
+
+    certificate : the design's designer.certificate.Certificate (designer.pipeline.assess), read
+        for a certified design; computed here when not given
     """
     meas = run.measurements[index]
     r, p, dt = rates(mission), mission.p, mission.simulation.dt
     if design.certified:
-        cert = certify(mission, design)
+        cert = certify(mission, design) if certificate is None else certificate
         V_design = np.interp(meas.t, cert.t, cert.V_bar)
     else:
         V_design = design.bound(r, meas.t)

@@ -17,7 +17,6 @@ from pathlib import Path
 import numpy as np
 
 from designer import plots
-from designer.certificate import certify
 from designer.mission import Mission
 
 #: The timeline figure, drawn by :func:`write_report` into the run's folder.
@@ -281,20 +280,18 @@ def _markdown(result, summary: dict, folder: Path) -> str:
     return "\n\n".join(p for p in parts if p) + "\n"
 
 
-def write_report(result, folder) -> None:
+def write_report(result, folder, summary: dict) -> None:
     """Draw the phase timeline into ``folder`` and write ``report.html`` and ``report.md`` there,
     from the figures already in it (those that are missing are left out).
 
     result : designer.pipeline.Result of the run
     folder : the run's folder (str or Path), holding the figures of designer.report.figures
+    summary : the run's summary.json content (designer.report.summary), which the pages show
     """
-    from designer.report import summary as run_summary
-
     folder = Path(folder)
     m, d = result.mission, result.design
-    cert = certify(m, d) if d.certified else None
+    cert = result.assessment.certificate if d.certified else None
     plots.save(plots.phase_timeline(m, d, result.run, result.rates, *((cert.t, cert.V_bar) if cert else ())),
                folder / TIMELINE)
-    data = run_summary(result)
-    (folder / "report.html").write_text(_html(result, data, folder), encoding="utf-8")
-    (folder / "report.md").write_text(_markdown(result, data, folder), encoding="utf-8")
+    (folder / "report.html").write_text(_html(result, summary, folder), encoding="utf-8")
+    (folder / "report.md").write_text(_markdown(result, summary, folder), encoding="utf-8")

@@ -189,6 +189,10 @@ class Disturbance:
     gbar: float
 
 
+#: The design kinds: the paper's heuristic and the multi-phase NLP.
+DESIGN_KINDS = ("heuristic", "optimised")
+
+
 @dataclass(frozen=True)
 class DesignSettings:
     """How the switching trajectory is designed.

@@ -16,7 +16,6 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from designer.certificate import certify
 from designer.cluster import ClusterError, Pool
 from designer.mission import Mission
 from designer.phases import Design
@@ -63,10 +62,14 @@ def _failure_time(check: str, mission: Mission, run, index: int, summary: dict) 
     return float("nan")
 
 
-def simulate_batch(mission: Mission, design: Design, seeds: Sequence[int], disturbance: str) -> list[RunReport]:
-    """Simulate ``seeds`` together under ``disturbance`` and check every run."""
+def simulate_batch(mission: Mission, design: Design, seeds: Sequence[int], disturbance: str,
+                   levels: Sequence[float] | None = None) -> list[RunReport]:
+    """Simulate ``seeds`` together under ``disturbance`` and check every run.
+
+    levels : the design's exit levels (designer.pipeline.Assessment.exit_levels; planned here when not given)
+    """
     run = simulate(mission, design, seeds, disturbance=disturbance)
-    levels = exit_levels(mission, design)
+    levels = exit_levels(mission, design) if levels is None else levels
     reports = []
     for i, seed in enumerate(run.seeds):
         checks = validate_run(mission, run, i, levels)
@@ -164,9 +167,10 @@ def merge(a: Tally, b: Tally) -> Tally:
     )
 
 
-def tally_batch(mission: Mission, design: Design, seeds: Sequence[int], disturbance: str) -> Tally:
+def tally_batch(mission: Mission, design: Design, seeds: Sequence[int], disturbance: str,
+                levels: Sequence[float] | None = None) -> Tally:
     """Simulate and check the runs ``seeds`` under ``disturbance``; only their summary comes back."""
-    return tally(simulate_batch(mission, design, seeds, disturbance))
+    return tally(simulate_batch(mission, design, seeds, disturbance, levels))
 
 
 def percentile(t: Tally, q: float) -> float:
@@ -202,6 +206,7 @@ def campaign(
     pool: Pool | None = None,
     batch: int = BATCH,
     progress: Callable[[int, int], None] | None = None,
+    assessment=None,
 ) -> Campaign:
     """Simulate the random runs ``seeds`` and the worst cases, and check each.
 
@@ -211,11 +216,17 @@ def campaign(
 
     seeds : a sequence of int (a ``range`` costs no memory)
     progress : called as ``progress(done, total)`` after each batch
+    assessment : the design's designer.pipeline.Assessment with its certificate (made here when not given)
     """
+    if assessment is None:
+        from designer.pipeline import assess
+
+        assessment = assess(mission, design, certify_any=True)
     pool = pool or Pool()
     starts = range(0, len(seeds), batch)
-    tasks = [(mission, design, seeds[i : i + batch], "random") for i in starts]
-    tasks += [(mission, design, [mission.simulation.seed], case) for case in WORST_CASES]
+    levels = assessment.exit_levels
+    tasks = [(mission, design, seeds[i : i + batch], "random", levels) for i in starts]
+    tasks += [(mission, design, [mission.simulation.seed], case, levels) for case in WORST_CASES]
     total, done = len(seeds) + len(WORST_CASES), 0
     random_part, ready, next_batch = None, {}, 0
     cases: dict[str, Tally] = {}
@@ -235,7 +246,7 @@ def campaign(
         if progress:
             progress(done, total)
     ordered = ({"random": random_part} if random_part is not None else {}) | {case: cases[case] for case in WORST_CASES}
-    return Campaign(ordered, certify(mission, design).margin)
+    return Campaign(ordered, assessment.certified_margin)
 
 
 def print_progress(done: int, total: int) -> None:

@@ -1,7 +1,9 @@
-"""The whole pipeline in one call: mission → design → simulation → validation → map.
+"""The pipeline, assembled once: mission → design → its assessment → simulation → checks → map.
 
-Each stage is a pure function of the ones before it; :func:`run_mission` only chains them and times
-them.
+Each stage is a pure function of the ones before it. What every later stage reads about a design —
+its certificate and the exit level of each stay in X_a — is computed once, by :func:`assess`,
+into an :class:`Assessment`. The commands (run, validate, compare, a sweep's point) and the report
+writers take it instead of computing it again; a writer only writes what the pipeline made.
 """
 
 from __future__ import annotations
@@ -10,44 +12,65 @@ import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable, Sequence
 
-import numpy as np
-
+from designer import certificate
 from designer.dwell import Rates, rates
 from designer.fieldmap import FieldMap, InputNoise, fit_map, input_noise
 from designer.heuristic import explain, heuristic_design
-from designer.mission import Mission
+from designer.mission import DESIGN_KINDS, Mission
 from designer.phases import Design, InfeasibleDesign
 from designer.simulation import Run, simulate
 from designer.validation import Check, exit_levels, validate_design, validate_run
 
-DESIGN_KINDS = ("heuristic", "optimised")
 
+@dataclass(frozen=True)
+class Assessment:
+    """A mission's design with what is proven of it, computed once by :func:`assess`.
 
-def make_design(mission: Mission, kind: str | None = None) -> Design:
-    """Design the switching trajectory of ``kind`` (default: the mission's ``design.kind``).
-
-    Raises
-    ------
-    InfeasibleDesign
-        When no design of that kind meets the mission's constraints; the message says which.
+    mission : Mission; design : Design, the phase table (s, m, dimensionless V̄)
+    certificate : designer.certificate.Certificate (the certified bound V̄_c on its time grid in s),
+        or None when the design does not claim the certified accounting and none was asked for
+    exit_levels : tuple of float, per cycle the level V̄ its stay in X_a is planned to reach
+        (:func:`designer.validation.exit_levels`)
     """
-    kind = kind or mission.design.kind
+
+    mission: Mission
+    design: Design
+    certificate: certificate.Certificate | None
+    exit_levels: tuple[float, ...]
+
+    @property
+    def certified_margin(self) -> float:
+        """``V_u − max V̄_c`` of the certificate (dimensionless; ≥ 0: the bound is proven)."""
+        if self.certificate is None:
+            raise ValueError("the design was assessed without its certificate: assess(..., certify_any=True)")
+        return self.certificate.margin
+
+
+def assess(mission: Mission, design: Design, *, certify_any: bool = False) -> Assessment:
+    """Certify ``design`` (when it claims the certified accounting, or with ``certify_any``) and
+    plan its exit levels: the one place both are computed."""
+    cert = certificate.certify(mission, design) if design.certified or certify_any else None
+    return Assessment(mission, design, cert, tuple(exit_levels(mission, design, cert)))
+
+
+def _design(mission: Mission, kind: str) -> Design:
+    """The design of ``kind``, not yet assessed."""
     if kind not in DESIGN_KINDS:
         raise ValueError(f"design kind must be one of {', '.join(DESIGN_KINDS)}, got {kind!r}")
     if kind == "optimised":
         from designer.optimise import optimised_design  # CasADi is loaded only when an NLP is solved
 
-        design = optimised_design(mission)
-        return held_design(mission, design) if design.certified else design
+        return optimised_design(mission)
     design = heuristic_design(mission)
     if not design.feasible:
         raise InfeasibleDesign(f"{mission.source}: the heuristic design is infeasible: {explain(mission, design)}")
     return design
 
 
-def held_design(mission: Mission, design: Design) -> Design:
-    """The certified design, if the full certificate (designer.certificate.certify) agrees.
+def _refuse_unheld(assessment: Assessment) -> None:
+    """Refuse a certified design that the full certificate finds short.
 
     The NLP's certified accounting is that of the continuous loop. Under the digital loop the hold
     decays ‖e1‖ only down to a floor, adds a tracking error e2 and samples the GPS flag
@@ -59,11 +82,9 @@ def held_design(mission: Mission, design: Design) -> Design:
     InfeasibleDesign
         Naming the certified margin and what would fix it (a faster control loop).
     """
-    from designer.certificate import certify
-
-    cert = certify(mission, design)
+    mission, design, cert = assessment.mission, assessment.design, assessment.certificate
     if cert.certified:
-        return design
+        return
     raise InfeasibleDesign(
         f"{mission.source}: the optimised design ({design.cycles} cycles, {design.mission_time:.4g} s) is certified "
         f"by the NLP's accounting of the continuous loop but not under the digital loop's hold at "
@@ -72,29 +93,59 @@ def held_design(mission: Mission, design: Design) -> Design:
     )
 
 
+def assessed_design(mission: Mission, kind: str | None = None, *, certify_any: bool = False) -> Assessment:
+    """Design the switching trajectory of ``kind`` (default: the mission's ``design.kind``) and
+    assess it (:func:`assess`).
+
+    Raises
+    ------
+    InfeasibleDesign
+        When no design of that kind meets the mission's constraints (the message says which), or
+        an optimised certified design fails the full certificate.
+    """
+    kind = kind or mission.design.kind
+    design = _design(mission, kind)
+    assessment = assess(mission, design, certify_any=certify_any)
+    if kind == "optimised" and design.certified:
+        _refuse_unheld(assessment)
+    return assessment
+
+
+def make_design(mission: Mission, kind: str | None = None) -> Design:
+    """The design of :func:`assessed_design`, without its assessment."""
+    return assessed_design(mission, kind).design
+
+
 @dataclass(frozen=True)
 class Result:
     """Everything one run of the pipeline produced.
 
-    mission : Mission; rates : designer.dwell.Rates (λ_a, growth rate in 1/s)
-    design : Design, the phase table (s, m, dimensionless V̄)
+    assessment : Assessment, the design (s, m, dimensionless V̄) with its certificate and exit levels
+    rates : designer.dwell.Rates (λ_a, growth rate in 1/s)
     run : Run, the simulated run (t in s, states in state units, V dimensionless)
     design_checks, run_checks : list of Check, each with its margin in the unit its detail names
     fieldmap : FieldMap, the GP maps (field units on a grid in m)
     input_noises : dict of kind → InputNoise, every kind :func:`designer.fieldmap.input_noise` gives,
         so a saved run can be refitted with any
-    timing : dict of stage name → wall-clock seconds
+    timing : dict of stage name → wall-clock seconds (never changed after the run)
     """
 
-    mission: Mission
+    assessment: Assessment
     rates: Rates
-    design: Design
     run: Run
     design_checks: list[Check]
     run_checks: list[Check]
     fieldmap: FieldMap
     input_noises: dict[str, InputNoise]
     timing: dict[str, float]
+
+    @property
+    def mission(self) -> Mission:
+        return self.assessment.mission
+
+    @property
+    def design(self) -> Design:
+        return self.assessment.design
 
     @property
     def input_noise(self) -> InputNoise:
@@ -117,7 +168,15 @@ class Result:
         (replaced only once complete); returns the folder."""
         from designer.report import write_results
 
-        return write_results(self, folder)
+        return write_results(self, folder)[0]
+
+
+def checked_run(assessment: Assessment, seeds: Sequence[int] | None = None) -> tuple[Run, list[list[Check]]]:
+    """Simulate the assessed design on ``seeds`` (default the mission's seed) and check each run
+    against its exit levels; returns the run and the checks of each of its seeds."""
+    mission = assessment.mission
+    run = simulate(mission, assessment.design, seeds)
+    return run, [validate_run(mission, run, k, assessment.exit_levels) for k in range(len(run.seeds))]
 
 
 def run_mission(mission: Mission, kind: str | None = None) -> Result:
@@ -130,11 +189,79 @@ def run_mission(mission: Mission, kind: str | None = None) -> Result:
         timing[stage] = time.perf_counter() - start
         return out
 
-    design = timed("design", make_design, mission, kind)
+    assessment = timed("design", assessed_design, mission, kind)
+    design, cert = assessment.design, assessment.certificate
     run = timed("simulation", simulate, mission, design)
-    design_checks = timed("validate_design", validate_design, mission, design)
-    run_checks = timed("validate_run", validate_run, mission, run, 0, exit_levels(mission, design))
-    noises = input_noise(mission, design, run)
+    design_checks = timed("validate_design", validate_design, mission, design, cert)
+    run_checks = timed("validate_run", validate_run, mission, run, 0, assessment.exit_levels)
+    noises = input_noise(mission, design, run, certificate=cert)
     fmap = timed("map", fit_map, mission, run.measurements[0], noises[mission.map.input_noise])
-    return Result(mission, rates(mission), design, run, design_checks, run_checks, fmap, noises, timing)
+    return Result(assessment, rates(mission), run, design_checks, run_checks, fmap, noises, timing)
 
+
+@dataclass(frozen=True)
+class Validation:
+    """The proof of a design under many disturbances (what ``designer validate`` writes).
+
+    assessment : Assessment, the design with its certificate
+    campaign : designer.montecarlo.Campaign, every run with its checks
+    worst_run : Run, the campaign's worst run simulated again in full, for its figure
+    falsification : designer.falsify.Falsification or None (without the search)
+    falsified_run : Run or None, the run under the falsification's worst signal, for its figure
+    """
+
+    assessment: Assessment
+    campaign: object
+    worst_run: Run
+    falsification: object | None = None
+    falsified_run: Run | None = None
+
+    @property
+    def mission(self) -> Mission:
+        return self.assessment.mission
+
+    @property
+    def design(self) -> Design:
+        return self.assessment.design
+
+    @property
+    def passed(self) -> bool:
+        """Whether every run passed every check."""
+        return self.campaign.passed
+
+    @property
+    def certified_margin(self) -> float:
+        """``V_u − max V̄_c`` of the certified bound (dimensionless; ≥ 0: the bound is proven)."""
+        return self.campaign.certified_margin
+
+    def report(self) -> dict:
+        """The content of ``validation.json`` (see ``designer/schemas/validation.schema.json``)."""
+        from designer.montecarlo import report
+
+        return report(self.mission, self.design, self.campaign)
+
+    def write(self, folder: str | os.PathLike) -> Path:
+        """Write ``validation.json`` and its figures (``fig_validation_*``) into ``folder``; returns the folder."""
+        from designer.report import write_validation
+
+        return write_validation(self, folder)
+
+
+def validate(assessment: Assessment, seeds: Sequence[int], *, pool=None, budget: int | None = None,
+             progress: Callable[[int, int], None] | None = None) -> Validation:
+    """Simulate the assessed design (its certificate computed) under the random disturbances
+    ``seeds`` and the worst cases (designer.montecarlo.campaign), on ``pool`` (default this
+    process); simulate the worst run again in full; with ``budget``, also search for the
+    disturbance that breaks it (designer.falsify) and simulate the worst signal found."""
+    from designer.montecarlo import campaign
+
+    mission, design = assessment.mission, assessment.design
+    result = campaign(mission, design, seeds, pool=pool, progress=progress, assessment=assessment)
+    disturbance, seed, _ = result.worst
+    worst = simulate(mission, design, [seed], disturbance=disturbance)
+    if budget is None:
+        return Validation(assessment, result, worst)
+    from designer import falsify
+
+    found = falsify.falsify(mission, design, budget=budget, assessment=assessment)
+    return Validation(assessment, result, worst, found, falsify.worst_signal_run(mission, design, found))

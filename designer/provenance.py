@@ -253,7 +253,7 @@ def reproduce(folder: str | os.PathLike, *, rtol: float = 1e-6, atol: float = 1e
     import logging
 
     from designer.pipeline import run_mission
-    from designer.report import _clean, summary
+    from designer.report import json_ready, summary
 
     folder = Path(folder)
     path = folder / "summary.json"
@@ -274,6 +274,6 @@ def reproduce(folder: str | os.PathLike, *, rtol: float = 1e-6, atol: float = 1e
     source = block.get("mission_file") or f"{path}: provenance.mission"
     mission = parse_mission(data, source=source, name=data.get("name", folder.name))
     result = run_mission(mission, kind)
-    fresh = json.loads(json.dumps(_clean(summary(result))))
+    fresh = json.loads(json.dumps(json_ready(summary(result))))
     return differences(stored, fresh, rtol=rtol, atol=atol)
 

@@ -16,12 +16,12 @@ from pathlib import Path
 import numpy as np
 
 from designer import outputs, plots
-from designer.certificate import certify
+from designer.dwell import rates
 from designer.fieldmap import FieldMap
 from designer.htmlreport import write_report
 from designer.phases import Design, table_columns
 from designer.pipeline import Result
-from designer.validation import exit_levels, run_summary
+from designer.validation import run_summary
 
 
 def design_summary(design: Design, mission) -> dict:
@@ -59,18 +59,19 @@ def map_summary(fmap: FieldMap, mission) -> dict:
     return out
 
 
-def summary(result: Result, command: list[str] | None = None) -> dict:
+def summary(result: Result, command: list[str] | None = None, timing: dict[str, float] | None = None) -> dict:
     """The machine-readable summary of a pipeline run (the contract later tools read; its schema is
     ``designer/schemas/summary.schema.json``).
 
     command : the command line recorded in ``provenance`` (default ``sys.argv``)
+    timing : the writer's own stages (s), after the pipeline's ``result.timing``
     """
     from designer.provenance import provenance
 
     m, r = result.mission, result.rates
     checks = [{**c.to_dict(), "scope": "design"} for c in result.design_checks]
     checks += [{**c.to_dict(), "scope": "run"} for c in result.run_checks]
-    run = run_summary(m, result.run, 0, exit_levels(m, result.design))
+    run = run_summary(m, result.run, 0, result.assessment.exit_levels)
     return {
         "mission": {"name": m.name, "source": m.source, "warnings": list(m.warnings), "n": m.n, "p": m.p},
         "dwell": {
@@ -88,26 +89,28 @@ def summary(result: Result, command: list[str] | None = None) -> dict:
             "checks": checks, "stays": run["stays"],
         },
         "map": map_summary(result.fieldmap, m),
-        "timing": dict(result.timing),
+        "timing": {**result.timing, **(timing or {})},
         "provenance": provenance(m, kind=result.design.kind, seeds=list(result.run.seeds), command=command),
     }
 
 
-def _clean(value):
-    """JSON has no NaN or inf: write them as null."""
+def json_ready(value):
+    """``value`` as JSON can hold it: NaN and inf as None (JSON has neither), numpy scalars as
+    Python numbers, tuples as lists, recursively through dicts and lists."""
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
+        return {k: json_ready(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
+        return [json_ready(v) for v in value]
     if isinstance(value, np.generic):
-        return _clean(value.item())
+        return json_ready(value.item())
     return value
 
 
 def write_json(path: Path, data: dict) -> None:
-    path.write_text(json.dumps(_clean(data), indent=2, ensure_ascii=False) + "\n")
+    """Write ``data`` (:func:`json_ready`) as indented UTF-8 JSON."""
+    path.write_text(json.dumps(json_ready(data), indent=2, ensure_ascii=False) + "\n")
 
 
 def write_phases_csv(path: Path, design: Design) -> None:
@@ -133,7 +136,7 @@ def figures(result: Result, folder: Path) -> None:
     for name, draw in map_figures(m, fmap).items():
         draw(folder / name)
     if d.certified:
-        cert = certify(m, d)
+        cert = result.assessment.certificate
         _save(plots.worst_run(m, d, run, result.rates, cert.t, cert.V_bar, title="Lyapunov function against its bounds"),
               folder / "fig7_lyapunov.png")
     else:
@@ -235,20 +238,25 @@ def _destination(out) -> outputs.Destination:
     return out if isinstance(out, outputs.Destination) else outputs.Destination(Path(out))
 
 
-def write_results(result: Result, out) -> Path:
+def write_results(result: Result, out) -> tuple[Path, dict]:
     """Write everything about ``result`` into the folder ``out`` (a path or a checked
     :class:`designer.outputs.Destination`) as one atomic change: the files of ``designer run``
-    are replaced, the other commands' files kept (see designer.outputs)."""
+    are replaced, the other commands' files kept (see designer.outputs).
+
+    Returns the folder and the summary written (its timing with the figures' drawing time).
+    """
+    written: dict = {}
+
     def build(folder: Path) -> None:
         start = time.perf_counter()
         figures(result, folder)
-        result.timing["figures"] = time.perf_counter() - start
+        written["summary"] = data = summary(result, timing={"figures": time.perf_counter() - start})
         write_phases_csv(folder / "phases.csv", result.design)
         save_run(folder / "run.npz", result)
-        write_json(folder / "summary.json", summary(result))
-        write_report(result, folder)  # report.html, report.md and their timeline figure
+        write_json(folder / "summary.json", data)
+        write_report(result, folder, data)  # report.html, report.md and their timeline figure
 
-    return outputs.replace(_destination(out), build, RUN_FILES)
+    return outputs.replace(_destination(out), build, RUN_FILES), written["summary"]
 
 
 def write_files(out, writers: dict) -> Path:
@@ -258,29 +266,31 @@ def write_files(out, writers: dict) -> Path:
     return outputs.write_files(_destination(out), writers)
 
 
-def write_validation(mission, design, result, out, falsification=None) -> Path:
+def write_validation(validation, out) -> Path:
     """Write ``validation.json`` and its figures (the histogram of the worst V/V_u per run, V(t) of
-    the worst run against the planned and certified bounds) into ``out``; with ``falsification``
-    (a :class:`designer.falsify.Falsification`) also its report and ``fig_falsification.png``."""
-    from designer.dwell import rates
-    from designer.montecarlo import RATIO_EDGES, WORST_CASES, report
-    from designer.simulation import simulate
+    the worst run against the planned and certified bounds) into ``out``; with a falsification
+    also its report and ``fig_falsification.png``.
 
-    data = report(mission, design, result)
-    disturbance, seed, _ = result.worst
-    run = simulate(mission, design, [seed], disturbance=disturbance)
-    cert = certify(mission, design)
+    validation : designer.pipeline.Validation, with the worst run (and the falsified one) simulated
+    """
+    from designer.montecarlo import RATIO_EDGES, WORST_CASES
+
+    mission, design, result = validation.mission, validation.design, validation.campaign
+    data = validation.report()
+    cert = validation.assessment.certificate
     cases = {case: result.cases[case].worst[0] for case in WORST_CASES}
     counts = result.cases["random"].histogram if "random" in result.cases else np.zeros(RATIO_EDGES.size - 1, int)
     writers = {
         "fig_validation_hist.png": lambda p: _save(plots.worst_ratio_histogram(RATIO_EDGES, counts, cases), p),
-        "fig_validation_worst.png": lambda p: _save(plots.worst_run(mission, design, run, rates(mission), cert.t, cert.V_bar), p),
+        "fig_validation_worst.png": lambda p: _save(plots.worst_run(mission, design, validation.worst_run, rates(mission),
+                                                                    cert.t, cert.V_bar), p),
     }
-    if falsification is not None:
+    found = validation.falsification
+    if found is not None:
         from designer import falsify
 
-        data["falsification"] = falsify.report(falsification)
-        writers["fig_falsification.png"] = lambda p: _save(falsify.plot(mission, design, falsification)[0], p)
+        data["falsification"] = falsify.report(found)
+        writers["fig_falsification.png"] = lambda p: _save(falsify.plot(mission, found, validation.falsified_run, cert)[0], p)
     writers["validation.json"] = lambda p: write_json(p, data)
     return write_files(out, writers)
 

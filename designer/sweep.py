@@ -33,10 +33,10 @@ import yaml
 
 from designer import outputs
 from designer.cluster import Losses, Pool
-from designer.mission import Mission, MissionError
+from designer.mission import DESIGN_KINDS, Mission, MissionError
 from designer.phases import InfeasibleDesign
 
-DESIGN_CHOICES = {"heuristic": ("heuristic",), "optimised": ("optimised",), "both": ("heuristic", "optimised")}
+DESIGN_CHOICES = {**{kind: (kind,) for kind in DESIGN_KINDS}, "both": DESIGN_KINDS}
 
 #: The columns of a row after the varied parameters.
 COLUMNS = ("design", "feasible", "reason", "cycles", "mission_time", "peak_speed", "min_feasible_v_max",
@@ -69,7 +69,7 @@ class Spec:
 
     varies: tuple[Vary, ...]
     zip: bool = False
-    designs: tuple[str, ...] = ("heuristic", "optimised")
+    designs: tuple[str, ...] = DESIGN_KINDS
     validate: int = 0
     least_v_max: bool = False
 
@@ -241,27 +241,25 @@ def evaluate(mission: Mission, keys: tuple[str, ...], values: tuple, kind: str, 
 
 
 def _assess(m: Mission, kind: str, validate: int, least_v_max: bool) -> dict:
-    from designer.certificate import certify
     from designer.fieldmap import fit_map
     from designer.montecarlo import campaign
-    from designer.pipeline import make_design
-    from designer.simulation import simulate
-    from designer.validation import exit_levels, run_summary, validate_design, validate_run
+    from designer.pipeline import assessed_design, checked_run
+    from designer.validation import run_summary, validate_design
 
-    design = make_design(m, kind)
-    failed = {c.name for c in validate_design(m, design) if not c.passed}
-    run = simulate(m, design)
-    levels = exit_levels(m, design)
-    failed |= {c.name for c in validate_run(m, run, 0, levels) if not c.passed}
-    worst = run_summary(m, run, 0, levels)["max_V_ratio"]
+    assessment = assessed_design(m, kind, certify_any=True)
+    design = assessment.design
+    failed = {c.name for c in validate_design(m, design, assessment.certificate) if not c.passed}
+    run, (run_checks,) = checked_run(assessment)
+    failed |= {c.name for c in run_checks if not c.passed}
+    worst = run_summary(m, run, 0, assessment.exit_levels)["max_V_ratio"]
     if validate:
-        result = campaign(m, design, range(m.simulation.seed, m.simulation.seed + validate))
+        result = campaign(m, design, range(m.simulation.seed, m.simulation.seed + validate), assessment=assessment)
         failed |= {f["check"] for t in result.cases.values() for f in t.failures}
         worst = max(worst, result.worst[2])
     fmap = fit_map(m, run.measurements[0])
     row = {"feasible": True, "reason": "", "cycles": design.cycles, "mission_time": design.mission_time,
            "peak_speed": design.peak_speed, "validation_passed": not failed, "failed_checks": " ".join(sorted(failed)),
-           "worst_V_ratio": worst, "certified_margin": certify(m, design).margin,
+           "worst_V_ratio": worst, "certified_margin": assessment.certified_margin,
            "map_nrmse_band": fmap.models["estimated_positions"].metrics.nrmse_band}
     if least_v_max:
         from designer.compare import min_feasible_v_max

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from designer.certificate import certify
+from designer.certificate import Certificate, certify
 from designer.dwell import Rates, rates
 from designer.mission import Mission
 from designer.phases import KINDS, Design
@@ -61,22 +61,38 @@ def _check(name: str, margin: float, detail: str, scale: float = 1.0) -> Check:
 # --------------------------------------------------------------------------- the design
 
 
-def validate_design(mission: Mission, design: Design) -> list[Check]:
-    """Recompute every constraint of the design from its phase table."""
-    r = rates(mission)
+def validate_design(mission: Mission, design: Design, certificate: Certificate | None = None) -> list[Check]:
+    """Recompute every constraint of the design from its phase table.
+
+    certificate : the design's certificate (designer.pipeline.assess), read when the design claims
+        the certified accounting; computed here when not given
+    """
+    checks = _structure_checks(mission, design) + _dwell_checks(mission, design)
+    checks += _reference_checks(mission, design) + _point_checks(mission, design)
+    if design.certified:
+        cert = certify(mission, design) if certificate is None else certificate
+        checks.append(_check("certified", cert.margin, f"V_u − max certified bound V̄_c (max {cert.V_bar.max():.4g})"))
+    return checks
+
+
+def _structure_checks(mission: Mission, design: Design) -> list[Check]:
+    """The phases repeat A, U1, U2, U3, follow on from x̂(0) without gaps and last a positive time."""
     phases = design.phases
-    checks: list[Check] = []
-
     kinds_ok = len(phases) % 4 == 0 and all(ph.kind == KINDS[i % 4] and ph.cycle == i // 4 for i, ph in enumerate(phases))
-    checks.append(Check("cycle_structure", kinds_ok, 0.0, "phases repeat A, U1, U2, U3 with cycle numbers 0, 1, …"))
-
     gaps_t = [abs(phases[0].t0)] + [abs(b.t0 - a.t1) for a, b in zip(phases, phases[1:])]
     gaps_x = [float(np.linalg.norm(np.subtract(phases[0].start, mission.x_hat0[: mission.p])))]
     gaps_x += [float(np.linalg.norm(np.subtract(b.start, a.end))) for a, b in zip(phases, phases[1:])]
-    checks.append(_check("continuity", -max(max(gaps_t), max(gaps_x)), "largest gap in time (s) or position (m) between phases, starting at x̂(0)"))
-    checks.append(_check("durations_positive", min(ph.duration for ph in phases), "shortest phase, s"))
+    return [
+        Check("cycle_structure", kinds_ok, 0.0, "phases repeat A, U1, U2, U3 with cycle numbers 0, 1, …"),
+        _check("continuity", -max(max(gaps_t), max(gaps_x)), "largest gap in time (s) or position (m) between phases, starting at x̂(0)"),
+        _check("durations_positive", min(ph.duration for ph in phases), "shortest phase, s"),
+    ]
 
-    # Bound V̄ carried from V(0) through the table, in the logarithmic form of (18)–(19).
+
+def _dwell_checks(mission: Mission, design: Design) -> list[Check]:
+    """The bound V̄ carried from V(0) through the table, in the logarithmic form of (18)–(19)."""
+    r = rates(mission)
+    phases = design.phases
     V = mission.V0
     # The level V̄ must reach before A ends: V_l, unless the mission frees it (then (19), from the
     # actual V̄, is the whole constraint and any level up to V_u will do).
@@ -94,15 +110,19 @@ def validate_design(mission: Mission, design: Design) -> list[Check]:
                 dwell_u.append(allowed - sum(q.duration for q in group))
             V = r.growth(V, ph.duration)
         table.append(abs(ph.V_end - V) / max(V, 1e-300))
-    checks.append(_check("dwell_a", min(dwell_a), f"least Δt_a − (1/λ_a) ln(max(V̄/{'V_u' if level == mission.V_u else 'V_l'}, 1)), s (eq. 18)"))
-    checks.append(_check("dwell_u", min(dwell_u), f"least Δt_u,max(V̄) − Δt_u, s (eq. 19, {r.bound} bound)"))
-    checks.append(_check("V_bar_table", -max(table), "largest relative difference of the table's V̄ from the recomputed one", 10.0))
+    return [
+        _check("dwell_a", min(dwell_a), f"least Δt_a − (1/λ_a) ln(max(V̄/{'V_u' if level == mission.V_u else 'V_l'}, 1)), s (eq. 18)"),
+        _check("dwell_u", min(dwell_u), f"least Δt_u,max(V̄) − Δt_u, s (eq. 19, {r.bound} bound)"),
+        _check("V_bar_table", -max(table), "largest relative difference of the table's V̄ from the recomputed one", 10.0),
+    ]
 
-    # Speeds, accelerations (second differences) and the nominal control ẋ̄_d − A x̄_d (central
-    # differences) of the sampled reference, and where each segment lies.
+
+def _reference_checks(mission: Mission, design: Design) -> list[Check]:
+    """Speeds, accelerations (second differences) and the nominal control ẋ̄_d − A x̄_d (central
+    differences) of the sampled reference, and where each segment lies."""
     peak, peak_a, peak_u, inside_a, outside_a = 0.0, 0.0, 0.0, [], []
     A = np.array(mission.A, float)
-    for ph in phases:
+    for ph in design.phases:
         t = np.linspace(ph.t0, ph.t1, SAMPLES)
         full = reference(design, mission.path, t)[0]
         pos, h = full[:, : mission.p], t[1] - t[0]
@@ -116,15 +136,20 @@ def validate_design(mission: Mission, design: Design) -> list[Check]:
             inside_a.append(-float(np.max(sd)))
         elif ph.kind in ("U1", "U2"):
             outside_a.append(float(np.min(sd)))
-    checks.append(_check("v_max", mission.design.v_max - peak, f"v_max − peak speed by finite differences (peak {peak:.4g} m/s)"))
+    checks = [_check("v_max", mission.design.v_max - peak, f"v_max − peak speed by finite differences (peak {peak:.4g} m/s)")]
     for name, limit, value, unit in (("a_max", mission.design.a_max, peak_a, "m/s²"), ("u_max", mission.design.u_max, peak_u, "")):
         if limit is not None:
             checks.append(_check(name, limit - value, f"{name} − peak by finite differences (peak {value:.4g}{' ' + unit if unit else ''})", limit * SAMPLED_TOL / _TOL))
     checks.append(_check("A_in_X_a", min(inside_a), "least depth of segments A inside X_a, m"))
     checks.append(_check("U1_U2_in_X_u", min(outside_a), "least distance of segments U1, U2 outside X_a, m"))
+    return checks
 
+
+def _point_checks(mission: Mission, design: Design) -> list[Check]:
+    """Exits on ∂X_a, cushions deep enough, U2 on its arc of the path, the whole path covered."""
+    phases = design.phases
     exits = [ph.end for ph in phases if ph.kind == "A"]
-    checks.append(_check("exit_on_boundary", -float(np.max(np.abs(mission.gps.signed_distance(np.array(exits))))), "largest distance of an exit point from ∂X_a, m"))
+    checks = [_check("exit_on_boundary", -float(np.max(np.abs(mission.gps.signed_distance(np.array(exits))))), "largest distance of an exit point from ∂X_a, m")]
     cushions = np.array([ph.end for ph in phases if ph.kind == "U3"])
     depth = float(np.min(-mission.gps.signed_distance(cushions)))
     need = 2.0 * math.sqrt(mission.V_u)
@@ -138,13 +163,10 @@ def validate_design(mission: Mission, design: Design) -> list[Check]:
     checks.append(_check("U2_on_path", -max(on_path), "largest distance of a U2 end from its arc's ends on the path, m"))
     coverage = design.path_coverage(mission.path.length, mission.path.closed)
     checks.append(_check("path_coverage", coverage - 1.0, "fraction of the path's length followed in U2, minus 1"))
-    if design.certified:
-        cert = certify(mission, design)
-        checks.append(_check("certified", cert.margin, f"V_u − max certified bound V̄_c (max {cert.V_bar.max():.4g})"))
     return checks
 
 
-def exit_levels(mission: Mission, design: Design) -> list[float]:
+def exit_levels(mission: Mission, design: Design, certificate: Certificate | None = None) -> list[float]:
     """The level V̄ each cycle's stay in X_a is planned to reach before GPS may be lost.
 
     V_l, unless the mission frees the level. Then, for a design under the paper's accounting, the
@@ -152,13 +174,16 @@ def exit_levels(mission: Mission, design: Design) -> list[float]:
     each A at which GPS is certain: the real agent may leave X_a there (that is what the
     certificate allows), and its stay then lasts at least the certain stretch, in which the
     certified bound falls from above the real V to this level.
+
+    certificate : the design's certificate (designer.pipeline.assess), read for a certified design
+        under a free level; computed here when not given
     """
     if mission.design.exit_level != "free":
         return [mission.V_l] * design.cycles
     a_phases = [ph for ph in design.phases if ph.kind == "A"]
     if not design.certified:
         return [ph.V_end for ph in a_phases]
-    cert = certify(mission, design)
+    cert = certify(mission, design) if certificate is None else certificate
     ends = cert.t[1:]
     levels = []
     for ph in a_phases:
