@@ -116,82 +116,29 @@ def simulate(
         seeds then only seed the sensor noise)
     record : whether to keep the states and measurements (V and the GPS flag are always kept)
     """
-    if disturbance not in DISTURBANCES:
-        raise ValueError(f"disturbance must be one of {', '.join(DISTURBANCES)}, got {disturbance!r}")
-    seeds = (mission.simulation.seed,) if seeds is None else tuple(int(s) for s in seeds)
-    if disturbance == "signal":
-        signal = np.asarray(signal, float)
-        if signal.ndim != 3 or signal.shape[2] != mission.n:
-            raise ValueError(f"signal must have shape (K, pieces, {mission.n}), got {signal.shape}")
-        if len(seeds) != signal.shape[0]:
-            seeds = tuple(seeds[0] + i for i in range(signal.shape[0])) if len(seeds) == 1 else seeds
-        if len(seeds) != signal.shape[0]:
-            raise ValueError(f"signal has {signal.shape[0]} runs but {len(seeds)} seeds were given")
-    K, n, p = len(seeds), mission.n, mission.p
+    seeds, signal = _runs(mission, seeds, disturbance, signal)
+    K, n = len(seeds), mission.n
     dt = mission.simulation.dt
-    steps = int(np.ceil((design.mission_time + mission.simulation.settle) / dt))
-    if steps > MAX_STEPS:
-        raise MissionError(f"{mission.source}: simulation.dt: {steps} steps to simulate {design.mission_time:.4g} s "
-                           f"and simulation.settle, more than designer allows ({MAX_STEPS}): raise simulation.dt "
-                           "or lower simulation.settle")
-    check_memory(mission.source, f"the simulation ({K} run{'s' if K > 1 else ''} of {steps} steps)",
-                 memory_needed(steps, K, n, record), "raise simulation.dt or lower simulation.settle")
+    steps = _steps(mission, design, K, record)
     t = np.arange(steps + 1) * dt
     # The reference at every step and half step, for the RK4 stages.
     half = np.arange(2 * steps + 1) * (dt / 2)
     xd_half, vd_half = reference(design, mission.path, half)
-
-    A, k1, k2 = (np.array(m) for m in (mission.A, mission.k1, mission.k2))
-    gbar = rates(mission).gbar
-    gps_region = mission.gps
-    draws = _random_disturbance(mission, seeds, steps) if disturbance == "random" else None
-    if disturbance == "signal":
+    draws = None
+    if disturbance == "random":
+        draws = _random_disturbance(mission, seeds, steps)
+    elif disturbance == "signal":
         piece = np.minimum((np.arange(steps) * signal.shape[1]) // steps, signal.shape[1] - 1)
         draws = signal[:, piece]
-
-    def force(x, xh, k):
-        if disturbance in ("random", "signal"):
-            return draws[:, k]
-        if disturbance == "none":
-            return np.zeros_like(x)
-        if disturbance == "worst_e1":
-            e1 = x - xh
-            norm = np.linalg.norm(e1, axis=1, keepdims=True)
-            return gbar * np.divide(e1, norm, out=np.zeros_like(e1), where=norm > 0)
-        g = np.zeros_like(x)
-        pos = x[:, :p]
-        b = gps_region.closest_boundary_point(pos)
-        outward = np.where(gps_region.contains(pos)[:, None], b - pos, pos - b)
-        norm = np.linalg.norm(outward, axis=1, keepdims=True)
-        g[:, :p] = gbar * np.divide(outward, norm, out=np.zeros_like(outward), where=norm > 0)
-        return g
-
-    def correction(x, xh, on):
-        e1 = x - xh
-        return on[:, None] * (e1 @ k1.T + gbar * np.sign(e1))
-
-    def control(xh, xd, vd, v_r):
-        return vd - xh @ A.T - (xh - xd) @ k2.T - v_r
-
-    def rhs(x, xh, xd, vd, on, g):
-        v_r = correction(x, xh, on)
-        u = control(xh, xd, vd, v_r)
-        return x @ A.T + u + g, xh @ A.T + u + v_r
-
-    def held(x, xh, u, v_r, g):
-        return x @ A.T + u + g, xh @ A.T + u + v_r
-
-    digital = mission.simulation.loop == "digital"
-    every = mission.simulation.substeps
-
+    loop = _Loop(mission, disturbance, draws)
     x = np.tile(np.asarray(mission.x0, float), (K, 1))
     xh = np.tile(np.asarray(mission.x_hat0, float), (K, 1))
     V = np.empty((K, steps + 1))
     gps = np.empty((K, steps + 1), bool)
-    if record:
-        xs, xhs = np.empty((K, steps + 1, n)), np.empty((K, steps + 1, n))
+    xs, xhs = (np.empty((K, steps + 1, n)), np.empty((K, steps + 1, n))) if record else (None, None)
+    held = None
     for k in range(steps + 1):
-        on = gps_region.contains(x[:, :p])
+        on = mission.gps.contains(x[:, : mission.p])
         e1, e2 = x - xh, xh - xd_half[2 * k]
         V[:, k] = 0.5 * (np.einsum("ij,ij->i", e1, e1) + np.einsum("ij,ij->i", e2, e2))
         gps[:, k] = on
@@ -199,23 +146,9 @@ def simulate(
             xs[:, k], xhs[:, k] = x, xh
         if k == steps:
             break
-        g = force(x, xh, k)
-        i = 2 * k
-        if digital:
-            if k % every == 0:  # a sample: read GPS, compute and hold v_r and u
-                v_r = correction(x, xh, on)
-                u = control(xh, xd_half[i], vd_half[i], v_r)
-            a1, b1 = held(x, xh, u, v_r, g)
-            a2, b2 = held(x + 0.5 * dt * a1, xh + 0.5 * dt * b1, u, v_r, g)
-            a3, b3 = held(x + 0.5 * dt * a2, xh + 0.5 * dt * b2, u, v_r, g)
-            a4, b4 = held(x + dt * a3, xh + dt * b3, u, v_r, g)
-        else:
-            a1, b1 = rhs(x, xh, xd_half[i], vd_half[i], on, g)
-            a2, b2 = rhs(x + 0.5 * dt * a1, xh + 0.5 * dt * b1, xd_half[i + 1], vd_half[i + 1], on, g)
-            a3, b3 = rhs(x + 0.5 * dt * a2, xh + 0.5 * dt * b2, xd_half[i + 1], vd_half[i + 1], on, g)
-            a4, b4 = rhs(x + dt * a3, xh + dt * b3, xd_half[i + 2], vd_half[i + 2], on, g)
-        x = x + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
-        xh = xh + dt / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
+        if loop.digital and k % loop.every == 0:  # a sample: read GPS, compute and hold v_r and u
+            held = loop.sample(x, xh, xd_half[2 * k], vd_half[2 * k], on)
+        x, xh = loop.step(x, xh, k, xd_half[2 * k : 2 * k + 3], vd_half[2 * k : 2 * k + 3], on, held)
 
     if not np.all(np.isfinite(V)):
         k = int(np.argmax(~np.all(np.isfinite(V), axis=0)))
@@ -226,17 +159,110 @@ def simulate(
         measurements = tuple(
             _measure(mission, design, t, xs[r], xhs[r], V[r], seed) for r, seed in enumerate(seeds)
         )
-    return Run(
-        t=t,
-        x=xs if record else None,
-        x_hat=xhs if record else None,
-        x_d=xd_half[::2],
-        V=V,
-        gps=gps,
-        seeds=seeds,
-        disturbance=disturbance,
-        measurements=measurements,
-    )
+    return Run(t=t, x=xs, x_hat=xhs, x_d=xd_half[::2], V=V, gps=gps, seeds=seeds, disturbance=disturbance,
+               measurements=measurements)
+
+
+def _runs(mission: Mission, seeds: Sequence[int] | None, disturbance: str,
+          signal: np.ndarray | None) -> tuple[tuple[int, ...], np.ndarray | None]:
+    """The seeds of the runs and, with ``disturbance="signal"``, the signal as an array of shape
+    (K, P, n), checked against each other (one seed for K signals counts up from it)."""
+    if disturbance not in DISTURBANCES:
+        raise ValueError(f"disturbance must be one of {', '.join(DISTURBANCES)}, got {disturbance!r}")
+    seeds = (mission.simulation.seed,) if seeds is None else tuple(int(s) for s in seeds)
+    if disturbance != "signal":
+        return seeds, signal
+    signal = np.asarray(signal, float)
+    if signal.ndim != 3 or signal.shape[2] != mission.n:
+        raise ValueError(f"signal must have shape (K, pieces, {mission.n}), got {signal.shape}")
+    if len(seeds) != signal.shape[0]:
+        seeds = tuple(seeds[0] + i for i in range(signal.shape[0])) if len(seeds) == 1 else seeds
+    if len(seeds) != signal.shape[0]:
+        raise ValueError(f"signal has {signal.shape[0]} runs but {len(seeds)} seeds were given")
+    return seeds, signal
+
+
+def _steps(mission: Mission, design: Design, runs: int, record: bool) -> int:
+    """The plant steps of the simulation, refused (MissionError) when too many or too big for memory."""
+    steps = int(np.ceil((design.mission_time + mission.simulation.settle) / mission.simulation.dt))
+    if steps > MAX_STEPS:
+        raise MissionError(f"{mission.source}: simulation.dt: {steps} steps to simulate {design.mission_time:.4g} s "
+                           f"and simulation.settle, more than designer allows ({MAX_STEPS}): raise simulation.dt "
+                           "or lower simulation.settle")
+    check_memory(mission.source, f"the simulation ({runs} run{'s' if runs > 1 else ''} of {steps} steps)",
+                 memory_needed(steps, runs, mission.n, record), "raise simulation.dt or lower simulation.settle")
+    return steps
+
+
+class _Loop:
+    """The closed loop's right-hand sides (plant, observer, controller) and one RK4 step of it.
+
+    draws : ndarray, shape (K, steps, n), the disturbance of each step ("random", "signal"), else None
+    """
+
+    def __init__(self, mission: Mission, disturbance: str, draws: np.ndarray | None):
+        self.A, self.k1, self.k2 = (np.array(m) for m in (mission.A, mission.k1, mission.k2))
+        self.gbar = rates(mission).gbar
+        self.region, self.p, self.dt = mission.gps, mission.p, mission.simulation.dt
+        self.disturbance, self.draws = disturbance, draws
+        self.digital = mission.simulation.loop == "digital"
+        self.every = mission.simulation.substeps
+
+    def force(self, x, xh, k):
+        """The disturbance g of step ``k``, shape (K, n)."""
+        if self.disturbance in ("random", "signal"):
+            return self.draws[:, k]
+        if self.disturbance == "none":
+            return np.zeros_like(x)
+        if self.disturbance == "worst_e1":
+            e1 = x - xh
+            norm = np.linalg.norm(e1, axis=1, keepdims=True)
+            return self.gbar * np.divide(e1, norm, out=np.zeros_like(e1), where=norm > 0)
+        g = np.zeros_like(x)
+        pos = x[:, : self.p]
+        b = self.region.closest_boundary_point(pos)
+        outward = np.where(self.region.contains(pos)[:, None], b - pos, pos - b)
+        norm = np.linalg.norm(outward, axis=1, keepdims=True)
+        g[:, : self.p] = self.gbar * np.divide(outward, norm, out=np.zeros_like(outward), where=norm > 0)
+        return g
+
+    def correction(self, x, xh, on):
+        """The observer's v_r = k1 e1 + ḡ sgn(e1) where GPS is on, 0 elsewhere."""
+        e1 = x - xh
+        return on[:, None] * (e1 @ self.k1.T + self.gbar * np.sign(e1))
+
+    def control(self, xh, xd, vd, v_r):
+        """The controller's u = ẋ̄_d − A x̂ − k2 e2 − v_r."""
+        return vd - xh @ self.A.T - (xh - xd) @ self.k2.T - v_r
+
+    def sample(self, x, xh, xd, vd, on):
+        """The held inputs (u, v_r) computed at a sample of the digital loop."""
+        v_r = self.correction(x, xh, on)
+        return self.control(xh, xd, vd, v_r), v_r
+
+    def held(self, x, xh, u, v_r, g):
+        """ẋ and x̂̇ under held inputs."""
+        return x @ self.A.T + u + g, xh @ self.A.T + u + v_r
+
+    def rhs(self, x, xh, xd, vd, on, g):
+        """ẋ and x̂̇ with u and v_r evaluated afresh (the continuous loop)."""
+        v_r = self.correction(x, xh, on)
+        u = self.control(xh, xd, vd, v_r)
+        return self.held(x, xh, u, v_r, g)
+
+    def step(self, x, xh, k, xd, vd, on, held):
+        """One RK4 step from step ``k``; ``xd``, ``vd`` the reference at its start, middle and end,
+        ``held`` the digital loop's held (u, v_r)."""
+        g, dt = self.force(x, xh, k), self.dt
+        if self.digital:
+            f = lambda a, b, _: self.held(a, b, *held, g)  # noqa: E731
+        else:
+            f = lambda a, b, j: self.rhs(a, b, xd[j], vd[j], on, g)  # noqa: E731
+        a1, b1 = f(x, xh, 0)
+        a2, b2 = f(x + 0.5 * dt * a1, xh + 0.5 * dt * b1, 1)
+        a3, b3 = f(x + 0.5 * dt * a2, xh + 0.5 * dt * b2, 1)
+        a4, b4 = f(x + dt * a3, xh + dt * b3, 2)
+        return x + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4), xh + dt / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
 
 
 def memory_needed(steps: int, runs: int, n: int, record: bool = True) -> float:
