@@ -204,27 +204,3 @@ def report(result: Falsification) -> dict:
 def worst_signal_run(mission: Mission, design: Design, result: Falsification) -> Run:
     """The run under the signal that reached the worst V/V_u (V and the GPS flag only)."""
     return simulate(mission, design, [mission.simulation.seed], disturbance="signal", signal=result.V_signal[None], record=False)
-
-
-def plot(mission: Mission, result: Falsification, run: Run, cert, axes=None):
-    """The worst signal for V/V_u (its components against time) and V/V_u of its run
-    (:func:`worst_signal_run`) against the certified bound ``cert`` (designer.certificate.Certificate).
-    Returns the two axes."""
-    import matplotlib.pyplot as plt
-
-    if axes is None:
-        _, axes = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True)
-    top, bottom = axes
-    for k in range(mission.n):
-        top.stairs(result.V_signal[:, k], result.t, label=f"g{k + 1}")
-    top.set_ylabel("disturbance g")
-    top.set_title(f"falsification: worst of {result.evaluations} signals ({len(result.V_signal)} pieces, {result.space})")
-    top.legend(loc="upper right", fontsize="small")
-    bottom.plot(run.t, run.V[0] / mission.V_u, label=f"V/V_u (worst {result.V_ratio:.3f})")
-    bottom.plot(cert.t, cert.V_bar / mission.V_u, "--", label="certified bound V̄/V_u")
-    bottom.axhline(1.0, color="k", lw=0.8)
-    bottom.fill_between(run.t, 0, 1, where=run.gps[0], color="#d9f0d3", alpha=0.6, step="post", label="with GPS")
-    bottom.set_xlabel("t, s")
-    bottom.set_ylabel("V / V_u")
-    bottom.legend(loc="upper right", fontsize="small")
-    return axes

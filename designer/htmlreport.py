@@ -1,7 +1,7 @@
 """The run report: ``report.html`` (one self-contained page) and ``report.md`` of a run's folder.
 
 The page holds the mission in words and numbers, the design and its phase table, the phase
-timeline (:func:`designer.plots.phase_timeline`), the validation and the map, with every figure of
+timeline (:func:`designer.plots_run.phase_timeline`), the validation and the map, with every figure of
 the folder embedded as a base64 ``data:`` URI: it needs no other file and loads nothing from the
 network, so it can be mailed or archived as it is. ``report.md`` says the same in Markdown and
 links the figures beside it.
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from designer import plots
+from designer import plots, plots_run
 from designer.mission import Mission
 
 #: The timeline figure, drawn by :func:`write_report` into the run's folder.
@@ -291,7 +291,7 @@ def write_report(result, folder, summary: dict) -> None:
     folder = Path(folder)
     m, d = result.mission, result.design
     cert = result.assessment.certificate if d.certified else None
-    plots.save(plots.phase_timeline(m, d, result.run, result.rates, *((cert.t, cert.V_bar) if cert else ())),
+    plots.save(plots_run.phase_timeline(m, d, result.run, result.rates, *((cert.t, cert.V_bar) if cert else ())),
                folder / TIMELINE)
     (folder / "report.html").write_text(_html(result, summary, folder), encoding="utf-8")
     (folder / "report.md").write_text(_markdown(result, summary, folder), encoding="utf-8")

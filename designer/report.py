@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from designer import outputs, plots
+from designer import outputs, plots, plots_campaign, plots_map, plots_mission, plots_run
 from designer.dwell import rates
 from designer.fieldmap import FieldMap
 from designer.htmlreport import write_report
@@ -130,28 +130,28 @@ _save = plots.save
 def figures(result: Result, folder: Path) -> None:
     """Draw the paper's Figs. 1–6 and V(t) into ``folder``."""
     m, d, run, fmap = result.mission, result.design, result.run, result.fieldmap
-    _save(plots.field_surface(m), folder / "fig1_field.png")
-    _save(plots.trajectory(m, d, run), folder / "fig2_trajectory.png")
-    _save(plots.errors(run, m.p), folder / "fig4_errors.png")
+    _save(plots_mission.field_surface(m), folder / "fig1_field.png")
+    _save(plots_mission.trajectory(m, d, run), folder / "fig2_trajectory.png")
+    _save(plots_run.errors(run, m.p), folder / "fig4_errors.png")
     for name, draw in map_figures(m, fmap).items():
         draw(folder / name)
     if d.certified:
         cert = result.assessment.certificate
-        _save(plots.worst_run(m, d, run, result.rates, cert.t, cert.V_bar, title="Lyapunov function against its bounds"),
+        _save(plots_run.worst_run(m, d, run, result.rates, cert.t, cert.V_bar, title="Lyapunov function against its bounds"),
               folder / "fig7_lyapunov.png")
     else:
-        _save(plots.lyapunov(m, d, run, result.rates), folder / "fig7_lyapunov.png")
+        _save(plots_run.lyapunov(m, d, run, result.rates), folder / "fig7_lyapunov.png")
 
 
 def map_figures(mission, fmap: FieldMap) -> dict:
     """The map's figures — GP means (Fig. 3), samples (Fig. 5), metrics (Fig. 6), std and error
     maps — as file name → function writing the figure at a path (for :func:`write_files`)."""
     return {
-        "fig3_gp_mean.png": lambda p: _save(plots.gp_means(mission, fmap), p),
-        "fig5_measurements.png": lambda p: _save(plots.measurements(mission, fmap), p),
-        "fig6_rmse.png": lambda p: _save(plots.map_metrics(fmap), p),
-        "fig8_gp_std.png": lambda p: _save(plots.gp_std(mission, fmap), p),
-        "fig9_gp_error.png": lambda p: _save(plots.gp_error(mission, fmap), p),
+        "fig3_gp_mean.png": lambda p: _save(plots_map.gp_means(mission, fmap), p),
+        "fig5_measurements.png": lambda p: _save(plots_map.measurements(mission, fmap), p),
+        "fig6_rmse.png": lambda p: _save(plots_map.map_metrics(fmap), p),
+        "fig8_gp_std.png": lambda p: _save(plots_map.gp_std(mission, fmap), p),
+        "fig9_gp_error.png": lambda p: _save(plots_map.gp_error(mission, fmap), p),
     }
 
 
@@ -281,8 +281,8 @@ def write_validation(validation, out) -> Path:
     cases = {case: result.cases[case].worst[0] for case in WORST_CASES}
     counts = result.cases["random"].histogram if "random" in result.cases else np.zeros(RATIO_EDGES.size - 1, int)
     writers = {
-        "fig_validation_hist.png": lambda p: _save(plots.worst_ratio_histogram(RATIO_EDGES, counts, cases), p),
-        "fig_validation_worst.png": lambda p: _save(plots.worst_run(mission, design, validation.worst_run, rates(mission),
+        "fig_validation_hist.png": lambda p: _save(plots_campaign.worst_ratio_histogram(RATIO_EDGES, counts, cases), p),
+        "fig_validation_worst.png": lambda p: _save(plots_run.worst_run(mission, design, validation.worst_run, rates(mission),
                                                                     cert.t, cert.V_bar), p),
     }
     found = validation.falsification
@@ -290,7 +290,8 @@ def write_validation(validation, out) -> Path:
         from designer import falsify
 
         data["falsification"] = falsify.report(found)
-        writers["fig_falsification.png"] = lambda p: _save(falsify.plot(mission, found, validation.falsified_run, cert)[0], p)
+        writers["fig_falsification.png"] = lambda p: _save(
+            plots_campaign.falsification(mission, found, validation.falsified_run, cert)[0], p)
     writers["validation.json"] = lambda p: write_json(p, data)
     return write_files(out, writers)
 
@@ -300,7 +301,7 @@ def write_comparison(table: dict, out) -> Path:
     from designer.compare import markdown
 
     return write_files(out, {
-        "fig_compare.png": lambda p: _save(plots.comparison(table), p),
+        "fig_compare.png": lambda p: _save(plots_campaign.comparison(table), p),
         "compare.md": lambda p: p.write_text(markdown(table)),
         "compare.json": lambda p: write_json(p, table),
     })
@@ -312,7 +313,7 @@ def write_map_study(study, out) -> Path:
 
     data = study_report(study)
     return write_files(out, {
-        "fig_map_seeds.png": lambda p: _save(plots.map_study(study), p),
+        "fig_map_seeds.png": lambda p: _save(plots_map.map_study(study), p),
         "map_seeds.json": lambda p: write_json(p, data),
         "map_seeds.md": lambda p: p.write_text(markdown(data)),
     })

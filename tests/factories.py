@@ -95,3 +95,10 @@ def mutate(data, tree, paths, values) -> None:
             del node[address[-1]]
         else:
             node[address[-1]] = data.draw(values, label="value")
+
+
+def clear_of_axes(ax, legend) -> bool:
+    """Whether the legend's box lies wholly outside the axes' box (so it covers no data)."""
+    ax.figure.canvas.draw()
+    a, b = ax.get_window_extent(), legend.get_window_extent()
+    return b.x0 >= a.x1 or b.x1 <= a.x0 or b.y0 >= a.y1 or b.y1 <= a.y0

@@ -1,0 +1,106 @@
+"""The run's figures (designer.plots_run): what each shows, checked against the run and the design it was drawn from."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+
+from designer import plots_run
+from designer.dwell import rates
+from designer.heuristic import heuristic_design
+from designer.simulation import Run, simulate
+from factories import clear_of_axes, mission
+
+
+@pytest.fixture(scope="module")
+def paper():
+    m = mission()
+    d = heuristic_design(m)
+    return m, d, simulate(m, d)
+
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    yield
+    plt.close("all")
+
+
+def test_errors_split_position_from_heading_and_explain_e2(paper):
+    m, d, run = paper
+    axes = plots_run.errors(run, m.p)
+    assert len(axes) == 2  # position (m), then the heading component apart
+    top = axes[0]
+    line, *tracking = top.get_lines()
+    np.testing.assert_allclose(line.get_ydata(), np.linalg.norm(run.e1[0][:, :2], axis=1))
+    # e2 is drawn only when it is not ≈ 0 (the digital loop's hold makes it small but non-zero)
+    e2 = np.linalg.norm(run.e2[0][:, :2], axis=1)
+    if tracking:
+        np.testing.assert_allclose(tracking[0].get_ydata(), e2)
+    else:
+        assert "not drawn" in top.get_title()
+    assert top.get_ylabel() == "position error (m)"
+    np.testing.assert_allclose(axes[1].get_lines()[0].get_ydata(), np.abs(run.e1[0][:, 2]))
+    # A tracking error that is not zero is drawn, not explained away.
+    shifted = replace(run, x_hat=run.x_hat + 0.01)
+    top = plots_run.errors(shifted, m.p)[0]
+    assert len(top.get_lines()) == 2 and r"\equiv 0" not in top.get_title()
+
+
+def test_phase_timeline_draws_every_phase_where_the_table_puts_it(paper):
+    m, d, run = paper
+    strip, v_ax, gps_ax, cycles = plots_run.phase_timeline(m, d, run, rates(m))
+
+    def boxes(ax):
+        out = []
+        for coll in ax.collections:
+            for path in coll.get_paths():
+                v = path.vertices
+                out.append((v[:, 0].min(), v[:, 0].max() - v[:, 0].min(), v[:, 1].min()))
+        return out
+
+    strip_boxes = sorted(boxes(strip))
+    assert len(strip_boxes) == len(d.phases)
+    for (t0, width, _), ph in zip(strip_boxes, d.phases):
+        assert (t0, width) == pytest.approx((ph.t0, ph.duration))
+    by_cycle = sorted(boxes(cycles), key=lambda b: (b[2], b[0]))
+    starts = {c: min(ph.t0 for ph in d.phases if ph.cycle == c) for c in range(d.cycles)}
+    expected = sorted(((ph.t0 - starts[ph.cycle], ph.duration, ph.cycle + 0.6) for ph in d.phases), key=lambda b: (b[2], b[0]))
+    np.testing.assert_allclose(by_cycle, expected, atol=1e-9)
+    # V̄(t) is the design's bound, V(t) the run's, and the GPS flag the run's.
+    sim, bound = v_ax.get_lines()[:2]
+    np.testing.assert_allclose(bound.get_ydata(), d.bound(rates(m), run.t))
+    np.testing.assert_allclose(sim.get_ydata(), np.maximum(run.V[0], 1e-16))
+    np.testing.assert_array_equal(gps_ax.get_lines()[0].get_ydata(), run.gps[0].astype(float))
+
+
+def test_a_long_timeline_shows_three_cycles_around_the_critical_one():
+    # 22 cycles of the heuristic on a 30 m loop; a made-up run whose V is the planned bound, halved,
+    # except in cycle 12 (index 11), where it peaks highest.
+    m = mission(gps__radius=28.8, path__radius=30.0, field__domain=[[-32.0, 32.0], [-32.0, 32.0]])
+    d = heuristic_design(m)
+    assert d.cycles > plots_run.TIMELINE_CYCLES
+    t = np.linspace(0.0, d.mission_time + 0.5, 20_001)
+    V = 0.5 * d.bound(rates(m), t)
+    u1 = {ph.cycle: ph.t0 for ph in d.phases if ph.kind == "U1"}
+    end = {ph.cycle: ph.t1 for ph in d.phases if ph.kind == "U3"}
+    V[(t >= u1[11]) & (t < end[11])] *= 1.5
+    gps = np.zeros(t.size, bool)
+    for ph in d.phases:
+        gps |= (t >= ph.t0) & (t < ph.t1) & (ph.kind == "A")
+    run = Run(t, None, None, np.zeros((t.size, m.n)), V[None], gps[None], (0,), "random", ())
+    t0, t1, worst = plots_run.timeline_window(d, run)
+    assert worst == 11
+    start = {ph.cycle: ph.t0 for ph in d.phases if ph.kind == "A"}
+    typical = np.median([end[c] - start[c] for c in range(d.cycles)])
+    assert t0 < u1[11] < end[11] < t1 and t1 - t0 == pytest.approx(3 * typical, rel=1e-6)
+    strip, v_ax, gps_ax, _ = plots_run.phase_timeline(m, d, run, rates(m))
+    assert v_ax.get_xlim() == pytest.approx((t0, t1)) and strip.get_xlim() == pytest.approx((t[0], t[-1]))
+
+
+def test_legend_of_fig7_is_off_the_data(paper):
+    m, d, run = paper
+    ax = plots_run.lyapunov(m, d, run, rates(m))
+    assert clear_of_axes(ax, ax.get_legend())
