@@ -1,0 +1,126 @@
+"""The pipeline assembled once (designer.pipeline): the assessment's facts equal a fresh computation
+of each, and one command computes the certificate once while its writers never simulate."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import json
+import sys
+
+import numpy as np
+import pytest
+
+from designer import pipeline
+from designer.certificate import certify
+from designer.cli import main
+from designer.optimise import optimised_design
+from designer.phases import InfeasibleDesign
+from designer.simulation import simulate
+from designer.validation import exit_levels, validate_design, validate_run
+from factories import PAPER, mission
+
+
+@pytest.fixture(scope="module")
+def paper_result():
+    return pipeline.run_mission(mission(), "optimised")  # the paper's mission, optimised and certified
+
+
+def test_the_result_carries_the_certificate_of_its_design(paper_result):
+    m, d = paper_result.mission, paper_result.design
+    assert d.certified and paper_result.assessment.mission is m
+    fresh = certify(m, d)
+    cert = paper_result.assessment.certificate
+    assert cert.margin == fresh.margin and paper_result.assessment.certified_margin == fresh.margin
+    np.testing.assert_array_equal(cert.V_bar, fresh.V_bar)
+    assert list(paper_result.assessment.exit_levels) == exit_levels(m, d)
+
+
+def test_the_checks_read_the_assessment_as_a_fresh_run_would(paper_result):
+    m, d = paper_result.mission, paper_result.design
+    assert [c.to_dict() for c in paper_result.design_checks] == [c.to_dict() for c in validate_design(m, d)]
+    run = simulate(m, d)
+    np.testing.assert_array_equal(run.V, paper_result.run.V)
+    fresh = validate_run(m, run, 0, exit_levels(m, d))
+    assert [c.to_dict() for c in paper_result.run_checks] == [c.to_dict() for c in fresh]
+
+
+def test_an_uncertified_design_is_assessed_without_a_certificate_unless_asked():
+    m = mission()
+    bare = pipeline.assessed_design(m, "heuristic")
+    assert not bare.design.certified and bare.certificate is None
+    with pytest.raises(ValueError, match="certify_any=True"):
+        bare.certified_margin
+    full = pipeline.assess(m, bare.design, certify_any=True)
+    assert full.certified_margin == certify(m, bare.design).margin
+    assert full.exit_levels == bare.exit_levels == (m.V_l,) * bare.design.cycles  # fixed level: V_l
+
+
+def test_a_certified_design_short_under_the_hold_is_refused():
+    # A control loop this slow breaks the hold's accounting: the NLP's certified design is refused.
+    m = mission(simulation__control_rate=50.0)
+    design = optimised_design(m)
+    cert = certify(m, design)
+    assert design.certified and not cert.certified
+    with pytest.raises(InfeasibleDesign, match=f"certified margin V_u − max V̄_c = {cert.margin:.3g}"):
+        pipeline.assessed_design(m, "optimised")
+
+
+# --------------------------------------------------------------------------- calls counted
+
+
+def _count(monkeypatch, module: str, name: str) -> list:
+    """Replace ``module.name`` wherever a designer module holds it by a wrapper that counts calls."""
+    original = getattr(importlib.import_module(module), name)
+    calls: list = []
+
+    def counted(*args, **kw):
+        calls.append(args)
+        return original(*args, **kw)
+
+    for mod in list(sys.modules.values()):
+        if getattr(mod, "__name__", "").startswith("designer") and getattr(mod, name, None) is original:
+            monkeypatch.setattr(mod, name, counted)
+    return calls
+
+
+def _simulations_inside(monkeypatch, writer: str, simulations: list) -> list:
+    """Record, for each call of ``designer.report.<writer>``, how many simulations it ran and what
+    it was given: (count, first argument, a copy of its ``timing`` before the call, or None)."""
+    from designer import report
+
+    original, seen = getattr(report, writer), []
+
+    def watched(given, *args, **kw):
+        start, timing = len(simulations), dict(getattr(given, "timing", None) or {})
+        out = original(given, *args, **kw)
+        seen.append((len(simulations) - start, given, timing))
+        return out
+
+    monkeypatch.setattr(report, writer, watched)
+    return seen
+
+
+def test_designer_run_certifies_once_and_its_writer_neither_simulates_nor_writes_into_the_result(tmp_path, monkeypatch):
+    # One whole `designer run` (~8 s, most of it drawing the figures): the price of counting every stage.
+    certified, simulated = _count(monkeypatch, "designer.certificate", "certify"), _count(monkeypatch, "designer.simulation", "simulate")
+    inside = _simulations_inside(monkeypatch, "write_results", simulated)
+    assert main(["run", str(PAPER), "--out", str(tmp_path / "run"), "--dpi", "30", "--quiet"]) in (0, 1)
+    assert len(certified) == 1 and len(simulated) == 1
+    ((count, result, timing),) = inside
+    assert count == 0 and result.timing == timing and "figures" not in timing
+    written = json.loads((tmp_path / "run" / "summary.json").read_text())["timing"]
+    assert list(written) == [*timing, "figures"]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        result.run = None
+
+
+def test_designer_validate_certifies_once_and_its_writer_never_simulates(tmp_path, monkeypatch):
+    # One whole `designer validate --falsify` on 3 seeds (~8 s, most of it the figures and the search).
+    certified, simulated = _count(monkeypatch, "designer.certificate", "certify"), _count(monkeypatch, "designer.simulation", "simulate")
+    inside = _simulations_inside(monkeypatch, "write_validation", simulated)
+    args = ["validate", str(PAPER), "--seeds", "3", "--falsify", "--budget", "40", "--out", str(tmp_path / "v"), "--dpi", "30", "--quiet"]
+    assert main(args) in (0, 1)
+    assert len(certified) == 1 and [count for count, _, _ in inside] == [0]
+    # the random batch, the two worst cases, the worst run again, the search's generations and its worst signal
+    assert len(simulated) > 5
