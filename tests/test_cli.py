@@ -301,3 +301,29 @@ def test_differences_skip_wall_clock_times_but_not_the_mission_time():
     assert diffs == ["design.solver.candidates[0].cycles: stored 2, rerun 3"] and count == 2
     new["design"]["mission_time"] = 6.5 * (1 + 1e-7)  # within rtol 1e-6
     assert differences(old, new, rtol=1e-6)[0] == ["design.solver.candidates[0].cycles: stored 2, rerun 3"]
+
+
+@pytest.mark.parametrize("command, args, needle", [
+    ("cmd_validate", {"jobs": 0, "budget": 1}, "--jobs must be between 1 and 256, got 0"),
+    ("cmd_validate", {"jobs": 1, "budget": 0}, "--budget must be ≥ 1, got 0"),
+    ("cmd_compare", {"max_cycles": 0}, "--max-cycles must be between 1 and 1000, got 0"),
+    ("cmd_sweep", {"jobs": None, "validate": -1}, "--validate must be between 0 and 10000000, got -1"),
+    ("cmd_map", {"seeds": 2, "run": "run.npz"}, "--run and --seeds exclude each other"),
+    ("cmd_map", {"seeds": None, "design": "heuristic"}, "--design is for --seeds"),
+    ("cmd_export", {"rate": 0.0}, "--rate must be > 0 Hz, got 0"),
+])
+def test_command_line_argument_errors_are_argument_errors_not_mission_errors(command, args, needle):
+    # Checked before any file is read: an argument error, exit 2 like argparse's own.
+    from argparse import Namespace
+
+    from designer import cli
+    from designer.mission import MissionError
+
+    assert not issubclass(cli.ArgumentError, MissionError)
+    with pytest.raises(cli.ArgumentError, match=needle):
+        getattr(cli, command)(Namespace(**args))
+
+
+def test_an_argument_error_exits_2_with_its_one_line(capsys):
+    assert main(["validate", str(PAPER), "--budget", "0"]) == 2
+    assert capsys.readouterr().err == "error: --budget must be ≥ 1, got 0\n"
