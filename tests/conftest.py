@@ -18,3 +18,15 @@ settings.load_profile("designer")
 def _single_threaded_blas():
     with threadpool_limits(limits=1, user_api="blas"):
         yield
+
+
+@pytest.fixture(scope="session")
+def paper_run(tmp_path_factory):
+    """`designer run` of the paper's mission, heuristic design: (exit code, results folder); shared by
+    the command-line and provenance tests."""
+    from designer.cli import main
+    from factories import PAPER
+
+    out = tmp_path_factory.mktemp("results") / "paper"
+    code = main(["run", str(PAPER), "--out", str(out), "--design", "heuristic"])
+    return code, out

@@ -27,13 +27,6 @@ FIGURES = ["fig1_field.png", "fig2_trajectory.png", "fig3_gp_mean.png", "fig4_er
            "fig5_measurements.png", "fig6_rmse.png", "fig7_lyapunov.png"]
 
 
-@pytest.fixture(scope="module")
-def paper_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("results") / "paper"
-    code = main(["run", str(PAPER), "--out", str(out), "--design", "heuristic"])
-    return code, out
-
-
 def test_run_writes_the_summary_contract(paper_run):
     code, out = paper_run
     summary = json.loads((out / "summary.json").read_text())
@@ -173,16 +166,6 @@ def test_check_show_prints_a_mission_that_reads_back_equal(capsys):
     assert parse_mission(shown, source=str(PAPER), name="paper") == load_mission(PAPER)
 
 
-@pytest.mark.parametrize("name", ["lawnmower_field", "urban_canyon", "underwater_thermal", "pipeline_inspection"])
-def test_resolved_missions_read_back_equal(name):
-    from designer.mission import load_mission, parse_mission
-    from designer.provenance import resolved_mission
-
-    m = load_mission(ROOT / "problems" / f"{name}.yaml")
-    data = yaml.safe_load(yaml.safe_dump(resolved_mission(m)))
-    assert parse_mission(data, source=m.source, name=m.name) == m
-
-
 def test_check_estimates_the_least_v_max(tmp_path, capsys):
     assert main(["check", str(PAPER)]) == 0
     out = capsys.readouterr().out
@@ -222,23 +205,6 @@ def test_compare_exits_0_when_a_design_fails_validation(tmp_path, capsys, monkey
     jsonschema.validate(json.loads((out / "compare.json").read_text()), schema("compare"))
 
 
-def test_summary_validates_against_its_schema_and_has_provenance(paper_run):
-    import jsonschema
-
-    from designer.provenance import file_sha256
-    from designer.schemas import schema
-
-    _, out = paper_run
-    summary = json.loads((out / "summary.json").read_text())
-    jsonschema.validate(summary, schema("summary"))
-    prov = summary["provenance"]
-    assert prov["mission_sha256"] == file_sha256(PAPER) and prov["design_kind"] == "heuristic"
-    assert prov["seeds"] == [0] and prov["mission"]["design"]["v_max"] == 10.0
-    import numpy
-
-    assert prov["numpy"] == numpy.__version__ and prov["python"] == ".".join(map(str, sys.version_info[:3]))
-
-
 def test_phases_csv_has_unit_columns_and_numbers(paper_run):
     _, out = paper_run
     with (out / "phases.csv").open() as fh:
@@ -252,31 +218,6 @@ def test_phases_csv_has_unit_columns_and_numbers(paper_run):
         assert (row["arc_length_m"] == "") == (phase["kind"] != "U2")
 
 
-def test_reproduce_agrees_then_names_a_changed_number(paper_run, tmp_path, capsys):
-    import shutil
-
-    _, out = paper_run
-    copy = tmp_path / "paper"
-    shutil.copytree(out, copy)
-    assert main(["reproduce", str(copy)]) == 0
-    assert "all agree" in capsys.readouterr().out
-    path = copy / "summary.json"
-    data = json.loads(path.read_text())
-    data["design"]["mission_time"] *= 1.001
-    data["validation"]["checks"][0]["passed"] = not data["validation"]["checks"][0]["passed"]
-    path.write_text(json.dumps(data))
-    assert main(["reproduce", str(copy)]) == 1
-    text = capsys.readouterr().out
-    assert "differs: design.mission_time: stored" in text and "differs: validation.checks[0].passed" in text
-    assert "2 differ" in text
-
-
-def test_reproduce_without_provenance_exits_2(tmp_path, capsys):
-    (tmp_path / "summary.json").write_text('{"design": {}}')
-    assert main(["reproduce", str(tmp_path)]) == 2
-    assert "no summary.json with a provenance block" in capsys.readouterr().err
-
-
 def test_export_writes_samples_that_match_the_run(paper_run, tmp_path, capsys):
     _, out = paper_run
     summary = json.loads((out / "summary.json").read_text())
@@ -288,19 +229,6 @@ def test_export_writes_samples_that_match_the_run(paper_run, tmp_path, capsys):
     last = data["samples"][-1]
     assert last["t_s"] == pytest.approx(T) and [last["x_m"], last["y_m"]] == pytest.approx(summary["design"]["phases"][-1]["end"])
     assert main(["export", str(out), "--rate", "0"]) == 2
-
-
-def test_differences_skip_wall_clock_times_but_not_the_mission_time():
-    from designer.provenance import differences
-
-    old = {"design": {"mission_time": 6.5, "solver": {"solve_time": 1.0, "candidates": [{"build_time": 0.1, "cycles": 2}]}},
-           "timing": {"map": 0.3}}
-    new = {"design": {"mission_time": 6.5, "solver": {"solve_time": 2.0, "candidates": [{"build_time": 0.2, "cycles": 3}]}},
-           "timing": {"map": 0.1}}
-    diffs, count = differences(old, new)
-    assert diffs == ["design.solver.candidates[0].cycles: stored 2, rerun 3"] and count == 2
-    new["design"]["mission_time"] = 6.5 * (1 + 1e-7)  # within rtol 1e-6
-    assert differences(old, new, rtol=1e-6)[0] == ["design.solver.candidates[0].cycles: stored 2, rerun 3"]
 
 
 @pytest.mark.parametrize("command, args, needle", [
