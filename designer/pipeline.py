@@ -116,8 +116,20 @@ def make_design(mission: Mission, kind: str | None = None) -> Design:
     return assessed_design(mission, kind).design
 
 
+class _OfAssessment:
+    """The mission and design of a dataclass holding an ``assessment``."""
+
+    @property
+    def mission(self) -> Mission:
+        return self.assessment.mission
+
+    @property
+    def design(self) -> Design:
+        return self.assessment.design
+
+
 @dataclass(frozen=True)
-class Result:
+class Result(_OfAssessment):
     """Everything one run of the pipeline produced.
 
     assessment : Assessment, the design (s, m, dimensionless V̄) with its certificate and exit levels
@@ -138,14 +150,6 @@ class Result:
     fieldmap: FieldMap
     input_noises: dict[str, InputNoise]
     timing: dict[str, float]
-
-    @property
-    def mission(self) -> Mission:
-        return self.assessment.mission
-
-    @property
-    def design(self) -> Design:
-        return self.assessment.design
 
     @property
     def input_noise(self) -> InputNoise:
@@ -200,7 +204,7 @@ def run_mission(mission: Mission, kind: str | None = None) -> Result:
 
 
 @dataclass(frozen=True)
-class Validation:
+class Validation(_OfAssessment):
     """The proof of a design under many disturbances (what ``designer validate`` writes).
 
     assessment : Assessment, the design with its certificate
@@ -215,14 +219,6 @@ class Validation:
     worst_run: Run
     falsification: object | None = None
     falsified_run: Run | None = None
-
-    @property
-    def mission(self) -> Mission:
-        return self.assessment.mission
-
-    @property
-    def design(self) -> Design:
-        return self.assessment.design
 
     @property
     def passed(self) -> bool:

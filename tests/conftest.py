@@ -30,3 +30,24 @@ def paper_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("results") / "paper"
     code = main(["run", str(PAPER), "--out", str(out), "--design", "heuristic"])
     return code, out
+
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    """Every figure a test drew is closed after it (matplotlib keeps them otherwise)."""
+    yield
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
+
+
+@pytest.fixture(scope="session")
+def heuristic_paper():
+    """The paper's mission, its heuristic design and the run of the mission's seed: (m, d, run)."""
+    from designer.heuristic import heuristic_design
+    from designer.simulation import simulate
+    from factories import mission
+
+    m = mission()
+    d = heuristic_design(m)
+    return m, d, simulate(m, d)

@@ -15,12 +15,6 @@ from designer.report import write_files
 from factories import PAPER
 
 
-@pytest.fixture(autouse=True)
-def _close_figures():
-    yield
-    plt.close("all")
-
-
 def _png_size(path) -> tuple[int, int]:
     with open(path, "rb") as fh:
         head = fh.read(24)

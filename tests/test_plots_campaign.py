@@ -2,17 +2,9 @@
 
 from __future__ import annotations
 
-import matplotlib.pyplot as plt
 import numpy as np
-import pytest
 
 from designer import plots_campaign
-
-
-@pytest.fixture(autouse=True)
-def _close_figures():
-    yield
-    plt.close("all")
 
 
 def test_validation_histogram_holds_every_run_and_the_worst_cases():
@@ -51,3 +43,26 @@ def test_comparison_when_no_design_can_fly_shows_the_v_max_each_needs():
     assert not isinstance(ax, np.ndarray) and len(ax.figure.axes) == 1
     assert [p.get_height() for p in ax.patches] == [4.6, 3.1]
     assert "least feasible v_max" in ax.get_ylabel() and "50 cycles" in ax.get_title()
+
+
+def test_falsification_draws_the_worst_signal_and_its_run_against_the_certified_bound():
+    from types import SimpleNamespace
+
+    from designer.falsify import Falsification
+    from designer.simulation import Run
+    from factories import mission
+
+    m = mission()
+    signal = np.arange(3 * m.n, dtype=float).reshape(3, m.n) / 100.0
+    found = Falsification(np.linspace(0.0, 6.0, 4), signal, signal, 0.7, -0.1, 0.9, -0.05, 40, "box")
+    t = np.linspace(0.0, 6.0, 61)
+    V = 0.01 + 0.001 * t
+    run = Run(t, None, None, np.zeros((t.size, m.n)), V[None], (t < 3.0)[None], (0,), "signal", ())
+    cert = SimpleNamespace(t=t[::2], V_bar=2.0 * V[::2])
+    top, bottom = plots_campaign.falsification(m, found, run, cert)
+    assert len(top.patches) == m.n  # one stair line per component of g
+    np.testing.assert_allclose(top.patches[0].get_data().values, signal[:, 0])
+    sim, bound = bottom.get_lines()[:2]
+    np.testing.assert_allclose(sim.get_ydata(), V / m.V_u)
+    np.testing.assert_allclose(bound.get_ydata(), 2.0 * V[::2] / m.V_u)
+    assert "worst of 40 signals (3 pieces, box)" in top.get_title()

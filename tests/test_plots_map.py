@@ -2,29 +2,12 @@
 
 from __future__ import annotations
 
-import matplotlib.pyplot as plt
 import numpy as np
-import pytest
 
 from designer import plots_map
 from designer.fieldmap import fit_map
-from designer.heuristic import heuristic_design
 from designer.mapstudy import METRICS, MapStudy
-from designer.simulation import simulate
-from factories import clear_of_axes, mission
-
-
-@pytest.fixture(scope="module")
-def paper():
-    m = mission()
-    d = heuristic_design(m)
-    return m, d, simulate(m, d)
-
-
-@pytest.fixture(autouse=True)
-def _close_figures():
-    yield
-    plt.close("all")
+from factories import clear_of_axes
 
 
 def test_map_study_panels_have_y_labels():
@@ -34,8 +17,8 @@ def test_map_study_panels_have_y_labels():
     assert all(ax.get_ylabel() for ax in plots_map.map_study(study))
 
 
-def test_legends_of_fig5_fig6_are_off_the_data(paper):
-    m, d, run = paper
+def test_legends_of_fig5_fig6_are_off_the_data(heuristic_paper):
+    m, d, run = heuristic_paper
     fmap = fit_map(m, run.measurements[0])
     ax = plots_map.measurements(m, fmap)
     assert clear_of_axes(ax, ax.get_legend())

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
@@ -14,23 +13,10 @@ from factories import ROOT, mission
 
 
 @pytest.fixture(scope="module")
-def paper():
-    m = mission()
-    d = heuristic_design(m)
-    return m, d, simulate(m, d)
-
-
-@pytest.fixture(scope="module")
 def lawnmower():
     m = load_mission(ROOT / "problems" / "lawnmower_field.yaml")
     d = heuristic_design(m)
     return m, d, simulate(m, d)
-
-
-@pytest.fixture(autouse=True)
-def _close_figures():
-    yield
-    plt.close("all")
 
 
 def test_trajectory_frames_the_gps_pad_start_and_cushions(lawnmower):
@@ -48,8 +34,8 @@ def test_trajectory_frames_the_gps_pad_start_and_cushions(lawnmower):
     assert legend.get_window_extent().y1 <= ax.get_window_extent().y0
 
 
-def test_trajectory_zooms_on_a_mission_too_large_for_its_errors(paper, lawnmower):
-    assert not plots_mission.trajectory(*paper).child_axes  # the paper's errors show at full scale
+def test_trajectory_zooms_on_a_mission_too_large_for_its_errors(heuristic_paper, lawnmower):
+    assert not plots_mission.trajectory(*heuristic_paper).child_axes  # the heuristic_paper's errors show at full scale
     m, d, run = lawnmower
     zoom = plots_mission.trajectory(m, d, run).child_axes
     assert len(zoom) == 1

@@ -4,32 +4,18 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
 from designer import plots_run
 from designer.dwell import rates
 from designer.heuristic import heuristic_design
-from designer.simulation import Run, simulate
+from designer.simulation import Run
 from factories import clear_of_axes, mission
 
 
-@pytest.fixture(scope="module")
-def paper():
-    m = mission()
-    d = heuristic_design(m)
-    return m, d, simulate(m, d)
-
-
-@pytest.fixture(autouse=True)
-def _close_figures():
-    yield
-    plt.close("all")
-
-
-def test_errors_split_position_from_heading_and_explain_e2(paper):
-    m, d, run = paper
+def test_errors_split_position_from_heading_and_explain_e2(heuristic_paper):
+    m, d, run = heuristic_paper
     axes = plots_run.errors(run, m.p)
     assert len(axes) == 2  # position (m), then the heading component apart
     top = axes[0]
@@ -49,8 +35,8 @@ def test_errors_split_position_from_heading_and_explain_e2(paper):
     assert len(top.get_lines()) == 2 and r"\equiv 0" not in top.get_title()
 
 
-def test_phase_timeline_draws_every_phase_where_the_table_puts_it(paper):
-    m, d, run = paper
+def test_phase_timeline_draws_every_phase_where_the_table_puts_it(heuristic_paper):
+    m, d, run = heuristic_paper
     strip, v_ax, gps_ax, cycles = plots_run.phase_timeline(m, d, run, rates(m))
 
     def boxes(ax):
@@ -100,7 +86,7 @@ def test_a_long_timeline_shows_three_cycles_around_the_critical_one():
     assert v_ax.get_xlim() == pytest.approx((t0, t1)) and strip.get_xlim() == pytest.approx((t[0], t[-1]))
 
 
-def test_legend_of_fig7_is_off_the_data(paper):
-    m, d, run = paper
+def test_legend_of_fig7_is_off_the_data(heuristic_paper):
+    m, d, run = heuristic_paper
     ax = plots_run.lyapunov(m, d, run, rates(m))
     assert clear_of_axes(ax, ax.get_legend())
