@@ -32,9 +32,9 @@ def main() -> None:
         loaded = time.perf_counter()
         result = run_mission(mission, args.design)
         with tempfile.TemporaryDirectory() as tmp:
-            write_results(result, Path(tmp) / mission.name)
+            _, written = write_results(result, Path(tmp) / mission.name)
         total = time.perf_counter() - start
-        for stage, seconds in {"load": loaded - start, **result.timing, "total": total}.items():
+        for stage, seconds in {"load": loaded - start, **written["timing"], "total": total}.items():
             rows.setdefault(stage, []).append(seconds)
 
     print(f"{args.mission}: design {result.design.kind}, {result.design.cycles} cycles, "
