@@ -56,14 +56,18 @@ def test_an_uncertified_design_is_assessed_without_a_certificate_unless_asked():
     assert full.exit_levels == bare.exit_levels == (m.V_l,) * bare.design.cycles  # fixed level: V_l
 
 
-def test_a_certified_design_short_under_the_hold_is_refused():
-    # A control loop this slow breaks the hold's accounting: the NLP's certified design is refused.
-    m = mission(simulation__control_rate=50.0)
-    design = optimised_design(m)
-    cert = certify(m, design)
-    assert design.certified and not cert.certified
+def test_a_certified_design_short_under_the_hold_is_refused(monkeypatch):
+    # The design certified under the paper's 1 kHz loop, flown by a 20 Hz one: the hold's
+    # certificate finds it short, and the pipeline refuses it rather than report it certified.
+    fast = mission()
+    design = optimised_design(fast)
+    slow = fast.replace("simulation.control_rate", 20.0)
+    cert = certify(slow, design)
+    assert design.certified and certify(fast, design).certified and not cert.certified
+    monkeypatch.setattr("designer.optimise.optimised_design", lambda m: design)
     with pytest.raises(InfeasibleDesign, match=f"certified margin V_u − max V̄_c = {cert.margin:.3g}"):
-        pipeline.assessed_design(m, "optimised")
+        pipeline.assessed_design(slow, "optimised")
+    assert pipeline.assessed_design(fast, "optimised").certificate.margin == certify(fast, design).margin
 
 
 # --------------------------------------------------------------------------- calls counted
