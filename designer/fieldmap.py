@@ -26,11 +26,12 @@ from threadpoolctl import threadpool_limits
 
 from designer.certificate import certify
 from designer.dwell import rates
-from designer.gp import INDUCING, MAX_EXACT, SOR_SUBSET, GaussianProcess, fit_gp
+from designer.gp import MAX_EXACT, GaussianProcess, fit_gp
 from designer.mission import Mission, MissionError, check_memory
 from designer.nigp import fit_noisy_input_gp
 from designer.phases import Design
 from designer.simulation import Measurements, Run
+from designer.sor import INDUCING, SOR_SUBSET
 
 #: GPs whose largest factorised matrix is smaller than this run on one BLAS thread (see fit_map).
 SMALL_GP = 2000
@@ -369,6 +370,8 @@ def map_inputs(mission: Mission, measurements: Measurements) -> tuple[Mission, M
     if mission.p == 2:
         return mission, measurements
     z0 = survey_depth(mission)
+    # The sliced field and the projected path are derived objects that no mission-file entry states,
+    # so Mission.replace (which sets a file entry and re-parses the file) cannot make them.
     flat = replace(mission, field=mission.field.slice(2, z0), path=ProjectedPath(mission.path))
     projected = replace(measurements, true=measurements.true[:, :2], estimated=measurements.estimated[:, :2])
     return flat, projected

@@ -5,8 +5,8 @@ A cycle's constraints depend on the cycle before it only through ``ℓ_in`` (ln 
 Function per *kind of cycle* (the plan's treatment of the member it leaves and returns to) holds
 every per-cycle group; a count's NLP maps it over the cycles in an MX graph and adds the tiling.
 The per-cycle Functions are cached across counts and the assembled problems per count, so the
-cycle search and the ``v_max`` bisection (v_max, a_max, u_max, the energy weight and the cushion
-depth are parameters) pay the tracing once.
+cycle search and the ``v_max`` bisection (v_max, a_max, u_max, the energy weight, the cushion
+depth and the hold's allowance are parameters) pay the tracing once.
 
 Per cycle the decision variables are
 
@@ -29,12 +29,13 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from designer.certificate import error_radius
+from designer.certificate import loop_constants
 from designer.dwell import rates
-from designer.heuristic import members
+from designer.geometry import union_members
 from designer.mission import Mission
 from designer.optimise import constraints as cg
-from designer.optimise.plan import Plan, faces, leaf_kind, max_curvature
+from designer.optimise import hold
+from designer.optimise.plan import Plan
 
 #: Least duration of any segment, s: keeps every ρ = (t − t0)/T well defined.
 T_MIN = 1e-3
@@ -47,7 +48,7 @@ RHO_MAX = 0.999
 CACHE_SIZE = 48
 
 #: The parameters of every problem, in order.
-PARAMS = ("v_max", "a_max", "u_max", "energy_weight", "cushion_depth")
+PARAMS = ("v_max", "a_max", "u_max", "energy_weight", "cushion_depth", "hold_e2", "hold_V")
 
 
 @dataclass
@@ -129,12 +130,12 @@ def clear_cache() -> None:
 
 
 def structure(mission: Mission) -> tuple:
-    """Everything that shapes the NLP except the parameters (v_max, a_max, u_max, weight, depth)."""
+    """Everything that shapes the NLP except the parameters (:data:`PARAMS`)."""
     d = mission.design
     return (
         mission.gps, mission.path, mission.x_hat0, mission.A, rates(mission), mission.V_u, mission.V_l,
         mission.V0, d.exit_level, d.free_points, d.objective, d.a_max is not None, d.u_max is not None,
-        d.certified, d.certificate,
+        d.certified, d.certificate, loop_constants(mission), mission.simulation.dt,
     )
 
 
@@ -178,7 +179,7 @@ def cycle_data(mission: Mission, geo: Plan, i: int) -> np.ndarray:
     if geo.segments is None:
         return np.zeros(1)
     path = mission.path
-    pts, units, lens, cum = path._geom
+    pts, units, lens, cum = path.segment_table
     ks, ws, ke, we = geo.segments[i]
     L = path.length
     return np.concatenate([pts[ks], units[ks], [ws * L + cum[ks], lens[ks]], pts[ke], units[ke], [we * L + cum[ke], lens[ke]]])
@@ -196,7 +197,7 @@ def cycle_function(mission: Mission, key: tuple) -> CycleFunction:
 def _build_cycle(mission: Mission, key: tuple) -> CycleFunction:
     d = mission.design
     p, path = mission.p, mission.path
-    leaves = members(mission.gps)
+    leaves = union_members(mission.gps)
     inf = math.inf
     kind, polyline = key[0], key[0] != "fixed" and key[1]
     ell_lo, ell_hi = math.log(mission.V_l) - 30.0, math.log(mission.V_u) + 5.0
@@ -208,7 +209,7 @@ def _build_cycle(mission: Mission, key: tuple) -> CycleFunction:
     if d.certified:
         layout += [("rho_certain", 1, 0.0, RHO_MAX), ("log_V_certain", 1, ell_lo, ell_hi)]
     exit_leaf = leaves[key[2]] if kind == "free" else mission.gps
-    if (kind == "disk" and d.free_points) or (kind == "free" and leaf_kind(exit_leaf) == "disk"):
+    if (kind == "disk" and d.free_points) or (kind == "free" and exit_leaf.nlp_kind == "disk"):
         layout.append(("exit_arc", 1, -inf, inf))
     elif kind == "free":
         layout.append(("exit_point", p, -inf, inf))
@@ -229,7 +230,7 @@ def _build_cycle(mission: Mission, key: tuple) -> CycleFunction:
     rows = []
     s, delta = var["s"], var["delta"]
     if polyline:
-        # Each arc end as a point of its own straight segment, kept on it (plan.polyline_segments).
+        # Each arc end as a point of its own straight segment, kept on it (Polyline.arc_segments).
         P_s, U_s, off_s, len_s = data[:p], data[p: 2 * p], data[2 * p], data[2 * p + 1]
         P_e, U_e, off_e, len_e = data[2 * p + 2: 3 * p + 2], data[3 * p + 2: 4 * p + 2], data[4 * p + 2], data[4 * p + 3]
         a_loc, e_loc = s - off_s, s + delta - off_e
@@ -242,15 +243,17 @@ def _build_cycle(mission: Mission, key: tuple) -> CycleFunction:
     exit_pt, cushion, depth_of, geometry_rows = _geometry(mission, key, var, par, q, r, a_start)
     c = cg.Cycle(var["T_A"], var["T_U1"], var["T_U2"], var["T_U3"], s, delta, ell_in, var["log_V_exit"],
                  var["log_V_return"], var.get("rho_certain"), var.get("log_V_certain"), a_start, exit_pt, q, r,
-                 cushion, par["v_max"], par["a_max"], par["u_max"], par["energy_weight"], par["cushion_depth"])
+                 cushion, par["v_max"], par["a_max"], par["u_max"], par["energy_weight"], par["cushion_depth"],
+                 par["hold_e2"], par["hold_V"])
     law = cg.growth_law(rates(mission))
-    rows += cg.linkage(c, law)
+    decay, radius = hold.forms(mission)
+    rows += cg.linkage(c, law, decay)
     if d.certified:
-        rows += cg.certified_depth(c, depth_of, math.log(error_radius(mission, 1.0)), law.lambda_a)
-    rows += cg.dwell(c, law, d.exit_level, mission.V_l, mission.V_u)
+        rows += cg.certified_depth(c, depth_of, radius)
+    rows += cg.dwell(c, law, decay, d.exit_level, mission.V_l, mission.V_u)
     rows += cg.speed(c)
     if d.a_max is not None:
-        rows += cg.acceleration(c, max_curvature(path))
+        rows += cg.acceleration(c, path.max_curvature())
     if d.u_max is not None:
         rows += cg.control(c, path, np.array(mission.A, float), np.asarray(mission.x_hat0[p:], float))
     rows += geometry_rows
@@ -295,10 +298,10 @@ def _geometry(mission: Mission, key: tuple, var: dict, par: dict, q, r, a_start)
 
         return exit_pt, cushion, depth_of, rows
     if kind == "free":
-        leaves = members(mission.gps)
+        leaves = union_members(mission.gps)
         _, _, exit_member, exit_face, return_member = key
         leaf, ret = leaves[exit_member], leaves[return_member]
-        if leaf_kind(leaf) == "disk":
+        if leaf.nlp_kind == "disk":
             cen, R = ca.DM(np.asarray(leaf.center, float)), leaf.radius
             theta = var["exit_arc"] / R
             exit_pt = cen + R * ca.vertcat(ca.cos(theta), ca.sin(theta))
@@ -308,7 +311,7 @@ def _geometry(mission: Mission, key: tuple, var: dict, par: dict, q, r, a_start)
                 return R - cg.norm(pos - cen)
         else:
             exit_pt = var["exit_point"]
-            fl = faces(leaf)
+            fl = leaf.faces()
             n_j, o_j = fl[exit_face]
             rows.append(("exit_on_boundary", ca.dot(ca.DM(n_j), exit_pt) - o_j, 0.0, 0.0, "m"))
             others = [f for k, f in enumerate(fl) if k != exit_face]
@@ -319,10 +322,10 @@ def _geometry(mission: Mission, key: tuple, var: dict, par: dict, q, r, a_start)
             def depth_of(pos, S_j):
                 return cg.face_rows(fl, pos)
         cushion = var["cushion"]
-        if leaf_kind(ret) == "disk":
+        if ret.nlp_kind == "disk":
             rows.append(("cushion_depth", (ret.radius - par["cushion_depth"]) - cg.norm(cushion - ca.DM(ret.center)), 0.0, inf, "m"))
         else:
-            rows.append(("cushion_depth", cg.face_rows(faces(ret), cushion, par["cushion_depth"]), 0.0, inf, "m"))
+            rows.append(("cushion_depth", cg.face_rows(ret.faces(), cushion, par["cushion_depth"]), 0.0, inf, "m"))
         if len(leaves) > 1:
             # U1 must not cross the other GPS regions: sampled points outside each of them.
             pts = ca.horzcat(*[exit_pt + t * (q - exit_pt) for t in cg.U1_SAMPLES])
@@ -332,7 +335,7 @@ def _geometry(mission: Mission, key: tuple, var: dict, par: dict, q, r, a_start)
         return exit_pt, cushion, depth_of, rows
     # "fixed": the heuristic's points, held; the depth along A is tabulated once.
     _, exit_member, start, exit_np, cushion_np, _, _ = key
-    leaf = members(mission.gps)[exit_member]
+    leaf = union_members(mission.gps)[exit_member]
     grid = np.linspace(0.0, 1.0, 401)
     seg = np.asarray(start)[None, :] + grid[:, None] * (np.asarray(exit_np) - np.asarray(start))[None, :]
     profile = ca.interpolant("depth_profile", "linear", [grid], -leaf.signed_distance(seg))
@@ -358,19 +361,7 @@ def _assemble(mission: Mission, geo: Plan) -> Problem:
     Z = [X[int(offsets[i]): int(offsets[i + 1])] for i in range(N)]
     data = [cycle_data(mission, geo, i) for i in range(N)]
 
-    # Bounds, and the index of every variable (cycle by cycle).
-    lbx, ubx = np.empty(offsets[-1]), np.empty(offsets[-1])
-    variables: dict[str, list] = {}
-    for i, k in enumerate(keys):
-        at = offsets[i]
-        for name, n, lb, ub in fns[k].layout:
-            lbx[at: at + n], ubx[at: at + n] = lb, ub
-            variables.setdefault(name, []).extend(range(at, at + n))
-            at += n
-    variables = {name: np.array(ix, int) for name, ix in variables.items()}
-    if geo.kind == "fixed":  # the heuristic's arcs, held
-        lbx[variables["s"]] = ubx[variables["s"]] = geo.starts
-        lbx[variables["delta"]] = ubx[variables["delta"]] = geo.delta
+    lbx, ubx, variables = _variable_bounds(fns, keys, offsets, geo)
 
     # Where each cycle starts: x̂(0), then the previous cushion; ℓ enters as ln V(0), then ℓ_return.
     cushions = _mapped(fns, keys, lambda f, k, idx: f.points.map(len(idx))(
@@ -404,15 +395,7 @@ def _assemble(mission: Mission, geo: Plan) -> Problem:
                 lbg.append(np.full(n, lb)), ubg.append(np.full(n, ub))
                 at += n
 
-    # The arcs tile the whole path (an open one from the end the plan starts at).
-    s_ix, d_ix = variables["s"], variables["delta"]
-    tiling = []
-    if N > 1:
-        s, dl = X[s_ix.tolist()], X[d_ix.tolist()]
-        contiguous = (s[:-1] - s[1:] - dl[1:]) if geo.reverse else (s[1:] - s[:-1] - dl[:-1])
-        tiling.append(("arc_contiguous", contiguous, 0.0, 0.0))
-    tiling.append(("arc_coverage", ca.sum1(X[d_ix.tolist()]) - path.length, 0.0, 0.0))
-    for name, expr, lb, ub in tiling:
+    for name, expr, lb, ub in _tiling(X, variables, geo, path.length):
         start = sum(part.numel() for part in g_parts)
         g_parts.append(expr)
         groups[name] = list(range(start, start + expr.numel()))
@@ -428,6 +411,36 @@ def _assemble(mission: Mission, geo: Plan) -> Problem:
              "tiling": ca.vertcat(*g_parts[len(fns):])}
     return Problem(N, geo, X, P, f_obj, g, variables, {n: np.array(ix, int) for n, ix in groups.items()}, units,
                    lbx, ubx, np.concatenate(lbg), np.concatenate(ubg), evaluate, time.perf_counter() - clock, parts=parts)
+
+
+def _variable_bounds(fns: dict, keys: list, offsets: np.ndarray, geo: Plan) -> tuple:
+    """The bounds of the decision vector and the index of every variable, cycle by cycle."""
+    lbx, ubx = np.empty(offsets[-1]), np.empty(offsets[-1])
+    variables: dict[str, list] = {}
+    for i, k in enumerate(keys):
+        at = offsets[i]
+        for name, n, lb, ub in fns[k].layout:
+            lbx[at: at + n], ubx[at: at + n] = lb, ub
+            variables.setdefault(name, []).extend(range(at, at + n))
+            at += n
+    variables = {name: np.array(ix, int) for name, ix in variables.items()}
+    if geo.kind == "fixed":  # the heuristic's arcs, held
+        lbx[variables["s"]] = ubx[variables["s"]] = geo.starts
+        lbx[variables["delta"]] = ubx[variables["delta"]] = geo.delta
+    return lbx, ubx, variables
+
+
+def _tiling(X: ca.MX, variables: dict, geo: Plan, length: float) -> list:
+    """The rows by which the arcs tile the whole path (an open one from the end the plan starts
+    at): (name, expression, lower, upper), linear in x."""
+    s_ix, d_ix = variables["s"], variables["delta"]
+    rows = []
+    if geo.cycles > 1:
+        s, dl = X[s_ix.tolist()], X[d_ix.tolist()]
+        contiguous = (s[:-1] - s[1:] - dl[1:]) if geo.reverse else (s[1:] - s[:-1] - dl[:-1])
+        rows.append(("arc_contiguous", contiguous, 0.0, 0.0))
+    rows.append(("arc_coverage", ca.sum1(X[d_ix.tolist()]) - length, 0.0, 0.0))
+    return rows
 
 
 def _mapped(fns, keys, call):
