@@ -44,9 +44,12 @@ def test_optimised_min_v_max_is_the_round_trip_limit(paper):
     assert v_opt == pytest.approx(expected, rel=2e-3)
     assert v_opt <= 0.5 * min_feasible_v_max(paper, "heuristic")
     # The certificate counts the tail of A as outside GPS: its limit lies above, within a few %
-    # (3.113 m/s measured with this optimiser).
-    v_cert = min_feasible_v_max(paper, "optimised", max_cycles=20, tol=1e-3)
+    # for the continuous loop (3.113 m/s measured with this optimiser); the digital loop's hold
+    # allowance (designer.optimise.hold) asks for more again (3.52 m/s measured).
+    continuous = paper_bound(simulation__loop="continuous")
+    v_cert = min_feasible_v_max(continuous, "optimised", max_cycles=20, tol=1e-3)
     assert v_opt * (1 - 1e-3) <= v_cert <= 1.03 * expected
+    assert min_feasible_v_max(paper, "optimised", max_cycles=20, tol=1e-3) >= v_cert * (1 - 1e-3)
 
 
 def test_min_v_max_rejects_unknown_kind(paper):

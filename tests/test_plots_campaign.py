@@ -1,0 +1,68 @@
+"""The figures of campaigns and comparisons (designer.plots_campaign), checked against the counts and tables they draw."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from designer import plots_campaign
+
+
+def test_validation_histogram_holds_every_run_and_the_worst_cases():
+    from designer.montecarlo import RATIO_EDGES
+
+    ratios = np.random.default_rng(1).uniform(0.02, 0.05, 200)
+    counts, _ = np.histogram(ratios, RATIO_EDGES)  # as a campaign keeps them
+    cases = {"worst_e1": 0.8, "outward": 0.3}
+    ax = plots_campaign.worst_ratio_histogram(RATIO_EDGES, counts, cases)
+    assert ax.get_xscale() == "log"
+    lo, hi = ax.get_xlim()
+    assert lo < ratios.min() and max(cases.values()) < hi and 1.0 < hi
+    (steps,) = [p for p in ax.patches if hasattr(p, "get_data")]
+    assert steps.get_data().values.sum() == ratios.size  # no run falls outside the bins
+    assert ax.get_ylabel() == "random runs"
+
+
+def _entry(passed: bool, **kw) -> dict:
+    return {"kind": "heuristic", "certified_accounting": False, "mission_time": 8.0, "min_feasible_v_max": 3.0,
+            "worst_V_ratio": 0.5, "passed": passed, "map": {"estimated_positions": {"nrmse_band": 0.05}}, **kw}
+
+
+def test_comparison_titles_marks_and_states_the_seeds():
+    table = {"seeds": [0, 1, 2], "max_cycles": 100, "heuristic": _entry(True), "optimised": _entry(False, kind="optimised")}
+    axes = plots_campaign.comparison(table)
+    assert "3 disturbance seeds" in axes[0].figure._suptitle.get_text()
+    ticks = [t.get_text() for t in axes[0].get_xticklabels()]
+    assert "✓ passed" in ticks[0] and "✗ failed" in ticks[1]
+
+
+def test_comparison_when_no_design_can_fly_shows_the_v_max_each_needs():
+    table = {"seeds": [0, 1, 2], "max_cycles": 50,
+             "heuristic": {"kind": "heuristic", "error": "…", "passed": False, "min_feasible_v_max": 4.6},
+             "optimised": {"kind": "optimised", "error": "…", "passed": False, "min_feasible_v_max": 3.1}}
+    ax = plots_campaign.comparison(table)
+    assert not isinstance(ax, np.ndarray) and len(ax.figure.axes) == 1
+    assert [p.get_height() for p in ax.patches] == [4.6, 3.1]
+    assert "least feasible v_max" in ax.get_ylabel() and "50 cycles" in ax.get_title()
+
+
+def test_falsification_draws_the_worst_signal_and_its_run_against_the_certified_bound():
+    from types import SimpleNamespace
+
+    from designer.falsify import Falsification
+    from designer.simulation import Run
+    from factories import mission
+
+    m = mission()
+    signal = np.arange(3 * m.n, dtype=float).reshape(3, m.n) / 100.0
+    found = Falsification(np.linspace(0.0, 6.0, 4), signal, signal, 0.7, -0.1, 0.9, -0.05, 40, "box")
+    t = np.linspace(0.0, 6.0, 61)
+    V = 0.01 + 0.001 * t
+    run = Run(t, None, None, np.zeros((t.size, m.n)), V[None], (t < 3.0)[None], (0,), "signal", ())
+    cert = SimpleNamespace(t=t[::2], V_bar=2.0 * V[::2])
+    top, bottom = plots_campaign.falsification(m, found, run, cert)
+    assert len(top.patches) == m.n  # one stair line per component of g
+    np.testing.assert_allclose(top.patches[0].get_data().values, signal[:, 0])
+    sim, bound = bottom.get_lines()[:2]
+    np.testing.assert_allclose(sim.get_ydata(), V / m.V_u)
+    np.testing.assert_allclose(bound.get_ydata(), 2.0 * V[::2] / m.V_u)
+    assert "worst of 40 signals (3 pieces, box)" in top.get_title()
