@@ -1,4 +1,4 @@
-"""Benchmark designer.gp against scikit-learn's GaussianProcessRegressor.
+"""Benchmark designer.mapping.gp against scikit-learn's GaussianProcessRegressor.
 
 For each data set size m, samples lie near a circle of radius 2 m through a
 sum-of-Gaussians field; both libraries fit a SE kernel plus white noise by
@@ -25,9 +25,9 @@ from threadpoolctl import threadpool_info, threadpool_limits
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from designer.gp import HyperparameterBounds, fit_gp  # noqa: E402
-from designer.likelihood import initial_guess  # noqa: E402
-from designer.mission import load_mission  # noqa: E402
+from designer.mapping.gp import HyperparameterBounds, fit_gp  # noqa: E402
+from designer.mapping.likelihood import initial_guess  # noqa: E402
+from designer.mission.model import load_mission  # noqa: E402
 
 PAPER_FIELD = load_mission(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "problems", "paper.yaml")).field
 

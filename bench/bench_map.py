@@ -35,10 +35,10 @@ from dataclasses import replace  # noqa: E402
 import numpy as np  # noqa: E402
 
 import designer  # noqa: E402
-from designer.fieldmap import fit_map, input_noise  # noqa: E402
-from designer.mission import parse_mission  # noqa: E402
+from designer.mapping.fieldmap import fit_map, input_noise  # noqa: E402
+from designer.mission.model import parse_mission  # noqa: E402
 from designer.pipeline import make_design  # noqa: E402
-from designer.simulation import simulate  # noqa: E402
+from designer.simulation.loop import simulate  # noqa: E402
 
 SCALE = 75.0  # the paper's 2 m loop → 150 m
 

@@ -3,7 +3,7 @@ the heuristic design it precedes in the weights search; prints, never asserts.
 
     python bench/bench_mission.py [MISSION.yaml ...] [--repeat N]
 
-Default: every file of problems/. ``designer.weights.best_weights`` pays one replace per weight of
+Default: every file of problems/. ``designer.campaign.weights.best_weights`` pays one replace per weight of
 the simplex grid (171 at the default step 0.05), so the ratio is its overhead over the designs.
 """
 
@@ -14,8 +14,8 @@ import statistics
 import time
 from pathlib import Path
 
-from designer.heuristic import heuristic_design
-from designer.mission import load_mission
+from designer.mission.model import load_mission
+from designer.planning.heuristic import heuristic_design
 
 
 def _best(repeat: int, call) -> float:

@@ -21,14 +21,14 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from designer.dwell import rates
-from designer.mission import load_mission
-from designer.cluster import open_pool
-from designer.montecarlo import campaign
+from designer.campaign.cluster import open_pool
+from designer.mission.model import load_mission
+from designer.mission.settings import DESIGN_KINDS
 from designer.pipeline import make_design
-from designer.simulation import simulate
-from designer.trajectory import reference
-from designer.settings import DESIGN_KINDS
+from designer.planning.dwell import rates
+from designer.planning.trajectory import reference
+from designer.simulation.loop import simulate
+from designer.simulation.montecarlo import campaign
 
 SAME, TIGHT = (1e-3, 1e-6), (1e-6, 1e-9)  # (rtol, atol) of solve_ivp
 PAPER = Path(__file__).resolve().parents[1] / "problems" / "paper.yaml"

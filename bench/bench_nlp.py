@@ -1,4 +1,4 @@
-"""Benchmark of the optimised design (designer.optimise): prints, asserts nothing.
+"""Benchmark of the optimised design (designer.planning.optimise): prints, asserts nothing.
 
     PYTHONPATH=. python bench/bench_nlp.py
 
@@ -27,16 +27,16 @@ import numpy as np
 import yaml
 from scipy.optimize import minimize
 
-from designer import optimise
-from designer.compare import min_feasible_v_max
-from designer.dwell import rates
-from designer.heuristic import heuristic_design
-from designer.mission import Mission, load_mission, parse_mission
-from designer.optimise import optimised_design
+from designer.campaign.compare import min_feasible_v_max
+from designer.mission.model import Mission, load_mission, parse_mission
+from designer.planning import optimise
+from designer.planning.dwell import rates
+from designer.planning.heuristic import heuristic_design
+from designer.planning.optimise import optimised_design
+from designer.planning.phases import PEAK_RATE
 from designer.progress import quiet
-from designer.phases import PEAK_RATE
-from designer.simulation import simulate
-from designer.validation import validate_design, validate_run
+from designer.prove.validation import validate_design, validate_run
+from designer.simulation.loop import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -13,10 +13,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from designer.mission import load_mission
+from designer.mission.model import load_mission
+from designer.mission.settings import DESIGN_KINDS
 from designer.pipeline import run_mission
-from designer.report import write_results
-from designer.settings import DESIGN_KINDS
+from designer.report.files import write_results
 
 
 def main() -> None:

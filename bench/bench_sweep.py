@@ -20,12 +20,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from designer.cluster import open_pool
-from designer.mission import load_mission
-from designer.montecarlo import campaign, report
+from designer.campaign.cluster import open_pool
+from designer.campaign.sweep import make_spec, run_sweep
+from designer.mission.model import load_mission
+from designer.mission.settings import DESIGN_KINDS
 from designer.pipeline import make_design
-from designer.sweep import make_spec, run_sweep
-from designer.settings import DESIGN_KINDS
+from designer.simulation.montecarlo import campaign, report
 
 PAPER = Path(__file__).resolve().parents[1] / "problems" / "paper.yaml"
 

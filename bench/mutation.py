@@ -11,7 +11,7 @@ when the tests fail (or time out). Prints each mutant's fate and the kill rate p
 survivor is either a missing test or an equivalent mutant (the docstring of the list says which
 ones are known to be equivalent). Never asserts: it is a measurement, like the benchmarks.
 
-The NLP's constraint groups (designer/optimise/constraints.py) are mutated too; their tests
+The NLP's constraint groups (designer/planning/optimise/constraints.py) are mutated too; their tests
 (tests/test_nlp.py) solve many NLPs, so ``--module constraints`` takes minutes per mutant.
 """
 
@@ -108,7 +108,7 @@ MUTANTS = [
     Mutant("validation", 'checks.append(_check("path_coverage", coverage - 1.0,', 'checks.append(_check("path_coverage", coverage - 0.9,', "90 % coverage passes"),
     Mutant("validation", "first_exit = next((s.t0 for s in periods if not s.with_gps), 0.0)", "first_exit = 0.0", "max V counted from t = 0"),
     Mutant("validation", "tol = 2.0 * math.sqrt(mission.V_u)", "tol = 4.0 * math.sqrt(mission.V_u)", "path covered within twice the radius"),
-    # the NLP's constraint groups (designer/optimise/constraints.py; tests/test_nlp.py is slow)
+    # the NLP's constraint groups (designer/planning/optimise/constraints.py; tests/test_nlp.py is slow)
     Mutant("constraints", "PEAK_ACCEL * norm(b - a) / c.a_max)", "PEAK_ACCEL * norm(b - a) / (c.a_max / 0.95))", "a_max on straight segments scaled by 0.95"),
     Mutant("constraints", "((c.delta * S(rho, 2)) ** 2", "((0.5 * c.delta * S(rho, 2)) ** 2", "the arc's S″ halved"),
     Mutant("constraints", "k = PEAK_RATE * (1.0 + MARGIN)", "k = 1.8 * (1.0 + MARGIN)", "peak speed 1.8 for 15/8"),

@@ -21,12 +21,12 @@ from __future__ import annotations
 import numbers
 from typing import Callable, Sequence
 
-from designer.fieldmap import FieldMap
-from designer.mission import Mission, load_mission
-from designer.phases import Design
+from designer.mapping.fieldmap import FieldMap
+from designer.mission.model import Mission, load_mission
 from designer.pipeline import Result, Validation, assess, make_design, run_mission
 from designer.pipeline import validate as validate_assessed
-from designer.simulation import Run
+from designer.planning.phases import Design
+from designer.simulation.loop import Run
 
 __all__ = ["load_mission", "design", "simulate", "validate", "fit_map", "run", "Validation"]
 
@@ -75,7 +75,7 @@ def simulate(mission: Mission, design: Design, seed: int | Sequence[int] | None 
     Run, the runs on the first axis of every array: ``t`` (s, shape (N+1,)), ``x``, ``x_hat``
     (state units, shape (K, N+1, n)), ``V`` (shape (K, N+1)), ``gps`` (bool), ``measurements``.
     """
-    from designer.simulation import simulate as _simulate
+    from designer.simulation.loop import simulate as _simulate
 
     return _simulate(mission, design, _seed_list(mission, seed), disturbance=disturbance)
 
@@ -94,7 +94,7 @@ def validate(mission: Mission, design: Design, seeds: int | Sequence[int] = 200,
     -------
     Validation (designer.pipeline), with ``passed``, ``certified_margin``, ``report()`` and ``write(folder)``.
     """
-    from designer.cluster import open_pool
+    from designer.campaign.cluster import open_pool
 
     if isinstance(seeds, numbers.Integral):
         seeds = range(mission.simulation.seed, mission.simulation.seed + seeds)
@@ -116,8 +116,8 @@ def fit_map(mission: Mission, design: Design, run: Run, *, input_noise: str | No
     ``estimated_positions``, ``noisy_input``) the mean and standard deviation (field units) and
     its metrics (nRMSE dimensionless, NLPD in nats).
     """
-    from designer.fieldmap import fit_map as _fit_map
-    from designer.fieldmap import input_noise as _input_noise
+    from designer.mapping.fieldmap import fit_map as _fit_map
+    from designer.mapping.fieldmap import input_noise as _input_noise
 
     if not run.measurements:
         raise ValueError("the run was simulated with record=False: it has no measurements to map")

@@ -19,12 +19,14 @@ import sys
 import traceback
 from pathlib import Path
 
-from designer import __version__, interrupt, outputs
-from designer.cluster import ClusterError
-from designer.mission import Mission, MissionError, load_mission
-from designer.phases import InfeasibleDesign
+from designer import __version__, interrupt
+
+from designer.campaign.cluster import ClusterError
+from designer.mission.model import Mission, MissionError, load_mission
+from designer.mission.settings import DESIGN_KINDS
+from designer.planning.phases import InfeasibleDesign
 from designer.progress import quiet
-from designer.settings import DESIGN_KINDS
+from designer.report import outputs
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: Most disturbance seeds one command simulates (validate, compare, map --seeds), and most processes.
@@ -100,7 +102,7 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("--jobs", type=int, default=1, help="worker processes of a local Dask cluster to spread the runs over (default 1: this process)")
     val.add_argument("--scheduler", help="run the batches on the existing Dask cluster at this address (tcp://HOST:PORT)")
     val.add_argument("--force", action="store_true", help=FORCE_HELP)
-    val.add_argument("--falsify", action="store_true", help="also search for the disturbance that breaks the design (designer.falsify)")
+    val.add_argument("--falsify", action="store_true", help="also search for the disturbance that breaks the design (designer.prove.falsify)")
     val.add_argument("--budget", type=int, default=2000, help="with --falsify: simulated runs of the search (default 2000)")
     cmp_ = sub.add_parser("compare", help="heuristic against optimised design on the same seeds")
     cmp_.add_argument("mission", type=Path, help="mission YAML file")
@@ -165,7 +167,7 @@ def _seeds(mission: Mission, count: int) -> range:
 
 
 def _destination(args, default: Path) -> outputs.Destination:
-    """The output folder (``--out`` or ``default``), checked before any work (designer.outputs.prepare);
+    """The output folder (``--out`` or ``default``), checked before any work (designer.report.outputs.prepare);
     kept on ``args`` so that an internal error can be logged there."""
     args.destination = outputs.prepare(args.out or default, args.force)
     return args.destination
@@ -177,11 +179,11 @@ def _table(rows: list[tuple[str, str]]) -> str:
 
 
 def cmd_check(args) -> int:
-    from designer.feasibility import necessary_bounds, optimiser_bounds
+    from designer.planning.feasibility import necessary_bounds, optimiser_bounds
 
     m = _load(args.mission)
     if args.show:
-        from designer.provenance import mission_yaml
+        from designer.report.provenance import mission_yaml
 
         print(mission_yaml(m), end="")
         return EXIT_OK
@@ -206,7 +208,7 @@ def cmd_check(args) -> int:
 
 def cmd_run(args) -> int:
     from designer.pipeline import run_mission
-    from designer.report import write_results
+    from designer.report.files import write_results
 
     mission = _load(args.mission)
     dest = _destination(args, Path("results") / mission.name)
@@ -232,10 +234,10 @@ def cmd_run(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from designer.cluster import open_pool
-    from designer.montecarlo import print_progress
+    from designer.campaign.cluster import open_pool
     from designer.pipeline import assessed_design, validate
-    from designer.report import write_validation
+    from designer.report.files import write_validation
+    from designer.simulation.montecarlo import print_progress
 
     if not 1 <= args.jobs <= MAX_JOBS:
         raise ArgumentError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
@@ -263,7 +265,7 @@ def cmd_validate(args) -> int:
             for case, c in data["cases"].items()]
     rows.append(("certificate", f"{'certified' if data['certified'] else 'NOT certified'}: margin V_u − max V̄_c = {data['certified_margin']:.4g}"))
     if found is not None:
-        from designer import falsify
+        from designer.prove import falsify
 
         rows.append(("falsification", falsify.line(found)))
     written = [out / "validation.json", *sorted(out.glob("fig_validation_*")), *sorted(out.glob("fig_falsification*"))]
@@ -278,8 +280,8 @@ def cmd_validate(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from designer.compare import compare, markdown
-    from designer.report import write_comparison
+    from designer.campaign.compare import compare, markdown
+    from designer.report.files import write_comparison
 
     if not 1 <= args.max_cycles <= 1000:
         raise ArgumentError(f"--max-cycles must be between 1 and 1000, got {args.max_cycles}")
@@ -297,9 +299,9 @@ def cmd_compare(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from designer.cluster import open_pool
-    from designer.sweep import check_keys, make_spec, print_progress, run_sweep
-    from designer.sweep_report import best, write_sweep
+    from designer.campaign.cluster import open_pool
+    from designer.campaign.sweep import check_keys, make_spec, print_progress, run_sweep
+    from designer.campaign.sweep_report import best, write_sweep
 
     if args.jobs is not None and not 1 <= args.jobs <= MAX_JOBS:
         raise ArgumentError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
@@ -331,10 +333,10 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_map_study(args) -> int:
-    from designer.mapstudy import map_study, markdown, study_report
-    from designer.montecarlo import print_progress
+    from designer.mapping.mapstudy import map_study, markdown, study_report
     from designer.pipeline import make_design
-    from designer.report import write_map_study
+    from designer.report.files import write_map_study
+    from designer.simulation.montecarlo import print_progress
 
     if args.run is not None:
         raise ArgumentError("--run and --seeds exclude each other: --seeds simulates its own runs")
@@ -354,8 +356,8 @@ def cmd_map_study(args) -> int:
 def cmd_map(args) -> int:
     if args.seeds is not None:
         return cmd_map_study(args)
-    from designer.fieldmap import fit_map
-    from designer.report import load_run, map_figures, map_summary, write_files, write_json
+    from designer.mapping.fieldmap import fit_map
+    from designer.report.files import load_run, map_figures, map_summary, write_files, write_json
 
     if args.design is not None:
         raise ArgumentError("--design is for --seeds: a saved run keeps the design it was made with")
@@ -387,7 +389,7 @@ def _say(message: str) -> None:
 
 
 def cmd_reproduce(args) -> int:
-    from designer.provenance import reproduce
+    from designer.report.provenance import reproduce
 
     differences, checked = reproduce(args.folder, rtol=args.rtol, atol=args.atol)
     for diff in differences:
@@ -398,7 +400,7 @@ def cmd_reproduce(args) -> int:
 
 
 def cmd_export(args) -> int:
-    from designer.export import export_folder
+    from designer.report.export import export_folder
 
     if not args.rate > 0:
         raise ArgumentError(f"--rate must be > 0 Hz, got {args.rate:g}")
@@ -413,7 +415,7 @@ def _figure_output(args):
 
     if args.command not in FIGURE_COMMANDS or not (args.format or args.dpi):
         return nullcontext()
-    from designer import plots
+    from designer.report import plots
 
     if args.dpi is not None and not 10 <= args.dpi <= 1200:
         raise ArgumentError(f"--dpi: must be between 10 and 1200, got {args.dpi}")

@@ -14,15 +14,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
-from designer import certificate
-from designer.dwell import Rates, rates
-from designer.fieldmap import FieldMap, InputNoise, fit_map, input_noise
-from designer.heuristic import explain, heuristic_design
-from designer.mission import Mission
-from designer.phases import Design, InfeasibleDesign
-from designer.settings import DESIGN_KINDS
-from designer.simulation import Run, simulate
-from designer.validation import Check, exit_levels, validate_design, validate_run
+from designer.mapping.fieldmap import FieldMap, InputNoise, fit_map, input_noise
+from designer.mission.model import Mission
+from designer.mission.settings import DESIGN_KINDS
+from designer.planning.dwell import Rates, rates
+from designer.planning.heuristic import explain, heuristic_design
+from designer.planning.phases import Design, InfeasibleDesign
+from designer.prove import certificate
+from designer.prove.validation import Check, exit_levels, validate_design, validate_run
+from designer.simulation.loop import Run, simulate
 
 
 @dataclass(frozen=True)
@@ -30,10 +30,10 @@ class Assessment:
     """A mission's design with what is proven of it, computed once by :func:`assess`.
 
     mission : Mission; design : Design, the phase table (s, m, dimensionless V̄)
-    certificate : designer.certificate.Certificate (the certified bound V̄_c on its time grid in s),
+    certificate : designer.prove.certificate.Certificate (the certified bound V̄_c on its time grid in s),
         or None when the design does not claim the certified accounting and none was asked for
     exit_levels : tuple of float, per cycle the level V̄ its stay in X_a is planned to reach
-        (:func:`designer.validation.exit_levels`)
+        (:func:`designer.prove.validation.exit_levels`)
     """
 
     mission: Mission
@@ -61,7 +61,7 @@ def _design(mission: Mission, kind: str) -> Design:
     if kind not in DESIGN_KINDS:
         raise ValueError(f"design kind must be one of {', '.join(DESIGN_KINDS)}, got {kind!r}")
     if kind == "optimised":
-        from designer.optimise import optimised_design  # CasADi is loaded only when an NLP is solved
+        from designer.planning.optimise import optimised_design  # CasADi is loaded only when an NLP is solved
 
         return optimised_design(mission)
     design = heuristic_design(mission)
@@ -75,7 +75,7 @@ def _refuse_unheld(assessment: Assessment) -> None:
 
     The NLP's certified accounting is that of the continuous loop. Under the digital loop the hold
     decays ‖e1‖ only down to a floor, adds a tracking error e2 and samples the GPS flag
-    (designer.certificate); the NLP does not model them yet, so its design is checked here, and a
+    (designer.prove.certificate); the NLP does not model them yet, so its design is checked here, and a
     design the certificate finds short is refused rather than reported as certified.
 
     Raises
@@ -134,11 +134,11 @@ class Result(_OfAssessment):
     """Everything one run of the pipeline produced.
 
     assessment : Assessment, the design (s, m, dimensionless V̄) with its certificate and exit levels
-    rates : designer.dwell.Rates (λ_a, growth rate in 1/s)
+    rates : designer.planning.dwell.Rates (λ_a, growth rate in 1/s)
     run : Run, the simulated run (t in s, states in state units, V dimensionless)
     design_checks, run_checks : list of Check, each with its margin in the unit its detail names
     fieldmap : FieldMap, the GP maps (field units on a grid in m)
-    input_noises : dict of kind → InputNoise, every kind :func:`designer.fieldmap.input_noise` gives,
+    input_noises : dict of kind → InputNoise, every kind :func:`designer.mapping.fieldmap.input_noise` gives,
         so a saved run can be refitted with any
     timing : dict of stage name → wall-clock seconds (never changed after the run)
     """
@@ -164,14 +164,14 @@ class Result(_OfAssessment):
 
     def summary(self) -> dict:
         """The content of ``summary.json`` (see ``designer/schemas/summary.schema.json``)."""
-        from designer.report import summary
+        from designer.report.files import summary
 
         return summary(self)
 
     def write(self, folder: str | os.PathLike) -> Path:
         """Write ``summary.json``, ``phases.csv``, ``run.npz`` and the figures into ``folder``
         (replaced only once complete); returns the folder."""
-        from designer.report import write_results
+        from designer.report.files import write_results
 
         return write_results(self, folder)[0]
 
@@ -209,9 +209,9 @@ class Validation(_OfAssessment):
     """The proof of a design under many disturbances (what ``designer validate`` writes).
 
     assessment : Assessment, the design with its certificate
-    campaign : designer.montecarlo.Campaign, every run with its checks
+    campaign : designer.simulation.montecarlo.Campaign, every run with its checks
     worst_run : Run, the campaign's worst run simulated again in full, for its figure
-    falsification : designer.falsify.Falsification or None (without the search)
+    falsification : designer.prove.falsify.Falsification or None (without the search)
     falsified_run : Run or None, the run under the falsification's worst signal, for its figure
     """
 
@@ -233,13 +233,13 @@ class Validation(_OfAssessment):
 
     def report(self) -> dict:
         """The content of ``validation.json`` (see ``designer/schemas/validation.schema.json``)."""
-        from designer.montecarlo import report
+        from designer.simulation.montecarlo import report
 
         return report(self.mission, self.design, self.campaign)
 
     def write(self, folder: str | os.PathLike) -> Path:
         """Write ``validation.json`` and its figures (``fig_validation_*``) into ``folder``; returns the folder."""
-        from designer.report import write_validation
+        from designer.report.files import write_validation
 
         return write_validation(self, folder)
 
@@ -247,10 +247,10 @@ class Validation(_OfAssessment):
 def validate(assessment: Assessment, seeds: Sequence[int], *, pool=None, budget: int | None = None,
              progress: Callable[[int, int], None] | None = None) -> Validation:
     """Simulate the assessed design (its certificate computed) under the random disturbances
-    ``seeds`` and the worst cases (designer.montecarlo.campaign), on ``pool`` (default this
+    ``seeds`` and the worst cases (designer.simulation.montecarlo.campaign), on ``pool`` (default this
     process); simulate the worst run again in full; with ``budget``, also search for the
-    disturbance that breaks it (designer.falsify) and simulate the worst signal found."""
-    from designer.montecarlo import campaign
+    disturbance that breaks it (designer.prove.falsify) and simulate the worst signal found."""
+    from designer.simulation.montecarlo import campaign
 
     mission, design = assessment.mission, assessment.design
     result = campaign(mission, design, seeds, pool=pool, progress=progress, assessment=assessment)
@@ -258,7 +258,7 @@ def validate(assessment: Assessment, seeds: Sequence[int], *, pool=None, budget:
     worst = simulate(mission, design, [seed], disturbance=disturbance)
     if budget is None:
         return Validation(assessment, result, worst)
-    from designer import falsify
+    from designer.prove import falsify
 
     found = falsify.falsify(mission, design, budget=budget, assessment=assessment)
     return Validation(assessment, result, worst, found, falsify.worst_signal_run(mission, design, found))

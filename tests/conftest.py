@@ -44,8 +44,8 @@ def _close_figures():
 @pytest.fixture(scope="session")
 def heuristic_paper():
     """The paper's mission, its heuristic design and the run of the mission's seed: (m, d, run)."""
-    from designer.heuristic import heuristic_design
-    from designer.simulation import simulate
+    from designer.planning.heuristic import heuristic_design
+    from designer.simulation.loop import simulate
     from factories import mission
 
     m = mission()

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from designer.mission import Mission, parse_mission
+from designer.mission.model import Mission, parse_mission
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "problems" / "paper.yaml"

@@ -87,7 +87,7 @@ def test_casadi_loads_only_for_an_nlp():
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]  # this tree's designer, not the installed one
-    for module in ("designer.geometry", "designer.mission", "designer.heuristic"):
+    for module in ("designer.geometry", "designer.mission.model", "designer.planning.heuristic"):
         code = f"import sys, {module}; print('casadi' in sys.modules)"
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=root).stdout
         assert out.strip() == "False", module

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from designer.certificate import certify, error_radius
-from designer.dwell import rates
-from designer.heuristic import heuristic_design
-from designer.simulation import simulate
-from designer.phases import Design, Phase
+from designer.planning.dwell import rates
+from designer.planning.heuristic import heuristic_design
+from designer.planning.phases import Design, Phase
+from designer.prove.certificate import certify, error_radius
+from designer.simulation.loop import simulate
 from factories import mission, paper_bound
 
 
@@ -180,7 +180,7 @@ def test_held_sliding_term_floor_against_a_hand_written_loop():
     # e1 alone, ė1 = (A − k1) e1 + g − ḡ sgn(e1(t_k)) with the sign held over h = 10 ms, A = 0.5 I,
     # k1 = 3 I, ḡ = 0.06√3 in R³, against two adversaries: g = ḡ e1/‖e1‖ (re-aimed every 0.1 ms) and
     # g = ḡ·sgn(e1)/√3 (against the held sign). ‖e1‖ must stay under R + (r0 − R) e^{−ℓ t}.
-    from designer.certificate import hold_terms
+    from designer.prove.certificate import hold_terms
 
     m = mission(design__kind="heuristic", simulation__control_rate=100.0)
     hold = hold_terms(m, heuristic_design(m))
@@ -200,7 +200,7 @@ def test_held_sliding_term_floor_against_a_hand_written_loop():
 
 
 def test_hold_floor_scales_with_the_root_of_the_period():
-    from designer.certificate import hold_terms
+    from designer.prove.certificate import hold_terms
 
     terms = [hold_terms(mission(design__kind="heuristic", simulation__control_rate=rate), heuristic_design(mission()))
              for rate in (250.0, 1000.0)]
@@ -270,7 +270,7 @@ def _floor_and_rate():
 
 @pytest.mark.parametrize("bound", ["sharp", "paper"])
 def test_hold_terms_in_closed_form(bound):
-    from designer.certificate import hold_terms
+    from designer.prove.certificate import hold_terms
 
     m = _held_mission(dwell__bound=bound, **BIG_DISK)
     a, b, T = (0.2, 0.3), (20.0, 5.0), 2.0

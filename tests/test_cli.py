@@ -9,8 +9,8 @@ import sys
 
 import pytest
 
-from designer import report
 from designer.cli import main
+from designer.report import files as report
 from factories import PAPER, ROOT, paper_dict, with_overrides
 
 import yaml
@@ -157,7 +157,7 @@ def test_quiet_silences_progress_and_warnings_still_show(tmp_path, capsys):
 
 
 def test_check_show_prints_a_mission_that_reads_back_equal(capsys):
-    from designer.mission import load_mission, parse_mission
+    from designer.mission.model import load_mission, parse_mission
 
     assert main(["check", str(PAPER), "--show"]) == 0
     shown = yaml.safe_load(capsys.readouterr().out)
@@ -185,7 +185,7 @@ def test_check_estimates_the_least_v_max(tmp_path, capsys):
 
 
 def test_compare_exits_0_when_a_design_fails_validation(tmp_path, capsys, monkeypatch):
-    import designer.compare
+    import designer.campaign.compare
 
     table = {"seeds": [0], "max_cycles": 5,
              "heuristic": {"kind": "heuristic", "error": "x: the heuristic design is infeasible: too slow", "passed": False,
@@ -194,7 +194,7 @@ def test_compare_exits_0_when_a_design_fails_validation(tmp_path, capsys, monkey
                            "peak_speed": 10.0, "min_feasible_v_max": 2.6, "worst_V_ratio": 0.1, "dwell_a_margin": 0.1,
                            "dwell_u_margin": 0.1, "certified_margin": 0.05, "feasible": True, "passed": False,
                            "failed_checks": ["stays_in_X_a[seed 0]"]}}
-    monkeypatch.setattr(designer.compare, "compare", lambda mission, **kw: table)
+    monkeypatch.setattr(designer.campaign.compare, "compare", lambda mission, **kw: table)
     out = tmp_path / "cmp"
     assert main(["compare", str(PAPER), "--out", str(out)]) == 0
     assert "no: stays_in_X_a" in capsys.readouterr().out
@@ -245,7 +245,7 @@ def test_command_line_argument_errors_are_argument_errors_not_mission_errors(com
     from argparse import Namespace
 
     from designer import cli
-    from designer.mission import MissionError
+    from designer.mission.model import MissionError
 
     assert not issubclass(cli.ArgumentError, MissionError)
     with pytest.raises(cli.ArgumentError, match=needle):

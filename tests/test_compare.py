@@ -1,4 +1,4 @@
-"""Heuristic against optimised (designer.compare): speed limits by bisection and the comparison dict."""
+"""Heuristic against optimised (designer.campaign.compare): speed limits by bisection and the comparison dict."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from designer.compare import compare, min_feasible_v_max
+from designer.campaign.compare import compare, min_feasible_v_max
 from factories import mission, paper_bound
 
 PEAK_RATE = 15 / 8  # DESIGN.md §3: max S′ of the smoother step, written out (not imported from the code)
@@ -45,7 +45,7 @@ def test_optimised_min_v_max_is_the_round_trip_limit(paper):
     assert v_opt <= 0.5 * min_feasible_v_max(paper, "heuristic")
     # The certificate counts the tail of A as outside GPS: its limit lies above, within a few %
     # for the continuous loop (3.113 m/s measured with this optimiser); the digital loop's hold
-    # allowance (designer.optimise.hold) asks for more again (3.52 m/s measured).
+    # allowance (designer.planning.optimise.hold) asks for more again (3.52 m/s measured).
     continuous = paper_bound(simulation__loop="continuous")
     v_cert = min_feasible_v_max(continuous, "optimised", max_cycles=20, tol=1e-3)
     assert v_opt * (1 - 1e-3) <= v_cert <= 1.03 * expected
@@ -72,7 +72,7 @@ def test_compare_reports_every_design(paper):
     assert result["dwell_bound"] == "paper" and sharp["certified_margin"] >= 0
     assert sharp["mission_time"] < result["optimised"]["mission_time"]
     h, o, u = result["heuristic"], result["optimised"], result["optimised_uncertified"]
-    best = result["heuristic_best"]  # the heuristic with the fastest weights of the simplex (designer.weights)
+    best = result["heuristic_best"]  # the heuristic with the fastest weights of the simplex (designer.campaign.weights)
     assert best["mission_time"] <= h["mission_time"] + 1e-9 and h["weights"] == [0.2, 0.6, 0.2]
     assert o["mission_time"] <= best["mission_time"]
     keys = {"mission_time", "cycles", "peak_speed", "min_feasible_v_max", "worst_V_ratio",
@@ -97,7 +97,7 @@ def test_compare_reports_every_design(paper):
 
 def test_an_infeasible_heuristic_is_reported_with_the_v_max_it_needs():
     # At 6 m/s the paper's weights leave U3 0.2 · 2.1472 s for 1.9 m: it needs 8.296 m/s.
-    from designer.compare import markdown
+    from designer.campaign.compare import markdown
 
     m = paper_bound(design__v_max=6.0)
     table = compare(m, seeds=(0,), max_cycles=5, tol=1e-2, map_metrics=None)

@@ -1,4 +1,4 @@
-"""Dwell-time theory (designer/dwell.py) against DESIGN.md §2 and hand-computed closed forms."""
+"""Dwell-time theory (designer/planning/dwell.py) against DESIGN.md §2 and hand-computed closed forms."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from designer.dwell import expm1_ratio, initial_level, least_eigenvalue, lipschitz_constant, log_norm, rates
-from designer.errors import MissionError
+from designer.mission.errors import MissionError
+from designer.planning.dwell import expm1_ratio, initial_level, least_eigenvalue, lipschitz_constant, log_norm, rates
 from factories import mission
 
 GBAR = 0.06 * math.sqrt(3)  # DESIGN.md §1: ‖g‖ ≤ 0.06·√3 for components uniform in [0, 0.06]

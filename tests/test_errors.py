@@ -1,8 +1,8 @@
-"""How a mission's problems are told (designer/errors.py): values in messages are short, and said in words."""
+"""How a mission's problems are told (designer/mission/errors.py): values in messages are short, and said in words."""
 
 from __future__ import annotations
 
-from designer.errors import MissionError, kind, show
+from designer.mission.errors import MissionError, kind, show
 
 
 def test_show_is_repr_cut_to_its_width():

@@ -1,4 +1,4 @@
-"""designer export (designer/export.py): the reference sampled for a controller."""
+"""designer export (designer/report/export.py): the reference sampled for a controller."""
 
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from designer.certificate import certify
-from designer.export import columns, design_from_summary, reference_samples, write_samples
-from designer.heuristic import heuristic_design
-from designer.mission import load_mission
+from designer.mission.model import load_mission
+from designer.planning.heuristic import heuristic_design
+from designer.prove.certificate import certify
+from designer.report.export import columns, design_from_summary, reference_samples, write_samples
 from factories import ROOT, mission
 
 
@@ -52,7 +52,7 @@ def test_velocities_and_accelerations_match_finite_differences(path):
     np.testing.assert_allclose(vel[inner], fd_v, atol=2e-4 * scale_v)
     np.testing.assert_allclose(acc[inner][away], fd_a[away], atol=2e-3 * scale_a)
     at_joints = reference_samples(m, d, rate)  # the analytic acceleration at the joints themselves
-    from designer.trajectory import acceleration
+    from designer.planning.trajectory import acceleration
 
     np.testing.assert_allclose(acceleration(d, m.path, joints)[:, :p], 0.0, atol=1e-9 * scale_a)
     assert at_joints["t_s"].size == t.size + 3
@@ -105,7 +105,7 @@ def test_csv_round_trip_and_summary_design(tmp_path):
     assert list(rows[0]) == list(columns(2)) and len(rows) == s["t_s"].size
     assert float(rows[7]["vy_m_s"]) == s["vy_m_s"][7] and rows[7]["phase"] == s["phase"][7]
     # The design read back from a summary's phase table is the design.
-    from designer.report import design_summary
+    from designer.report.files import design_summary
 
     stored = json.loads(json.dumps({"design": design_summary(d, m)}))
     again = design_from_summary(stored, m)

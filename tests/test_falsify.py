@@ -1,4 +1,4 @@
-"""Falsification (designer/falsify.py): the signals it searches, and what it finds on a design that
+"""Falsification (designer/prove/falsify.py): the signals it searches, and what it finds on a design that
 fails (the paper's heuristic leaves X_a early) and on a certified one (it must not break it)."""
 
 from __future__ import annotations
@@ -11,11 +11,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from designer import falsify
 from designer.cli import main
-from designer.heuristic import heuristic_design
-from designer.montecarlo import simulate_batch
-from designer.simulation import simulate
+from designer.planning.heuristic import heuristic_design
+from designer.prove import falsify
+from designer.simulation.loop import simulate
+from designer.simulation.montecarlo import simulate_batch
 import yaml
 
 from factories import PAPER, mission, paper_bound, paper_dict, with_overrides
@@ -81,7 +81,7 @@ def test_falsification_cannot_break_a_certified_design(bound):
     # costs the paper-bound design its last 0.3 % of margin: max V̄ = 1.003 V_u; at 1 kHz it stays
     # certified, tests/test_certificate.py.)
     # The NLP's own design (make_design refuses it at 250 Hz: its held certificate is short).
-    from designer.optimise import optimised_design
+    from designer.planning.optimise import optimised_design
 
     m = mission(dwell__bound=bound, **COARSE)
     d = optimised_design(m)

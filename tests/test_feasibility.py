@@ -1,4 +1,4 @@
-"""The necessary bounds of designer/feasibility.py: closed forms, and never above what a real design achieves."""
+"""The necessary bounds of designer/planning/feasibility.py: closed forms, and never above what a real design achieves."""
 
 from __future__ import annotations
 
@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from designer.compare import min_feasible_v_max
-from designer.export import design_from_summary
-from designer.feasibility import necessary_bounds, optimiser_bounds
-from designer.heuristic import heuristic_design
-from designer.mission import load_mission
+from designer.campaign.compare import min_feasible_v_max
+from designer.mission.model import load_mission
+from designer.planning.feasibility import necessary_bounds, optimiser_bounds
+from designer.planning.heuristic import heuristic_design
+from designer.report.export import design_from_summary
 from factories import ROOT, mission
 
 MISSIONS = ["paper", "lawnmower_field", "pipeline_inspection", "urban_canyon", "underwater_thermal", "current_drift"]

@@ -11,13 +11,13 @@ import pytest
 import yaml
 
 from designer.cli import main
-from designer.fieldmap import (BAND_OFFSETS, BAND_POINTS_MAX, InputNoise, band_points, error_propagation, fit_map,
+from designer.mapping.fieldmap import (BAND_OFFSETS, BAND_POINTS_MAX, InputNoise, band_points, error_propagation, fit_map,
                                grid, input_noise, metrics)
 from designer.geometry import Circle
-from designer.gp import Hyperparameters
+from designer.mapping.gp import Hyperparameters
 from designer.pipeline import make_design, run_mission
-from designer.report import load_run, save_run, summary
-from designer.simulation import simulate
+from designer.report.files import load_run, save_run, summary
+from designer.simulation.loop import simulate
 from factories import PAPER, mission, paper_dict, with_overrides
 
 
@@ -309,10 +309,10 @@ def test_designer_map_honours_the_input_noise_setting(design_noise_result, tmp_p
 def test_memory_of_a_large_map_is_the_sor_one(monkeypatch):
     # Above MAX_EXACT the map holds the SoR's matrices, not (m, m) ones: 20 000 samples must not be
     # refused for the 19 GB an exact GP would need.
-    import designer.fieldmap as fieldmap
-    from designer.gp import MAX_EXACT
-    from designer.simulation import Measurements
-    from designer.sor import INDUCING, SOR_SUBSET
+    import designer.mapping.fieldmap as fieldmap
+    from designer.mapping.gp import MAX_EXACT
+    from designer.mapping.sor import INDUCING, SOR_SUBSET
+    from designer.simulation.loop import Measurements
 
     asked = []
 

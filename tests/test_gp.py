@@ -1,4 +1,4 @@
-"""Tests of designer.gp against scikit-learn (used only as an oracle) and first principles."""
+"""Tests of designer.mapping.gp against scikit-learn (used only as an oracle) and first principles."""
 
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ import pytest
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
-from designer.gp import MAX_EXACT, GaussianProcess, fit_gp
-from designer.hyperparameters import HyperparameterBounds, Hyperparameters
-from designer.kernels import se_kernel
-from designer.likelihood import initial_guess, log_marginal_likelihood
+from designer.mapping.gp import MAX_EXACT, GaussianProcess, fit_gp
+from designer.mapping.hyperparameters import HyperparameterBounds, Hyperparameters
+from designer.mapping.kernels import se_kernel
+from designer.mapping.likelihood import initial_guess, log_marginal_likelihood
 from factories import paper_field
 from gpcases import assert_rel, circle_data, random_data
 

@@ -1,4 +1,4 @@
-"""The paper's heuristic design (designer/heuristic.py) against the closed forms of DESIGN.md §2–§3."""
+"""The paper's heuristic design (designer/planning/heuristic.py) against the closed forms of DESIGN.md §2–§3."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import re
 import numpy as np
 import pytest
 
-from designer.heuristic import heuristic_design
-from designer.trajectory import reference
+from designer.planning.heuristic import heuristic_design
+from designer.planning.trajectory import reference
 from factories import mission, paper_bound
 
 # Paper numbers (DESIGN.md §2, §6): λ_a = 5, λ_u = 2, ḡ = 0.06√3, c = ḡ²/(2λ_u)
@@ -195,7 +195,7 @@ def test_a_feasible_heuristic_design_passes_validate_design(radius, gap, v_max, 
     # it is feasible must pass every check of validate_design, which recomputes them independently.
     from hypothesis import assume
 
-    from designer.validation import validate_design
+    from designer.prove.validation import validate_design
 
     m = mission(gps__radius=radius, path__radius=radius + gap, design__v_max=v_max, design__kind="heuristic",
                 design__weights=[w0, 1.0 - w0 - w2, w2], dwell__bound=bound)
@@ -207,7 +207,7 @@ def test_a_feasible_heuristic_design_passes_validate_design(radius, gap, v_max, 
 
 def test_infeasibility_message_is_a_summary_and_the_worst_three():
     from designer.pipeline import make_design
-    from designer.phases import InfeasibleDesign
+    from designer.planning.phases import InfeasibleDesign
 
     m = mission(design__v_max=3.0)
     d = heuristic_design(m)

@@ -1,17 +1,16 @@
-"""The hold's allowance of a certified NLP (designer.optimise.hold) against independent computations."""
+"""The hold's allowance of a certified NLP (designer.planning.optimise.hold) against independent computations."""
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
 
-from designer.certificate import certify, hold_terms, loop_constants
-from designer.optimise import optimised_design
-from designer.optimise.constraints import CERTIFY_MARGIN, Decay
-from designer.optimise.hold import allowance, forms
-from designer.phases import Design, InfeasibleDesign, Phase
+from designer.planning.optimise import optimised_design
+from designer.planning.optimise.constraints import CERTIFY_MARGIN, Decay
+from designer.planning.optimise.hold import allowance, forms
+from designer.planning.phases import Design, InfeasibleDesign, Phase
+from designer.prove.certificate import certify, hold_terms, loop_constants
 from factories import mission
 
 H = 0.002  # a 500 Hz loop

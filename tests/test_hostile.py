@@ -15,10 +15,12 @@ import numpy as np
 import pytest
 import yaml
 
-from designer import interrupt, outputs, pipeline
+from designer import interrupt, pipeline
+
 from designer.cli import main
-from designer.mission import MissionError
-from designer.safeyaml import MAX_DEPTH, MAX_VALUES
+from designer.mission.model import MissionError
+from designer.mission.safeyaml import MAX_DEPTH, MAX_VALUES
+from designer.report import outputs
 from factories import ROOT, paper_dict, paper_field, with_overrides
 
 #: A quick mission: the heuristic design, a coarse step, a small map.
@@ -163,8 +165,8 @@ def test_a_hopeless_disturbance_is_refused_by_check_and_run(world, capsys):
 
 def test_a_tiny_band_still_has_test_points_on_the_path():
     # Issue 12: map.band 1e-9 gave NaN metrics on a grid with no point that near the path; the band's
-    # test points are now laid along the path itself (designer.fieldmap.band_points).
-    from designer.fieldmap import band_points
+    # test points are now laid along the path itself (designer.mapping.fieldmap.band_points).
+    from designer.mapping.fieldmap import band_points
     from factories import mission
 
     m = mission(map__band=1e-6)  # the least band designer accepts
@@ -174,13 +176,13 @@ def test_a_tiny_band_still_has_test_points_on_the_path():
 
 
 def test_memory_is_estimated_before_allocating():
-    from designer.simulation import memory_needed
+    from designer.simulation.loop import memory_needed
 
     # the paper's state (n = 3) at 1e6 steps, one recorded run: about 0.2 GiB, and K runs more
     assert 0.1 * 2**30 < memory_needed(10**6, 1, 3) < 0.3 * 2**30
     assert memory_needed(10**6, 100, 3, record=False) > 10 * memory_needed(10**6, 1, 3, record=False)
     with pytest.raises(MissionError, match=r"the simulation \(2 runs of 7 steps\) needs 7\.0 GiB"):
-        from designer.limits import check_memory
+        from designer.mission.limits import check_memory
         check_memory("x.yaml", "the simulation (2 runs of 7 steps)", 7.0 * 2**30, "raise simulation.dt")
 
 
@@ -272,7 +274,7 @@ def test_bad_command_lines_get_one_line(world, capsys, argv, needle):
 
 
 def _saved_run(path: Path, m: int = 30, p: int = 2, **changes) -> Path:
-    """A run file as designer.report.save_run writes it: ``m`` samples on the paper's circle."""
+    """A run file as designer.report.files.save_run writes it: ``m`` samples on the paper's circle."""
     theta = np.linspace(0.0, 2 * np.pi, m, endpoint=False)
     true = np.column_stack([2 * np.cos(theta), 2 * np.sin(theta)] + [np.zeros(m)] * (p - 2))
     arrays = {"meas_t": theta, "meas_true": true, "meas_estimated": true + 0.01, "meas_V": np.full(m, 1e-3),

@@ -1,11 +1,11 @@
-"""Tests of designer.hyperparameters: bad values are refused with the field named."""
+"""Tests of designer.mapping.hyperparameters: bad values are refused with the field named."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from designer.hyperparameters import HyperparameterBounds, Hyperparameters
+from designer.mapping.hyperparameters import HyperparameterBounds, Hyperparameters
 
 
 def test_bad_hyperparameters_name_the_field():

@@ -1,4 +1,4 @@
-"""Tests of designer.kernels: the SE kernel against scikit-learn, the jittered Cholesky factor against
+"""Tests of designer.mapping.kernels: the SE kernel against scikit-learn, the jittered Cholesky factor against
 its definition."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel
 
-from designer.kernels import as_inputs, cho_solve, cholesky_with_jitter, se_kernel, sqdist
+from designer.mapping.kernels import as_inputs, cho_solve, cholesky_with_jitter, se_kernel, sqdist
 from gpcases import assert_rel
 
 

@@ -1,4 +1,4 @@
-"""Tests of designer.likelihood: the LML against a Gaussian density, its gradient against central
+"""Tests of designer.mapping.likelihood: the LML against a Gaussian density, its gradient against central
 differences, the data-driven start."""
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.stats import multivariate_normal
 
-from designer.hyperparameters import HyperparameterBounds
-from designer.kernels import se_kernel
-from designer.likelihood import initial_guess, log_marginal_likelihood
+from designer.mapping.hyperparameters import HyperparameterBounds
+from designer.mapping.kernels import se_kernel
+from designer.mapping.likelihood import initial_guess, log_marginal_likelihood
 from gpcases import random_data
 
 

@@ -1,4 +1,4 @@
-"""designer's limits (designer/limits.py): every range of LIMITS is enforced on its key and stated
+"""designer's limits (designer/mission/limits.py): every range of LIMITS is enforced on its key and stated
 in the README, memory is refused before it is taken, and a mission name is one safe folder name."""
 
 from __future__ import annotations
@@ -12,10 +12,10 @@ import yaml
 from hypothesis import given
 from hypothesis import strategies as st
 
-from designer.errors import MissionError
-from designer.limits import LIMITS, MAX_NAME, MEMORY_BUDGET, check_memory, folder_name
-from designer.mission import parse_mission
-from designer.section import Section
+from designer.mission.errors import MissionError
+from designer.mission.limits import LIMITS, MAX_NAME, MEMORY_BUDGET, check_memory, folder_name
+from designer.mission.model import parse_mission
+from designer.mission.section import Section
 from factories import ROOT, paper_dict, with_overrides
 
 LAWNMOWER = ROOT / "problems" / "lawnmower_field.yaml"

@@ -7,12 +7,12 @@ import json
 import numpy as np
 import pytest
 
-import designer.mapstudy as mapstudy
+import designer.mapping.mapstudy as mapstudy
 from designer.cli import main
-from designer.fieldmap import MODELS, fit_map, input_noise
-from designer.mapstudy import METRICS, MapStudy, map_study, markdown, study_report
+from designer.mapping.fieldmap import MODELS, fit_map, input_noise
+from designer.mapping.mapstudy import METRICS, MapStudy, map_study, markdown, study_report
 from designer.pipeline import make_design
-from designer.simulation import simulate
+from designer.simulation.loop import simulate
 from factories import PAPER, mission
 
 

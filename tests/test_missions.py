@@ -10,14 +10,14 @@ import numpy as np
 import pytest
 
 from designer.cli import main
-from designer.fieldmap import map_inputs
 from designer.geometry import Box, Disk, HalfSpace, Polyline, Union
-from designer.heuristic import arc_starts, cushion_point, exit_point, heuristic_design
-from designer.mission import load_mission
-from designer.optimise import optimised_design
+from designer.mapping.fieldmap import map_inputs
+from designer.mission.model import load_mission
 from designer.pipeline import make_design
-from designer.simulation import simulate
-from designer.validation import exit_levels, validate_design, validate_run
+from designer.planning.heuristic import arc_starts, cushion_point, exit_point, heuristic_design
+from designer.planning.optimise import optimised_design
+from designer.prove.validation import exit_levels, validate_design, validate_run
+from designer.simulation.loop import simulate
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 FEASIBLE = ["lawnmower_field", "pipeline_inspection", "urban_canyon", "underwater_thermal", "current_drift"]
@@ -134,10 +134,10 @@ def test_cushion_in_a_box_corner_is_deep_enough():
 # --------------------------------------------------------------------------- other shapes
 
 
-def _variant(name: str, **sections) -> "Mission":
+def _variant(name: str, **sections):
     import yaml
 
-    from designer.mission import parse_mission
+    from designer.mission.model import parse_mission
 
     data = yaml.safe_load((PROBLEMS / f"{name}.yaml").read_text())
     data.update(sections)
@@ -148,7 +148,7 @@ L_SHAPE = {"shape": "polygon", "vertices": [[-3.6, -3.6], [-0.2, -3.6], [-0.2, -
 
 
 def test_non_convex_gps_region_keeps_the_heuristic_points():
-    from designer.optimise import optimised_design
+    from designer.planning.optimise import optimised_design
 
     m = _variant("lawnmower_field", gps=L_SHAPE, initial={"x": [-2.9, -2.9], "x_hat": [-2.85, -2.95]})
     d = optimised_design(m, cycles=4)
@@ -160,7 +160,7 @@ def test_non_convex_gps_region_keeps_the_heuristic_points():
 
 @pytest.mark.parametrize("name, v_max", [("pipeline_inspection", 12.0), ("urban_canyon", 12.0), ("underwater_thermal", 8.0)])
 def test_heuristic_design_of_other_shapes_passes_the_design_checks(name, v_max):
-    from designer.heuristic import heuristic_design
+    from designer.planning.heuristic import heuristic_design
 
     m = _variant(name, design={"kind": "heuristic", "v_max": v_max})
     d = heuristic_design(m)
@@ -172,7 +172,7 @@ def test_heuristic_design_of_other_shapes_passes_the_design_checks(name, v_max):
 def test_validation_catches_a_segment_A_from_one_region_to_another():
     from dataclasses import replace
 
-    from designer.heuristic import heuristic_design
+    from designer.planning.heuristic import heuristic_design
 
     m = _variant("pipeline_inspection", design={"kind": "heuristic", "v_max": 12.0})
     d = heuristic_design(m)
@@ -200,7 +200,7 @@ def test_current_drift_map_is_recovered_by_the_observers_predicted_positions():
     # on estimated positions is far worse on the band than the one on true positions. Placing the
     # samples at the observer's predicted positions (map.input_noise: corrected) recovers it, in
     # accuracy and in predictive density; treating the drift as noise (observed) does not.
-    from designer.mapstudy import map_study
+    from designer.mapping.mapstudy import map_study
 
     m = load_mission(PROBLEMS / "current_drift.yaml")
     assert m.map.input_noise == "corrected"
@@ -220,7 +220,7 @@ def test_current_drift_noisy_input_gp_is_better_calibrated_on_the_path():
     # positions is overconfident: the drift it cannot know shifts its mean by more than its σ. The
     # noisy-input GP at the observer's predicted positions is close to a Gaussian's 0.954. Pooled over
     # three runs (the same band each time, so the pooled fraction is the mean of the three).
-    from designer.mapstudy import map_study
+    from designer.mapping.mapstudy import map_study
 
     m = load_mission(PROBLEMS / "current_drift.yaml")
     m = m.replace("map.band", 0.1).replace("map.grid", 101)

@@ -10,9 +10,9 @@ import pytest
 import yaml
 
 from designer.cli import main
-from designer.heuristic import heuristic_design
-from designer.montecarlo import RATIO_EDGES, campaign, merge, percentile, report, simulate_batch, tally
-from designer.simulation import simulate
+from designer.planning.heuristic import heuristic_design
+from designer.simulation.loop import simulate
+from designer.simulation.montecarlo import RATIO_EDGES, campaign, merge, percentile, report, simulate_batch, tally
 from factories import mission, paper_dict, with_overrides
 
 
@@ -120,7 +120,7 @@ def test_validate_exits_1_naming_check_seed_and_time(tmp_path, capsys):
     assert {"worst_e1", "outward"} <= set(data["cases"])
     for name in ("fig_validation_hist.png", "fig_validation_worst.png"):
         assert (out / name).stat().st_size > 10_000
-    from designer.outputs import MARKER
+    from designer.report.outputs import MARKER
 
     assert [p.name for p in out.iterdir() if p.name.startswith(".")] == [MARKER]  # no leftovers beside the marker
 
@@ -134,10 +134,10 @@ def test_validate_rejects_bad_arguments(tmp_path, capsys):
 def test_certified_free_exit_level_passes_the_outward_push(bound):
     # Issue 11 §3: with design.exit_level: free the real agent may leave X_a at the last moment the
     # certificate calls GPS certain, before its reference reaches the boundary; the stay in X_a is
-    # judged against the certified level there (designer.validation.exit_levels), not the table's
+    # judged against the certified level there (designer.prove.validation.exit_levels), not the table's
     # level at the end of A, which the agent is never promised to reach.
     from designer.pipeline import make_design
-    from designer.validation import exit_levels
+    from designer.prove.validation import exit_levels
 
     m = mission(design__exit_level="free", dwell__bound=bound)
     d = make_design(m)
@@ -172,11 +172,11 @@ def test_a_long_certified_loop_passes_its_worst_cases():
 @pytest.mark.parametrize("dt", [0.002, 0.008])
 def test_a_design_called_certified_passes_the_held_certificate(dt):
     # Issue 11 §3: a certified design must pass every check it is judged by. The NLP keeps the
-    # digital loop's hold allowance (designer.optimise.hold), and make_design checks the design
+    # digital loop's hold allowance (designer.planning.optimise.hold), and make_design checks the design
     # under the hold's certificate all the same (exit 2, naming the margin and the fix, if short):
     # at 500 Hz and at 125 Hz the paper's certified design keeps a margin.
-    from designer.certificate import certify
     from designer.pipeline import make_design
+    from designer.prove.certificate import certify
 
     m = mission(simulation__dt=dt)
     d = make_design(m)

@@ -1,12 +1,12 @@
-"""Tests of the noisy-input GP (designer.nigp)."""
+"""Tests of the noisy-input GP (designer.mapping.nigp)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from designer.gp import Hyperparameters, fit_gp
-from designer.nigp import fit_noisy_input_gp
+from designer.mapping.gp import Hyperparameters, fit_gp
+from designer.mapping.nigp import fit_noisy_input_gp
 from factories import paper_field
 
 
@@ -35,7 +35,7 @@ def test_zero_input_noise_equals_plain_gp():
 
 
 def test_refits_are_warm_started_without_restarts(monkeypatch):
-    import designer.nigp as nigp_module
+    import designer.mapping.nigp as nigp_module
 
     calls = []
 

@@ -1,4 +1,4 @@
-"""Results folders (designer.outputs): only designer's folders replaced, only a command's own files,
+"""Results folders (designer.report.outputs): only designer's folders replaced, only a command's own files,
 never a moment without a complete result — proved by killing the writer at every step."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from designer import outputs
-from designer.outputs import MARKER, Destination, OutputError, prepare
+from designer.report import outputs
+from designer.report.outputs import MARKER, Destination, OutputError, prepare
 
 
 def _tree(folder: Path) -> dict[str, bytes]:

@@ -1,4 +1,4 @@
-"""The phase table (designer/phases.py): the planned bound Design.bound against the closed forms."""
+"""The phase table (designer/planning/phases.py): the planned bound Design.bound against the closed forms."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from designer.dwell import rates
-from designer.heuristic import heuristic_design
+from designer.planning.dwell import rates
+from designer.planning.heuristic import heuristic_design
 from factories import mission
 
 GBAR = 0.06 * math.sqrt(3)

@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 
 from designer import pipeline
-from designer.certificate import certify
 from designer.cli import main
-from designer.optimise import optimised_design
-from designer.phases import InfeasibleDesign
-from designer.simulation import simulate
-from designer.validation import exit_levels, validate_design, validate_run
+from designer.planning.optimise import optimised_design
+from designer.planning.phases import InfeasibleDesign
+from designer.prove.certificate import certify
+from designer.prove.validation import exit_levels, validate_design, validate_run
+from designer.simulation.loop import simulate
 from factories import PAPER, mission
 
 
@@ -64,7 +64,7 @@ def test_a_certified_design_short_under_the_hold_is_refused(monkeypatch):
     slow = fast.replace("simulation.control_rate", 20.0)
     cert = certify(slow, design)
     assert design.certified and certify(fast, design).certified and not cert.certified
-    monkeypatch.setattr("designer.optimise.optimised_design", lambda m: design)
+    monkeypatch.setattr("designer.planning.optimise.optimised_design", lambda m: design)
     with pytest.raises(InfeasibleDesign, match=f"certified margin V_u − max V̄_c = {cert.margin:.3g}"):
         pipeline.assessed_design(slow, "optimised")
     assert pipeline.assessed_design(fast, "optimised").certificate.margin == certify(fast, design).margin
@@ -89,9 +89,9 @@ def _count(monkeypatch, module: str, name: str) -> list:
 
 
 def _simulations_inside(monkeypatch, writer: str, simulations: list) -> list:
-    """Record, for each call of ``designer.report.<writer>``, how many simulations it ran and what
+    """Record, for each call of ``designer.report.files.<writer>``, how many simulations it ran and what
     it was given: (count, first argument, a copy of its ``timing`` before the call, or None)."""
-    from designer import report
+    from designer.report import files as report
 
     original, seen = getattr(report, writer), []
 
@@ -107,7 +107,7 @@ def _simulations_inside(monkeypatch, writer: str, simulations: list) -> list:
 
 def test_designer_run_certifies_once_and_its_writer_neither_simulates_nor_writes_into_the_result(tmp_path, monkeypatch):
     # One whole `designer run` (~8 s, most of it drawing the figures): the price of counting every stage.
-    certified, simulated = _count(monkeypatch, "designer.certificate", "certify"), _count(monkeypatch, "designer.simulation", "simulate")
+    certified, simulated = _count(monkeypatch, "designer.prove.certificate", "certify"), _count(monkeypatch, "designer.simulation.loop", "simulate")
     inside = _simulations_inside(monkeypatch, "write_results", simulated)
     assert main(["run", str(PAPER), "--out", str(tmp_path / "run"), "--dpi", "30", "--quiet"]) in (0, 1)
     assert len(certified) == 1 and len(simulated) == 1
@@ -121,7 +121,7 @@ def test_designer_run_certifies_once_and_its_writer_neither_simulates_nor_writes
 
 def test_designer_validate_certifies_once_and_its_writer_never_simulates(tmp_path, monkeypatch):
     # One whole `designer validate --falsify` on 3 seeds (~8 s, most of it the figures and the search).
-    certified, simulated = _count(monkeypatch, "designer.certificate", "certify"), _count(monkeypatch, "designer.simulation", "simulate")
+    certified, simulated = _count(monkeypatch, "designer.prove.certificate", "certify"), _count(monkeypatch, "designer.simulation.loop", "simulate")
     inside = _simulations_inside(monkeypatch, "write_validation", simulated)
     args = ["validate", str(PAPER), "--seeds", "3", "--falsify", "--budget", "40", "--out", str(tmp_path / "v"), "--dpi", "30", "--quiet"]
     assert main(args) in (0, 1)

@@ -1,4 +1,4 @@
-"""The figures' output (designer.plots): formats (``--format``) and dpi checked against the files'
+"""The figures' output (designer.report.plots): formats (``--format``) and dpi checked against the files'
 own headers, and the shared pieces (round contour levels)."""
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from designer import plots
 from designer.cli import main
-from designer.report import write_files
+from designer.report import plots
+from designer.report.files import write_files
 from factories import PAPER
 
 

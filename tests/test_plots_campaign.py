@@ -1,14 +1,14 @@
-"""The figures of campaigns and comparisons (designer.plots_campaign), checked against the counts and tables they draw."""
+"""The figures of campaigns and comparisons (designer.report.plots_campaign), checked against the counts and tables they draw."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from designer import plots_campaign
+from designer.report import plots_campaign
 
 
 def test_validation_histogram_holds_every_run_and_the_worst_cases():
-    from designer.montecarlo import RATIO_EDGES
+    from designer.simulation.montecarlo import RATIO_EDGES
 
     ratios = np.random.default_rng(1).uniform(0.02, 0.05, 200)
     counts, _ = np.histogram(ratios, RATIO_EDGES)  # as a campaign keeps them
@@ -48,8 +48,8 @@ def test_comparison_when_no_design_can_fly_shows_the_v_max_each_needs():
 def test_falsification_draws_the_worst_signal_and_its_run_against_the_certified_bound():
     from types import SimpleNamespace
 
-    from designer.falsify import Falsification
-    from designer.simulation import Run
+    from designer.prove.falsify import Falsification
+    from designer.simulation.loop import Run
     from factories import mission
 
     m = mission()

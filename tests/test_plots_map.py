@@ -1,12 +1,12 @@
-"""The map's figures (designer.plots_map): panels, labels and legends, checked on a fitted map and a made-up study."""
+"""The map's figures (designer.report.plots_map): panels, labels and legends, checked on a fitted map and a made-up study."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from designer import plots_map
-from designer.fieldmap import fit_map
-from designer.mapstudy import METRICS, MapStudy
+from designer.mapping.fieldmap import fit_map
+from designer.mapping.mapstudy import METRICS, MapStudy
+from designer.report import plots_map
 from factories import clear_of_axes
 
 

@@ -1,14 +1,14 @@
-"""The mission's figures (designer.plots_mission): what each shows, checked against the data it was drawn from."""
+"""The mission's figures (designer.report.plots_mission): what each shows, checked against the data it was drawn from."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from designer import plots_mission
-from designer.heuristic import heuristic_design
-from designer.mission import load_mission
-from designer.simulation import simulate
+from designer.mission.model import load_mission
+from designer.planning.heuristic import heuristic_design
+from designer.report import plots_mission
+from designer.simulation.loop import simulate
 from factories import ROOT, mission
 
 

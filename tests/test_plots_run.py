@@ -1,4 +1,4 @@
-"""The run's figures (designer.plots_run): what each shows, checked against the run and the design it was drawn from."""
+"""The run's figures (designer.report.plots_run): what each shows, checked against the run and the design it was drawn from."""
 
 from __future__ import annotations
 
@@ -7,10 +7,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from designer import plots_run
-from designer.dwell import rates
-from designer.heuristic import heuristic_design
-from designer.simulation import Run
+from designer.planning.dwell import rates
+from designer.planning.heuristic import heuristic_design
+from designer.report import plots_run
+from designer.simulation.loop import Run
 from factories import clear_of_axes, mission
 
 

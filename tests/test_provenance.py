@@ -1,4 +1,4 @@
-"""Provenance (designer.provenance): the resolved mission reads back equal, summary.json records
+"""Provenance (designer.report.provenance): the resolved mission reads back equal, summary.json records
 what made it, and `designer reproduce` reruns a folder and names every number that differs."""
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ from factories import PAPER, ROOT
 
 @pytest.mark.parametrize("name", ["lawnmower_field", "urban_canyon", "underwater_thermal", "pipeline_inspection"])
 def test_resolved_missions_read_back_equal(name):
-    from designer.mission import load_mission, parse_mission
-    from designer.provenance import resolved_mission
+    from designer.mission.model import load_mission, parse_mission
+    from designer.report.provenance import resolved_mission
 
     m = load_mission(ROOT / "problems" / f"{name}.yaml")
     data = yaml.safe_load(yaml.safe_dump(resolved_mission(m)))
@@ -26,7 +26,7 @@ def test_resolved_missions_read_back_equal(name):
 def test_summary_validates_against_its_schema_and_has_provenance(paper_run):
     import jsonschema
 
-    from designer.provenance import file_sha256
+    from designer.report.provenance import file_sha256
     from designer.schemas import schema
 
     _, out = paper_run
@@ -41,7 +41,7 @@ def test_summary_validates_against_its_schema_and_has_provenance(paper_run):
 
 
 def test_differences_skip_wall_clock_times_but_not_the_mission_time():
-    from designer.provenance import differences
+    from designer.report.provenance import differences
 
     old = {"design": {"mission_time": 6.5, "solver": {"solve_time": 1.0, "candidates": [{"build_time": 0.1, "cycles": 2}]}},
            "timing": {"map": 0.3}}

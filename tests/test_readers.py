@@ -1,4 +1,4 @@
-"""One reader per section of a mission file (designer/readers.py): what each reads, its defaults,
+"""One reader per section of a mission file (designer/mission/readers.py): what each reads, its defaults,
 and its one-line refusals, checked against numbers worked out independently here."""
 
 from __future__ import annotations
@@ -6,14 +6,14 @@ from __future__ import annotations
 import pytest
 import yaml
 
-from designer.errors import MissionError
+from designer.mission.errors import MissionError
 from designer.geometry import Box, Disk, Union
-from designer.gp import HyperparameterBounds, Hyperparameters
-from designer.mission import load_mission, parse_mission
-from designer.readers import (
+from designer.mapping.gp import HyperparameterBounds, Hyperparameters
+from designer.mission.model import load_mission, parse_mission
+from designer.mission.readers import (
     read_design, read_disturbance, read_dwell, read_field, read_gains, read_initial, read_simulation,
 )
-from designer.section import Section
+from designer.mission.section import Section
 from factories import PAPER, paper_dict, with_overrides
 
 
@@ -84,7 +84,7 @@ def test_gbar_above_the_derived_bound_is_used_without_warning():
 
 
 def test_map_search_settings_land_in_map_settings(tmp_path):
-    # Defaults: the bounds of designer.gp, hyperparameters fitted, the observer's input noise.
+    # Defaults: the bounds of designer.mapping.gp, hyperparameters fitted, the observer's input noise.
     default = load_mission(PAPER).map
     assert default.bounds == HyperparameterBounds()
     assert default.hyperparameters is None and default.input_noise == "observed"

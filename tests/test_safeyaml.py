@@ -1,4 +1,4 @@
-"""Reading a mission file's YAML safely (designer/safeyaml.py): YAML 1.2's numbers, no duplicate
+"""Reading a mission file's YAML safely (designer/mission/safeyaml.py): YAML 1.2's numbers, no duplicate
 keys, no object-building tags, limits on size, depth and alias expansion, one-line messages."""
 
 from __future__ import annotations
@@ -8,9 +8,9 @@ import yaml
 from hypothesis import given
 from hypothesis import strategies as st
 
-from designer.errors import MissionError
-from designer.mission import load_mission
-from designer.safeyaml import MAX_DEPTH, MAX_FILE_BYTES, MAX_VALUES, read_file, read_yaml
+from designer.mission.errors import MissionError
+from designer.mission.model import load_mission
+from designer.mission.safeyaml import MAX_DEPTH, MAX_FILE_BYTES, MAX_VALUES, read_file, read_yaml
 from factories import PAPER, paper_dict, with_overrides
 
 PAPER_TEXT = PAPER.read_text()

@@ -1,11 +1,11 @@
-"""The scalar field of eq. (33) (designer/scalarfield.py): its values against the paper's field
+"""The scalar field of eq. (33) (designer/mission/scalarfield.py): its values against the paper's field
 written out, and its slice on a plane against the 3-D field there."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from designer.scalarfield import Field
+from designer.mission.scalarfield import Field
 from factories import mission, paper_field
 
 

@@ -1,4 +1,4 @@
-"""The section reader (designer/section.py): each kind of value is read as it must be, and every
+"""The section reader (designer/mission/section.py): each kind of value is read as it must be, and every
 refusal is the one line ``"<file>: <dotted field>: <what is wrong>"``."""
 
 from __future__ import annotations
@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from designer.errors import MissionError
-from designer.section import Section, number
+from designer.mission.errors import MissionError
+from designer.mission.section import Section, number
 
 
 def _refusal(read) -> str:

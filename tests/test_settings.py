@@ -1,4 +1,4 @@
-"""The settings of a mission (designer/settings.py): each tuple of words is exactly what the file's
+"""The settings of a mission (designer/mission/settings.py): each tuple of words is exactly what the file's
 reader accepts and what the rest of designer offers, and the settings' derived values."""
 
 from __future__ import annotations
@@ -7,10 +7,10 @@ from dataclasses import fields
 
 import pytest
 
-from designer.errors import MissionError
-from designer.gp import HyperparameterBounds, Hyperparameters
-from designer.mission import parse_mission
-from designer.settings import (
+from designer.mission.errors import MissionError
+from designer.mapping.gp import HyperparameterBounds, Hyperparameters
+from designer.mission.model import parse_mission
+from designer.mission.settings import (
     CERTIFICATES, DESIGN_KINDS, DWELL_BOUNDS, EXIT_LEVELS, HYPERPARAMETERS, INPUT_NOISES, LOOPS, MEANS, OBJECTIVES,
     SimulationSettings,
 )
@@ -37,8 +37,8 @@ def test_the_reader_accepts_exactly_the_words(key, words, extra):
 
 
 def test_the_design_kinds_are_the_ones_designer_offers(capsys):
+    from designer.campaign.sweep import DESIGN_CHOICES, Spec
     from designer.cli import main
-    from designer.sweep import DESIGN_CHOICES, Spec
 
     assert DESIGN_KINDS == ("heuristic", "optimised")
     assert tuple(DESIGN_CHOICES) == (*DESIGN_KINDS, "both") and DESIGN_CHOICES["both"] == DESIGN_KINDS

@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 
 from designer.geometry import PATHS, REGIONS, Box, Circle, Disk, HalfSpace, LawnMower, Polygon, Polyline, Spline, Union, segments_meet_region
 from designer.geometry.shapes import SectionReader
-from designer.mission import PATH_SHAPES, REGION_SHAPES, Mission, MissionError, load_mission, parse_mission
+from designer.mission.model import PATH_SHAPES, REGION_SHAPES, Mission, MissionError, load_mission, parse_mission
 from factories import addresses, mutate, paper_dict, with_overrides
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"

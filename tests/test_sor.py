@@ -1,4 +1,4 @@
-"""Tests of designer.sor: the subset-of-regressors GP against the exact one, its inducing points and
+"""Tests of designer.mapping.sor: the subset-of-regressors GP against the exact one, its inducing points and
 its fitting subset."""
 
 from __future__ import annotations
@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from designer.gp import fit_gp
-from designer.hyperparameters import Hyperparameters
-from designer.sor import farthest_points, fitting_subset
+from designer.mapping.gp import fit_gp
+from designer.mapping.hyperparameters import Hyperparameters
+from designer.mapping.sor import farthest_points, fitting_subset
 from gpcases import circle_data, random_data
 
 

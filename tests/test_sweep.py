@@ -1,4 +1,4 @@
-"""Parameter sweeps (designer.sweep), serial: the --vary grammar, the rows, infeasible points with
+"""Parameter sweeps (designer.campaign.sweep), serial: the --vary grammar, the rows, infeasible points with
 their reasons, --resume after a kill, and `designer sweep` end to end."""
 
 from __future__ import annotations
@@ -9,12 +9,12 @@ import math
 import pytest
 import yaml
 
+from designer.campaign.sweep import COLUMNS, make_spec, parse_vary, read_rows, run_sweep, simplex
 from designer.cli import main
-from designer.dwell import rates
-from designer.mission import MissionError
-from designer.phases import PEAK_RATE
+from designer.mission.model import MissionError
 from designer.pipeline import make_design
-from designer.sweep import COLUMNS, make_spec, parse_vary, read_rows, run_sweep, simplex
+from designer.planning.dwell import rates
+from designer.planning.phases import PEAK_RATE
 from factories import mission, paper_dict, with_overrides
 
 # The tests' missions: the paper's, heuristic, simulated at 10 ms (fast; the design does not depend on dt).

@@ -1,4 +1,4 @@
-"""The sweep's report (designer.sweep_report): the fastest point per design, its Markdown summary and
+"""The sweep's report (designer.campaign.sweep_report): the fastest point per design, its Markdown summary and
 the weight simplex's coordinates, checked on hand-made rows."""
 
 from __future__ import annotations
@@ -7,9 +7,9 @@ import math
 
 import numpy as np
 
-from designer.cluster import Losses
-from designer.sweep import Sweep, make_spec
-from designer.sweep_report import best, markdown, ternary
+from designer.campaign.cluster import Losses
+from designer.campaign.sweep import Sweep, make_spec
+from designer.campaign.sweep_report import best, markdown, ternary
 from factories import mission
 
 

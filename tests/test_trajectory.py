@@ -1,4 +1,4 @@
-"""The smoother step and the switching reference (designer/trajectory.py) against DESIGN.md §3."""
+"""The smoother step and the switching reference (designer/planning/trajectory.py) against DESIGN.md §3."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from designer.heuristic import heuristic_design
 from designer.geometry import Circle, Polyline, Spline
-from designer.trajectory import acceleration, blend, reference, smoother_step
+from designer.planning.heuristic import heuristic_design
+from designer.planning.trajectory import acceleration, blend, reference, smoother_step
 from factories import mission
 
 unit = st.floats(0.0, 1.0, allow_nan=False)

@@ -1,4 +1,4 @@
-"""Validation (designer/validation.py): the design checks against hand-tampered phase tables, stays()
+"""Validation (designer/prove/validation.py): the design checks against hand-tampered phase tables, stays()
 against a hand-made GPS signal, and validate_run against a simulated run of the paper's design."""
 
 from __future__ import annotations
@@ -9,10 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from designer.heuristic import heuristic_design
-from designer.phases import Design, Phase
-from designer.simulation import simulate
-from designer.validation import FLICKER, stays, validate_design, validate_run
+from designer.planning.heuristic import heuristic_design
+from designer.planning.phases import Design, Phase
+from designer.prove.validation import FLICKER, stays, validate_design, validate_run
+from designer.simulation.loop import simulate
 from factories import paper_bound
 
 LA, LU = 5.0, 2.0  # DESIGN.md §2
@@ -156,7 +156,7 @@ def test_a_hair_over_v_max_fails(paper):
 
 def test_path_covered_within_the_error_radius(paper):
     # A trajectory 1 m outside the whole circle misses every path point by 1 m > 2√V_u = 0.9 m.
-    from designer.simulation import Run
+    from designer.simulation.loop import Run
 
     m, _ = paper
     t = np.linspace(0.0, 2 * math.pi, 2001)
@@ -222,7 +222,7 @@ def test_stays_keep_a_short_last_stay():
 def test_stay_margins_from_the_real_V_at_the_start(paper):
     # A stay in X_u from V = 0.01 may last (1/λ_u) ln((V_u + c)/(0.01 + c)) (eq. 19, paper bound); one
     # in X_a from V = 0.05 must last (1/λ_a) ln(0.05/V_l) (eq. 18). The last, open stay is not judged.
-    from designer.validation import Stay, stay_margins
+    from designer.prove.validation import Stay, stay_margins
 
     m, _ = paper
     rows = stay_margins(m, [Stay(True, 0.0, 2.0, 0.05), Stay(False, 2.0, 3.0, 0.01), Stay(True, 3.0, 3.1, 0.2)])
@@ -265,8 +265,8 @@ def test_validate_run_of_the_paper_heuristic(paper, paper_run):
 def _peaks(m, d):
     """Peak acceleration (10/√3·d/T² on straight moves, DESIGN.md §3; on the circle of radius 2 the
     tangential δS″/T² and centripetal (δS′/T)²/2 parts) and peak nominal control ‖ẋ̄_d − A x̄_d‖ with
-    the analytic ẋ̄_d of designer.trajectory, on a dense grid."""
-    from designer.trajectory import reference
+    the analytic ẋ̄_d of designer.planning.trajectory, on a dense grid."""
+    from designer.planning.trajectory import reference
 
     rho = np.linspace(0.0, 1.0, 20001)
     S1, S2 = 30 * rho**2 * (1 - rho) ** 2, 60 * rho * (1 - rho) * (1 - 2 * rho)
@@ -286,7 +286,7 @@ def _peaks(m, d):
 def test_nominal_control_on_a_radial_move():
     # A fast move straight out from x̂(0) (ẋ̄_d ∥ x̄_d, so ‖ẋ̄_d − A x̄_d‖ and ‖ẋ̄_d + A x̄_d‖ differ; on
     # the circle they are equal), then a slow cycle. The peak by the analytic ẋ̄_d on a dense grid.
-    from designer.trajectory import reference
+    from designer.planning.trajectory import reference
 
     m = paper_bound(design__u_max=10.0)
     nan = float("nan")

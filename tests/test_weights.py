@@ -1,4 +1,4 @@
-"""The heuristic at its best (designer.weights): its fastest weights on the simplex, against the
+"""The heuristic at its best (designer.campaign.weights): its fastest weights on the simplex, against the
 paper's 0.2/0.6/0.2 and against the optimiser, and the comparison's "heuristic, best weights" row."""
 
 from __future__ import annotations
@@ -7,12 +7,12 @@ from dataclasses import replace
 
 import pytest
 
-from designer.compare import _variants, best_label, markdown
-from designer.heuristic import heuristic_design
-from designer.phases import InfeasibleDesign
+from designer.campaign.compare import _variants, best_label, markdown
+from designer.campaign.sweep import simplex
+from designer.campaign.weights import best_weights
 from designer.pipeline import make_design
-from designer.sweep import simplex
-from designer.weights import best_weights
+from designer.planning.heuristic import heuristic_design
+from designer.planning.phases import InfeasibleDesign
 from factories import mission
 
 

@@ -25,8 +25,8 @@ one protocol:
                                  x, (p, k) -> (1, k), for ``depth >= d`` constraints (a non-convex
                                  polygon and a union raise NotImplementedError: use projections)
     meets_segments(a, b)         (k, p), (k, p) -> bool (k,): the closed segments meeting the region
-    nlp_kind, faces()            how the NLP writes the region (designer.optimise.plan)
-    path_distances(path, depth)  distances between the path and the region (designer.optimise.bounds)
+    nlp_kind, faces()            how the NLP writes the region (designer.planning.optimise.plan)
+    path_distances(path, depth)  distances between the path and the region (designer.planning.optimise.bounds)
     from_yaml(section)           the region of a mission-file mapping (classmethod)
 
 Paths (:class:`Circle`, :class:`Polyline`, :class:`Spline`; :class:`LawnMower` builds polylines)
@@ -38,7 +38,7 @@ share another:
     samples(n)                           (n, p), evenly spaced in arc length, both ends included
                                          (a closed path repeats its start at the end)
     casadi_point(s), casadi_tangent(s)   CasADi expressions, s scalar or a (1, k) row -> (p, k)
-    max_curvature(), arc_segments(...)   what the NLP needs of the path (designer.optimise.plan)
+    max_curvature(), arc_segments(...)   what the NLP needs of the path (designer.planning.optimise.plan)
     from_yaml(section)                   the path of a mission-file mapping (classmethod)
 
 The defaults live in :class:`designer.geometry.shapes.Region` and ``Path``; the registry of YAML

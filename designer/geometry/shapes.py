@@ -23,7 +23,7 @@ PATHS: dict[str, type] = {}
 
 
 class SectionReader(Protocol):
-    """What a shape's reader needs of the mission's reader of one mapping (designer.mission):
+    """What a shape's reader needs of the mission's reader of one mapping (designer.mission.model):
     typed reads by key that raise the one-line mission error naming the field; ``at`` gives the
     reader of one mapping of a list, ``points`` reads a list of points, ``describe`` names a YAML
     value's kind for messages ("a mapping", "a list", ...)."""

@@ -1,0 +1,239 @@
+"""Heuristic against optimised design on one mission: times, speed limits, margins, simulated bounds.
+
+``compare(mission)`` designs both kinds, validates each design from its phase table, simulates each
+on the same seeds and reports, per design, the figures the project's claims are about.
+``min_feasible_v_max(mission, kind)`` finds, by bisection on ``v_max``, the slowest agent a design
+kind can still plan for.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable, Sequence
+
+from designer.campaign.weights import best_weights
+from designer.mapping.fieldmap import fit_map
+from designer.mission.model import Mission
+from designer.mission.settings import DESIGN_KINDS
+from designer.pipeline import assessed_design, checked_run
+from designer.planning.heuristic import heuristic_design
+from designer.planning.optimise import optimised_design
+from designer.planning.phases import Design, InfeasibleDesign
+from designer.progress import say
+from designer.prove.validation import run_summary, validate_design
+from designer.simulation.loop import Run
+
+def _with_v_max(mission: Mission, v_max: float) -> Mission:
+    return mission.replace("design.v_max", float(v_max))
+
+
+def _feasible(mission: Mission, kind: str, max_cycles: int, warm: list) -> bool:
+    """Whether ``kind`` can plan ``mission`` with at most ``max_cycles`` cycles.
+
+    warm : list holding the last feasible optimised design of the bisection (its start for the
+        next solve; replaced by this solve's design when feasible)
+    """
+    if kind == "heuristic":
+        design = heuristic_design(mission)
+        return design.feasible and design.cycles <= max_cycles
+    # Feasibility grows with the cycle count (an extra cycle with an empty arc is always possible
+    # once one round trip is), so pinning the count at max_cycles decides "at most max_cycles".
+    # The problem is built once (v_max is a parameter) and each solve starts from the last feasible one.
+    try:
+        design = optimised_design(mission, cycles=max_cycles, warm=warm[0] if warm else None)
+    except InfeasibleDesign:
+        return False
+    warm[:] = [design]
+    return design.feasible
+
+
+def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, tol: float = 1e-3) -> float:
+    """Smallest ``v_max`` (m/s) for which ``kind`` yields a feasible design of ≤ ``max_cycles`` cycles.
+
+    Bisection on ``v_max`` (every other setting as in ``mission``), stopped when the bracket is
+    narrower than ``tol`` relative to its upper end; returns the upper end (a feasible value).
+    Prints one progress line per step (designer.progress).
+
+    Raises
+    ------
+    InfeasibleDesign
+        When no speed up to 2¹⁰ times the mission's ``v_max`` is feasible (the limit is elsewhere:
+        the dwell bounds, a_max or u_max).
+    """
+    if kind not in DESIGN_KINDS:
+        raise ValueError(f"kind must be one of {', '.join(DESIGN_KINDS)}, got {kind!r}")
+    warm: list = []
+
+    def feasible(v: float) -> bool:
+        ok = _feasible(_with_v_max(mission, v), kind, max_cycles, warm)
+        say(f"compare: {kind} v_max {v:.6g} m/s {'feasible' if ok else 'infeasible'} with ≤ {max_cycles} cycles")
+        return ok
+
+    hi = mission.design.v_max
+    for _ in range(11):
+        if feasible(hi):
+            break
+        hi *= 2.0
+    else:
+        raise InfeasibleDesign(
+            f"{kind} design infeasible with ≤ {max_cycles} cycles for every v_max up to {hi / 2:g} m/s"
+        )
+    lo = 0.0
+    while hi - lo > tol * hi:
+        mid = 0.5 * (lo + hi)
+        if feasible(mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+def _variants(mission: Mission) -> list[tuple[str, Mission, str]]:
+    """(label, mission, kind) of every design compared: the heuristic with the mission's weights and
+    with the fastest weights of the simplex (designer.campaign.weights), the optimised design as the
+    mission asks for it, — when that one is certified — the uncertified optimum beside it, so
+    the price of the certificate shows, and the optimum under the other dwell bound (the sharp one
+    of DESIGN.md §2b against the paper's eq. 24), so what the bound buys shows."""
+    rows = [("heuristic", mission, "heuristic")]
+    try:
+        weights, _ = best_weights(mission)
+        rows.append(("heuristic_best", mission.replace("design.weights", list(weights)), "heuristic"))
+    except InfeasibleDesign:
+        pass  # no weights make the heuristic feasible: its own row says what v_max it needs
+    rows.append(("optimised", mission, "optimised"))
+    if mission.design.certified:
+        rows.append(("optimised_uncertified", mission.replace("design.certified", False), "optimised"))
+    other = "paper" if mission.dwell_bound == "sharp" else "sharp"
+    rows.append((f"optimised_{other}_bound", mission.replace("dwell.bound", other), "optimised"))
+    return rows
+
+
+def _least_v_max(mission: Mission, kind: str, max_cycles: int, tol: float) -> float:
+    """:func:`min_feasible_v_max`, NaN when no speed is feasible."""
+    try:
+        return min_feasible_v_max(mission, kind, max_cycles=max_cycles, tol=tol)
+    except InfeasibleDesign:
+        return math.nan
+
+
+def _map_metrics(mission: Mission, design: Design, run: Run) -> dict:
+    fmap = fit_map(mission, run.measurements[0])
+    return {name: {"nrmse": m.metrics.nrmse, "nrmse_band": m.metrics.nrmse_band} for name, m in fmap.models.items()}
+
+
+def compare(
+    mission: Mission,
+    *,
+    seeds: Sequence[int] = (0, 1, 2),
+    max_cycles: int = 100,
+    tol: float = 1e-3,
+    map_metrics: Callable[[Mission, Design, Run], dict] | None = _map_metrics,
+) -> dict:
+    """Design, validate, simulate and map every compared design of ``mission`` on the same seeds.
+
+    Parameters
+    ----------
+    seeds : the disturbance seeds, the same for every design
+    max_cycles, tol : passed to :func:`min_feasible_v_max`
+    map_metrics : ``(mission, design, run) -> dict`` stored under "map" (default: nRMSE on the grid
+        and on the band of the GP map of the first seed's run); None skips the map
+
+    Returns
+    -------
+    dict, one entry per design ("heuristic", "heuristic_best" — the heuristic with the fastest
+    weights of the simplex, when some are feasible —, "optimised", and "optimised_uncertified" when
+    the mission certifies), each with mission_time (s), cycles, peak_speed (m/s), min_feasible_v_max
+    (m/s), worst_V_ratio (max V/V_u after the first exit over the seeds), dwell_a_margin and
+    dwell_u_margin (s, from validate_design), certified_margin, passed (all design and run checks),
+    failed_checks (names, with the seed for run checks), "weights" (heuristic rows), and "map"; plus "ratio" (optimised /
+    heuristic mission time) when both exist. A design that cannot be made at the mission's v_max
+    has "error" instead, with the least v_max at which it could ("min_feasible_v_max").
+    """
+    out: dict = {"seeds": list(seeds), "max_cycles": max_cycles}
+    for label, m, kind in _variants(mission):
+        try:
+            assessment = assessed_design(m, kind, certify_any=True)
+        except InfeasibleDesign as exc:
+            # It cannot fly the mission at its v_max: say so, and what v_max it would need.
+            out[label] = {"kind": kind, "error": str(exc), "passed": False, "min_feasible_v_max": _least_v_max(m, kind, max_cycles, tol)}
+            continue
+        d = assessment.design
+        checks = {c.name: c for c in validate_design(m, d, assessment.certificate)}
+        failed = [name for name, c in checks.items() if not c.passed]
+        run, run_checks = checked_run(assessment, seeds)
+        for seed, mine in zip(run.seeds, run_checks):
+            failed += [f"{c.name}[seed {seed}]" for c in mine if not c.passed]
+        levels = assessment.exit_levels
+        entry = {
+            "kind": kind,
+            "certified_accounting": d.certified,
+            "mission_time": d.mission_time,
+            "cycles": d.cycles,
+            "peak_speed": d.peak_speed,
+            "min_feasible_v_max": _least_v_max(m, kind, max_cycles, tol),
+            "worst_V_ratio": max(run_summary(m, run, k, levels)["max_V_ratio"] for k in range(len(run.seeds))),
+            "dwell_a_margin": checks["dwell_a"].margin,
+            "dwell_u_margin": checks["dwell_u"].margin,
+            "certified_margin": assessment.certified_margin,
+            "feasible": d.feasible,
+            **({"weights": list(m.design.weights)} if kind == "heuristic" else {}),
+            "passed": not failed,
+            "failed_checks": failed,
+        }
+        if map_metrics is not None:
+            entry["map"] = map_metrics(m, d, run)
+        out[label] = entry
+    out["dwell_bound"] = mission.dwell_bound
+    if "mission_time" in out["heuristic"] and "mission_time" in out["optimised"]:
+        out["ratio"] = out["optimised"]["mission_time"] / out["heuristic"]["mission_time"]
+    return out
+
+
+#: The compared designs, in the order they are shown.
+LABELS = ("heuristic", "heuristic_best", "optimised", "optimised_uncertified", "optimised_paper_bound", "optimised_sharp_bound")
+
+
+def best_label(table: dict) -> str:
+    """The winning weights of the "heuristic, best weights" row, as w0/w1/w2 ("" without that row)."""
+    return "/".join(f"{w:g}" for w in table.get("heuristic_best", {}).get("weights", ()))
+
+
+def markdown(table: dict) -> str:
+    """The comparison as a Markdown table, one column per design."""
+    labels = [k for k in LABELS if k in table]
+    head = {"heuristic": "heuristic", "heuristic_best": f"heuristic, best weights ({best_label(table)})", "optimised": "optimised" + (" (certified)" if table["optimised"].get("certified_accounting") else ""),
+            "optimised_uncertified": "optimised (uncertified)",
+            "optimised_paper_bound": "optimised, paper's bound (24)", "optimised_sharp_bound": "optimised, sharp bound"}
+    rows = [
+        ("mission time (s)", "mission_time", "{:.3f}"),
+        ("cycles", "cycles", "{}"),
+        ("peak speed (m/s)", "peak_speed", "{:.2f}"),
+        (f"least feasible v_max (m/s, ≤ {table.get('max_cycles', 100)} cycles)", "min_feasible_v_max", "{:.3f}"),
+        ("worst V/V_u in simulation", "worst_V_ratio", "{:.3f}"),
+        ("dwell (18) margin (s)", "dwell_a_margin", "{:.3g}"),
+        ("dwell (19) margin (s)", "dwell_u_margin", "{:.3g}"),
+        ("certified margin V_u − max V̄_c", "certified_margin", "{:.3g}"),
+    ]
+    lines = ["| | " + " | ".join(head[k] for k in labels) + " |", "|---|" + "---|" * len(labels)]
+    for title, key, fmt in rows:
+        cells = [fmt.format(table[k][key]) if key in table[k] else "—" for k in labels]
+        lines.append(f"| {title} | " + " | ".join(cells) + " |")
+    for model in ("true_positions", "estimated_positions"):
+        cells = []
+        for k in labels:
+            mm = table[k].get("map", {}).get(model)
+            cells.append(f"{mm['nrmse']:.3f} / {mm['nrmse_band']:.3f}" if mm else "—")
+        lines.append(f"| map nRMSE grid / band, GP on {model.replace('_', ' ')} | " + " | ".join(cells) + " |")
+    def verdict(entry: dict) -> str:
+        if entry["passed"]:
+            return "yes"
+        if "error" in entry:
+            return "infeasible at the mission's v_max (below)"
+        return "no: " + ", ".join(sorted({f.split("[")[0] for f in entry["failed_checks"]}))
+
+    lines.append("| passes validation (design + runs) | " + " | ".join(verdict(table[k]) for k in labels) + " |")
+    for k in labels:
+        if "error" in table[k]:
+            first = table[k]["error"].split(": ", 1)[-1].split("; ")[0]
+            lines.append(f"\n{head[k]}: {first}.")
+    return "\n".join(lines) + "\n"

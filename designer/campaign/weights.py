@@ -1,0 +1,44 @@
+"""The paper's heuristic at its best: the weights ``(w0, w1, w2)`` that make it fastest.
+
+The heuristic splits the longest stay outside GPS between U1, U2 and U3 by fixed weights; the
+paper's 0.2/0.6/0.2 is one point of the simplex ``w0 + w1 + w2 = 1``. Comparing the optimiser with
+that one point is not fair to the heuristic, so :func:`best_weights` searches the simplex grid
+(designer.campaign.sweep.simplex) for the fastest feasible weights.
+"""
+
+from __future__ import annotations
+
+from designer.campaign.sweep import simplex
+from designer.mission.model import Mission
+from designer.planning.heuristic import heuristic_design
+from designer.planning.phases import Design, InfeasibleDesign
+
+
+def speed_key(mission_time: float, peak_speed: float) -> tuple[float, float]:
+    """Order of designs by speed: the shorter mission, and among missions equally long (to 1 ns;
+    the heuristic's time has plateaus, one per cycle count) the lower peak speed, which leaves
+    more of ``v_max`` in reserve."""
+    return round(mission_time, 9), peak_speed
+
+
+def best_weights(mission: Mission, step: float = 0.05) -> tuple[tuple[float, float, float], Design]:
+    """The weights of the fastest feasible heuristic design of ``mission``, and that design.
+
+    Every point of the simplex grid of spacing ``step`` (each weight ≥ ``step``) is tried, and the
+    mission's own weights beside them.
+
+    Raises
+    ------
+    InfeasibleDesign
+        When no weights tried give a feasible design.
+    """
+    best = None
+    for weights in (tuple(mission.design.weights), *simplex(step)):
+        design = heuristic_design(mission.replace("design.weights", list(weights)))
+        if design.feasible and (best is None or speed_key(design.mission_time, design.peak_speed)
+                                < speed_key(best[1].mission_time, best[1].peak_speed)):
+            best = weights, design
+    if best is None:
+        raise InfeasibleDesign(f"{mission.source}: no heuristic weights on the simplex grid of spacing {step:g} "
+                               f"are feasible at v_max {mission.design.v_max:g} m/s")
+    return best

@@ -1,0 +1,81 @@
+"""designer's limits on a mission: the ranges of its numbers, the most of each list, the memory a
+run may take, and what may name its results folder (README, "Limits").
+
+Beyond these the arithmetic overflows, the simulation diverges or the machine runs out of memory
+long before the physics means anything; a mission outside them is refused with the limit named.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+from designer.mission.errors import MissionError, show
+from designer.mission.settings import HYPERPARAMETERS
+
+#: Every number of a mission lies within ±MAGNITUDE (coordinates in metres, rates, gains, …)
+#: unless :data:`LIMITS` gives its own range: beyond it the arithmetic overflows long before the
+#: physics means anything.
+MAGNITUDE = 1e7
+#: Sensible ranges of single numbers, key → (least, most), both included; outside them ``check``
+#: refuses the mission with the range (README, "Limits"). Further limits: ``sensor.rate`` ≤
+#: 1/``simulation.dt`` (one sample per step at most); the path at least :data:`MIN_PATH_LENGTH`
+#: long; polygons at most :data:`designer.geometry.MAX_VERTICES` vertices; a mission name a
+#: folder name (:func:`folder_name`); the simulation and the map within :data:`MEMORY_BUDGET`.
+LIMITS = {
+    "gps.radius": (1e-6, MAGNITUDE),
+    "path.radius": (1e-6, MAGNITUDE),
+    "path.spacing": (1e-6, MAGNITUDE),
+    "field.gamma": (1e-12, 1e12),
+    "bounds.V_u": (1e-12, 1e6),
+    "bounds.V_l": (1e-12, 1e6),
+    "disturbance.low": (-1e6, 1e6),
+    "disturbance.high": (-1e6, 1e6),
+    "disturbance.gbar": (0.0, 1e6),
+    "design.v_max": (1e-6, 1e4),
+    "design.a_max": (1e-6, 1e6),
+    "design.u_max": (1e-6, 1e6),
+    "design.cushion_depth": (1e-6, MAGNITUDE),
+    "design.energy_weight": (0.0, 1e6),
+    "design.max_cycles": (1, 1000),
+    "sensor.sigma": (1e-9, 1e6),
+    "sensor.rate": (1e-6, 1e6),
+    "simulation.dt": (1e-5, 1.0),
+    "simulation.seed": (0, 2**32 - 1),
+    "simulation.settle": (0.0, 1e4),
+    "map.restarts": (0, 100),
+    "map.grid": (2, 1000),
+    "map.band": (1e-6, MAGNITUDE),
+    **{f"map.hyperparameters.{k}": (1e-6, 1e6) for k in HYPERPARAMETERS},
+}
+#: The shortest path, m.
+MIN_PATH_LENGTH = 1e-3
+#: Most state components and field sources (the most members of a GPS union: designer.geometry.MAX_MEMBERS).
+MAX_STATE, MAX_SOURCES = 50, 1000
+#: Most ``simulation.dt`` times the fastest rate of the closed loop (RK4 is stable up to 2.78).
+MAX_STEP_RATE = 2.5
+#: Most memory the simulation or the map may need, bytes; a mission needing more is refused with the figure.
+MEMORY_BUDGET = 4 * 2**30
+#: Most characters of a mission name (it names the results folder).
+MAX_NAME = 100
+_NAME_FORBIDDEN = re.compile(r'[/\\:*?"<>|\x00-\x1f\x7f]')
+
+
+def check_memory(source: str, what: str, needed: float, advice: str) -> None:
+    """Refuse before allocating when ``what`` needs more than :data:`MEMORY_BUDGET` bytes."""
+    if needed > MEMORY_BUDGET:
+        raise MissionError(f"{source}: {what} needs {needed / 2**30:.1f} GiB (designer allows "
+                           f"{MEMORY_BUDGET / 2**30:.0f} GiB): {advice}")
+
+
+def folder_name(name: Any) -> str | None:
+    """What is wrong with ``name`` as the name of a results folder, or None if nothing."""
+    if not isinstance(name, str) or not name.strip():
+        return "must be a non-empty string"
+    if len(name) > MAX_NAME:
+        return f"must be at most {MAX_NAME} characters (it names the results folder), got {len(name)}"
+    if name.startswith(".") or name != name.strip() or name.endswith("."):
+        return f"names the results folder: must not start with '.', nor start or end with a space or end with '.', got {show(name)}"
+    if _NAME_FORBIDDEN.search(name):
+        return f"names the results folder: must not hold / \\ : * ? \" < > | or control characters, got {show(name)}"
+    return None

@@ -1,0 +1,64 @@
+"""What a certified NLP keeps for the digital loop's hold (designer.prove.certificate, DESIGN.md §5).
+
+The certificate of the digital loop adds three things to the continuous accounting: ‖e1‖'s bound
+falls with GPS only down to a floor R and at the rate ℓ (:class:`~designer.planning.optimise.constraints.Decay`);
+the error radius grows by the bound on ‖e2‖ and by the reference's travel over a control period
+and a step (the flag is decided up to one period earlier; :class:`~designer.planning.optimise.constraints.Radius`);
+and ``V̄ = ½r1² + ½‖e2‖²``. The bound on ‖e2‖ entering A depends on the reference's peak
+acceleration: a priori from ``design.a_max`` when the mission bounds it, else from a design's own
+reference (the search then re-solves its winner until the design keeps the allowance it was
+solved with, designer.planning.optimise.search).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from designer.mission.model import Mission
+from designer.planning.dwell import rates
+from designer.planning.optimise.constraints import Decay, Radius, decay_law
+from designer.planning.phases import InfeasibleDesign
+from designer.prove.certificate import error_radius, loop_constants
+
+
+@dataclass(frozen=True)
+class Allowance:
+    """The hold's allowance of one NLP (none for the continuous loop or an uncertified design).
+
+    decay : how V̄ falls with GPS certain
+    radius : the error radius the certified depth asks for
+    e2 : float, m, the bound on ‖e2‖ kept (the ``hold_e2`` parameter)
+    V : float, ½ e2², kept below V_u (the ``hold_V`` parameter)
+    """
+
+    decay: Decay
+    radius: Radius
+    e2: float = 0.0
+    V: float = 0.0
+
+
+def forms(mission: Mission) -> tuple[Decay, Radius]:
+    """The decay and the error radius of ``mission``'s NLP (the continuous loop's for an
+    uncertified design or the continuous loop)."""
+    d = mission.design
+    digital = d.certified and mission.simulation.loop == "digital"
+    loop = loop_constants(mission) if digital else None
+    if loop is not None and not math.isfinite(loop.floor):
+        raise InfeasibleDesign(
+            f"the digital loop at simulation.control_rate {mission.simulation.control_rate:g} Hz is too slow "
+            f"for gains k1, k2 to certify a design: raise the control rate or certify the continuous loop")
+    decay = decay_law(rates(mission).lambda_a, loop)
+    return decay, Radius(error_radius(mission, 1.0), decay, loop, mission.simulation.dt)
+
+
+def allowance(mission: Mission, e2: float | None = None) -> Allowance:
+    """The allowance for ``mission`` keeping the bound ``e2`` (m) on ‖e2‖; None: the a-priori
+    bound at ``design.a_max`` (with v_max), or 0 when the mission leaves acceleration free."""
+    decay, radius = forms(mission)
+    if radius.loop is None:
+        return Allowance(decay, radius)
+    d = mission.design
+    if e2 is None:
+        e2 = radius.loop.e2_bound(d.v_max, d.a_max) if d.a_max is not None else 0.0
+    return Allowance(decay, radius, e2, 0.5 * e2**2)

@@ -1,0 +1,381 @@
+"""The optimised design: the search over cycle counts, and the phase table of the best solve.
+
+The count is searched from the least count the necessary bounds allow (designer.planning.optimise.bounds):
+steps of 1, 2, 4, … upward while the mission gets faster, then a bisection of the bracket found,
+then the winner's neighbours are confirmed. Each count starts from its nearest solved count's
+solution resampled to it (neighbouring optima are nearly alike cycle by cycle); a solve that fails
+is retried from a constructed start (or the heuristic's), from the solution of the paper's problem
+at that count, and with IPOPT's other barrier update; a count that fails from every start is
+reported and stepped over, never the end of the search.
+
+A certified design under the digital loop keeps the hold's allowance (designer.planning.optimise.hold).
+When the mission leaves the acceleration free, its bound on ‖e2‖ is first taken from the
+heuristic's reference; the winner is then re-solved with the bound of its own reference until it
+keeps the allowance it was solved with.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from designer.geometry import union_members
+from designer.mission.model import Mission
+from designer.planning.dwell import rates
+from designer.planning.heuristic import heuristic_design
+from designer.planning.optimise.bounds import necessary_bounds, raise_if_hopeless
+from designer.planning.optimise.guesses import Start, constructed, from_design, resampled
+from designer.planning.optimise.hold import Allowance, allowance
+from designer.planning.optimise.plan import Plan, plan
+from designer.planning.optimise.solve import Attempt, failure_message, solve
+from designer.planning.phases import PEAK_RATE, Design, InfeasibleDesign, Phase, as_point
+from designer.progress import quiet, say
+from designer.prove.certificate import hold_terms
+
+
+#: IPOPT options of the last retry of a count (the caller's own options still win).
+RETRY_OPTIONS = {"mu_strategy": "adaptive"}
+
+#: IPOPT's iteration limit for the first starts of a count below the first feasible one (a count
+#: that needs more is tried again with every start if it can matter, see :func:`_search_counts`).
+SKIM_ITERATIONS = 200
+
+#: Re-solves of the winner with its own reference's bound on ‖e2‖, and the slack kept on it.
+HOLD_ROUNDS = 4
+HOLD_SLACK = 1.05
+
+
+class _Search:
+    """The solves of one design: every attempt per count, and the best per count."""
+
+    def __init__(self, mission: Mission, solver_options: dict | None, fail_at: frozenset = frozenset(),
+                 warm: Design | None = None):
+        self.mission = mission
+        self.options = solver_options
+        self.warm = warm
+        self.solves: list[Attempt] = []
+        self.best: dict[int, Attempt | None] = {}
+        self.fail_at = fail_at  # counts whose solves are made to fail (tests of the search)
+        self._heuristic = None
+        self.skimmed: set[int] = set()  # counts failed from the first starts only
+        self.hold = self._first_allowance()
+
+    def _first_allowance(self) -> Allowance:
+        """The a-priori allowance, or (acceleration free) the one of the heuristic's reference."""
+        m = self.mission
+        if m.design.a_max is not None or not m.design.certified or m.simulation.loop == "continuous":
+            return allowance(m)
+        h = self.heuristic()
+        return allowance(m, HOLD_SLACK * float(hold_terms(m, h).e2.max()) if h is not None else 0.0)
+
+    def heuristic(self) -> Design | None:
+        if self._heuristic is None:
+            try:
+                self._heuristic = heuristic_design(self.mission)
+            except (ValueError, ZeroDivisionError):
+                self._heuristic = False
+        return self._heuristic or None
+
+    def _run(self, mission: Mission, geo: Plan, start: Start, retry: dict | None = None) -> Attempt:
+        if geo.segments is not None:  # the polyline segments holding the start's own arc ends
+            geo = replace(geo, segments=mission.path.arc_segments(start.starts, start.deltas))
+        own = dict(mission.design.solver_options)  # the mission's own options win over a retry's
+        hold = self.hold if mission is self.mission else allowance(mission)
+        options = {**{k: v for k, v in (retry or {}).items() if k not in own}, **(self.options or {})}
+        tried = solve(mission, geo, start, hold, options)
+        if geo.cycles in self.fail_at and mission is self.mission:
+            for a in tried:
+                a.success, a.status = False, "Injected_Failure"
+        self.solves.extend(tried)
+        return tried[-1]
+
+    def cold_start(self, mission: Mission, geo: Plan) -> Start:
+        """The heuristic's table when it has this count and plan, else a constructed start."""
+        h = self.heuristic()
+        if h is not None and h.feasible and h.cycles == geo.cycles and geo == plan(mission, geo.cycles):
+            return from_design(h, "heuristic")
+        return constructed(mission, geo, self.hold if mission is self.mission else allowance(mission))
+
+    def count(self, N: int, geo: Plan | None = None, thorough: bool = True) -> Attempt | None:
+        """The best feasible solve of ``N`` cycles (None when every start fails). Not ``thorough``:
+        only the neighbour's and the constructed start (a count that fails from them is marked
+        :attr:`skimmed`, and tried again thoroughly when asked)."""
+        if geo is None and N in self.best and (thorough <= (N not in self.skimmed)):
+            return self.best[N]
+        self.skimmed.discard(N)
+        m = self.mission
+        geo = plan(m, N) if geo is None else geo
+        d = m.design
+        starts = []
+        if self.warm is not None and self.warm.cycles == N:
+            starts.append(lambda: _slowed(from_design(self.warm, "given design"), self.warm.peak_speed / d.v_max))
+        near = self._nearest(N)
+        if near is not None:
+            starts.append(lambda: resampled(near.as_start(""), N, m.path.length, f"from {near.cycles} cycles"))
+        starts.append(lambda: self.cold_start(m, geo))
+        if d.certified or d.exit_level != "fixed":
+            starts.append(lambda: self._paper_start(geo))
+        starts = [(make, None) for make in starts]
+        # Last, the cold start again with IPOPT's other barrier update (it converges where the
+        # default stalls on some problems, and stalls on others).
+        starts.append((lambda: self.cold_start(m, geo), RETRY_OPTIONS))
+        if not thorough:
+            starts = [(make, {"max_iter": SKIM_ITERATIONS}) for make, _ in starts[: 2 if near is not None else 1]]
+        result = None
+        for make, retry in starts:
+            start = make()
+            if start is None:
+                continue
+            a = self._run(m, geo, start, retry)
+            if a.feasible:
+                result = a
+                break
+        if result is None:
+            say(f"optimise: {N:4d} cycles  failed from every start" + ("" if thorough else " tried so far (more if needed)"))
+            if not thorough:
+                self.skimmed.add(N)
+        if geo == plan(m, N):
+            self.best[N] = result
+        return result
+
+    def _paper_start(self, geo: Plan) -> Start | None:
+        """The solution of the paper's problem (uncertified, exit at V_l) at the same count."""
+        base = self.mission.replace("design.certified", False).replace("design.exit_level", "fixed")
+        a = self._run(base, geo, self.cold_start(base, geo))
+        return a.as_start("paper problem") if a.feasible else None
+
+    def _nearest(self, N: int) -> Attempt | None:
+        solved = [a for n, a in self.best.items() if a is not None]
+        return min(solved, key=lambda a: (abs(a.cycles - N), a.cycles), default=None)
+
+    def time(self, N: int, thorough: bool = True) -> float:
+        a = self.count(N, thorough=thorough)
+        return a.mission_time if a is not None else math.inf
+
+
+def _slowed(start: Start, factor: float) -> Start:
+    """``start`` with every duration stretched by ``factor`` (when > 1): a design for a faster agent
+    made to keep a lower v_max (the v_max bisection's start)."""
+    return replace(start, durations=start.durations * max(1.0, factor))
+
+
+def _search_counts(search: _Search, lo: int, hi: int) -> int | None:
+    """The best count in [lo, hi]: step up 1, 2, 4, … while faster, bisect the bracket, confirm
+    the winner's neighbours. Counts that fail count as infinitely slow but are stepped over.
+
+    Below the first feasible count the steps try only the first starts of each count (counts
+    below the least feasible one fail from every start, and that is most of the cost at survey
+    scale); the winner's lower neighbour is then tried thoroughly, and if no count was feasible
+    the steps are tried thoroughly again."""
+    f = search.time
+    best = _step_up(search, lo, hi, thorough=False) or _step_up(search, lo, hi, thorough=True)
+    if best is None:
+        return None
+    prev, best, n = best
+    a, b = prev, min(n, hi)
+    m = best
+    while b - a > 2:
+        x = (a + m) // 2 if m - a >= b - m else (m + b + 1) // 2
+        if x in (a, m, b):
+            break
+        if f(x) < f(m):
+            a, m, b = (a, x, m) if x < m else (m, x, b)
+        else:
+            a, b = (x, b) if x < m else (a, x)
+    # Confirm the winner's neighbours (and walk on while one is faster).
+    while True:
+        around = [k for k in (m - 1, m + 1) if lo <= k <= hi]
+        better = min(around, key=f, default=m)
+        if f(better) < f(m) - 1e-9:
+            m = better
+            continue
+        return m
+
+
+def _step_up(search: _Search, lo: int, hi: int, thorough: bool) -> tuple | None:
+    """Steps of 1, 2, 4, … from ``lo`` while the mission gets faster: (the count tried before the
+    best one, or the best itself when it came first; the best count; the count the steps stopped
+    at); None when none was feasible. Before the first feasible count, counts are tried
+    ``thorough``ly or not."""
+    n, step = lo, 1
+    best, prev, last = None, None, None
+    f = search.time
+    while n <= hi:
+        t = f(n, thorough=thorough or best is not None)
+        if best is not None and t > f(best) and math.isfinite(f(best)):
+            break
+        if math.isfinite(t) and (best is None or t < f(best)):
+            prev, best = last, n
+        last, n, step = n, n + step, step * 2
+    return None if best is None else (best if prev is None else prev, best, n)
+
+
+def optimised_design(mission: Mission, cycles: int | None = None, *, solver_options: dict | None = None,
+                     quiet_progress: bool | None = None, warm: Design | None = None,
+                     _fail_at: frozenset = frozenset()) -> Design:
+    """Design the switching trajectory by the multi-phase NLP (DESIGN.md §4).
+
+    Parameters
+    ----------
+    mission : Mission
+    cycles : int or None, pin the number of cycles (default ``mission.design.cycles``; when that
+        is None too, the count is searched, see the module docstring)
+    solver_options : dict, IPOPT options overriding the defaults and ``design.solver_options``
+    quiet_progress : bool, silence (True) or allow (False) the progress lines on stderr; None
+        keeps the caller's setting (designer.progress: they also need the ``designer`` logger at INFO)
+    warm : Design, a table to start its own count from first (e.g. the last feasible design of a
+        ``v_max`` bisection)
+
+    Returns
+    -------
+    Design, kind "optimised", with ``solver`` = {"status", "iterations", "solve_time" (s, every
+    solve), "build_time", "constraint_violation", "cycles", "warm_start", "candidates" (the best
+    solve per count tried), "solves" (every IPOPT solve: count, status, iterations, seconds,
+    violation, start), "least_cycles", "iteration_limit" (solves that ended there), "hold_e2" (m,
+    the bound on ‖e2‖ the certified NLP kept for the digital loop's hold; 0 when none)}
+
+    Raises
+    ------
+    InfeasibleDesign
+        When no count is feasible; the message names the constraint group and by how much.
+    """
+    if quiet_progress is not None:
+        with quiet(quiet_progress):
+            return optimised_design(mission, cycles, solver_options=solver_options, warm=warm, _fail_at=_fail_at)
+    pinned = cycles if cycles is not None else mission.design.cycles
+    max_cycles = mission.design.max_cycles if pinned is None else pinned
+    bounds = necessary_bounds(mission)
+    raise_if_hopeless(mission, bounds, max_cycles)
+    search = _Search(mission, solver_options, _fail_at, warm)
+    if pinned is not None:
+        best_n = pinned if search.count(pinned) is not None else None
+    else:
+        best_n = _search_counts(search, max(1, bounds.least_cycles), max_cycles)
+    if best_n is None:
+        raise InfeasibleDesign(failure_message(mission, search.solves))
+    best = _held(search, _member_search(search, search.best[best_n]))
+    return _design_from(mission, best, search, bounds.least_cycles)
+
+
+def _held(search: _Search, best: Attempt) -> Attempt:
+    """``best`` re-solved (from itself) with its own reference's bound on ‖e2‖ until it keeps the
+    allowance it was solved with (only when the mission leaves the acceleration free; see the
+    module docstring). A re-solve that fails leaves the last winner: the certificate of the
+    digital loop (designer.pipeline.held_design) then says what it lacks."""
+    m = search.mission
+    if m.design.a_max is not None or not m.design.certified or m.simulation.loop == "continuous":
+        return best
+    for _ in range(HOLD_ROUNDS):
+        e2 = float(hold_terms(m, _design_from(m, best, search, 0)).e2.max())
+        if e2 <= best.hold.e2:
+            return best
+        search.hold = allowance(m, HOLD_SLACK * e2)
+        again = search._run(m, best.problem.plan, best.as_start("own hold"))
+        if not again.feasible:
+            return best
+        best = again
+    return best
+
+
+def _member_search(search: _Search, best: Attempt) -> Attempt:
+    """With several GPS regions, choose the region each cycle returns to (DESIGN.md: the one that
+    makes the mission fastest). The count search used the nearest region per cycle (the
+    heuristic's rule); at the best count, one greedy pass tries every other region for each cycle
+    in turn and keeps a change that shortens the mission. Not an exhaustive search over all
+    ``M^N`` assignments."""
+    mission = search.mission
+    leaves = union_members(mission.gps)
+    geo = best.problem.plan
+    if len(leaves) < 2 or geo.kind != "free":
+        return best
+    N = best.cycles
+    returns = list(geo.return_member)
+    reach = mission.design.v_max * necessary_bounds(mission).dwell / PEAK_RATE  # farthest one dwell can go
+    path, depth = mission.path, mission.design.cushion_depth
+    for i in range(N):
+        r_i = path.point(geo.starts[i] + geo.delta)
+        q_i = path.point(geo.starts[i])
+        out_i = float(leaves[geo.exit_member[i]].signed_distance(q_i))
+        for m in range(len(leaves)):
+            if m == returns[i]:
+                continue
+            # Skip regions this cycle cannot reach back, or the next cycle cannot start from, in one dwell.
+            back = float(leaves[m].signed_distance(r_i)) + depth
+            if out_i + geo.delta + back > reach:
+                continue
+            if i + 1 < N and depth + float(leaves[m].signed_distance(path.point(geo.starts[i + 1]))) > reach:
+                continue
+            trial = returns.copy()
+            trial[i] = m
+            try:
+                g = plan(mission, N, tuple(trial))
+            except (ValueError, ZeroDivisionError):
+                continue
+            if any(leaves[k].nlp_kind == "other" for k in g.return_member):
+                continue
+            a = search.count(N, g)
+            if a is not None and a.mission_time < best.mission_time - 1e-9:
+                best, returns = a, trial
+    return best
+
+
+def _design_from(mission: Mission, attempt: Attempt, search: _Search, least_cycles: int) -> Design:
+    """The phase table of a solution, with V̄ propagated exactly from V(0) (eqs. 22, 24)."""
+    prob, x = attempt.problem, attempt.x
+    r = rates(mission)
+    named = prob.evaluate(x=x, p=attempt.params)
+    exits, cushions = np.array(named["exit"]), np.array(named["cushion"])
+    qs, rs = np.array(named["q"]), np.array(named["r"])
+    val = {name: x[ix] for name, ix in prob.variables.items()}
+    p = mission.p
+    nan = float("nan")
+    phases: list[Phase] = []
+    t, V = 0.0, mission.V0
+    here = as_point(mission.x_hat0[:p])
+    for i in range(prob.cycles):
+        exit_point, cushion = as_point(exits[:, i]), as_point(cushions[:, i])
+        on_path, leave = as_point(qs[:, i]), as_point(rs[:, i])
+        s_i, d_i = float(val["s"][i]), float(val["delta"][i])
+        segments = (
+            ("A", here, exit_point, nan, nan, float(val["T_A"][i])),
+            ("U1", exit_point, on_path, nan, nan, float(val["T_U1"][i])),
+            ("U2", on_path, leave, s_i, d_i, float(val["T_U2"][i])),
+            ("U3", leave, cushion, nan, nan, float(val["T_U3"][i])),
+        )
+        for kind, a, b, arc_start, arc_length, duration in segments:
+            V_end = float(r.decay(V, duration) if kind == "A" else r.growth(V, duration))
+            phases.append(Phase(kind, i, t, duration, a, b, arc_start, arc_length, V, V_end))
+            t, V = t + duration, V_end
+        here = cushion
+    candidates = []
+    for n in sorted(search.best):
+        a = search.best[n]
+        tried = [s for s in search.solves if s.cycles == n]
+        row = {"cycles": n, "feasible": a is not None, "mission_time": a.mission_time if a else None,
+               "status": a.status if a else tried[-1].status if tried else "?",
+               "iterations": sum(s.iterations for s in tried), "solve_time": sum(s.solve_time for s in tried),
+               "build_time": sum(s.build_time for s in tried), "solves": len(tried)}
+        candidates.append(row)
+    solves = [s.row() for s in search.solves]
+    solver = {
+        "status": attempt.status,
+        "iterations": attempt.iterations,
+        "solve_time": sum(s.solve_time for s in search.solves),
+        "build_time": sum(s.build_time for s in search.solves),
+        "constraint_violation": attempt.violation,
+        "cycles": prob.cycles,
+        "warm_start": attempt.start,
+        "exit_level": mission.design.exit_level,
+        "certified": mission.design.certified,
+        "geometry": prob.plan.kind,
+        "return_regions": list(prob.plan.return_member),
+        "least_cycles": least_cycles,
+        "hold_e2": attempt.hold.e2,
+        "iteration_limit": sum(s.status == "Maximum_Iterations_Exceeded" for s in search.solves),
+        "candidates": candidates,
+        "solves": solves,
+    }
+    rest = as_point(mission.x_hat0[p:])
+    return Design("optimised", tuple(phases), rest, feasible=attempt.feasible, solver=solver, certified=mission.design.certified)

@@ -1,0 +1,123 @@
+"""The switching trajectory ``x̄_d(t)`` built from a phase table (DESIGN.md §3; paper eqs. 28–32).
+
+Every phase is a smoother-step segment: a straight blend ``H(S(ρ), end, start)`` or, on the path,
+the progress ``s + S(ρ)·δ``. ``S′`` and ``S″`` vanish at both ends, so the reference is C² at every
+joint; its first and second derivatives are computed analytically.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from designer.planning.phases import Design
+
+
+def smoother_step(rho: np.ndarray, derivative: int = 0) -> np.ndarray:
+    """The smoother step S(ρ) = 6ρ⁵ − 15ρ⁴ + 10ρ³ (eq. 29) or its first or second derivative.
+
+    rho : ndarray, any shape; values outside [0, 1] are clipped (the segment is at rest there).
+    """
+    return smoother_polynomial(np.clip(np.asarray(rho, float), 0.0, 1.0), derivative)
+
+
+def smoother_polynomial(r, derivative: int = 0):
+    """The polynomial of :func:`smoother_step` (or its derivative) without the clipping: works on
+    any numeric or symbolic (CasADi) ``r``, as the optimiser writes it into its constraints."""
+    if derivative == 0:
+        return r**3 * (10.0 + r * (-15.0 + 6.0 * r))
+    if derivative == 1:
+        return 30.0 * r**2 * (1.0 - r) ** 2
+    if derivative == 2:
+        return 60.0 * r * (1.0 - r) * (1.0 - 2.0 * r)
+    raise ValueError(f"derivative must be 0, 1 or 2, got {derivative}")
+
+
+def blend(S: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """H(S, q, r) = S·q + (1 − S)·r (eq. 31): moves from r (S = 0) to q (S = 1)."""
+    S = np.asarray(S, float)[..., None]
+    return S * np.asarray(q, float) + (1.0 - S) * np.asarray(r, float)
+
+
+def phase_index(design: Design, t: np.ndarray) -> np.ndarray:
+    """Index of the phase each time of ``t`` (s, shape (k,)) falls in; times before the first phase
+    or after the last are given the first or the last."""
+    starts = np.array([ph.t0 for ph in design.phases])
+    return np.clip(np.searchsorted(starts, np.asarray(t, float), side="right") - 1, 0, len(design.phases) - 1)
+
+
+def reference(design: Design, path, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The reference state and its time derivative at times ``t``.
+
+    Parameters
+    ----------
+    design : Design, the phase table
+    path : the mission's path (arc-length parametrised: ``point``, ``tangent``)
+    t : ndarray, shape (k,), s; before the first phase the reference rests at its start, after the
+        last at its end.
+
+    Returns
+    -------
+    x_d : ndarray, shape (k, n), the reference state (positions first, then ``design.rest``)
+    x_d_dot : ndarray, shape (k, n), its time derivative
+    """
+    t = np.atleast_1d(np.asarray(t, float))
+    phases = design.phases
+    p = len(phases[0].start)
+    index = phase_index(design, t)
+    pos = np.empty((t.size, p))
+    vel = np.empty((t.size, p))
+    for i, ph in enumerate(phases):
+        sel = np.nonzero(index == i)[0]
+        if sel.size == 0:
+            continue
+        rho = (t[sel] - ph.t0) / ph.duration
+        S, dS = smoother_step(rho), smoother_step(rho, 1) / ph.duration
+        dS = np.where((rho < 0.0) | (rho > 1.0), 0.0, dS)
+        if ph.kind == "U2":
+            s = ph.arc_start + S * ph.arc_length
+            pos[sel] = path.point(s)
+            vel[sel] = path.tangent(s) * (dS * ph.arc_length)[:, None]
+        else:
+            pos[sel] = blend(S, ph.end, ph.start)
+            vel[sel] = dS[:, None] * np.subtract(ph.end, ph.start)
+    rest = np.broadcast_to(np.asarray(design.rest, float), (t.size, len(design.rest)))
+    return np.hstack([pos, rest]), np.hstack([vel, np.zeros_like(rest)])
+
+
+def acceleration(design: Design, path, t: np.ndarray) -> np.ndarray:
+    """The second time derivative of the reference at times ``t``, analytic.
+
+    On a straight segment ``ẍ̄_d = S″(ρ)/T² · (end − start)``; on the path, with progress
+    ``σ = s + S(ρ)·δ``, ``ẍ̄_d = tangent(σ)·σ̈ + curvature_vector(σ)·σ̇²``. The reference is at rest
+    before the first and after the last phase (zero acceleration there).
+
+    Parameters
+    ----------
+    design : Design, the phase table
+    path : the mission's path (``tangent``, ``curvature_vector``)
+    t : ndarray, shape (k,), s
+
+    Returns
+    -------
+    ndarray, shape (k, n), m/s² in the position components, 0 in the rest of the state
+    """
+    t = np.atleast_1d(np.asarray(t, float))
+    phases = design.phases
+    p = len(phases[0].start)
+    index = phase_index(design, t)
+    acc = np.zeros((t.size, len(design.rest) + p))
+    for i, ph in enumerate(phases):
+        sel = np.nonzero(index == i)[0]
+        if sel.size == 0:
+            continue
+        rho = (t[sel] - ph.t0) / ph.duration
+        moving = (rho >= 0.0) & (rho <= 1.0)
+        dS = np.where(moving, smoother_step(rho, 1) / ph.duration, 0.0)
+        ddS = np.where(moving, smoother_step(rho, 2) / ph.duration**2, 0.0)
+        if ph.kind == "U2":
+            s = ph.arc_start + smoother_step(rho) * ph.arc_length
+            acc[sel, :p] = (path.tangent(s) * (ddS * ph.arc_length)[:, None]
+                            + path.curvature_vector(s) * ((dS * ph.arc_length) ** 2)[:, None])
+        else:
+            acc[sel, :p] = ddS[:, None] * np.subtract(ph.end, ph.start)
+    return acc

@@ -1,0 +1,278 @@
+"""The certified accounting of a design (DESIGN.md §5).
+
+The paper counts segment A as time with GPS, yet its reference ends on the boundary of ``X_a``,
+and the real agent — up to ``‖x − x̄_d‖ ≤ ‖e1‖ + ‖e2‖`` away from it — may already be outside.
+The certified accounting counts every moment at which ``x̄_d`` is within the error radius ``r(V̄)``
+of ``X_u`` as possibly without GPS, where the bound grows by the mission's growth bound (eq. 24 or
+the sharp one of DESIGN.md §2b; either also bounds the decay with GPS from above); only the rest
+decays by eq. (22). By induction ``V(t) ≤ V̄(t)`` for every
+disturbance within ``ḡ``, so ``V̄ ≤ V_u`` throughout proves the error bound: a design is certified
+when its certified margin ``V_u − max V̄`` is not negative.
+
+The radius: for unknown ``e2``, ``‖e1‖ + ‖e2‖ ≤ 2√V`` (DESIGN.md §5, ``certificate: worst_case``).
+But ``e2`` is not unknown: eq. (17) gives ``ė2 = −k2 e2`` with or without GPS, whatever the
+disturbance, and the reference starts at ``x̂(0)``, so ``e2 ≡ 0`` and ``‖x − x̄_d‖ = ‖e1‖ ≤ √(2V)``
+(``certificate: tracked``, the default). The difference matters at the start: the paper's
+``x̂(0)`` lies 0.64 m inside the GPS disk, within ``2√V(0) = 0.77`` m but outside ``√(2V(0)) = 0.54`` m.
+
+**The digital loop** (``simulation.loop: digital``, designer.simulation.loop). Observer and controller
+run every ``h = 1/control_rate`` s; ``u``, ``v_r = k1 e1 + ḡ sgn(e1)`` and the GPS flag are held
+until the next sample. Without GPS nothing changes (``ė1 = A e1 + g``). What the hold adds, with
+``α = ‖A‖``, ``γ = e^{αh}``, ``P = A − k1``, ``π = ‖P‖``, ``κ1 = ‖k1‖``, ``b = ḡ(1 + √n)``:
+
+*e2 is no longer zero.* On ``[t_k, t_k + h)`` the controller holds ``ẋ̄_d(t_k)``, ``A x̂_k``,
+``k2 e2_k``. With ``w = x̂ − x̂_k`` (``ẇ = A w + ẋ̄_d(t_k) − k2 e2_k``, so ``‖w(s)‖ ≤ sγ(v + ‖k2‖ρ_k)``)
+and ``ė2 = A w + ẋ̄_d(t_k) − ẋ̄_d(t_k + s) − k2 e2_k``::
+
+    ‖e2(t_k + s)‖ ≤ ‖I − s k2‖ ρ_k + (s²/2)(αγ(v_k + ‖k2‖ρ_k) + a_k),   ρ_k ≥ ‖e2(t_k)‖
+
+with ``v_k, a_k`` the reference's peak speed and acceleration within the period. ``‖I − s k2‖`` is
+convex in ``s``, so it is at most ``max(1, m2)``, ``m2 = ‖I − h k2‖``. From ``ρ_0 = 0`` (the
+reference starts at ``x̂(0)``) the samples obey ``ρ_{k+1} = θ ρ_k + (h²/2)(αγ v_k + a_k)`` with
+``θ = m2 + (h²/2)αγ‖k2‖`` (a linear filter, stable when ``θ < 1``), and within period ``k``
+``‖e2‖ ≤ r2_k = ρ_k + (h²/2)(αγ(v_k + ‖k2‖ρ_k) + a_k)`` (when ``m2 ≤ 1``; else the hold is too slow
+and nothing is certified). Roughly ``r2 ≈ h·a/(2 λ(k2))`` where the reference accelerates for long.
+
+*The held sliding term cancels g only down to a floor.* While the held flag says GPS, with
+``E = e1(t_k)``, ``σ = sgn(E)`` and ``d = e1 − E``: ``ḋ = A d + P E + g − ḡσ``, so
+``‖d‖ ≤ hγ(π‖E‖ + b) ≤ κ(π‖e1‖ + b)`` with ``κ = hγ/(1 − hγπ)`` (``‖E‖ ≤ ‖e1‖ + ‖d‖``). Then
+``e1ᵀσ = ‖E‖₁ + dᵀσ ≥ ‖e1‖ − (1 + √n)‖d‖``, and for ``r = ‖e1‖``::
+
+    d(½r²)/dt = e1ᵀ P e1 + e1ᵀ k1 d + e1ᵀ g − ḡ e1ᵀσ ≤ −(λ_a/2) r² + (κ1 r + b)‖d‖
+    D⁺r ≤ −ℓ r + c + κ b²/r,     ℓ = λ_a/2 − κ π κ1,   c = κ b (π + κ1)
+
+(``−λ_a/2 ≥ μ(P)`` under either bound). Let ``R`` solve ``ℓR² = cR + κb²``. For ``r ≥ R``,
+``κb²/r ≤ κb²/R = ℓR − c``, so ``D⁺r ≤ −ℓ(r − R)``: ``r(t) ≤ R + max(r(t_a) − R, 0)·e^{−ℓ(t − t_a)}``.
+The floor ``R`` is of order ``b√(h/ℓ)`` — a Lyapunov argument cannot see that the sign errors
+of the true chattering alternate (its band is of order ``ḡ√n·h``), so this is conservative.
+
+*The flag is sampled.* A step counts as with GPS only if the reference is deep enough at every
+grid point from one control period before the step to its end (the sample that decides the flag
+may lie up to ``h`` before the step), against the largest radius of that window. On a step that
+is not certain, e1 is carried by the growth law from ``max(r, R)``, and never below that start
+(with GPS held, ``D⁺r ≤ 0`` above ``R``, so ``D⁺r ≤ max(growth rate, 0)`` whatever the flag).
+``V̄ = ½ r̄1² + ½ r2²``, and the radius is ``r̄1 + r2`` (``tracked``) or ``2√V̄`` (``worst_case``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import lfilter
+
+from designer.mission.model import Mission
+from designer.planning.dwell import expm1_ratio, rates
+from designer.planning.phases import Design
+from designer.planning.trajectory import reference
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """The certified bound along a design.
+
+    t : ndarray, shape (k,), s, from 0 to the mission time
+    V_bar : ndarray, shape (k,), the certified bound on V
+    with_gps : ndarray of bool, shape (k - 1,), steps on which GPS is certain
+    margin : float, V_u − max V̄ (negative: the design is not certified)
+    """
+
+    t: np.ndarray
+    V_bar: np.ndarray
+    with_gps: np.ndarray
+    margin: float
+    hold: "Hold | None" = None
+
+    @property
+    def certified(self) -> bool:
+        return self.margin >= 0.0
+
+
+@dataclass(frozen=True)
+class Hold:
+    """What the digital loop's zero-order hold adds to the certified bound (module docstring).
+
+    period : float, s, the control period h (0 for the continuous loop)
+    e2 : ndarray, shape (m,), m, the bound on ‖e2‖ within each control period ``[k h, (k+1) h)``
+        (empty for the continuous loop, where e2 ≡ 0)
+    floor : float, m, the floor R down to which ‖e1‖ is sure to decay with GPS
+    rate : float, 1/s, the rate ℓ at which ‖e1‖ − R decays with GPS
+    """
+
+    period: float
+    e2: np.ndarray
+    floor: float
+    rate: float
+
+    def e2_over(self, t0: float, t1: float) -> float:
+        """The largest bound on ‖e2‖ over ``[t0, t1]`` (s); 0 for the continuous loop."""
+        if self.period == 0.0:
+            return 0.0
+        lo = min(max(0, math.floor(t0 / self.period)), self.e2.size - 1)
+        hi = min(max(lo + 1, math.ceil(t1 / self.period) + 1), self.e2.size)
+        return float(self.e2[lo:hi].max())
+
+
+#: Points per control period at which the reference's speed and acceleration are sampled, and the
+#: relative allowance for a peak falling between samples (each is also widened to its neighbours).
+PEAK_SAMPLES = 4
+PEAK_ALLOWANCE = 1e-3
+
+
+@dataclass(frozen=True)
+class Loop:
+    """The design-independent constants of a mission's loop (module docstring).
+
+    period : float, s, the control period h (0 for the continuous loop)
+    rate : float, 1/s, the rate ℓ at which ‖e1‖ − floor decays with GPS (λ_a/2 when continuous)
+    floor : float, m, the floor R of that decay (0 when continuous; inf when the hold is too slow)
+    theta : float, the e2 filter's pole θ (ρ_{k+1} = θ ρ_k + drive_k)
+    alpha_gamma : float, 1/s, αγ = ‖A‖ e^{‖A‖h}
+    k2_norm : float, 1/s, ‖k2‖
+    """
+
+    period: float
+    rate: float
+    floor: float
+    theta: float = 0.0
+    alpha_gamma: float = 0.0
+    k2_norm: float = 0.0
+
+    def drive(self, speed, accel):
+        """The e2 filter's input ``(h²/2)(αγ v + a)`` (m) for peak speed ``v`` and acceleration ``a``."""
+        return 0.5 * self.period**2 * (self.alpha_gamma * speed + accel)
+
+    def e2_within(self, rho, drive):
+        """The bound on ‖e2‖ within a period entered with ‖e2‖ ≤ ``rho`` (m)."""
+        return rho + 0.5 * self.period**2 * self.alpha_gamma * self.k2_norm * rho + drive
+
+    def e2_bound(self, speed: float, accel: float) -> float:
+        """A bound on ‖e2‖ (m) at every moment of any reference whose speed stays within ``speed``
+        (m/s) and acceleration within ``accel`` (m/s²): the filter's fixed point ``ρ ≤ drive/(1 − θ)``
+        (ρ_k rises monotonically to it from ρ_0 = 0), then the excursion within a period."""
+        if self.period == 0.0:
+            return 0.0
+        if not self.theta < 1.0:
+            return math.inf
+        drive = self.drive(speed * (1.0 + PEAK_ALLOWANCE), accel * (1.0 + PEAK_ALLOWANCE))
+        return float(self.e2_within(drive / (1.0 - self.theta), drive))
+
+
+def loop_constants(mission: Mission) -> Loop:
+    """The loop's constants for ``mission`` (none, rate λ_a/2, for the continuous loop)."""
+    r = rates(mission)
+    if mission.simulation.loop == "continuous":
+        return Loop(0.0, 0.5 * r.lambda_a, 0.0)
+    h, n = mission.simulation.control_period, mission.n
+    A, k1, k2 = (np.array(x, float) for x in (mission.A, mission.k1, mission.k2))
+    alpha, kappa1, k2n = (float(np.linalg.norm(x, 2)) for x in (A, k1, k2))
+    pi = float(np.linalg.norm(A - k1, 2))
+    gamma = math.exp(alpha * h)
+    m2 = float(np.linalg.norm(np.eye(n) - h * k2, 2))
+    theta = m2 + 0.5 * h**2 * alpha * gamma * k2n
+    kappa = h * gamma / (1.0 - h * gamma * pi) if h * gamma * pi < 1.0 else math.inf
+    ell = 0.5 * r.lambda_a - kappa * pi * kappa1
+    if m2 > 1.0 or theta >= 1.0 or not ell > 0.0:  # the hold is too slow for these gains
+        return Loop(h, 0.0, math.inf, math.inf, alpha * gamma, k2n)
+    b = r.gbar * (1.0 + math.sqrt(n))
+    c = kappa * b * (pi + kappa1)
+    floor = (c + math.sqrt(c * c + 4.0 * ell * kappa * b * b)) / (2.0 * ell)
+    return Loop(h, ell, floor, theta, alpha * gamma, k2n)
+
+
+def hold_terms(mission: Mission, design: Design) -> Hold:
+    """The hold's terms for ``mission``'s loop along ``design`` (none, rate λ_a/2, when continuous)."""
+    loop = loop_constants(mission)
+    if loop.period == 0.0:
+        return Hold(0.0, np.zeros(0), 0.0, loop.rate)
+    h = loop.period
+    periods = math.ceil(design.mission_time / h) + 1
+    if not math.isfinite(loop.floor):
+        return Hold(h, np.full(periods, math.inf), math.inf, 0.0)
+    speed, accel = reference_peaks(mission, design, h, periods)
+    drive = loop.drive(speed, accel)
+    # ρ_{k+1} = θ ρ_k + drive_k from ρ_0 = 0 (samples), then the excursion within each period.
+    rho = lfilter([0.0, 1.0], [1.0, -loop.theta], drive)
+    return Hold(h, loop.e2_within(rho, drive), loop.floor, loop.rate)
+
+
+def reference_peaks(mission: Mission, design: Design, h: float, periods: int) -> tuple[np.ndarray, np.ndarray]:
+    """Peak ‖ẋ̄_d‖ (m/s) and ‖ẍ̄_d‖ (m/s², by differences of the analytic ẋ̄_d) of the reference
+    within each control period ``[k h, (k+1) h]``, ``k < periods``; shapes (periods,)."""
+    t = np.arange(periods * PEAK_SAMPLES + 1) * (h / PEAK_SAMPLES)
+    v = reference(design, mission.path, t)[1]
+    speed = np.linalg.norm(v, axis=1)
+    accel = np.linalg.norm(np.diff(v, axis=0), axis=1) / (h / PEAK_SAMPLES)
+    accel = np.concatenate([accel[:1], accel, accel[-1:]])  # widen each difference to its neighbours
+    accel = np.maximum(np.maximum(accel[:-2], accel[1:-1]), accel[2:])
+    per = lambda x: x[: periods * PEAK_SAMPLES].reshape(periods, PEAK_SAMPLES).max(axis=1)  # noqa: E731
+    speed = np.maximum(per(speed), speed[PEAK_SAMPLES :: PEAK_SAMPLES][:periods])
+    return speed * (1.0 + PEAK_ALLOWANCE), per(accel) * (1.0 + PEAK_ALLOWANCE)
+
+
+def error_radius(mission: Mission, V: float) -> float:
+    """Largest distance ``‖x − x̄_d‖`` (m) between agent and reference when the bound is ``V``."""
+    return math.sqrt(2.0 * V) if mission.design.certificate == "tracked" else 2.0 * math.sqrt(V)
+
+
+def certify(mission: Mission, design: Design, dt: float | None = None) -> Certificate:
+    """Propagate the certified bound along the design's reference with step ``dt`` (default the simulation step).
+
+    A step counts as with GPS only if the reference is at least the error radius of V̄ deep inside
+    ``X_a`` at both of its ends (V̄ taken at the step's start, where it is largest on a step that decays);
+    under the digital loop also at the grid points of the control period before it (module docstring).
+    """
+    if mission.simulation.loop == "digital":
+        return _certify_held(mission, design, dt)
+    r = rates(mission)
+    dt = mission.simulation.dt if dt is None else dt
+    steps = max(1, math.ceil(design.mission_time / dt))
+    t = np.linspace(0.0, design.mission_time, steps + 1)
+    h = t[1] - t[0]
+    depth = -mission.gps.signed_distance(reference(design, mission.path, t)[0][:, : mission.p])
+    shallow = np.minimum(depth[:-1], depth[1:])
+    down = math.exp(-r.lambda_a * h)
+    up, push = math.exp(r.grow * h), r.push * h * expm1_ratio(r.grow * h)  # one step of growth, on q
+    V_bar = np.empty(steps + 1)
+    with_gps = np.empty(steps, bool)
+    V = V_bar[0] = mission.V0
+    for k in range(steps):
+        safe = shallow[k] >= error_radius(mission, V)
+        V = V * down if safe else float(r.level(r.carried(V) * up + push))
+        with_gps[k] = safe
+        V_bar[k + 1] = V
+    return Certificate(t, V_bar, with_gps, float(mission.V_u - V_bar.max()))
+
+
+def _certify_held(mission: Mission, design: Design, dt: float | None) -> Certificate:
+    """:func:`certify` under the digital loop: ‖e1‖ carried as r̄1, with the hold's terms."""
+    r, hold = rates(mission), hold_terms(mission, design)
+    dt = mission.simulation.dt if dt is None else dt
+    steps = max(1, math.ceil(design.mission_time / dt))
+    t = np.linspace(0.0, design.mission_time, steps + 1)
+    h = t[1] - t[0]
+    back = math.ceil(hold.period / h - 1e-9)  # grid points of one control period before a step
+    depth = -mission.gps.signed_distance(reference(design, mission.path, t)[0][:, : mission.p])
+    padded = np.concatenate([np.full(back, depth[0]), depth])
+    window = np.lib.stride_tricks.sliding_window_view(padded, back + 2).min(axis=1)[:steps]
+    e2 = np.array([hold.e2_over(t[max(0, k - back)], t[min(k + 1, steps)]) for k in range(steps + 1)])
+    down = math.exp(-hold.rate * h)
+    up, push = math.exp(r.grow * h), r.push * h * expm1_ratio(r.grow * h)
+    tracked = mission.design.certificate == "tracked"
+    r1 = np.empty(steps + 1)
+    with_gps = np.empty(steps, bool)
+    r1[0] = math.sqrt(2.0 * mission.V0)
+    for k in range(steps):
+        worst = float(r1[max(0, k - back) : k + 1].max())
+        radius = worst + e2[k] if tracked else 2.0 * math.sqrt(0.5 * worst**2 + 0.5 * e2[k] ** 2)
+        safe = window[k] >= radius
+        start = max(float(r1[k]), hold.floor)
+        if safe:
+            r1[k + 1] = hold.floor + (start - hold.floor) * down
+        else:
+            V1 = float(r.level(r.carried(0.5 * start**2) * up + push))
+            r1[k + 1] = max(math.sqrt(2.0 * max(V1, 0.0)), start)
+        with_gps[k] = safe
+    V_bar = 0.5 * r1**2 + 0.5 * e2**2
+    return Certificate(t, V_bar, with_gps, float(mission.V_u - V_bar.max()), hold)

@@ -1,0 +1,1 @@
+"""What a run leaves for its user: result folders, summary files, figures, the HTML report, exports."""

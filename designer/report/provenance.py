@@ -1,0 +1,279 @@
+"""Where a result came from, and rerunning it: the ``provenance`` block of ``summary.json``.
+
+The block holds what is needed to tell whether two results can be compared — the versions of
+designer, Python, NumPy, SciPy, CasADi and IPOPT, the platform, the git commit of a checkout — and
+what is needed to run it again: the resolved mission (every default filled in, so the result does
+not depend on the defaults of the version that reads it), the design kind and the seeds.
+``designer reproduce FOLDER`` reruns that and compares every number of the new summary with the
+stored one.
+"""
+
+from __future__ import annotations
+
+import copy
+import datetime
+import hashlib
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+from designer import __version__
+from designer.mission.model import Mission, MissionError, parse_mission
+
+#: Keys of summary.json that a rerun cannot reproduce: wall-clock times and the provenance itself.
+UNREPRODUCIBLE = ("timing", "provenance")
+#: Wall-clock seconds inside other sections (the optimiser's statistics), skipped wherever they are.
+WALL_CLOCK = ("build_time", "solve_time")
+
+
+def _plain(value: Any) -> Any:
+    """Tuples as lists, numpy scalars as Python numbers (for YAML and JSON)."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):
+        return value.item()
+    return value
+
+
+def _resolved_region(raw: dict, region) -> dict:
+    out = dict(raw)
+    shape = out.get("shape")
+    if shape == "disk":
+        out["center"] = list(region.center)
+    elif shape == "halfspace":
+        out.setdefault("offset", 0.0)
+    elif shape == "union":
+        out["regions"] = [_resolved_region(r, m) for r, m in zip(raw["regions"], region.regions)]
+    return out
+
+
+def _resolved_path(raw: dict) -> dict:
+    out = dict(raw)
+    shape = out.get("shape")
+    if shape in ("polyline", "spline"):
+        out.setdefault("closed", False)
+    elif shape == "lawnmower":
+        if out.get("over", {}).get("shape") == "rectangle":
+            out.setdefault("direction", "x")
+        else:
+            out.setdefault("angle", 0.0)
+    return out
+
+
+def resolved_mission(mission: Mission) -> dict:
+    """The mission file as the loader read it, with every default filled in.
+
+    Returns
+    -------
+    dict, the sections of a mission file (units as in the README's table: metres, seconds, m/s,
+    field units); :func:`designer.mission.model.parse_mission` reads it back into an equal Mission.
+    """
+    raw = copy.deepcopy(mission.raw) if isinstance(mission.raw, dict) else {}
+    d, mp = mission.design, mission.map
+    out = {
+        "name": mission.name,
+        "field": {"sources": mission.field.sources, "gamma": mission.field.gamma, "domain": mission.field.domain},
+        "gps": _resolved_region(raw.get("gps", {}), mission.gps),
+        "path": _resolved_path(raw.get("path", {})),
+        "dynamics": {"A": mission.A},
+        "disturbance": {"kind": "uniform", "low": mission.disturbance.low, "high": mission.disturbance.high,
+                        "gbar": mission.disturbance.gbar},
+        "gains": {"k1": mission.k1, "k2": mission.k2},
+        "bounds": {"V_u": mission.V_u, "V_l": mission.V_l},
+        "initial": {"x": mission.x0, "x_hat": mission.x_hat0},
+        "dwell": {"bound": mission.dwell_bound},
+        "design": {"kind": d.kind, "weights": d.weights, "v_max": d.v_max, "cushion_depth": d.cushion_depth,
+                   "a_max": d.a_max, "u_max": d.u_max, "exit_level": d.exit_level, "free_points": d.free_points,
+                   "objective": d.objective, "energy_weight": d.energy_weight, "max_cycles": d.max_cycles,
+                   "certified": d.certified, "certificate": d.certificate},
+        "sensor": {"sigma": mission.sensor.sigma, "rate": mission.sensor.rate},
+        "simulation": {"dt": mission.simulation.dt, "seed": mission.simulation.seed, "settle": mission.simulation.settle},
+        "map": {"restarts": mp.restarts, "mean": mp.mean, "grid": mp.grid, "band": mp.band,
+                "input_noise": mp.input_noise},
+    }
+    if mp.hyperparameters is None:
+        b = mp.bounds
+        out["map"]["bounds"] = {"amplitude": b.amplitude, "length_scale": b.length_scale, "noise": b.noise}
+    else:
+        h = mp.hyperparameters
+        out["map"]["hyperparameters"] = {"amplitude": h.amplitude, "length_scale": h.length_scale, "noise": h.noise}
+    return _plain(out)
+
+
+def mission_yaml(mission: Mission) -> str:
+    """:func:`resolved_mission` as YAML, short lists of numbers on one line (``[0.0, 0.0]``)."""
+    import yaml
+
+    class Dumper(yaml.SafeDumper):
+        pass
+
+    def as_list(dumper, items):
+        flat = all(not isinstance(v, (list, dict)) for v in items)
+        inner = all(isinstance(v, list) and all(not isinstance(w, (list, dict)) for w in v) for v in items)
+        return dumper.represent_sequence("tag:yaml.org,2002:seq", items, flow_style=bool(items) and (flat or inner))
+
+    Dumper.add_representer(list, as_list)
+    return yaml.dump(resolved_mission(mission), Dumper=Dumper, sort_keys=False, allow_unicode=True, width=100)
+
+
+def _git_commit() -> str | None:
+    """The commit of the checkout designer runs from (``+dirty`` with uncommitted changes), or None."""
+    root = Path(__file__).resolve().parents[1]
+    if not (root / ".git").exists():
+        return None
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5)
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=5)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if head.returncode != 0:
+        return None
+    return head.stdout.strip() + ("+dirty" if dirty.returncode == 0 and dirty.stdout.strip() else "")
+
+
+def _ipopt_version() -> str | None:
+    """IPOPT's version, read from the name of the library CasADi ships (``libipopt.so.3.14.19``)."""
+    try:
+        import casadi
+    except ImportError:
+        return None
+    folder = Path(casadi.__file__).parent
+    for lib in folder.glob("*ipopt*"):
+        parts = lib.name.split(".")
+        if lib.name.startswith("libipopt.") and len(parts) >= 4 and all(p.isdigit() for p in parts[-3:]):
+            return ".".join(parts[-3:])
+    return None
+
+
+def versions() -> dict:
+    """Versions of designer and the libraries its numbers depend on (None when not installed)."""
+    import numpy
+    import scipy
+
+    try:
+        import casadi
+
+        casadi_version = casadi.__version__
+    except ImportError:
+        casadi_version = None
+    return {"designer": __version__, "python": platform.python_version(), "numpy": numpy.__version__,
+            "scipy": scipy.__version__, "casadi": casadi_version, "ipopt": _ipopt_version()}
+
+
+def file_sha256(path: str | os.PathLike) -> str | None:
+    """The sha256 of a file's bytes (hex), or None when it cannot be read."""
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return None
+
+
+def provenance(mission: Mission, *, kind: str, seeds: list[int], command: list[str] | None = None) -> dict:
+    """The ``provenance`` block of ``summary.json``.
+
+    Parameters
+    ----------
+    kind : the design kind that was run ("heuristic" or "optimised")
+    seeds : the disturbance seeds simulated
+    command : the command line (default ``sys.argv``)
+    """
+    return {
+        **versions(),
+        "git_commit": _git_commit(),
+        "platform": platform.platform(),
+        "command": list(sys.argv if command is None else command),
+        "timestamp": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "mission_file": mission.source,
+        "mission_sha256": file_sha256(mission.source),
+        "design_kind": kind,
+        "seeds": [int(s) for s in seeds],
+        "mission": resolved_mission(mission),
+    }
+
+
+def flatten(data: Any, prefix: str = "") -> dict[str, Any]:
+    """Every leaf of nested dicts and lists, keyed by its path (``design.phases[3].t0``)."""
+    if isinstance(data, dict):
+        out = {}
+        for k, v in data.items():
+            out.update(flatten(v, f"{prefix}.{k}" if prefix else str(k)))
+        return out
+    if isinstance(data, list):
+        out = {}
+        for i, v in enumerate(data):
+            out.update(flatten(v, f"{prefix}[{i}]"))
+        return out
+    return {prefix: data}
+
+
+def differences(old: dict, new: dict, *, rtol: float = 1e-6, atol: float = 1e-9) -> tuple[list[str], int]:
+    """The leaves of two summaries that differ (numbers beyond ``atol + rtol·|old|``), and how many
+    leaves were compared. Timing, the solver's wall-clock times and provenance are left out."""
+    def leaves(summary: dict) -> dict:
+        flat = flatten({k: v for k, v in summary.items() if k not in UNREPRODUCIBLE})
+        return {k: v for k, v in flat.items() if k.rsplit(".", 1)[-1] not in WALL_CLOCK}
+
+    a, b = leaves(old), leaves(new)
+    out = []
+    for key in sorted(set(a) | set(b)):
+        if key not in a or key not in b:
+            out.append(f"{key}: {'only in the stored summary' if key in a else 'only in the rerun'}")
+            continue
+        x, y = a[key], b[key]
+        numbers = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (x, y))
+        if numbers:
+            if not math.isclose(x, y, rel_tol=rtol, abs_tol=atol):
+                out.append(f"{key}: stored {x!r}, rerun {y!r}")
+        elif x != y:
+            out.append(f"{key}: stored {x!r}, rerun {y!r}")
+    return out, len(set(a) | set(b))
+
+
+def reproduce(folder: str | os.PathLike, *, rtol: float = 1e-6, atol: float = 1e-9) -> tuple[list[str], int]:
+    """Rerun the result in ``folder`` from its provenance and compare every number of the summaries.
+
+    Returns
+    -------
+    (list of str, int): the differences, each ``"path: stored …, rerun …"``, and the count of numbers
+    and other leaves compared.
+
+    Raises
+    ------
+    MissionError
+        When the folder has no readable summary.json with a provenance block.
+    """
+    import logging
+
+    from designer.pipeline import run_mission
+    from designer.report.files import json_ready, summary
+
+    folder = Path(folder)
+    path = folder / "summary.json"
+    try:
+        stored = json.loads(path.read_text())
+        block = stored["provenance"]
+        data, kind = block["mission"], block["design_kind"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise MissionError(f"{path}: no summary.json with a provenance block to reproduce ({exc.__class__.__name__}: {exc})") from None
+    log = logging.getLogger("designer.report.provenance")
+    now = versions()
+    for name, version in now.items():
+        if block.get(name) != version:
+            log.warning(f"warning: {name} {block.get(name)} made the result, {version} reruns it")
+    sha = file_sha256(block.get("mission_file", ""))
+    if sha is not None and block.get("mission_sha256") not in (None, sha):
+        log.warning(f"warning: {block['mission_file']} changed since the run; the stored resolved mission is rerun")
+    source = block.get("mission_file") or f"{path}: provenance.mission"
+    mission = parse_mission(data, source=source, name=data.get("name", folder.name))
+    result = run_mission(mission, kind)
+    fresh = json.loads(json.dumps(json_ready(summary(result))))
+    return differences(stored, fresh, rtol=rtol, atol=atol)
+

@@ -1,0 +1,295 @@
+"""Closed-loop simulation of plant, observer and controller with GPS switching (DESIGN.md §1, §5).
+
+    plant       ẋ  = A x + u + g
+    observer    x̂̇ = A x̂ + u + v_r           v_r = k1 e1 + ḡ sgn(e1) with GPS, 0 without
+    controller  u  = ẋ̄_d − A x̂ − k2 e2 − v_r
+
+The plant is advanced by classical Runge–Kutta (RK4) with the fixed step ``simulation.dt``; the
+disturbance is held over each step. Two loops (``simulation.loop``):
+
+- ``digital`` (the default), the loop a robot runs: at each sample ``t_k = k·h`` (``h`` the control
+  period ``1/simulation.control_rate``, a whole number ``h/dt`` of plant steps) the GPS flag is read
+  from the TRUE position, and the observer's correction ``v_r = k1 e1 + ḡ sgn(e1)`` (0 without GPS)
+  and the control ``u = ẋ̄_d(t_k) − A x̂ − k2 e2 − v_r`` are computed from the state at ``t_k``; a
+  zero-order hold keeps u, v_r and the flag until ``t_{k+1}``. Plant and observer
+  (``x̂̇ = A x̂ + u + v_r``, integrated by the computer with the same held inputs) take ``h/dt`` RK4
+  steps in between.
+- ``continuous``: GPS decided at the start of each step, u and v_r (with ``sgn(e1)``) evaluated
+  afresh at every RK4 stage — the idealised loop of the paper.
+
+Many runs are simulated together:
+every array carries the runs on its first axis, and each run draws its disturbance from its own
+seeded generator, so a run's numbers do not depend on which other runs share its batch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from designer.mission.limits import check_memory
+from designer.mission.model import Mission, MissionError
+from designer.planning.dwell import rates
+from designer.planning.phases import Design
+from designer.planning.trajectory import reference
+
+#: Disturbance models a run can be simulated under.
+DISTURBANCES = ("random", "worst_e1", "outward", "none", "signal")
+#: Most steps of one simulation (about 14 minutes at the measured 0.17 ms a step of one run): a
+#: survey of hundreds of cycles at a 2 ms step needs some 10⁵–10⁶.
+MAX_STEPS = 5_000_000
+
+
+@dataclass(frozen=True)
+class Measurements:
+    """Field samples of one run, taken while the reference is on the path (U2 phases).
+
+    t : ndarray, shape (m,), s
+    true : ndarray, shape (m, p), metres, where the sample was really taken
+    estimated : ndarray, shape (m, p), metres, where the agent believes it was taken
+    z : ndarray, shape (m,), field units, the noisy sample h(true) + N(0, σ²)
+    V : ndarray, shape (m,), the Lyapunov function at the sample
+    """
+
+    t: np.ndarray
+    true: np.ndarray
+    estimated: np.ndarray
+    z: np.ndarray
+    V: np.ndarray
+
+
+@dataclass(frozen=True)
+class Run:
+    """Simulated runs, ``K`` of them on the first axis.
+
+    t : ndarray, shape (N+1,), s
+    x, x_hat : ndarray, shape (K, N+1, n), true state and estimate (None when not recorded)
+    x_d : ndarray, shape (N+1, n), the reference
+    V : ndarray, shape (K, N+1), Lyapunov function ½‖e1‖² + ½‖e2‖²
+    gps : ndarray of bool, shape (K, N+1), whether the true position is in X_a
+    seeds : tuple of int, one per run
+    disturbance : str, the disturbance model
+    measurements : tuple of Measurements, one per run (empty when not recorded)
+    """
+
+    t: np.ndarray
+    x: np.ndarray | None
+    x_hat: np.ndarray | None
+    x_d: np.ndarray
+    V: np.ndarray
+    gps: np.ndarray
+    seeds: tuple[int, ...]
+    disturbance: str
+    measurements: tuple[Measurements, ...]
+
+    @property
+    def e1(self) -> np.ndarray:
+        """Estimation error x − x̂, shape (K, N+1, n)."""
+        return self.x - self.x_hat
+
+    @property
+    def e2(self) -> np.ndarray:
+        """Tracking error x̂ − x̄_d, shape (K, N+1, n)."""
+        return self.x_hat - self.x_d
+
+
+def simulate(
+    mission: Mission,
+    design: Design,
+    seeds: Sequence[int] | None = None,
+    *,
+    disturbance: str = "random",
+    signal: np.ndarray | None = None,
+    record: bool = True,
+) -> Run:
+    """Simulate the closed loop following ``design`` from the mission's initial state.
+
+    Parameters
+    ----------
+    seeds : sequence of int, one run per seed (default: the mission's seed)
+    disturbance : "random" (the mission's uniform model, drawn each step), "worst_e1"
+        (``g = ḡ e1/‖e1‖``, the fastest growth of e1), "outward" (``ḡ`` along the position's
+        outward direction, away from the nearest boundary point of X_a), "none" or "signal"
+    signal : ndarray, shape (K, P, n), with ``disturbance="signal"``: the disturbance of each run,
+        piecewise constant over ``P`` equal pieces of the simulated time (one run per row; the
+        seeds then only seed the sensor noise)
+    record : whether to keep the states and measurements (V and the GPS flag are always kept)
+    """
+    seeds, signal = _runs(mission, seeds, disturbance, signal)
+    K, n = len(seeds), mission.n
+    dt = mission.simulation.dt
+    steps = _steps(mission, design, K, record)
+    t = np.arange(steps + 1) * dt
+    # The reference at every step and half step, for the RK4 stages.
+    half = np.arange(2 * steps + 1) * (dt / 2)
+    xd_half, vd_half = reference(design, mission.path, half)
+    draws = None
+    if disturbance == "random":
+        draws = _random_disturbance(mission, seeds, steps)
+    elif disturbance == "signal":
+        piece = np.minimum((np.arange(steps) * signal.shape[1]) // steps, signal.shape[1] - 1)
+        draws = signal[:, piece]
+    loop = _Loop(mission, disturbance, draws)
+    x = np.tile(np.asarray(mission.x0, float), (K, 1))
+    xh = np.tile(np.asarray(mission.x_hat0, float), (K, 1))
+    V = np.empty((K, steps + 1))
+    gps = np.empty((K, steps + 1), bool)
+    xs, xhs = (np.empty((K, steps + 1, n)), np.empty((K, steps + 1, n))) if record else (None, None)
+    held = None
+    for k in range(steps + 1):
+        on = mission.gps.contains(x[:, : mission.p])
+        e1, e2 = x - xh, xh - xd_half[2 * k]
+        V[:, k] = 0.5 * (np.einsum("ij,ij->i", e1, e1) + np.einsum("ij,ij->i", e2, e2))
+        gps[:, k] = on
+        if record:
+            xs[:, k], xhs[:, k] = x, xh
+        if k == steps:
+            break
+        if loop.digital and k % loop.every == 0:  # a sample: read GPS, compute and hold v_r and u
+            held = loop.sample(x, xh, xd_half[2 * k], vd_half[2 * k], on)
+        x, xh = loop.step(x, xh, k, xd_half[2 * k : 2 * k + 3], vd_half[2 * k : 2 * k + 3], on, held)
+
+    if not np.all(np.isfinite(V)):
+        k = int(np.argmax(~np.all(np.isfinite(V), axis=0)))
+        raise MissionError(f"{mission.source}: the simulation diverged (non-finite state at t = {t[k]:.4g} s): "
+                           "lower simulation.dt or the gains")
+    measurements: tuple[Measurements, ...] = ()
+    if record:
+        measurements = tuple(
+            _measure(mission, design, t, xs[r], xhs[r], V[r], seed) for r, seed in enumerate(seeds)
+        )
+    return Run(t=t, x=xs, x_hat=xhs, x_d=xd_half[::2], V=V, gps=gps, seeds=seeds, disturbance=disturbance,
+               measurements=measurements)
+
+
+def _runs(mission: Mission, seeds: Sequence[int] | None, disturbance: str,
+          signal: np.ndarray | None) -> tuple[tuple[int, ...], np.ndarray | None]:
+    """The seeds of the runs and, with ``disturbance="signal"``, the signal as an array of shape
+    (K, P, n), checked against each other (one seed for K signals counts up from it)."""
+    if disturbance not in DISTURBANCES:
+        raise ValueError(f"disturbance must be one of {', '.join(DISTURBANCES)}, got {disturbance!r}")
+    seeds = (mission.simulation.seed,) if seeds is None else tuple(int(s) for s in seeds)
+    if disturbance != "signal":
+        return seeds, signal
+    signal = np.asarray(signal, float)
+    if signal.ndim != 3 or signal.shape[2] != mission.n:
+        raise ValueError(f"signal must have shape (K, pieces, {mission.n}), got {signal.shape}")
+    if len(seeds) != signal.shape[0]:
+        seeds = tuple(seeds[0] + i for i in range(signal.shape[0])) if len(seeds) == 1 else seeds
+    if len(seeds) != signal.shape[0]:
+        raise ValueError(f"signal has {signal.shape[0]} runs but {len(seeds)} seeds were given")
+    return seeds, signal
+
+
+def _steps(mission: Mission, design: Design, runs: int, record: bool) -> int:
+    """The plant steps of the simulation, refused (MissionError) when too many or too big for memory."""
+    steps = int(np.ceil((design.mission_time + mission.simulation.settle) / mission.simulation.dt))
+    if steps > MAX_STEPS:
+        raise MissionError(f"{mission.source}: simulation.dt: {steps} steps to simulate {design.mission_time:.4g} s "
+                           f"and simulation.settle, more than designer allows ({MAX_STEPS}): raise simulation.dt "
+                           "or lower simulation.settle")
+    check_memory(mission.source, f"the simulation ({runs} run{'s' if runs > 1 else ''} of {steps} steps)",
+                 memory_needed(steps, runs, mission.n, record), "raise simulation.dt or lower simulation.settle")
+    return steps
+
+
+class _Loop:
+    """The closed loop's right-hand sides (plant, observer, controller) and one RK4 step of it.
+
+    draws : ndarray, shape (K, steps, n), the disturbance of each step ("random", "signal"), else None
+    """
+
+    def __init__(self, mission: Mission, disturbance: str, draws: np.ndarray | None):
+        self.A, self.k1, self.k2 = (np.array(m) for m in (mission.A, mission.k1, mission.k2))
+        self.gbar = rates(mission).gbar
+        self.region, self.p, self.dt = mission.gps, mission.p, mission.simulation.dt
+        self.disturbance, self.draws = disturbance, draws
+        self.digital = mission.simulation.loop == "digital"
+        self.every = mission.simulation.substeps
+
+    def force(self, x, xh, k):
+        """The disturbance g of step ``k``, shape (K, n)."""
+        if self.disturbance in ("random", "signal"):
+            return self.draws[:, k]
+        if self.disturbance == "none":
+            return np.zeros_like(x)
+        if self.disturbance == "worst_e1":
+            e1 = x - xh
+            norm = np.linalg.norm(e1, axis=1, keepdims=True)
+            return self.gbar * np.divide(e1, norm, out=np.zeros_like(e1), where=norm > 0)
+        g = np.zeros_like(x)
+        pos = x[:, : self.p]
+        b = self.region.closest_boundary_point(pos)
+        outward = np.where(self.region.contains(pos)[:, None], b - pos, pos - b)
+        norm = np.linalg.norm(outward, axis=1, keepdims=True)
+        g[:, : self.p] = self.gbar * np.divide(outward, norm, out=np.zeros_like(outward), where=norm > 0)
+        return g
+
+    def correction(self, x, xh, on):
+        """The observer's v_r = k1 e1 + ḡ sgn(e1) where GPS is on, 0 elsewhere."""
+        e1 = x - xh
+        return on[:, None] * (e1 @ self.k1.T + self.gbar * np.sign(e1))
+
+    def control(self, xh, xd, vd, v_r):
+        """The controller's u = ẋ̄_d − A x̂ − k2 e2 − v_r."""
+        return vd - xh @ self.A.T - (xh - xd) @ self.k2.T - v_r
+
+    def sample(self, x, xh, xd, vd, on):
+        """The held inputs (u, v_r) computed at a sample of the digital loop."""
+        v_r = self.correction(x, xh, on)
+        return self.control(xh, xd, vd, v_r), v_r
+
+    def held(self, x, xh, u, v_r, g):
+        """ẋ and x̂̇ under held inputs."""
+        return x @ self.A.T + u + g, xh @ self.A.T + u + v_r
+
+    def rhs(self, x, xh, xd, vd, on, g):
+        """ẋ and x̂̇ with u and v_r evaluated afresh (the continuous loop)."""
+        v_r = self.correction(x, xh, on)
+        u = self.control(xh, xd, vd, v_r)
+        return self.held(x, xh, u, v_r, g)
+
+    def step(self, x, xh, k, xd, vd, on, held):
+        """One RK4 step from step ``k``; ``xd``, ``vd`` the reference at its start, middle and end,
+        ``held`` the digital loop's held (u, v_r)."""
+        g, dt = self.force(x, xh, k), self.dt
+        if self.digital:
+            f = lambda a, b, _: self.held(a, b, *held, g)  # noqa: E731
+        else:
+            f = lambda a, b, j: self.rhs(a, b, xd[j], vd[j], on, g)  # noqa: E731
+        a1, b1 = f(x, xh, 0)
+        a2, b2 = f(x + 0.5 * dt * a1, xh + 0.5 * dt * b1, 1)
+        a3, b3 = f(x + 0.5 * dt * a2, xh + 0.5 * dt * b2, 1)
+        a4, b4 = f(x + dt * a3, xh + dt * b3, 2)
+        return x + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4), xh + dt / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
+
+
+def memory_needed(steps: int, runs: int, n: int, record: bool = True) -> float:
+    """Bytes :func:`simulate` allocates: per step V and the GPS flag (9 bytes), the drawn
+    disturbance and, when recorded, the states and estimates (8 n bytes each) per run; the
+    reference at every half step with its velocity and the work arrays of its evaluation
+    (about 40 n bytes a step, measured)."""
+    return float(steps) * (runs * (9 + 8 * n * (3 if record else 1)) + 40 * n + 16)
+
+
+def _random_disturbance(mission: Mission, seeds: tuple[int, ...], steps: int) -> np.ndarray:
+    """Uniform draws, shape (K, steps, n), each run from its own generator (seed, stream 0)."""
+    lo, hi = mission.disturbance.low, mission.disturbance.high
+    return np.stack([np.random.default_rng([s, 0]).uniform(lo, hi, (steps, mission.n)) for s in seeds])
+
+
+def _measure(mission: Mission, design: Design, t, x, x_hat, V, seed: int) -> Measurements:
+    """Sample the field at the sensor rate while the reference follows the path."""
+    dt, rate, p = mission.simulation.dt, mission.sensor.rate, mission.p
+    times = []
+    for ph in design.phases:
+        if ph.kind == "U2":
+            j = np.arange(np.ceil(ph.t0 * rate), np.floor(ph.t1 * rate) + 1)
+            times.append(j / rate)
+    sample_t = np.unique(np.concatenate(times)) if times else np.empty(0)
+    k = np.clip(np.rint(sample_t / dt).astype(int), 0, t.size - 1)
+    true, est = x[k, :p], x_hat[k, :p]
+    noise = np.random.default_rng([seed, 1]).normal(0.0, mission.sensor.sigma, k.size)
+    return Measurements(t=t[k], true=true, estimated=est, z=mission.field.value(true) + noise, V=V[k])

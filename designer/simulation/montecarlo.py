@@ -1,0 +1,292 @@
+"""Proof under disturbance: many random runs and the worst cases, each checked like a single run.
+
+Runs are simulated in batches (vectorised across the runs of a batch); the batches are tasks of a
+:class:`designer.campaign.cluster.Pool`, in this process or on a Dask cluster. Every run draws its
+disturbance from its own seed, and a batch returns only the running summary of its runs
+(:class:`Tally`), merged in seed order: the result does not depend on how the runs were split or
+where they ran, and the memory held does not grow with the number of runs.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Callable, Sequence
+
+import numpy as np
+
+from designer.campaign.cluster import ClusterError, Pool
+from designer.mission.model import Mission
+from designer.planning.phases import Design
+from designer.prove.validation import exit_levels, run_summary, validate_run
+from designer.simulation.loop import simulate
+
+#: The worst cases simulated beside the random draws (see designer.simulation.loop.simulate).
+WORST_CASES = ("worst_e1", "outward")
+
+BATCH = 100
+
+
+@dataclass(frozen=True)
+class RunReport:
+    """One simulated run, as the proof needs it.
+
+    seed : int; disturbance : str
+    max_V_ratio : float, largest V/V_u after the first exit
+    passed : bool
+    failures : tuple of dict, each {check, time, margin}
+    summary : dict, designer.prove.validation.run_summary of the run (its stays against their bounds)
+    coverage_margin : float, m, 2√V_u − farthest path point from the real trajectory
+    """
+
+    seed: int
+    disturbance: str
+    max_V_ratio: float
+    passed: bool
+    failures: tuple[dict, ...]
+    summary: dict
+    coverage_margin: float
+
+
+def _failure_time(check: str, mission: Mission, run, index: int, summary: dict) -> float:
+    """When a failed check first went wrong in run ``index``, s: V crossing V_u, the dwell bound
+    of a stay in X_u running out, or the early exit ending a stay in X_a."""
+    if check == "V_below_V_u":
+        over = np.nonzero(run.V[index] > mission.V_u)[0]
+        return float(run.t[over[0]]) if over.size else float("nan")
+    if check == "stays_in_X_u":
+        return next((row["t0"] + row["bound"] for row in summary["stays"] if row["region"] == "X_u" and not row["passed"]), float("nan"))
+    if check == "stays_in_X_a":
+        return next((row["t1"] for row in summary["stays"] if row["region"] == "X_a" and not row["passed"]), float("nan"))
+    return float("nan")
+
+
+def simulate_batch(mission: Mission, design: Design, seeds: Sequence[int], disturbance: str,
+                   levels: Sequence[float] | None = None) -> list[RunReport]:
+    """Simulate ``seeds`` together under ``disturbance`` and check every run.
+
+    levels : the design's exit levels (designer.pipeline.Assessment.exit_levels; planned here when not given)
+    """
+    run = simulate(mission, design, seeds, disturbance=disturbance)
+    levels = exit_levels(mission, design) if levels is None else levels
+    reports = []
+    for i, seed in enumerate(run.seeds):
+        checks = validate_run(mission, run, i, levels)
+        summary = run_summary(mission, run, i, levels)
+        failures = tuple(
+            {"check": c.name, "time": _failure_time(c.name, mission, run, i, summary), "margin": c.margin}
+            for c in checks if not c.passed
+        )
+        coverage = next(c.margin for c in checks if c.name == "path_covered")
+        reports.append(RunReport(seed, disturbance, summary["max_V_ratio"], not failures, failures, summary, coverage))
+    return reports
+
+
+#: Bins of the largest V/V_u of a run: 1600 geometric bins from 1e-6 to 100, each 1.2 % wide,
+#: so a campaign keeps the distribution of its runs in fixed memory (ratios outside are clipped in).
+RATIO_EDGES = np.geomspace(1e-6, 1e2, 1601)
+
+#: Failed checks kept per case for the report (all are counted).
+FAILURES_KEPT = 1000
+
+
+@dataclass(frozen=True)
+class Tally:
+    """The running summary of the runs of one disturbance case: what the report needs, in memory
+    that does not grow with the number of runs.
+
+    runs, passed : int
+    worst : (max V/V_u, seed) of the worst run (on a tie, the lowest seed)
+    ratio_sum : Fraction, the exact sum of the runs' max V/V_u (so the mean does not depend on how
+        the runs were split into batches)
+    histogram : ndarray of int, shape (1600,), runs per bin of :data:`RATIO_EDGES`
+    stays_u, stays_a : (count, violations, (least margin s, seed) or None) of the stays in X_u, X_a
+    flickers : (total, max) GPS flickers
+    coverage : float, m, least path-coverage margin
+    failures : tuple of dict, the first :data:`FAILURES_KEPT` failed checks in seed order, each
+        {check, time, margin, seed, disturbance}; failure_count counts them all
+    worst_stays : the stays of the worst run
+    """
+
+    runs: int
+    passed: int
+    worst: tuple[float, int]
+    ratio_sum: Fraction
+    histogram: np.ndarray
+    stays_u: tuple
+    stays_a: tuple
+    flickers: tuple[int, int]
+    coverage: float
+    failures: tuple[dict, ...]
+    failure_count: int
+    worst_stays: tuple[dict, ...]
+
+
+def _stays(reports: Sequence[RunReport], region: str) -> tuple:
+    rows = [(row["margin"], r.seed, row["passed"]) for r in reports for row in r.summary["stays"] if row["region"] == region]
+    least = min((m, s) for m, s, _ in rows) if rows else None
+    return len(rows), sum(not ok for _, _, ok in rows), least
+
+
+def tally(reports: Sequence[RunReport]) -> Tally:
+    """The summary of ``reports`` (runs of one disturbance case, in seed order)."""
+    ratios = np.array([r.max_V_ratio for r in reports])
+    k = max(range(len(reports)), key=lambda i: (ratios[i], -reports[i].seed))
+    bins = np.clip(np.searchsorted(RATIO_EDGES, ratios, side="right") - 1, 0, RATIO_EDGES.size - 2)
+    failures = [{**f, "seed": r.seed, "disturbance": r.disturbance} for r in reports for f in r.failures]
+    return Tally(
+        runs=len(reports), passed=sum(r.passed for r in reports), worst=(float(ratios[k]), reports[k].seed),
+        ratio_sum=sum((Fraction(float(x)) for x in ratios), Fraction(0)),
+        histogram=np.bincount(bins, minlength=RATIO_EDGES.size - 1),
+        stays_u=_stays(reports, "X_u"), stays_a=_stays(reports, "X_a"),
+        flickers=(sum(r.summary["gps_flickers"] for r in reports), max(r.summary["gps_flickers"] for r in reports)),
+        coverage=min(r.coverage_margin for r in reports),
+        failures=tuple(failures[:FAILURES_KEPT]), failure_count=len(failures),
+        worst_stays=tuple(reports[k].summary["stays"]),
+    )
+
+
+def merge(a: Tally, b: Tally) -> Tally:
+    """The summary of the runs of ``a`` followed by those of ``b`` (later seeds)."""
+    def least(x, y):
+        return min(v for v in (x, y) if v is not None) if (x or y) else None
+
+    def stays(x, y):
+        return x[0] + y[0], x[1] + y[1], least(x[2], y[2])
+
+    b_worse = (b.worst[0], -b.worst[1]) > (a.worst[0], -a.worst[1])
+    return Tally(
+        runs=a.runs + b.runs, passed=a.passed + b.passed, worst=b.worst if b_worse else a.worst,
+        ratio_sum=a.ratio_sum + b.ratio_sum, histogram=a.histogram + b.histogram,
+        stays_u=stays(a.stays_u, b.stays_u), stays_a=stays(a.stays_a, b.stays_a),
+        flickers=(a.flickers[0] + b.flickers[0], max(a.flickers[1], b.flickers[1])),
+        coverage=min(a.coverage, b.coverage),
+        failures=(a.failures + b.failures)[:FAILURES_KEPT], failure_count=a.failure_count + b.failure_count,
+        worst_stays=b.worst_stays if b_worse else a.worst_stays,
+    )
+
+
+def tally_batch(mission: Mission, design: Design, seeds: Sequence[int], disturbance: str,
+                levels: Sequence[float] | None = None) -> Tally:
+    """Simulate and check the runs ``seeds`` under ``disturbance``; only their summary comes back."""
+    return tally(simulate_batch(mission, design, seeds, disturbance, levels))
+
+
+def percentile(t: Tally, q: float) -> float:
+    """The upper edge of the :data:`RATIO_EDGES` bin holding the ``q``-th percentile of the runs'
+    max V/V_u (an upper bound within 1.2 %)."""
+    k = int(np.searchsorted(np.cumsum(t.histogram), q / 100.0 * t.runs, side="left"))
+    return float(RATIO_EDGES[min(k, RATIO_EDGES.size - 2) + 1])
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """A validation campaign: the summary of the random runs and of each worst case."""
+
+    cases: dict[str, Tally]
+    certified_margin: float
+
+    @property
+    def passed(self) -> bool:
+        return all(t.passed == t.runs for t in self.cases.values())
+
+    @property
+    def worst(self) -> tuple[str, int, float]:
+        """(disturbance, seed, max V/V_u) of the worst run of the campaign."""
+        case, t = max(self.cases.items(), key=lambda kv: kv[1].worst[0])
+        return case, t.worst[1], t.worst[0]
+
+
+def campaign(
+    mission: Mission,
+    design: Design,
+    seeds: Sequence[int],
+    *,
+    pool: Pool | None = None,
+    batch: int = BATCH,
+    progress: Callable[[int, int], None] | None = None,
+    assessment=None,
+) -> Campaign:
+    """Simulate the random runs ``seeds`` and the worst cases, and check each.
+
+    Every batch of ``batch`` seeds is one task of ``pool`` (default: this process); its summary is
+    merged into the campaign's in seed order, so the result is the same whichever worker ran which
+    batch and in what order, and the memory held does not grow with ``len(seeds)``.
+
+    seeds : a sequence of int (a ``range`` costs no memory)
+    progress : called as ``progress(done, total)`` after each batch
+    assessment : the design's designer.pipeline.Assessment with its certificate (made here when not given)
+    """
+    if assessment is None:
+        from designer.pipeline import assess
+
+        assessment = assess(mission, design, certify_any=True)
+    pool = pool or Pool()
+    starts = range(0, len(seeds), batch)
+    levels = assessment.exit_levels
+    tasks = [(mission, design, seeds[i : i + batch], "random", levels) for i in starts]
+    tasks += [(mission, design, [mission.simulation.seed], case, levels) for case in WORST_CASES]
+    total, done = len(seeds) + len(WORST_CASES), 0
+    random_part, ready, next_batch = None, {}, 0
+    cases: dict[str, Tally] = {}
+    for i, result, error in pool.imap(tally_batch, tasks):
+        if error is not None:
+            raise ClusterError(f"validation batch {i} ({len(tasks[i][2])} runs from seed {tasks[i][2][0]}) not run: {error}")
+        done += result.runs
+        if i >= len(starts):
+            cases[tasks[i][3]] = result
+        else:
+            # Merge the random batches in seed order; hold only those that finished early.
+            ready[i] = result
+            while next_batch in ready:
+                part = ready.pop(next_batch)
+                random_part = part if random_part is None else merge(random_part, part)
+                next_batch += 1
+        if progress:
+            progress(done, total)
+    ordered = ({"random": random_part} if random_part is not None else {}) | {case: cases[case] for case in WORST_CASES}
+    return Campaign(ordered, assessment.certified_margin)
+
+
+def print_progress(done: int, total: int) -> None:
+    """Progress on stderr: one line rewritten in place on a terminal, a line per batch elsewhere."""
+    if sys.stderr.isatty():
+        print(f"\r  simulated {done}/{total} runs", end="\n" if done == total else "", file=sys.stderr, flush=True)
+    else:
+        print(f"  simulated {done}/{total} runs", file=sys.stderr, flush=True)
+
+
+def report(mission: Mission, design: Design, result: Campaign) -> dict:
+    """The content of ``validation.json``."""
+    def stays(counts):
+        count, violations, least = counts
+        return {"count": count, "violations": violations,
+                "least_margin": least[0] if least else None, "seed": least[1] if least else None}
+
+    cases = {}
+    for disturbance, t in result.cases.items():
+        cases[disturbance] = {
+            "runs": t.runs,
+            "passed": t.passed,
+            "failed": t.runs - t.passed,
+            "max_V_ratio": {"max": t.worst[0], "mean": float(t.ratio_sum / t.runs),
+                            "p50": percentile(t, 50), "p99": percentile(t, 99), "worst_seed": t.worst[1]},
+            "stays_in_X_u": stays(t.stays_u),
+            "stays_in_X_a": stays(t.stays_a),
+            "gps_flickers": {"total": t.flickers[0], "max": t.flickers[1]},
+            "path_coverage_least_margin": t.coverage,
+        }
+        if disturbance != "random":
+            cases[disturbance]["stays"] = list(t.worst_stays)
+    return {
+        "mission": mission.name,
+        "design": {"kind": design.kind, "cycles": design.cycles, "mission_time": design.mission_time,
+                   "certified_accounting": design.certified, "certificate": mission.design.certificate},
+        "certified_margin": result.certified_margin,
+        "certified": result.certified_margin >= 0.0,
+        "passed": result.passed,
+        "cases": cases,
+        "failures": [f for t in result.cases.values() for f in t.failures],
+        "failure_count": sum(t.failure_count for t in result.cases.values()),
+    }

@@ -1,0 +1,103 @@
+"""The run report: report.html is self-contained and loads in a real headless browser with every
+figure decoded; report.md says the same and links the figures beside it."""
+
+from __future__ import annotations
+
+import base64
+import json
+import re
+import shutil
+import subprocess
+
+import pytest
+
+from designer.pipeline import run_mission
+from designer.report import plots
+from designer.report.files import write_results
+from designer.report.html import _IMAGE_CHECK, FIGURES, SECTIONS, TIMELINE
+from factories import mission
+
+CHROMIUM = next((shutil.which(name) for name in ("chromium", "chromium-browser", "google-chrome") if shutil.which(name)), None)
+FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
+         "--disable-component-update", "--disable-sync", "--virtual-time-budget=5000")
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    # One heuristic run of the paper's mission, its figures at a low dpi to save time: the report
+    # is checked on what `designer run` really writes.
+    out = tmp_path_factory.mktemp("report") / "paper"
+    plots.set_output(dpi=50)
+    try:
+        write_results(run_mission(mission(field__units="µg/m³"), "heuristic"), out)
+    finally:
+        plots.set_output()
+    return out
+
+
+def _dump_dom(page, profile) -> str:
+    done = subprocess.run([CHROMIUM, *FLAGS, f"--user-data-dir={profile}", "--dump-dom", page.as_uri()],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return done.stdout
+
+
+def test_report_embeds_every_figure_and_loads_nothing(folder):
+    page = (folder / "report.html").read_text(encoding="utf-8")
+    sources = re.findall(r'<img[^>]*\ssrc="([^"]*)"', page)
+    expected = [name for section in FIGURES.values() for name in section]
+    assert all((folder / name).is_file() for name in expected)
+    assert len(sources) == len(expected)
+    # Each embedded image is byte for byte the figure file of the same name.
+    for name, src in zip(expected, sources):
+        prefix = "data:image/png;base64,"
+        assert src.startswith(prefix)
+        assert base64.b64decode(src[len(prefix):]) == (folder / name).read_bytes(), name
+    # No other resource: no links, stylesheets, scripts or URLs to fetch.
+    assert not re.search(r"<link|<iframe|\shref=|src=\"(?!data:)|url\(|https?://", page)
+
+
+def test_report_holds_the_run(folder):
+    page = (folder / "report.html").read_text(encoding="utf-8")
+    summary = json.loads((folder / "summary.json").read_text())
+    d = summary["design"]
+    # The phase table: one row per phase, with the design's times.
+    assert page.count("<tr><td>") >= len(d["phases"])
+    for phase in d["phases"]:
+        assert f"{phase['t0']:.4f}" in page
+    assert f"{d['mission_time']:.3f} s" in page
+    assert ("PASSED" if summary["validation"]["passed"] else "FAILED") in page
+    for model, metrics in summary["map"].items():
+        if isinstance(metrics, dict):
+            assert model in page and f"{metrics['nrmse_band']:.4g}" in page
+    assert "µg/m³" in page  # the field's unit
+    assert (folder / TIMELINE).stat().st_size > 20_000
+
+
+def test_report_md_links_the_figures_beside_it(folder):
+    text = (folder / "report.md").read_text(encoding="utf-8")
+    for section in SECTIONS:
+        assert re.search(rf"^## {re.escape(section)}$", text, re.M), section
+    links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text)
+    assert sorted(links) == sorted(name for s in FIGURES.values() for name in s)
+    assert all((folder / link).is_file() for link in links)
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="no chromium on PATH (apt-get install chromium; .ci/run installs it)")
+def test_report_loads_in_headless_chromium_with_every_image_decoded(folder, tmp_path):
+    dom = _dump_dom(folder / "report.html", tmp_path / "profile")
+    images = sum(len(s) for s in FIGURES.values())
+    assert f'data-images="{images}/{images}"' in dom
+    assert re.search(r"<h1>Run report: paper</h1>", dom)
+    for section in SECTIONS:
+        assert f"<h2>{section}</h2>" in dom, section
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="no chromium on PATH (apt-get install chromium; .ci/run installs it)")
+def test_the_browser_check_sees_a_broken_image(tmp_path):
+    # The page's check can fail: an image that does not decode is not counted.
+    good = base64.b64encode((b"\x89PNG\r\n\x1a\n" + b"\x00" * 40)).decode()
+    page = tmp_path / "broken.html"
+    page.write_text(f'<!DOCTYPE html><html><body><img src="data:image/png;base64,{good}"><script>{_IMAGE_CHECK}</script>'
+                    "</body></html>")
+    assert 'data-images="0/1"' in _dump_dom(page, tmp_path / "profile")

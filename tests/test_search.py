@@ -1,0 +1,141 @@
+"""The optimiser's cycle search, starts, options and progress (designer.planning.optimise): the search
+against brute force over pinned counts, an injected failure, warm against cold starts, no solve
+ending at the iteration limit, and the mission file's design.cycles and design.solver_options."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from designer.mission.model import MissionError, parse_mission
+from designer.planning.optimise import optimised_design
+from designer.planning.optimise.search import _Search
+from designer.planning.phases import InfeasibleDesign
+from designer.prove.certificate import certify
+from factories import mission, paper_dict, with_overrides
+
+
+def loop(R: float, certified: bool = True, **overrides):
+    """A circle 1 m outside a GPS disk of radius R (the paper's agent): the certified optimum
+    needs more cycles than the provable least count."""
+    c = [(1.0 if certified else 0.5) - R, 0.3]
+    return mission(design__certified=certified, gps__center=c, gps__radius=R, path__center=c, path__radius=R + 1.0,
+                   field__domain=[[c[0] - R - 3, c[0] + R + 3], [-R - 3, R + 3]], **overrides)
+
+
+# Module scope: one search and one brute force over the pinned counts (about 8 s together on a
+# loaded machine), shared by the tests below.
+@pytest.fixture(scope="module")
+def small_loop():
+    m = loop(9.0)
+    searched = optimised_design(m)
+    least = searched.solver["least_cycles"]
+    pinned = {}
+    for n in range(least, least + 5):
+        try:
+            pinned[n] = optimised_design(m, cycles=n).mission_time
+        except InfeasibleDesign:
+            pinned[n] = math.inf
+    return m, searched, pinned
+
+
+def test_search_finds_the_best_pinned_count(small_loop):
+    m, searched, pinned = small_loop
+    best = min(pinned, key=pinned.get)
+    assert searched.cycles == best > searched.solver["least_cycles"]  # not simply the bound
+    assert searched.mission_time == pytest.approx(pinned[best], rel=1e-6)
+
+
+def test_every_solve_is_reported(small_loop):
+    _, searched, _ = small_loop
+    solves = searched.solver["solves"]
+    assert len(solves) >= len(searched.solver["candidates"])
+    for row in solves:
+        assert {"cycles", "status", "iterations", "solve_time", "constraint_violation", "start"} <= row.keys()
+    assert searched.solver["iteration_limit"] == sum(r["status"] == "Maximum_Iterations_Exceeded" for r in solves)
+
+
+@pytest.mark.parametrize("offset", [0, 1])  # the least count (on the way up), the winner's upper neighbour
+def test_an_injected_failure_does_not_stop_the_search(small_loop, offset):
+    m, searched, pinned = small_loop
+    broken = searched.solver["least_cycles"] if offset == 0 else searched.cycles + 1
+    d = optimised_design(m, _fail_at=frozenset({broken}))
+    assert d.cycles == searched.cycles
+    assert d.mission_time == pytest.approx(searched.mission_time, rel=1e-6)
+    failed = [r for r in d.solver["solves"] if r["cycles"] == broken and r["status"] == "Injected_Failure"]
+    assert len(failed) >= 2  # retried (from another start, or with the other barrier update) before it was stepped over
+    assert not any(c["feasible"] for c in d.solver["candidates"] if c["cycles"] == broken)
+
+
+def test_warm_start_reaches_the_cold_optimum():
+    m = loop(9.0)
+    search = _Search(m, None)
+    search.count(9)
+    warm = search.count(10)
+    assert warm.start == "from 9 cycles"
+    cold = optimised_design(m, cycles=10)
+    assert cold.solver["warm_start"] != "from 9 cycles"
+    # The NLP is not convex: warm and cold starts may end in neighbouring local optima. Measured
+    # gap 0.23 % here (sharp bound); the search's own target is 0.5 %.
+    assert warm.mission_time == pytest.approx(cold.mission_time, rel=5e-3)
+
+
+def test_no_certified_solve_ends_at_the_iteration_limit():
+    m = loop(15.0)
+    statuses = []
+    for n in (12, 14, 16):
+        try:
+            d = optimised_design(m, cycles=n)
+            statuses += [r["status"] for r in d.solver["solves"]]
+        except InfeasibleDesign:
+            statuses.append("infeasible")
+    assert "Maximum_Iterations_Exceeded" not in statuses, statuses
+    assert "infeasible" not in statuses
+
+
+def test_paper_bars():
+    # The continuous loop under the paper's bound, eq. (24): the optima of the paper's accounting
+    # and of the certified one; the sharp bound gives a faster certified design.
+    continuous = {"simulation__loop": "continuous"}
+    paper = optimised_design(mission(dwell__bound="paper", **continuous))
+    assert paper.mission_time == pytest.approx(6.5919, abs=1e-4)
+    uncertified = mission(dwell__bound="paper", design__certified=False, **continuous)
+    assert optimised_design(uncertified).mission_time == pytest.approx(6.0725, abs=1e-4)
+    sharp = optimised_design(mission(**continuous))
+    assert sharp.certified and sharp.mission_time < paper.mission_time - 0.1
+    # The digital loop (the default) keeps the hold's allowance: the digital certificate passes,
+    # it costs time over the continuous loop, and the sharp bound still beats eq. (24)'s optimum.
+    m = mission()
+    digital = optimised_design(m)
+    assert certify(m, digital).margin >= 0.0
+    assert sharp.mission_time < digital.mission_time < paper.mission_time
+
+
+# --------------------------------------------------------------------------- the growth law
+
+
+# --------------------------------------------------------------------------- the mission file
+
+
+def parse(**overrides):
+    return parse_mission(with_overrides(paper_dict(), overrides), source="paper.yaml")
+
+
+def test_design_cycles_pins_the_count():
+    m = parse(**{"design.cycles": 4})
+    assert m.design.cycles == 4
+    d = optimised_design(m)
+    assert d.cycles == 4 and [c["cycles"] for c in d.solver["candidates"]] == [4]
+
+
+@pytest.mark.parametrize("value, message", [(0, "must be ≥ 1, got 0"), (2.5, "must be an integer"),
+                                            ("many", "must be an integer")])
+def test_bad_design_cycles_say_why(value, message):
+    with pytest.raises(MissionError, match=f"paper.yaml: design.cycles: {message}"):
+        parse(**{"design.cycles": value})
+
+
+# --------------------------------------------------------------------------- progress
+
+
