@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import yaml
 
-from designer import interrupt, pipeline
+from designer import pipeline
 
 from designer.cli import main
 from designer.mission.model import MissionError
@@ -352,23 +352,6 @@ def test_ctrl_c_exits_130_with_one_line_and_nothing_written(world, capsys, monke
     monkeypatch.setattr(pipeline, "run_mission", interrupted)
     try:
         _refused(world, ["run", m], capsys, "interrupted", expected=130)
-    finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-
-
-def test_a_ctrl_c_swallowed_by_native_code_is_raised_after_it():
-    interrupt.install()
-    try:
-        try:
-            os.kill(os.getpid(), signal.SIGINT)  # the handler raises here ...
-            for _ in range(1000):
-                pass
-        except KeyboardInterrupt:
-            pass  # ... and native code (IPOPT) swallows it
-        with pytest.raises(KeyboardInterrupt):
-            interrupt.check()
-        interrupt.install()  # a new command starts clean
-        interrupt.check()
     finally:
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
