@@ -5,21 +5,26 @@ problem, and a central finite difference of its objective and constraints."""
 import casadi as ca
 import numpy as np
 import pytest
+import yaml
 
-from designer.mission.model import load_mission
+from designer.mission.model import load_mission, parse_mission
 from designer.planning.optimise.builder import problem
 from designer.planning.optimise.derivatives import derivative_functions
 from designer.planning.optimise.guesses import constructed, pack, parameters
 from designer.planning.optimise.hold import allowance
 from designer.planning.optimise.plan import plan
-from factories import ROOT, mission
+from factories import ROOT, mission, with_overrides
+
+PIPELINE = ROOT / "problems" / "pipeline_inspection.yaml"
 
 CASES = {
     "certified_disk": lambda: mission(),
     "uncertified_disk": lambda: mission(design__certified=False),
     "time_energy_a_max_u_max": lambda: mission(design__certified=False, design__objective="time_energy",
                                                design__energy_weight=0.3, design__a_max=40.0, design__u_max=30.0),
-    "union_polyline": lambda: load_mission(ROOT / "problems" / "pipeline_inspection.yaml"),
+    "union_polyline": lambda: load_mission(PIPELINE),
+    "union_fixed_points": lambda: parse_mission(with_overrides(yaml.safe_load(PIPELINE.read_text()),
+                                                                {"design.free_points": False})),
 }
 
 
