@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from designer.campaign.cluster import open_pool
+from designer.cluster import open_pool
 from designer.mission.model import load_mission
 from designer.mission.settings import DESIGN_KINDS
 from designer.pipeline import make_design

@@ -20,8 +20,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from designer.campaign.cluster import open_pool
 from designer.campaign.sweep import make_spec, run_sweep
+from designer.cluster import open_pool
 from designer.mission.model import load_mission
 from designer.mission.settings import DESIGN_KINDS
 from designer.pipeline import make_design

@@ -94,7 +94,7 @@ def validate(mission: Mission, design: Design, seeds: int | Sequence[int] = 200,
     -------
     Validation (designer.pipeline), with ``passed``, ``certified_margin``, ``report()`` and ``write(folder)``.
     """
-    from designer.campaign.cluster import open_pool
+    from designer.cluster import open_pool
 
     if isinstance(seeds, numbers.Integral):
         seeds = range(mission.simulation.seed, mission.simulation.seed + seeds)

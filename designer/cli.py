@@ -21,7 +21,7 @@ from pathlib import Path
 
 from designer import __version__, interrupt
 
-from designer.campaign.cluster import ClusterError
+from designer.cluster import ClusterError
 from designer.mission.model import Mission, MissionError, load_mission
 from designer.mission.settings import DESIGN_KINDS
 from designer.planning.phases import InfeasibleDesign
@@ -234,7 +234,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from designer.campaign.cluster import open_pool
+    from designer.cluster import open_pool
     from designer.pipeline import assessed_design, validate
     from designer.report.files import write_validation
     from designer.simulation.montecarlo import print_progress
@@ -299,9 +299,9 @@ def cmd_compare(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from designer.campaign.cluster import open_pool
     from designer.campaign.sweep import check_keys, make_spec, print_progress, run_sweep
     from designer.campaign.sweep_report import best, write_sweep
+    from designer.cluster import open_pool
 
     if args.jobs is not None and not 1 <= args.jobs <= MAX_JOBS:
         raise ArgumentError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")

@@ -13,9 +13,9 @@ import pytest
 import yaml
 from distributed.diagnostics.plugin import WorkerPlugin
 
-from designer.campaign.cluster import ClusterError, Pool, open_pool
 from designer.campaign.sweep import make_spec, run_sweep
 from designer.cli import main
+from designer.cluster import ClusterError, Pool, open_pool
 from designer.planning.heuristic import heuristic_design
 from designer.simulation.montecarlo import campaign, report
 from factories import mission, paper_dict, with_overrides

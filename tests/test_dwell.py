@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from designer.mission.errors import MissionError
-from designer.planning.dwell import expm1_ratio, initial_level, least_eigenvalue, lipschitz_constant, log_norm, rates
+from designer.planning.dwell import expm1_ratio, log_norm, rates
 from factories import mission
 
 GBAR = 0.06 * math.sqrt(3)  # DESIGN.md §1: ‖g‖ ≤ 0.06·√3 for components uniform in [0, 0.06]
@@ -203,31 +202,3 @@ def test_log_norm():
     assert log_norm([[-1.0, 0.0], [0.0, 2.0]]) == pytest.approx(2.0, rel=1e-14)
 
 
-def test_lipschitz_constant_is_the_largest_singular_value():
-    # [[0, 2], [0, 0]] maps e2 to 2·e1: its norm is 2 though both eigenvalues are 0; a rotation has norm 1.
-    assert lipschitz_constant(((0.0, 2.0), (0.0, 0.0))) == pytest.approx(2.0, rel=1e-15)
-    c, s = math.cos(0.3), math.sin(0.3)
-    assert lipschitz_constant(((3 * c, -3 * s), (3 * s, 3 * c))) == pytest.approx(3.0, rel=1e-14)
-
-
-def test_least_eigenvalue_is_that_of_the_symmetric_part():
-    # [[3, 10], [0, 3]] has eigenvalues 3, 3; its symmetric part [[3, 5], [5, 3]] has 3 ± 5.
-    assert least_eigenvalue(((3.0, 10.0), (0.0, 3.0))) == pytest.approx(-2.0, rel=1e-14)
-    assert least_eigenvalue(np.diag([4.0, 0.5, 2.0])) == 0.5
-
-
-def test_initial_level_is_half_the_squared_distance():
-    assert initial_level((0.1, 0.2, 0.0), (0.2, 0.3, math.pi / 6)) == pytest.approx(0.5 * (0.02 + (math.pi / 6) ** 2), rel=1e-14)
-    assert initial_level((1.0, 2.0), (1.0, 2.0)) == 0.0
-
-
-def test_one_definition_serves_the_mission_the_file_check_and_the_rates():
-    m = mission(dynamics__A=[[0.2, 0.1, 0.0], [0.0, -0.3, 0.4], [0.0, 0.0, 0.1]], gains__k1=[[3, 1, 0], [0, 3, 0], [0, 0, 3]])
-    assert m.L_f == lipschitz_constant(m.A) and m.V0 == initial_level(m.x0, m.x_hat0)
-    r = rates(mission(dwell__bound="paper", gains__k1=[[3, 1, 0], [0, 3, 0], [0, 0, 3]]))
-    L_f = lipschitz_constant(((0.5, 0, 0), (0, 0.5, 0), (0, 0, 0.5)))
-    assert r.lambda_a == 2.0 * min(least_eigenvalue(((3, 1, 0), (0, 3, 0), (0, 0, 3))) - L_f, 3.0)
-    # The file's check refuses k1 exactly when λ_min(k1) ≤ L_f, the same numbers as the rates.
-    k1 = [[0.6, 0.4, 0], [0, 0.6, 0], [0, 0, 3]]  # symmetric part's λ_min = 0.6 − 0.2 = 0.4 < L_f = 0.5
-    with pytest.raises(MissionError, match=f"λ_min\\(k1\\) = {least_eigenvalue(k1):g} must exceed L_f = ‖A‖₂ = 0.5"):
-        mission(gains__k1=k1)

@@ -7,9 +7,9 @@ import math
 
 import numpy as np
 
-from designer.campaign.cluster import Losses
 from designer.campaign.sweep import Sweep, make_spec
 from designer.campaign.sweep_report import best, markdown, ternary
+from designer.cluster import Losses
 from factories import mission
 
 

@@ -6,7 +6,7 @@ work too), a range ``LO:HI:N`` (N values from LO to HI inclusive) or, for the he
 ``simplex:STEP`` (every ``(w0, w1, w2)`` on the grid of spacing STEP with each ≥ STEP and sum 1).
 Several keys give the full grid of their values, or with ``zip`` walk them together.
 
-Each point and design is one task (:func:`evaluate`) of a :class:`designer.campaign.cluster.Pool`; its row
+Each point and design is one task (:func:`evaluate`) of a :class:`designer.cluster.Pool`; its row
 is appended to ``sweep.csv`` as soon as it finishes, so a sweep that is killed loses only the tasks
 in flight, and ``resume`` recomputes only the rows that are missing (or that failed to compute).
 A point's seeds are those of its own mission (``simulation.seed`` up), not of the worker or the
@@ -31,7 +31,7 @@ from typing import Any, Callable, Iterable, Sequence
 
 import yaml
 
-from designer.campaign.cluster import Losses, Pool
+from designer.cluster import Losses, Pool
 from designer.mission.model import Mission, MissionError
 from designer.mission.settings import DESIGN_KINDS
 from designer.planning.phases import InfeasibleDesign

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from designer.planning.dwell import initial_level, lipschitz_constant
+from designer.mission.quantities import initial_level, lipschitz_constant
 from designer.mission.errors import MissionError, kind
 from designer.geometry import PATHS, REGIONS, Polyline, read_path, read_region, segments_meet_region
 from designer.mission.limits import MIN_PATH_LENGTH, folder_name

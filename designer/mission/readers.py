@@ -13,10 +13,10 @@ import math
 
 import numpy as np
 
-from designer.planning.dwell import least_eigenvalue, lipschitz_constant
+from designer.mission.quantities import least_eigenvalue, lipschitz_constant
 from designer.mission.errors import kind, show
 from designer.geometry import Union, union_members
-from designer.mapping.gp import HyperparameterBounds, Hyperparameters
+from designer.mapping.hyperparameters import HyperparameterBounds, Hyperparameters
 from designer.mission.limits import LIMITS, MAX_SOURCES, MAX_STATE, MAX_STEP_RATE
 from designer.mission.scalarfield import Field
 from designer.mission.section import Section, number

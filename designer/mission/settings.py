@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-from designer.mapping.gp import HyperparameterBounds, Hyperparameters
+from designer.mapping.hyperparameters import HyperparameterBounds, Hyperparameters
 
 #: How a switching trajectory may be designed (``design.kind``): the paper's fixed weights, or the NLP.
 DESIGN_KINDS = ("heuristic", "optimised")

@@ -23,30 +23,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
-
 import numpy as np
 
-if TYPE_CHECKING:  # the mission's reader checks its gains with the functions below
-    from designer.mission.model import Mission
-
-
-def lipschitz_constant(A) -> float:
-    """``L_f``, the Lipschitz constant of ``f(x) = A x``: the spectral norm ``‖A‖₂``, 1/s."""
-    return float(np.linalg.norm(np.array(A), 2))
-
-
-def least_eigenvalue(matrix) -> float:
-    """``λ_min`` of the symmetric part ``(M + Mᵀ)/2`` of a gain: ``xᵀ M x ≥ λ_min ‖x‖²`` for every x."""
-    m = np.array(matrix)
-    return float(np.min(np.linalg.eigvalsh(0.5 * (m + m.T))))
-
-
-def initial_level(x0, x_hat0) -> float:
-    """``V(0) = ½‖x(0) − x̂(0)‖²``, the Lyapunov function at t = 0 (the reference starts at
-    ``x̂(0)``, so ``e2(0) = 0``)."""
-    e1 = np.subtract(x0, x_hat0)
-    return 0.5 * float(e1 @ e1)
+from designer.mission.model import Mission
+from designer.mission.quantities import least_eigenvalue
 
 
 def log_norm(matrix) -> float:

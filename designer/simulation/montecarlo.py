@@ -1,7 +1,7 @@
 """Proof under disturbance: many random runs and the worst cases, each checked like a single run.
 
 Runs are simulated in batches (vectorised across the runs of a batch); the batches are tasks of a
-:class:`designer.campaign.cluster.Pool`, in this process or on a Dask cluster. Every run draws its
+:class:`designer.cluster.Pool`, in this process or on a Dask cluster. Every run draws its
 disturbance from its own seed, and a batch returns only the running summary of its runs
 (:class:`Tally`), merged in seed order: the result does not depend on how the runs were split or
 where they ran, and the memory held does not grow with the number of runs.
@@ -16,7 +16,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from designer.campaign.cluster import ClusterError, Pool
+from designer.cluster import ClusterError, Pool
 from designer.mission.model import Mission
 from designer.planning.phases import Design
 from designer.prove.validation import exit_levels, run_summary, validate_run
