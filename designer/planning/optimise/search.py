@@ -100,29 +100,31 @@ class _Search:
 
     def count(self, N: int, geo: Plan | None = None, thorough: bool = True) -> Attempt | None:
         """The best feasible solve of ``N`` cycles (None when every start fails). Not ``thorough``:
-        only the neighbour's and the constructed start (a count that fails from them is marked
-        :attr:`skimmed`, and tried again thoroughly when asked)."""
+        only the given design's, the neighbour's and the constructed start, each up to
+        :data:`SKIM_ITERATIONS` (a count that fails from them is marked :attr:`skimmed`, and tried
+        again thoroughly when asked)."""
         if geo is None and N in self.best and (thorough <= (N not in self.skimmed)):
             return self.best[N]
         self.skimmed.discard(N)
         m = self.mission
         geo = plan(m, N) if geo is None else geo
         d = m.design
-        starts = []
+        first = []  # the starts a count that is not tried thoroughly gets
         if self.warm is not None and self.warm.cycles == N:
-            starts.append(lambda: _slowed(from_design(self.warm, "given design"), self.warm.peak_speed / d.v_max))
+            first.append(lambda: _slowed(from_design(self.warm, "given design"), self.warm.peak_speed / d.v_max))
         near = self._nearest(N)
         if near is not None:
-            starts.append(lambda: resampled(near.as_start(""), N, m.path.length, f"from {near.cycles} cycles"))
-        starts.append(lambda: self.cold_start(m, geo))
-        if d.certified or d.exit_level != "fixed":
-            starts.append(lambda: self._paper_start(geo))
-        starts = [(make, None) for make in starts]
-        # Last, the cold start again with IPOPT's other barrier update (it converges where the
-        # default stalls on some problems, and stalls on others).
-        starts.append((lambda: self.cold_start(m, geo), RETRY_OPTIONS))
+            first.append(lambda: resampled(near.as_start(""), N, m.path.length, f"from {near.cycles} cycles"))
+        first.append(lambda: self.cold_start(m, geo))
         if not thorough:
-            starts = [(make, {"max_iter": SKIM_ITERATIONS}) for make, _ in starts[: 2 if near is not None else 1]]
+            starts = [(make, {"max_iter": SKIM_ITERATIONS}) for make in first]
+        else:
+            starts = [(make, None) for make in first]
+            if d.certified or d.exit_level != "fixed":
+                starts.append((lambda: self._paper_start(geo), None))
+            # Last, the cold start again with IPOPT's other barrier update (it converges where the
+            # default stalls on some problems, and stalls on others).
+            starts.append((lambda: self.cold_start(m, geo), RETRY_OPTIONS))
         result = None
         for make, retry in starts:
             start = make()
@@ -213,7 +215,7 @@ def _step_up(search: _Search, lo: int, hi: int, thorough: bool) -> tuple | None:
 
 
 def optimised_design(mission: Mission, cycles: int | None = None, *, solver_options: dict | None = None,
-                     quiet_progress: bool | None = None, warm: Design | None = None,
+                     quiet_progress: bool | None = None, warm: Design | None = None, quick: bool = False,
                      _fail_at: frozenset = frozenset()) -> Design:
     """Design the switching trajectory by the multi-phase NLP (DESIGN.md §4).
 
@@ -227,6 +229,9 @@ def optimised_design(mission: Mission, cycles: int | None = None, *, solver_opti
         keeps the caller's setting (designer.progress: they also need the ``designer`` logger at INFO)
     warm : Design, a table to start its own count from first (e.g. the last feasible design of a
         ``v_max`` bisection)
+    quick : bool, with a pinned count: try only the first starts (``warm``, then a constructed
+        one), each up to :data:`SKIM_ITERATIONS` IPOPT iterations — a fast answer to "is this
+        feasible?" for a bisection; an InfeasibleDesign may then be wrong, a design never is
 
     Returns
     -------
@@ -243,14 +248,15 @@ def optimised_design(mission: Mission, cycles: int | None = None, *, solver_opti
     """
     if quiet_progress is not None:
         with quiet(quiet_progress):
-            return optimised_design(mission, cycles, solver_options=solver_options, warm=warm, _fail_at=_fail_at)
+            return optimised_design(mission, cycles, solver_options=solver_options, warm=warm, quick=quick,
+                                    _fail_at=_fail_at)
     pinned = cycles if cycles is not None else mission.design.cycles
     max_cycles = mission.design.max_cycles if pinned is None else pinned
     bounds = necessary_bounds(mission)
     raise_if_hopeless(mission, bounds, max_cycles)
     search = _Search(mission, solver_options, _fail_at, warm)
     if pinned is not None:
-        best_n = pinned if search.count(pinned) is not None else None
+        best_n = pinned if search.count(pinned, thorough=not quick) is not None else None
     else:
         best_n = _search_counts(search, max(1, bounds.least_cycles), max_cycles)
     if best_n is None:
