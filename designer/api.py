@@ -13,7 +13,7 @@
     result.write("runs/paper")                     # summary.json, phases.csv, run.npz, figures
 
 Every function takes and returns the frozen dataclasses of the modules it calls; nothing here
-computes anything itself. The optimiser (designer.nlp) is imported only when an optimised design is made.
+computes anything itself. The optimiser (designer.planning.optimise) is imported only when an optimised design is made.
 """
 
 from __future__ import annotations

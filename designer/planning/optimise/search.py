@@ -269,7 +269,7 @@ def _held(search: _Search, best: Attempt) -> Attempt:
     """``best`` re-solved (from itself) with its own reference's bound on ‖e2‖ until it keeps the
     allowance it was solved with (only when the mission leaves the acceleration free; see the
     module docstring). A re-solve that fails leaves the last winner: the certificate of the
-    digital loop (designer.pipeline.held_design) then says what it lacks."""
+    digital loop (designer.pipeline.assessed_design) then says what it lacks."""
     m = search.mission
     if m.design.a_max is not None or not m.design.certified or m.simulation.loop == "continuous":
         return best
