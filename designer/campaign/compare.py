@@ -28,12 +28,11 @@ def _with_v_max(mission: Mission, v_max: float) -> Mission:
     return mission.replace("design.v_max", float(v_max))
 
 
-def _feasible(mission: Mission, kind: str, max_cycles: int, warm: list, quick: bool = False) -> bool:
+def _feasible(mission: Mission, kind: str, max_cycles: int, warm: list) -> bool:
     """Whether ``kind`` can plan ``mission`` with at most ``max_cycles`` cycles.
 
     warm : list holding the last feasible optimised design of the bisection (its start for the
         next solve; replaced by this solve's design when feasible)
-    quick : try the optimised design from its first starts only (``optimised_design(quick=True)``)
     """
     if kind == "heuristic":
         design = heuristic_design(mission)
@@ -42,7 +41,7 @@ def _feasible(mission: Mission, kind: str, max_cycles: int, warm: list, quick: b
     # once one round trip is), so pinning the count at max_cycles decides "at most max_cycles".
     # The problem is built once (v_max is a parameter) and each solve starts from the last feasible one.
     try:
-        design = optimised_design(mission, cycles=max_cycles, warm=warm[0] if warm else None, quick=quick)
+        design = optimised_design(mission, cycles=max_cycles, warm=warm[0] if warm else None)
     except InfeasibleDesign:
         return False
     warm[:] = [design]
@@ -55,9 +54,6 @@ def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, to
     Bisection on ``v_max`` (every other setting as in ``mission``) from the necessary bound
     (designer.planning.feasibility: no design is feasible below it), stopped when the bracket is
     narrower than ``tol`` relative to its upper end; returns the upper end (a feasible value).
-    Once a feasible speed is found, each optimised step tries the first starts only (the last
-    feasible design, then a constructed one: ``optimised_design(..., quick=True)``): a step wrongly
-    called infeasible can only raise the value returned, which stays feasible.
     Prints one progress line per step (designer.progress).
 
     Raises
@@ -70,8 +66,8 @@ def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, to
         raise ValueError(f"kind must be one of {', '.join(DESIGN_KINDS)}, got {kind!r}")
     warm: list = []
 
-    def feasible(v: float, quick: bool = False) -> bool:
-        ok = _feasible(_with_v_max(mission, v), kind, max_cycles, warm, quick)
+    def feasible(v: float) -> bool:
+        ok = _feasible(_with_v_max(mission, v), kind, max_cycles, warm)
         say(f"compare: {kind} v_max {v:.6g} m/s {'feasible' if ok else 'infeasible'} with ≤ {max_cycles} cycles")
         return ok
 
@@ -88,7 +84,7 @@ def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, to
     lo = min((optimiser_bounds if kind == "optimised" else necessary_bounds)(capped).v_max_capped, hi)
     while hi - lo > tol * hi:
         mid = 0.5 * (lo + hi)
-        if feasible(mid, quick=True):
+        if feasible(mid):
             hi = mid
         else:
             lo = mid

@@ -215,7 +215,7 @@ def _step_up(search: _Search, lo: int, hi: int, thorough: bool) -> tuple | None:
 
 
 def optimised_design(mission: Mission, cycles: int | None = None, *, solver_options: dict | None = None,
-                     quiet_progress: bool | None = None, warm: Design | None = None, quick: bool = False,
+                     quiet_progress: bool | None = None, warm: Design | None = None,
                      _fail_at: frozenset = frozenset()) -> Design:
     """Design the switching trajectory by the multi-phase NLP (DESIGN.md §4).
 
@@ -229,9 +229,6 @@ def optimised_design(mission: Mission, cycles: int | None = None, *, solver_opti
         keeps the caller's setting (designer.progress: they also need the ``designer`` logger at INFO)
     warm : Design, a table to start its own count from first (e.g. the last feasible design of a
         ``v_max`` bisection)
-    quick : bool, with a pinned count: try only the first starts (``warm``, then a constructed
-        one), each up to :data:`SKIM_ITERATIONS` IPOPT iterations — a fast answer to "is this
-        feasible?" for a bisection; an InfeasibleDesign may then be wrong, a design never is
 
     Returns
     -------
@@ -248,15 +245,14 @@ def optimised_design(mission: Mission, cycles: int | None = None, *, solver_opti
     """
     if quiet_progress is not None:
         with quiet(quiet_progress):
-            return optimised_design(mission, cycles, solver_options=solver_options, warm=warm, quick=quick,
-                                    _fail_at=_fail_at)
+            return optimised_design(mission, cycles, solver_options=solver_options, warm=warm, _fail_at=_fail_at)
     pinned = cycles if cycles is not None else mission.design.cycles
     max_cycles = mission.design.max_cycles if pinned is None else pinned
     bounds = necessary_bounds(mission)
     raise_if_hopeless(mission, bounds, max_cycles)
     search = _Search(mission, solver_options, _fail_at, warm)
     if pinned is not None:
-        best_n = pinned if search.count(pinned, thorough=not quick) is not None else None
+        best_n = pinned if search.count(pinned) is not None else None
     else:
         best_n = _search_counts(search, max(1, bounds.least_cycles), max_cycles)
     if best_n is None:
