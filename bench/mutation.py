@@ -12,7 +12,7 @@ survivor is either a missing test or an equivalent mutant (the docstring of the 
 ones are known to be equivalent). Never asserts: it is a measurement, like the benchmarks.
 
 The NLP's constraint groups (designer/planning/optimise/constraints.py) are mutated too; their tests
-(tests/test_nlp.py) solve many NLPs, so ``--module constraints`` takes minutes per mutant.
+(tests/test_optimise.py) solve many NLPs, so ``--module constraints`` takes minutes per mutant.
 """
 
 from __future__ import annotations
@@ -42,11 +42,12 @@ TESTS = {
     "trajectory": ["tests/test_trajectory.py"],
     "certificate": ["tests/test_certificate.py"],
     "validation": ["tests/test_validation.py"],
-    "constraints": ["tests/test_nlp.py"],
+    "constraints": ["tests/test_constraints.py", "tests/test_optimise.py"],
 }
 
-#: Where a module lives, when not at designer/<module>.py.
-FILES = {"constraints": "optimise/constraints.py"}
+#: Where each module lives under designer/.
+FILES = {"dwell": "planning/dwell.py", "trajectory": "planning/trajectory.py", "certificate": "prove/certificate.py",
+         "validation": "prove/validation.py", "constraints": "planning/optimise/constraints.py"}
 
 MUTANTS = [
     # dwell: rates and the two growth laws
@@ -108,7 +109,7 @@ MUTANTS = [
     Mutant("validation", 'checks.append(_check("path_coverage", coverage - 1.0,', 'checks.append(_check("path_coverage", coverage - 0.9,', "90 % coverage passes"),
     Mutant("validation", "first_exit = next((s.t0 for s in periods if not s.with_gps), 0.0)", "first_exit = 0.0", "max V counted from t = 0"),
     Mutant("validation", "tol = 2.0 * math.sqrt(mission.V_u)", "tol = 4.0 * math.sqrt(mission.V_u)", "path covered within twice the radius"),
-    # the NLP's constraint groups (designer/planning/optimise/constraints.py; tests/test_nlp.py is slow)
+    # the NLP's constraint groups (designer/planning/optimise/constraints.py; tests/test_optimise.py is slow)
     Mutant("constraints", "PEAK_ACCEL * norm(b - a) / c.a_max)", "PEAK_ACCEL * norm(b - a) / (c.a_max / 0.95))", "a_max on straight segments scaled by 0.95"),
     Mutant("constraints", "((c.delta * S(rho, 2)) ** 2", "((0.5 * c.delta * S(rho, 2)) ** 2", "the arc's S″ halved"),
     Mutant("constraints", "k = PEAK_RATE * (1.0 + MARGIN)", "k = 1.8 * (1.0 + MARGIN)", "peak speed 1.8 for 15/8"),
@@ -137,7 +138,7 @@ def run(mutants: list[Mutant], timeout: float) -> list[tuple[Mutant, str, float]
             if proc.returncode != 0:
                 raise SystemExit(f"the tests of {module} fail without any mutation:\n{proc.stdout.decode()[-2000:]}")
         for m in mutants:
-            path = copy / "designer" / FILES.get(m.module, f"{m.module}.py")
+            path = copy / "designer" / FILES[m.module]
             original = path.read_text()
             if original.count(m.old) != 1:
                 out.append((m, f"NOT APPLIED ({original.count(m.old)} matches)", 0.0))
