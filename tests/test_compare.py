@@ -7,6 +7,7 @@ import math
 import pytest
 
 from designer.campaign.compare import compare, min_feasible_v_max
+from designer.planning.phases import InfeasibleDesign
 from factories import mission, paper_bound
 
 PEAK_RATE = 15 / 8  # DESIGN.md §3: max S′ of the smoother step, written out (not imported from the code)
@@ -107,3 +108,14 @@ def test_an_infeasible_heuristic_is_reported_with_the_v_max_it_needs():
     assert table["optimised"]["passed"]
     text = markdown(table)
     assert "infeasible at the mission's v_max" in text and "needs v_max ≥ 8.296" in text
+
+
+def test_a_speed_no_design_reaches_stops_at_designers_limit(paper, monkeypatch):
+    # Doubling v_max from 10 m/s stops at the limit on design.v_max (10⁴ m/s), not past it.
+    import designer.campaign.compare as compare
+
+    tried = []
+    monkeypatch.setattr(compare, "_feasible", lambda m, kind, cycles, warm: tried.append(m.design.v_max) and False)
+    with pytest.raises(InfeasibleDesign, match=r"heuristic design infeasible with ≤ 100 cycles for every v_max up to 10000 m/s"):
+        min_feasible_v_max(paper, "heuristic")
+    assert tried == [10.0 * 2**k for k in range(10)] + [10000.0]

@@ -13,6 +13,7 @@ from typing import Callable, Sequence
 
 from designer.campaign.weights import best_weights
 from designer.mapping.fieldmap import fit_map
+from designer.mission.limits import LIMITS
 from designer.mission.model import Mission
 from designer.mission.settings import DESIGN_KINDS
 from designer.pipeline import assessed_design, checked_run
@@ -59,8 +60,8 @@ def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, to
     Raises
     ------
     InfeasibleDesign
-        When no speed up to 2¹⁰ times the mission's ``v_max`` is feasible (the limit is elsewhere:
-        the dwell bounds, a_max or u_max).
+        When no speed up to 2¹⁰ times the mission's ``v_max`` (and within designer's limit on
+        ``design.v_max``) is feasible (the limit is elsewhere: the dwell bounds, a_max or u_max).
     """
     if kind not in DESIGN_KINDS:
         raise ValueError(f"kind must be one of {', '.join(DESIGN_KINDS)}, got {kind!r}")
@@ -71,15 +72,11 @@ def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, to
         say(f"compare: {kind} v_max {v:.6g} m/s {'feasible' if ok else 'infeasible'} with ≤ {max_cycles} cycles")
         return ok
 
-    hi = mission.design.v_max
-    for _ in range(11):
-        if feasible(hi):
-            break
-        hi *= 2.0
-    else:
-        raise InfeasibleDesign(
-            f"{kind} design infeasible with ≤ {max_cycles} cycles for every v_max up to {hi / 2:g} m/s"
-        )
+    hi, top = mission.design.v_max, min(mission.design.v_max * 2.0**10, LIMITS["design.v_max"][1])
+    while not feasible(hi):
+        if hi >= top:
+            raise InfeasibleDesign(f"{kind} design infeasible with ≤ {max_cycles} cycles for every v_max up to {hi:g} m/s")
+        hi = min(2.0 * hi, top)
     capped = mission.replace("design.max_cycles", max_cycles)
     lo = min((optimiser_bounds if kind == "optimised" else necessary_bounds)(capped).v_max_capped, hi)
     while hi - lo > tol * hi:
