@@ -77,8 +77,12 @@ def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, to
         if hi >= top:
             raise InfeasibleDesign(f"{kind} design infeasible with ≤ {max_cycles} cycles for every v_max up to {hi:g} m/s")
         hi = min(2.0 * hi, top)
-    capped = mission.replace("design.max_cycles", max_cycles)
-    lo = min((optimiser_bounds if kind == "optimised" else necessary_bounds)(capped).v_max_capped, hi)
+    bound = optimiser_bounds if kind == "optimised" else necessary_bounds
+    if max_cycles <= LIMITS["design.max_cycles"][1]:
+        lo = bound(mission.replace("design.max_cycles", max_cycles)).v_max_capped
+    else:  # more cycles than a mission file may ask for: the bound for any count
+        lo = bound(mission).v_max_any
+    lo = min(lo, hi)
     while hi - lo > tol * hi:
         mid = 0.5 * (lo + hi)
         if feasible(mid):
