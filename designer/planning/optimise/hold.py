@@ -29,21 +29,32 @@ class Allowance:
     decay : how V̄ falls with GPS certain
     radius : the error radius the certified depth asks for
     e2 : float, m, the bound on ‖e2‖ kept (the ``hold_e2`` parameter)
-    V : float, ½ e2², kept below V_u (the ``hold_V`` parameter)
     """
 
     decay: Decay
     radius: Radius
     e2: float = 0.0
-    V: float = 0.0
+
+    @property
+    def V(self) -> float:
+        """½ e2², kept below V_u (the ``hold_V`` parameter)."""
+        return 0.5 * self.e2**2
+
+
+def keeps_hold(mission: Mission) -> bool:
+    """Whether ``mission``'s NLP keeps the hold's allowance: a certified design under the digital loop."""
+    return mission.design.certified and mission.simulation.loop == "digital"
+
+
+def e2_from_reference(mission: Mission) -> bool:
+    """Whether the bound on ‖e2‖ must come from a design's reference (no a-priori ``a_max``)."""
+    return keeps_hold(mission) and mission.design.a_max is None
 
 
 def forms(mission: Mission) -> tuple[Decay, Radius]:
     """The decay and the error radius of ``mission``'s NLP (the continuous loop's for an
     uncertified design or the continuous loop)."""
-    d = mission.design
-    digital = d.certified and mission.simulation.loop == "digital"
-    loop = loop_constants(mission) if digital else None
+    loop = loop_constants(mission) if keeps_hold(mission) else None
     if loop is not None and not math.isfinite(loop.floor):
         raise InfeasibleDesign(
             f"the digital loop at simulation.control_rate {mission.simulation.control_rate:g} Hz is too slow "
@@ -60,5 +71,5 @@ def allowance(mission: Mission, e2: float | None = None) -> Allowance:
         return Allowance(decay, radius)
     d = mission.design
     if e2 is None:
-        e2 = radius.loop.e2_bound(d.v_max, d.a_max) if d.a_max is not None else 0.0
-    return Allowance(decay, radius, e2, 0.5 * e2**2)
+        e2 = 0.0 if e2_from_reference(mission) else radius.loop.e2_bound(d.v_max, d.a_max)
+    return Allowance(decay, radius, e2)

@@ -27,7 +27,7 @@ from designer.planning.dwell import rates
 from designer.planning.heuristic import heuristic_design
 from designer.planning.optimise.bounds import necessary_bounds, raise_if_hopeless
 from designer.planning.optimise.guesses import Start, constructed, from_design, resampled
-from designer.planning.optimise.hold import Allowance, allowance
+from designer.planning.optimise.hold import Allowance, allowance, e2_from_reference
 from designer.planning.optimise.plan import Plan, plan
 from designer.planning.optimise.solve import Attempt, failure_message, solve
 from designer.planning.phases import PEAK_RATE, Design, InfeasibleDesign, Phase, as_point
@@ -65,7 +65,7 @@ class _Search:
     def _first_allowance(self) -> Allowance:
         """The a-priori allowance, or (acceleration free) the one of the heuristic's reference."""
         m = self.mission
-        if m.design.a_max is not None or not m.design.certified or m.simulation.loop == "continuous":
+        if not e2_from_reference(m):
             return allowance(m)
         h = self.heuristic()
         return allowance(m, HOLD_SLACK * float(hold_terms(m, h).e2.max()) if h is not None else 0.0)
@@ -103,7 +103,7 @@ class _Search:
         only the given design's, the neighbour's and the constructed start, each up to
         :data:`SKIM_ITERATIONS` (a count that fails from them is marked :attr:`skimmed`, and tried
         again thoroughly when asked)."""
-        if geo is None and N in self.best and (thorough <= (N not in self.skimmed)):
+        if geo is None and N in self.best and not (thorough and N in self.skimmed):
             return self.best[N]
         self.skimmed.discard(N)
         m = self.mission
@@ -267,7 +267,7 @@ def _held(search: _Search, best: Attempt) -> Attempt:
     module docstring). A re-solve that fails leaves the last winner: the certificate of the
     digital loop (designer.pipeline.assessed_design) then says what it lacks."""
     m = search.mission
-    if m.design.a_max is not None or not m.design.certified or m.simulation.loop == "continuous":
+    if not e2_from_reference(m):
         return best
     for _ in range(HOLD_ROUNDS):
         e2 = float(hold_terms(m, _design_from(m, best, search, 0)).e2.max())
