@@ -118,7 +118,7 @@ class Decay:
 
 def decay_law(lambda_a: float, loop=None) -> Decay:
     """The decay of a certified design under ``loop`` (designer.prove.certificate.Loop; None: eq. 22)."""
-    if loop is None or loop.period == 0.0:
+    if loop is None:
         return Decay(0.5 * lambda_a)
     return Decay(loop.rate, loop.floor, loop.period)
 
