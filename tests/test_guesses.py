@@ -98,8 +98,11 @@ def test_parameters_follow_PARAMS_order():
     hold = allowance(m)
     pv = parameters(m, hold)
     expected = {"v_max": 10.0, "a_max": 25.0, "u_max": 1.0, "energy_weight": 0.4,
-                "cushion_depth": m.design.cushion_depth, "hold_e2": hold.e2, "hold_V": 0.5 * hold.e2**2}
+                "cushion_depth": m.design.cushion_depth, "hold_e2": hold.e2, "hold_V": 0.5 * hold.e2**2,
+                "coverage_weight": 0.0}
     assert pv.tolist() == pytest.approx([expected[name] for name in PARAMS])
+    expected["coverage_weight"] = 3.5
+    assert parameters(m, hold, 3.5).tolist() == pytest.approx([expected[name] for name in PARAMS])
     assert hold.e2 > 0  # a digital loop with a_max keeps an a-priori allowance
 
 

@@ -48,7 +48,7 @@ RHO_MAX = 0.999
 CACHE_SIZE = 48
 
 #: The parameters of every problem, in order.
-PARAMS = ("v_max", "a_max", "u_max", "energy_weight", "cushion_depth", "hold_e2", "hold_V")
+PARAMS = ("v_max", "a_max", "u_max", "energy_weight", "cushion_depth", "hold_e2", "hold_V", "coverage_weight")
 
 
 @dataclass
@@ -403,7 +403,9 @@ def _assemble(mission: Mission, geo: Plan) -> Problem:
 
     tiling_start = sum(part.numel() for part in g_parts[: len(fns)])
     g = ca.vertcat(*g_parts)
-    f_obj = total + (P[PARAMS.index("energy_weight")] * energy if mission.design.objective == "time_energy" else 0)
+    # The elastic problem's reward for covered arc (designer.planning.optimise.solve; 0 otherwise).
+    covered = P[PARAMS.index("coverage_weight")] * ca.sum1(X[variables["delta"].tolist()])
+    f_obj = total + (P[PARAMS.index("energy_weight")] * energy if mission.design.objective == "time_energy" else 0) - covered
     named = {name: ca.horzcat(*cols) for name, cols in outputs.items()}
     evaluate = ca.Function("evaluate", [X, P], [*named.values(), total], ["x", "p"], [*named.keys(), "mission_time"])
     parts = {"keys": keys, "offsets": offsets, "data": data, "row_start": row_start, "tiling_start": tiling_start,

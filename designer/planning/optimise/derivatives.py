@@ -69,6 +69,7 @@ def pair_function(mission: Mission, prev, key) -> PairFunction:
         a_start = ca.DM(np.asarray(mission.x_hat0[: mission.p], float))
     g, time_i, energy_i = cur.cycle(z, ell_in, a_start, pv, d)[:3]
     f = time_i + (pv[PARAMS.index("energy_weight")] * energy_i if mission.design.objective == "time_energy" else 0)
+    f -= pv[PARAMS.index("coverage_weight")] * z[cur.offset("delta")]
     lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.numel())
     J = ca.jacobian(g, w)
     H = ca.hessian(lam_f * f + ca.dot(lam_g, g), w)[0]

@@ -48,12 +48,13 @@ class Start:
         return len(self.starts)
 
 
-def parameters(mission: Mission, hold: Allowance) -> np.ndarray:
-    """The parameter vector of a problem (unused ones get a harmless 1), in :data:`PARAMS` order."""
+def parameters(mission: Mission, hold: Allowance, coverage_weight: float = 0.0) -> np.ndarray:
+    """The parameter vector of a problem (unused ones get a harmless 1), in :data:`PARAMS` order;
+    ``coverage_weight`` (s/m) is the elastic problem's reward for covered arc (0: the problem itself)."""
     d = mission.design
     values = {"v_max": d.v_max, "a_max": d.a_max or 1.0, "u_max": d.u_max or 1.0,
               "energy_weight": d.energy_weight, "cushion_depth": d.cushion_depth,
-              "hold_e2": hold.e2, "hold_V": hold.V}
+              "hold_e2": hold.e2, "hold_V": hold.V, "coverage_weight": coverage_weight}
     return np.array([values[name] for name in PARAMS], float)
 
 
@@ -120,6 +121,13 @@ def from_solution(prob: Problem, x: np.ndarray, pv: np.ndarray, source: str) -> 
     v = {name: x[ix] for name, ix in prob.variables.items()}
     return Start(np.column_stack([v["T_A"], v["T_U1"], v["T_U2"], v["T_U3"]]), v["s"], v["delta"],
                  np.array(named["exit"]).T, np.array(named["cushion"]).T, source)
+
+
+def truncated(start: Start, N: int, source: str) -> Start:
+    """The first ``N`` cycles of a start of more cycles, as they are. Its arcs cover only part of
+    the path, so where each cycle of ``start`` keeps its own rows (a feasible heuristic's), it is a
+    feasible start of the elastic problem of ``N`` cycles (designer.planning.optimise.solve)."""
+    return Start(start.durations[:N], start.starts[:N], start.deltas[:N], start.exits[:N], start.cushions[:N], source)
 
 
 def resampled(start: Start, N: int, length: float, source: str) -> Start:

@@ -1,12 +1,18 @@
 """The optimised design: the search over cycle counts, and the phase table of the best solve.
 
-The count is searched from the least count the necessary bounds allow (designer.planning.optimise.bounds):
-steps of 1, 2, 4, … upward while the mission gets faster, then a bisection of the bracket found,
-then the winner's neighbours are confirmed. Each count starts from its nearest solved count's
-solution resampled to it (neighbouring optima are nearly alike cycle by cycle); a solve that fails
-is retried from a constructed start (or the heuristic's), from the solution of the paper's problem
-at that count, and with IPOPT's other barrier update; a count that fails from every start is
-reported and stepped over, never the end of the search.
+Every count is solved elastic (designer.planning.optimise.solve): where it can cover the path its
+solution is its time optimum, where it cannot it covers as much as it can, and IPOPT converges in
+both cases. So the search first finds the least count that covers the path: from the least count
+the necessary bounds allow (designer.planning.optimise.bounds) it jumps to the count the last
+short count's coverage per cycle asks for, then checks the count below (bisecting down if that
+covers too). From there it steps up 1, 2, 4, … while the mission gets faster, bisects the bracket
+found, and confirms the winner's neighbours.
+
+Each count starts from its nearest solved count's solution resampled to it (neighbouring optima
+are nearly alike cycle by cycle). A solve that fails to converge is retried from a constructed
+start (or the heuristic's), from the solution of the paper's problem at that count, and with
+IPOPT's other barrier update; a count that fails from every start is reported and stepped over,
+never the end of the search. A pinned count that comes out short is tried from every start too.
 
 A certified design under the digital loop keeps the hold's allowance (designer.planning.optimise.hold).
 When the mission leaves the acceleration free, its bound on ‖e2‖ is first taken from the
@@ -26,7 +32,7 @@ from designer.mission.model import Mission
 from designer.planning.dwell import rates
 from designer.planning.heuristic import heuristic_design
 from designer.planning.optimise.bounds import necessary_bounds, raise_if_hopeless
-from designer.planning.optimise.guesses import Start, constructed, from_design, resampled
+from designer.planning.optimise.guesses import Start, constructed, from_design, resampled, truncated
 from designer.planning.optimise.hold import Allowance, allowance, e2_from_reference
 from designer.planning.optimise.plan import Plan, plan
 from designer.planning.optimise.solve import Attempt, failure_message, solve
@@ -37,10 +43,6 @@ from designer.prove.certificate import hold_terms
 
 #: IPOPT options of the last retry of a count (the caller's own options still win).
 RETRY_OPTIONS = {"mu_strategy": "adaptive"}
-
-#: IPOPT's iteration limit for the first starts of a count below the first feasible one (a count
-#: that needs more is tried again with every start if it can matter, see :func:`_search_counts`).
-SKIM_ITERATIONS = 200
 
 #: Re-solves of the winner with its own reference's bound on ‖e2‖, and the slack kept on it.
 HOLD_ROUNDS = 4
@@ -59,7 +61,8 @@ class _Search:
         self.best: dict[int, Attempt | None] = {}
         self.fail_at = fail_at  # counts whose solves are made to fail (tests of the search)
         self._heuristic = None
-        self.skimmed: set[int] = set()  # counts failed from the first starts only
+        self.coverage: dict[int, float] = {}  # short counts: the most of the path they covered, m
+        self.converged: dict[int, Attempt] = {}  # per count on its own plan, the best converged solve (feasible or short)
         self.hold = self._first_allowance()
 
     def _first_allowance(self) -> Allowance:
@@ -84,7 +87,7 @@ class _Search:
         own = dict(mission.design.solver_options)  # the mission's own options win over a retry's
         hold = self.hold if mission is self.mission else allowance(mission)
         options = {**{k: v for k, v in (retry or {}).items() if k not in own}, **(self.options or {})}
-        tried = solve(mission, geo, start, hold, options)
+        tried = solve(mission, geo, start, hold, options, elastic=True)
         if geo.cycles in self.fail_at and mission is self.mission:
             for a in tried:
                 a.success, a.status = False, "Injected_Failure"
@@ -92,39 +95,39 @@ class _Search:
         return tried[-1]
 
     def cold_start(self, mission: Mission, geo: Plan) -> Start:
-        """The heuristic's table when it has this count and plan, else a constructed start."""
+        """The heuristic's table when it has this count and plan, its first cycles when it has more
+        (a start that keeps every row but the coverage), else a constructed start."""
         h = self.heuristic()
-        if h is not None and h.feasible and h.cycles == geo.cycles and geo == plan(mission, geo.cycles):
-            return from_design(h, "heuristic")
+        if h is not None and h.feasible and mission is self.mission and geo == plan(mission, geo.cycles):
+            if h.cycles == geo.cycles:
+                return from_design(h, "heuristic")
+            if h.cycles > geo.cycles:
+                return truncated(from_design(h, ""), geo.cycles, f"the heuristic's first {geo.cycles} cycles")
         return constructed(mission, geo, self.hold if mission is self.mission else allowance(mission))
 
-    def count(self, N: int, geo: Plan | None = None, thorough: bool = True) -> Attempt | None:
-        """The best feasible solve of ``N`` cycles (None when every start fails). Not ``thorough``:
-        only the given design's, the neighbour's and the constructed start, each up to
-        :data:`SKIM_ITERATIONS` (a count that fails from them is marked :attr:`skimmed`, and tried
-        again thoroughly when asked)."""
-        if geo is None and N in self.best and not (thorough and N in self.skimmed):
+    def count(self, N: int, geo: Plan | None = None, thorough: bool = False) -> Attempt | None:
+        """The best feasible solve of ``N`` cycles (None when it has none), from the first start that
+        converges: the given design's, the nearest solved count's, the constructed one, then the
+        paper problem's solution and the cold start with IPOPT's other barrier update. A count that
+        comes out short keeps its coverage in :attr:`coverage` and, unless ``thorough``, is not
+        tried again from the other starts."""
+        if geo is None and N in self.best:
             return self.best[N]
-        self.skimmed.discard(N)
         m = self.mission
         geo = plan(m, N) if geo is None else geo
         d = m.design
-        first = []  # the starts a count that is not tried thoroughly gets
+        starts = []
         if self.warm is not None and self.warm.cycles == N:
-            first.append(lambda: _slowed(from_design(self.warm, "given design"), self.warm.peak_speed / d.v_max))
+            starts.append((lambda: _slowed(from_design(self.warm, "given design"), self.warm.peak_speed / d.v_max), None))
         near = self._nearest(N)
         if near is not None:
-            first.append(lambda: resampled(near.as_start(""), N, m.path.length, f"from {near.cycles} cycles"))
-        first.append(lambda: self.cold_start(m, geo))
-        if not thorough:
-            starts = [(make, {"max_iter": SKIM_ITERATIONS}) for make in first]
-        else:
-            starts = [(make, None) for make in first]
-            if d.certified or d.exit_level != "fixed":
-                starts.append((lambda: self._paper_start(geo), None))
-            # Last, the cold start again with IPOPT's other barrier update (it converges where the
-            # default stalls on some problems, and stalls on others).
-            starts.append((lambda: self.cold_start(m, geo), RETRY_OPTIONS))
+            starts.append((lambda: resampled(near.as_start(""), N, m.path.length, f"from {near.cycles} cycles"), None))
+        starts.append((lambda: self.cold_start(m, geo), None))
+        if d.certified or d.exit_level != "fixed":
+            starts.append((lambda: self._paper_start(geo), None))
+        # Last, the cold start again with IPOPT's other barrier update (it converges where the
+        # default stalls on some problems, and stalls on others).
+        starts.append((lambda: self.cold_start(m, geo), RETRY_OPTIONS))
         result = None
         for make, retry in starts:
             start = make()
@@ -134,12 +137,18 @@ class _Search:
             if a.feasible:
                 result = a
                 break
+            if a.short:
+                if a.coverage > self.coverage.get(N, 0.0) and geo == plan(m, N):
+                    self.coverage[N], self.converged[N] = a.coverage, a
+                if not thorough:
+                    break
         if result is None:
-            say(f"optimise: {N:4d} cycles  failed from every start" + ("" if thorough else " tried so far (more if needed)"))
-            if not thorough:
-                self.skimmed.add(N)
+            say(f"optimise: {N:4d} cycles  " + (f"short: they cover at most {self.coverage[N]:.6g} of {m.path.length:.6g} m"
+                                                 if N in self.coverage else "failed from every start"))
         if geo == plan(m, N):
             self.best[N] = result
+            if result is not None:
+                self.converged[N] = result
         return result
 
     def _paper_start(self, geo: Plan) -> Start | None:
@@ -149,11 +158,11 @@ class _Search:
         return a.as_start("paper problem") if a.feasible else None
 
     def _nearest(self, N: int) -> Attempt | None:
-        solved = [a for n, a in self.best.items() if a is not None]
-        return min(solved, key=lambda a: (abs(a.cycles - N), a.cycles), default=None)
+        """The converged solve (feasible, or short: its arcs are then stretched to the path) of the count nearest ``N``."""
+        return min(self.converged.values(), key=lambda a: (abs(a.cycles - N), a.cycles), default=None)
 
-    def time(self, N: int, thorough: bool = True) -> float:
-        a = self.count(N, thorough=thorough)
+    def time(self, N: int) -> float:
+        a = self.count(N)
         return a.mission_time if a is not None else math.inf
 
 
@@ -164,18 +173,14 @@ def _slowed(start: Start, factor: float) -> Start:
 
 
 def _search_counts(search: _Search, lo: int, hi: int) -> int | None:
-    """The best count in [lo, hi]: step up 1, 2, 4, … while faster, bisect the bracket, confirm
-    the winner's neighbours. Counts that fail count as infinitely slow but are stepped over.
-
-    Below the first feasible count the steps try only the first starts of each count (counts
-    below the least feasible one fail from every start, and that is most of the cost at survey
-    scale); the winner's lower neighbour is then tried thoroughly, and if no count was feasible
-    the steps are tried thoroughly again."""
-    f = search.time
-    best = _step_up(search, lo, hi, thorough=False) or _step_up(search, lo, hi, thorough=True)
-    if best is None:
+    """The best count in [lo, hi]: from the least count that covers the path (:func:`_least_covering`),
+    step up 1, 2, 4, … while faster, bisect the bracket, confirm the winner's neighbours. Counts
+    that fail count as infinitely slow but are stepped over."""
+    least = _least_covering(search, lo, hi)
+    if least is None:
         return None
-    prev, best, n = best
+    f = search.time
+    prev, best, n = _step_up(search, least, hi)
     a, b = prev, min(n, hi)
     m = best
     while b - a > 2:
@@ -196,22 +201,50 @@ def _search_counts(search: _Search, lo: int, hi: int) -> int | None:
         return m
 
 
-def _step_up(search: _Search, lo: int, hi: int, thorough: bool) -> tuple | None:
-    """Steps of 1, 2, 4, … from ``lo`` while the mission gets faster: (the count tried before the
-    best one, or the best itself when it came first; the best count; the count the steps stopped
-    at); None when none was feasible. Before the first feasible count, counts are tried
-    ``thorough``ly or not."""
+def _least_covering(search: _Search, lo: int, hi: int) -> int | None:
+    """The least count in [lo, hi] with a feasible solve (None when none up to ``hi`` has one).
+
+    From ``lo``, each short count's coverage per cycle gives the count that would cover the path
+    (at most twice the count); a count that failed to converge is stepped over by a step that
+    doubles. Below the first count that covers, the count under it is checked, and the gap to the
+    last short count bisected while that covers too."""
+    length = search.mission.path.length
+    short, n, step = lo - 1, lo, 1
+    while search.count(n) is None:
+        if n >= hi:
+            return None
+        short = n
+        covered = search.coverage.get(n, 0.0)
+        if covered > 0.0:
+            n = min(max(n + 1, math.ceil(n * length / covered)), 2 * n)
+        else:
+            n, step = n + step, 2 * step
+        n = min(n, hi)
+    covering, below = n, n - 1
+    while covering - short > 1:
+        if search.count(below) is None:
+            short = below
+        else:
+            covering = below
+        below = (short + covering) // 2
+    return covering
+
+
+def _step_up(search: _Search, lo: int, hi: int) -> tuple:
+    """Steps of 1, 2, 4, … from ``lo`` (a feasible count) while the mission gets faster: (the
+    count tried before the best one, or the best itself when it came first; the best count; the
+    count the steps stopped at)."""
     n, step = lo, 1
     best, prev, last = None, None, None
     f = search.time
     while n <= hi:
-        t = f(n, thorough=thorough or best is not None)
-        if best is not None and t > f(best) and math.isfinite(f(best)):
+        t = f(n)
+        if best is not None and t > f(best):
             break
         if math.isfinite(t) and (best is None or t < f(best)):
             prev, best = last, n
         last, n, step = n, n + step, step * 2
-    return None if best is None else (best if prev is None else prev, best, n)
+    return (best if prev is None else prev, best, n)
 
 
 def optimised_design(mission: Mission, cycles: int | None = None, *, solver_options: dict | None = None,
@@ -252,7 +285,7 @@ def optimised_design(mission: Mission, cycles: int | None = None, *, solver_opti
     raise_if_hopeless(mission, bounds, max_cycles)
     search = _Search(mission, solver_options, _fail_at, warm)
     if pinned is not None:
-        best_n = pinned if search.count(pinned) is not None else None
+        best_n = pinned if search.count(pinned, thorough=True) is not None else None
     else:
         best_n = _search_counts(search, max(1, bounds.least_cycles), max_cycles)
     if best_n is None:

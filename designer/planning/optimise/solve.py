@@ -1,5 +1,13 @@
 """One IPOPT solve of one cycle count, its options, and the progress lines.
 
+A count is solved *elastic* where its arcs are free (plans "disk" and "free"): the row by which
+the arcs cover the path (Σδ = L) becomes Σδ ≤ L, and the objective rewards covered arc at
+:func:`coverage_weight` s/m. That problem is feasible at every count, so IPOPT converges on it
+instead of wandering where the count is too small, and its answer says which: where the count can
+cover the path, the weight (an exact penalty, far above the row's multiplier at a time optimum)
+makes its solution the time optimum of the count itself; where it cannot, the solution covers as
+much of the path as the count can, which tells the cycle search how many cycles it lacks.
+
 The IPOPT options live in :data:`IPOPT_OPTIONS`; a mission's ``design.solver_options`` and the
 ``solver_options`` of a Python call override them key by key. Every solve prints one line on
 stderr (count, status, iterations, seconds, mission time) unless silenced by
@@ -19,7 +27,7 @@ from designer import interrupt
 from designer.mission.model import Mission
 from designer.planning.optimise.builder import Problem, problem
 from designer.planning.optimise.derivatives import derivative_functions
-from designer.planning.optimise.guesses import Start, from_solution, pack, parameters
+from designer.planning.optimise.guesses import Start, arc_time, from_solution, pack, parameters
 from designer.planning.optimise.hold import Allowance
 from designer.planning.optimise.plan import Plan
 from designer.progress import say
@@ -45,6 +53,11 @@ IPOPT_OPTIONS = {
 #: A solution is feasible when no constraint row is violated by more than this (its row's unit).
 FEASIBLE_VIOLATION = 1e-8
 
+#: The elastic problem's reward per metre of covered arc, in units of the least time a metre of arc
+#: takes at the limits (:func:`coverage_weight`). The coverage row's multiplier at a time optimum is
+#: about 1.3 of that unit on the long loops of bench/bench_nlp.py, at the least count that covers them too.
+ELASTIC_WEIGHT = 50.0
+
 #: Rounds of moving polyline arc ends across vertices (see :func:`solve`).
 SEGMENT_ROUNDS = 6
 
@@ -54,6 +67,13 @@ def options(mission: Mission, overrides: dict | None = None) -> dict:
     out.update(dict(mission.design.solver_options))
     out.update(overrides or {})
     return out
+
+
+def coverage_weight(mission: Mission, cycles: int) -> float:
+    """The elastic problem's reward for covered arc, s/m: :data:`ELASTIC_WEIGHT` times the least
+    time per metre of an arc of ``L / cycles`` at the limits (v_max, and a_max when set)."""
+    arc = mission.path.length / cycles
+    return ELASTIC_WEIGHT * arc_time(arc, mission) / arc
 
 
 def _solver(mission: Mission, prob: Problem, opts: dict) -> tuple[ca.Function, float]:
@@ -82,6 +102,7 @@ class Attempt:
     mission_time : s (of the solution, feasible or not)
     start : where the solve started (Start.source)
     hold : the hold's allowance it was solved with; params : its parameter vector
+    elastic : solved elastic (see the module docstring); coverage : m, the path its arcs cover
     """
 
     cycles: int
@@ -100,31 +121,46 @@ class Attempt:
     problem: Problem
     hold: Allowance
     params: np.ndarray
+    elastic: bool = False
+    coverage: float = math.nan
 
     @property
     def feasible(self) -> bool:
+        """Converged, and within :data:`FEASIBLE_VIOLATION` of every row of the problem itself
+        (an elastic solve only when its arcs cover the path)."""
         return self.success and self.violation <= FEASIBLE_VIOLATION
+
+    @property
+    def short(self) -> bool:
+        """An elastic solve that converged with arcs that do not cover the path: the count lacks cycles."""
+        return self.elastic and self.success and not self.feasible and self.worst_group == "arc_coverage"
 
     def row(self) -> dict:
         """The solve's record in ``design.solver["solves"]``."""
         return {"cycles": self.cycles, "status": self.status, "feasible": self.feasible,
                 "iterations": self.iterations, "solve_time": self.solve_time, "build_time": self.build_time,
                 "constraint_violation": self.violation, "worst_group": self.worst_group or None,
-                "mission_time": self.mission_time if self.feasible else None, "start": self.start}
+                "mission_time": self.mission_time if self.feasible else None, "start": self.start,
+                "elastic": self.elastic, "coverage": self.coverage}
 
     def as_start(self, source: str) -> Start:
         return from_solution(self.problem, self.x, self.params, source)
 
 
-def solve_from(mission: Mission, geo: Plan, start: Start, hold: Allowance, solver_options: dict | None = None) -> Attempt:
-    """Solve the NLP of ``geo`` from ``start`` once, keeping the hold's allowance ``hold``; prints
-    the progress line."""
+def solve_from(mission: Mission, geo: Plan, start: Start, hold: Allowance, solver_options: dict | None = None,
+               elastic: bool = False) -> Attempt:
+    """Solve the NLP of ``geo`` from ``start`` once, keeping the hold's allowance ``hold``, elastic
+    or not (see the module docstring; only where the plan's arcs are free); prints the progress line."""
     prob, build = problem(mission, geo)
     solver, build_solver = _solver(mission, prob, options(mission, solver_options))
-    pv = parameters(mission, hold)
+    elastic = elastic and geo.kind != "fixed"
+    pv = parameters(mission, hold, coverage_weight(mission, geo.cycles) if elastic else 0.0)
     x0 = pack(mission, prob, start, hold)
+    lbg = prob.lbg.copy()
+    if elastic:
+        lbg[prob.groups["arc_coverage"]] = -math.inf
     clock = time.perf_counter()
-    sol = solver(x0=x0, p=pv, lbx=prob.lbx, ubx=prob.ubx, lbg=prob.lbg, ubg=prob.ubg)
+    sol = solver(x0=x0, p=pv, lbx=prob.lbx, ubx=prob.ubx, lbg=lbg, ubg=prob.ubg)
     interrupt.check()  # IPOPT may have swallowed a Ctrl-C
     elapsed = time.perf_counter() - clock
     stats = solver.stats()
@@ -143,19 +179,23 @@ def solve_from(mission: Mission, geo: Plan, start: Start, hold: Allowance, solve
         iterations=int(stats.get("iter_count", -1)), solve_time=elapsed, build_time=build + build_solver,
         violation=float(viol.max()) if viol.size else 0.0, worst_group=worst_group, worst_violation=worst,
         mission_time=total, x=x, lam_g=np.array(sol["lam_g"]).ravel(), start=start.source, problem=prob,
-        hold=hold, params=pv,
+        hold=hold, params=parameters(mission, hold), elastic=elastic,
+        coverage=float(x[prob.variables["delta"]].sum()),
     )
+    outcome = (f"covers {attempt.coverage:.6g} of {mission.path.length:.6g} m" if attempt.short
+               else f"mission {total:.4f} s" + ("" if attempt.feasible else " (infeasible)"))
     say(f"optimise: {attempt.cycles:4d} cycles  {attempt.status:<28s} {attempt.iterations:4d} it  {elapsed:6.2f} s"
         + (f" (+{attempt.build_time:.2f} s build)" if attempt.build_time else "")
-        + f"  mission {total:.4f} s" + ("" if attempt.feasible else " (infeasible)") + f"  [{start.source}]")
+        + f"  {outcome}  [{'elastic, ' if elastic else ''}{start.source}]")
     return attempt
 
 
-def solve(mission: Mission, geo: Plan, start: Start, hold: Allowance, solver_options: dict | None = None) -> list[Attempt]:
+def solve(mission: Mission, geo: Plan, start: Start, hold: Allowance, solver_options: dict | None = None,
+          elastic: bool = False) -> list[Attempt]:
     """Solve from ``start``; on a polyline, arc ends that the solution pushes against a vertex
     are moved to the neighbouring segment and the problem re-solved from the solution, up to
     :data:`SEGMENT_ROUNDS` times, while it gets faster. Returns every solve, the best last."""
-    tried = [solve_from(mission, geo, start, hold, solver_options)]
+    tried = [solve_from(mission, geo, start, hold, solver_options, elastic)]
     best = tried[0]
     for _ in range(SEGMENT_ROUNDS):
         g = best.problem.plan
@@ -164,7 +204,7 @@ def solve(mission: Mission, geo: Plan, start: Start, hold: Allowance, solver_opt
         moved = _moved_segments(mission, best)
         if moved is None:
             break
-        trial = solve_from(mission, replace(g, segments=moved), best.as_start(best.start), hold, solver_options)
+        trial = solve_from(mission, replace(g, segments=moved), best.as_start(best.start), hold, solver_options, elastic)
         tried.append(trial)
         if not (trial.feasible and trial.mission_time < best.mission_time - 1e-9):
             break
@@ -208,8 +248,11 @@ def failure_message(mission: Mission, tried: list[Attempt]) -> str:
     counts = sorted({a.cycles for a in tried})
     span = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]}–{counts[-1]}"
     unit = worst.problem.units.get(worst.worst_group, "")
+    shortfall = (f": its arcs cover at most {worst.coverage:.4g} of the path's {mission.path.length:.4g} m while "
+                 "keeping every other constraint" if worst.short else "")
     return (
         f"no feasible design with {span} cycles (v_max {mission.design.v_max:g} m/s): at best "
         f"({worst.cycles} cycles) IPOPT ends with status {worst.status} and constraint group "
         f"'{worst.worst_group or '?'}' violated by {worst.worst_violation:.3g}" + (f" (in {unit})" if unit else "")
+        + shortfall
     )
