@@ -134,7 +134,7 @@ def test_tiling_rows_vanish_on_a_tiling_start(factory):
         tiling = np.concatenate([prob.groups["arc_contiguous"], prob.groups["arc_coverage"]])
         assert np.all(prob.lbg[tiling] == 0.0) and np.all(prob.ubg[tiling] == 0.0)
         built = constructed(m, prob.plan, hold)
-        for start in (built, resampled(constructed(m, plan(m, N + 1), hold), N, m.path.length, "resampled")):
+        for start in (built, resampled(constructed(m, plan(m, N + 1), hold), plan(m, N), m.path.length, "resampled")):
             x = pack(m, prob, start, hold)
             assert np.allclose(_g(prob, x, parameters(m, hold))[tiling], 0.0, atol=1e-12)
         # An arc 0.1 m longer leaves the path short of covered by as much; an arc moved by 0.1 m

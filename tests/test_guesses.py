@@ -15,7 +15,7 @@ from designer.planning.optimise.builder import RHO_MAX, T_MIN, PARAMS, problem
 from designer.planning.optimise.guesses import (Start, arc_time, constructed, from_design, pack, parameters,
                                                  resampled, segment_time)
 from designer.planning.optimise.hold import allowance
-from designer.planning.optimise.plan import plan
+from designer.planning.optimise.plan import Plan, plan
 from factories import mission
 
 LINKAGE = ("V_decay", "V_tail", "V_growth")
@@ -114,11 +114,19 @@ def _start(M, length=12.0, reverse=False):
     return Start(rng.uniform(0.1, 1.0, (M, 4)), starts, deltas, rng.normal(size=(M, 2)), rng.normal(size=(M, 2)), "old")
 
 
+def _plan(N, length=12.0):
+    """A plan of N equal arcs of a 2-D path (only the fields resampled reads are meaningful)."""
+    rng = np.random.default_rng(100 + N)
+    delta = length / N
+    points = lambda: tuple(tuple(p) for p in rng.normal(size=(N, 2)))  # noqa: E731
+    return Plan("disk", (0,) * N, (-1,) * N, (0,) * N, False, tuple(delta * np.arange(N)), delta, points(), points())
+
+
 @pytest.mark.parametrize("M, N", [(3, 5), (5, 3), (4, 4), (1, 3), (4, 1)])
 @pytest.mark.parametrize("reverse", [False, True])
 def test_resampled_keeps_the_first_cycle_and_tiles_the_path(M, N, reverse):
     old = _start(M, reverse=reverse)
-    new = resampled(old, N, 12.0, "resampled")
+    new = resampled(old, _plan(N), 12.0, "resampled")
     assert new.cycles == N and new.source == "resampled"
     assert new.deltas.sum() == pytest.approx(12.0)
     assert np.all(new.durations >= T_MIN)
@@ -136,6 +144,18 @@ def test_resampled_keeps_the_first_cycle_and_tiles_the_path(M, N, reverse):
     assert new.durations[0, 2] == pytest.approx(max(rate * new.deltas[0], T_MIN))
     if M == N:
         assert np.array_equal(new.durations, old.durations) and np.array_equal(new.deltas, old.deltas)
+
+
+def test_resampled_from_a_short_count_takes_the_plans_arcs_and_points():
+    # An elastic solve's short count covers 9 of 12 m: its points lie along its own arcs, not the
+    # plan's, so the new count keeps only its durations (interpolated) and U2's speed.
+    old = _start(3, length=9.0)
+    geo = _plan(5)
+    new = resampled(old, geo, 12.0, "from 3 cycles")
+    assert np.array_equal(new.starts, geo.starts) and np.allclose(new.deltas, 12.0 / 5)
+    assert np.array_equal(new.exits, np.array(geo.exits)) and np.array_equal(new.cushions, np.array(geo.cushions))
+    assert np.array_equal(new.durations[0, [0, 1, 3]], old.durations[0, [0, 1, 3]])
+    assert new.durations[0, 2] == pytest.approx(old.durations[0, 2] / old.deltas[0] * new.deltas[0])
 
 
 def test_segment_time_closed_forms():

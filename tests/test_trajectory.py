@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from designer.geometry import Circle, Polyline, Spline
 from designer.planning.heuristic import heuristic_design
-from designer.planning.trajectory import acceleration, blend, reference, smoother_step
+from designer.planning.trajectory import acceleration, blend, reference, smoother_step, velocity
 from factories import mission
 
 unit = st.floats(0.0, 1.0, allow_nan=False)
@@ -232,3 +232,17 @@ def test_curvature_vector_is_the_second_arclength_derivative(path):
     k = path.curvature_vector(s)
     np.testing.assert_allclose(k, fd, atol=2e-5)
     np.testing.assert_allclose(np.linalg.norm(k, axis=-1), path.curvature(s), rtol=1e-7, atol=1e-12)
+
+
+def test_velocity_is_the_positional_part_of_the_references_derivative():
+    # Sampled out of order and beyond both ends: the phase sort must not reorder the answer.
+    m = mission()
+    d = heuristic_design(m)
+    t = np.random.default_rng(3).uniform(-0.5, d.mission_time + 0.5, 2001)
+    v = velocity(d, m.path, t)
+    assert v.shape == (t.size, m.p)
+    assert np.array_equal(v, reference(d, m.path, t)[1][:, : m.p])
+    # and a central difference of the positions, away from the phase joints
+    h = 1e-6
+    fd = (reference(d, m.path, t + h)[0] - reference(d, m.path, t - h)[0])[:, : m.p] / (2 * h)
+    assert np.allclose(v, fd, atol=1e-4)

@@ -45,6 +45,17 @@ def phase_index(design: Design, t: np.ndarray) -> np.ndarray:
     return np.clip(np.searchsorted(starts, np.asarray(t, float), side="right") - 1, 0, len(design.phases) - 1)
 
 
+def _by_phase(design: Design, t: np.ndarray):
+    """(phase index, indices of the times of ``t`` in it) for every phase holding some time:
+    one stable sort of the phase indices instead of one scan of ``t`` per phase."""
+    index = phase_index(design, t)
+    order = np.argsort(index, kind="stable")
+    ends = np.cumsum(np.bincount(index, minlength=len(design.phases)))
+    for i, (lo, hi) in enumerate(zip(np.concatenate([[0], ends[:-1]]), ends)):
+        if hi > lo:
+            yield i, order[lo:hi]
+
+
 def reference(design: Design, path, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The reference state and its time derivative at times ``t``.
 
@@ -61,27 +72,38 @@ def reference(design: Design, path, t: np.ndarray) -> tuple[np.ndarray, np.ndarr
     x_d_dot : ndarray, shape (k, n), its time derivative
     """
     t = np.atleast_1d(np.asarray(t, float))
+    pos, vel = _motion(design, path, t, positions=True)
+    rest = np.broadcast_to(np.asarray(design.rest, float), (t.size, len(design.rest)))
+    return np.hstack([pos, rest]), np.hstack([vel, np.zeros_like(rest)])
+
+
+def velocity(design: Design, path, t: np.ndarray) -> np.ndarray:
+    """The reference's velocity ``ẋ̄_d`` at times ``t`` (s, shape (k,)): shape (k, p), m/s (the
+    positional part of :func:`reference`'s derivative, without building the state)."""
+    return _motion(design, path, np.atleast_1d(np.asarray(t, float)), positions=False)[1]
+
+
+def _motion(design: Design, path, t: np.ndarray, positions: bool) -> tuple[np.ndarray | None, np.ndarray]:
+    """Positions (when asked) and velocities of the reference at times ``t``, shapes (k, p)."""
     phases = design.phases
     p = len(phases[0].start)
-    index = phase_index(design, t)
-    pos = np.empty((t.size, p))
+    pos = np.empty((t.size, p)) if positions else None
     vel = np.empty((t.size, p))
-    for i, ph in enumerate(phases):
-        sel = np.nonzero(index == i)[0]
-        if sel.size == 0:
-            continue
+    for i, sel in _by_phase(design, t):
+        ph = phases[i]
         rho = (t[sel] - ph.t0) / ph.duration
         S, dS = smoother_step(rho), smoother_step(rho, 1) / ph.duration
         dS = np.where((rho < 0.0) | (rho > 1.0), 0.0, dS)
         if ph.kind == "U2":
             s = ph.arc_start + S * ph.arc_length
-            pos[sel] = path.point(s)
+            if positions:
+                pos[sel] = path.point(s)
             vel[sel] = path.tangent(s) * (dS * ph.arc_length)[:, None]
         else:
-            pos[sel] = blend(S, ph.end, ph.start)
+            if positions:
+                pos[sel] = blend(S, ph.end, ph.start)
             vel[sel] = dS[:, None] * np.subtract(ph.end, ph.start)
-    rest = np.broadcast_to(np.asarray(design.rest, float), (t.size, len(design.rest)))
-    return np.hstack([pos, rest]), np.hstack([vel, np.zeros_like(rest)])
+    return pos, vel
 
 
 def acceleration(design: Design, path, t: np.ndarray) -> np.ndarray:
@@ -104,12 +126,9 @@ def acceleration(design: Design, path, t: np.ndarray) -> np.ndarray:
     t = np.atleast_1d(np.asarray(t, float))
     phases = design.phases
     p = len(phases[0].start)
-    index = phase_index(design, t)
     acc = np.zeros((t.size, len(design.rest) + p))
-    for i, ph in enumerate(phases):
-        sel = np.nonzero(index == i)[0]
-        if sel.size == 0:
-            continue
+    for i, sel in _by_phase(design, t):
+        ph = phases[i]
         rho = (t[sel] - ph.t0) / ph.duration
         moving = (rho >= 0.0) & (rho <= 1.0)
         dS = np.where(moving, smoother_step(rho, 1) / ph.duration, 0.0)

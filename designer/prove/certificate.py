@@ -65,7 +65,7 @@ from scipy.signal import lfilter
 from designer.mission.model import Mission
 from designer.planning.dwell import expm1_ratio, rates
 from designer.planning.phases import Design
-from designer.planning.trajectory import reference
+from designer.planning.trajectory import reference, velocity
 
 
 @dataclass(frozen=True)
@@ -201,9 +201,10 @@ def reference_peaks(mission: Mission, design: Design, h: float, periods: int) ->
     """Peak ‖ẋ̄_d‖ (m/s) and ‖ẍ̄_d‖ (m/s², by differences of the analytic ẋ̄_d) of the reference
     within each control period ``[k h, (k+1) h]``, ``k < periods``; shapes (periods,)."""
     t = np.arange(periods * PEAK_SAMPLES + 1) * (h / PEAK_SAMPLES)
-    v = reference(design, mission.path, t)[1]
-    speed = np.linalg.norm(v, axis=1)
-    accel = np.linalg.norm(np.diff(v, axis=0), axis=1) / (h / PEAK_SAMPLES)
+    v = velocity(design, mission.path, t)
+    dv = np.diff(v, axis=0)
+    speed = np.sqrt(np.einsum("ij,ij->i", v, v))
+    accel = np.sqrt(np.einsum("ij,ij->i", dv, dv)) / (h / PEAK_SAMPLES)
     accel = np.concatenate([accel[:1], accel, accel[-1:]])  # widen each difference to its neighbours
     accel = np.maximum(np.maximum(accel[:-2], accel[1:-1]), accel[2:])
     per = lambda x: x[: periods * PEAK_SAMPLES].reshape(periods, PEAK_SAMPLES).max(axis=1)  # noqa: E731

@@ -130,10 +130,13 @@ def truncated(start: Start, N: int, source: str) -> Start:
     return Start(start.durations[:N], start.starts[:N], start.deltas[:N], start.exits[:N], start.cushions[:N], source)
 
 
-def resampled(start: Start, N: int, length: float, source: str) -> Start:
-    """A neighbouring count's start moved to ``N`` cycles: the first cycle (from x̂(0)) kept, the
-    others interpolated along the path (neighbouring counts' optima are nearly alike cycle by
-    cycle); the arcs rescaled to tile the path, U2 keeping its speed."""
+def resampled(start: Start, geo: Plan, length: float, source: str) -> Start:
+    """A neighbouring count's start moved to the plan ``geo``'s count: the first cycle (from x̂(0))
+    kept, the others interpolated along the path (neighbouring counts' optima are nearly alike
+    cycle by cycle); the arcs rescaled to tile the path, U2 keeping its speed. When ``start``'s
+    arcs cover less than the path (an elastic solve's short count), its exit and cushion points lie
+    where its own arcs were, so the plan's arcs and points are taken instead."""
+    N = geo.cycles
     M = start.cycles
     if M == N:
         return Start(start.durations, start.starts, start.deltas, start.exits, start.cushions, source)
@@ -149,17 +152,21 @@ def resampled(start: Start, N: int, length: float, source: str) -> Start:
         out = np.column_stack([np.interp(u_new[1:], u_old[1:], cols[1:, k]) for k in range(cols.shape[1])]) if N > 1 else np.empty((0, cols.shape[1]))
         return np.vstack([cols[:1], out]).reshape((N,) + values.shape[1:])
 
-    deltas = at(start.deltas * M / N)
-    deltas *= length / deltas.sum()
-    direction = -1.0 if M > 1 and start.starts[1] < start.starts[0] else 1.0
-    if direction > 0:
-        starts = start.starts[0] + np.concatenate([[0.0], np.cumsum(deltas[:-1])])
-    else:  # an open path swept from its end: arc i is [s_i, s_i + δ_i] with s_{i+1} = s_i − δ_{i+1}
-        top = start.starts[0] + start.deltas[0]
-        starts = top - np.cumsum(deltas)
     durations = at(start.durations)
-    durations[:, 2] = np.maximum(at(rate) * deltas, T_MIN)
-    return Start(np.maximum(durations, T_MIN), starts, deltas, at(start.exits), at(start.cushions), source)
+    if start.deltas.sum() < length * (1.0 - 1e-9):
+        starts, deltas = np.array(geo.starts, float), np.full(N, geo.delta)
+        exits, cushions = np.array(geo.exits, float), np.array(geo.cushions, float)
+    else:
+        deltas = at(start.deltas * M / N)
+        deltas *= length / deltas.sum()
+        if M > 1 and start.starts[1] < start.starts[0]:
+            # an open path swept from its end: arc i is [s_i, s_i + δ_i] with s_{i+1} = s_i − δ_{i+1}
+            starts = start.starts[0] + start.deltas[0] - np.cumsum(deltas)
+        else:
+            starts = start.starts[0] + np.concatenate([[0.0], np.cumsum(deltas[:-1])])
+        exits, cushions = at(start.exits), at(start.cushions)
+    durations[:, 2] = at(rate) * deltas
+    return Start(np.maximum(durations, T_MIN), starts, deltas, exits, cushions, source)
 
 
 def exit_variables(mission: Mission, geo: Plan, exits: np.ndarray) -> dict:

@@ -16,8 +16,9 @@ never the end of the search. A pinned count that comes out short is tried from e
 
 A certified design under the digital loop keeps the hold's allowance (designer.planning.optimise.hold).
 When the mission leaves the acceleration free, its bound on ‖e2‖ is first taken from the
-heuristic's reference; the winner is then re-solved with the bound of its own reference until it
-keeps the allowance it was solved with.
+heuristic's reference. The first count that covers the path, and then the winner, raise it to what
+their own reference needs (:meth:`_Search.held`), and the search goes on under the raised
+bound, until the winner keeps the allowance it was solved with.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ from designer.prove.certificate import hold_terms
 #: IPOPT options of the last retry of a count (the caller's own options still win).
 RETRY_OPTIONS = {"mu_strategy": "adaptive"}
 
-#: Re-solves of the winner with its own reference's bound on ‖e2‖, and the slack kept on it.
+#: Times the hold's bound on ‖e2‖ may be raised to a reference's own need, and the slack kept on it.
 HOLD_ROUNDS = 4
 HOLD_SLACK = 1.05
 
@@ -63,6 +64,8 @@ class _Search:
         self._heuristic = None
         self.coverage: dict[int, float] = {}  # short counts: the most of the path they covered, m
         self.converged: dict[int, Attempt] = {}  # per count on its own plan, the best converged solve (feasible or short)
+        self.rounds = 0  # times the hold's allowance was raised (see :meth:`held`)
+        self._e2_needed: dict[int, float] = {}  # id of a solve (kept in self.solves) → its reference's ‖e2‖ bound, m
         self.hold = self._first_allowance()
 
     def _first_allowance(self) -> Allowance:
@@ -80,6 +83,39 @@ class _Search:
             except (ValueError, ZeroDivisionError):
                 self._heuristic = False
         return self._heuristic or None
+
+    def held(self, a: Attempt) -> Attempt:
+        """``a``'s count solved again under the hold's bound on ‖e2‖ that its own reference needs
+        (times :data:`HOLD_SLACK`), until the solve keeps the allowance it was solved with; only
+        when the mission leaves the acceleration free (see the module docstring). A raised
+        allowance holds for every later solve, and every feasible count solved before is forgotten
+        (a larger allowance only shrinks a count's feasible set: short and failed counts stay so).
+        When the count is no longer feasible under it, the allowance is left as it was, and
+        ``a`` returned: the certificate of the digital loop (designer.pipeline.assessed_design),
+        which bounds ‖e2‖ period by period, then judges ``a``. At most :data:`HOLD_ROUNDS` raises."""
+        m = self.mission
+        if not e2_from_reference(m):
+            return a
+        while self.rounds < HOLD_ROUNDS:
+            if id(a) not in self._e2_needed:
+                self._e2_needed[id(a)] = float(hold_terms(m, _design_from(m, a, self, 0)).e2.max())
+            e2 = self._e2_needed[id(a)]
+            if e2 <= a.hold.e2:
+                return a
+            kept, known = self.hold, self.best
+            self.hold = allowance(m, HOLD_SLACK * e2)
+            self.best = {n: b for n, b in known.items() if b is None}
+            own = a.problem.plan == plan(m, a.cycles)
+            again = self.count(a.cycles) if own else self._run(m, a.problem.plan, a.as_start("own hold"))
+            if again is None or not again.feasible:
+                self.hold, self.best, self.rounds = kept, known, HOLD_ROUNDS
+                say(f"optimise: {a.cycles:4d} cycles  kept: its reference needs ‖e2‖ ≤ {e2:.4g} m, "
+                    f"which it cannot be solved for (the certificate judges it with {kept.e2:.4g} m)")
+                return a
+            self.rounds += 1
+            say(f"optimise: the hold's bound on ‖e2‖ raised to {self.hold.e2:.4g} m (the reference of {a.cycles} cycles needs {e2:.4g} m)")
+            a = again
+        return a
 
     def _run(self, mission: Mission, geo: Plan, start: Start, retry: dict | None = None) -> Attempt:
         if geo.segments is not None:  # the polyline segments holding the start's own arc ends
@@ -121,7 +157,7 @@ class _Search:
             starts.append((lambda: _slowed(from_design(self.warm, "given design"), self.warm.peak_speed / d.v_max), None))
         near = self._nearest(N)
         if near is not None:
-            starts.append((lambda: resampled(near.as_start(""), N, m.path.length, f"from {near.cycles} cycles"), None))
+            starts.append((lambda: resampled(near.as_start(""), geo, m.path.length, f"from {near.cycles} cycles"), None))
         starts.append((lambda: self.cold_start(m, geo), None))
         if d.certified or d.exit_level != "fixed":
             starts.append((lambda: self._paper_start(geo), None))
@@ -220,6 +256,7 @@ def _least_covering(search: _Search, lo: int, hi: int) -> int | None:
         else:
             n, step = n + step, 2 * step
         n = min(n, hi)
+    search.best[n] = search.held(search.best[n])  # the count's reference may need a larger hold allowance
     covering, below = n, n - 1
     while covering - short > 1:
         if search.count(below) is None:
@@ -290,28 +327,8 @@ def optimised_design(mission: Mission, cycles: int | None = None, *, solver_opti
         best_n = _search_counts(search, max(1, bounds.least_cycles), max_cycles)
     if best_n is None:
         raise InfeasibleDesign(failure_message(mission, search.solves))
-    best = _held(search, _member_search(search, search.best[best_n]))
+    best = search.held(_member_search(search, search.best[best_n]))
     return _design_from(mission, best, search, bounds.least_cycles)
-
-
-def _held(search: _Search, best: Attempt) -> Attempt:
-    """``best`` re-solved (from itself) with its own reference's bound on ‖e2‖ until it keeps the
-    allowance it was solved with (only when the mission leaves the acceleration free; see the
-    module docstring). A re-solve that fails leaves the last winner: the certificate of the
-    digital loop (designer.pipeline.assessed_design) then says what it lacks."""
-    m = search.mission
-    if not e2_from_reference(m):
-        return best
-    for _ in range(HOLD_ROUNDS):
-        e2 = float(hold_terms(m, _design_from(m, best, search, 0)).e2.max())
-        if e2 <= best.hold.e2:
-            return best
-        search.hold = allowance(m, HOLD_SLACK * e2)
-        again = search._run(m, best.problem.plan, best.as_start("own hold"))
-        if not again.feasible:
-            return best
-        best = again
-    return best
 
 
 def _member_search(search: _Search, best: Attempt) -> Attempt:

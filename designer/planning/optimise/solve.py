@@ -30,6 +30,7 @@ from designer.planning.optimise.derivatives import derivative_functions
 from designer.planning.optimise.guesses import Start, arc_time, from_solution, pack, parameters
 from designer.planning.optimise.hold import Allowance
 from designer.planning.optimise.plan import Plan
+from designer.planning.optimise.stall import Stall
 from designer.progress import say
 
 #: IPOPT's options (its own names). The tolerances fit the problem: every constraint row is in
@@ -76,20 +77,23 @@ def coverage_weight(mission: Mission, cycles: int) -> float:
     return ELASTIC_WEIGHT * arc_time(arc, mission) / arc
 
 
-def _solver(mission: Mission, prob: Problem, opts: dict) -> tuple[ca.Function, float]:
-    """The nlpsol of ``prob`` for IPOPT options ``opts`` (built once per set) and its build time;
-    its derivatives come from the per-cycle blocks (designer.planning.optimise.derivatives)."""
+def _solver(mission: Mission, prob: Problem, opts: dict) -> tuple[ca.Function, Stall, float]:
+    """The nlpsol of ``prob`` for IPOPT options ``opts`` with its stall test (built once per set)
+    and its build time; its derivatives come from the per-cycle blocks
+    (designer.planning.optimise.derivatives)."""
     key = tuple(sorted(opts.items()))
     if key in prob.solvers:
-        return prob.solvers[key], 0.0
+        return (*prob.solvers[key], 0.0)
     clock = time.perf_counter()
     nlp = {"x": prob.x, "p": prob.p, "f": prob.f, "g": prob.g}
     if "derivatives" not in prob.parts:  # the same for every set of options
         prob.parts["derivatives"] = derivative_functions(mission, prob)
+    stall = Stall(f"stall_{prob.cycles}", prob.x.numel(), prob.g.numel(), FEASIBLE_VIOLATION)
     solver = ca.nlpsol(f"designer_nlp_{prob.cycles}", "ipopt", nlp, {"ipopt": dict(opts), "print_time": False,
-                                                                  "show_eval_warnings": False, **prob.parts["derivatives"]})
-    prob.solvers[key] = solver
-    return solver, time.perf_counter() - clock
+                                                                  "show_eval_warnings": False, "iteration_callback": stall,
+                                                                  **prob.parts["derivatives"]})
+    prob.solvers[key] = (solver, stall)
+    return solver, stall, time.perf_counter() - clock
 
 
 @dataclass
@@ -117,6 +121,7 @@ class Attempt:
     mission_time: float
     x: np.ndarray
     lam_g: np.ndarray
+    lam_x: np.ndarray
     start: str
     problem: Problem
     hold: Allowance
@@ -152,18 +157,24 @@ def solve_from(mission: Mission, geo: Plan, start: Start, hold: Allowance, solve
     """Solve the NLP of ``geo`` from ``start`` once, keeping the hold's allowance ``hold``, elastic
     or not (see the module docstring; only where the plan's arcs are free); prints the progress line."""
     prob, build = problem(mission, geo)
-    solver, build_solver = _solver(mission, prob, options(mission, solver_options))
+    solver, stall, build_solver = _solver(mission, prob, options(mission, solver_options))
     elastic = elastic and geo.kind != "fixed"
     pv = parameters(mission, hold, coverage_weight(mission, geo.cycles) if elastic else 0.0)
     x0 = pack(mission, prob, start, hold)
     lbg = prob.lbg.copy()
     if elastic:
         lbg[prob.groups["arc_coverage"]] = -math.inf
+    stall.arm(lbg, prob.ubg, prob.lbg)
     clock = time.perf_counter()
     sol = solver(x0=x0, p=pv, lbx=prob.lbx, ubx=prob.ubx, lbg=lbg, ubg=prob.ubg)
     interrupt.check()  # IPOPT may have swallowed a Ctrl-C
     elapsed = time.perf_counter() - clock
     stats = solver.stats()
+    status, success = str(stats.get("return_status", "?")), bool(stats.get("success", False))
+    if stall.stopped:  # the stall test ended the solve: its best feasible iterate is the answer
+        best = stall.best
+        sol = {"x": best.x, "g": best.g, "lam_x": best.lam_x, "lam_g": best.lam_g}
+        status, success = f"Stalled_At_Iteration_{best.iteration}", True
     x = np.array(sol["x"]).ravel()
     gval = np.array(sol["g"]).ravel()
     viol = np.maximum(np.maximum(prob.lbg - gval, gval - prob.ubg), 0.0)
@@ -175,10 +186,10 @@ def solve_from(mission: Mission, geo: Plan, start: Start, hold: Allowance, solve
             worst_group, worst = name, v
     total = float(prob.evaluate(x=x, p=pv)["mission_time"])
     attempt = Attempt(
-        cycles=prob.cycles, status=str(stats.get("return_status", "?")), success=bool(stats.get("success", False)),
+        cycles=prob.cycles, status=status, success=success,
         iterations=int(stats.get("iter_count", -1)), solve_time=elapsed, build_time=build + build_solver,
         violation=float(viol.max()) if viol.size else 0.0, worst_group=worst_group, worst_violation=worst,
-        mission_time=total, x=x, lam_g=np.array(sol["lam_g"]).ravel(), start=start.source, problem=prob,
+        mission_time=total, x=x, lam_g=np.array(sol["lam_g"]).ravel(), lam_x=np.array(sol["lam_x"]).ravel(), start=start.source, problem=prob,
         hold=hold, params=parameters(mission, hold), elastic=elastic,
         coverage=float(x[prob.variables["delta"]].sum()),
     )
