@@ -115,7 +115,22 @@ def test_a_speed_no_design_reaches_stops_at_designers_limit(paper, monkeypatch):
     import designer.campaign.compare as compare
 
     tried = []
-    monkeypatch.setattr(compare, "_feasible", lambda m, kind, cycles, warm: tried.append(m.design.v_max) and False)
+    monkeypatch.setattr(compare._Speeds, "__call__", lambda self, v: tried.append(v) and False)
     with pytest.raises(InfeasibleDesign, match=r"heuristic design infeasible with ≤ 100 cycles for every v_max up to 10000 m/s"):
         min_feasible_v_max(paper, "heuristic")
     assert tried == [10.0 * 2**k for k in range(10)] + [10000.0]
+
+
+def test_the_speed_estimate_is_where_the_coverage_line_meets_the_path(paper):
+    # Two short speeds on the line C(v) = 5 v − 3 (m): the path's 4π m are covered at (4π + 3)/5;
+    # the probe lies 0.4 tol · hi below that after a feasible step, above it after a short one.
+    from designer.campaign.compare import _Speeds
+
+    speeds = _Speeds(paper, "optimised", 20)
+    speeds.short = {2.0: 7.0, 2.5: 9.5}
+    root = (4 * math.pi + 3) / 5
+    assert speeds.estimate(2.5, 4.0, 1e-3, True) == pytest.approx(root - 0.4e-3 * 4.0)
+    assert speeds.estimate(2.5, 4.0, 1e-3, False) == pytest.approx(root + 0.4e-3 * 4.0)
+    assert speeds.estimate(3.2, 4.0, 1e-3, True) is None  # outside the bracket: bisect
+    speeds.short = {2.0: 7.0}  # one short speed: its coverage scaled with the speed
+    assert speeds.estimate(1.9, 4.0, 1e-3, False) == pytest.approx(2.0 * 4 * math.pi / 7.0 + 0.4e-3 * 4.0)

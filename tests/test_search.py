@@ -9,7 +9,7 @@ import math
 import pytest
 
 from designer.mission.model import MissionError, parse_mission
-from designer.planning.optimise import optimised_design
+from designer.planning.optimise import coverage, optimised_design
 from designer.planning.optimise.search import _Search
 from designer.planning.phases import InfeasibleDesign
 from designer.prove.certificate import certify
@@ -54,6 +54,33 @@ def test_every_solve_is_reported(small_loop):
     for row in solves:
         assert {"cycles", "status", "iterations", "solve_time", "constraint_violation", "start"} <= row.keys()
     assert searched.solver["iteration_limit"] == sum(r["status"] == "Maximum_Iterations_Exceeded" for r in solves)
+
+
+def test_coverage_says_which_counts_cover_the_path(small_loop):
+    # The brute force's infeasible counts come out short, with a part of the path covered; its
+    # least feasible count covers it, with a design that keeps every constraint recomputed from
+    # its phase table (designer.prove.validation).
+    from designer.prove.validation import validate_design
+
+    m, _, pinned = small_loop
+    least = min(n for n, t in pinned.items() if math.isfinite(t))
+    if least - 1 in pinned:
+        design, covered = coverage(m, least - 1)
+        assert design is None and 0.0 < covered < m.path.length
+    design, covered = coverage(m, least)
+    assert covered == m.path.length and design.cycles == least
+    assert sum(ph.arc_length for ph in design.phases if ph.kind == "U2") == pytest.approx(m.path.length, abs=1e-7)
+    assert all(c.passed for c in validate_design(m, design))
+
+
+def test_the_short_counts_coverage_aims_the_search(small_loop):
+    # From the least count the bounds allow, one jump by the coverage per cycle lands on or just
+    # above the least count that covers, and the search never solves a count below the bound.
+    m, searched, pinned = small_loop
+    least = min(n for n, t in pinned.items() if math.isfinite(t))
+    counts = [r["cycles"] for r in searched.solver["solves"]]
+    assert min(counts) == searched.solver["least_cycles"]
+    assert all(c <= least + 2 for c in counts[: counts.index(least) + 1])
 
 
 @pytest.mark.parametrize("offset", [0, 1])  # the least count (on the way up), the winner's upper neighbour

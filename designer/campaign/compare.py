@@ -2,8 +2,9 @@
 
 ``compare(mission)`` designs both kinds, validates each design from its phase table, simulates each
 on the same seeds and reports, per design, the figures the project's claims are about.
-``min_feasible_v_max(mission, kind)`` finds, by bisection on ``v_max``, the slowest agent a design
-kind can still plan for.
+``min_feasible_v_max(mission, kind)`` finds the slowest agent a design kind can still plan for:
+by bisection on ``v_max`` for the heuristic, and for the optimised design by a secant on how much of
+the path its elastic solve covers (designer.planning.optimise.coverage).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from designer.mission.settings import DESIGN_KINDS
 from designer.pipeline import assessed_design, checked_run
 from designer.planning.feasibility import necessary_bounds, optimiser_bounds
 from designer.planning.heuristic import heuristic_design
-from designer.planning.optimise import optimised_design
+from designer.planning.optimise import coverage
 from designer.planning.phases import Design, InfeasibleDesign
 from designer.progress import say
 from designer.prove.validation import run_summary, validate_design
@@ -29,33 +30,20 @@ def _with_v_max(mission: Mission, v_max: float) -> Mission:
     return mission.replace("design.v_max", float(v_max))
 
 
-def _feasible(mission: Mission, kind: str, max_cycles: int, warm: list) -> bool:
-    """Whether ``kind`` can plan ``mission`` with at most ``max_cycles`` cycles.
-
-    warm : list holding the last feasible optimised design of the bisection (its start for the
-        next solve; replaced by this solve's design when feasible)
-    """
-    if kind == "heuristic":
-        design = heuristic_design(mission)
-        return design.feasible and design.cycles <= max_cycles
-    # Feasibility grows with the cycle count (an extra cycle with an empty arc is always possible
-    # once one round trip is), so pinning the count at max_cycles decides "at most max_cycles".
-    # The problem is built once (v_max is a parameter) and each solve starts from the last feasible one.
-    try:
-        design = optimised_design(mission, cycles=max_cycles, warm=warm[0] if warm else None)
-    except InfeasibleDesign:
-        return False
-    warm[:] = [design]
-    return design.feasible
-
-
 def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, tol: float = 1e-3) -> float:
     """Smallest ``v_max`` (m/s) for which ``kind`` yields a feasible design of ≤ ``max_cycles`` cycles.
 
-    Bisection on ``v_max`` (every other setting as in ``mission``) from the necessary bound
-    (designer.planning.feasibility: no design is feasible below it), stopped when the bracket is
-    narrower than ``tol`` relative to its upper end; returns the upper end (a feasible value).
-    Prints one progress line per step (designer.progress).
+    Every other setting as in ``mission``. The speed is bracketed between the necessary bound
+    (designer.planning.feasibility: no design is feasible below it) and a feasible speed (the
+    mission's, doubled until feasible), and the bracket narrowed until it is narrower than ``tol``
+    relative to its upper end; returns the upper end (a feasible value). The heuristic's bracket is
+    bisected. The optimised design's count is pinned at ``max_cycles`` (feasibility grows with the
+    count: an extra cycle with an empty arc is always possible once one round trip is), and each
+    speed's elastic solve says how much of the path that speed covers: the next speed is where
+    the line through the two fastest short speeds reaches the path's length (or, from one, where
+    its coverage scaled with the speed would), probed just above or below so the bracket closes
+    around it; a bisection step wherever that falls outside the bracket. Each solve starts from
+    the last covering design. Prints one progress line per step (designer.progress).
 
     Raises
     ------
@@ -65,15 +53,9 @@ def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, to
     """
     if kind not in DESIGN_KINDS:
         raise ValueError(f"kind must be one of {', '.join(DESIGN_KINDS)}, got {kind!r}")
-    warm: list = []
-
-    def feasible(v: float) -> bool:
-        ok = _feasible(_with_v_max(mission, v), kind, max_cycles, warm)
-        say(f"compare: {kind} v_max {v:.6g} m/s {'feasible' if ok else 'infeasible'} with ≤ {max_cycles} cycles")
-        return ok
-
+    step = _Speeds(mission, kind, max_cycles)
     hi, top = mission.design.v_max, min(mission.design.v_max * 2.0**10, LIMITS["design.v_max"][1])
-    while not feasible(hi):
+    while not step(hi):
         if hi >= top:
             raise InfeasibleDesign(f"{kind} design infeasible with ≤ {max_cycles} cycles for every v_max up to {hi:g} m/s")
         hi = min(2.0 * hi, top)
@@ -83,13 +65,60 @@ def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, to
     else:  # more cycles than a mission file may ask for: the bound for any count
         lo = bound(mission).v_max_any
     lo = min(lo, hi)
+    last_feasible = True
     while hi - lo > tol * hi:
-        mid = 0.5 * (lo + hi)
-        if feasible(mid):
-            hi = mid
+        x = step.estimate(lo, hi, tol, last_feasible) if kind == "optimised" else None
+        x = 0.5 * (lo + hi) if x is None else x
+        last_feasible = step(x)
+        if last_feasible:
+            hi = x
         else:
-            lo = mid
+            lo = x
     return hi
+
+
+class _Speeds:
+    """The feasibility test of one speed for :func:`min_feasible_v_max`, with what it learnt:
+    the coverage of each short speed, and the last covering design (the next solve's start)."""
+
+    def __init__(self, mission: Mission, kind: str, max_cycles: int):
+        self.mission, self.kind, self.max_cycles = mission, kind, max_cycles
+        self.short: dict[float, float] = {}  # v_max → m of the path covered
+        self.warm: Design | None = None
+
+    def __call__(self, v: float) -> bool:
+        m = _with_v_max(self.mission, v)
+        if self.kind == "heuristic":
+            design = heuristic_design(m)
+            ok = design.feasible and design.cycles <= self.max_cycles
+        else:
+            try:
+                design, covered = coverage(m, self.max_cycles, self.warm)
+            except InfeasibleDesign:
+                design, covered = None, 0.0
+            ok = design is not None and design.feasible
+            if ok:
+                self.warm = design
+            elif covered > 0.0:
+                self.short[v] = covered
+        say(f"compare: {self.kind} v_max {v:.6g} m/s {'feasible' if ok else 'infeasible'} with ≤ {self.max_cycles} cycles"
+            + (f" (covers {self.short[v]:.6g} of {self.mission.path.length:.6g} m)" if v in self.short else ""))
+        return ok
+
+    def estimate(self, lo: float, hi: float, tol: float, last_feasible: bool) -> float | None:
+        """The next speed to try inside (lo, hi), from the short speeds' coverage (None: bisect)."""
+        length = self.mission.path.length
+        known = sorted(self.short.items())[-2:]
+        if len(known) == 2 and known[1][1] > known[0][1]:
+            (v1, c1), (v2, c2) = known
+            root = v2 + (length - c2) * (v2 - v1) / (c2 - c1)
+        elif known and known[-1][1] > 0.0:
+            root = known[-1][0] * length / known[-1][1]
+        else:
+            return None
+        x = root + (-0.4 if last_feasible else 0.4) * tol * hi
+        margin = 0.05 * (hi - lo)
+        return x if lo + margin < x < hi - margin else None
 
 
 def _variants(mission: Mission) -> list[tuple[str, Mission, str]]:

@@ -9,8 +9,9 @@ by IPOPT through CasADi. The modules, in the order a design is made:
     derivatives  IPOPT's Jacobian, gradient and Hessian from per-cycle SX blocks
     guesses      start points: constructed, from a table, from a neighbouring count, consistent
     bounds       the necessary bounds (least cycle count) and the hopeless missions
-    solve        one IPOPT solve, its options and progress lines
-    search       the cycle-count search and the phase table of the best solve
+    stall        the stall test that ends a solve whose objective has stopped moving
+    solve        one IPOPT solve (elastic where the arcs are free), its options and progress lines
+    search       the cycle-count search, the coverage of a pinned count, and the phase table of the best solve
 
 The exit level ``V̄`` at the end of A follows ``mission.design.exit_level``:
 
@@ -29,9 +30,9 @@ propagated exactly from V(0); the certificate is recomputed from it downstream b
 from designer.planning.optimise.bounds import Bounds, necessary_bounds
 from designer.planning.optimise.builder import clear_cache, problem
 from designer.planning.optimise.plan import Plan, plan
-from designer.planning.optimise.search import optimised_design
+from designer.planning.optimise.search import coverage, optimised_design
 from designer.planning.optimise.solve import IPOPT_OPTIONS, Attempt
 from designer.progress import quiet
 
-__all__ = ["Attempt", "Bounds", "IPOPT_OPTIONS", "Plan", "clear_cache", "necessary_bounds", "optimised_design",
+__all__ = ["Attempt", "Bounds", "IPOPT_OPTIONS", "Plan", "clear_cache", "coverage", "necessary_bounds", "optimised_design",
            "plan", "problem", "quiet"]

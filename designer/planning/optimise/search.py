@@ -54,8 +54,10 @@ class _Search:
     """The solves of one design: every attempt per count, and the best per count."""
 
     def __init__(self, mission: Mission, solver_options: dict | None, fail_at: frozenset = frozenset(),
-                 warm: Design | None = None):
+                 warm: Design | None = None, first_feasible: bool = False):
         self.mission = mission
+        self.first_feasible = first_feasible  # a question of feasibility (see coverage): solves stop at their
+        # first feasible iterate, and a count gets only its first starts
         self.options = solver_options
         self.warm = warm
         self.solves: list[Attempt] = []
@@ -123,7 +125,7 @@ class _Search:
         own = dict(mission.design.solver_options)  # the mission's own options win over a retry's
         hold = self.hold if mission is self.mission else allowance(mission)
         options = {**{k: v for k, v in (retry or {}).items() if k not in own}, **(self.options or {})}
-        tried = solve(mission, geo, start, hold, options, elastic=True)
+        tried = solve(mission, geo, start, hold, options, elastic=True, first_feasible=self.first_feasible)
         if geo.cycles in self.fail_at and mission is self.mission:
             for a in tried:
                 a.success, a.status = False, "Injected_Failure"
@@ -159,11 +161,12 @@ class _Search:
         if near is not None:
             starts.append((lambda: resampled(near.as_start(""), geo, m.path.length, f"from {near.cycles} cycles"), None))
         starts.append((lambda: self.cold_start(m, geo), None))
-        if d.certified or d.exit_level != "fixed":
-            starts.append((lambda: self._paper_start(geo), None))
-        # Last, the cold start again with IPOPT's other barrier update (it converges where the
-        # default stalls on some problems, and stalls on others).
-        starts.append((lambda: self.cold_start(m, geo), RETRY_OPTIONS))
+        if not self.first_feasible:  # a question of feasibility stops at the cold start
+            if d.certified or d.exit_level != "fixed":
+                starts.append((lambda: self._paper_start(geo), None))
+            # Last, the cold start again with IPOPT's other barrier update (it converges where the
+            # default stalls on some problems, and stalls on others).
+            starts.append((lambda: self.cold_start(m, geo), RETRY_OPTIONS))
         result = None
         for make, retry in starts:
             start = make()
@@ -329,6 +332,34 @@ def optimised_design(mission: Mission, cycles: int | None = None, *, solver_opti
         raise InfeasibleDesign(failure_message(mission, search.solves))
     best = search.held(_member_search(search, search.best[best_n]))
     return _design_from(mission, best, search, bounds.least_cycles)
+
+
+def coverage(mission: Mission, cycles: int, warm: Design | None = None) -> tuple[Design | None, float]:
+    """Whether ``cycles`` cycles can cover the mission's path, and how much of it they cover.
+
+    The count is solved as :func:`optimised_design` solves it pinned, from ``warm`` first, except
+    that a solve that comes out short (designer.planning.optimise.solve) is final, a solve stops at
+    its first iterate that keeps every row, only the given, the nearest and the cold start are
+    tried, and the hold's allowance is not raised (that only changes which design is returned,
+    never whether one is).
+
+    Returns
+    -------
+    (Design, L) when the count covers the path (a feasible design of it, not its optimum); (None, C) when it does not,
+    C (m) the most of the path its elastic solve covered (0 when no start converged)
+
+    Raises
+    ------
+    InfeasibleDesign
+        When the necessary bounds already rule the count out (designer.planning.optimise.bounds).
+    """
+    bounds = necessary_bounds(mission)
+    raise_if_hopeless(mission, bounds, cycles)
+    search = _Search(mission, None, warm=warm, first_feasible=True)
+    a = search.count(cycles)
+    if a is None:
+        return None, search.coverage.get(cycles, 0.0)
+    return _design_from(mission, a, search, bounds.least_cycles), mission.path.length
 
 
 def _member_search(search: _Search, best: Attempt) -> Attempt:

@@ -153,9 +153,11 @@ class Attempt:
 
 
 def solve_from(mission: Mission, geo: Plan, start: Start, hold: Allowance, solver_options: dict | None = None,
-               elastic: bool = False) -> Attempt:
+               elastic: bool = False, first_feasible: bool = False) -> Attempt:
     """Solve the NLP of ``geo`` from ``start`` once, keeping the hold's allowance ``hold``, elastic
-    or not (see the module docstring; only where the plan's arcs are free); prints the progress line."""
+    or not (see the module docstring; only where the plan's arcs are free); ``first_feasible``:
+    stop at the first iterate that keeps every row (designer.planning.optimise.stall). Prints the
+    progress line."""
     prob, build = problem(mission, geo)
     solver, stall, build_solver = _solver(mission, prob, options(mission, solver_options))
     elastic = elastic and geo.kind != "fixed"
@@ -164,7 +166,7 @@ def solve_from(mission: Mission, geo: Plan, start: Start, hold: Allowance, solve
     lbg = prob.lbg.copy()
     if elastic:
         lbg[prob.groups["arc_coverage"]] = -math.inf
-    stall.arm(lbg, prob.ubg, prob.lbg)
+    stall.arm(lbg, prob.ubg, prob.lbg, first_feasible)
     clock = time.perf_counter()
     sol = solver(x0=x0, p=pv, lbx=prob.lbx, ubx=prob.ubx, lbg=lbg, ubg=prob.ubg)
     interrupt.check()  # IPOPT may have swallowed a Ctrl-C
@@ -174,7 +176,7 @@ def solve_from(mission: Mission, geo: Plan, start: Start, hold: Allowance, solve
     if stall.stopped:  # the stall test ended the solve: its best feasible iterate is the answer
         best = stall.best
         sol = {"x": best.x, "g": best.g, "lam_x": best.lam_x, "lam_g": best.lam_g}
-        status, success = f"Stalled_At_Iteration_{best.iteration}", True
+        status, success = f"{'Feasible' if first_feasible else 'Stalled'}_At_Iteration_{best.iteration}", True
     x = np.array(sol["x"]).ravel()
     gval = np.array(sol["g"]).ravel()
     viol = np.maximum(np.maximum(prob.lbg - gval, gval - prob.ubg), 0.0)
@@ -202,11 +204,11 @@ def solve_from(mission: Mission, geo: Plan, start: Start, hold: Allowance, solve
 
 
 def solve(mission: Mission, geo: Plan, start: Start, hold: Allowance, solver_options: dict | None = None,
-          elastic: bool = False) -> list[Attempt]:
+          elastic: bool = False, first_feasible: bool = False) -> list[Attempt]:
     """Solve from ``start``; on a polyline, arc ends that the solution pushes against a vertex
     are moved to the neighbouring segment and the problem re-solved from the solution, up to
     :data:`SEGMENT_ROUNDS` times, while it gets faster. Returns every solve, the best last."""
-    tried = [solve_from(mission, geo, start, hold, solver_options, elastic)]
+    tried = [solve_from(mission, geo, start, hold, solver_options, elastic, first_feasible)]
     best = tried[0]
     for _ in range(SEGMENT_ROUNDS):
         g = best.problem.plan
@@ -215,7 +217,8 @@ def solve(mission: Mission, geo: Plan, start: Start, hold: Allowance, solver_opt
         moved = _moved_segments(mission, best)
         if moved is None:
             break
-        trial = solve_from(mission, replace(g, segments=moved), best.as_start(best.start), hold, solver_options, elastic)
+        trial = solve_from(mission, replace(g, segments=moved), best.as_start(best.start), hold, solver_options, elastic,
+                           first_feasible)
         tried.append(trial)
         if not (trial.feasible and trial.mission_time < best.mission_time - 1e-9):
             break

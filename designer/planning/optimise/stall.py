@@ -54,9 +54,13 @@ class Stall(ca.Callback):
         self.arm(np.full(ng, -np.inf), np.full(ng, np.inf))
         self.construct(name, {})
 
-    def arm(self, lbg: np.ndarray, ubg: np.ndarray, strict_lbg: np.ndarray | None = None) -> None:
+    def arm(self, lbg: np.ndarray, ubg: np.ndarray, strict_lbg: np.ndarray | None = None,
+            first_feasible: bool = False) -> None:
         """Forget the last solve; judge feasibility against ``lbg ≤ g ≤ ubg``, and prefer iterates
-        that keep ``strict_lbg ≤ g`` too (the bounds before an elastic solve relaxed them)."""
+        that keep ``strict_lbg ≤ g`` too (the bounds before an elastic solve relaxed them).
+        ``first_feasible``: stop at the first iterate that keeps them (a question of feasibility,
+        not of the optimum)."""
+        self.first_feasible = first_feasible
         self.lbg, self.ubg = np.asarray(lbg, float), np.asarray(ubg, float)
         self.strict_lbg = self.lbg if strict_lbg is None else np.asarray(strict_lbg, float)
         self.best: Iterate | None = None
@@ -98,6 +102,6 @@ class Stall(ca.Callback):
                                     shortfall)
         margin = STALL_RTOL * max(1.0, abs(f))
         best = self.best
-        self.stopped = (k >= STALL_ITERATIONS and abs(f - self.objective[k - STALL_ITERATIONS]) <= margin
+        self.stopped = (self.first_feasible and best is not None and best.strict) or (k >= STALL_ITERATIONS and abs(f - self.objective[k - STALL_ITERATIONS]) <= margin
                         and best is not None and best.strict and best.f <= f + margin)
         return [1 if self.stopped else 0]
