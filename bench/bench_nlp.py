@@ -12,7 +12,8 @@
    and the best pinned count within ±5 of it; then the pinned sweep 10, 20, …, 200 and its
    iteration-limit endings.
 
-    PYTHONPATH=. python bench/bench_nlp.py [--quick]   (--quick: sections 4 only, up to 50 cycles)
+    PYTHONPATH=. python bench/bench_nlp.py [--quick | --survey]   (section 4 only: --quick up to 50
+    cycles, --survey up to 200)
 """
 
 from __future__ import annotations
@@ -201,11 +202,11 @@ def survey(quick: bool) -> None:
         print(f"  {label:14s} | {search:8.2f} | {len(solves):6d} | {search / len(solves):7.2f} | "
               f"{sum(r['iterations'] for r in solves):10d} | {d.cycles:6d} | {d.mission_time:10.3f} | "
               f"{best:4d}: {pinned[best]:9.3f} | {d.mission_time / pinned[best] - 1:+.3%}")
-    print("\n   pinned sweep: certified long mission sized for n cycles, pinned at 1.16 n (about its optimum)")
+    print("\n   pinned sweep: certified long mission sized for n cycles, pinned at ⌈1.17 n⌉ (about its optimum)")
     limit, total = 0, 0
     for n in range(10, 60 if quick else 210, 10):
         m = long_mission(n, certified=True)
-        k = round(1.16 * n)
+        k = math.ceil(1.17 * n)
         with quiet():
             try:
                 d, t = timed(optimised_design, m, cycles=k)
@@ -213,12 +214,17 @@ def survey(quick: bool) -> None:
             except Exception as exc:  # noqa: BLE001
                 rows, status, t = [], f"infeasible: {str(exc)[:60]}", math.nan
         hits = sum(r["status"] == "Maximum_Iterations_Exceeded" for r in rows)
+        stalls = sum(r["status"].startswith("Stalled") for r in rows)
         limit, total = limit + hits, total + len(rows)
-        print(f"  n {n:3d} pinned {k:3d}: {len(rows)} solves, {hits} at the iteration limit, {t:.2f} s, {status}")
+        print(f"  n {n:3d} pinned {k:3d}: {len(rows)} solves, {hits} at the iteration limit, {stalls} ended by the stall test, "
+              f"{sum(r['iterations'] for r in rows)} iterations, {t:.2f} s, {status}")
     print(f"  iteration-limit endings: {limit} of {total} solves")
 
 
 if __name__ == "__main__":
     import sys
 
-    survey(quick=True) if "--quick" in sys.argv else main()
+    if "--quick" in sys.argv or "--survey" in sys.argv:
+        survey(quick="--quick" in sys.argv)
+    else:
+        main()

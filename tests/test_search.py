@@ -166,3 +166,18 @@ def test_bad_design_cycles_say_why(value, message):
 # --------------------------------------------------------------------------- progress
 
 
+
+
+def test_a_small_short_count_gets_a_second_opinion():
+    # The 2 cycles of underwater_thermal cover 17.6 of 23.9 m from the heuristic's first cycles (a
+    # local maximum of the coverage), all of it from the next start: the search keeps the 2-cycle
+    # design (22.667 s) instead of stepping to 3 cycles (26.2 s).
+    from pathlib import Path
+
+    from designer.mission.model import load_mission
+
+    m = load_mission(Path(__file__).resolve().parents[1] / "problems" / "underwater_thermal.yaml")
+    d = optimised_design(m, quiet_progress=True)
+    two = [r for r in d.solver["solves"] if r["cycles"] == 2]
+    assert two[0]["coverage"] < 0.8 * m.path.length and any(r["feasible"] for r in two)
+    assert d.cycles == 2 and d.mission_time == pytest.approx(22.667, abs=1e-3)

@@ -45,6 +45,12 @@ from designer.prove.certificate import hold_terms
 #: IPOPT options of the last retry of a count (the caller's own options still win).
 RETRY_OPTIONS = {"mu_strategy": "adaptive"}
 
+#: Up to this many cycles a count that comes out short is tried from one more start before it is
+#: taken as short (an elastic solve's coverage is a local maximum: the 2 cycles of
+#: problems/underwater_thermal.yaml cover 17.6 of 23.9 m from the heuristic's first cycles, all of
+#: it from the next start); such solves take milliseconds, those of survey-scale counts seconds.
+SECOND_OPINION_CYCLES = 20
+
 #: Times the hold's bound on ‖e2‖ may be raised to a reference's own need, and the slack kept on it.
 HOLD_ROUNDS = 4
 HOLD_SLACK = 1.05
@@ -148,7 +154,7 @@ class _Search:
         converges: the given design's, the nearest solved count's, the constructed one, then the
         paper problem's solution and the cold start with IPOPT's other barrier update. A count that
         comes out short keeps its coverage in :attr:`coverage` and, unless ``thorough``, is not
-        tried again from the other starts."""
+        tried again from the other starts (from one more up to :data:`SECOND_OPINION_CYCLES`)."""
         if geo is None and N in self.best:
             return self.best[N]
         m = self.mission
@@ -167,7 +173,7 @@ class _Search:
             # Last, the cold start again with IPOPT's other barrier update (it converges where the
             # default stalls on some problems, and stalls on others).
             starts.append((lambda: self.cold_start(m, geo), RETRY_OPTIONS))
-        result = None
+        result, shorts = None, 0
         for make, retry in starts:
             start = make()
             if start is None:
@@ -177,9 +183,10 @@ class _Search:
                 result = a
                 break
             if a.short:
+                shorts += 1
                 if a.coverage > self.coverage.get(N, 0.0) and geo == plan(m, N):
                     self.coverage[N], self.converged[N] = a.coverage, a
-                if not thorough:
+                if not thorough and shorts >= (2 if N <= SECOND_OPINION_CYCLES else 1):
                     break
         if result is None:
             say(f"optimise: {N:4d} cycles  " + (f"short: they cover at most {self.coverage[N]:.6g} of {m.path.length:.6g} m"
