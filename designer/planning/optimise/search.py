@@ -45,10 +45,11 @@ from designer.prove.certificate import hold_terms
 #: IPOPT options of the last retry of a count (the caller's own options still win).
 RETRY_OPTIONS = {"mu_strategy": "adaptive"}
 
-#: Up to this many cycles a count that comes out short is tried from one more start before it is
-#: taken as short (an elastic solve's coverage is a local maximum: the 2 cycles of
-#: problems/underwater_thermal.yaml cover 17.6 of 23.9 m from the heuristic's first cycles, all of
-#: it from the next start); such solves take milliseconds, those of survey-scale counts seconds.
+#: Up to this many cycles a count that comes out short is tried from one more start (the
+#: constructed one after the heuristic's) before it is taken as short: an elastic solve's coverage
+#: is a local maximum (the 2 cycles of problems/underwater_thermal.yaml cover 17.6 of 23.9 m from
+#: the heuristic's first cycles, all of it from the constructed start); such solves take
+#: milliseconds, those of survey-scale counts seconds.
 SECOND_OPINION_CYCLES = 20
 
 #: Times the hold's bound on ‖e2‖ may be raised to a reference's own need, and the slack kept on it.
@@ -141,12 +142,18 @@ class _Search:
     def cold_start(self, mission: Mission, geo: Plan) -> Start:
         """The heuristic's table when it has this count and plan, its first cycles when it has more
         (a start that keeps every row but the coverage), else a constructed start."""
+        return self._heuristic_start(mission, geo) or self._constructed(mission, geo)
+
+    def _heuristic_start(self, mission: Mission, geo: Plan) -> Start | None:
         h = self.heuristic()
         if h is not None and h.feasible and mission is self.mission and geo == plan(mission, geo.cycles):
             if h.cycles == geo.cycles:
                 return from_design(h, "heuristic")
             if h.cycles > geo.cycles:
                 return truncated(from_design(h, ""), geo.cycles, f"the heuristic's first {geo.cycles} cycles")
+        return None
+
+    def _constructed(self, mission: Mission, geo: Plan) -> Start:
         return constructed(mission, geo, self.hold if mission is self.mission else allowance(mission))
 
     def count(self, N: int, geo: Plan | None = None, thorough: bool = False) -> Attempt | None:
@@ -167,7 +174,9 @@ class _Search:
         if near is not None:
             starts.append((lambda: resampled(near.as_start(""), geo, m.path.length, f"from {near.cycles} cycles"), None))
         starts.append((lambda: self.cold_start(m, geo), None))
-        if not self.first_feasible:  # a question of feasibility stops at the cold start
+        if N <= SECOND_OPINION_CYCLES and self._heuristic_start(m, geo) is not None:
+            starts.append((lambda: self._constructed(m, geo), None))  # the second opinion of a small count
+        if not self.first_feasible or N <= SECOND_OPINION_CYCLES:  # a large question of feasibility stops here
             if d.certified or d.exit_level != "fixed":
                 starts.append((lambda: self._paper_start(geo), None))
             # Last, the cold start again with IPOPT's other barrier update (it converges where the
@@ -345,10 +354,10 @@ def coverage(mission: Mission, cycles: int, warm: Design | None = None) -> tuple
     """Whether ``cycles`` cycles can cover the mission's path, and how much of it they cover.
 
     The count is solved as :func:`optimised_design` solves it pinned, from ``warm`` first, except
-    that a solve that comes out short (designer.planning.optimise.solve) is final, a solve stops at
-    its first iterate that keeps every row, only the given, the nearest and the cold start are
-    tried, and the hold's allowance is not raised (that only changes which design is returned,
-    never whether one is).
+    that a solve stops at its first iterate that keeps every row and the hold's allowance is not
+    raised (that only changes which design is returned, never whether one is); above
+    :data:`SECOND_OPINION_CYCLES` cycles, a solve that comes out short is final too, and only the
+    given, the nearest and the cold start are tried.
 
     Returns
     -------
@@ -363,7 +372,7 @@ def coverage(mission: Mission, cycles: int, warm: Design | None = None) -> tuple
     bounds = necessary_bounds(mission)
     raise_if_hopeless(mission, bounds, cycles)
     search = _Search(mission, None, warm=warm, first_feasible=True)
-    a = search.count(cycles)
+    a = search.count(cycles, thorough=cycles <= SECOND_OPINION_CYCLES)
     if a is None:
         return None, search.coverage.get(cycles, 0.0)
     return _design_from(mission, a, search, bounds.least_cycles), mission.path.length
