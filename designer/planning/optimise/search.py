@@ -139,19 +139,15 @@ class _Search:
         self.solves.extend(tried)
         return tried[-1]
 
-    def cold_start(self, mission: Mission, geo: Plan) -> Start:
-        """The heuristic's table when it has this count and plan, its first cycles when it has more
-        (a start that keeps every row but the coverage), else a constructed start."""
-        return self._heuristic_start(mission, geo) or self._constructed(mission, geo)
-
-    def _heuristic_start(self, mission: Mission, geo: Plan) -> Start | None:
+    def _heuristic_start(self, N: int) -> Start | None:
+        """The heuristic's table when it has ``N`` cycles, its first ``N`` cycles when it has more (a
+        start that keeps every row but the coverage); None otherwise. For the mission's own plan."""
         h = self.heuristic()
-        if h is not None and h.feasible and mission is self.mission and geo == plan(mission, geo.cycles):
-            if h.cycles == geo.cycles:
-                return from_design(h, "heuristic")
-            if h.cycles > geo.cycles:
-                return truncated(from_design(h, ""), geo.cycles, f"the heuristic's first {geo.cycles} cycles")
-        return None
+        if h is None or not h.feasible or h.cycles < N:
+            return None
+        if h.cycles == N:
+            return from_design(h, "heuristic")
+        return truncated(from_design(h, ""), N, f"the heuristic's first {N} cycles")
 
     def _constructed(self, mission: Mission, geo: Plan) -> Start:
         return constructed(mission, geo, self.hold if mission is self.mission else allowance(mission))
@@ -165,23 +161,30 @@ class _Search:
         if geo is None and N in self.best:
             return self.best[N]
         m = self.mission
-        geo = plan(m, N) if geo is None else geo
+        own = plan(m, N)
+        geo = own if geo is None else geo
+        mine = geo == own
         d = m.design
+        heuristic = self._heuristic_start(N) if mine else None
+
+        def cold():  # the heuristic's start, else a constructed one
+            return heuristic or self._constructed(m, geo)
+
         starts = []
         if self.warm is not None and self.warm.cycles == N:
             starts.append((lambda: _slowed(from_design(self.warm, "given design"), self.warm.peak_speed / d.v_max), None))
         near = self._nearest(N)
         if near is not None:
             starts.append((lambda: resampled(near.as_start(""), geo, m.path.length, f"from {near.cycles} cycles"), None))
-        starts.append((lambda: self.cold_start(m, geo), None))
-        if N <= SECOND_OPINION_CYCLES and self._heuristic_start(m, geo) is not None:
+        starts.append((cold, None))
+        if N <= SECOND_OPINION_CYCLES and heuristic is not None:
             starts.append((lambda: self._constructed(m, geo), None))  # the second opinion of a small count
         if not self.first_feasible or N <= SECOND_OPINION_CYCLES:  # a large question of feasibility stops here
             if d.certified or d.exit_level != "fixed":
                 starts.append((lambda: self._paper_start(geo), None))
             # Last, the cold start again with IPOPT's other barrier update (it converges where the
             # default stalls on some problems, and stalls on others).
-            starts.append((lambda: self.cold_start(m, geo), RETRY_OPTIONS))
+            starts.append((cold, RETRY_OPTIONS))
         result, shorts = None, 0
         for make, retry in starts:
             start = make()
@@ -193,14 +196,14 @@ class _Search:
                 break
             if a.short:
                 shorts += 1
-                if a.coverage > self.coverage.get(N, 0.0) and geo == plan(m, N):
+                if a.coverage > self.coverage.get(N, 0.0) and mine:
                     self.coverage[N], self.converged[N] = a.coverage, a
                 if not thorough and shorts >= (2 if N <= SECOND_OPINION_CYCLES else 1):
                     break
         if result is None:
             say(f"optimise: {N:4d} cycles  " + (f"short: they cover at most {self.coverage[N]:.6g} of {m.path.length:.6g} m"
                                                  if N in self.coverage else "failed from every start"))
-        if geo == plan(m, N):
+        if mine:
             self.best[N] = result
             if result is not None:
                 self.converged[N] = result
@@ -209,7 +212,7 @@ class _Search:
     def _paper_start(self, geo: Plan) -> Start | None:
         """The solution of the paper's problem (uncertified, exit at V_l) at the same count."""
         base = self.mission.replace("design.certified", False).replace("design.exit_level", "fixed")
-        a = self._run(base, geo, self.cold_start(base, geo))
+        a = self._run(base, geo, self._constructed(base, geo))
         return a.as_start("paper problem") if a.feasible else None
 
     def _nearest(self, N: int) -> Attempt | None:
@@ -275,7 +278,7 @@ def _least_covering(search: _Search, lo: int, hi: int) -> int | None:
         else:
             n, step = n + step, 2 * step
         n = min(n, hi)
-    search.best[n] = search.held(search.best[n])  # the count's reference may need a larger hold allowance
+    search.held(search.best[n])  # the count's reference may need a larger hold allowance (re-solved in place)
     covering, below = n, n - 1
     while covering - short > 1:
         if search.count(below) is None:
