@@ -215,8 +215,10 @@ def survey(quick: bool) -> None:
                 rows, status, t = [], f"infeasible: {str(exc)[:60]}", math.nan
         hits = sum(r["status"] == "Maximum_Iterations_Exceeded" for r in rows)
         stalls = sum(r["status"].startswith("Stalled") for r in rows)
+        hopeless = sum(r["status"].startswith("Hopeless") for r in rows)
         limit, total = limit + hits, total + len(rows)
         print(f"  n {n:3d} pinned {k:3d}: {len(rows)} solves, {hits} at the iteration limit, {stalls} ended by the stall test, "
+              f"{hopeless} given up, "
               f"{sum(r['iterations'] for r in rows)} iterations, {t:.2f} s, {status}")
     print(f"  iteration-limit endings: {limit} of {total} solves")
 

@@ -6,7 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from designer.planning.optimise.stall import STALL_ITERATIONS, STALL_RTOL, Stall
+from designer.planning.optimise.stall import HOPELESS_FACTOR, HOPELESS_ITERATIONS, STALL_ITERATIONS, STALL_RTOL, Stall
 
 
 def _feed(stall, f, g, x=None):
@@ -41,6 +41,32 @@ def test_infeasible_iterates_are_never_the_answer():
     for _ in range(2 * STALL_ITERATIONS):
         assert not _feed(stall, 1.0, [2.0])  # flat, but no feasible iterate to return
     assert stall.best is None
+
+
+def test_a_solve_that_makes_no_progress_towards_a_feasible_point_is_given_up():
+    stall = Stall("s6", 1, 1, 1e-8)
+    stall.arm(np.array([0.0]), np.array([1.0]))
+    # The violation falls by 4× per iteration to its best at iteration 8, then wanders above half
+    # of that best: the solve is given up a window after it.
+    best = 0.25**8
+    for k in range(1000):
+        g = 1.0 + (0.25**k if k < 9 else best * (HOPELESS_FACTOR + 0.1 + abs(np.sin(k))))
+        if _feed(stall, 1.0, [g]):
+            break
+    assert stall.hopeless and not stall.stopped and k == 8 + HOPELESS_ITERATIONS
+
+
+def test_slow_progress_or_a_feasible_iterate_is_never_hopeless():
+    stall = Stall("s7", 1, 1, 1e-8)
+    stall.arm(np.array([0.0]), np.array([1.0]))
+    # Halving the violation every 0.9 windows is progress, however slow.
+    rate = HOPELESS_FACTOR ** (1.0 / (0.9 * HOPELESS_ITERATIONS))
+    assert not any(_feed(stall, 1.0, [1.0 + rate**k]) for k in range(5 * HOPELESS_ITERATIONS))
+    # Once a feasible iterate was seen, the solve is the stall test's alone.
+    stall.arm(np.array([0.0]), np.array([1.0]))
+    _feed(stall, 1.0 - 1e-3, [0.5])
+    assert not any(_feed(stall, 1.0 - 1e-3 * k, [2.0]) for k in range(2, 3 * HOPELESS_ITERATIONS))
+    assert not stall.hopeless
 
 
 def test_elastic_solves_prefer_iterates_that_keep_the_relaxed_rows():

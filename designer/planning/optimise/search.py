@@ -43,7 +43,7 @@ from designer.prove.certificate import hold_terms
 
 
 #: IPOPT options of the last retry of a count (the caller's own options still win).
-RETRY_OPTIONS = {"mu_strategy": "adaptive"}
+RETRY_OPTIONS = {"mu_strategy": "monotone"}
 
 #: Up to this many cycles a count that comes out short is tried from one more start (the
 #: constructed one after the heuristic's) before it is taken as short: an elastic solve's coverage
@@ -224,10 +224,16 @@ class _Search:
         return a.mission_time if a is not None else math.inf
 
 
+#: The relative margin by which :func:`_slowed` keeps a start's peak speed below v_max: at v_max
+#: exactly, rounding leaves its speed rows violated by ~1e-8 m/s, over the feasibility tolerance, and
+#: the solve of a start that is feasible in every other row then wanders for a hundred iterations.
+SLOWED_MARGIN = 1e-6
+
+
 def _slowed(start: Start, factor: float) -> Start:
-    """``start`` with every duration stretched by ``factor`` (when > 1): a design for a faster agent
-    made to keep a lower v_max (the v_max bisection's start)."""
-    return replace(start, durations=start.durations * max(1.0, factor))
+    """``start`` with every duration stretched by ``factor`` (when > 1) and :data:`SLOWED_MARGIN`:
+    a design for a faster agent made to keep a lower v_max (the v_max bisection's start)."""
+    return replace(start, durations=start.durations * max(1.0, factor) * (1.0 + SLOWED_MARGIN))
 
 
 def _search_counts(search: _Search, lo: int, hi: int) -> int | None:

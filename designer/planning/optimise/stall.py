@@ -12,6 +12,13 @@ solve (designer.planning.optimise.solve) an iterate that also keeps the rows rel
 cover the path) is better than any that does not, and the test stops only on such an iterate: a
 solve whose arcs fall short, however little, runs to IPOPT's own end (it may be about to cover
 the path, and whether it does decides the cycle search).
+
+A solve that finds no feasible iterate at all is given up (:attr:`Stall.hopeless`) once its
+infeasibility has not fallen below :data:`HOPELESS_FACTOR` of its best over the last
+:data:`HOPELESS_ITERATIONS` iterations: a problem with no feasible point (a speed below the least
+feasible one, even with empty arcs) otherwise wanders in IPOPT's restoration phase to the
+iteration limit, 400 iterations of seconds each at survey scale, where the search only needs to
+know that the start failed.
 """
 
 from __future__ import annotations
@@ -24,6 +31,11 @@ import numpy as np
 #: The window of iterations, and the relative change of the objective over it, that make a stall.
 STALL_ITERATIONS = 20
 STALL_RTOL = 1e-6
+
+#: The window of iterations without a feasible iterate, and the fall of the least constraint
+#: violation it must bring (a fraction of the least before it), below which a solve is hopeless.
+HOPELESS_ITERATIONS = 100
+HOPELESS_FACTOR = 0.5
 
 
 @dataclass
@@ -45,8 +57,8 @@ class Iterate:
 
 class Stall(ca.Callback):
     """IPOPT's iteration callback for one problem (sizes ``nx``, ``ng``): arm it with a solve's
-    bounds (:meth:`arm`), then :attr:`best` is the best feasible iterate and :attr:`stopped` says
-    whether the stall test ended the solve."""
+    bounds (:meth:`arm`), then :attr:`best` is the best feasible iterate, :attr:`stopped` says
+    whether the stall test ended the solve and :attr:`hopeless` whether it gave the solve up."""
 
     def __init__(self, name: str, nx: int, ng: int, tolerance: float):
         ca.Callback.__init__(self)
@@ -65,7 +77,8 @@ class Stall(ca.Callback):
         self.strict_lbg = self.lbg if strict_lbg is None else np.asarray(strict_lbg, float)
         self.best: Iterate | None = None
         self.objective: list[float] = []  # per iteration
-        self.stopped = False
+        self.violation: list[float] = []  # per iteration: the largest violation of the solve's rows
+        self.stopped = self.hopeless = False
 
     def get_n_in(self):
         return ca.nlpsol_n_out()
@@ -94,7 +107,9 @@ class Stall(ca.Callback):
         f = float(arg[1])
         self.objective.append(f)
         g = np.array(arg[2]).ravel()
-        if float(np.max(np.maximum(self.lbg - g, g - self.ubg), initial=0.0)) <= self.tolerance:
+        violation = float(np.max(np.maximum(self.lbg - g, g - self.ubg), initial=0.0))
+        self.violation.append(violation)
+        if violation <= self.tolerance:
             miss = float(np.max(self.strict_lbg - g, initial=0.0))
             shortfall = miss if miss > self.tolerance else 0.0
             if self.best is None or (shortfall == 0.0, -f) > (self.best.strict, -self.best.f):
@@ -104,4 +119,7 @@ class Stall(ca.Callback):
         best = self.best
         self.stopped = (self.first_feasible and best is not None and best.strict) or (k >= STALL_ITERATIONS and abs(f - self.objective[k - STALL_ITERATIONS]) <= margin
                         and best is not None and best.strict and best.f <= f + margin)
-        return [1 if self.stopped else 0]
+        window = HOPELESS_ITERATIONS
+        self.hopeless = (best is None and k >= window
+                         and min(self.violation[-window:]) > HOPELESS_FACTOR * min(self.violation[:-window]))
+        return [1 if self.stopped or self.hopeless else 0]
