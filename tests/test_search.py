@@ -73,6 +73,19 @@ def test_coverage_says_which_counts_cover_the_path(small_loop):
     assert all(c.passed for c in validate_design(m, design))
 
 
+def test_a_pinned_count_too_small_says_how_much_of_the_path_it_covers(small_loop):
+    # The certified count is also solved as the paper's problem (uncertified) for a start, which
+    # comes closer to covering the path; the message is about the mission's own problem.
+    m, _, pinned = small_loop
+    least = min(n for n, t in pinned.items() if math.isfinite(t))
+    search = _Search(m, None)
+    assert search.count(least - 1, thorough=True) is None
+    closest = lambda paper: min(a.worst_violation for a in search.solves if a.paper_problem == paper)  # noqa: E731
+    assert closest(True) < closest(False)
+    with pytest.raises(InfeasibleDesign, match=rf"'arc_coverage' violated by .* its arcs cover at most {search.coverage[least - 1]:.4g} of"):
+        optimised_design(m, cycles=least - 1)
+
+
 def test_the_short_counts_coverage_aims_the_search(small_loop):
     # From the least count the bounds allow, one jump by the coverage per cycle lands on or just
     # above the least count that covers, and the search never solves a count below the bound.
@@ -119,6 +132,9 @@ def test_no_certified_solve_ends_at_the_iteration_limit():
             statuses.append("infeasible")
     assert "Maximum_Iterations_Exceeded" not in statuses, statuses
     assert "infeasible" not in statuses
+    # Every solve converges from its first start: none given up, none retried.
+    assert all(s in ("Solve_Succeeded", "Solved_To_Acceptable_Level") or s.startswith("Stalled_At_Iteration")
+               for s in statuses), statuses
 
 
 def test_paper_bars():

@@ -136,6 +136,8 @@ class _Search:
         if geo.cycles in self.fail_at and mission is self.mission:
             for a in tried:
                 a.success, a.status = False, "Injected_Failure"
+        for a in tried:
+            a.paper_problem = mission is not self.mission
         self.solves.extend(tried)
         return tried[-1]
 
@@ -212,7 +214,7 @@ class _Search:
     def _paper_start(self, geo: Plan) -> Start | None:
         """The solution of the paper's problem (uncertified, exit at V_l) at the same count."""
         base = self.mission.replace("design.certified", False).replace("design.exit_level", "fixed")
-        a = self._run(base, geo, self._constructed(base, geo))
+        a = self._run(base, geo, replace(self._constructed(base, geo), source="constructed, the paper problem"))
         return a.as_start("paper problem") if a.feasible else None
 
     def _nearest(self, N: int) -> Attempt | None:

@@ -111,6 +111,7 @@ class Attempt:
     start : where the solve started (Start.source)
     hold : the hold's allowance it was solved with; params : its parameter vector
     elastic : solved elastic (see the module docstring); coverage : m, the path its arcs cover
+    paper_problem : a solve of the paper's problem (uncertified, exit at V_l), made as a start only
     """
 
     cycles: int
@@ -132,6 +133,7 @@ class Attempt:
     params: np.ndarray
     elastic: bool = False
     coverage: float = math.nan
+    paper_problem: bool = False
 
     @property
     def feasible(self) -> bool:
@@ -150,7 +152,7 @@ class Attempt:
                 "iterations": self.iterations, "solve_time": self.solve_time, "build_time": self.build_time,
                 "constraint_violation": self.violation, "worst_group": self.worst_group or None,
                 "mission_time": self.mission_time if self.feasible else None, "start": self.start,
-                "elastic": self.elastic, "coverage": self.coverage}
+                "elastic": self.elastic, "coverage": self.coverage, "paper_problem": self.paper_problem}
 
     def as_start(self, source: str) -> Start:
         return from_solution(self.problem, self.x, self.params, source)
@@ -263,8 +265,10 @@ def _moved_segments(mission: Mission, attempt: Attempt):
 
 
 def failure_message(mission: Mission, tried: list[Attempt]) -> str:
-    """Why no count was feasible: the attempt closest to feasible, its group and violation."""
-    worst = min(tried, key=lambda a: a.worst_violation if a.worst_group else math.inf)
+    """Why no count was feasible: the attempt closest to feasible, its group and violation (the
+    solves of the paper's problem, made only as starts, are not the mission's own)."""
+    own = [a for a in tried if not a.paper_problem] or tried
+    worst = min(own, key=lambda a: a.worst_violation if a.worst_group else math.inf)
     counts = sorted({a.cycles for a in tried})
     span = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]}–{counts[-1]}"
     unit = worst.problem.units.get(worst.worst_group, "")
