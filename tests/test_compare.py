@@ -134,3 +134,37 @@ def test_the_speed_estimate_is_where_the_coverage_line_meets_the_path(paper):
     assert speeds.estimate(3.2, 4.0, 1e-3, True) is None  # outside the bracket: bisect
     speeds.short = {2.0: 7.0}  # one short speed: its coverage scaled with the speed
     assert speeds.estimate(1.9, 4.0, 1e-3, False) == pytest.approx(2.0 * 4 * math.pi / 7.0 + 0.4e-3 * 4.0)
+
+
+def test_the_bisections_start_keeps_its_speed_rows_strictly(paper):
+    # The optimum at 10 m/s has active speed rows; slowed to 8 m/s as the v_max bisection starts
+    # its next speed, every speed row holds with the margin (at v_max exactly, rounding left them
+    # 1e-8 over the feasibility tolerance and IPOPT wandered away from an otherwise feasible start).
+    from dataclasses import replace
+
+    import casadi as ca
+    import numpy as np
+
+    from designer.planning.optimise import optimised_design
+    from designer.planning.optimise.builder import problem
+    from designer.planning.optimise.guesses import from_design, pack, parameters
+    from designer.planning.optimise.hold import allowance
+    from designer.planning.optimise.plan import plan
+    from designer.planning.optimise.search import SLOWED_MARGIN, _slowed
+    from designer.planning.optimise.solve import FEASIBLE_VIOLATION
+
+    fast = optimised_design(paper, quiet_progress=True)
+    slow = paper.replace("design.v_max", 8.0)
+    prob, _ = problem(slow, plan(slow, fast.cycles))
+    hold = allowance(slow)
+    rows = np.concatenate([prob.groups[k] for k in prob.groups if k.startswith("v_max_")])
+    g = ca.Function("g", [prob.x, prob.p], [prob.g])
+
+    def least_slack(start):
+        return float((prob.ubg[rows] - np.array(g(pack(slow, prob, start, hold), parameters(slow, hold))).ravel()[rows]).min())
+
+    start = _slowed(from_design(fast, "given design"), fast.peak_speed / 8.0)
+    exact = replace(start, durations=start.durations / (1.0 + SLOWED_MARGIN))  # peak speed at v_max exactly
+    assert rows.size and np.isfinite(prob.ubg[rows]).all()
+    assert least_slack(start) > 10 * FEASIBLE_VIOLATION
+    assert abs(least_slack(exact)) < 0.1 * least_slack(start)  # the optimum's speed rows were active

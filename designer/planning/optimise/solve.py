@@ -41,7 +41,7 @@ from designer.progress import say
 #: is IPOPT's adaptive one: it starts μ from the start's own complementarity, so a start from a
 #: neighbouring solution converges in tens of iterations where the monotone update's μ₀ = 0.1 pushes
 #: it back into the interior (on the pinned sweep of bench/bench_nlp.py --survey the monotone update
-#: ended 3 of 53 solves at the iteration limit and 3 in infeasibility, the adaptive one none of 41).
+#: ended 3 of 53 solves at the iteration limit and 3 in infeasibility, the adaptive one none of 42).
 IPOPT_OPTIONS = {
     "print_level": 0,
     "sb": "yes",
