@@ -197,3 +197,19 @@ def test_a_small_short_count_gets_a_second_opinion():
     two = [r for r in d.solver["solves"] if r["cycles"] == 2]
     assert two[0]["coverage"] < 0.8 * m.path.length and any(r["feasible"] for r in two)
     assert d.cycles == 2 and d.mission_time == pytest.approx(22.667, abs=1e-3)
+
+
+def test_a_speed_with_no_feasible_point_is_given_up_early():
+    # paper.yaml under eq. (24) at 2.87 m/s: the round trip fits the dwell by the necessary bound,
+    # but not with the certified depth (its least v_max at 100 cycles is 3.028 m/s); the elastic
+    # solve has no feasible point and used to wander to the iteration limit.
+    from designer.planning.optimise.solve import IPOPT_OPTIONS
+    from designer.planning.optimise.stall import HOPELESS_ITERATIONS
+    from factories import paper_bound
+
+    m = paper_bound().replace("design.v_max", 2.87)
+    search = _Search(m, None, first_feasible=True)
+    assert search.count(40) is None and 40 not in search.coverage
+    statuses = [a.status for a in search.solves]
+    assert statuses and all(s.startswith("Hopeless_At_Iteration_") for s in statuses), statuses
+    assert all(HOPELESS_ITERATIONS <= a.iterations < IPOPT_OPTIONS["max_iter"] for a in search.solves)
