@@ -10,8 +10,8 @@ found, and confirms the winner's neighbours.
 
 Each count starts from its nearest solved count's solution resampled to it (neighbouring optima
 are nearly alike cycle by cycle). A solve that fails to converge is retried from a constructed
-start (or the heuristic's), from the solution of the paper's problem at that count, and with
-IPOPT's other barrier update; a count that fails from every start is reported and stepped over,
+start (or the heuristic's), with IPOPT's other barrier update, and from the solution of the
+paper's problem at that count; a count that fails from every start is reported and stepped over,
 never the end of the search. A pinned count that comes out short is tried from every start too.
 
 A certified design under the digital loop keeps the hold's allowance (designer.planning.optimise.hold).
@@ -157,7 +157,7 @@ class _Search:
     def count(self, N: int, geo: Plan | None = None, thorough: bool = False) -> Attempt | None:
         """The best feasible solve of ``N`` cycles (None when it has none), from the first start that
         converges: the given design's, the nearest solved count's, the constructed one, then the
-        paper problem's solution and the cold start with IPOPT's other barrier update. A count that
+        cold start with IPOPT's other barrier update and the paper problem's solution. A count that
         comes out short keeps its coverage in :attr:`coverage` and, unless ``thorough``, is not
         tried again from the other starts (from one more up to :data:`SECOND_OPINION_CYCLES`)."""
         if geo is None and N in self.best:
@@ -182,11 +182,12 @@ class _Search:
         if N <= SECOND_OPINION_CYCLES and heuristic is not None:
             starts.append((lambda: self._constructed(m, geo), None))  # the second opinion of a small count
         if not self.first_feasible or N <= SECOND_OPINION_CYCLES:  # a large question of feasibility stops here
+            # The cold start again with IPOPT's other barrier update (it converges where the
+            # default stalls on some problems, and stalls on others), then, the slowest, the
+            # solution of the paper's problem (a solve of its own before the count's).
+            starts.append((cold, RETRY_OPTIONS))
             if d.certified or d.exit_level != "fixed":
                 starts.append((lambda: self._paper_start(geo), None))
-            # Last, the cold start again with IPOPT's other barrier update (it converges where the
-            # default stalls on some problems, and stalls on others).
-            starts.append((cold, RETRY_OPTIONS))
         result, shorts = None, 0
         for make, retry in starts:
             start = make()
