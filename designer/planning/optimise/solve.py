@@ -126,7 +126,6 @@ class Attempt:
     mission_time: float
     x: np.ndarray
     lam_g: np.ndarray
-    lam_x: np.ndarray
     start: str
     problem: Problem
     hold: Allowance
@@ -181,7 +180,7 @@ def solve_from(mission: Mission, geo: Plan, start: Start, hold: Allowance, solve
     status, success = str(stats.get("return_status", "?")), bool(stats.get("success", False))
     if stall.stopped:  # the stall test ended the solve: its best feasible iterate is the answer
         best = stall.best
-        sol = {"x": best.x, "g": best.g, "lam_x": best.lam_x, "lam_g": best.lam_g}
+        sol = {"x": best.x, "g": best.g, "lam_g": best.lam_g}
         status, success = f"{'Feasible' if first_feasible else 'Stalled'}_At_Iteration_{best.iteration}", True
     elif stall.hopeless:  # no feasible iterate, and no progress towards one
         status, success = f"Hopeless_At_Iteration_{stats.get('iter_count', -1)}", False
@@ -199,7 +198,7 @@ def solve_from(mission: Mission, geo: Plan, start: Start, hold: Allowance, solve
         cycles=prob.cycles, status=status, success=success,
         iterations=int(stats.get("iter_count", -1)), solve_time=elapsed, build_time=build + build_solver,
         violation=float(viol.max()) if viol.size else 0.0, worst_group=worst_group, worst_violation=worst,
-        mission_time=total, x=x, lam_g=np.array(sol["lam_g"]).ravel(), lam_x=np.array(sol["lam_x"]).ravel(), start=start.source, problem=prob,
+        mission_time=total, x=x, lam_g=np.array(sol["lam_g"]).ravel(), start=start.source, problem=prob,
         hold=hold, params=parameters(mission, hold), elastic=elastic,
         coverage=float(x[prob.variables["delta"]].sum()),
     )

@@ -40,11 +40,10 @@ HOPELESS_FACTOR = 0.5
 
 @dataclass
 class Iterate:
-    """A feasible iterate: decision vector, constraint values, multipliers, objective, iteration."""
+    """A feasible iterate: decision vector, constraint values, their multipliers, objective, iteration."""
 
     x: np.ndarray
     g: np.ndarray
-    lam_x: np.ndarray
     lam_g: np.ndarray
     f: float
     iteration: int
@@ -113,7 +112,7 @@ class Stall(ca.Callback):
             miss = float(np.max(self.strict_lbg - g, initial=0.0))
             shortfall = miss if miss > self.tolerance else 0.0
             if self.best is None or (shortfall == 0.0, -f) > (self.best.strict, -self.best.f):
-                self.best = Iterate(np.array(arg[0]).ravel(), g, np.array(arg[3]).ravel(), np.array(arg[4]).ravel(), f, k,
+                self.best = Iterate(np.array(arg[0]).ravel(), g, np.array(arg[4]).ravel(), f, k,
                                     shortfall)
         margin = STALL_RTOL * max(1.0, abs(f))
         best = self.best
