@@ -42,6 +42,13 @@ class Assessment:
     exit_levels: tuple[float, ...]
 
     @property
+    def claim(self) -> certificate.Certificate | None:
+        """The certificate the design claims (its run checks judge against it), or None: a design
+        without the certified accounting, or certified with a negative margin, claims none."""
+        cert = self.certificate
+        return cert if self.design.certified and cert is not None and cert.certified else None
+
+    @property
     def certified_margin(self) -> float:
         """``V_u − max V̄_c`` of the certificate (dimensionless; ≥ 0: the bound is proven)."""
         if self.certificate is None:
@@ -181,7 +188,7 @@ def checked_run(assessment: Assessment, seeds: Sequence[int] | None = None) -> t
     against its exit levels; returns the run and the checks of each of its seeds."""
     mission = assessment.mission
     run = simulate(mission, assessment.design, seeds)
-    return run, [validate_run(mission, run, k, assessment.exit_levels) for k in range(len(run.seeds))]
+    return run, [validate_run(mission, run, k, assessment.exit_levels, assessment.claim) for k in range(len(run.seeds))]
 
 
 def run_mission(mission: Mission, kind: str | None = None) -> Result:
@@ -198,7 +205,7 @@ def run_mission(mission: Mission, kind: str | None = None) -> Result:
     design, cert = assessment.design, assessment.certificate
     run = timed("simulation", simulate, mission, design)
     design_checks = timed("validate_design", validate_design, mission, design, cert)
-    run_checks = timed("validate_run", validate_run, mission, run, 0, assessment.exit_levels)
+    run_checks = timed("validate_run", validate_run, mission, run, 0, assessment.exit_levels, assessment.claim)
     noises = input_noise(mission, design, run, certificate=cert)
     fmap = timed("map", fit_map, mission, run.measurements[0], noises[mission.map.input_noise])
     return Result(assessment, rates(mission), run, design_checks, run_checks, fmap, noises, timing)

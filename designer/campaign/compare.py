@@ -204,7 +204,7 @@ def compare(
             "cycles": d.cycles,
             "peak_speed": d.peak_speed,
             "min_feasible_v_max": _least_v_max(m, kind, max_cycles, tol),
-            "worst_V_ratio": max(run_summary(m, run, k, levels)["max_V_ratio"] for k in range(len(run.seeds))),
+            "worst_V_ratio": max(run_summary(m, run, k, levels, assessment.claim)["max_V_ratio"] for k in range(len(run.seeds))),
             "dwell_a_margin": checks["dwell_a"].margin,
             "dwell_u_margin": checks["dwell_u"].margin,
             "certified_margin": assessment.certified_margin,

@@ -252,7 +252,7 @@ def _assess(m: Mission, kind: str, validate: int, least_v_max: bool) -> dict:
     failed = {c.name for c in validate_design(m, design, assessment.certificate) if not c.passed}
     run, (run_checks,) = checked_run(assessment)
     failed |= {c.name for c in run_checks if not c.passed}
-    worst = run_summary(m, run, 0, assessment.exit_levels)["max_V_ratio"]
+    worst = run_summary(m, run, 0, assessment.exit_levels, assessment.claim)["max_V_ratio"]
     if validate:
         result = campaign(m, design, range(m.simulation.seed, m.simulation.seed + validate), assessment=assessment)
         failed |= {f["check"] for t in result.cases.values() for f in t.failures}

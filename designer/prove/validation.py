@@ -233,13 +233,20 @@ def stays(t: np.ndarray, gps: np.ndarray, V: np.ndarray) -> tuple[list[Stay], in
     return [Stay(f, float(t[a]), float(t[b]), float(V[a])) for f, a, b in merged], flickers
 
 
-def stay_margins(mission: Mission, periods: list[Stay], levels: list[float] | None = None) -> list[dict]:
+def stay_margins(mission: Mission, periods: list[Stay], levels: list[float] | None = None,
+                 covered: bool = False) -> list[dict]:
     """Each real stay against its dwell bound, recomputed from the real V at its start.
 
     A stay in X_u may last at most the time the mission's growth bound takes from V to V_u (eq. 19);
-    the k-th stay in X_a
-    that ends (every one but an open last one) must last at least (1/λ_a) ln(max(V/level_k, 1))
-    (eq. 18), with ``levels`` from :func:`exit_levels` (default V_l).
+    the k-th stay in X_a that ends (every one but an open last one) must last at least
+    (1/λ_a) ln(max(V/level_k, 1)) (eq. 18), with ``levels`` from :func:`exit_levels` (default V_l).
+
+    covered : the design is certified (designer.prove.certificate). Its bound V̄_c never relies on
+        eq. (18): it carries whatever V a stay in X_a ends with into the stay in X_u that follows. So
+        a stay in X_a shorter than (18) asks — an early exit, or a brief re-entry at the boundary
+        while the reference is still outside — is judged by what (18) protects: it passes when the
+        stay in X_u after it keeps (19) from the V that stay really starts with. Such rows say
+        ``"early": True`` and carry that stay's margin.
     """
     r: Rates = rates(mission)
     rows = []
@@ -257,22 +264,33 @@ def stay_margins(mission: Mission, periods: list[Stay], levels: list[float] | No
             continue
         rows.append({"region": "X_a" if s.with_gps else "X_u", "t0": s.t0, "t1": s.t1, "duration": s.duration,
                      "V_start": s.V_start, "bound": bound, "margin": margin, "passed": margin >= -_TOL})
+    if covered:
+        for row, after in zip(rows, rows[1:]):
+            if row["region"] == "X_a" and not row["passed"]:
+                row.update(early=True, margin=after["margin"], passed=after["passed"])
     return rows
 
 
-def validate_run(mission: Mission, run: Run, index: int = 0, levels: list[float] | None = None) -> list[Check]:
+def validate_run(mission: Mission, run: Run, index: int = 0, levels: list[float] | None = None,
+                 certificate: Certificate | None = None) -> list[Check]:
     """Check one simulated run (``index`` into the run's batch) against the dwell-time theory.
 
     levels : the planned exit level of each cycle (:func:`exit_levels`; default V_l)
+    certificate : the certificate of a design that claims it (designer.pipeline.Assessment.claim);
+        then stays in X_a are judged as :func:`stay_margins` says with ``covered``, and the run is
+        checked against the certificate itself (:func:`certificate_checks`)
     """
-    summary = run_summary(mission, run, index, levels)
+    summary = run_summary(mission, run, index, levels, certificate)
     max_V, rows, flickers = summary["max_V"], summary["stays"], summary["gps_flickers"]
     checks = [_check("V_below_V_u", mission.V_u - max_V, f"V_u − max V after the first exit (max V = {max_V:.4g})")]
     for region, law in (("X_u", "least dwell bound − real stay in X_u, s"), ("X_a", "least real stay in X_a − its dwell bound, s")):
         mine = [row["margin"] for row in rows if row["region"] == region]
         extra = f", {flickers} GPS flickers" if region == "X_u" else ""
+        if region == "X_a" and certificate is not None:
+            extra = f", {summary['early_exits']} shorter than eq. 18 judged by the stay in X_u after them"
         checks.append(_check(f"stays_in_{region}", min(mine) if mine else 0.0, f"{law} ({len(mine)} stays{extra})"))
-
+    if certificate is not None:
+        checks += certificate_checks(mission, run, index, certificate)
     if run.x is not None:
         tol = 2.0 * math.sqrt(mission.V_u)
         samples = mission.path.samples(1000)
@@ -281,18 +299,71 @@ def validate_run(mission: Mission, run: Run, index: int = 0, levels: list[float]
     return checks
 
 
-def run_summary(mission: Mission, run: Run, index: int = 0, levels: list[float] | None = None) -> dict:
+#: Relative tolerance of the run's V against the certified bound V̄_c: the integrator's error (RK4,
+#: and the chattering of sgn(e1) in the continuous loop) against a bound that is exact in continuous time.
+CERTIFIED_RTOL = 1e-6
+
+
+def _certified_envelope(run: Run, certificate: Certificate) -> tuple[np.ndarray, np.ndarray]:
+    """The simulated samples within the certificate's time grid (indices into ``run.t``) and, at
+    each, the larger of V̄_c at the two ends of the certificate's step holding it (V̄_c is monotone
+    within a step: it either decays or grows)."""
+    t, ct = run.t, certificate.t
+    inside = np.nonzero(t <= ct[-1] + 1e-9)[0]
+    step = np.clip(np.searchsorted(ct, t[inside], side="right") - 1, 0, ct.size - 2)
+    return inside, np.maximum(certificate.V_bar[step], certificate.V_bar[step + 1])
+
+
+def certificate_checks(mission: Mission, run: Run, index: int, certificate: Certificate) -> list[Check]:
+    """The run against what its design's certificate claims (designer.prove.certificate).
+
+    ``V_below_certified``: ``V(t) ≤ V̄_c(t)`` at every sample of the mission (the claim the error
+    bound rests on). ``gps_where_certain``: on every step the certificate counts as certainly with
+    GPS, the real position is inside X_a (the lemma that lets V̄_c decay there): its margin is the
+    least depth of the real position inside X_a on those steps, m.
+    """
+    inside, envelope = _certified_envelope(run, certificate)
+    V = run.V[index][inside]
+    excess = V - envelope * (1.0 + CERTIFIED_RTOL)
+    worst = int(np.argmax(excess))
+    checks = [Check("V_below_certified", bool(excess[worst] <= 0.0), float(-excess[worst]),
+                    f"least V̄_c − V over the mission (V/V̄_c at most {float(np.max(V / envelope)):.6g}, "
+                    f"relative tolerance {CERTIFIED_RTOL:g})")]
+    ct, certain = certificate.t, certificate.with_gps
+    # A sample on the grid point between two steps belongs to both: it must be inside if either is certain.
+    before = np.clip(np.searchsorted(ct, run.t[inside], side="left") - 1, 0, ct.size - 2)
+    after = np.clip(np.searchsorted(ct, run.t[inside], side="right") - 1, 0, ct.size - 2)
+    sure = inside[certain[before] | certain[after]]
+    if run.x is not None:
+        depth = -mission.gps.signed_distance(run.x[index, sure, : mission.p]) if sure.size else np.zeros(0)
+        least = float(depth.min()) if depth.size else 0.0
+        detail = f"least depth inside X_a of the real position on the {int(certain.sum())} steps certain of GPS, m"
+        checks.append(_check("gps_where_certain", least, detail))
+    else:
+        out = int(np.count_nonzero(~run.gps[index][sure]))
+        checks.append(Check("gps_where_certain", out == 0, -float(out), "samples outside X_a on steps certain of GPS"))
+    return checks
+
+
+def run_summary(mission: Mission, run: Run, index: int = 0, levels: list[float] | None = None,
+                certificate: Certificate | None = None) -> dict:
     """Figures of one run that the checks are about: worst V after the first exit (over the whole
-    run if it never leaves X_a), each stay against its bound, flickers."""
+    run if it never leaves X_a), each stay against its bound (judged as :func:`stay_margins` says,
+    ``covered`` when the design's ``certificate`` is given), flickers, and the largest V/V̄_c."""
     periods, flickers = stays(run.t, run.gps[index], run.V[index])
     first_exit = next((s.t0 for s in periods if not s.with_gps), 0.0)
     max_V = float(run.V[index][run.t >= first_exit].max())
-    rows = stay_margins(mission, periods, levels)
-    return {
+    rows = stay_margins(mission, periods, levels, covered=certificate is not None)
+    summary = {
         "max_V": max_V,
         "V_u": mission.V_u,
         "max_V_ratio": max_V / mission.V_u,
         "dwell_violations": sum(not row["passed"] for row in rows),
         "gps_flickers": flickers,
+        "early_exits": sum(bool(row.get("early")) for row in rows),
         "stays": rows,
     }
+    if certificate is not None:
+        inside, envelope = _certified_envelope(run, certificate)
+        summary["max_V_over_certified"] = float(np.max(run.V[index][inside] / envelope))
+    return summary

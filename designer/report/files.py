@@ -81,7 +81,7 @@ def summary(result: Result, command: list[str] | None = None, timing: dict[str, 
     m, r = result.mission, result.rates
     checks = [{**c.to_dict(), "scope": "design"} for c in result.design_checks]
     checks += [{**c.to_dict(), "scope": "run"} for c in result.run_checks]
-    run = run_summary(m, result.run, 0, result.assessment.exit_levels)
+    run = run_summary(m, result.run, 0, result.assessment.exit_levels, result.assessment.claim)
     return {
         "mission": {"name": m.name, "source": m.source, "warnings": list(m.warnings), "n": m.n, "p": m.p},
         "dwell": {

@@ -19,6 +19,7 @@ import numpy as np
 from designer.cluster import ClusterError, Pool
 from designer.mission.model import Mission
 from designer.planning.phases import Design
+from designer.prove.certificate import Certificate
 from designer.prove.validation import exit_levels, run_summary, validate_run
 from designer.simulation.loop import simulate
 
@@ -63,17 +64,19 @@ def _failure_time(check: str, mission: Mission, run, index: int, summary: dict) 
 
 
 def simulate_batch(mission: Mission, design: Design, seeds: Sequence[int], disturbance: str,
-                   levels: Sequence[float] | None = None) -> list[RunReport]:
+                   levels: Sequence[float] | None = None, claim: Certificate | None = None) -> list[RunReport]:
     """Simulate ``seeds`` together under ``disturbance`` and check every run.
 
     levels : the design's exit levels (designer.pipeline.Assessment.exit_levels; planned here when not given)
+    claim : the certificate the design claims (designer.pipeline.Assessment.claim), which the runs
+        are also checked against (designer.prove.validation.certificate_checks)
     """
     run = simulate(mission, design, seeds, disturbance=disturbance)
     levels = exit_levels(mission, design) if levels is None else levels
     reports = []
     for i, seed in enumerate(run.seeds):
-        checks = validate_run(mission, run, i, levels)
-        summary = run_summary(mission, run, i, levels)
+        checks = validate_run(mission, run, i, levels, claim)
+        summary = run_summary(mission, run, i, levels, claim)
         failures = tuple(
             {"check": c.name, "time": _failure_time(c.name, mission, run, i, summary), "margin": c.margin}
             for c in checks if not c.passed
@@ -168,9 +171,9 @@ def merge(a: Tally, b: Tally) -> Tally:
 
 
 def tally_batch(mission: Mission, design: Design, seeds: Sequence[int], disturbance: str,
-                levels: Sequence[float] | None = None) -> Tally:
+                levels: Sequence[float] | None = None, claim: Certificate | None = None) -> Tally:
     """Simulate and check the runs ``seeds`` under ``disturbance``; only their summary comes back."""
-    return tally(simulate_batch(mission, design, seeds, disturbance, levels))
+    return tally(simulate_batch(mission, design, seeds, disturbance, levels, claim))
 
 
 def percentile(t: Tally, q: float) -> float:
@@ -224,9 +227,9 @@ def campaign(
         assessment = assess(mission, design, certify_any=True)
     pool = pool or Pool()
     starts = range(0, len(seeds), batch)
-    levels = assessment.exit_levels
-    tasks = [(mission, design, seeds[i : i + batch], "random", levels) for i in starts]
-    tasks += [(mission, design, [mission.simulation.seed], case, levels) for case in WORST_CASES]
+    levels, claim = assessment.exit_levels, assessment.claim
+    tasks = [(mission, design, seeds[i : i + batch], "random", levels, claim) for i in starts]
+    tasks += [(mission, design, [mission.simulation.seed], case, levels, claim) for case in WORST_CASES]
     total, done = len(seeds) + len(WORST_CASES), 0
     random_part, ready, next_batch = None, {}, 0
     cases: dict[str, Tally] = {}
