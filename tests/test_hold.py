@@ -17,15 +17,15 @@ H = 0.002  # a 500 Hz loop
 
 
 def test_e2_bound_is_the_filters_fixed_point_and_covers_every_period():
-    # ρ_{k+1} = θ ρ_k + drive from ρ_0 = 0 rises to drive/(1 − θ); within a period ‖e2‖ ≤ ρ(1 +
-    # h²αγ‖k2‖/2) + drive. Written out for A = 0.5 I, k2 = 3 I (α = 0.5, γ = e^{αh}).
+    # ρ_{k+1} = θ ρ_k + (h²/2)αγ v from ρ_0 = 0 rises to that over (1 − θ); within a period ‖e2‖ ≤
+    # ρ + (h²/2)αγ(‖k2‖ρ + v) + a h²/8 (the chord feed-forward). Written out for A = 0.5 I, k2 = 3 I
+    # (α = 0.5, γ = e^{αh}).
     m = mission(simulation__dt=H)
     v, a = 10.0, 40.0
     alpha, gamma = 0.5, math.exp(0.5 * H)
     theta = (1 - 3 * H) + 0.5 * H**2 * alpha * gamma * 3
-    drive = 0.5 * H**2 * (alpha * gamma * v + a) * (1 + 1e-3) ** 0  # the bound's own allowance aside
-    rho = drive / (1 - theta)
-    expected = rho * (1 + 0.5 * H**2 * alpha * gamma * 3) + drive
+    rho = 0.5 * H**2 * alpha * gamma * v / (1 - theta)
+    expected = rho + 0.5 * H**2 * alpha * gamma * (3 * rho + v) + a * H**2 / 8
     assert loop_constants(m).e2_bound(v, a) == pytest.approx(expected, rel=2e-3)
     assert loop_constants(m).e2_bound(v, a) >= expected
     # Against the certificate's own per-period bound along a straight move at its peak speed and
@@ -62,21 +62,35 @@ def test_digital_radius_adds_the_floor_the_travel_and_e2():
     m = mission(simulation__dt=H)
     decay, radius = forms(m)
     loop = loop_constants(m)
-    assert decay.rate == loop.rate and decay.floor == loop.floor and decay.period == H
+    law = loop.components  # A = 0.5 I, k1 = 3 I: the component law, with its lag of one period
+    assert decay == Decay(law.rate, max(math.sqrt(2) * law.floor, law.entry), H, H)
     ell, t, rho, speed, T_A = math.log(1e-4), 1.0, 0.9, 2.0, 1.5
     plain = forms(mission(simulation__loop="continuous"))[1](ell, t, rho, speed, T_A, 0.0)
     held = radius(ell, t, rho, speed, T_A, 0.0)
     travel = 30 * rho**2 * (1 - rho) ** 2 * speed * 2 * H  # S′(ρ) d/T over h + dt, at least
-    assert held > plain + loop.floor + travel
+    assert held > plain + decay.floor + travel
     # The bound entering A fades at the e2 filter's pole: ‖e2‖ entering at 1 cm adds ≈ 1 cm·θ^{t/h}.
     faded = radius(ell, t, rho, speed, T_A, 0.01) - held
     assert faded == pytest.approx(0.01 * loop.theta ** ((t - 2 * H) / H) * (1 + 0.5 * H**2 * loop.alpha_gamma * 3), rel=1e-6)
 
 
+def test_decay_with_a_lag_waits_one_period():
+    # Under the component law r1(T) ≤ r1(0) e^{−ℓ(T − h)} + R, and the growth starts from r1 e^{ℓh} + R.
+    rate, R, ell, T = 2.5, 0.004, math.log(0.01), 0.6
+    law = Decay(rate, R, H, H)
+    assert math.exp(law.ell_after(ell, T)) == pytest.approx(0.01 * math.exp(-2 * rate * (T - H)), rel=1e-12)
+    r1 = math.sqrt(2 * 0.01)
+    assert math.exp(float(law.floored(ell))) == pytest.approx(0.5 * (r1 * math.exp(rate * H) + R) ** 2, rel=1e-12)
+
+
 def test_a_slow_loop_is_refused_with_its_field():
-    # h = 0.2 s: κ = hγ/(1 − hγπ) passes 1/3, so ℓ = λ_a/2 − κπκ1 ≤ 0 (π = 2.5, κ1 = 3).
-    with pytest.raises(InfeasibleDesign, match=r"simulation\.control_rate 5 Hz is too slow"):
-        forms(mission(simulation__dt=0.1, simulation__control_rate=5.0, sensor__rate=2.0))
+    # h = 0.5 s: κ = hγ/(1 − hγπ) passes 1/3, so ℓ = λ_a/2 − κπκ1 ≤ 0 (π = 2.5, κ1 = 3), and the
+    # component law's β = e^{ah} − k(e^{ah} − 1)/a = −0.42 < 0 (the held correction overshoots).
+    with pytest.raises(InfeasibleDesign, match=r"simulation\.control_rate 2 Hz is too slow"):
+        forms(mission(simulation__dt=0.1, simulation__control_rate=2.0, sensor__rate=1.0))
+    # h = 0.2 s: the norm argument fails, yet β = 0.47 and the component law bounds the correction.
+    slow = mission(simulation__dt=0.1, simulation__control_rate=5.0, sensor__rate=2.0)
+    assert loop_constants(slow).floor == math.inf and forms(slow)[0].lag == 0.2
 
 
 def _ring(R: float, **overrides):

@@ -293,7 +293,8 @@ def test_digital_loop_against_the_exact_zero_order_hold(one_cycle):
         on = float(np.hypot(x[0], x[1]) <= 1.0)
         e1 = x - xh
         v = on * (k1 * e1 + gbar * np.sign(e1))
-        u = vd[k] - a * xh - k2 * (xh - xd[k]) - v
+        ahead = reference(d, m.path, np.array([t[k] + 0.01]))[0][0]
+        u = (ahead - xd[k]) / 0.01 - a * xh - k2 * (xh - xd[k]) - v  # the chord to the next setpoint
         for j in range(0, min(11, t.size - k)):
             s = j * 1e-3
             grow, lift = math.exp(a * s), math.expm1(a * s) / a
@@ -302,6 +303,20 @@ def test_digital_loop_against_the_exact_zero_order_hold(one_cycle):
         s = 10e-3
         x, xh = math.exp(a * s) * x + math.expm1(a * s) / a * (u + g), math.exp(a * s) * xh + math.expm1(a * s) / a * (u + v)
     assert (~run.gps[0]).any() and run.gps[0].any()  # the run does switch
+
+
+def test_chord_feed_forward_lands_the_estimate_on_each_setpoint():
+    # With A = 0, no disturbance and x(0) = x̂(0) = x̄_d(0), e1 ≡ 0 and over each held period
+    # x̂(t_k + h) = x̂_k + h(c_k − k2 e2_k): with c_k the chord, e2_{k+1} = (1 − h k2) e2_k = 0 at every
+    # sample, however hard the reference accelerates (holding ẋ̄_d(t_k) instead lags by ~ a h/(2 k2)).
+    m = mission(dynamics__A=0.0, simulation__control_rate=50.0, initial__x=[0.2, 0.3, 0.5235987755982988])
+    d = heuristic_design(m)
+    run = simulate(m, d, disturbance="none")
+    samples = np.arange(0, run.t.size, 20)
+    e2 = np.linalg.norm(run.e2[0], axis=1)
+    assert e2[samples].max() < 1e-9
+    peak_a = 10 / math.sqrt(3) * max(np.linalg.norm(np.subtract(ph.end, ph.start)) / ph.duration**2 for ph in d.phases)
+    assert 1e-4 < e2.max() <= peak_a * 0.02**2 / 8 * 1.01  # between samples: the chord's own error
 
 
 def test_digital_loop_leaves_gps_earlier_than_the_continuous_one(one_cycle):

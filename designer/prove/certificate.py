@@ -20,18 +20,25 @@ run every ``h = 1/control_rate`` s; ``u``, ``v_r = k1 e1 + ḡ sgn(e1)`` and the
 until the next sample. Without GPS nothing changes (``ė1 = A e1 + g``). What the hold adds, with
 ``α = ‖A‖``, ``γ = e^{αh}``, ``P = A − k1``, ``π = ‖P‖``, ``κ1 = ‖k1‖``, ``b = ḡ(1 + √n)``:
 
-*e2 is no longer zero.* On ``[t_k, t_k + h)`` the controller holds ``ẋ̄_d(t_k)``, ``A x̂_k``,
-``k2 e2_k``. With ``w = x̂ − x̂_k`` (``ẇ = A w + ẋ̄_d(t_k) − k2 e2_k``, so ``‖w(s)‖ ≤ sγ(v + ‖k2‖ρ_k)``)
-and ``ė2 = A w + ẋ̄_d(t_k) − ẋ̄_d(t_k + s) − k2 e2_k``::
+*e2 is no longer zero.* On ``[t_k, t_k + h)`` the controller holds the feed-forward
+``c_k = (x̄_d(t_{k+1}) − x̄_d(t_k))/h`` (the reference's mean velocity over the period), ``A x̂_k`` and
+``k2 e2_k``. With ``w = x̂ − x̂_k`` (``ẇ = A w + c_k − k2 e2_k``, so ``‖w(s)‖ ≤ sγ(v + ‖k2‖ρ_k)``)::
 
-    ‖e2(t_k + s)‖ ≤ ‖I − s k2‖ ρ_k + (s²/2)(αγ(v_k + ‖k2‖ρ_k) + a_k),   ρ_k ≥ ‖e2(t_k)‖
+    e2(t_k + s) = (I − s k2) e2_k + ∫₀ˢ A w + [s c_k − (x̄_d(t_k + s) − x̄_d(t_k))]
+
+The bracket is the reference's distance from its chord: 0 at both ends of the period, and at most
+``(a_k/2) s (h − s) ≤ a_k h²/8`` between (linear interpolation's error). So, with ``ρ_k ≥ ‖e2(t_k)‖``::
+
+    ‖e2(t_k + s)‖ ≤ ‖I − s k2‖ ρ_k + (s²/2) αγ(v_k + ‖k2‖ρ_k) + a_k h²/8
 
 with ``v_k, a_k`` the reference's peak speed and acceleration within the period. ``‖I − s k2‖`` is
 convex in ``s``, so it is at most ``max(1, m2)``, ``m2 = ‖I − h k2‖``. From ``ρ_0 = 0`` (the
-reference starts at ``x̂(0)``) the samples obey ``ρ_{k+1} = θ ρ_k + (h²/2)(αγ v_k + a_k)`` with
-``θ = m2 + (h²/2)αγ‖k2‖`` (a linear filter, stable when ``θ < 1``), and within period ``k``
-``‖e2‖ ≤ r2_k = ρ_k + (h²/2)(αγ(v_k + ‖k2‖ρ_k) + a_k)`` (when ``m2 ≤ 1``; else the hold is too slow
-and nothing is certified). Roughly ``r2 ≈ h·a/(2 λ(k2))`` where the reference accelerates for long.
+reference starts at ``x̂(0)``) the samples obey ``ρ_{k+1} = θ ρ_k + (h²/2)αγ v_k`` with
+``θ = m2 + (h²/2)αγ‖k2‖`` (a linear filter, stable when ``θ < 1``; the chord cancels the reference's
+acceleration at the samples), and within period ``k``
+``‖e2‖ ≤ r2_k = ρ_k + (h²/2)αγ(v_k + ‖k2‖ρ_k) + a_k h²/8`` (when ``m2 ≤ 1``; else the hold is too slow
+and nothing is certified). Roughly ``r2 ≈ h α v/(2 λ(k2)) + a h²/8``: 1.7 cm on the paper at 50 Hz
+and 10 m/s, where holding ``ẋ̄_d(t_k)`` would give about ``h a/(2λ(k2))`` = 0.27 m at its 164 m/s².
 
 *The held sliding term cancels g only down to a floor.* While the held flag says GPS, with
 ``E = e1(t_k)``, ``σ = sgn(E)`` and ``d = e1 − E``: ``ḋ = A d + P E + g − ḡσ``, so
@@ -52,6 +59,14 @@ may lie up to ``h`` before the step), against the largest radius of that window.
 is not certain, e1 is carried by the growth law from ``max(r, R)``, and never below that start
 (with GPS held, ``D⁺r ≤ 0`` above ``R``, so ``D⁺r ≤ max(growth rate, 0)`` whatever the flag).
 ``V̄ = ½ r̄1² + ½ r2²``, and the radius is ``r̄1 + r2`` (``tracked``) or ``2√V̄`` (``worst_case``).
+
+*Component by component.* Where ``A`` and ``k1`` are diagonal, designer.prove.components follows each
+component of e1 through the held periods and finds a floor ``R_c`` of order ``ḡh√n`` (0.36 mm on the
+paper at 1 kHz, against ``R`` = 6.0 mm). Both arguments hold at once, so the certificate carries the
+smaller of the two bounds at every step: on a stretch of certain GPS, also ``√(β^{2j} r_0² + R_c²)``
+in its ``j``-th control period from its first sample (``r_0`` the bound over the period before the
+stretch); off it, the growth law from ``max(r̄1, r_*)`` (from ``√(r_w² + R_c²)`` at the first step
+after certain GPS), whichever of that and the norm argument's start is smaller.
 """
 
 from __future__ import annotations
@@ -66,6 +81,7 @@ from designer.mission.model import Mission
 from designer.planning.dwell import expm1_ratio, rates
 from designer.planning.phases import Design
 from designer.planning.trajectory import reference, velocity
+from designer.prove.components import ComponentLaw, component_law
 
 
 @dataclass(frozen=True)
@@ -96,14 +112,17 @@ class Hold:
     period : float, s, the control period h (0 for the continuous loop)
     e2 : ndarray, shape (m,), m, the bound on ‖e2‖ within each control period ``[k h, (k+1) h)``
         (empty for the continuous loop, where e2 ≡ 0)
-    floor : float, m, the floor R down to which ‖e1‖ is sure to decay with GPS
+    floor : float, m, the floor R down to which ‖e1‖ is sure to decay with GPS (inf: the norm
+        argument finds no decay at this rate)
     rate : float, 1/s, the rate ℓ at which ‖e1‖ − R decays with GPS
+    components : designer.prove.components.ComponentLaw where it applies, else None
     """
 
     period: float
     e2: np.ndarray
     floor: float
     rate: float
+    components: ComponentLaw | None = None
 
     def e2_over(self, t0: float, t1: float) -> float:
         """The largest bound on ‖e2‖ over ``[t0, t1]`` (s); 0 for the continuous loop."""
@@ -130,6 +149,7 @@ class Loop:
     theta : float, the e2 filter's pole θ (ρ_{k+1} = θ ρ_k + drive_k)
     alpha_gamma : float, 1/s, αγ = ‖A‖ e^{‖A‖h}
     k2_norm : float, 1/s, ‖k2‖
+    components : designer.prove.components.ComponentLaw, the component-wise law where it applies
     """
 
     period: float
@@ -138,14 +158,22 @@ class Loop:
     theta: float = 0.0
     alpha_gamma: float = 0.0
     k2_norm: float = 0.0
+    components: ComponentLaw | None = None
 
-    def drive(self, speed, accel):
-        """The e2 filter's input ``(h²/2)(αγ v + a)`` (m) for peak speed ``v`` and acceleration ``a``."""
-        return 0.5 * self.period**2 * (self.alpha_gamma * speed + accel)
+    @property
+    def too_slow(self) -> bool:
+        """Whether neither argument bounds ‖e1‖ with GPS (or e2 grows without bound): no certificate."""
+        return self.period > 0.0 and (not self.theta < 1.0 or (math.isinf(self.floor) and self.components is None))
 
-    def e2_within(self, rho, drive):
-        """The bound on ‖e2‖ within a period entered with ‖e2‖ ≤ ``rho`` (m)."""
-        return rho + 0.5 * self.period**2 * self.alpha_gamma * self.k2_norm * rho + drive
+    def drive(self, speed):
+        """The e2 filter's input ``(h²/2)αγ v`` (m) for peak speed ``v`` (m/s) over a period."""
+        return 0.5 * self.period**2 * self.alpha_gamma * speed
+
+    def e2_within(self, rho, speed, accel):
+        """The bound on ‖e2‖ (m) within a period entered with ‖e2‖ ≤ ``rho`` (m), for the reference's
+        peak speed ``speed`` (m/s) and acceleration ``accel`` (m/s²) in it."""
+        h2 = self.period**2
+        return rho + 0.5 * h2 * self.alpha_gamma * (self.k2_norm * rho + speed) + 0.125 * h2 * accel
 
     def e2_bound(self, speed: float, accel: float) -> float:
         """A bound on ‖e2‖ (m) at every moment of any reference whose speed stays within ``speed``
@@ -155,8 +183,8 @@ class Loop:
             return 0.0
         if not self.theta < 1.0:
             return math.inf
-        drive = self.drive(speed * (1.0 + PEAK_ALLOWANCE), accel * (1.0 + PEAK_ALLOWANCE))
-        return float(self.e2_within(drive / (1.0 - self.theta), drive))
+        speed, accel = speed * (1.0 + PEAK_ALLOWANCE), accel * (1.0 + PEAK_ALLOWANCE)
+        return float(self.e2_within(self.drive(speed) / (1.0 - self.theta), speed, accel))
 
 
 def loop_constants(mission: Mission) -> Loop:
@@ -171,14 +199,17 @@ def loop_constants(mission: Mission) -> Loop:
     gamma = math.exp(alpha * h)
     m2 = float(np.linalg.norm(np.eye(n) - h * k2, 2))
     theta = m2 + 0.5 * h**2 * alpha * gamma * k2n
+    if m2 > 1.0 or theta >= 1.0:  # the hold is too slow for k2: e2 is not bounded
+        return Loop(h, 0.0, math.inf, math.inf, alpha * gamma, k2n)
     kappa = h * gamma / (1.0 - h * gamma * pi) if h * gamma * pi < 1.0 else math.inf
     ell = 0.5 * r.lambda_a - kappa * pi * kappa1
-    if m2 > 1.0 or theta >= 1.0 or not ell > 0.0:  # the hold is too slow for these gains
-        return Loop(h, 0.0, math.inf, math.inf, alpha * gamma, k2n)
+    components = component_law(mission)
+    if not ell > 0.0:  # the norm argument finds no decay at this rate; the components may
+        return Loop(h, 0.0, math.inf, theta, alpha * gamma, k2n, components)
     b = r.gbar * (1.0 + math.sqrt(n))
     c = kappa * b * (pi + kappa1)
     floor = (c + math.sqrt(c * c + 4.0 * ell * kappa * b * b)) / (2.0 * ell)
-    return Loop(h, ell, floor, theta, alpha * gamma, k2n)
+    return Loop(h, ell, floor, theta, alpha * gamma, k2n, components)
 
 
 def hold_terms(mission: Mission, design: Design) -> Hold:
@@ -188,13 +219,12 @@ def hold_terms(mission: Mission, design: Design) -> Hold:
         return Hold(0.0, np.zeros(0), 0.0, loop.rate)
     h = loop.period
     periods = math.ceil(design.mission_time / h) + 1
-    if not math.isfinite(loop.floor):
+    if loop.too_slow:
         return Hold(h, np.full(periods, math.inf), math.inf, 0.0)
     speed, accel = reference_peaks(mission, design, h, periods)
-    drive = loop.drive(speed, accel)
     # ρ_{k+1} = θ ρ_k + drive_k from ρ_0 = 0 (samples), then the excursion within each period.
-    rho = lfilter([0.0, 1.0], [1.0, -loop.theta], drive)
-    return Hold(h, loop.e2_within(rho, drive), loop.floor, loop.rate)
+    rho = lfilter([0.0, 1.0], [1.0, -loop.theta], loop.drive(speed))
+    return Hold(h, loop.e2_within(rho, speed, accel), loop.floor, loop.rate, loop.components)
 
 
 def reference_peaks(mission: Mission, design: Design, h: float, periods: int) -> tuple[np.ndarray, np.ndarray]:
@@ -258,22 +288,51 @@ def _certify_held(mission: Mission, design: Design, dt: float | None) -> Certifi
     padded = np.concatenate([np.full(back, depth[0]), depth])
     window = np.lib.stride_tricks.sliding_window_view(padded, back + 2).min(axis=1)[:steps]
     e2 = np.array([hold.e2_over(t[max(0, k - back)], t[min(k + 1, steps)]) for k in range(steps + 1)])
-    down = math.exp(-hold.rate * h)
     up, push = math.exp(r.grow * h), r.push * h * expm1_ratio(r.grow * h)
     tracked = mission.design.certificate == "tracked"
     r1 = np.empty(steps + 1)
     with_gps = np.empty(steps, bool)
     r1[0] = math.sqrt(2.0 * mission.V0)
+    stretch = None  # (bound at the first sample, that sample's time) of the current certain stretch
     for k in range(steps):
         worst = float(r1[max(0, k - back) : k + 1].max())
         radius = worst + e2[k] if tracked else 2.0 * math.sqrt(0.5 * worst**2 + 0.5 * e2[k] ** 2)
         safe = window[k] >= radius
-        start = max(float(r1[k]), hold.floor)
         if safe:
-            r1[k + 1] = hold.floor + (start - hold.floor) * down
+            if stretch is None:
+                stretch = (worst, math.floor(t[k] / hold.period + 1e-9) * hold.period)
+            r1[k + 1] = _held_decay(hold, float(r1[k]), h, stretch, float(t[k + 1]))
         else:
+            start = _uncertain_start(hold, float(r1[k]), worst, stretch is not None)
             V1 = float(r.level(r.carried(0.5 * start**2) * up + push))
             r1[k + 1] = max(math.sqrt(2.0 * max(V1, 0.0)), start)
+            stretch = None
         with_gps[k] = safe
     V_bar = 0.5 * r1**2 + 0.5 * e2**2
     return Certificate(t, V_bar, with_gps, float(mission.V_u - V_bar.max()), hold)
+
+
+def _held_decay(hold: Hold, r1: float, h: float, stretch: tuple[float, float], t1: float) -> float:
+    """The bound on ‖e1‖ (m) at ``t1`` after a step of ``h`` s with GPS certain from ``r1``: the norm
+    argument's (towards the floor R at rate ℓ), or the component law's in the stretch that began
+    with ``stretch = (bound, time)`` at its first sample, whichever is smaller."""
+    best = math.inf
+    if math.isfinite(hold.floor):
+        start = max(r1, hold.floor)
+        best = hold.floor + (start - hold.floor) * math.exp(-hold.rate * h)
+    if hold.components is not None:
+        law = hold.components
+        periods = max(0, math.floor((t1 - stretch[1]) / law.period - 1e-9))
+        best = min(best, float(law.within(stretch[0], periods)))
+    return best
+
+
+def _uncertain_start(hold: Hold, r1: float, window: float, after_certain: bool) -> float:
+    """The bound (m) the growth law starts from on a step without certain GPS, at which ‖e1‖ ≤
+    ``r1`` and ≤ ``window`` over the control period before it: the norm argument's ``max(r1, R)``
+    or the component law's (designer.prove.components), whichever is smaller."""
+    best = max(r1, hold.floor)
+    law = hold.components
+    if law is not None and law.entry <= hold.floor:
+        best = min(best, law.entering(window) if after_certain else max(r1, law.entry))
+    return best

@@ -10,8 +10,12 @@ disturbance is held over each step. Two loops (``simulation.loop``):
 - ``digital`` (the default), the loop a robot runs: at each sample ``t_k = k·h`` (``h`` the control
   period ``1/simulation.control_rate``, a whole number ``h/dt`` of plant steps) the GPS flag is read
   from the TRUE position, and the observer's correction ``v_r = k1 e1 + ḡ sgn(e1)`` (0 without GPS)
-  and the control ``u = ẋ̄_d(t_k) − A x̂ − k2 e2 − v_r`` are computed from the state at ``t_k``; a
-  zero-order hold keeps u, v_r and the flag until ``t_{k+1}``. Plant and observer
+  and the control ``u = c_k − A x̂ − k2 e2 − v_r`` are computed from the state at ``t_k``; a
+  zero-order hold keeps u, v_r and the flag until ``t_{k+1}``. The feed-forward ``c_k`` is the
+  reference's mean velocity over the coming period, ``(x̄_d(t_{k+1}) − x̄_d(t_k))/h`` (the planned
+  reference is known ahead): the held motion then lands on the next setpoint, where holding
+  ``ẋ̄_d(t_k)`` would leave a lag of order ``a·h/(2 λ(k2))`` wherever the reference accelerates
+  (0.27 m on the paper's peak of 164 m/s² at 50 Hz). Plant and observer
   (``x̂̇ = A x̂ + u + v_r``, integrated by the computer with the same held inputs) take ``h/dt`` RK4
   steps in between.
 - ``continuous``: GPS decided at the start of each step, u and v_r (with ``sgn(e1)``) evaluated
@@ -125,6 +129,7 @@ def simulate(
     # The reference at every step and half step, for the RK4 stages.
     half = np.arange(2 * steps + 1) * (dt / 2)
     xd_half, vd_half = reference(design, mission.path, half)
+    chord = _chords(mission, design, t) if mission.simulation.loop == "digital" else None
     draws = None
     if disturbance == "random":
         draws = _random_disturbance(mission, seeds, steps)
@@ -148,7 +153,7 @@ def simulate(
         if k == steps:
             break
         if loop.digital and k % loop.every == 0:  # a sample: read GPS, compute and hold v_r and u
-            held = loop.sample(x, xh, xd_half[2 * k], vd_half[2 * k], on)
+            held = loop.sample(x, xh, xd_half[2 * k], chord[k // loop.every], on)
         x, xh = loop.step(x, xh, k, xd_half[2 * k : 2 * k + 3], vd_half[2 * k : 2 * k + 3], on, held)
 
     if not np.all(np.isfinite(V)):
@@ -162,6 +167,16 @@ def simulate(
         )
     return Run(t=t, x=xs, x_hat=xhs, x_d=xd_half[::2], V=V, gps=gps, seeds=seeds, disturbance=disturbance,
                measurements=measurements)
+
+
+def _chords(mission: Mission, design: Design, t: np.ndarray) -> np.ndarray:
+    """The digital loop's feed-forward at each sample ``t_k = k·h``: the reference's mean velocity
+    ``(x̄_d(t_k + h) − x̄_d(t_k))/h`` over the coming period, shape (samples, n), state units/s."""
+    h = mission.simulation.control_period
+    samples = t[:: mission.simulation.substeps]
+    now, _ = reference(design, mission.path, samples)
+    ahead, _ = reference(design, mission.path, samples + h)
+    return (ahead - now) / h
 
 
 def _runs(mission: Mission, seeds: Sequence[int] | None, disturbance: str,
@@ -237,7 +252,7 @@ class _Loop:
         return vd - xh @ self.A.T - (xh - xd) @ self.k2.T - v_r
 
     def sample(self, x, xh, xd, vd, on):
-        """The held inputs (u, v_r) computed at a sample of the digital loop."""
+        """The held inputs (u, v_r) computed at a sample of the digital loop (``vd``: its feed-forward)."""
         v_r = self.correction(x, xh, on)
         return self.control(xh, xd, vd, v_r), v_r
 

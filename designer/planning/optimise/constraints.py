@@ -95,31 +95,43 @@ class Decay:
     """How V̄ falls with GPS certain, in the form the NLP writes it.
 
     rate : 1/s, the rate ℓ of ``r1 = √(2V̄)``: λ_a/2 (eq. 22) or the digital loop's
-    floor : m, the floor R: ``r1(T) ≤ r1(0) e^{−ℓT} + R`` (0: eq. 22 exactly, ``ℓ_T = ℓ_0 − λ_a T``)
+    floor : m, the floor R: ``r1(T) ≤ r1(0) e^{−ℓ(T − lag)} + R`` (0: eq. 22 exactly, ``ℓ_T = ℓ_0 − λ_a T``)
     period : s, the control period h: the flag may be decided one period before a moment
+    lag : s, how long the decay may wait: one control period under the component law
+        (designer.prove.components, which decays period by period from the stretch's first sample), else 0
     """
 
     rate: float
     floor: float = 0.0
     period: float = 0.0
+    lag: float = 0.0
 
     def ell_after(self, ell, T):
-        """ln V̄ of ``r1(0) e^{−ℓT}`` after ``T`` s with GPS certain from ℓ = ln V̄, floor left out
-        (eq. 22 when the floor is 0)."""
-        return ell - 2.0 * self.rate * T
+        """ln V̄ of ``r1(0) e^{−ℓ(T − lag)}`` after ``T`` s with GPS certain from ℓ = ln V̄, floor left
+        out (eq. 22 when the floor and lag are 0)."""
+        return ell - 2.0 * self.rate * (T - self.lag)
 
     def floored(self, ell):
-        """ln V̄ of ``r1 + R`` for ℓ = ln V̄ of r1 (a CasADi expression or a float): the bound the
-        growth without GPS starts from."""
+        """ln V̄ of ``r1·e^{ℓ·lag} + R`` for ℓ = ln V̄ of r1 (a CasADi expression or a float): the bound
+        the growth without GPS starts from (under the component law, from the bound one control
+        period earlier, which the held period straddling the change may still carry)."""
         if self.floor == 0.0:
             return ell
-        return 2.0 * ca.log(ca.exp(0.5 * (ell + math.log(2.0))) + self.floor) - math.log(2.0)
+        grown = math.exp(self.rate * self.lag)
+        return 2.0 * ca.log(grown * ca.exp(0.5 * (ell + math.log(2.0))) + self.floor) - math.log(2.0)
 
 
 def decay_law(lambda_a: float, loop=None) -> Decay:
-    """The decay of a certified design under ``loop`` (designer.prove.certificate.Loop; None: eq. 22)."""
+    """The decay of a certified design under ``loop`` (designer.prove.certificate.Loop; None: eq. 22):
+    the component law's where it applies (its floor of order h, designer.prove.components), else the
+    norm argument's."""
     if loop is None:
         return Decay(0.5 * lambda_a)
+    law = loop.components
+    if law is not None and law.entry <= loop.floor:
+        # The certificate grows from √(r_w² + R_c²) ≤ r_w + R_c after the stretch, with r_w, the bound a
+        # period earlier, within the stretch's √(β^{2j} r_0² + R_c²): so r1·e^{ℓh} + √2·R_c covers it.
+        return Decay(law.rate, max(math.sqrt(2.0) * law.floor, law.entry), loop.period, loop.period)
     return Decay(loop.rate, loop.floor, loop.period)
 
 
@@ -241,15 +253,16 @@ class Radius:
         d = self.decay
         h = 0.0 if self.loop is None else self.loop.period
         per_metre = self.radius_unit / math.sqrt(2.0)  # the error radius of an error of 1 m
-        r1 = self.radius_unit * exp(0.5 * ell_in - d.rate * (t - h)) + per_metre * d.floor
+        r1 = self.radius_unit * exp(0.5 * ell_in - d.rate * (t - h - d.lag)) + per_metre * d.floor
         radius = (1.0 + CERTIFY_MARGIN) * r1
         if h == 0.0:
             return radius
         loop, tau = self.loop, (h + self.step) * (1.0 + PEAK_ALLOWANCE)
-        drive = loop.drive(PEAK_RATE * speed, PEAK_ACCEL * speed / T_A) * (1.0 + PEAK_ALLOWANCE)
+        peak_v, peak_a = PEAK_RATE * speed * (1.0 + PEAK_ALLOWANCE), PEAK_ACCEL * speed / T_A * (1.0 + PEAK_ALLOWANCE)
         fade = -math.log(loop.theta) / h
         travel = S(rho, 1) * speed * tau + 0.5 * PEAK_ACCEL * speed / T_A * tau**2
-        e2 = loop.e2_within(e2_in * exp(-fade * (t - 2.0 * h)) + drive / (1.0 - loop.theta), drive)
+        entering = e2_in * exp(-fade * (t - 2.0 * h)) + loop.drive(peak_v) / (1.0 - loop.theta)
+        e2 = loop.e2_within(entering, peak_v, peak_a)
         return radius + travel + per_metre * e2
 
 

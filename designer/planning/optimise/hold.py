@@ -12,7 +12,6 @@ solved with, designer.planning.optimise.search).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from designer.mission.model import Mission
@@ -55,7 +54,7 @@ def forms(mission: Mission) -> tuple[Decay, Radius]:
     """The decay and the error radius of ``mission``'s NLP (the continuous loop's for an
     uncertified design or the continuous loop)."""
     loop = loop_constants(mission) if keeps_hold(mission) else None
-    if loop is not None and not math.isfinite(loop.floor):
+    if loop is not None and loop.too_slow:
         raise InfeasibleDesign(
             f"the digital loop at simulation.control_rate {mission.simulation.control_rate:g} Hz is too slow "
             f"for gains k1, k2 to certify a design: raise the control rate or certify the continuous loop")
