@@ -243,7 +243,8 @@ def _straight(a, b, T):
 
 def _e2_recursion(a, b, T, periods):
     """‖e2‖ per control period for one straight smoother-step move, from the docstring's recursion
-    with the move's analytic speed S′d/T and acceleration S″d/T² (A = 0.5 I, k2 = 3 I), written here."""
+    with the move's analytic speed S′d/T and acceleration S″d/T² (A = 0.5 I, k2 = 3 I), written here:
+    the samples driven by the speed alone (the chord feed-forward), the acceleration's h²/8 within."""
     d = np.linalg.norm(np.subtract(b, a))
     alpha, gamma = 0.5, math.exp(0.5 * H)
     theta = (1 - 3 * H) + 0.5 * H**2 * alpha * gamma * 3
@@ -252,8 +253,8 @@ def _e2_recursion(a, b, T, periods):
         r = np.clip(np.linspace(k * H, (k + 1) * H, 101) / T, 0, 1)
         v = float(np.max(30 * r**2 * (1 - r) ** 2)) * d / T
         acc = float(np.max(np.abs(60 * r * (1 - r) * (1 - 2 * r)))) * d / T**2
-        drive = 0.5 * H**2 * (alpha * gamma * v + acc)
-        out.append(rho + 0.5 * H**2 * alpha * gamma * 3 * rho + drive)
+        drive = 0.5 * H**2 * alpha * gamma * v
+        out.append(rho + 0.5 * H**2 * alpha * gamma * (3 * rho + v) + acc * H**2 / 8)
         rho = theta * rho + drive
     return np.array(out)
 
@@ -266,6 +267,13 @@ def _floor_and_rate():
     ell = 5.0 / 2 - kappa * 2.5 * 3
     c = kappa * b * (2.5 + 3)
     return (c + math.sqrt(c * c + 4 * ell * kappa * b * b)) / (2 * ell), ell
+
+
+def _component_floor_and_beta():
+    """R_c = √3·2ḡφ(h) and β = e^{ah} − kφ(h) of designer.prove.components for the paper's A = 0.5 I,
+    k1 = 3 I at h = 10 ms, φ(h) = (e^{ah} − 1)/a."""
+    gbar, phi = 0.06 * math.sqrt(3), math.expm1(0.5 * H) / 0.5
+    return math.sqrt(3) * 2 * gbar * phi, math.exp(0.5 * H) - 3 * phi
 
 
 @pytest.mark.parametrize("bound", ["sharp", "paper"])
@@ -288,14 +296,18 @@ BIG_DISK = dict(gps__radius=50.0, path__radius=60.0)
 
 
 def test_held_bound_rests_on_its_floor_when_the_estimate_starts_exact():
-    # x(0) = x̂(0): ‖e1‖ starts at 0 but is only sure to stay under the floor R; V̄ = ½R² + ½ r2².
+    # x(0) = x̂(0): ‖e1‖ starts at 0 but is only sure to stay under the floors, R (norm) and R_c
+    # (components, far smaller): V̄ = ½R_c² + ½ r2² from the first step on.
     m = _held_mission(initial__x=[0.2, 0.3, math.pi / 6], **BIG_DISK)
     assert m.V0 == 0.0
     d = _straight((0.2, 0.3), (20.0, 5.0), 2.0)
     cert = certify(m, d)
     R, _ = _floor_and_rate()
+    Rc, _ = _component_floor_and_beta()
+    assert Rc < R / 5
     assert cert.with_gps.all()
-    above = cert.V_bar - 0.5 * R**2
+    above = cert.V_bar - 0.5 * Rc**2
+    assert above[0] < 0  # at t = 0, V̄ = V(0) = 0
     e2 = cert.hold.e2[np.minimum((cert.t / H + 1e-9).astype(int), cert.hold.e2.size - 1)]
     assert np.all(above[1:] >= 0.5 * e2[1:] ** 2 * (1 - 1e-9))  # e2 counted in V̄ at every step
     assert np.all(above <= 0.5 * cert.hold.e2.max() ** 2 * (1 + 1e-9))
@@ -304,7 +316,8 @@ def test_held_bound_rests_on_its_floor_when_the_estimate_starts_exact():
 def test_held_certificate_loses_gps_where_the_window_says():
     # A radial move out to the boundary of the unit disk (paper.yaml), then on outwards: GPS is
     # certain up to the first step whose window [t_k − h, t_{k+1}] comes within r̄1 + r2 of X_u,
-    # with r̄1(t) = R + (r̄1(0) − R) e^{−ℓ t} while it is certain (closed form), the depth 1 − ‖p‖.
+    # with r̄1 stepped as the smaller of the norm law (towards R at rate ℓ, from the last bound) and
+    # the component law √(β^{2j} r̄1(0)² + R_c²) in period j while it is certain, the depth 1 − ‖p‖.
     m = _held_mission()
     start = np.array([0.2, 0.3])
     edge = start / np.linalg.norm(start)
@@ -318,7 +331,14 @@ def test_held_certificate_loses_gps_where_the_window_says():
     S = lambda r: 6 * r**5 - 15 * r**4 + 10 * r**3  # noqa: E731
     rad = np.where(t <= T, np.linalg.norm(start) + S(np.clip(t / T, 0, 1)) * (1 - np.linalg.norm(start)), 1 + S(np.clip((t - T) / 0.5, 0, 1)))
     depth = 1 - rad
-    r1 = R + (math.sqrt(2 * m.V0) - R) * np.exp(-ell * t)
+    Rc, beta = _component_floor_and_beta()
+    r0 = math.sqrt(2 * m.V0)
+    r1 = np.empty(t.size)
+    r1[0] = r0
+    for k in range(t.size - 1):
+        j = max(math.floor(t[k + 1] / H - 1e-9), 0)
+        norm = R + (max(r1[k], R) - R) * math.exp(-ell * (t[k + 1] - t[k]))
+        r1[k + 1] = min(norm, math.sqrt(beta ** (2 * j) * r0**2 + Rc**2))
     back = round(H / (t[1] - t[0]))
     e2 = cert.hold.e2
     first = None

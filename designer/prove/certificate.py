@@ -9,6 +9,24 @@ decays by eq. (22). By induction ``V(t) ≤ V̄(t)`` for every
 disturbance within ``ḡ``, so ``V̄ ≤ V_u`` throughout proves the error bound: a design is certified
 when its certified margin ``V_u − max V̄`` is not negative.
 
+**What a certified design guarantees** (and what ``designer validate`` checks of it, designer.prove.validation).
+For every disturbance signal with ``‖g(t)‖ ≤ ḡ``:
+
+1. ``V(t) ≤ V̄_c(t) ≤ V_u`` at every moment of the mission (``V_below_certified``, ``V_below_V_u``);
+2. wherever the certificate counts GPS as certain, the real agent is inside ``X_a``
+   (``gps_where_certain``);
+3. every real stay in ``X_u`` lasts at most its dwell bound (19) from the V it really starts with
+   (``stays_in_X_u``): the stay lies within a stretch the certificate counts as possibly without GPS,
+   over which ``V̄_c`` grows by the growth law from ``V̄_c ≥ V``, staying at or below ``V_u``.
+
+It does not promise that each real stay in ``X_a`` lasts the (18) bound of the paper's switching rule:
+near the boundary the agent, off its reference by up to the error radius, may enter ``X_a`` early
+and be pulled out again by the correction while the reference is still outside, or leave before the
+planned exit and slip back for a moment. None of that touches 1–3: ``V̄_c`` does not rely on (18),
+it carries whatever V such a stay ends with into the stay that follows. So a stay in ``X_a`` shorter
+than (18) asks is judged by what (18) is there to protect — the stay in ``X_u`` after it must keep
+(19) from its real V (``stays_in_X_a``, reported with the number of such stays).
+
 The radius: for unknown ``e2``, ``‖e1‖ + ‖e2‖ ≤ 2√V`` (DESIGN.md §5, ``certificate: worst_case``).
 But ``e2`` is not unknown: eq. (17) gives ``ė2 = −k2 e2`` with or without GPS, whatever the
 disturbance, and the reference starts at ``x̂(0)``, so ``e2 ≡ 0`` and ``‖x − x̄_d‖ = ‖e1‖ ≤ √(2V)``
