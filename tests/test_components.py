@@ -108,3 +108,20 @@ def test_component_law_applies_only_where_its_argument_holds():
     assert component_law(m.replace("gains.k1", [[3.0, 0.2, 0.0], [0.2, 3.0, 0.0], [0.0, 0.0, 3.0]])) is None
     assert component_law(m.replace("dynamics.A", -0.5)) is None  # a shrinking growth law
     assert component_law(m) is not None
+
+
+@pytest.mark.parametrize("rate, seconds", [(100, 6.3955), (50, 8.1779)])
+def test_the_paper_is_certified_at_the_rates_robots_run(rate, seconds):
+    """Issue 21: paper.yaml got no certified design at 100 Hz or 50 Hz; with the chord feed-forward
+    and the component law it is certified (README's table), and its worst cases pass every check."""
+    from designer.pipeline import assessed_design
+    from designer.prove.validation import validate_run
+    from designer.simulation.loop import simulate
+
+    m = load_mission(PAPER).replace("simulation.control_rate", rate)
+    a = assessed_design(m)
+    assert a.claim is not None and a.certificate.margin > 0
+    assert a.design.mission_time == pytest.approx(seconds, abs=5e-4)
+    for disturbance in ("worst_e1", "outward"):
+        run = simulate(m, a.design, [0], disturbance=disturbance)
+        assert all(c.passed for c in validate_run(m, run, 0, a.exit_levels, a.claim))

@@ -315,3 +315,78 @@ def test_acceleration_and_control_recomputed_from_the_reference(paper, name):
     # 5 % under the design's real peak (issue 11 §5: an NLP scaling a_max by 0.95 went unnoticed)
     tight = by_name(validate_design(paper_bound(**{f"design__{name}": 0.95 * peaks[name]}), d))[name]
     assert not tight.passed and tight.margin == pytest.approx(-0.05 * peaks[name], rel=0.02)
+
+
+# --------------------------------------------------------------------------- a certified design's runs, judged by its certificate
+
+
+def test_a_short_stay_in_X_a_is_judged_by_the_stay_after_it(paper):
+    # Under the certified accounting a stay in X_a shorter than (18) (here 30 ms from V = 0.1) passes
+    # when the stay in X_u after it keeps (19) from its real V, and fails with it: its margin is that
+    # stay's, (1/λ_u) ln((V_u + c)/(V + c)) − duration, eq. (19) of the paper's bound.
+    from designer.prove.validation import Stay, stay_margins
+
+    m, _ = paper
+    short = Stay(True, 2.0, 2.03, 0.1)
+    for out, fits in ((0.2, True), (1.0, False)):  # 0.2 s or 1 s in X_u from V = 0.1
+        periods = [Stay(True, 0.0, 1.5, V0), Stay(False, 1.5, 2.0, 1e-4), short, Stay(False, 2.03, 2.03 + out, 0.1), Stay(True, 3.5, 4.0, 0.1)]
+        plain, covered = stay_margins(m, periods), stay_margins(m, periods, covered=True)
+        assert not plain[2]["passed"] and plain[2]["margin"] == pytest.approx(0.03 - math.log(0.1 / V_L) / LA, rel=1e-12)
+        allowed = math.log((V_U + C) / (0.1 + C)) / LU  # 0.15 s
+        assert covered[2]["early"] and covered[2]["margin"] == pytest.approx(allowed - out, rel=1e-12)
+        assert covered[2]["passed"] is fits and covered[3]["passed"] is fits
+        assert [r["margin"] for i, r in enumerate(covered) if i != 2] == [r["margin"] for i, r in enumerate(plain) if i != 2]
+    # A stay in X_a that keeps (18) is judged by (18) alone, covered or not.
+    long_ = [Stay(True, 0.0, 1.5, V0), Stay(False, 1.5, 2.0, 1e-4)]
+    assert stay_margins(m, long_, covered=True) == stay_margins(m, long_)
+
+
+def _flat_certificate(t, V_bar, with_gps):
+    from designer.prove.certificate import Certificate
+
+    return Certificate(t, V_bar, with_gps, float(V_U - V_bar.max()))
+
+
+def test_run_checked_against_its_certificate(paper):
+    # V(t) against V̄_c(t) (taken at the larger end of the step holding each sample), and the real
+    # position inside the unit disk on every step the certificate calls certain; written by hand.
+    from designer.prove.validation import certificate_checks
+    from designer.simulation.loop import Run
+
+    m, _ = paper
+    t = np.linspace(0.0, 1.0, 101)
+    ct = np.linspace(0.0, 1.0, 11)
+    V_bar = np.linspace(0.1, 0.05, 11)  # decaying: the envelope of step k is V̄[k]
+    radius = np.where(t <= 0.5 + 1e-12, 0.5, 1.5)  # inside the disk up to t = 0.5, outside after
+    x = np.column_stack([radius, np.zeros_like(t), np.zeros_like(t)])[None]
+    V = (0.1 - 0.05 * np.floor(t * 10 + 1e-9) / 10)[None] * 0.999  # just under the step's start value
+    certain = ct[:-1] < 0.45  # certain on the steps of [0, 0.5)
+    good = Run(t, x, x, x[0], V, (radius < 1.0)[None], (0,), "none", ())
+    c = by_name(certificate_checks(m, good, 0, _flat_certificate(ct, V_bar, certain)))
+    assert c["V_below_certified"].passed and c["gps_where_certain"].passed
+    assert c["gps_where_certain"].margin == pytest.approx(0.5, abs=1e-12)  # depth 1 − 0.5 of the disk
+    over = Run(t, x, x, x[0], V * 1.002, good.gps, (0,), "none", ())  # above V̄[k] on some step
+    assert not by_name(certificate_checks(m, over, 0, _flat_certificate(ct, V_bar, certain)))["V_below_certified"].passed
+    claims_more = ct[:-1] < 0.65  # certain on [0.5, 0.7) too, where the agent is 0.5 m outside
+    c = by_name(certificate_checks(m, good, 0, _flat_certificate(ct, V_bar, claims_more)))
+    assert not c["gps_where_certain"].passed and c["gps_where_certain"].margin == pytest.approx(-0.5, abs=1e-12)
+
+
+def test_the_re_entry_at_the_pad_of_lawnmower_survey_at_50_hz():
+    # Issue 21: the certified survey at 50 Hz under a constant g on the ḡ-sphere (here at 155°; 27 of
+    # 360 directions do it) re-enters the pad ahead of its reference and is pulled out again while
+    # the reference is still outside. The paper's (18) fails that stay; the certificate covers it,
+    # and the run passes every check.
+    from designer.mission.model import load_mission
+    from designer.pipeline import assessed_design
+
+    m = load_mission("problems/lawnmower_survey.yaml").replace("simulation.control_rate", 50)
+    a = assessed_design(m)
+    angle = 2 * math.pi * 155 / 360
+    g = m.disturbance.gbar * np.array([math.cos(angle), math.sin(angle)])
+    run = simulate(m, a.design, [0], disturbance="signal", signal=g[None, None, :])
+    plain = by_name(validate_run(m, run, 0, list(a.exit_levels)))
+    assert not plain["stays_in_X_a"].passed and plain["stays_in_X_a"].margin < -1.0
+    judged = validate_run(m, run, 0, list(a.exit_levels), a.claim)
+    assert failing(judged) == []
+    assert "1 shorter than eq. 18" in by_name(judged)["stays_in_X_a"].detail
