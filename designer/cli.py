@@ -208,6 +208,7 @@ def cmd_check(args) -> int:
 
 def cmd_run(args) -> int:
     from designer.pipeline import run_mission
+    from designer.planning.peaks import describe_flown, describe_peaks
     from designer.report.files import write_results
 
     mission = _load(args.mission)
@@ -219,6 +220,8 @@ def cmd_run(args) -> int:
     rows = [
         ("mission", f"{mission.name} ({mission.source})"),
         ("design", f"{d['kind']}, {d['cycles']} cycles, mission time {d['mission_time']:.3f} s, peak speed {d['peak_speed']:.3f} m/s"),
+        ("reference", describe_peaks(d["reference"]) + (f" (a_max {d['a_max']:g} m/s²)" if d["a_max"] is not None else " (no a_max set)")),
+        *([("path flown", describe_flown(d["path_flown"]))] if d["path_flown"] else []),
         ("dwell", f"{s['dwell']['bound']} bound, λ_a {s['dwell']['lambda_a']:g}, "
                   + (f"μ(A) {s['dwell']['grow']:g}" if s['dwell']['bound'] == "sharp" else f"λ_u {s['dwell']['lambda_u']:g}")
                   + f", Δt_a ≥ {s['dwell']['dt_a_min']:.4f} s, Δt_u ≤ {s['dwell']['dt_u_max']:.4f} s"),

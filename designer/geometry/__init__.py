@@ -54,6 +54,7 @@ floats and raise ``ValueError`` naming the problem on invalid input (:class:`Dis
 from designer.geometry.box import Box
 from designer.geometry.circle import Circle
 from designer.geometry.disk import CASADI_SQRT_EPS, Disk
+from designer.geometry.fillet import RoundedPolyline
 from designer.geometry.halfspace import HALFSPACE_DEEPEST_DEPTH, HalfSpace
 from designer.geometry.lawnmower import LawnMower
 from designer.geometry.points import MAX_VERTICES
@@ -68,7 +69,7 @@ REGIONS.update(disk=Disk, box=Box, polygon=Polygon, halfspace=HalfSpace, union=U
 PATHS.update(circle=Circle, polyline=Polyline, lawnmower=LawnMower, spline=Spline)
 
 __all__ = [
-    "Box", "Circle", "Disk", "HalfSpace", "LawnMower", "Polygon", "Polyline", "Spline", "Union",
+    "Box", "Circle", "Disk", "HalfSpace", "LawnMower", "Polygon", "Polyline", "RoundedPolyline", "Spline", "Union",
     "CASADI_SQRT_EPS", "HALFSPACE_DEEPEST_DEPTH", "MAX_MEMBERS", "MAX_VERTICES", "PATHS", "REGIONS",
     "read_path", "read_region", "segments_meet_region", "union_members",
 ]

@@ -25,6 +25,8 @@ import numpy as np
 from designer.mission.quantities import initial_level, lipschitz_constant
 from designer.mission.errors import MissionError, kind
 from designer.geometry import PATHS, REGIONS, Polyline, read_path, read_region, segments_meet_region
+from designer.geometry.fillet import RoundedPolyline, default_corner_radius
+from designer.geometry.shapes import built
 from designer.mission.limits import MIN_PATH_LENGTH, folder_name
 from designer.mission.readers import (
     read_bounds, read_design, read_disturbance, read_dwell, read_dynamics, read_field, read_gains, read_initial,
@@ -57,7 +59,7 @@ class Mission:
     source: str
     field: Field
     gps: Any  # a region of designer.geometry: Disk, Box, Polygon, HalfSpace or Union
-    path: Any  # a path of designer.geometry: Circle, Polyline (also a lawn mower) or Spline
+    path: Any  # the path flown: Circle, Polyline (also a lawn mower; RoundedPolyline with its corners rounded) or Spline
     A: tuple[tuple[float, ...], ...]
     disturbance: Disturbance
     k1: tuple[tuple[float, ...], ...]
@@ -155,7 +157,7 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     """
     top = Section(data, "", source)
     mission_name = _mission_name(top, name)
-    gps, path = _gps_and_path(top)
+    gps, path, ps, corner_radius = _gps_and_path(top)
     field_ = read_field(top.section("field"), gps.dim)
     ins = top.section("initial")
     x0, x_hat0 = read_initial(ins, gps)
@@ -167,6 +169,7 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     if V0 >= V_u:
         ins.fail(f"V(0) = ½‖x − x̂‖² = {V0:g} must be < bounds.V_u = {V_u:g}", "x_hat")
     design_settings = read_design(top.section("design"), gps, V_u)
+    path = _flown_path(ps, gps, path, corner_radius, design_settings)
     ss = top.section("sensor")
     sensor = read_sensor(ss)
     simulation = read_simulation(top.section("simulation"), A, k1, k2)
@@ -195,18 +198,45 @@ def _mission_name(top: Section, default: str) -> str:
 
 def _gps_and_path(top: Section):
     """``gps`` and ``path``: a region and a path of the same dimension p, the path at least
-    :data:`~designer.mission.limits.MIN_PATH_LENGTH` long and wholly outside the region (in X_u)."""
+    :data:`~designer.mission.limits.MIN_PATH_LENGTH` long and wholly outside the region (in X_u);
+    also the path's reader and its ``corner_radius`` (None when not given), which
+    :func:`_flown_path` applies once the design's limits are known."""
     gs = top.section("gps")
     gps = read_region(gs)
     p = gps.dim
     ps = top.section("path")
+    corner_radius = ps.number("corner_radius", None, at_least=0.0) if ps.has("corner_radius") else ps.raw("corner_radius", None)
     path = read_path(ps)
+    if corner_radius is not None and not isinstance(path, Polyline):
+        ps.fail("applies to a path with corners (polyline, lawnmower); this path is smooth", "corner_radius")
     if path.dim != p:
         ps.fail(f"is {path.dim}-D but the GPS region is {p}-D")
     if not (math.isfinite(path.length) and path.length >= MIN_PATH_LENGTH):
         ps.fail(f"must be at least {MIN_PATH_LENGTH:g} m long, got {path.length:g} m")
     _check_outside(ps, gps, path)
-    return gps, path
+    return gps, path, ps, corner_radius
+
+
+def _flown_path(ps: Section, gps, path, corner_radius: float | None, design: DesignSettings):
+    """The path the reference follows: a polyline's corners rounded by blends of ``corner_radius``
+    (default ``v_max²/a_max`` when ``design.a_max`` is set; without it the corners stay sharp, the
+    paper's ideal agent, unless a radius is given). A radius of 0 keeps them sharp, which no
+    ``a_max`` allows. The rounded path is checked again to lie outside the GPS region."""
+    if not isinstance(path, Polyline):
+        return path
+    if corner_radius is None:
+        corner_radius = 0.0 if design.a_max is None else default_corner_radius(design.v_max, design.a_max)
+    if corner_radius == 0.0:
+        if design.a_max is not None:
+            ps.fail(f"0 keeps the corners sharp, where the reference would need infinite acceleration; design.a_max "
+                    f"{design.a_max:g} m/s² needs a radius > 0 (default v_max²/a_max = "
+                    f"{default_corner_radius(design.v_max, design.a_max):.4g} m)", "corner_radius")
+        return path
+    rounded = built(ps, lambda: RoundedPolyline(path, corner_radius), "corner_radius")
+    if not rounded.corners:
+        return path
+    _check_outside(ps, gps, rounded)
+    return rounded
 
 
 def _check_outside(ps: Section, gps, path) -> None:

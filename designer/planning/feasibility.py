@@ -24,6 +24,12 @@ Hence ``v_max ≥ 15/8 · (d_out + d_back) / D`` for any number of cycles, and
 optimiser's cap). Under ``a_max`` alone a segment takes at least ``√(10/√3 · d / a_max)`` (the
 peak of ``|S″|`` is ``10/√3``), which gives a least ``a_max`` the same way. These are necessary,
 not sufficient: a design may need more (the heuristic's fixed weights, the certified accounting).
+
+The distances and ``L`` are those of the path flown (``mission.path``: a polyline's corners rounded
+by ``path.corner_radius``, designer.geometry.fillet). On the path the acceleration is the
+tangential part ``s̈`` and the normal part ``ṡ²κ`` together; the normal part only adds to it, so the
+bounds from ``|S″|`` stay necessary for the acceleration the optimiser, the heuristic and the
+validation all count.
 """
 
 from __future__ import annotations

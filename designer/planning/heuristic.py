@@ -36,6 +36,7 @@ import numpy as np
 from designer.geometry import union_members
 from designer.mission.model import Mission
 from designer.planning.dwell import rates
+from designer.planning.peaks import segment_peak_acceleration
 from designer.planning.phases import PEAK_RATE, Design, InfeasibleDesign, Phase, as_point
 
 #: Points at which a straight segment is checked to lie inside (A) or outside (U1) X_a.
@@ -139,6 +140,8 @@ def heuristic_design(mission: Mission) -> Design:
     w0, w1, w2 = mission.design.weights
     p = mission.p
     depth = mission.design.cushion_depth
+    # a_max bounds the tangential and the normal acceleration together (the NLP's rows, validation).
+    a_max, kappa = mission.design.a_max, path.max_curvature()
 
     # The arc per cycle: U2 is given w1 of the shortest dwell Δt_u (the one starting from V_l).
     delta_max = v_max * w1 * r.dt_u_max(r.V_l) / PEAK_RATE
@@ -190,12 +193,7 @@ def heuristic_design(mission: Mission) -> Design:
             duration = w * dt_u
             V_end = float(r.growth(V, duration))
             phase = Phase(kind, i, t, duration, a, b, arc_start, arc_length, V, V_end)
-            if phase.peak_speed > v_max * (1 + 1e-9):
-                problems.append((phase.peak_speed,
-                    f"cycle {i} segment {kind}: weight {w:g} of Δt_u = {dt_u:.4g} s gives {duration:.4g} s "
-                    f"for {phase.distance:.4g} m, which needs v_max ≥ {phase.peak_speed:.4g} m/s "
-                    f"(mission has {v_max:g} m/s)"
-                ))
+            problems += _segment_problems(i, phase, w, dt_u, v_max, a_max, kappa)
             phases.append(phase)
             t, V = t + duration, V_end
         here = cushion
@@ -204,6 +202,28 @@ def heuristic_design(mission: Mission) -> Design:
     # Worst first; needs equal to 6 digits keep their time order (the sort is stable).
     ordered = tuple(text for _, text in sorted(problems, key=lambda item: -float(f"{item[0]:.6g}")))
     return Design("heuristic", tuple(phases), rest, feasible=not problems, problems=ordered)
+
+
+def _segment_problems(i: int, phase: Phase, w: float, dt_u: float, v_max: float, a_max: float | None,
+                      kappa: float) -> list[tuple[float, str]]:
+    """(how bad, what) for each limit that segment ``phase`` of cycle ``i`` (weight ``w`` of Δt_u =
+    ``dt_u`` s) breaks: v_max, and a_max on the tangential and normal acceleration together (the
+    path's curvature at most ``kappa`` 1/m on U2), as the optimiser's rows and the validation count it."""
+    kind, duration, out = phase.kind, phase.duration, []
+    if a_max is not None:
+        bend = kappa if kind == "U2" else 0.0
+        peak_a = segment_peak_acceleration(phase.distance, duration, bend)
+        if peak_a > a_max * (1 + 1e-9):
+            out.append((peak_a * v_max / a_max,
+                        f"cycle {i} segment {kind}: {duration:.4g} s for {phase.distance:.4g} m peaks at "
+                        f"{peak_a:.4g} m/s² (tangential and normal, curvature ≤ {bend:.4g} 1/m), "
+                        f"over design.a_max {a_max:g} m/s²"))
+    if phase.peak_speed > v_max * (1 + 1e-9):
+        out.append((phase.peak_speed,
+                    f"cycle {i} segment {kind}: weight {w:g} of Δt_u = {dt_u:.4g} s gives {duration:.4g} s "
+                    f"for {phase.distance:.4g} m, which needs v_max ≥ {phase.peak_speed:.4g} m/s "
+                    f"(mission has {v_max:g} m/s)"))
+    return out
 
 
 def explain(mission: Mission, design: Design, worst: int = 3) -> str:
@@ -231,6 +251,11 @@ def explain(mission: Mission, design: Design, worst: int = 3) -> str:
             f"(now {'/'.join(f'{w:g}' for w in mission.design.weights)} for U1/U2/U3), or use the optimised design")
         clauses += [f"cycle {ph.cycle} {ph.kind}, {ph.distance:.4g} m in {ph.duration:.4g} s: {ph.peak_speed:.4g} m/s"
                     for ph in fast]
+    accelerating = [text for text in design.problems if "over design.a_max" in text]
+    if accelerating:
+        parts.append(f"{len(accelerating)} segments break design.a_max {mission.design.a_max:g} m/s² (the heuristic times its "
+                     "segments by v_max alone). Fix: raise design.a_max or path.corner_radius, or use the optimised design")
+        clauses += accelerating
     if geometric:
         parts.append(f"{len(geometric)} straight moves cross a region boundary: the optimised design can move the "
                      "exit and cushion points")

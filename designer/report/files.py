@@ -28,6 +28,8 @@ from designer.report import plots_mission
 from designer.mapping.fieldmap import FieldMap
 from designer.pipeline import Result
 from designer.planning.dwell import rates
+from designer.geometry import RoundedPolyline
+from designer.planning.peaks import reference_peaks
 from designer.planning.phases import Design, table_columns
 from designer.prove.validation import run_summary
 from designer.report import plots_run
@@ -46,6 +48,9 @@ def design_summary(design: Design, mission) -> dict:
         "path_coverage": design.path_coverage(mission.path.length, mission.path.closed),
         "peak_speed": design.peak_speed,
         "v_max": mission.design.v_max,
+        "a_max": mission.design.a_max,
+        "reference": reference_peaks(design, mission.path).to_dict(),
+        "path_flown": mission.path.summary() if isinstance(mission.path, RoundedPolyline) else None,
         "solver": design.solver,
         "phases": [ph.to_row() for ph in design.phases],
     }

@@ -19,6 +19,7 @@ import numpy as np
 from designer.report import plots
 
 from designer.mission.model import Mission
+from designer.planning.peaks import describe_flown, describe_peaks
 from designer.report import plots_run
 
 #: The timeline figure, drawn by :func:`write_report` into the run's folder.
@@ -144,7 +145,9 @@ def _rows(summary: dict, mission: Mission) -> dict[str, list[tuple[str, str]]]:
             ("mission time", f"{d['mission_time']:.4f} s"),
             ("path coverage", f"{100 * d['path_coverage']:.1f} %"),
             ("peak speed", f"{d['peak_speed']:.4g} m/s (v_max {d['v_max']:g} m/s)"),
-        ] + [("problem", text) for text in d["problems"]],
+        ] + ([("reference", describe_peaks(d["reference"]) + (f" (a_max {d['a_max']:g} m/s²)" if d.get("a_max") is not None
+                                                             else " (no a_max set)"))] if d.get("reference") else [])
+          + ([("path flown", describe_flown(d["path_flown"]))] if d.get("path_flown") else []) + [("problem", text) for text in d["problems"]],
         "Validation": [
             ("verdict", "PASSED" if v["passed"] else "FAILED: " + ", ".join(v["failed"])),
             ("max V / V_u", f"{v['max_V_ratio']:.4g} (max V {v['max_V']:.4g} m², V_u {v['V_u']:.4g} m²)"),

@@ -74,7 +74,7 @@ def arc_time(delta: float, mission: Mission, design: DesignSettings | None = Non
     d = design or mission.design
     t = PEAK_RATE * delta / d.v_max
     if d.a_max is not None:
-        kappa = float(np.max(mission.path.curvature(np.zeros(1))))
+        kappa = mission.path.max_curvature()
         S1, S2 = smoother_step(ACCEL_RHO, 1), smoother_step(ACCEL_RHO, 2)
         t = max(t, float(np.max(((delta * S2) ** 2 + kappa**2 * (delta * S1) ** 4) ** 0.25)) / math.sqrt(d.a_max))
     return t

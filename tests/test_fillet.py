@@ -1,0 +1,170 @@
+"""Rounded polylines (designer.geometry.fillet), the missions that fly them, and the bar of issue 23:
+a lawn-mower field under a_max passes its design checks and exports within a_max and v_max."""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from designer.geometry import LawnMower, Polyline, RoundedPolyline
+from designer.geometry.fillet import default_corner_radius
+from designer.mission.model import MissionError, parse_mission
+from designer.pipeline import assess, make_design
+from designer.prove.validation import validate_design
+from designer.report.export import reference_samples
+
+
+def field(width: float, height: float, spacing: float, **design) -> dict:
+    """A ``width`` × ``height`` m lawn-mower field beside a 3 m × 3 m GPS pad at its south-west corner."""
+    return {
+        "field": {"sources": [[width / 3, height / 3, 3.0], [2 * width / 3, 2 * height / 3, 2.0]], "gamma": 0.05,
+                  "domain": [[-5.0, width + 3.0], [-5.0, height + 3.0]]},
+        "gps": {"shape": "box", "lower": [-4.0, -4.0], "upper": [-1.0, -1.0]},
+        "path": {"shape": "lawnmower", "over": {"shape": "rectangle", "lower": [0.0, 0.0], "upper": [width, height]},
+                 "spacing": spacing},
+        "dynamics": {"A": 0.0},
+        "disturbance": {"kind": "uniform", "low": -0.005, "high": 0.005},
+        "gains": {"k1": 3.0, "k2": 3.0},
+        "bounds": {"V_u": 0.125, "V_l": 1.0e-5},
+        "initial": {"x": [-2.5, -2.5], "x_hat": [-2.45, -2.55]},
+        "design": {"kind": "optimised", "v_max": 4.0, "a_max": 3.0, **design},
+        "sensor": {"sigma": 0.05, "rate": 2.0},
+        "simulation": {"dt": 0.005, "seed": 0},
+    }
+
+
+# --------------------------------------------------------------------------- the geometry
+
+
+def test_closed_rectangle_matches_its_closed_form():
+    # A 4 × 3 rectangle with quarter circles of r = 1: 2(4 + 3) − 8r + 2πr; each vertex (√2 − 1)r off.
+    path = RoundedPolyline(Polyline(((0, 0), (4, 0), (4, 3), (0, 3)), closed=True), 1.0)
+    assert path.length == pytest.approx(14.0 - 8.0 + 2.0 * math.pi, rel=1e-12)
+    assert path.deviation == pytest.approx(math.sqrt(2.0) - 1.0, rel=1e-12)
+    assert len(path.corners) == 4 and path.max_curvature() == pytest.approx(1.0)
+    np.testing.assert_allclose(path.point(0.0), [1.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(path.point(path.length), [1.0, 0.0], atol=1e-12)
+    # the arc at (4, 0) has its centre at (3, 1): its midpoint is (3 + 1/√2, 1 − 1/√2)
+    mid = 2.0 + math.pi / 4.0  # 2 m of straight from (1, 0), then half the quarter circle
+    np.testing.assert_allclose(path.point(mid), [3.0 + math.sqrt(0.5), 1.0 - math.sqrt(0.5)], atol=1e-12)
+    assert path.curvature(mid) == pytest.approx(1.0)
+    assert path.curvature(1.5) == 0.0
+
+
+def test_derivatives_match_finite_differences_and_curvature_is_one_over_r():
+    path = RoundedPolyline(LawnMower.over_rectangle([0, 0], [30, 15], 3.0), 5.0)
+    s = np.linspace(0.0, path.length, 400_001)
+    h = s[1] - s[0]
+    P = path.point(s)
+    np.testing.assert_allclose(np.linalg.norm(path.tangent(s), axis=1), 1.0, atol=1e-12)
+    # central differences are exact to O(h²) on a piece and off by at most κh/2 across a blend end
+    np.testing.assert_allclose((P[2:] - P[:-2]) / (2 * h), path.tangent(s[1:-1]), atol=h / 1.5)
+    second = (P[2:] - 2 * P[1:-1] + P[:-2]) / h**2
+    breaks = path.curvature_breaks()
+    away = np.min(np.abs(s[1:-1, None] - breaks[None, :]), axis=1) > 2 * h
+    np.testing.assert_allclose(second[away], path.curvature_vector(s[1:-1][away]), atol=1e-4)
+    # 3 m between the sweep lines leaves each 90° corner 1.5 m: the radius fitted is 1.5, not 5
+    assert path.least_radius == pytest.approx(1.5) and all(c.turn == pytest.approx(math.pi / 2) for c in path.corners)
+    np.testing.assert_allclose(np.linalg.norm(path.curvature_vector(s), axis=1)[path.curvature(s) > 0], 1 / 1.5, rtol=1e-12)
+
+
+def test_casadi_forms_agree_with_numpy():
+    path = RoundedPolyline(Polyline(((0, 0, 1), (5, 0, 1), (5, 4, 2), (1, 6, 2))), 1.2)
+    s = np.linspace(-1.0, path.length + 1.0, 97)
+    x = ca.SX.sym("s", 1, s.size)
+    f = ca.Function("f", [x], [path.casadi_point(x), path.casadi_tangent(x)])
+    point, tangent = f(s[None, :])
+    np.testing.assert_allclose(np.array(point).T, path.point(s), atol=1e-12)
+    np.testing.assert_allclose(np.array(tangent).T, path.tangent(s), atol=1e-12)
+
+
+def test_closest_arclength_is_the_nearest_point():
+    path = RoundedPolyline(LawnMower.over_rectangle([0, 0], [10, 6], 2.0), 3.0)
+    dense = path.samples(200_001)
+    for x in np.random.default_rng(0).uniform(-2.0, 12.0, (60, 2)):
+        got = np.linalg.norm(path.point(path.closest_arclength(x)) - x)
+        assert got <= np.min(np.linalg.norm(dense - x, axis=1)) + 1e-9
+
+
+@pytest.mark.parametrize("radius", [0.0, -1.0, math.inf, math.nan, "1"])
+def test_bad_radius_is_refused(radius):
+    with pytest.raises(ValueError, match="corner_radius"):
+        RoundedPolyline(Polyline(((0, 0), (1, 0), (1, 1))), radius)
+
+
+def test_a_reversal_is_refused():
+    with pytest.raises(ValueError, match="reverses at point 1"):
+        RoundedPolyline(Polyline(((0, 0), (2, 0), (1, 0))), 0.5)
+
+
+# --------------------------------------------------------------------------- the mission file
+
+
+def test_a_max_rounds_the_lawnmower_by_default():
+    m = parse_mission(field(30.0, 15.0, 3.0))
+    assert isinstance(m.path, RoundedPolyline)
+    assert m.path.radius == pytest.approx(default_corner_radius(4.0, 3.0)) == pytest.approx(16.0 / 3.0)
+    assert m.path.summary()["deviation"] == pytest.approx(1.5 * (math.sqrt(2.0) - 1.0))
+
+
+def test_without_a_max_the_corners_stay_sharp_unless_a_radius_is_given():
+    data = field(30.0, 15.0, 3.0)
+    del data["design"]["a_max"]
+    assert isinstance(parse_mission(data).path, Polyline)
+    data["path"]["corner_radius"] = 1.0
+    assert parse_mission(data).path.least_radius == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("value, message", [
+    (0.0, "corner_radius: 0 keeps the corners sharp"),
+    (-1.0, "corner_radius: must be ≥ 0"),
+    ("big", "corner_radius: must be a number"),
+    (math.inf, "corner_radius: must be finite"),
+])
+def test_hostile_corner_radius(value, message):
+    data = field(30.0, 15.0, 3.0)
+    data["path"]["corner_radius"] = value
+    with pytest.raises(MissionError, match=message):
+        parse_mission(data)
+
+
+def test_corner_radius_on_a_smooth_path_is_refused():
+    data = field(30.0, 15.0, 3.0)
+    data["path"] = {"shape": "circle", "center": [10.0, 10.0], "radius": 3.0, "corner_radius": 1.0}
+    with pytest.raises(MissionError, match="path.corner_radius: applies to a path with corners"):
+        parse_mission(data)
+
+
+def test_a_rounded_corner_that_enters_gps_is_refused():
+    # The corner at (0, 3) cut by r = 20 (fitted 2.5 m) swings 0.7 m towards the pad; one at the pad does not fit.
+    data = field(30.0, 15.0, 3.0)
+    data["gps"] = {"shape": "box", "lower": [-1.0, 4.0], "upper": [-0.05, 6.0]}
+    data["initial"] = {"x": [-0.5, 5.0], "x_hat": [-0.5, 5.05]}
+    data["path"] = {"shape": "polyline", "points": [[1.0, 0.0], [-1.5, 5.0], [1.0, 10.0]], "corner_radius": 20.0}
+    with pytest.raises(MissionError, match="path: enters the GPS region"):
+        parse_mission(data)
+
+
+# --------------------------------------------------------------------------- the bar
+
+
+@pytest.mark.parametrize("width, height, spacing", [(30.0, 15.0, 3.0), (22.0, 12.0, 2.5)])
+def test_lawnmower_field_under_a_max_validates_and_exports_within_its_limits(width, height, spacing):
+    m = parse_mission(field(width, height, spacing))
+    design = make_design(m)
+    assessment = assess(m, design)
+    checks = {c.name: c for c in validate_design(m, design, assessment.certificate)}
+    assert all(c.passed for c in checks.values()), [c for c in checks.values() if not c.passed]
+    samples = reference_samples(m, design, 100.0, assessment.certificate)
+    pos = np.stack([samples["x_m"], samples["y_m"]], axis=1)
+    h = 0.01
+    # evenly spaced but for the last sample, at the mission time
+    np.testing.assert_allclose(np.diff(samples["t_s"])[:-1], h, rtol=1e-9)
+    pos = pos[:-1]
+    second = np.linalg.norm(pos[2:] - 2 * pos[1:-1] + pos[:-2], axis=1) / h**2
+    speed = np.linalg.norm(np.diff(pos, axis=0), axis=1) / h
+    assert second.max() <= 3.0 * 1.05
+    assert speed.max() <= 4.0 * (1 + 1e-9)
