@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from designer.geometry import LawnMower, Polyline, RoundedPolyline
-from designer.geometry.fillet import default_corner_radius
+from designer.geometry.fillet import default_corner_radius, fresnel_xy
 from designer.mission.model import MissionError, parse_mission
 from designer.pipeline import assess, make_design
 from designer.prove.validation import validate_design
@@ -39,36 +39,56 @@ def field(width: float, height: float, spacing: float, **design) -> dict:
 # --------------------------------------------------------------------------- the geometry
 
 
-def test_closed_rectangle_matches_its_closed_form():
-    # A 4 × 3 rectangle with quarter circles of r = 1: 2(4 + 3) − 8r + 2πr; each vertex (√2 − 1)r off.
-    path = RoundedPolyline(Polyline(((0, 0), (4, 0), (4, 3), (0, 3)), closed=True), 1.0)
-    assert path.length == pytest.approx(14.0 - 8.0 + 2.0 * math.pi, rel=1e-12)
-    assert path.deviation == pytest.approx(math.sqrt(2.0) - 1.0, rel=1e-12)
-    assert len(path.corners) == 4 and path.max_curvature() == pytest.approx(1.0)
-    np.testing.assert_allclose(path.point(0.0), [1.0, 0.0], atol=1e-12)
-    np.testing.assert_allclose(path.point(path.length), [1.0, 0.0], atol=1e-12)
-    # the arc at (4, 0) has its centre at (3, 1): its midpoint is (3 + 1/√2, 1 − 1/√2)
-    mid = 2.0 + math.pi / 4.0  # 2 m of straight from (1, 0), then half the quarter circle
-    np.testing.assert_allclose(path.point(mid), [3.0 + math.sqrt(0.5), 1.0 - math.sqrt(0.5)], atol=1e-12)
-    assert path.curvature(mid) == pytest.approx(1.0)
-    assert path.curvature(1.5) == 0.0
+def test_fresnel_series_matches_scipy():
+    from scipy.special import fresnel
+
+    # X(σ) = ∫cos(cτ²/2)dτ = √(π/c)·C(σ√(c/π)) in scipy's convention C(z) = ∫cos(πt²/2)dt
+    c = 0.37
+    sigma = np.linspace(0.0, math.sqrt(math.pi / c), 101)  # up to u = cσ²/2 = π/2
+    S_ref, C_ref = fresnel(sigma * math.sqrt(c / math.pi))
+    X, Y = fresnel_xy(sigma, c)
+    np.testing.assert_allclose(X, math.sqrt(math.pi / c) * C_ref, atol=1e-13)
+    np.testing.assert_allclose(Y, math.sqrt(math.pi / c) * S_ref, atol=1e-13)
 
 
-def test_derivatives_match_finite_differences_and_curvature_is_one_over_r():
+def test_closed_rectangle_blends_meet_the_closed_forms():
+    # A 4 × 3 rectangle, r = 0.5: each 90° corner is two clothoids of length θr = π/4 turning π/4
+    # each, their curvature rising linearly to 1/r; the tangent points d = X + Y tan(θ/2) from it.
+    r, theta = 0.5, math.pi / 2
+    path = RoundedPolyline(Polyline(((0, 0), (4, 0), (4, 3), (0, 3)), closed=True), r)
+    X, Y = fresnel_xy(theta * r, 1.0 / (theta * r * r))
+    d = X + Y * math.tan(theta / 2)
+    assert path.length == pytest.approx(14.0 - 8.0 * d + 4.0 * 2.0 * theta * r, rel=1e-12)
+    assert len(path.corners) == 4 and path.max_curvature() == pytest.approx(1.0 / r)
+    np.testing.assert_allclose(path.point(0.0), [d, 0.0], atol=1e-12)
+    np.testing.assert_allclose(path.point(path.length), [d, 0.0], atol=1e-12)
+    # the blend at (4, 0) is symmetric about its inner bisector: its midpoint lies on y = 4 − x
+    mid = (4.0 - 2 * d) + theta * r
+    q = path.point(mid)
+    assert q[1] == pytest.approx(4.0 - q[0], abs=1e-12)
+    assert path.deviation == pytest.approx(math.hypot(q[0] - 4.0, q[1]), rel=1e-12)
+    assert path.curvature(mid) == pytest.approx(1.0 / r)
+    np.testing.assert_allclose(path.tangent(mid), [math.sqrt(0.5), math.sqrt(0.5)], atol=1e-12)
+    assert path.curvature(1.0) == 0.0
+
+
+def test_derivatives_match_finite_differences_and_curvature_is_continuous():
     path = RoundedPolyline(LawnMower.over_rectangle([0, 0], [30, 15], 3.0), 5.0)
     s = np.linspace(0.0, path.length, 400_001)
     h = s[1] - s[0]
     P = path.point(s)
     np.testing.assert_allclose(np.linalg.norm(path.tangent(s), axis=1), 1.0, atol=1e-12)
-    # central differences are exact to O(h²) on a piece and off by at most κh/2 across a blend end
-    np.testing.assert_allclose((P[2:] - P[:-2]) / (2 * h), path.tangent(s[1:-1]), atol=h / 1.5)
+    # truncation errors: h²/6·|p‴| (|p‴| ≤ dκ/ds + κ² ≈ 1.1 /m²) and, where dκ/ds jumps at a blend's end, h·dκ/ds
+    np.testing.assert_allclose((P[2:] - P[:-2]) / (2 * h), path.tangent(s[1:-1]), atol=h**2)
     second = (P[2:] - 2 * P[1:-1] + P[:-2]) / h**2
-    breaks = path.curvature_breaks()
-    away = np.min(np.abs(s[1:-1, None] - breaks[None, :]), axis=1) > 2 * h
-    np.testing.assert_allclose(second[away], path.curvature_vector(s[1:-1][away]), atol=1e-4)
-    # 3 m between the sweep lines leaves each 90° corner 1.5 m: the radius fitted is 1.5, not 5
-    assert path.least_radius == pytest.approx(1.5) and all(c.turn == pytest.approx(math.pi / 2) for c in path.corners)
-    np.testing.assert_allclose(np.linalg.norm(path.curvature_vector(s), axis=1)[path.curvature(s) > 0], 1 / 1.5, rtol=1e-12)
+    np.testing.assert_allclose(second, path.curvature_vector(s[1:-1]), atol=h)
+    kv = path.curvature_vector(s)
+    np.testing.assert_allclose(np.linalg.norm(kv, axis=1), path.curvature(s), atol=1e-12)
+    assert np.max(np.abs(np.diff(path.curvature(s)))) < 1e-3  # no jumps: at most dκ/ds · h
+    # 3 m between the sweep lines leaves each 90° corner 1.5 m of tangent distance: the radius fits it
+    fitted = 1.5 / (fresnel_xy(math.pi / 2, 2 / math.pi)[0] + fresnel_xy(math.pi / 2, 2 / math.pi)[1])
+    assert path.least_radius == pytest.approx(fitted) and all(c.turn == pytest.approx(math.pi / 2) for c in path.corners)
+    assert path.max_curvature() == pytest.approx(np.max(path.curvature(s)), rel=h)  # the grid misses the peak by ≤ h·dκ/ds
 
 
 def test_casadi_forms_agree_with_numpy():
@@ -107,15 +127,15 @@ def test_a_max_rounds_the_lawnmower_by_default():
     m = parse_mission(field(30.0, 15.0, 3.0))
     assert isinstance(m.path, RoundedPolyline)
     assert m.path.radius == pytest.approx(default_corner_radius(4.0, 3.0)) == pytest.approx(16.0 / 3.0)
-    assert m.path.summary()["deviation"] == pytest.approx(1.5 * (math.sqrt(2.0) - 1.0))
+    assert 0.0 < m.path.summary()["deviation"] < 1.5 * math.sqrt(2.0)  # the vertex to the blend, < |vertex − tangent point|·√2
 
 
 def test_without_a_max_the_corners_stay_sharp_unless_a_radius_is_given():
     data = field(30.0, 15.0, 3.0)
     del data["design"]["a_max"]
     assert isinstance(parse_mission(data).path, Polyline)
-    data["path"]["corner_radius"] = 1.0
-    assert parse_mission(data).path.least_radius == pytest.approx(1.0)
+    data["path"]["corner_radius"] = 0.5  # fits: tangent distance 0.5 · 1.87 m < 1.5 m
+    assert parse_mission(data).path.least_radius == pytest.approx(0.5)
 
 
 @pytest.mark.parametrize("value, message", [

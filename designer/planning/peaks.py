@@ -2,11 +2,12 @@
 
 Speed and acceleration are the analytic derivatives of designer.planning.trajectory, sampled on
 :data:`SAMPLES` points per phase (both ends and the midpoint included, where a smoother step
-peaks). The jerk is the first difference of the analytic acceleration on that grid. A rounded
-polyline's curvature jumps where a blend meets a straight piece, so there the acceleration steps
-by ``ṡ²/r``: those grid intervals are left out of the jerk and their largest step is reported on
-its own. Through a sharp corner strictly inside an arc (a polyline that was not rounded) the
-velocity turns in no time: the peak acceleration and jerk are then unbounded (None).
+peaks). The jerk is the first difference of the analytic acceleration on that grid (within 0.2 %
+of the analytic peak of a smoother step, |S‴(0)| = 60). Every path designer flies has continuous
+curvature (circle, spline, clothoid-rounded polyline: designer.geometry.fillet), so the
+acceleration is continuous within a phase. Through a sharp corner strictly inside an arc (a
+polyline that was not rounded) the velocity turns in no time: the peak acceleration and jerk are
+then unbounded (None).
 """
 
 from __future__ import annotations
@@ -29,21 +30,18 @@ class Peaks:
 
     speed : float, m/s
     acceleration : float or None, m/s² (None: unbounded, the path has sharp corners inside arcs)
-    jerk : float or None, m/s³, away from the steps below (None: unbounded)
-    acceleration_step : float, m/s², largest jump of the acceleration where the path's curvature
-        jumps (0 on a path of continuous curvature)
+    jerk : float or None, m/s³ (None: unbounded)
     sharp_corners : int, corners of the path crossed in motion without a blend
     """
 
     speed: float
     acceleration: float | None
     jerk: float | None
-    acceleration_step: float
     sharp_corners: int
 
     def to_dict(self) -> dict:
         return {"speed": self.speed, "acceleration": self.acceleration, "jerk": self.jerk,
-                "acceleration_step": self.acceleration_step, "sharp_corners": self.sharp_corners}
+                "sharp_corners": self.sharp_corners}
 
 
 def describe_peaks(peaks: dict) -> str:
@@ -51,10 +49,8 @@ def describe_peaks(peaks: dict) -> str:
     if peaks["acceleration"] is None:
         return (f"peak speed {peaks['speed']:.4g} m/s; acceleration and jerk unbounded: {peaks['sharp_corners']} sharp "
                 f"corners crossed in motion (set path.corner_radius or design.a_max)")
-    step = peaks["acceleration_step"]
-    steps = f", acceleration steps ≤ {step:.4g} m/s² at blend ends" if step else ""
     return (f"peak speed {peaks['speed']:.4g} m/s, acceleration {peaks['acceleration']:.4g} m/s², "
-            f"jerk {peaks['jerk']:.4g} m/s³{steps}")
+            f"jerk {peaks['jerk']:.4g} m/s³")
 
 
 def describe_flown(flown: dict) -> str:
@@ -92,34 +88,24 @@ def reference_peaks(design: Design, path) -> Peaks:
     Parameters
     ----------
     design : Design, the phase table
-    path : the path flown (``curvature_breaks`` where its curvature jumps, if it has any)
+    path : the path flown
     """
-    breaks = path.curvature_breaks() if hasattr(path, "curvature_breaks") else np.zeros(0)
     sharp_at = _sharp_vertices(path)
-    speed, acc, jerk, step, sharp = 0.0, 0.0, 0.0, 0.0, 0
+    speed, acc, jerk, sharp = 0.0, 0.0, 0.0, 0
     for ph in design.phases:
         t = np.linspace(ph.t0, ph.t1, SAMPLES)
         v = velocity(design, path, t)
         a = acceleration(design, path, t)[:, : v.shape[1]]
         speed = max(speed, float(np.max(np.linalg.norm(v, axis=1))))
         acc = max(acc, float(np.max(np.linalg.norm(a, axis=1))))
-        da = np.linalg.norm(np.diff(a, axis=0), axis=1)
-        smooth = np.ones(da.size, bool)
+        jerk = max(jerk, float(np.max(np.linalg.norm(np.diff(a, axis=0), axis=1))) / (t[1] - t[0]))
         if ph.kind == "U2":
             lo, hi = ph.arc_start, ph.arc_start + ph.arc_length
-            sigma = ph.arc_start + smoother_step(np.linspace(0.0, 1.0, SAMPLES)) * ph.arc_length
-            b = _repeated(breaks, path.length, lo, hi, path.closed)
-            crossed = np.searchsorted(b, sigma[1:], side="right") - np.searchsorted(b, sigma[:-1], side="right")
-            smooth = crossed == 0
-            if np.any(~smooth):
-                step = max(step, float(np.max(da[~smooth])))
             corners = _repeated(sharp_at, path.length, lo, hi, path.closed)
             sharp += int(np.sum((corners > lo + 1e-9) & (corners < hi - 1e-9)))
-        if np.any(smooth):
-            jerk = max(jerk, float(np.max(da[smooth])) / (t[1] - t[0]))
     if sharp:
-        return Peaks(speed, None, None, step, sharp)
-    return Peaks(speed, acc, jerk, step, 0)
+        return Peaks(speed, None, None, sharp)
+    return Peaks(speed, acc, jerk, 0)
 
 
 def segment_peak_acceleration(distance: float, duration: float, kappa: float = 0.0) -> float:
