@@ -129,6 +129,14 @@ def _parser() -> argparse.ArgumentParser:
     exp.add_argument("--rate", type=float, default=50.0, help="samples per second (default 50 Hz)")
     exp.add_argument("--format", choices=("csv", "json"), default="csv", help="file format (default csv)")
     exp.add_argument("--out", type=Path, help="output file (default: FOLDER/reference.csv or .json)")
+    exp.add_argument("--axes", choices=("enu", "ned"), default="enu",
+                     help="axes of the reference: enu (the mission's x, y, z as east, north, up; default) or ned")
+    exp.add_argument("--origin", metavar="LAT,LON,ALT",
+                     help="WGS-84 latitude, longitude (degrees) and height (m) of the mission's (0, 0, 0): adds "
+                          "lat_deg, lon_deg, alt_m (default: the mission's export.origin)")
+    exp.add_argument("--setpoints", action="store_true", help="also write FOLDER/setpoints.csv, a PX4 TrajectorySetpoint stream (NED)")
+    exp.add_argument("--geojson", action="store_true",
+                     help="also write FOLDER/mission.geojson: path flown, GPS regions, reference (needs an origin)")
     for name in FIGURE_COMMANDS:
         sub.choices[name].add_argument("--format", help="figure formats, comma-separated from png, pdf, svg (default png; png is always written)")
         sub.choices[name].add_argument("--dpi", type=int, help="resolution of the PNG figures (default 170)")
@@ -403,12 +411,30 @@ def cmd_reproduce(args) -> int:
 
 
 def cmd_export(args) -> int:
+    from designer.geometry.geodetic import check_origin
     from designer.report.export import export_folder
 
     if not args.rate > 0:
         raise ArgumentError(f"--rate must be > 0 Hz, got {args.rate:g}")
-    path, count = export_folder(args.folder, rate=args.rate, fmt=args.format, out=args.out)
-    print(f"{path}: {count} samples at {args.rate:g} Hz")
+    origin = None
+    if args.origin is not None:
+        try:
+            origin = check_origin(args.origin.split(","))
+        except ValueError as exc:
+            raise ArgumentError(f"--origin: {exc}") from None
+    if args.geojson or args.setpoints:  # refuse a GeoJSON without an origin before writing anything
+        from designer.report.export import load_result
+
+        if args.geojson and origin is None and load_result(args.folder)[0].export_origin is None:
+            raise ArgumentError("--geojson needs a geodetic origin: give --origin LAT,LON,ALT or set export.origin "
+                                "in the mission")
+    path, count = export_folder(args.folder, rate=args.rate, fmt=args.format, out=args.out, axes=args.axes, origin=origin)
+    print(f"{path}: {count} samples at {args.rate:g} Hz ({args.axes.upper()} axes)")
+    if args.geojson or args.setpoints:
+        from designer.report.flight import flight_files
+
+        for written in flight_files(args.folder, args.rate, setpoint_stream=args.setpoints, geojson=args.geojson, origin=origin):
+            print(f"{written}")
     return EXIT_OK
 
 

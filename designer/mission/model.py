@@ -26,6 +26,7 @@ from designer.mission.quantities import initial_level, lipschitz_constant
 from designer.mission.errors import MissionError, kind
 from designer.geometry import PATHS, REGIONS, Polyline, read_path, read_region, segments_meet_region
 from designer.geometry.fillet import RoundedPolyline, default_corner_radius
+from designer.geometry.geodetic import check_origin
 from designer.geometry.shapes import built
 from designer.mission.limits import MIN_PATH_LENGTH, folder_name
 from designer.mission.readers import (
@@ -73,6 +74,7 @@ class Mission:
     simulation: SimulationSettings
     map: MapSettings
     dwell_bound: str = "sharp"
+    export_origin: tuple[float, float, float] | None = None  # WGS-84 [lat °, lon °, alt m] of the mission's (0, 0, 0)
     warnings: tuple[str, ...] = field(default=(), compare=False)
     raw: Any = field(default=None, compare=False, repr=False)
 
@@ -178,13 +180,25 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
                 f"got {sensor.rate:g}", "rate")
     map_settings = read_map(top.section("map", required=False))
     dwell_bound = read_dwell(top.section("dwell", required=False))
+    export_origin = _export_origin(top.section("export", required=False))
     top.done()
     return Mission(
         name=mission_name, source=source, field=field_, gps=gps, path=path, A=A,
         disturbance=disturbance, k1=k1, k2=k2, V_u=V_u, V_l=V_l, x0=x0, x_hat0=x_hat0,
         design=design_settings, sensor=sensor, simulation=simulation,
-        map=map_settings, dwell_bound=dwell_bound, warnings=warnings, raw=copy.deepcopy(data),
+        map=map_settings, dwell_bound=dwell_bound, export_origin=export_origin, warnings=warnings,
+        raw=copy.deepcopy(data),
     )
+
+
+def _export_origin(es: Section) -> tuple[float, float, float] | None:
+    """``export.origin``: the WGS-84 latitude and longitude (degrees) and height (m) of the
+    mission's (0, 0, 0), whose x, y, z are then east, north and up (None when not given)."""
+    origin = es.raw("origin", None)
+    if origin is not None:
+        origin = built(es, lambda: check_origin(origin), "origin")
+    es.done()
+    return origin
 
 
 def _mission_name(top: Section, default: str) -> str:

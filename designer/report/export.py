@@ -22,6 +22,7 @@ from designer.mission.model import Mission, MissionError, load_mission, parse_mi
 from designer.planning.phases import AXES, Design, Phase
 from designer.planning.trajectory import acceleration, phase_index, reference
 from designer.prove.certificate import certify, error_radius
+from designer.report.setpoints import flight_samples
 
 
 def columns(p: int) -> tuple[str, ...]:
@@ -128,8 +129,10 @@ def write_samples(path: Path, samples: dict[str, np.ndarray], meta: dict, fmt: s
 
 
 def export_folder(folder: str | os.PathLike, *, rate: float = 50.0, fmt: str = "csv",
-                  out: str | os.PathLike | None = None) -> tuple[Path, int]:
-    """Sample the design of a results folder at ``rate`` Hz and write it (default ``folder/reference.<fmt>``).
+                  out: str | os.PathLike | None = None, axes: str = "enu", origin=None) -> tuple[Path, int]:
+    """Sample the design of a results folder at ``rate`` Hz and write it (default ``folder/reference.<fmt>``),
+    in ``axes`` with yaw and yaw rate, and latitude, longitude and height when a geodetic ``origin``
+    (or the mission's ``export.origin``) is given (designer.report.setpoints.flight_samples).
 
     Returns
     -------
@@ -139,9 +142,12 @@ def export_folder(folder: str | os.PathLike, *, rate: float = 50.0, fmt: str = "
 
     mission, design = load_result(folder)
     samples = reference_samples(mission, design, rate, assess(mission, design, certify_any=True).certificate)
+    origin = mission.export_origin if origin is None else origin
+    samples = flight_samples(samples, mission, design, axes, origin)
     path = Path(out) if out is not None else Path(folder) / f"reference.{fmt}"
     meta = {"mission": mission.name, "design_kind": design.kind, "rate_hz": rate,
-            "frame": "the mission's coordinates: metres, seconds", "mission_time_s": design.mission_time}
+            "frame": f"{axes.upper()} (the mission's x, y, z are east, north, up): metres, seconds, radians",
+            "origin": origin, "mission_time_s": design.mission_time}
     tmp = path.with_name(f".{path.name}.tmp")  # a failed write never leaves half a file under the real name
     try:
         write_samples(tmp, samples, meta, fmt)
