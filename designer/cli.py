@@ -187,7 +187,9 @@ def _table(rows: list[tuple[str, str]]) -> str:
 
 
 def cmd_check(args) -> int:
+    from designer.geometry import RoundedPolyline
     from designer.planning.feasibility import necessary_bounds, optimiser_bounds
+    from designer.planning.peaks import describe_flown
 
     m = _load(args.mission)
     if args.show:
@@ -196,6 +198,9 @@ def cmd_check(args) -> int:
         print(mission_yaml(m), end="")
         return EXIT_OK
     print(f"{args.mission}: ok — mission {m.name!r}, n = {m.n}, design {m.design.kind}, v_max {m.design.v_max:g} m/s")
+    if isinstance(m.path, RoundedPolyline):
+        print(f"path flown: {describe_flown(m.path.summary())}; on U2 the speed is held to √(a_max·r) = "
+              f"{(m.design.a_max * m.path.least_radius) ** 0.5 if m.design.a_max else float('inf'):.3g} m/s")
     nb, opt = necessary_bounds(m), optimiser_bounds(m)
     print(f"necessary for any design: v_max ≥ {nb.v_max_any:.3g} m/s (≥ {nb.v_max_capped:.3g} m/s with at most "
           f"{nb.max_cycles} cycles): out {nb.d_out:.3g} m to the path and back {nb.d_back:.3g} m to a cushion "
