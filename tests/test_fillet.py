@@ -188,3 +188,14 @@ def test_lawnmower_field_under_a_max_validates_and_exports_within_its_limits(wid
     speed = np.linalg.norm(np.diff(pos, axis=0), axis=1) / h
     assert second.max() <= 3.0 * 1.05
     assert speed.max() <= 4.0 * (1 + 1e-9)
+
+
+def test_the_resolved_mission_keeps_the_radius_and_the_origin():
+    from designer.report.provenance import resolved_mission
+
+    m = parse_mission({"name": "f", **field(30.0, 15.0, 3.0), "export": {"origin": [52.0, 4.36, 10.0]}})
+    resolved = resolved_mission(m)
+    assert resolved["path"]["corner_radius"] == pytest.approx(16.0 / 3.0)
+    assert resolved["export"] == {"origin": [52.0, 4.36, 10.0]}
+    again = parse_mission(resolved)
+    assert again.path == m.path and again.export_origin == m.export_origin

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from designer import __version__
+from designer.geometry import RoundedPolyline
 from designer.mission.model import Mission, MissionError, parse_mission
 
 #: Keys of summary.json that a rerun cannot reproduce: wall-clock times and the provenance itself.
@@ -98,6 +99,10 @@ def resolved_mission(mission: Mission) -> dict:
         "map": {"restarts": mp.restarts, "mean": mp.mean, "grid": mp.grid, "band": mp.band,
                 "input_noise": mp.input_noise},
     }
+    if isinstance(mission.path, RoundedPolyline):  # the radius the corners were rounded with (its default filled in)
+        out["path"]["corner_radius"] = mission.path.radius
+    if mission.export_origin is not None:
+        out["export"] = {"origin": list(mission.export_origin)}
     if mp.hyperparameters is None:
         b = mp.bounds
         out["map"]["bounds"] = {"amplitude": b.amplitude, "length_scale": b.length_scale, "noise": b.noise}
