@@ -93,7 +93,7 @@ def test_the_path_clearance_is_a_lower_bound_off_the_closed_form():
     assert nb.d_out <= dense and nb.d_out >= dense - 1e-3
 
 
-def test_a_max_bound_closed_form_and_only_for_the_optimiser():
+def test_a_max_bound_closed_form_for_both_designs():
     m = mission(design__a_max=3.0)
     nb = necessary_bounds(m)
     # Under a_max alone a straight segment over d takes ≥ √(10/√3 · d / a_max): U1 (1 m) + U3 (1.9 m) ≤ Δt_u.
@@ -101,5 +101,7 @@ def test_a_max_bound_closed_form_and_only_for_the_optimiser():
     assert nb.a_max_any == pytest.approx((math.sqrt(c * 1.0) + math.sqrt(c * 1.9)) ** 2 / nb.dwell**2, rel=1e-12)
     slow = mission(design__a_max=0.5 * nb.a_max_any)
     assert any("design.a_max" in p and "raise design.a_max" in p for p in necessary_bounds(slow).problems(slow))
+    # the heuristic checks a_max too (tangential and normal), so the bound is necessary for it as well
     heuristic = mission(design__a_max=0.5 * nb.a_max_any, design__kind="heuristic")
-    assert necessary_bounds(heuristic).problems(heuristic) == []
+    assert any("raise design.a_max" in p for p in necessary_bounds(heuristic).problems(heuristic))
+    assert not heuristic_design(heuristic).feasible

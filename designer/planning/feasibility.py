@@ -70,8 +70,7 @@ class Necessary:
     d_far: float = 0.0
 
     def problems(self, mission: Mission) -> list[str]:
-        """The mission's limits that break these conditions, each with what would fix it (``a_max``
-        only for an optimised design: the heuristic does not plan accelerations)."""
+        """The mission's limits that break these conditions, each with what would fix it."""
         d = mission.design
         trip = (f"out {self.d_out:.4g} m and back {self.d_back:.4g} m within the dwell bound "
                 f"Δt_u = {self.dwell:.4g} s (from V̄ = {self.level:g})")
@@ -84,8 +83,8 @@ class Necessary:
             out.append(f"design.v_max {d.v_max:g} m/s is too slow for at most {self.max_cycles} cycles: "
                        f"{trip} plus an arc of {self.arc:.4g} m needs v_max ≥ {self.v_max_capped:.4g} m/s; "
                        f"raise design.v_max or design.max_cycles")
-        # a_max binds the optimised design only (the heuristic's segments are timed by v_max alone).
-        if d.kind == "optimised" and d.a_max is not None and d.a_max < self.a_max_any * (1 - 1e-12):
+        # a_max binds both designs: the optimiser keeps to it, the heuristic reports the segments that break it.
+        if d.a_max is not None and d.a_max < self.a_max_any * (1 - 1e-12):
             out.append(f"design.a_max {d.a_max:g} m/s² is too low: a round trip {trip} needs a_max ≥ "
                        f"{self.a_max_any:.4g} m/s²; raise design.a_max")
         return out

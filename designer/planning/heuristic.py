@@ -141,7 +141,8 @@ def heuristic_design(mission: Mission) -> Design:
     p = mission.p
     depth = mission.design.cushion_depth
     # a_max bounds the tangential and the normal acceleration together (the NLP's rows, validation).
-    a_max, kappa = mission.design.a_max, path.max_curvature()
+    a_max = mission.design.a_max
+    kappa = path.max_curvature() if a_max is not None else 0.0
 
     # The arc per cycle: U2 is given w1 of the shortest dwell Δt_u (the one starting from V_l).
     delta_max = v_max * w1 * r.dt_u_max(r.V_l) / PEAK_RATE
