@@ -129,6 +129,14 @@ def _parser() -> argparse.ArgumentParser:
     exp.add_argument("--rate", type=float, default=50.0, help="samples per second (default 50 Hz)")
     exp.add_argument("--format", choices=("csv", "json"), default="csv", help="file format (default csv)")
     exp.add_argument("--out", type=Path, help="output file (default: FOLDER/reference.csv or .json)")
+    exp.add_argument("--axes", choices=("enu", "ned"), default="enu",
+                     help="axes of the reference: enu (the mission's x, y, z as east, north, up; default) or ned")
+    exp.add_argument("--origin", metavar="LAT,LON,ALT",
+                     help="WGS-84 latitude, longitude (degrees) and height (m) of the mission's (0, 0, 0): adds "
+                          "lat_deg, lon_deg, alt_m (default: the mission's export.origin)")
+    exp.add_argument("--setpoints", action="store_true", help="also write FOLDER/setpoints.csv, a PX4 TrajectorySetpoint stream (NED)")
+    exp.add_argument("--geojson", action="store_true",
+                     help="also write FOLDER/mission.geojson: path flown, GPS regions, reference (needs an origin)")
     for name in FIGURE_COMMANDS:
         sub.choices[name].add_argument("--format", help="figure formats, comma-separated from png, pdf, svg (default png; png is always written)")
         sub.choices[name].add_argument("--dpi", type=int, help="resolution of the PNG figures (default 170)")
@@ -179,7 +187,9 @@ def _table(rows: list[tuple[str, str]]) -> str:
 
 
 def cmd_check(args) -> int:
+    from designer.geometry import RoundedPolyline
     from designer.planning.feasibility import necessary_bounds, optimiser_bounds
+    from designer.planning.peaks import describe_flown
 
     m = _load(args.mission)
     if args.show:
@@ -188,6 +198,9 @@ def cmd_check(args) -> int:
         print(mission_yaml(m), end="")
         return EXIT_OK
     print(f"{args.mission}: ok — mission {m.name!r}, n = {m.n}, design {m.design.kind}, v_max {m.design.v_max:g} m/s")
+    if isinstance(m.path, RoundedPolyline):
+        print(f"path flown: {describe_flown(m.path.summary())}; on U2 the speed is held to √(a_max·r) = "
+              f"{(m.design.a_max * m.path.least_radius) ** 0.5 if m.design.a_max else float('inf'):.3g} m/s")
     nb, opt = necessary_bounds(m), optimiser_bounds(m)
     print(f"necessary for any design: v_max ≥ {nb.v_max_any:.3g} m/s (≥ {nb.v_max_capped:.3g} m/s with at most "
           f"{nb.max_cycles} cycles): out {nb.d_out:.3g} m to the path and back {nb.d_back:.3g} m to a cushion "
@@ -208,6 +221,7 @@ def cmd_check(args) -> int:
 
 def cmd_run(args) -> int:
     from designer.pipeline import run_mission
+    from designer.planning.peaks import describe_flown, describe_peaks
     from designer.report.files import write_results
 
     mission = _load(args.mission)
@@ -219,6 +233,8 @@ def cmd_run(args) -> int:
     rows = [
         ("mission", f"{mission.name} ({mission.source})"),
         ("design", f"{d['kind']}, {d['cycles']} cycles, mission time {d['mission_time']:.3f} s, peak speed {d['peak_speed']:.3f} m/s"),
+        ("reference", describe_peaks(d["reference"]) + (f" (a_max {d['a_max']:g} m/s²)" if d["a_max"] is not None else " (no a_max set)")),
+        *([("path flown", describe_flown(d["path_flown"]))] if d["path_flown"] else []),
         ("dwell", f"{s['dwell']['bound']} bound, λ_a {s['dwell']['lambda_a']:g}, "
                   + (f"μ(A) {s['dwell']['grow']:g}" if s['dwell']['bound'] == "sharp" else f"λ_u {s['dwell']['lambda_u']:g}")
                   + f", Δt_a ≥ {s['dwell']['dt_a_min']:.4f} s, Δt_u ≤ {s['dwell']['dt_u_max']:.4f} s"),
@@ -400,12 +416,30 @@ def cmd_reproduce(args) -> int:
 
 
 def cmd_export(args) -> int:
+    from designer.geometry.geodetic import check_origin
     from designer.report.export import export_folder
 
     if not args.rate > 0:
         raise ArgumentError(f"--rate must be > 0 Hz, got {args.rate:g}")
-    path, count = export_folder(args.folder, rate=args.rate, fmt=args.format, out=args.out)
-    print(f"{path}: {count} samples at {args.rate:g} Hz")
+    origin = None
+    if args.origin is not None:
+        try:
+            origin = check_origin(args.origin.split(","))
+        except ValueError as exc:
+            raise ArgumentError(f"--origin: {exc}") from None
+    if args.geojson or args.setpoints:  # refuse a GeoJSON without an origin before writing anything
+        from designer.report.export import load_result
+
+        if args.geojson and origin is None and load_result(args.folder)[0].export_origin is None:
+            raise ArgumentError("--geojson needs a geodetic origin: give --origin LAT,LON,ALT or set export.origin "
+                                "in the mission")
+    path, count = export_folder(args.folder, rate=args.rate, fmt=args.format, out=args.out, axes=args.axes, origin=origin)
+    print(f"{path}: {count} samples at {args.rate:g} Hz ({args.axes.upper()} axes)")
+    if args.geojson or args.setpoints:
+        from designer.report.flight import flight_files
+
+        for written in flight_files(args.folder, args.rate, setpoint_stream=args.setpoints, geojson=args.geojson, origin=origin):
+            print(f"{written}")
     return EXIT_OK
 
 
