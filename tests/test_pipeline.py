@@ -41,8 +41,9 @@ def test_the_checks_read_the_assessment_as_a_fresh_run_would(paper_result):
     assert [c.to_dict() for c in paper_result.design_checks] == [c.to_dict() for c in validate_design(m, d)]
     run = simulate(m, d)
     np.testing.assert_array_equal(run.V, paper_result.run.V)
-    fresh = validate_run(m, run, 0, exit_levels(m, d))
+    fresh = validate_run(m, run, 0, exit_levels(m, d), certify(m, d))
     assert [c.to_dict() for c in paper_result.run_checks] == [c.to_dict() for c in fresh]
+    assert {"V_below_certified", "gps_where_certain"} <= {c.name for c in fresh}  # judged by its certificate
 
 
 def test_an_uncertified_design_is_assessed_without_a_certificate_unless_asked():
