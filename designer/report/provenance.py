@@ -17,6 +17,7 @@ import json
 import math
 import os
 import platform
+import stat
 import subprocess
 import sys
 from pathlib import Path
@@ -24,6 +25,8 @@ from typing import Any
 
 from designer import __version__
 from designer.mission.model import Mission, MissionError, parse_mission
+from designer.mission.safeyaml import MAX_FILE_BYTES
+from designer.mission.settings import DESIGN_KINDS
 
 #: Keys of summary.json that a rerun cannot reproduce: wall-clock times and the provenance itself.
 UNREPRODUCIBLE = ("timing", "provenance")
@@ -79,7 +82,8 @@ def resolved_mission(mission: Mission) -> dict:
     d, mp = mission.design, mission.map
     out = {
         "name": mission.name,
-        "field": {"sources": mission.field.sources, "gamma": mission.field.gamma, "domain": mission.field.domain},
+        "field": {"sources": mission.field.sources, "gamma": mission.field.gamma, "domain": mission.field.domain,
+                  "units": mission.field.units},
         "gps": _resolved_region(raw.get("gps", {}), mission.gps),
         "path": _resolved_path(raw.get("path", {})),
         "dynamics": {"A": mission.A},
@@ -92,9 +96,11 @@ def resolved_mission(mission: Mission) -> dict:
         "design": {"kind": d.kind, "weights": d.weights, "v_max": d.v_max, "cushion_depth": d.cushion_depth,
                    "a_max": d.a_max, "u_max": d.u_max, "exit_level": d.exit_level, "free_points": d.free_points,
                    "objective": d.objective, "energy_weight": d.energy_weight, "max_cycles": d.max_cycles,
-                   "certified": d.certified, "certificate": d.certificate},
+                   "certified": d.certified, "certificate": d.certificate, "cycles": d.cycles,
+                   "solver_options": dict(d.solver_options)},
         "sensor": {"sigma": mission.sensor.sigma, "rate": mission.sensor.rate},
-        "simulation": {"dt": mission.simulation.dt, "seed": mission.simulation.seed, "settle": mission.simulation.settle},
+        "simulation": {"dt": mission.simulation.dt, "seed": mission.simulation.seed, "settle": mission.simulation.settle,
+                       "control_rate": mission.simulation.control_rate, "loop": mission.simulation.loop},
         "map": {"restarts": mp.restarts, "mean": mp.mean, "grid": mp.grid, "band": mp.band,
                 "input_noise": mp.input_noise},
     }
@@ -168,12 +174,25 @@ def versions() -> dict:
             "scipy": scipy.__version__, "casadi": casadi_version, "ipopt": _ipopt_version()}
 
 
-def file_sha256(path: str | os.PathLike) -> str | None:
-    """The sha256 of a file's bytes (hex), or None when it cannot be read."""
+def file_sha256(path: str | os.PathLike, limit: int = MAX_FILE_BYTES) -> str | None:
+    """The sha256 of a regular file's bytes (hex), or None when it is not one, is larger than
+    ``limit`` bytes or cannot be read: opened without blocking (a FIFO never hangs) and checked
+    on the open descriptor before a byte is read (``/dev/zero`` is not read forever)."""
     try:
-        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))
+    except (OSError, ValueError, TypeError):
+        return None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode) or info.st_size > limit:
+            return None
+        with os.fdopen(os.dup(fd), "rb") as fh:
+            data = fh.read(limit + 1)
     except OSError:
         return None
+    finally:
+        os.close(fd)
+    return hashlib.sha256(data).hexdigest() if len(data) <= limit else None
 
 
 def provenance(mission: Mission, *, kind: str, seeds: list[int], command: list[str] | None = None) -> dict:
@@ -237,8 +256,32 @@ def differences(old: dict, new: dict, *, rtol: float = 1e-6, atol: float = 1e-9)
     return out, len(set(a) | set(b))
 
 
+def stored_run(block: Any, where: str, default_name: str) -> tuple[Mission, str]:
+    """The mission and design kind a ``provenance`` block records, checked as a mission file is.
+
+    Raises
+    ------
+    MissionError
+        One line naming ``where`` (the summary) and the field of the block that is wrong.
+    """
+    if not isinstance(block, dict):
+        raise MissionError(f"{where}: provenance: must be a mapping, got {type(block).__name__}")
+    data, kind = block.get("mission"), block.get("design_kind")
+    if not isinstance(data, dict):
+        raise MissionError(f"{where}: provenance.mission: must be a mapping of mission sections, got {type(data).__name__}")
+    if kind not in DESIGN_KINDS:
+        raise MissionError(f"{where}: provenance.design_kind: must be one of {', '.join(DESIGN_KINDS)}, "
+                           f"got {str(kind)[:40]!r}")
+    source = block.get("mission_file")
+    source = source if isinstance(source, str) and source else f"{where}: provenance.mission"
+    name = data.get("name", default_name)
+    return parse_mission(data, source=source[:300], name=name if isinstance(name, str) else default_name), kind
+
+
 def reproduce(folder: str | os.PathLike, *, rtol: float = 1e-6, atol: float = 1e-9) -> tuple[list[str], int]:
     """Rerun the result in ``folder`` from its provenance and compare every number of the summaries.
+
+    rtol, atol : tolerances of a number (finite, ≥ 0)
 
     Returns
     -------
@@ -248,32 +291,36 @@ def reproduce(folder: str | os.PathLike, *, rtol: float = 1e-6, atol: float = 1e
     Raises
     ------
     MissionError
-        When the folder has no readable summary.json with a provenance block.
+        When the folder has no readable summary.json with a valid provenance block, or a
+        tolerance is not a finite number ≥ 0.
     """
     import logging
 
     from designer.pipeline import run_mission
     from designer.report.files import json_ready, summary
 
+    for name, tol in (("--rtol", rtol), ("--atol", atol)):
+        if not (math.isfinite(tol) and tol >= 0):
+            raise MissionError(f"{name}: must be a finite number ≥ 0, got {tol:g}")
     folder = Path(folder)
     path = folder / "summary.json"
     try:
+        if file_sha256(path) is None:
+            raise OSError("not a readable regular file of at most 10 MB")
         stored = json.loads(path.read_text())
         block = stored["provenance"]
-        data, kind = block["mission"], block["design_kind"]
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise MissionError(f"{path}: no summary.json with a provenance block to reproduce ({exc.__class__.__name__}: {exc})") from None
+    mission, kind = stored_run(block, str(path), folder.name)
     log = logging.getLogger("designer.report.provenance")
     now = versions()
     for name, version in now.items():
         if block.get(name) != version:
-            log.warning(f"warning: {name} {block.get(name)} made the result, {version} reruns it")
-    sha = file_sha256(block.get("mission_file", ""))
+            log.warning(f"warning: {name} {str(block.get(name))[:40]} made the result, {version} reruns it")
+    mission_file = block.get("mission_file")
+    sha = file_sha256(mission_file) if isinstance(mission_file, str) and mission_file else None
     if sha is not None and block.get("mission_sha256") not in (None, sha):
-        log.warning(f"warning: {block['mission_file']} changed since the run; the stored resolved mission is rerun")
-    source = block.get("mission_file") or f"{path}: provenance.mission"
-    mission = parse_mission(data, source=source, name=data.get("name", folder.name))
+        log.warning(f"warning: {mission_file[:300]} changed since the run; the stored resolved mission is rerun")
     result = run_mission(mission, kind)
     fresh = json.loads(json.dumps(json_ready(summary(result))))
     return differences(stored, fresh, rtol=rtol, atol=atol)
-
