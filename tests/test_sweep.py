@@ -162,3 +162,84 @@ def test_the_uncertified_optimiser_is_no_slower_than_the_heuristic(v_max):
     # Without the certificate the heuristic's design is one feasible point of the optimiser's problem.
     m = mission(design__v_max=v_max, design__certified=False)
     assert make_design(m, "optimised").mission_time <= make_design(m, "heuristic").mission_time + 1e-9
+
+
+# --------------------------------------------------------------------------- hostile grids and files
+
+
+@pytest.mark.parametrize("varies, needle", [
+    (["design.v_max=8:10:100000000"], "100000000 values = 1e+08 rows (points × designs), about 1.16e+04 days"),
+    (["design.v_max=1:10:1000", "sensor.rate=1:10:1000"], "1000 × 1000 points × 2 design(s) = 2e+06 rows"),
+    (["design.weights=simplex:0.0001"], "C(1e+04, 2) points = 5e+07 rows"),
+    (["design.weights=simplex:1e-300"], "C(1e+300, 2) points = inf rows"),
+    (["design.weights=simplex:0"], "STEP must be > 0, got 0"),
+    (["design.weights=simplex:-0.5"], "STEP must be > 0, got -0.5"),
+])
+def test_a_grid_too_large_is_refused_up_front_with_its_count_and_estimate(varies, needle):
+    import time
+
+    start = time.perf_counter()
+    with pytest.raises(MissionError) as refused:
+        make_spec(varies)
+    assert needle in str(refused.value) and "designer allows 1e+05" in str(refused.value) or "STEP" in needle
+    assert time.perf_counter() - start < 1.0  # refused before a value of the grid is made
+
+
+def test_the_sweep_command_refuses_a_huge_grid_in_one_line(tmp_path, capsys):
+    path = tmp_path / "m.yaml"
+    path.write_text(yaml.safe_dump(with_overrides(paper_dict(), FAST)))
+    assert main(["sweep", str(path), "--vary", "design.v_max=8:10:100000000", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and "narrow the --vary ranges" in err and not (tmp_path / "o").exists()
+
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory):
+    """A finished two-row heuristic sweep: (mission, spec, folder)."""
+    folder = tmp_path_factory.mktemp("swept")
+    m, spec = fast_mission(), make_spec(["design.v_max=9,10"], design="heuristic")
+    run_sweep(m, spec, folder)
+    return m, spec, folder
+
+
+def _copy(swept, tmp_path):
+    import shutil
+
+    m, spec, folder = swept
+    shutil.copytree(folder, tmp_path / "s")
+    return m, spec, tmp_path / "s"
+
+
+@pytest.mark.parametrize("damage", ["random bytes", "bad utf-8", "folder"])
+@pytest.mark.parametrize("name", ["sweep.csv", "sweep.json"])
+def test_resume_over_a_corrupted_or_foreign_file_is_one_line(swept, tmp_path, damage, name):
+    import os
+
+    m, spec, folder = _copy(swept, tmp_path)
+    path = folder / name
+    path.unlink()
+    if damage == "folder":
+        path.mkdir()
+    else:
+        path.write_bytes(os.urandom(4096) if damage == "random bytes" else b"point,\xff\xfe\n1,2\n")
+    with pytest.raises(MissionError) as refused:
+        run_sweep(m, spec, folder, resume=True)
+    assert name in str(refused.value) and "\n" not in str(refused.value)
+
+
+@pytest.mark.parametrize("cell_name, value", [
+    ("point", "x"), ("point", "7"), ("mission_time", "-5"), ("mission_time", "nan"), ("cycles", "0"),
+    ("feasible", "yes"), ("map_nrmse_band", "inf"), ("design", "bogus"), ("worst_V_ratio", "-1"),
+])
+def test_resume_recomputes_a_hand_edited_row_with_an_impossible_value(swept, tmp_path, caplog, cell_name, value):
+    m, spec, folder = _copy(swept, tmp_path)
+    path = folder / "sweep.csv"
+    with path.open(newline="") as fh:
+        lines = list(csv.reader(fh))
+    lines[1][lines[0].index(cell_name)] = value
+    with path.open("w", newline="") as fh:
+        csv.writer(fh).writerows(lines)
+    with caplog.at_level("WARNING", logger="designer"):
+        resumed = run_sweep(m, spec, folder, resume=True)
+    assert resumed.computed == 1 and "line 2: " in caplog.text and "computed again" in caplog.text
+    assert _without_wall_time(resumed.rows) == _without_wall_time(run_sweep(m, spec, tmp_path / "fresh").rows)

@@ -20,6 +20,7 @@ import csv
 import hashlib
 import itertools
 import json
+import logging
 import math
 import os
 import sys
@@ -32,6 +33,7 @@ from typing import Any, Callable, Iterable, Sequence
 import yaml
 
 from designer.cluster import Losses, Pool
+from designer.mission.limits import check_work
 from designer.mission.model import Mission, MissionError
 from designer.mission.settings import DESIGN_KINDS
 from designer.planning.phases import InfeasibleDesign
@@ -128,9 +130,12 @@ def simplex(step: float) -> list[tuple[float, float, float]]:
     ``1/step`` must be a whole number ≥ 3 (so the paper's 0.2/0.6/0.2 lies on the grids of 0.2,
     0.1, 0.05, …).
     """
+    if not step > 0:
+        raise ValueError(f"STEP must be > 0, got {step:g}")
     count = round(1.0 / step)
     if count < 3 or abs(count * step - 1.0) > 1e-9:
         raise ValueError(f"1/STEP must be a whole number ≥ 3, got 1/{step:g} = {1.0 / step:g}")
+    check_work("", "sweep", (count - 1) * (count - 2) // 2, f"C({count - 1:.3g}, 2) points")
     return [(_tidy(i / count), _tidy(j / count), _tidy((count - i - j) / count))
             for i in range(1, count - 1) for j in range(1, count - i)]
 
@@ -160,6 +165,7 @@ def parse_vary(text: str) -> Vary:
         if n != int(n) or n < 1 or (n == 1 and lo != hi):
             raise _error(text, f"the range LO:HI:N needs a whole N ≥ 2 (or N = 1 with LO = HI), got N = {parts[2]}")
         n = int(n)
+        check_work(f"--vary {text}", "sweep", n, f"{n} values")
         grid = [_tidy(lo + (hi - lo) * k / (n - 1)) if n > 1 else lo for k in range(n)]
         if all(p.strip().lstrip("+-").isdigit() for p in parts[:2]) and all(g == int(g) for g in grid):
             grid = [int(g) for g in grid]
@@ -189,6 +195,9 @@ def make_spec(varies: Sequence[str], *, zip: bool = False, design: str = "both",
                            + ", ".join(f"{v.key} {len(v.values)}" for v in parsed))
     if design not in DESIGN_CHOICES:
         raise MissionError(f"--design: must be one of {', '.join(DESIGN_CHOICES)}, got {design!r}")
+    points = len(parsed[0].values) if zip else math.prod(len(v.values) for v in parsed)
+    sizes = " × ".join(str(len(v.values)) for v in parsed[: 1 if zip else None])
+    check_work("--vary", "sweep", points * len(DESIGN_CHOICES[design]), f"{sizes} points × {len(DESIGN_CHOICES[design])} design(s)")
     if validate < 0:
         raise MissionError(f"--validate: must be ≥ 0, got {validate}")
     return Spec(parsed, zip, DESIGN_CHOICES[design], validate, least_v_max)
@@ -287,7 +296,13 @@ def cell(value: Any) -> str:
 
 
 def read_cell(column: str, text: str) -> Any:
-    """The value of a cell of ``column`` written by :func:`cell` (parameters as JSON where they parse)."""
+    """The value of a cell of ``column`` written by :func:`cell` (parameters as JSON where they parse).
+
+    Raises
+    ------
+    ValueError
+        For a typed column's cell that :func:`cell` cannot have written.
+    """
     if column in COLUMNS and column not in _FLOATS | _INTS | _BOOLS:
         return text
     if text == "":
@@ -297,6 +312,8 @@ def read_cell(column: str, text: str) -> Any:
     if column in _INTS:
         return int(text)
     if column in _BOOLS:
+        if text not in ("true", "false"):
+            raise ValueError(f"{column}: {text[:20]!r} is not true or false")
         return text == "true"
     try:
         return json.loads(text)
@@ -308,15 +325,70 @@ def header(spec: Spec) -> list[str]:
     return ["point", *spec.keys, *COLUMNS]
 
 
-def read_rows(path: Path, spec: Spec) -> list[dict]:
-    """The whole rows of a ``sweep.csv`` (a line cut short by a kill is dropped), typed again."""
+def row_problem(row: dict, spec: Spec, points: int) -> str | None:
+    """What makes a row read back impossible for this sweep (a hand edit, another tool), or None."""
+    def finite(key, least=-math.inf):
+        value = row.get(key)
+        return isinstance(value, float) and math.isfinite(value) and value >= least
+
+    if not (isinstance(row["point"], int) and 0 <= row["point"] < points):
+        return f"point {row['point']!r} is not one of the sweep's 0…{points - 1}"
+    if row["design"] not in spec.designs:
+        return f"design {row['design'][:20]!r} is not one of {', '.join(spec.designs)}"
+    if row["seeds"] != spec.validate or not (row["seed"] is None or row["seed"] >= 0):
+        return f"seeds {row['seeds']!r} or seed {row['seed']!r} are not this sweep's"
+    if row["feasible"] is None:
+        return None  # a row that failed to compute: computed again anyway
+    if row["feasible"] is False:
+        return None if row["reason"] else "an infeasible row without its reason"
+    if not (isinstance(row["cycles"], int) and row["cycles"] >= 1):
+        return f"cycles {row['cycles']!r} is not a whole number ≥ 1"
+    for key, least in (("mission_time", 1e-300), ("peak_speed", 0.0), ("worst_V_ratio", 0.0), ("map_nrmse_band", 0.0),
+                       ("certified_margin", -math.inf), ("wall_time", 0.0)):
+        if not finite(key, least):
+            return f"{key} {row.get(key)!r} is not a finite number ≥ {least:g}"
+    least_v = row.get("min_feasible_v_max")
+    if spec.least_v_max and not (isinstance(least_v, float) and (math.isnan(least_v) or least_v > 0)):
+        return f"min_feasible_v_max {least_v!r} is not a speed > 0"
+    if row["validation_passed"] is None:
+        return "validation_passed is empty"
+    return None
+
+
+def read_rows(path: Path, spec: Spec, points: int | None = None) -> list[dict]:
+    """The whole rows of a ``sweep.csv`` (a line cut short by a kill is dropped), typed again;
+    with ``points``, a row whose cells do not parse or hold impossible values
+    (:func:`row_problem`) is dropped with a warning, to be computed again.
+
+    Raises
+    ------
+    MissionError
+        When the file is not a readable ``sweep.csv`` of this sweep (another file's bytes, not
+        UTF-8, a folder).
+    """
     columns = header(spec)
-    with path.open(newline="") as fh:
-        reader = csv.reader(fh)
-        if next(reader, None) != columns:
-            raise MissionError(f"{path}: its columns are not this sweep's; use another --out or drop --resume")
-        lines = [line for line in reader if len(line) == len(columns)]
-    return [{c: read_cell(c, v) for c, v in zip(columns, line)} for line in lines]
+    try:
+        with path.open(newline="", encoding="utf-8") as fh:
+            reader = csv.reader(fh)
+            if next(reader, None) != columns:
+                raise MissionError(f"{path}: its columns are not this sweep's; use another --out or drop --resume")
+            lines = [line for line in reader if len(line) == len(columns)]
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise MissionError(f"{path}: not a sweep.csv designer can read ({exc.__class__.__name__}); "
+                           "use another --out or drop --resume") from None
+    rows = []
+    for number, line in enumerate(lines, start=2):
+        try:
+            row = {c: read_cell(c, v) for c, v in zip(columns, line)}
+            problem = None if points is None else row_problem(row, spec, points)
+        except ValueError as exc:
+            problem = str(exc)
+        if problem is None:
+            rows.append(row)
+        else:
+            logging.getLogger("designer.campaign.sweep").warning(
+                f"warning: {path}: line {number}: {problem[:200]}; the row is computed again")
+    return rows
 
 
 def write_rows(path: Path, spec: Spec, rows: Iterable[dict]) -> None:
@@ -369,14 +441,17 @@ def run_sweep(
     points = spec.points()
     tasks = [(p, values, kind) for p, values in enumerate(points) for kind in spec.designs]
     done: dict[tuple[int, str], dict] = {}
-    if resume and csv_path.exists():
-        if not manifest_path.exists() or json.loads(manifest_path.read_text()) != manifest:
+    if resume and (csv_path.exists() or csv_path.is_symlink()):
+        if _read_manifest(manifest_path, out) != manifest:
             raise MissionError(f"{manifest_path}: {out} holds a different sweep (or none); use another --out or drop --resume")
         wanted = {(p, kind): [cell(v) for v in values] for p, values, kind in tasks}
-        for row in read_rows(csv_path, spec):
+        for row in read_rows(csv_path, spec, len(points)):
             key = (row["point"], row["design"])
             if wanted.get(key) == [cell(row[k]) for k in spec.keys] and row["feasible"] is not None:
                 done[key] = row
+    for path in (csv_path, manifest_path):
+        if path.is_symlink() or (path.exists() and not path.is_file()):
+            raise MissionError(f"{path}: not a regular file; designer writes only its own files there, use another --out")
     # The manifest goes in through designer.report.outputs, which marks the folder as designer's: a sweep
     # killed before its summary is written can still be resumed there.
     outputs.write_files(outputs.Destination(out), {"sweep.json": lambda p: p.write_text(json.dumps(manifest, indent=2) + "\n")})
@@ -404,6 +479,16 @@ def run_sweep(
     ordered = tuple(rows[(p, kind)] for p, _, kind in tasks)
     write_rows(csv_path, spec, ordered)  # streamed in the order the rows finished; kept in point order
     return Sweep(spec, ordered, len(todo), pool.losses())
+
+
+def _read_manifest(path: Path, out: Path) -> Any:
+    """The ``sweep.json`` of an earlier sweep in ``out``, or None when there is none readable."""
+    try:
+        if path.is_symlink() or not path.is_file() or path.stat().st_size > 1_000_000:
+            return None
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
 
 
 def print_progress(done: int, total: int, infeasible: int, failed: int) -> None:

@@ -7,7 +7,9 @@ long before the physics means anything; a mission outside them is refused with t
 
 from __future__ import annotations
 
+import math
 import re
+from dataclasses import dataclass
 from typing import Any
 
 from designer.mission.errors import MissionError, show
@@ -58,6 +60,73 @@ MAX_STEP_RATE = 2.5
 MEMORY_BUDGET = 4 * 2**30
 #: Most characters of a mission name (it names the results folder).
 MAX_NAME = 100
+#: Most characters of ``field.units`` (a label of the figures: a unit, not a text).
+MAX_UNITS = 40
+
+
+@dataclass(frozen=True)
+class Work:
+    """One kind of work a command does, its most and its speed (for the time estimate).
+
+    unit : what is counted ("plant steps", "rows")
+    most : the most one command may do; more is refused with the estimate
+    per_second : how many a second one core does, measured (paper.yaml, n = 3, on the 2-core CI
+        machine while busy: the estimate errs long)
+    advice : what to change to do less
+    """
+
+    unit: str
+    most: float
+    per_second: float
+    advice: str
+
+
+#: The work of every command, estimated before it starts and refused beyond ``most`` (README,
+#: "Limits"): one run's plant steps (a run of 8,826 steps took 6.3 s: 1,400 steps/s), the runs of
+#: a campaign (validate, map --seeds, sweep --validate: 100 runs of 8,826 steps vectorised in 9.3 s,
+#: 95,000 run-steps/s), the falsification's (its runs are as a campaign's) and a sweep's rows (a
+#: heuristic row of paper.yaml in 9.8 s; the optimised design's take longer).
+WORK = {
+    "run": Work("plant steps", 5_000_000, 1_500.0, "raise simulation.dt or lower simulation.settle"),
+    "campaign": Work("run-steps (runs × plant steps)", 2e9, 90_000.0, "lower --seeds (or raise simulation.dt)"),
+    "falsify": Work("run-steps (budget × plant steps)", 2e9, 90_000.0, "lower --budget (or raise simulation.dt)"),
+    "sweep": Work("rows (points × designs)", 100_000, 0.1, "narrow the --vary ranges or coarsen their steps"),
+}
+#: Work expected to take longer than this, s, shows progress with the time left.
+PROGRESS_AFTER = 10.0
+
+
+def duration(seconds: float) -> str:
+    """A duration for a message: ``"40 s"``, ``"12 min"``, ``"3.2 h"``, ``"41 days"``."""
+    if not math.isfinite(seconds):
+        return "without end"
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.0f} min"
+    if seconds < 2 * 86400:
+        return f"{seconds / 3600:.1f} h"
+    return f"{seconds / 86400:.3g} days"
+
+
+def check_work(where: str, kind: str, amount: float, what: str) -> float:
+    """Refuse ``amount`` of the work ``kind`` of :data:`WORK` when more than its ``most``; else
+    return its estimated time on one core, s.
+
+    what : how the amount is made up, for the message (``"10000000 seeds × 8826 steps"``)
+
+    Raises
+    ------
+    MissionError
+        ``"<where>: <what> = <amount> <unit>, about <time> (designer allows <most>): <advice>"``.
+    """
+    work = WORK[kind]
+    amount = float(amount) if amount < 1e300 else math.inf  # an integer past any float (simplex:1e-300)
+    seconds = amount / work.per_second
+    if amount > work.most:
+        raise MissionError(f"{where + ': ' if where else ''}{what} = {amount:.3g} {work.unit}, about {duration(seconds)} on one core "
+                           f"(designer allows {work.most:.3g}): {work.advice}")
+    return seconds
 _NAME_FORBIDDEN = re.compile(r'[/\\:*?"<>|\x00-\x1f\x7f]')
 
 
