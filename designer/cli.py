@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import sys
 import traceback
 from pathlib import Path
@@ -22,15 +23,18 @@ from pathlib import Path
 from designer import __version__, interrupt
 
 from designer.cluster import ClusterError
+from designer.mission.limits import campaign_work, check_work
 from designer.mission.model import Mission, MissionError, load_mission
 from designer.mission.settings import DESIGN_KINDS
 from designer.planning.phases import InfeasibleDesign
-from designer.progress import quiet
+from designer.progress import Meter, duration, quiet
 from designer.report import outputs
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: Most disturbance seeds one command simulates (validate, compare, map --seeds), and most processes.
 MAX_SEEDS, MAX_JOBS = 10_000_000, 256
+#: Seconds to wait for a ``--scheduler`` to answer.
+SCHEDULER_TIMEOUT = 5.0
 #: Longest message printed (a message should name the field, not repeat the whole input).
 MAX_MESSAGE = 500
 
@@ -166,6 +170,15 @@ def _seeds(mission: Mission, count: int) -> range:
     return range(mission.simulation.seed, mission.simulation.seed + count)
 
 
+def _probe(args) -> None:
+    """Connect to ``--scheduler`` (when given) before any work: a bad address or a service that is
+    not Dask's is refused at once, naming the scheduler (designer.cluster.probe)."""
+    if getattr(args, "scheduler", None) is not None:
+        from designer.cluster import probe
+
+        probe(args.scheduler, SCHEDULER_TIMEOUT)
+
+
 def _destination(args, default: Path) -> outputs.Destination:
     """The output folder (``--out`` or ``default``), checked before any work (designer.report.outputs.prepare);
     kept on ``args`` so that an internal error can be logged there."""
@@ -179,6 +192,7 @@ def _table(rows: list[tuple[str, str]]) -> str:
 
 
 def cmd_check(args) -> int:
+    from designer.pipeline import check_runnable
     from designer.planning.feasibility import necessary_bounds, optimiser_bounds
 
     m = _load(args.mission)
@@ -187,17 +201,17 @@ def cmd_check(args) -> int:
 
         print(mission_yaml(m), end="")
         return EXIT_OK
-    print(f"{args.mission}: ok — mission {m.name!r}, n = {m.n}, design {m.design.kind}, v_max {m.design.v_max:g} m/s")
     nb, opt = necessary_bounds(m), optimiser_bounds(m)
+    problems = nb.problems(m) or (opt.problems(m) if m.design.kind == "optimised" else [])
+    if not problems:
+        check_runnable(m)  # what run would refuse before any work: the map's size and field, the steps
+    print(f"{args.mission}: ok — mission {m.name!r}, n = {m.n}, design {m.design.kind}, v_max {m.design.v_max:g} m/s")
     print(f"necessary for any design: v_max ≥ {nb.v_max_any:.3g} m/s (≥ {nb.v_max_capped:.3g} m/s with at most "
           f"{nb.max_cycles} cycles): out {nb.d_out:.3g} m to the path and back {nb.d_back:.3g} m to a cushion "
           f"within Δt_u = {nb.dwell:.4g} s outside GPS (from V̄ = 0)")
     if opt.level > 0:
         print(f"necessary for the optimised design (exit_level fixed: stays counted from V_l): v_max ≥ "
               f"{opt.v_max_capped:.3g} m/s with at most {opt.max_cycles} cycles (Δt_u = {opt.dwell:.4g} s)")
-    problems = nb.problems(m)
-    if not problems and m.design.kind == "optimised":
-        problems = opt.problems(m)
     for problem in problems:
         print(f"infeasible: {problem}")
     if problems:
@@ -237,23 +251,30 @@ def cmd_validate(args) -> int:
     from designer.cluster import open_pool
     from designer.pipeline import assessed_design, validate
     from designer.report.files import write_validation
-    from designer.simulation.montecarlo import print_progress
+    from designer.simulation.loop import memory_needed, plant_steps
+    from designer.simulation.montecarlo import BATCH, WORST_CASES, print_progress
 
     if not 1 <= args.jobs <= MAX_JOBS:
         raise ArgumentError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
     if args.budget < 1:
         raise ArgumentError(f"--budget must be ≥ 1, got {args.budget}")
+    _probe(args)
     mission = _load(args.mission)
     seeds = _seeds(mission, args.seeds)
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
+    runs, budget = len(seeds) + len(WORST_CASES), args.budget if args.falsify else 0
+    campaign_work(mission.source, runs, math.ceil(mission.simulation.settle / mission.simulation.dt) + 1, budget)  # before the design
     assessment = assessed_design(mission, args.design, certify_any=True)
     design = assessment.design
+    steps = plant_steps(mission, design)
+    seconds = campaign_work(mission.source, runs, steps, budget)
     log.info(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
-             f"{args.seeds} random runs and the worst cases")
-    with open_pool(args.jobs, args.scheduler) as pool:
-        proof = validate(assessment, seeds, pool=pool, progress=None if _silent() else print_progress,
-                         budget=args.budget if args.falsify else None)
+             f"{args.seeds} random runs and the worst cases (about {duration(seconds)} on one core)")
+    meter = Meter("validation", runs, "runs", seconds if not _silent() else 0.0)
+    with open_pool(args.jobs, args.scheduler, task_bytes=memory_needed(steps, BATCH, mission.n, record=False)) as pool:
+        proof = validate(assessment, seeds, pool=pool, budget=args.budget if args.falsify else None,
+                         progress=None if _silent() else lambda done, total: (print_progress(done, total), meter.update(done)))
         if pool.losses().workers:
             log.warning(f"  {pool.losses()}; every batch completed")
     write_validation(proof, dest)
@@ -307,14 +328,17 @@ def cmd_sweep(args) -> int:
         raise ArgumentError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
     if not 0 <= args.validate <= MAX_SEEDS:
         raise ArgumentError(f"--validate must be between 0 and {MAX_SEEDS}, got {args.validate}")
+    _probe(args)
     mission = _load(args.mission)
     spec = make_spec(args.vary, zip=args.zip, design=args.design, validate=args.validate, least_v_max=args.least_v_max)
     check_keys(mission, spec)
     dest = _destination(args, Path("results") / mission.name / "sweep")
     out = dest.path
     with open_pool(args.jobs, args.scheduler) as pool:
+        rows = len(spec.points()) * len(spec.designs)
         log.info(f"{mission.name}: {len(spec.points())} points × {len(spec.designs)} design(s) on "
-                 f"{'this process' if pool.client is None else f'{pool.workers} Dask worker(s)'}")
+                 f"{'this process' if pool.client is None else f'{pool.workers} Dask worker(s)'} (about "
+                 f"{duration(check_work('--vary', 'sweep', rows, f'{rows} rows') / pool.workers)})")
         sweep = run_sweep(mission, spec, out, pool=pool, resume=args.resume, progress=None if _silent() else print_progress)
     write_sweep(mission, sweep, dest)
     rows = [("rows", f"{len(sweep.rows)} ({sweep.computed} computed now), {sum(bool(r['feasible']) for r in sweep.rows)} feasible, "
@@ -336,6 +360,7 @@ def cmd_map_study(args) -> int:
     from designer.mapping.mapstudy import map_study, markdown, study_report
     from designer.pipeline import make_design
     from designer.report.files import write_map_study
+    from designer.simulation.loop import plant_steps
     from designer.simulation.montecarlo import print_progress
 
     if args.run is not None:
@@ -344,9 +369,14 @@ def cmd_map_study(args) -> int:
     seeds = _seeds(mission, args.seeds)
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
+    check_work(mission.source, "map", len(seeds), f"--seeds {len(seeds)}")
     design = make_design(mission, args.design)
-    log.info(f"{mission.name}: {design.kind} design; mapping {args.seeds} runs")
-    study = map_study(mission, design, seeds, progress=None if _silent() else print_progress)
+    steps = plant_steps(mission, design)
+    seconds = campaign_work(mission.source, len(seeds), steps) + check_work(mission.source, "map", len(seeds), f"--seeds {len(seeds)}")
+    log.info(f"{mission.name}: {design.kind} design; mapping {args.seeds} runs (about {duration(seconds)} on one core)")
+    meter = Meter("map study", len(seeds), "runs", 0.0 if _silent() else seconds)
+    study = map_study(mission, design, seeds,
+                      progress=None if _silent() else lambda done, total: (print_progress(done, total), meter.update(done)))
     write_map_study(study, dest)
     print(markdown(study_report(study)), end="")
     print(f"results: {out / 'map_seeds.json'}, {out / 'map_seeds.md'}, {out / 'fig_map_seeds.png'}")

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
-from designer.mapping.fieldmap import FieldMap, InputNoise, fit_map, input_noise
+from designer.mapping.fieldmap import MIN_MEASUREMENTS, FieldMap, InputNoise, check_map, fit_map, input_noise
 from designer.mission.model import Mission
 from designer.mission.settings import DESIGN_KINDS
 from designer.planning.dwell import Rates, rates
@@ -22,7 +22,7 @@ from designer.planning.heuristic import explain, heuristic_design
 from designer.planning.phases import Design, InfeasibleDesign
 from designer.prove import certificate
 from designer.prove.validation import Check, exit_levels, validate_design, validate_run
-from designer.simulation.loop import Run, simulate
+from designer.simulation.loop import Run, checked_steps, sample_times, simulate
 
 
 @dataclass(frozen=True)
@@ -112,6 +112,40 @@ def assessed_design(mission: Mission, kind: str | None = None, *, certify_any: b
     return assessment
 
 
+def preflight(mission: Mission, design: Design) -> None:
+    """Refuse, before any run, what a run of ``design`` could not finish: too many plant steps or
+    too much memory for the simulation (designer.simulation.loop.checked_steps), and a map it
+    could not make from the design's samples (designer.mapping.fieldmap.check_map). ``designer
+    check`` and :func:`run_mission` share it.
+
+    Raises
+    ------
+    MissionError
+        Naming the key to change.
+    """
+    checked_steps(mission, design)
+    check_map(mission, len(sample_times(mission, design)))
+
+
+def check_runnable(mission: Mission) -> None:
+    """What ``designer check`` can know of a run before any: for the heuristic design (made in
+    well under a second) the whole :func:`preflight`; for the optimised one, whose design is the
+    run's slow part, what needs no design (the map's band and field, its memory at the fewest
+    samples) — its steps and samples are checked by ``run`` as soon as it is made.
+
+    Raises
+    ------
+    MissionError
+        What ``designer run`` would refuse, naming the key to change.
+    """
+    if mission.design.kind == "heuristic":
+        design = heuristic_design(mission)
+        if design.feasible:
+            preflight(mission, design)
+            return
+    check_map(mission, MIN_MEASUREMENTS)
+
+
 def make_design(mission: Mission, kind: str | None = None) -> Design:
     """The design of :func:`assessed_design`, without its assessment."""
     return assessed_design(mission, kind).design
@@ -196,7 +230,8 @@ def run_mission(mission: Mission, kind: str | None = None) -> Result:
 
     assessment = timed("design", assessed_design, mission, kind)
     design, cert = assessment.design, assessment.certificate
-    run = timed("simulation", simulate, mission, design)
+    preflight(mission, design)
+    run = timed("simulation", simulate, mission, design, meter=True)
     design_checks = timed("validate_design", validate_design, mission, design, cert)
     run_checks = timed("validate_run", validate_run, mission, run, 0, assessment.exit_levels)
     noises = input_noise(mission, design, run, certificate=cert)

@@ -143,14 +143,37 @@ def test_check_refuses_what_run_could_not_run(world, capsys, overrides, needle):
 @pytest.mark.parametrize("overrides, needle", [
     ({"sensor.rate": 0.1}, "sensor.rate: the run took 0 measurements"),
     ({"field.sources": [[-2.0, 0.0, 0.0], [2.0, 0.0, 0.0]]}, "field: the field is flat"),
-    ({"simulation.dt": 1e-5, "simulation.settle": 1e4}, "more than designer allows (5000000)"),
+    ({"simulation.dt": 1e-5, "simulation.settle": 1e4}, "more than designer allows (5000000; about 46.3 h on one core)"),
+    ({"map.grid": 1000, "sensor.rate": 100.0}, "the map (321 samples, a 1000×1000 grid"),
 ])
-def test_run_refuses_before_writing_what_it_cannot_map_or_simulate(world, capsys, overrides, needle):
+def test_check_and_run_refuse_before_writing_what_run_cannot_map_or_simulate(world, capsys, overrides, needle):
+    # Known from the heuristic design alone (designer.pipeline.preflight): check says what run says.
     root, _ = world
     bad = _mission(root, overrides)
-    assert main(["check", str(bad)]) == 0
-    capsys.readouterr()
-    _refused(world, ["run", bad], capsys, needle)
+    for command in ("check", "run"):
+        _refused(world, [command, bad], capsys, needle)
+    assert capsys.readouterr().out == ""
+
+
+@pytest.mark.parametrize("overrides, needle", [
+    ({"field.sources": [[-2.0, 0.0, 0.0], [2.0, 0.0, 0.0]]}, "field: the field is flat"),
+    ({"field.domain": [[4.0, 5.0], [4.0, 5.0]]}, "map.band: no test point"),
+])
+def test_check_refuses_for_the_optimised_design_what_needs_no_design(world, capsys, overrides, needle):
+    root, _ = world
+    bad = _mission(root, {**overrides, "design.kind": "optimised"})
+    _refused(world, ["check", bad], capsys, needle)
+
+
+def test_the_map_check_is_the_one_run_makes(world, capsys, monkeypatch):
+    # One definition: check reaches the map's refusal through designer.mapping.fieldmap.check_map.
+    from designer.mapping import fieldmap
+
+    calls = []
+    monkeypatch.setattr(pipeline, "check_map", lambda m, samples: calls.append(samples))
+    root, _ = world
+    assert main(["check", str(_mission(root, {}))]) == 0
+    assert calls and calls[0] >= fieldmap.MIN_MEASUREMENTS
 
 
 def test_a_hopeless_disturbance_is_refused_by_check_and_run(world, capsys):

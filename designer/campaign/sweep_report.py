@@ -25,7 +25,7 @@ from designer.campaign.sweep import Sweep, cell  # noqa: E402
 from designer.campaign.weights import speed_key  # noqa: E402
 from designer.mission.model import Mission  # noqa: E402
 from designer.report.files import write_files  # noqa: E402
-from designer.report.plots import save as _save  # noqa: E402
+from designer.report.plots import plain, save as _save  # noqa: E402
 
 PAPER_WEIGHTS = (0.2, 0.6, 0.2)
 _COLOURS = {"heuristic": "tab:grey", "optimised": "tab:blue"}
@@ -103,8 +103,8 @@ def _positions(values: list) -> tuple[list[float], list[str] | None]:
     """x positions of a parameter's values: the numbers themselves, or 0, 1, … with tick labels."""
     if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
         return [float(v) for v in values], None
-    labels = list(dict.fromkeys(_fmt(v) for v in values))
-    return [float(labels.index(_fmt(v))) for v in values], labels
+    labels = list(dict.fromkeys(plain(_fmt(v)) for v in values))
+    return [float(labels.index(plain(_fmt(v)))) for v in values], labels
 
 
 def time_figure(sweep: Sweep, axes=None):
@@ -147,8 +147,8 @@ def feasibility_figure(sweep: Sweep, axes=None):
         for (j, i), t in np.ndenumerate(grid):
             ax.text(i + 0.5, j + 0.5, "infeasible" if np.isnan(t) else f"{t:.2f}", ha="center", va="center", fontsize=7,
                     color="k" if np.isnan(t) else "w")
-        ax.set_xticks(np.arange(len(v1)) + 0.5, v1, fontsize=8)
-        ax.set_yticks(np.arange(len(v2)) + 0.5, v2, fontsize=8)
+        ax.set_xticks(np.arange(len(v1)) + 0.5, [plain(v) for v in v1], fontsize=8)
+        ax.set_yticks(np.arange(len(v2)) + 0.5, [plain(v) for v in v2], fontsize=8)
         ax.set(xlabel=k1, ylabel=k2, title=f"{design}: mission time (s)")
         ax.figure.colorbar(mesh, ax=ax)
     return axes
@@ -220,7 +220,7 @@ def simplex_figures(sweep: Sweep, axes=None):
     if axes is None:
         _, axes = plt.subplots(1, len(groups), figsize=(6.6 * len(groups), 5.6), constrained_layout=True, squeeze=False)
     for ax, (values, group) in zip(np.ravel(axes), groups.items()):
-        label = ", ".join(f"{k} = {v}" for k, v in zip(others, values))
+        label = ", ".join(f"{k} = {plain(v)}" for k, v in zip(others, values))
         simplex_figure(group, ax=ax, title="heuristic mission time over the weight simplex" + (f"\n{label}" if label else ""))
     return axes
 

@@ -273,10 +273,7 @@ def fit_map(mission: Mission, measurements: Measurements, noise: InputNoise | No
 
     A 3-D mission is mapped on its survey plane (:func:`map_inputs`).
     """
-    if measurements.z.size < MIN_MEASUREMENTS:
-        raise MissionError(f"{mission.source}: sensor.rate: the run took {measurements.z.size} measurements "
-                           f"({mission.sensor.rate:g} Hz while on the path); a map needs at least {MIN_MEASUREMENTS}: "
-                           "raise sensor.rate (or lower design.v_max: a slower agent spends longer on the path)")
+    check_map(mission, measurements.z.size)
     # Small GPs run on one BLAS thread: their matrices are tiny, and a second thread spinning on a
     # busy 2-core machine slowed the paper's map from 0.08 s to 2–9 s (measured). Above MAX_EXACT
     # samples the largest matrix factorised is the SoR subset's, small again.
@@ -289,10 +286,23 @@ def fit_map(mission: Mission, measurements: Measurements, noise: InputNoise | No
         return _fit_map(mission, measurements, noise)
 
 
-def _fit_map(mission: Mission, measurements: Measurements, noise: InputNoise | None) -> FieldMap:
-    m, g = measurements.z.size, mission.map.grid
-    band = band_points(mission)
-    k = len(band)
+def check_map(mission: Mission, samples: int) -> None:
+    """Refuse, before any fit, a map of ``samples`` measurements of ``mission`` that cannot be
+    made: too few samples, more memory than designer allows, no test point in the band, a flat
+    field. ``designer check`` calls it with the design's sample count (designer.pipeline.preflight),
+    :func:`fit_map` with the run's.
+
+    Raises
+    ------
+    MissionError
+        Naming the key to change.
+    """
+    if samples < MIN_MEASUREMENTS:
+        raise MissionError(f"{mission.source}: sensor.rate: the run took {samples} measurements "
+                           f"({mission.sensor.rate:g} Hz while on the path); a map needs at least {MIN_MEASUREMENTS}: "
+                           "raise sensor.rate (or lower design.v_max: a slower agent spends longer on the path)")
+    mission = map_mission(mission)
+    m, g, k = samples, mission.map.grid, len(band_points(mission))
     # Prediction holds a (grid² + band points, basis) kernel matrix and its solve, fitting an (s, s)
     # one per restart: basis = s = m for an exact GP; above MAX_EXACT the SoR's inducing points and
     # subset, plus its (inducing, m) cross-covariances.
@@ -304,12 +314,17 @@ def _fit_map(mission: Mission, measurements: Measurements, noise: InputNoise | N
     if not k:
         raise MissionError(f"{mission.source}: map.band: no test point within {mission.map.band:g} m of the path "
                            "lies in field.domain: widen field.domain to cover the path")
-    xs, ys, points = grid(mission)
-    shape = (ys.size, xs.size)
-    truth = mission.field.value(points).reshape(shape)
+    truth = mission.field.value(grid(mission)[2])
     if not np.ptp(truth) > 0.0:
         raise MissionError(f"{mission.source}: field: the field is flat over the map's grid (every value {truth.flat[0]:.3g}): "
                            "nothing to map; check field.sources, field.gamma and field.domain")
+
+
+def _fit_map(mission: Mission, measurements: Measurements, noise: InputNoise | None) -> FieldMap:
+    band = band_points(mission)
+    xs, ys, points = grid(mission)
+    shape = (ys.size, xs.size)
+    truth = mission.field.value(points).reshape(shape)
     band_truth = mission.field.value(band)
     options = dict(
         mean=mission.map.mean, restarts=mission.map.restarts, seed=mission.simulation.seed,
@@ -370,7 +385,12 @@ def map_inputs(mission: Mission, measurements: Measurements) -> tuple[Mission, M
     plane by the tracking error)."""
     if mission.p == 2:
         return mission, measurements
-    z0 = survey_depth(mission)
-    flat = mission.on_survey_plane(z0, ProjectedPath(mission.path))
     projected = replace(measurements, true=measurements.true[:, :2], estimated=measurements.estimated[:, :2])
-    return flat, projected
+    return map_mission(mission), projected
+
+
+def map_mission(mission: Mission) -> Mission:
+    """The 2-D mission the map sees (:func:`map_inputs`): ``mission`` itself, or a 3-D mission on its survey plane."""
+    if mission.p == 2:
+        return mission
+    return mission.on_survey_plane(survey_depth(mission), ProjectedPath(mission.path))

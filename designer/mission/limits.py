@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from designer.mission.errors import MissionError, show
+from designer.progress import duration
 from designer.mission.settings import HYPERPARAMETERS
 
 #: Every number of a mission lies within ±MAGNITUDE (coordinates in metres, rates, gains, …)
@@ -82,31 +83,21 @@ class Work:
 
 
 #: The work of every command, estimated before it starts and refused beyond ``most`` (README,
-#: "Limits"): one run's plant steps (a run of 8,826 steps took 6.3 s: 1,400 steps/s), the runs of
-#: a campaign (validate, map --seeds, sweep --validate: 100 runs of 8,826 steps vectorised in 9.3 s,
-#: 95,000 run-steps/s), the falsification's (its runs are as a campaign's) and a sweep's rows (a
-#: heuristic row of paper.yaml in 9.8 s; the optimised design's take longer).
+#: "Limits"), with the speed of one core: one run's plant steps (0.17 ms a step of one run alone;
+#: 1,400 steps/s measured on the busy 2-core CI machine), the runs of a campaign (validate,
+#: sweep --validate: 100 runs vectorised, 95,000 run-steps/s on the busy machine), the
+#: falsification's (its runs are vectorised as a campaign's), the runs of ``map --seeds`` (each
+#: simulated and mapped: about 0.4 s on paper.yaml) and a sweep's rows (a heuristic row of
+#: paper.yaml in 2–10 s; the optimised design's take longer).
 WORK = {
-    "run": Work("plant steps", 5_000_000, 1_500.0, "raise simulation.dt or lower simulation.settle"),
-    "campaign": Work("run-steps (runs × plant steps)", 2e9, 90_000.0, "lower --seeds (or raise simulation.dt)"),
-    "falsify": Work("run-steps (budget × plant steps)", 2e9, 90_000.0, "lower --budget (or raise simulation.dt)"),
-    "sweep": Work("rows (points × designs)", 100_000, 0.1, "narrow the --vary ranges or coarsen their steps"),
+    "run": Work("plant steps", 5_000_000, 6_000.0, "raise simulation.dt or lower simulation.settle"),
+    "campaign": Work("run-steps (runs × plant steps)", 2e9, 100_000.0, "lower --seeds (or raise simulation.dt)"),
+    "falsify": Work("run-steps (budget × plant steps)", 2e9, 100_000.0, "lower --budget (or raise simulation.dt)"),
+    "map": Work("mapped runs", 100_000, 2.5, "lower --seeds"),
+    "sweep": Work("rows (points × designs)", 100_000, 0.2, "narrow the --vary ranges or coarsen their steps"),
 }
 #: Work expected to take longer than this, s, shows progress with the time left.
 PROGRESS_AFTER = 10.0
-
-
-def duration(seconds: float) -> str:
-    """A duration for a message: ``"40 s"``, ``"12 min"``, ``"3.2 h"``, ``"41 days"``."""
-    if not math.isfinite(seconds):
-        return "without end"
-    if seconds < 120:
-        return f"{seconds:.0f} s"
-    if seconds < 7200:
-        return f"{seconds / 60:.0f} min"
-    if seconds < 2 * 86400:
-        return f"{seconds / 3600:.1f} h"
-    return f"{seconds / 86400:.3g} days"
 
 
 def check_work(where: str, kind: str, amount: float, what: str) -> float:
@@ -148,3 +139,13 @@ def folder_name(name: Any) -> str | None:
     if _NAME_FORBIDDEN.search(name):
         return f"names the results folder: must not hold / \\ : * ? \" < > | or control characters, got {show(name)}"
     return None
+
+
+def campaign_work(where: str, runs: int, steps: int, budget: int = 0) -> float:
+    """The estimated seconds of ``runs`` runs of ``steps`` plant steps each and a falsification of
+    ``budget`` runs, refused beyond :data:`WORK` by :func:`check_work` (a command checks first
+    with the least steps the settling alone takes, before its design is made, then with the design's)."""
+    seconds = check_work(where, "campaign", runs * steps, f"{runs} runs × {steps} plant steps")
+    if budget:
+        seconds += check_work(where, "falsify", budget * steps, f"--budget {budget} runs × {steps} plant steps")
+    return seconds

@@ -17,7 +17,7 @@ from designer.mission.quantities import least_eigenvalue, lipschitz_constant
 from designer.mission.errors import kind, show
 from designer.geometry import Union, union_members
 from designer.mapping.hyperparameters import HyperparameterBounds, Hyperparameters
-from designer.mission.limits import LIMITS, MAX_SOURCES, MAX_STATE, MAX_STEP_RATE
+from designer.mission.limits import LIMITS, MAX_SOURCES, MAX_STATE, MAX_STEP_RATE, MAX_UNITS
 from designer.mission.scalarfield import Field
 from designer.mission.section import Section, number
 from designer.mission.settings import (
@@ -45,7 +45,9 @@ def read_field(fs: Section, p: int) -> Field:
     domain = _domain(fs, p)
     units = fs.raw("units", "")
     if not isinstance(units, str):
-        fs.fail(f"must be a string (a unit for the figures' labels, e.g. \"µg/m³\"), got {units!r}", "units")
+        fs.fail(f"must be a string (a unit for the figures' labels, e.g. \"µg/m³\"), got {show(units)}", "units")
+    if len(units.strip()) > MAX_UNITS:
+        fs.fail(f"must be at most {MAX_UNITS} characters (a unit for the figures' labels), got {len(units.strip())}", "units")
     fs.done()
     return Field(tuple(parsed_sources), gamma, domain, units.strip())
 

@@ -34,7 +34,9 @@ from designer.mission.model import Mission
 from designer.planning.phases import Design
 from designer.prove.certificate import certify
 from designer.prove.validation import exit_levels, run_summary
-from designer.simulation.loop import Run, simulate
+from designer.mission.limits import WORK
+from designer.progress import Meter
+from designer.simulation.loop import Run, plant_steps, simulate
 
 #: Default number of constant pieces of the disturbance, and of simulated runs in the search.
 PIECES = 24
@@ -152,12 +154,14 @@ def falsify(
     cert, levels = assessment.certificate, assessment.exit_levels
     evaluations, excess = 0, -np.inf
     best = {}
+    meter = Meter("falsification", budget, "runs", budget * plant_steps(mission, design) / WORK["falsify"].per_second)
     for objective in ("V_ratio", "overrun"):
         def cost(x, objective=objective):
             nonlocal evaluations, excess
             signals = _signals(mission, np.reshape(x, (dims, -1)), pieces, ball)
             ratio, overrun, above = scores(mission, design, signals, cert, levels)
             evaluations += len(signals)
+            meter.update(evaluations)
             excess = max(excess, float(above.max()))
             return -(ratio if objective == "V_ratio" else overrun)
 

@@ -81,9 +81,17 @@ def save(ax_or_axes, path) -> None:
     plt.close(fig)
 
 
+def plain(text) -> str:
+    """``text`` (a user's string: a unit, a swept value) drawn as it is written: its dollar signs
+    escaped, so Matplotlib never reads it as mathtext (``"$x^$"`` would fail when the figure is
+    saved, after all the work)."""
+    return str(text).replace("$", r"\$")
+
+
 def field_label(units: str, what: str = "h") -> str:
-    """An axis or colour-bar label for a field quantity: ``"h (µg/m³)"``, or ``"h"`` without units."""
-    return f"{what} ({units})" if units else what
+    """An axis or colour-bar label for a field quantity: ``"h (µg/m³)"``, or ``"h"`` without units
+    (the units drawn as plain text, :func:`plain`)."""
+    return f"{what} ({plain(units)})" if units else what
 
 
 #: Steps of contour levels and colour-bar ticks: 1, 2, 2.5 or 5 times a power of ten.

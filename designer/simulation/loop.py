@@ -29,7 +29,8 @@ from typing import Sequence
 
 import numpy as np
 
-from designer.mission.limits import check_memory
+from designer.mission.limits import WORK, check_memory
+from designer.progress import Meter, duration
 from designer.mission.model import Mission, MissionError
 from designer.planning.dwell import rates
 from designer.planning.phases import Design
@@ -38,8 +39,10 @@ from designer.planning.trajectory import reference
 #: Disturbance models a run can be simulated under.
 DISTURBANCES = ("random", "worst_e1", "outward", "none", "signal")
 #: Most steps of one simulation (about 14 minutes at the measured 0.17 ms a step of one run): a
-#: survey of hundreds of cycles at a 2 ms step needs some 10⁵–10⁶.
-MAX_STEPS = 5_000_000
+#: survey of hundreds of cycles at a 2 ms step needs some 10⁵–10⁶ (designer.mission.limits.WORK).
+MAX_STEPS = int(WORK["run"].most)
+#: Steps between two looks at the progress meter.
+METER_EVERY = 10_000
 
 
 @dataclass(frozen=True)
@@ -103,6 +106,7 @@ def simulate(
     disturbance: str = "random",
     signal: np.ndarray | None = None,
     record: bool = True,
+    meter: bool = False,
 ) -> Run:
     """Simulate the closed loop following ``design`` from the mission's initial state.
 
@@ -116,11 +120,13 @@ def simulate(
         piecewise constant over ``P`` equal pieces of the simulated time (one run per row; the
         seeds then only seed the sensor noise)
     record : whether to keep the states and measurements (V and the GPS flag are always kept)
+    meter : show progress with the time left when the run is estimated to take over 10 s
+        (designer.progress.Meter)
     """
     seeds, signal = _runs(mission, seeds, disturbance, signal)
     K, n = len(seeds), mission.n
     dt = mission.simulation.dt
-    steps = _steps(mission, design, K, record)
+    steps = checked_steps(mission, design, K, record)
     t = np.arange(steps + 1) * dt
     # The reference at every step and half step, for the RK4 stages.
     half = np.arange(2 * steps + 1) * (dt / 2)
@@ -138,7 +144,11 @@ def simulate(
     gps = np.empty((K, steps + 1), bool)
     xs, xhs = (np.empty((K, steps + 1, n)), np.empty((K, steps + 1, n))) if record else (None, None)
     held = None
+    estimate = max(steps / WORK["run"].per_second, K * steps / WORK["campaign"].per_second)
+    progress = Meter("simulation", steps, "steps", estimate if meter else 0.0)
     for k in range(steps + 1):
+        if k % METER_EVERY == 0:
+            progress.update(k)
         on = mission.gps.contains(x[:, : mission.p])
         e1, e2 = x - xh, xh - xd_half[2 * k]
         V[:, k] = 0.5 * (np.einsum("ij,ij->i", e1, e1) + np.einsum("ij,ij->i", e2, e2))
@@ -183,12 +193,18 @@ def _runs(mission: Mission, seeds: Sequence[int] | None, disturbance: str,
     return seeds, signal
 
 
-def _steps(mission: Mission, design: Design, runs: int, record: bool) -> int:
+def plant_steps(mission: Mission, design: Design) -> int:
+    """The plant steps of one run of ``design``: its mission time and ``simulation.settle`` at ``simulation.dt``."""
+    return int(np.ceil((design.mission_time + mission.simulation.settle) / mission.simulation.dt))
+
+
+def checked_steps(mission: Mission, design: Design, runs: int = 1, record: bool = True) -> int:
     """The plant steps of the simulation, refused (MissionError) when too many or too big for memory."""
-    steps = int(np.ceil((design.mission_time + mission.simulation.settle) / mission.simulation.dt))
+    steps = plant_steps(mission, design)
     if steps > MAX_STEPS:
         raise MissionError(f"{mission.source}: simulation.dt: {steps} steps to simulate {design.mission_time:.4g} s "
-                           f"and simulation.settle, more than designer allows ({MAX_STEPS}): raise simulation.dt "
+                           f"and simulation.settle, more than designer allows ({MAX_STEPS}; about "
+                           f"{duration(steps / WORK['run'].per_second)} on one core): raise simulation.dt "
                            "or lower simulation.settle")
     check_memory(mission.source, f"the simulation ({runs} run{'s' if runs > 1 else ''} of {steps} steps)",
                  memory_needed(steps, runs, mission.n, record), "raise simulation.dt or lower simulation.settle")
@@ -280,15 +296,19 @@ def _random_disturbance(mission: Mission, seeds: tuple[int, ...], steps: int) ->
     return np.stack([np.random.default_rng([s, 0]).uniform(lo, hi, (steps, mission.n)) for s in seeds])
 
 
+def sample_times(mission: Mission, design: Design) -> np.ndarray:
+    """When the sensor samples, s, shape (m,): at ``sensor.rate`` while the reference follows the
+    path (U2 phases). Known from the design alone, so ``designer check`` counts them before any run."""
+    rate = mission.sensor.rate
+    times = [np.arange(np.ceil(ph.t0 * rate), np.floor(ph.t1 * rate) + 1) / rate
+             for ph in design.phases if ph.kind == "U2"]
+    return np.unique(np.concatenate(times)) if times else np.empty(0)
+
+
 def _measure(mission: Mission, design: Design, t, x, x_hat, V, seed: int) -> Measurements:
     """Sample the field at the sensor rate while the reference follows the path."""
-    dt, rate, p = mission.simulation.dt, mission.sensor.rate, mission.p
-    times = []
-    for ph in design.phases:
-        if ph.kind == "U2":
-            j = np.arange(np.ceil(ph.t0 * rate), np.floor(ph.t1 * rate) + 1)
-            times.append(j / rate)
-    sample_t = np.unique(np.concatenate(times)) if times else np.empty(0)
+    dt, p = mission.simulation.dt, mission.p
+    sample_t = sample_times(mission, design)
     k = np.clip(np.rint(sample_t / dt).astype(int), 0, t.size - 1)
     true, est = x[k, :p], x_hat[k, :p]
     noise = np.random.default_rng([seed, 1]).normal(0.0, mission.sensor.sigma, k.size)
