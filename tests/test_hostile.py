@@ -391,3 +391,123 @@ def test_the_module_entry_point_exits_3_without_a_traceback(tmp_path):
     assert "RuntimeError: boom" in (tmp_path / "out" / outputs.ERROR_LOG).read_text()
 
 
+
+
+# --------------------------------------------------------------------------- round two (issue 22)
+
+
+def test_mathtext_in_the_units_is_drawn_as_plain_text(world, capsys):
+    root, out = world
+    m = _mission(root, {"field.units": "$x^$ \\frac{"})
+    assert main(["check", str(m)]) == 0
+    assert main(["run", str(m), "--out", str(root / "units")]) in (0, 1), capsys.readouterr().err
+    assert (root / "units" / "fig3_gp_mean.png").stat().st_size > 0
+
+
+def test_a_user_string_that_is_broken_mathtext_saves_once_made_plain(tmp_path):
+    import matplotlib.pyplot as plt
+
+    from designer.report.plots import plain
+
+    fig, ax = plt.subplots()
+    ax.set_xlabel("$x^$")
+    with pytest.raises(ValueError):  # what run met after all its work
+        fig.savefig(tmp_path / "raw.png")
+    ax.set_xlabel(plain("$x^$"))
+    fig.savefig(tmp_path / "plain.png")
+    assert plain("a $b$ c") == r"a \$b\$ c" and plain("µg/m³") == "µg/m³"
+
+
+def test_long_units_are_refused_by_check(world, capsys):
+    root, _ = world
+    m = _mission(root, {"field.units": "u" * 200_000})
+    for command in ("check", "run"):
+        _refused(world, [command, m], capsys, "field.units: must be at most 40 characters")
+
+
+@pytest.mark.parametrize("address, needle", [
+    ("bogus://x:1", "the scheme must be one of tcp, tls, ws, wss, got 'bogus'"),
+    ("tcp://[::1", "not an address tcp://HOST:PORT"),
+    ("", "not an address tcp://HOST:PORT"),
+    ("tcp://localhost", "a host and a port"),
+    ("tcp://localhost:99999", "not an address tcp://HOST:PORT"),
+    ("ssh", "what answers is not a Dask scheduler"),
+    ("silent", "no Dask handshake within 0.5 s"),
+])
+@pytest.mark.parametrize("command", ["validate", "sweep"])
+def test_a_bad_scheduler_is_refused_before_any_design_work(world, capsys, monkeypatch, address, needle, command):
+    import socket
+    import threading
+
+    from designer import cli
+
+    def never(*args, **kwargs):
+        raise AssertionError("design work began before the scheduler was checked")
+
+    monkeypatch.setattr(pipeline, "assessed_design", never)
+    monkeypatch.setattr(cli, "SCHEDULER_TIMEOUT", 0.5)
+    server = None
+    if address in ("ssh", "silent"):  # a TCP service that is not Dask: an SSH banner, or one that never speaks
+        server = socket.create_server(("127.0.0.1", 0))
+        banner = b"SSH-2.0-OpenSSH_9.6\r\n" if address == "ssh" else b""
+
+        def serve():
+            conn, _ = server.accept()
+            conn.sendall(banner)
+            threading.Event().wait(1.0)
+            conn.close()
+
+        threading.Thread(target=serve, daemon=True).start()
+        address = f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    root, _ = world
+    m = _mission(root, {})
+    extra = ["--vary", "design.v_max=9,10"] if command == "sweep" else ["--seeds", "2"]
+    try:
+        line = _refused(world, [command, m, *extra, "--scheduler", address], capsys, needle)
+    finally:
+        if server is not None:
+            server.close()
+    assert line.startswith("error: --scheduler")
+
+
+def test_jobs_are_capped_at_what_the_machine_holds(monkeypatch, caplog):
+    from designer import cluster
+
+    monkeypatch.setattr(cluster.os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(cluster, "available_memory", lambda: 3 * cluster.WORKER_BASE)
+    assert cluster.capped_jobs(64) == (2, "warning: --jobs 64: this machine holds 2 worker process(es) (2 cores, "
+                                          "0.8 GiB available at about 0.25 GiB a worker); running 2")
+    assert cluster.capped_jobs(64, task_bytes=cluster.WORKER_BASE)[0] == 1  # 0.5 GiB a worker: one fits
+    assert cluster.capped_jobs(2) == (2, None)
+    monkeypatch.setattr(cluster.os, "cpu_count", lambda: 1)
+    with caplog.at_level("WARNING", logger="designer"), cluster.open_pool(64) as pool:
+        assert pool.client is None  # one worker: this process, no cluster of 64 started
+    assert "--jobs 64: this machine holds 1 worker process(es)" in caplog.text
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["validate", "{m}", "--seeds", "10000000"], "10000002 runs × 883 plant steps = 8.83e+09 run-steps"),
+    (["validate", "{m}", "--seeds", "2", "--falsify", "--budget", "1000000000000"], "--budget 1000000000000 runs × 51 plant steps"),
+    (["map", "{m}", "--seeds", "10000000"], "--seeds 10000000 = 1e+07 mapped runs"),
+])
+def test_work_without_end_is_refused_with_its_estimate_and_the_key(world, capsys, argv, needle):
+    import time
+
+    root, _ = world
+    m = _mission(root, {})
+    start = time.perf_counter()
+    line = _refused(world, [a.format(m=m) for a in argv], capsys, needle)
+    assert "designer allows" in line and ("lower --seeds" in line or "lower --budget" in line) and "on one core" in line
+    assert time.perf_counter() - start < 30
+
+
+def test_a_long_simulation_says_its_estimate_before_it_starts(world, capsys, monkeypatch):
+    from designer.mission.limits import WORK, Work
+    from designer.planning.heuristic import heuristic_design
+    from designer.simulation.loop import simulate
+    from factories import mission
+
+    monkeypatch.setitem(WORK, "run", Work("plant steps", 5e6, 10.0, "raise simulation.dt"))  # a slow machine
+    m = mission(design__kind="heuristic", simulation__dt=0.01, simulation__control_rate=100.0)
+    simulate(m, heuristic_design(m), meter=True)
+    assert "simulation: 883 steps, about 88 s (estimated)" in capsys.readouterr().err

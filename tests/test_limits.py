@@ -81,3 +81,27 @@ def test_the_readme_states_every_limit():
         _, keys, least, most, _ = cells
         row = "|".join(cells)
         assert lo in numbers(least) and hi in numbers(most), (key, row)
+
+
+def test_work_is_estimated_from_the_work_table_and_refused_beyond_it():
+    from designer.mission.limits import WORK, campaign_work, check_work
+
+    run = WORK["run"]
+    assert check_work("m.yaml", "run", run.most, "x") == pytest.approx(run.most / run.per_second)
+    with pytest.raises(MissionError, match=r"^m\.yaml: 2 × 3 = 5\.1e\+06 plant steps, about .* on one core "
+                                           r"\(designer allows 5e\+06\): raise simulation.dt"):
+        check_work("m.yaml", "run", run.most + 1e5, "2 × 3")
+    seconds = campaign_work("m.yaml", 10, 1000, budget=20)
+    assert seconds == pytest.approx(10_000 / WORK["campaign"].per_second + 20_000 / WORK["falsify"].per_second)
+    with pytest.raises(MissionError, match="lower --budget"):
+        campaign_work("m.yaml", 1, 1000, budget=10**7)
+    with pytest.raises(MissionError, match="inf rows"):  # an integer past any float is still refused
+        check_work("", "sweep", 10**400, "C(1e+300, 2) points")
+
+
+def test_the_readme_states_the_work_table():
+    from designer.mission.limits import WORK
+
+    text = (ROOT / "README.md").read_text()
+    for kind, work in WORK.items():
+        assert f"| {kind} | {work.unit} | {work.most:.3g} |" in text, kind

@@ -59,3 +59,44 @@ def test_quiet_restores_after_an_exception(info_level, capsys):
             raise RuntimeError("boom")
     say("back on")
     assert capsys.readouterr().err == "back on\n"
+
+
+class _Clock:
+    """A clock the test moves by hand, s."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self):
+        return self.now
+
+
+def test_a_meter_says_its_estimate_then_the_time_left_from_the_rate_so_far(info_level, capsys):
+    from designer.progress import Meter
+
+    clock = _Clock()
+    meter = Meter("simulation", 1000, "steps", 50.0, clock=clock)
+    assert capsys.readouterr().err == "  simulation: 1000 steps, about 50 s (estimated)\n"
+    clock.now = 1.0
+    meter.update(100)  # less than `every` (2 s) since the last line: nothing
+    clock.now = 4.0
+    meter.update(250)  # 250 steps in 4 s: 750 more take 12 s
+    assert capsys.readouterr().err == "  simulation: 25% (250/1000 steps), about 12 s left\n"
+
+
+def test_short_work_shows_no_meter(info_level, capsys):
+    from designer.progress import Meter
+
+    clock = _Clock()
+    meter = Meter("map", 10, "runs", 9.0, clock=clock)
+    clock.now = 100.0
+    meter.update(5)
+    assert capsys.readouterr().err == ""
+
+
+@pytest.mark.parametrize("seconds, text", [(40, "40 s"), (600, "10 min"), (3 * 3600, "3.0 h"), (41 * 86400, "41 days"),
+                                           (float("inf"), "without end")])
+def test_durations_read_in_the_unit_that_fits(seconds, text):
+    from designer.progress import duration
+
+    assert duration(seconds) == text
