@@ -15,15 +15,15 @@ from __future__ import annotations
 
 import argparse
 import logging
-import math
 import sys
 import traceback
 from pathlib import Path
 
 from designer import __version__, interrupt
 
-from designer.cluster import ClusterError
+from designer.cluster import ClusterError, probe
 from designer.mission.limits import campaign_work, check_work
+from designer.simulation.loop import settle_steps
 from designer.mission.model import Mission, MissionError, load_mission
 from designer.mission.settings import DESIGN_KINDS
 from designer.planning.phases import InfeasibleDesign
@@ -170,15 +170,6 @@ def _seeds(mission: Mission, count: int) -> range:
     return range(mission.simulation.seed, mission.simulation.seed + count)
 
 
-def _probe(args) -> None:
-    """Connect to ``--scheduler`` (when given) before any work: a bad address or a service that is
-    not Dask's is refused at once, naming the scheduler (designer.cluster.probe)."""
-    if getattr(args, "scheduler", None) is not None:
-        from designer.cluster import probe
-
-        probe(args.scheduler, SCHEDULER_TIMEOUT)
-
-
 def _destination(args, default: Path) -> outputs.Destination:
     """The output folder (``--out`` or ``default``), checked before any work (designer.report.outputs.prepare);
     kept on ``args`` so that an internal error can be logged there."""
@@ -258,13 +249,13 @@ def cmd_validate(args) -> int:
         raise ArgumentError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
     if args.budget < 1:
         raise ArgumentError(f"--budget must be ≥ 1, got {args.budget}")
-    _probe(args)
+    probe(args.scheduler, SCHEDULER_TIMEOUT)
     mission = _load(args.mission)
     seeds = _seeds(mission, args.seeds)
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
     runs, budget = len(seeds) + len(WORST_CASES), args.budget if args.falsify else 0
-    campaign_work(mission.source, runs, math.ceil(mission.simulation.settle / mission.simulation.dt) + 1, budget)  # before the design
+    campaign_work(mission.source, runs, settle_steps(mission), budget)  # before the design
     assessment = assessed_design(mission, args.design, certify_any=True)
     design = assessment.design
     steps = plant_steps(mission, design)
@@ -310,6 +301,12 @@ def cmd_compare(args) -> int:
     seeds = _seeds(mission, args.seeds)
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
+    from designer.planning.heuristic import heuristic_design
+    from designer.simulation.loop import plant_steps
+
+    guide = heuristic_design(mission)  # made in well under a second; its steps stand for the designs' (the optimised are shorter)
+    steps = plant_steps(mission, guide) if guide.feasible else settle_steps(mission)
+    campaign_work(mission.source, 3 * (len(seeds) + 2), steps)  # three designs, each on every seed and the worst cases
     log.info(f"{mission.name}: comparing designs on {args.seeds} seeds (the v_max bisections take a while)")
     table = compare(mission, seeds=seeds, max_cycles=args.max_cycles)
     write_comparison(table, dest)
@@ -328,10 +325,12 @@ def cmd_sweep(args) -> int:
         raise ArgumentError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
     if not 0 <= args.validate <= MAX_SEEDS:
         raise ArgumentError(f"--validate must be between 0 and {MAX_SEEDS}, got {args.validate}")
-    _probe(args)
+    probe(args.scheduler, SCHEDULER_TIMEOUT)
     mission = _load(args.mission)
     spec = make_spec(args.vary, zip=args.zip, design=args.design, validate=args.validate, least_v_max=args.least_v_max)
     check_keys(mission, spec)
+    if spec.validate:
+        campaign_work(mission.source, len(spec.points()) * len(spec.designs) * (spec.validate + 3), settle_steps(mission))
     dest = _destination(args, Path("results") / mission.name / "sweep")
     out = dest.path
     with open_pool(args.jobs, args.scheduler) as pool:

@@ -212,8 +212,8 @@ def parse_address(scheduler: str) -> tuple[str, str, int]:
     return parts.scheme, parts.hostname, port
 
 
-def probe(scheduler: str, timeout: float) -> None:
-    """Check that a Dask scheduler answers at ``scheduler`` before any work: its address is valid
+def probe(scheduler: str | None, timeout: float) -> None:
+    """With a ``scheduler`` (None: nothing to check), check that a Dask scheduler answers at ``scheduler`` before any work: its address is valid
     and, over TCP, what answers sends a Dask handshake (its first 8 bytes the length of a small
     frame, packed as distributed packs it, ``struct.pack("Q", …)``) within ``timeout`` s. Another service is named as such, not read as a
     message of gigabytes.
@@ -226,6 +226,8 @@ def probe(scheduler: str, timeout: float) -> None:
     import socket
     import struct
 
+    if scheduler is None:
+        return
     scheme, host, port = parse_address(scheduler)
     if scheme != "tcp":
         return  # TLS and websockets speak their own handshake first; distributed checks them

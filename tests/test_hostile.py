@@ -489,6 +489,8 @@ def test_jobs_are_capped_at_what_the_machine_holds(monkeypatch, caplog):
     (["validate", "{m}", "--seeds", "10000000"], "10000002 runs × 883 plant steps = 8.83e+09 run-steps"),
     (["validate", "{m}", "--seeds", "2", "--falsify", "--budget", "1000000000000"], "--budget 1000000000000 runs × 51 plant steps"),
     (["map", "{m}", "--seeds", "10000000"], "--seeds 10000000 = 1e+07 mapped runs"),
+    (["compare", "{m}", "--seeds", "10000000"], "30000006 runs × 883 plant steps"),
+    (["sweep", "{m}", "--vary", "design.v_max=9,10", "--validate", "10000000"], "40000012 runs × 51 plant steps"),
 ])
 def test_work_without_end_is_refused_with_its_estimate_and_the_key(world, capsys, argv, needle):
     import time

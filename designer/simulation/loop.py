@@ -24,6 +24,7 @@ seeded generator, so a run's numbers do not depend on which other runs share its
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -196,6 +197,12 @@ def _runs(mission: Mission, seeds: Sequence[int] | None, disturbance: str,
 def plant_steps(mission: Mission, design: Design) -> int:
     """The plant steps of one run of ``design``: its mission time and ``simulation.settle`` at ``simulation.dt``."""
     return int(np.ceil((design.mission_time + mission.simulation.settle) / mission.simulation.dt))
+
+
+def settle_steps(mission: Mission) -> int:
+    """The fewest plant steps a run of any design takes: its settling, ``simulation.settle / simulation.dt``
+    (a command checks its work with it before its design is made)."""
+    return math.ceil(mission.simulation.settle / mission.simulation.dt) + 1
 
 
 def checked_steps(mission: Mission, design: Design, runs: int = 1, record: bool = True) -> int:
