@@ -23,12 +23,12 @@ from designer import __version__, interrupt
 
 from designer.cluster import ClusterError, probe
 from designer.mission.limits import campaign_work, check_work
-from designer.simulation.loop import settle_steps
 from designer.mission.model import Mission, MissionError, load_mission
 from designer.mission.settings import DESIGN_KINDS
 from designer.planning.phases import InfeasibleDesign
 from designer.progress import Meter, duration, quiet
 from designer.report import outputs
+from designer.simulation.loop import settle_steps
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: Most disturbance seeds one command simulates (validate, compare, map --seeds), and most processes.
@@ -293,7 +293,9 @@ def cmd_validate(args) -> int:
 
 def cmd_compare(args) -> int:
     from designer.campaign.compare import compare, markdown
+    from designer.planning.heuristic import heuristic_design
     from designer.report.files import write_comparison
+    from designer.simulation.loop import plant_steps
 
     if not 1 <= args.max_cycles <= 1000:
         raise ArgumentError(f"--max-cycles must be between 1 and 1000, got {args.max_cycles}")
@@ -301,9 +303,6 @@ def cmd_compare(args) -> int:
     seeds = _seeds(mission, args.seeds)
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
-    from designer.planning.heuristic import heuristic_design
-    from designer.simulation.loop import plant_steps
-
     guide = heuristic_design(mission)  # made in well under a second; its steps stand for the designs' (the optimised are shorter)
     steps = plant_steps(mission, guide) if guide.feasible else settle_steps(mission)
     campaign_work(mission.source, 3 * (len(seeds) + 2), steps)  # three designs, each on every seed and the worst cases
