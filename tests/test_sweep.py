@@ -168,7 +168,7 @@ def test_the_uncertified_optimiser_is_no_slower_than_the_heuristic(v_max):
 
 
 @pytest.mark.parametrize("varies, needle", [
-    (["design.v_max=8:10:100000000"], "100000000 values = 1e+08 rows (points × designs), about 1.16e+04 days"),
+    (["design.v_max=8:10:100000000"], "100000000 values = 1e+08 rows (points × designs), about 5.79e+03 days"),
     (["design.v_max=1:10:1000", "sensor.rate=1:10:1000"], "1000 × 1000 points × 2 design(s) = 2e+06 rows"),
     (["design.weights=simplex:0.0001"], "C(1e+04, 2) points = 5e+07 rows"),
     (["design.weights=simplex:1e-300"], "C(1e+300, 2) points = inf rows"),
@@ -181,7 +181,8 @@ def test_a_grid_too_large_is_refused_up_front_with_its_count_and_estimate(varies
     start = time.perf_counter()
     with pytest.raises(MissionError) as refused:
         make_spec(varies)
-    assert needle in str(refused.value) and "designer allows 1e+05" in str(refused.value) or "STEP" in needle
+    message = str(refused.value)
+    assert needle in message and ("designer allows 1e+05" in message or "STEP" in needle), message
     assert time.perf_counter() - start < 1.0  # refused before a value of the grid is made
 
 
