@@ -21,16 +21,20 @@ from pathlib import Path
 
 from designer import __version__, interrupt
 
-from designer.cluster import ClusterError
+from designer.cluster import ClusterError, probe
+from designer.mission.limits import campaign_work, check_work
 from designer.mission.model import Mission, MissionError, load_mission
 from designer.mission.settings import DESIGN_KINDS
 from designer.planning.phases import InfeasibleDesign
-from designer.progress import quiet
+from designer.progress import Meter, duration, quiet
 from designer.report import outputs
+from designer.simulation.loop import settle_steps
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: Most disturbance seeds one command simulates (validate, compare, map --seeds), and most processes.
 MAX_SEEDS, MAX_JOBS = 10_000_000, 256
+#: Seconds to wait for a ``--scheduler`` to answer.
+SCHEDULER_TIMEOUT = 5.0
 #: Longest message printed (a message should name the field, not repeat the whole input).
 MAX_MESSAGE = 500
 
@@ -188,6 +192,7 @@ def _table(rows: list[tuple[str, str]]) -> str:
 
 def cmd_check(args) -> int:
     from designer.geometry import RoundedPolyline
+    from designer.pipeline import check_runnable
     from designer.planning.feasibility import necessary_bounds, optimiser_bounds
     from designer.planning.peaks import describe_flown
 
@@ -197,20 +202,20 @@ def cmd_check(args) -> int:
 
         print(mission_yaml(m), end="")
         return EXIT_OK
+    nb, opt = necessary_bounds(m), optimiser_bounds(m)
+    problems = nb.problems(m) or (opt.problems(m) if m.design.kind == "optimised" else [])
+    if not problems:
+        check_runnable(m)  # what run would refuse before any work: the map's size and field, the steps
     print(f"{args.mission}: ok — mission {m.name!r}, n = {m.n}, design {m.design.kind}, v_max {m.design.v_max:g} m/s")
     if isinstance(m.path, RoundedPolyline):
         print(f"path flown: {describe_flown(m.path.summary())}; on U2 the speed is held to √(a_max·r) = "
               f"{(m.design.a_max * m.path.least_radius) ** 0.5 if m.design.a_max else float('inf'):.3g} m/s")
-    nb, opt = necessary_bounds(m), optimiser_bounds(m)
     print(f"necessary for any design: v_max ≥ {nb.v_max_any:.3g} m/s (≥ {nb.v_max_capped:.3g} m/s with at most "
           f"{nb.max_cycles} cycles): out {nb.d_out:.3g} m to the path and back {nb.d_back:.3g} m to a cushion "
           f"within Δt_u = {nb.dwell:.4g} s outside GPS (from V̄ = 0)")
     if opt.level > 0:
         print(f"necessary for the optimised design (exit_level fixed: stays counted from V_l): v_max ≥ "
               f"{opt.v_max_capped:.3g} m/s with at most {opt.max_cycles} cycles (Δt_u = {opt.dwell:.4g} s)")
-    problems = nb.problems(m)
-    if not problems and m.design.kind == "optimised":
-        problems = opt.problems(m)
     for problem in problems:
         print(f"infeasible: {problem}")
     if problems:
@@ -253,23 +258,30 @@ def cmd_validate(args) -> int:
     from designer.cluster import open_pool
     from designer.pipeline import assessed_design, validate
     from designer.report.files import write_validation
-    from designer.simulation.montecarlo import print_progress
+    from designer.simulation.loop import memory_needed, plant_steps
+    from designer.simulation.montecarlo import BATCH, WORST_CASES, print_progress
 
     if not 1 <= args.jobs <= MAX_JOBS:
         raise ArgumentError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
     if args.budget < 1:
         raise ArgumentError(f"--budget must be ≥ 1, got {args.budget}")
+    probe(args.scheduler, SCHEDULER_TIMEOUT)
     mission = _load(args.mission)
     seeds = _seeds(mission, args.seeds)
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
+    runs, budget = len(seeds) + len(WORST_CASES), args.budget if args.falsify else 0
+    campaign_work(mission.source, runs, settle_steps(mission), budget)  # before the design
     assessment = assessed_design(mission, args.design, certify_any=True)
     design = assessment.design
+    steps = plant_steps(mission, design)
+    seconds = campaign_work(mission.source, runs, steps, budget)
     log.info(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
-             f"{args.seeds} random runs and the worst cases")
-    with open_pool(args.jobs, args.scheduler) as pool:
-        proof = validate(assessment, seeds, pool=pool, progress=None if _silent() else print_progress,
-                         budget=args.budget if args.falsify else None)
+             f"{args.seeds} random runs and the worst cases (about {duration(seconds)} on one core)")
+    meter = Meter("validation", runs, "runs", seconds if not _silent() else 0.0)
+    with open_pool(args.jobs, args.scheduler, task_bytes=memory_needed(steps, BATCH, mission.n, record=False)) as pool:
+        proof = validate(assessment, seeds, pool=pool, budget=args.budget if args.falsify else None,
+                         progress=None if _silent() else lambda done, total: (print_progress(done, total), meter.update(done)))
         if pool.losses().workers:
             log.warning(f"  {pool.losses()}; every batch completed")
     write_validation(proof, dest)
@@ -297,7 +309,9 @@ def cmd_validate(args) -> int:
 
 def cmd_compare(args) -> int:
     from designer.campaign.compare import compare, markdown
+    from designer.planning.heuristic import heuristic_design
     from designer.report.files import write_comparison
+    from designer.simulation.loop import plant_steps
 
     if not 1 <= args.max_cycles <= 1000:
         raise ArgumentError(f"--max-cycles must be between 1 and 1000, got {args.max_cycles}")
@@ -305,6 +319,9 @@ def cmd_compare(args) -> int:
     seeds = _seeds(mission, args.seeds)
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
+    guide = heuristic_design(mission)  # made in well under a second; its steps stand for the designs' (the optimised are shorter)
+    steps = plant_steps(mission, guide) if guide.feasible else settle_steps(mission)
+    campaign_work(mission.source, 3 * (len(seeds) + 2), steps)  # three designs, each on every seed and the worst cases
     log.info(f"{mission.name}: comparing designs on {args.seeds} seeds (the v_max bisections take a while)")
     table = compare(mission, seeds=seeds, max_cycles=args.max_cycles)
     write_comparison(table, dest)
@@ -323,14 +340,19 @@ def cmd_sweep(args) -> int:
         raise ArgumentError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
     if not 0 <= args.validate <= MAX_SEEDS:
         raise ArgumentError(f"--validate must be between 0 and {MAX_SEEDS}, got {args.validate}")
+    probe(args.scheduler, SCHEDULER_TIMEOUT)
     mission = _load(args.mission)
     spec = make_spec(args.vary, zip=args.zip, design=args.design, validate=args.validate, least_v_max=args.least_v_max)
     check_keys(mission, spec)
+    if spec.validate:
+        campaign_work(mission.source, len(spec.points()) * len(spec.designs) * (spec.validate + 3), settle_steps(mission))
     dest = _destination(args, Path("results") / mission.name / "sweep")
     out = dest.path
     with open_pool(args.jobs, args.scheduler) as pool:
+        rows = len(spec.points()) * len(spec.designs)
         log.info(f"{mission.name}: {len(spec.points())} points × {len(spec.designs)} design(s) on "
-                 f"{'this process' if pool.client is None else f'{pool.workers} Dask worker(s)'}")
+                 f"{'this process' if pool.client is None else f'{pool.workers} Dask worker(s)'} (about "
+                 f"{duration(check_work('--vary', 'sweep', rows, f'{rows} rows') / pool.workers)})")
         sweep = run_sweep(mission, spec, out, pool=pool, resume=args.resume, progress=None if _silent() else print_progress)
     write_sweep(mission, sweep, dest)
     rows = [("rows", f"{len(sweep.rows)} ({sweep.computed} computed now), {sum(bool(r['feasible']) for r in sweep.rows)} feasible, "
@@ -352,6 +374,7 @@ def cmd_map_study(args) -> int:
     from designer.mapping.mapstudy import map_study, markdown, study_report
     from designer.pipeline import make_design
     from designer.report.files import write_map_study
+    from designer.simulation.loop import plant_steps
     from designer.simulation.montecarlo import print_progress
 
     if args.run is not None:
@@ -360,9 +383,14 @@ def cmd_map_study(args) -> int:
     seeds = _seeds(mission, args.seeds)
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
+    check_work(mission.source, "map", len(seeds), f"--seeds {len(seeds)}")
     design = make_design(mission, args.design)
-    log.info(f"{mission.name}: {design.kind} design; mapping {args.seeds} runs")
-    study = map_study(mission, design, seeds, progress=None if _silent() else print_progress)
+    steps = plant_steps(mission, design)
+    seconds = campaign_work(mission.source, len(seeds), steps) + check_work(mission.source, "map", len(seeds), f"--seeds {len(seeds)}")
+    log.info(f"{mission.name}: {design.kind} design; mapping {args.seeds} runs (about {duration(seconds)} on one core)")
+    meter = Meter("map study", len(seeds), "runs", 0.0 if _silent() else seconds)
+    study = map_study(mission, design, seeds,
+                      progress=None if _silent() else lambda done, total: (print_progress(done, total), meter.update(done)))
     write_map_study(study, dest)
     print(markdown(study_report(study)), end="")
     print(f"results: {out / 'map_seeds.json'}, {out / 'map_seeds.md'}, {out / 'fig_map_seeds.png'}")

@@ -7,10 +7,13 @@ long before the physics means anything; a mission outside them is refused with t
 
 from __future__ import annotations
 
+import math
 import re
+from dataclasses import dataclass
 from typing import Any
 
 from designer.mission.errors import MissionError, show
+from designer.progress import duration
 from designer.mission.settings import HYPERPARAMETERS
 
 #: Every number of a mission lies within ±MAGNITUDE (coordinates in metres, rates, gains, …)
@@ -58,6 +61,63 @@ MAX_STEP_RATE = 2.5
 MEMORY_BUDGET = 4 * 2**30
 #: Most characters of a mission name (it names the results folder).
 MAX_NAME = 100
+#: Most characters of ``field.units`` (a label of the figures: a unit, not a text).
+MAX_UNITS = 40
+
+
+@dataclass(frozen=True)
+class Work:
+    """One kind of work a command does, its most and its speed (for the time estimate).
+
+    unit : what is counted ("plant steps", "rows")
+    most : the most one command may do; more is refused with the estimate
+    per_second : how many a second one core does, measured (paper.yaml, n = 3, on the 2-core CI
+        machine while busy: the estimate errs long)
+    advice : what to change to do less
+    """
+
+    unit: str
+    most: float
+    per_second: float
+    advice: str
+
+
+#: The work of every command, estimated before it starts and refused beyond ``most`` (README,
+#: "Limits"), with the speed of one core: one run's plant steps (0.17 ms a step of one run alone;
+#: 1,400 steps/s measured on the busy 2-core CI machine), the runs of a campaign (validate,
+#: sweep --validate: 100 runs vectorised, 95,000 run-steps/s on the busy machine), the
+#: falsification's (its runs are vectorised as a campaign's), the runs of ``map --seeds`` (each
+#: simulated and mapped: about 0.4 s on paper.yaml) and a sweep's rows (a heuristic row of
+#: paper.yaml in 2–10 s; the optimised design's take longer).
+WORK = {
+    "run": Work("plant steps", 5_000_000, 6_000.0, "raise simulation.dt or lower simulation.settle"),
+    "campaign": Work("run-steps (runs × plant steps)", 2e9, 100_000.0, "lower --seeds (or raise simulation.dt)"),
+    "falsify": Work("run-steps (budget × plant steps)", 2e9, 100_000.0, "lower --budget (or raise simulation.dt)"),
+    "map": Work("mapped runs", 100_000, 2.5, "lower --seeds"),
+    "sweep": Work("rows (points × designs)", 100_000, 0.2, "narrow the --vary ranges or coarsen their steps"),
+}
+#: Work expected to take longer than this, s, shows progress with the time left.
+PROGRESS_AFTER = 10.0
+
+
+def check_work(where: str, kind: str, amount: float, what: str) -> float:
+    """Refuse ``amount`` of the work ``kind`` of :data:`WORK` when more than its ``most``; else
+    return its estimated time on one core, s.
+
+    what : how the amount is made up, for the message (``"10000000 seeds × 8826 steps"``)
+
+    Raises
+    ------
+    MissionError
+        ``"<where>: <what> = <amount> <unit>, about <time> (designer allows <most>): <advice>"``.
+    """
+    work = WORK[kind]
+    amount = float(amount) if amount < 1e300 else math.inf  # an integer past any float (simplex:1e-300)
+    seconds = amount / work.per_second
+    if amount > work.most:
+        raise MissionError(f"{where + ': ' if where else ''}{what} = {amount:.3g} {work.unit}, about {duration(seconds)} on one core "
+                           f"(designer allows {work.most:.3g}): {work.advice}")
+    return seconds
 _NAME_FORBIDDEN = re.compile(r'[/\\:*?"<>|\x00-\x1f\x7f]')
 
 
@@ -79,3 +139,13 @@ def folder_name(name: Any) -> str | None:
     if _NAME_FORBIDDEN.search(name):
         return f"names the results folder: must not hold / \\ : * ? \" < > | or control characters, got {show(name)}"
     return None
+
+
+def campaign_work(where: str, runs: int, steps: int, budget: int = 0) -> float:
+    """The estimated seconds of ``runs`` runs of ``steps`` plant steps each and a falsification of
+    ``budget`` runs, refused beyond :data:`WORK` by :func:`check_work` (a command checks first
+    with the least steps the settling alone takes, before its design is made, then with the design's)."""
+    seconds = check_work(where, "campaign", runs * steps, f"{runs} runs × {steps} plant steps")
+    if budget:
+        seconds += check_work(where, "falsify", budget * steps, f"--budget {budget} runs × {steps} plant steps")
+    return seconds
