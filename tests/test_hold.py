@@ -100,12 +100,13 @@ def _ring(R: float, **overrides):
 
 
 def test_certified_loop_at_500_hz_passes_the_digital_certificate():
-    # Issue 11 §4: the NLP of the continuous loop gives a design the 500 Hz certificate refuses;
-    # keeping the hold's allowance, the NLP's design passes it, at a small cost in time.
+    # Issue 11 §4: the NLP of the continuous loop gave a design the 500 Hz certificate refused (margin
+    # −0.002 under the norm floor alone); with the component floor (issue 21) the certificate accepts
+    # it, and the NLP that keeps the hold's allowance passes it too, at a small cost in time.
     m = _ring(9.0, simulation__dt=H)
     held = optimised_design(m, cycles=7)
     continuous = optimised_design(_ring(9.0, simulation__dt=H, simulation__loop="continuous"), cycles=7)
-    assert certify(m, continuous).margin < 0.0 <= certify(m, held).margin
+    assert 0.0 <= certify(m, held).margin and 0.0 <= certify(m, continuous).margin
     assert continuous.mission_time < held.mission_time < 1.05 * continuous.mission_time
     # Without a_max, the winner keeps the bound on ‖e2‖ of its own reference.
     assert 0.0 < hold_terms(m, held).e2.max() <= held.solver["hold_e2"]
