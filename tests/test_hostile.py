@@ -368,3 +368,33 @@ def test_the_module_entry_point_exits_3_without_a_traceback(tmp_path):
     assert "RuntimeError: boom" in (tmp_path / "out" / outputs.ERROR_LOG).read_text()
 
 
+
+
+# --------------------------------------------------------------------------- IPOPT's options (issue 22)
+
+
+@pytest.mark.parametrize("options, needle", [
+    ({"output_file": "victim/thesis.tex"}, "design.solver_options.output_file: not allowed (writes a file); allowed: "),
+    ({"option_file_name": "victim/thesis.tex"}, "design.solver_options.option_file_name: not allowed (reads a file)"),
+    ({"hsllib": "/tmp/libevil.so"}, "design.solver_options.hsllib: not allowed (loads a library from a file)"),
+    ({"no_such_option": 1}, "design.solver_options.no_such_option: not an IPOPT option designer allows"),
+    ({"max_iter": "many"}, "design.solver_options.max_iter: must be an integer"),
+    ({"tol": -1}, "design.solver_options.tol: must be a finite number in (0, inf)"),
+    ({"linear_solver": "ma57"}, "design.solver_options.linear_solver: must be one of mumps"),
+])
+def test_solver_options_that_touch_files_or_are_unknown_are_refused_by_check_and_run(world, capsys, options, needle):
+    root, _ = world
+    m = _mission(root, {"design.kind": "optimised", "design.solver_options": options})
+    _refused(world, ["check", m], capsys, needle)
+    _refused(world, ["run", m], capsys, needle)
+    assert (root / "victim" / "thesis.tex").read_text() == "years of work"
+
+
+def test_reproduce_refuses_a_tampered_summary_that_sets_a_file_option(world, capsys):
+    root, out = world
+    mission = with_overrides(paper_dict(), {"name": "quick", **QUICK, "design.solver_options": {"output_file": "../../victim/thesis.tex"}})
+    folder = root / "results" / "tampered"
+    outputs.write_files(outputs.Destination(folder), {"summary.json": lambda p: p.write_text(json.dumps(
+        {"provenance": {"mission": mission, "design_kind": "optimised"}}))})
+    _refused(world, ["reproduce", folder], capsys, "design.solver_options.output_file: not allowed (writes a file)")
+    assert (root / "victim" / "thesis.tex").read_text() == "years of work"

@@ -18,7 +18,7 @@ def parse(**overrides):
 
 @pytest.mark.parametrize("value, message", [
     ([1, 2], "design.solver_options: must be a mapping of IPOPT option names to values, got a list"),
-    ({"max_iter": [1]}, "design.solver_options: max_iter: must be a number, string or boolean"),
+    ({"max_iter": [1]}, r"design.solver_options.max_iter: must be an integer from 0 to 100000, got \[1\]"),
     ({1: 2}, "design.solver_options: option names must be strings"),
 ])
 def test_bad_solver_options_say_why(value, message):
@@ -31,6 +31,8 @@ def test_solver_options_reach_ipopt():
     assert dict(m.design.solver_options) == {"max_iter": 2}
     with pytest.raises(InfeasibleDesign, match="Maximum_Iterations_Exceeded"):
         optimised_design(m, cycles=2)
+    with pytest.raises(ValueError, match="solver_options.output_file: not allowed"):  # a call's options are checked too
+        optimised_design(m, cycles=2, solver_options={"output_file": "x.txt"})
     # the Python call overrides the mission file
     assert optimised_design(m, cycles=2, solver_options={"max_iter": 400}).mission_time == pytest.approx(6.0725, abs=1e-4)
 

@@ -15,6 +15,7 @@ import numpy as np
 
 from designer.mission.quantities import least_eigenvalue, lipschitz_constant
 from designer.mission.errors import kind, show
+from designer.mission.ipopt import check_option
 from designer.geometry import Union, union_members
 from designer.mapping.hyperparameters import HyperparameterBounds, Hyperparameters
 from designer.mission.limits import LIMITS, MAX_SOURCES, MAX_STATE, MAX_STEP_RATE
@@ -186,16 +187,20 @@ def _cushion_depth(dg: Section, gps, V_u: float) -> float:
 
 
 def _solver_options(dg: Section) -> tuple:
-    """``design.solver_options``: a mapping of IPOPT option names (strings) to scalar values."""
+    """``design.solver_options``: a mapping of IPOPT option names to values, each checked against
+    the allow-list of designer.mission.ipopt (no option that touches a file or a process)."""
     options = dg.raw("solver_options", {})
     if not isinstance(options, dict):
         dg.fail(f"must be a mapping of IPOPT option names to values, got {kind(options)}", "solver_options")
+    checked = {}
     for name, value in options.items():
         if not isinstance(name, str):
-            dg.fail(f"option names must be strings, got {kind(name)} {name!r}", "solver_options")
-        if not isinstance(value, (str, int, float, bool)):
-            dg.fail(f"{name}: must be a number, string or boolean, got {kind(value)}", "solver_options")
-    return tuple(sorted(options.items()))
+            dg.fail(f"option names must be strings, got {kind(name)} {str(name)[:60]!r}", "solver_options")
+        try:
+            checked[name] = check_option(name, value)
+        except ValueError as exc:
+            dg.fail(str(exc), f"solver_options.{name[:60]}")
+    return tuple(sorted(checked.items()))
 
 
 def read_sensor(ss: Section) -> Sensor:

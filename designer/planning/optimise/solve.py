@@ -24,6 +24,7 @@ import casadi as ca
 import numpy as np
 
 from designer import interrupt
+from designer.mission.ipopt import checked_options
 from designer.mission.model import Mission
 from designer.planning.optimise.builder import Problem, problem
 from designer.planning.optimise.derivatives import derivative_functions
@@ -67,10 +68,17 @@ ELASTIC_WEIGHT = 50.0
 SEGMENT_ROUNDS = 6
 
 def options(mission: Mission, overrides: dict | None = None) -> dict:
-    """IPOPT's options: the defaults, then the mission's ``design.solver_options``, then ``overrides``."""
+    """IPOPT's options: the defaults, then the mission's ``design.solver_options``, then ``overrides``
+    (checked against designer.mission.ipopt's allow-list, as the mission's are when it is read).
+
+    Raises
+    ------
+    ValueError
+        Naming the first override refused.
+    """
     out = dict(IPOPT_OPTIONS)
     out.update(dict(mission.design.solver_options))
-    out.update(overrides or {})
+    out.update(checked_options(overrides or {}))
     return out
 
 
