@@ -413,7 +413,7 @@ def _figure_output(args):
     """The figure formats and dpi of ``--format`` and ``--dpi``, for the command's duration."""
     from contextlib import nullcontext
 
-    if args.command not in FIGURE_COMMANDS or not (args.format or args.dpi):
+    if args.command not in FIGURE_COMMANDS or (args.format is None and args.dpi is None):  # --dpi 0 is checked too
         return nullcontext()
     from designer.report import plots
 

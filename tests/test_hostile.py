@@ -398,3 +398,16 @@ def test_reproduce_refuses_a_tampered_summary_that_sets_a_file_option(world, cap
         {"provenance": {"mission": mission, "design_kind": "optimised"}}))})
     _refused(world, ["reproduce", folder], capsys, "design.solver_options.output_file: not allowed (writes a file)")
     assert (root / "victim" / "thesis.tex").read_text() == "years of work"
+
+
+@pytest.mark.parametrize("dpi", ["0", "-5", "100000"])
+def test_a_dpi_out_of_range_is_refused_never_ignored(world, capsys, dpi):
+    root, _ = world
+    _refused(world, ["run", _mission(root, {}), "--dpi", dpi], capsys, f"--dpi: must be between 10 and 1200, got {dpi}")
+
+
+def test_a_dpi_that_is_not_a_whole_number_is_refused(world, capsys):
+    root, _ = world
+    with pytest.raises(SystemExit) as exit_:
+        main(["run", str(_mission(root, {})), "--dpi", "nan"])
+    assert exit_.value.code == 2 and "invalid int value: 'nan'" in capsys.readouterr().err
