@@ -166,10 +166,10 @@ def _seeds(mission: Mission, count: int) -> range:
     return range(mission.simulation.seed, mission.simulation.seed + count)
 
 
-def _destination(args, default: Path) -> outputs.Destination:
-    """The output folder (``--out`` or ``default``), checked before any work (designer.report.outputs.prepare);
-    kept on ``args`` so that an internal error can be logged there."""
-    args.destination = outputs.prepare(args.out or default, args.force)
+def _destination(args, default: Path, names: frozenset[str] = frozenset()) -> outputs.Destination:
+    """The output folder (``--out`` or ``default``), checked before any work (designer.report.outputs.prepare)
+    with the files ``names`` the command writes; kept on ``args`` so that an internal error can be logged there."""
+    args.destination = outputs.prepare(args.out or default, args.force, names)
     return args.destination
 
 
@@ -208,10 +208,10 @@ def cmd_check(args) -> int:
 
 def cmd_run(args) -> int:
     from designer.pipeline import run_mission
-    from designer.report.files import write_results
+    from designer.report.files import RUN_FILES, write_results
 
     mission = _load(args.mission)
-    dest = _destination(args, Path("results") / mission.name)
+    dest = _destination(args, Path("results") / mission.name, RUN_FILES)
     out = dest.path
     result = run_mission(mission, args.design)
     _, s = write_results(result, dest)
@@ -443,7 +443,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         _say("interrupted: nothing was written")
         return EXIT_INTERRUPTED
-    except Exception as exc:  # noqa: BLE001 — every other failure is designer's fault: say so, exit 3
+    except Exception as exc:  # noqa: BLE001 — every other failure is designer's fault (but a full disk): say so, exit 3
+        if isinstance(exc, OSError) and exc.errno in outputs.NO_SPACE:
+            _say(f"error: {outputs.no_space(exc.filename or 'the output', exc)}")
+            return EXIT_BAD_INPUT
         cause = f"{exc.__class__.__name__}: {exc}" if str(exc) else exc.__class__.__name__
         if isinstance(exc, MemoryError):
             cause = "out of memory; make the mission smaller (simulation.dt, sensor.rate, map.grid, --seeds)"

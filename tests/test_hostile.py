@@ -411,3 +411,51 @@ def test_a_dpi_that_is_not_a_whole_number_is_refused(world, capsys):
     with pytest.raises(SystemExit) as exit_:
         main(["run", str(_mission(root, {})), "--dpi", "nan"])
     assert exit_.value.code == 2 and "invalid int value: 'nan'" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- results folders (issue 22)
+
+
+def test_a_users_folder_of_designers_file_names_is_never_overwritten(world, capsys):
+    root, _ = world
+    m = _mission(root, {})
+    mine = root / "mine"
+    mine.mkdir()
+    (mine / "report.md").write_text("my report")
+    (mine / "summary.json").write_text('{"mine": true}')
+    _refused(world, ["run", m, "--out", mine], capsys, "holds files designer did not write (report.md, summary.json)")
+    _refused(world, ["run", m, "--out", mine, "--force"], capsys, "report.md is a file designer did not write")
+    assert (mine / "report.md").read_text() == "my report" and (mine / "summary.json").read_text() == '{"mine": true}'
+
+
+def test_a_folder_in_the_place_of_a_file_is_never_deleted(world, capsys):
+    root, out = world
+    photos = out / "report.html"
+    photos.mkdir()
+    (photos / "holiday.jpg").write_bytes(b"jpeg")
+    _refused(world, ["run", _mission(root, {}), "--out", out], capsys, "report.html is a folder; designer replaces only its own files")
+    assert (photos / "holiday.jpg").read_bytes() == b"jpeg"
+
+
+def test_a_users_folder_named_like_a_leftover_is_kept(world, capsys):
+    root, out = world
+    lookalike = out.parent / ".quick.tmp-999999"
+    lookalike.mkdir()
+    (lookalike / "thesis.tex").write_text("years of work")
+    assert main(["run", str(_mission(root, {})), "--out", str(out)]) in (0, 1)  # 1: the quick mission fails a check
+    assert (lookalike / "thesis.tex").read_text() == "years of work"
+
+
+@pytest.mark.parametrize("where", ["designer.report.files.write_json", "designer.pipeline.run_mission"])
+def test_a_full_disk_exits_2_in_one_line_and_leaves_nothing_behind(world, capsys, monkeypatch, where):
+    import errno
+
+    root, out = world
+    m = _mission(root, {})
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device", str(out / "summary.json"))
+
+    monkeypatch.setattr(where, full)
+    _refused(world, ["run", m], capsys, "no space left on the device (ENOSPC)")
+    assert sorted(p.name for p in out.iterdir()) == [outputs.MARKER, "summary.json"]

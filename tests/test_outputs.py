@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from designer.report import outputs
-from designer.report.outputs import MARKER, Destination, OutputError, prepare
+from designer.report.outputs import MARKER, TEMP_MARKER, Destination, OutputError, prepare
 
 
 def _tree(folder: Path) -> dict[str, bytes]:
@@ -111,25 +111,48 @@ def test_killed_at_every_step_a_complete_result_is_always_there(result, tmp_path
         outputs.replace(Destination(result), _writer("old"))  # back to the old version for the next step
 
 
-def test_leftovers_of_dead_processes_are_removed_and_live_ones_kept(result):
+def _leftover(parent: Path, name: str, owner: int | None) -> Path:
+    """A folder ``name`` in ``parent`` holding a partial summary and, with ``owner``, designer's
+    temporary marker naming that process."""
+    folder = parent / name
+    folder.mkdir()
+    (folder / "summary.json").write_text("partial")
+    if owner is not None:
+        (folder / TEMP_MARKER).write_text(f"pid {owner}\n")
+    return folder
+
+
+def test_only_marked_leftovers_of_dead_processes_are_removed(result):
     dead, alive = _dead_pid(), os.getppid()
-    for name in (f".paper.tmp-{dead}-0123456789ab", f".paper.old-{dead}", f".paper.tmp-{alive}-0123456789ab",
-                 ".other.tmp-1-0123456789ab"):
-        (result.parent / name).mkdir()
-        (result.parent / name / "summary.json").write_text("partial")
+    gone = [_leftover(result.parent, f".paper.tmp-{dead}-0123456789ab", dead),
+            _leftover(result.parent, f".paper.tmp-{dead}", dead)]
+    kept = [_leftover(result.parent, f".paper.tmp-{alive}-0123456789ab", alive),  # a live process's
+            _leftover(result.parent, ".other.tmp-1-0123456789ab", 1),  # another folder's
+            _leftover(result.parent, ".paper.tmp-999999", None),  # a user's folder of that name
+            _leftover(result.parent, f".paper.old-{dead}", None),
+            _leftover(result.parent, f".paper.tmp-{dead}-0123456789ac", dead - 1),  # its marker names another process
+            _leftover(result.parent, ".paper.tmp-abcd1234", None)]  # tempfile's suffix, as older designers made
+    os.utime(kept[-1], (0, 0))
     outputs.replace(Destination(result), _writer("new"))
-    assert sorted(p.name for p in result.parent.iterdir()) == sorted([f".paper.tmp-{alive}-0123456789ab",
-                                                                      ".other.tmp-1-0123456789ab", "paper"])
+    assert not any(g.exists() for g in gone)
+    assert all((k / "summary.json").read_text() == "partial" for k in kept)
 
 
 def test_a_swap_that_died_half_way_is_repaired(tmp_path):
     out = tmp_path / "paper"
-    aside = tmp_path / f".paper.old-{_dead_pid()}"
-    aside.mkdir()
+    dead = _dead_pid()
+    aside = _leftover(tmp_path, f".paper.old-{dead}", dead)
     (aside / "summary.json").write_text("the result")
     prepare(out)
     outputs.clean_leftovers(Path(os.path.abspath(out)))
     assert (out / "summary.json").read_text() == "the result" and not aside.exists()
+    assert not (out / TEMP_MARKER).exists()
+
+
+def test_a_users_folder_named_like_a_set_aside_one_is_not_moved(tmp_path):
+    user = _leftover(tmp_path, f".paper.old-{_dead_pid()}", None)
+    outputs.replace(Destination(tmp_path / "paper"), _writer("new"))
+    assert (user / "summary.json").read_text() == "partial" and _complete(tmp_path / "paper", "new")
 
 
 @pytest.mark.parametrize("umask, mode", [(0o022, 0o755), (0o077, 0o700), (0o002, 0o775)])
@@ -161,14 +184,17 @@ def test_prepare_refuses_what_designer_did_not_write(tmp_path):
     assert (user / "notes.txt").read_text() == "mine" and _complete(user, "new")
 
 
-def test_prepare_accepts_designer_folders_new_marked_and_unmarked(tmp_path, result):
+def test_prepare_accepts_designer_folders_and_empty_ones_only(tmp_path, result):
     assert prepare(tmp_path / "new" / "deeper").path == tmp_path / "new" / "deeper"
     assert prepare(result).path == result
-    legacy = tmp_path / "legacy"  # written before the marker: only designer's file names
-    legacy.mkdir()
-    (legacy / "summary.json").write_text("{}")
-    (legacy / "fig2_trajectory.png").write_bytes(b"png")
-    assert prepare(legacy).path == legacy
+    (tmp_path / "empty").mkdir()
+    assert prepare(tmp_path / "empty").path == tmp_path / "empty"
+    unmarked = tmp_path / "unmarked"  # only designer's file names, but no marker: the user's
+    unmarked.mkdir()
+    (unmarked / "summary.json").write_text("{}")
+    (unmarked / "report.md").write_text("my report")
+    with pytest.raises(OutputError, match="holds files designer did not write"):
+        prepare(unmarked)
     assert not [p for p in tmp_path.iterdir() if ".tmp-" in p.name]
 
 
@@ -196,3 +222,154 @@ def test_the_error_log_never_replaces_a_file_even_with_force(tmp_path):
     log = outputs.write_error_log(Destination(afile, force=True), "Traceback …")
     assert afile.read_text() == "mine" and log.parent != tmp_path
     log.unlink()
+
+
+# --------------------------------------------------------------------------- ownership (issue 22)
+
+
+def test_the_marker_records_every_file_written_with_its_size_and_sha256(result):
+    import hashlib
+
+    from designer.report.ownership import recorded
+
+    records = recorded(result)
+    for name in ("summary.json", "run.npz", "fig1_field.png"):
+        data = (result / name).read_bytes()
+        assert (records[name].size, records[name].sha256) == (len(data), hashlib.sha256(data).hexdigest())
+    assert "validation.json" not in records  # written beside designer, by hand: not designer's
+
+
+def test_a_users_file_or_folder_in_the_place_of_designers_is_never_replaced(result):
+    import shutil
+
+    photos = result / "fig1_field.png"
+    photos.unlink()
+    photos.mkdir()
+    (photos / "holiday.jpg").write_bytes(b"jpeg")
+    with pytest.raises(OutputError, match="fig1_field.png is a folder; designer replaces only its own files"):
+        outputs.replace(Destination(result), _writer("new"))
+    assert (photos / "holiday.jpg").read_bytes() == b"jpeg" and (result / "summary.json").read_text() == "old summary.json"
+    shutil.rmtree(photos)
+    (result / "summary.json").write_text("edited by hand")
+    with pytest.raises(OutputError, match="summary.json is changed since designer wrote it"):
+        outputs.replace(Destination(result), _writer("new"))
+    with pytest.raises(OutputError, match="summary.json is changed since designer wrote it"):
+        prepare(result, names=frozenset({"summary.json"}))
+    assert (result / "summary.json").read_text() == "edited by hand"
+    (result / "summary.json").unlink()
+    (result / "summary.json").symlink_to(result / "validation.json")
+    with pytest.raises(OutputError, match="summary.json is a link"):
+        outputs.replace(Destination(result), _writer("new"), exchange=lambda a, b: False)
+    assert (result / "summary.json").is_symlink() and (result / "validation.json").read_text() == "validate's"
+    assert sorted(p.name for p in result.parent.iterdir()) == ["paper"]
+
+
+def test_force_writes_into_a_users_folder_but_never_over_the_users_files(tmp_path):
+    user = tmp_path / "mine"
+    user.mkdir()
+    (user / "report.md").write_text("my report")
+    (user / "summary.json").write_text("my summary")
+    with pytest.raises(OutputError, match="holds files designer did not write"):
+        prepare(user)
+    with pytest.raises(OutputError, match="report.md is a file designer did not write"):
+        prepare(user, force=True, names=frozenset({"report.md", "summary.json"}))
+    with pytest.raises(OutputError, match="summary.json is a file designer did not write"):
+        outputs.replace(prepare(user, force=True), _writer("new"))
+    assert (user / "report.md").read_text() == "my report" and (user / "summary.json").read_text() == "my summary"
+    # a name the command owns but did not write again: the user's file stays
+    outputs.replace(prepare(user, force=True), _writer("new", ("run.npz",)), frozenset({"report.md", "run.npz"}))
+    assert (user / "report.md").read_text() == "my report" and (user / "run.npz").read_text() == "new run.npz"
+
+
+def test_an_owned_file_designer_wrote_is_dropped_but_not_one_the_user_changed(result):
+    (result / "fig1_field.png").write_text("retouched")
+    outputs.replace(Destination(result), _writer("new", ("summary.json",)), frozenset({"fig1_field.png", "run.npz"}))
+    assert (result / "fig1_field.png").read_text() == "retouched" and not (result / "run.npz").exists()
+
+
+def test_files_of_an_old_marker_with_designers_names_are_replaced(tmp_path):
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / MARKER).write_text("This folder was written by designer; it replaces only folders holding this file.\n")
+    (old / "summary.json").write_text("old")
+    (old / "notes.txt").write_text("mine")
+    outputs.replace(prepare(old), _writer("new"))
+    assert _complete(old, "new") and (old / "notes.txt").read_text() == "mine"
+
+
+def _saver(folder: Path, stop, saved: list, failed: list, atomic: bool) -> None:
+    """Save a new file into ``folder`` about every millisecond until ``stop`` is set (every tenth
+    save rewrites notes.txt by replacing it) — a user working in the folder during the swaps."""
+    import time
+
+    i = 0
+    while not stop.is_set() or i < 1000:
+        try:
+            (folder / f"user-{i}.txt").write_text(f"save {i}")
+            saved.append(i)
+            if atomic and i % 10 == 0:
+                (folder / ".notes.tmp").write_text(f"notes {i}")
+                os.replace(folder / ".notes.tmp", folder / "notes.txt")
+        except FileNotFoundError:  # the folder was missing for a moment (renamed aside): the user saw it fail
+            failed.append(i)
+        i += 1
+        time.sleep(0.001)
+
+
+@pytest.mark.parametrize("exchange", ["renameat2", "rename_aside"])
+def test_no_file_saved_into_the_folder_during_the_swaps_is_lost(result, exchange):
+    import threading
+
+    swap = outputs._exchange if exchange == "renameat2" else (lambda a, b: False)
+    stop, saved, failed = threading.Event(), [], []
+    saver = threading.Thread(target=_saver, args=(result, stop, saved, failed, True))
+    saver.start()
+    swaps = 0
+    try:
+        while saver.is_alive() and swaps < 400:
+            outputs.replace(Destination(result), _writer(f"v{swaps % 2}"), exchange=swap)
+            swaps += 1
+            if len(saved) >= 1000:
+                stop.set()
+    finally:
+        stop.set()
+        saver.join()
+    lost = [i for i in saved if not (result / f"user-{i}.txt").is_file() or (result / f"user-{i}.txt").read_text() != f"save {i}"]
+    assert len(saved) >= 1000 and swaps >= 20 and lost == [], (len(saved), swaps, lost[:5])
+    last = max(i for i in saved if i % 10 == 0)
+    assert (result / "notes.txt").read_text() == f"notes {last}"
+    assert exchange == "rename_aside" or failed == []
+    assert sorted(p.name for p in result.parent.iterdir()) == ["paper"]
+
+
+def test_a_file_the_user_deleted_during_the_swap_stays_deleted(result):
+    def delete(step):
+        if step == "staged":
+            (result / "validation.json").unlink()
+
+    outputs._fault = delete
+    try:
+        outputs.replace(Destination(result), _writer("new"))
+    finally:
+        outputs._fault = None
+    assert not (result / "validation.json").exists() and _complete(result, "new")
+
+
+# --------------------------------------------------------------------------- a full disk (issue 22)
+
+
+@pytest.mark.parametrize("code", ["ENOSPC", "EDQUOT"])
+def test_a_full_disk_is_bad_output_and_leaves_nothing_behind(result, code):
+    import errno
+
+    before = _tree(result)
+
+    def full(folder):
+        (folder / "summary.json").write_text("half")
+        raise OSError(getattr(errno, code), os.strerror(getattr(errno, code)), str(folder / "run.npz"))
+
+    with pytest.raises(OutputError, match=rf"paper: no space left on the device \({code}\); nothing was changed"):
+        outputs.replace(Destination(result), full)
+    assert _tree(result) == before and sorted(p.name for p in result.parent.iterdir()) == ["paper"]
+    with pytest.raises(OSError, match="Permission denied"):  # other errors are not disguised
+        outputs.replace(Destination(result), lambda folder: (_ for _ in ()).throw(PermissionError(13, "Permission denied")))

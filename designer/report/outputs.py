@@ -1,13 +1,17 @@
-"""Results folders: designer replaces only folders it wrote, only its own files, and never leaves a
-moment at which the folder is missing.
+"""Results folders: designer writes only into folders it marked as its own, replaces only files it
+wrote (unchanged since), and never leaves a moment at which the folder is missing.
 
-Every folder designer writes holds the marker file :data:`MARKER`. A command builds the next version
-of the folder beside it (``.NAME.tmp-PID-TOKEN``): the files it writes, plus hard links to every
-file the other commands wrote there, then swaps the two folders in one ``renameat2(RENAME_EXCHANGE)``
-(Linux) and deletes the old version. Where the exchange is not available the old folder is renamed
-aside (``.NAME.old-PID``) and the new one moved in; a crash between the two is repaired by the next
-command (it moves the old folder back). Leftovers of dead processes are removed by the next command
-writing beside them. Writers are serialised by an advisory lock on the parent folder.
+Only the marker file :data:`MARKER` makes a folder designer's (designer.report.ownership); it records
+every regular file designer wrote there, with its size and SHA-256. A command builds the next
+version of the folder beside it (``.NAME.tmp-PID-TOKEN``, marked as designer's temporary folder
+when it is created): the files it writes, plus hard links to every other file of the folder, then
+swaps the two folders in one ``renameat2(RENAME_EXCHANGE)`` (Linux). Whatever appeared in the old
+version between the links and the exchange (a file saved there meanwhile) is moved across before
+the old version is deleted. Where the exchange is not available the old folder is renamed aside
+(``.NAME.old-PID``) and the new one moved in; a crash between the two is repaired by the next
+command (it moves the old folder back). A temporary folder is removed by the next command only if
+it holds designer's temporary marker and the process it names is gone. Writers are serialised by
+an advisory lock on the parent folder.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import fcntl
 import os
 import re
 import shutil
+import stat
 import sys
 import time
 import uuid
@@ -27,27 +32,20 @@ from pathlib import Path
 from typing import Callable
 
 from designer.mission.model import MissionError
+from designer.report.ownership import (
+    FILE_NAMES, MARKER, TEMP_MARKER, is_designers, is_results_folder, mark_temporary, marker_text, record, recorded,
+    temp_owner,
+)
 
-#: The file that marks a folder as designer's results folder.
-MARKER = ".designer-results"
-#: Every file name a designer command writes into a results folder: a folder holding only these
-#: (written before the marker existed) is designer's too.
-KNOWN_FILES = frozenset({
-    "summary.json", "phases.csv", "run.npz", "map.json", "validation.json", "compare.json", "compare.md",
-    "map_seeds.json", "map_seeds.md", "designer-error.log",
-    *(f"fig{i}_{name}.png" for i, name in ((1, "field"), (2, "trajectory"), (3, "gp_mean"), (4, "errors"),
-                                            (5, "measurements"), (6, "rmse"), (7, "lyapunov"), (8, "gp_std"),
-                                            (9, "gp_error"), (10, "timeline"))),
-    "report.html", "report.md", "fig_falsification.png",
-    "fig_validation_hist.png", "fig_validation_worst.png", "fig_compare.png", "fig_map_seeds.png",
-})
 #: The error log the command line writes into the output folder on an internal error.
 ERROR_LOG = "designer-error.log"
-#: Leftovers older than this without a process id in their name (older designer versions) are removed, s.
-LEGACY_AGE = 600.0
+#: The errors of a full disk or quota: bad output, not designer's fault (exit code 2).
+NO_SPACE = frozenset({errno.ENOSPC, errno.EDQUOT})
+#: Passes over the old version after the exchange, moving across what was saved into it meanwhile;
+#: the last passes find nothing (a save that found the old folder before the exchange ends in µs).
+SETTLE_PASSES, SETTLE_PAUSE = 3, 0.002
 
 _LEFTOVER = re.compile(r"^\.(?P<name>.+)\.(?P<kind>tmp|old)-(?P<pid>\d+)(-[0-9a-f]+)?$")
-_LEGACY = re.compile(r"^\.(?P<name>.+)\.tmp-[A-Za-z0-9_]{8}$")  # tempfile.mkdtemp's suffix
 
 #: Test hook: called with the name of each step of :func:`replace` (fault injection).
 _fault: Callable[[str], None] | None = None
@@ -59,8 +57,8 @@ class OutputError(MissionError):
 
 @dataclass(frozen=True)
 class Destination:
-    """A results folder checked by :func:`prepare`: ``path`` as given, ``force`` to replace what
-    designer did not write."""
+    """A results folder checked by :func:`prepare`: ``path`` as given, ``force`` to write into a
+    folder designer did not mark (keeping every file there)."""
 
     path: Path
     force: bool = False
@@ -71,20 +69,19 @@ def _step(name: str) -> None:
         _fault(name)
 
 
-def is_results_folder(path: Path) -> bool:
-    """Whether ``path`` is a folder designer wrote (its marker, or only designer's file names)."""
-    if path.is_symlink() or not path.is_dir():
-        return False
-    if (path / MARKER).is_file():
-        return True
-    return all(entry.name in KNOWN_FILES for entry in path.iterdir())
+def no_space(path, exc: OSError) -> OutputError:
+    """The one-line refusal of a write that found the disk or the quota full."""
+    return OutputError(f"{path}: no space left on the device ({errno.errorcode.get(exc.errno, exc.errno)}); "
+                       "nothing was changed; free some space or give another --out")
 
 
-def prepare(path: str | os.PathLike, force: bool = False) -> Destination:
+def prepare(path: str | os.PathLike, force: bool = False, names: frozenset[str] = frozenset()) -> Destination:
     """Check, before any work, that ``path`` may and can take designer's results.
 
-    Creates the parent folders and writes a probe beside ``path``; a folder designer did not write
-    (or a file, or a link) is refused unless ``force``.
+    A folder without the marker is refused unless ``force``; a file or a link always (designer
+    never replaces one). ``names``: the files the command will write; one of them already in the
+    folder that designer did not write (or that was changed since) is refused now rather than
+    after the work. Creates the parent folders and a probe beside ``path``.
 
     Raises
     ------
@@ -95,22 +92,37 @@ def prepare(path: str | os.PathLike, force: bool = False) -> Destination:
     full = Path(os.path.abspath(path))
     if full.parent == full:
         raise OutputError(f"{path}: cannot write results over a filesystem root; give --out a folder below it")
-    if not force:
-        if path.is_symlink():
-            raise OutputError(f"{path}: is a link, not a results folder designer wrote; give another --out, or --force to replace the link")
-        if path.exists() and not path.is_dir():
-            raise OutputError(f"{path}: is a file, not a results folder; give another --out, or --force to replace it")
-        if path.is_dir() and not is_results_folder(path):
-            other = sorted(e.name for e in path.iterdir() if e.name not in KNOWN_FILES)
-            raise OutputError(f"{path}: holds files designer did not write ({_few(other)}); give another --out, "
-                              "or --force to write into it (designer keeps files it does not write)")
+    if path.is_symlink():
+        raise OutputError(f"{path}: is a link, not a results folder; designer never replaces a link; give another --out")
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"{path}: is a file, not a results folder; designer never replaces it; give another --out")
+    if path.is_dir():
+        entries = sorted(e.name for e in path.iterdir())
+        if entries and not force and not is_results_folder(path):
+            raise OutputError(f"{path}: holds files designer did not write ({_few(entries)}) and no {MARKER}; give "
+                              "another --out, or --force to write into it (designer keeps files it does not write)")
+        refuse_conflicts(path, full, names, recorded(full))
     try:
         full.parent.mkdir(parents=True, exist_ok=True)
         probe = _new_folder(full)
-        probe.rmdir()
+        _remove(probe)
     except OSError as exc:
         raise OutputError(f"{path}: cannot write there ({exc.strerror or exc.__class__.__name__})") from None
     return Destination(path, force)
+
+
+def refuse_conflicts(shown, full: Path, names, records) -> None:
+    """Raise :class:`OutputError` if an entry of ``full`` named in ``names`` is not a file designer
+    wrote, unchanged (``records``: the folder's designer.report.ownership.recorded)."""
+    for name in sorted(names):
+        entry = full / name
+        if not os.path.lexists(entry) or is_designers(full, name, records):
+            continue
+        mode = os.lstat(entry).st_mode
+        what = ("a folder" if stat.S_ISDIR(mode) else "a link" if stat.S_ISLNK(mode)
+                else "changed since designer wrote it" if name in records else "a file designer did not write")
+        raise OutputError(f"{shown}: {name} is {what}; designer replaces only its own files, unchanged; "
+                          "move it away or give another --out")
 
 
 def _few(names: list[str], k: int = 3) -> str:
@@ -119,9 +131,15 @@ def _few(names: list[str], k: int = 3) -> str:
 
 
 def _new_folder(full: Path) -> Path:
-    """A new empty folder beside ``full``, named after this process, with the user's umask."""
+    """A new folder beside ``full``, named after this process, with the user's umask, holding the
+    temporary marker that lets the next command remove it if this process dies."""
     folder = full.with_name(f".{full.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:12]}")
     folder.mkdir(0o777)  # mkdir applies the umask (mkdtemp would give 0700)
+    try:
+        mark_temporary(folder)
+    except BaseException:
+        folder.rmdir()
+        raise
     return folder
 
 
@@ -138,23 +156,22 @@ def _alive(pid: int) -> bool:
 
 
 def clean_leftovers(full: Path) -> None:
-    """Remove the temporary folders of dead processes beside ``full``; if ``full`` is missing but an
-    old version set aside by an interrupted swap is there, move it back first."""
+    """Remove the temporary folders beside ``full`` that designer marked (the temporary marker naming
+    the process in their name) and whose process is gone; if ``full`` is missing but an old version
+    set aside by an interrupted swap is there, move it back first. Anything else is left alone."""
     try:
         entries = list(full.parent.iterdir())
     except OSError:
         return
     for entry in entries:
         match = _LEFTOVER.match(entry.name)
-        if match and match["name"] == full.name and not _alive(int(match["pid"])):
-            if match["kind"] == "old" and not os.path.lexists(full):
-                os.rename(entry, full)  # the swap died between its two renames: the old result is the result
-                continue
-            _remove(entry)
+        if not match or match["name"] != full.name or temp_owner(entry) != int(match["pid"]) or _alive(int(match["pid"])):
             continue
-        legacy = _LEGACY.match(entry.name)
-        if legacy and legacy["name"] == full.name and time.time() - entry.lstat().st_mtime > LEGACY_AGE:
-            _remove(entry)
+        if match["kind"] == "old" and not os.path.lexists(full):
+            os.rename(entry, full)  # the swap died between its two renames: the old result is the result
+            (full / TEMP_MARKER).unlink(missing_ok=True)
+            continue
+        _remove(entry)
 
 
 def _remove(path: Path) -> None:
@@ -204,22 +221,30 @@ def _libc():
     return _LIBC[0]
 
 
-def _swap(new: Path, full: Path, exchange: Callable[[Path, Path], bool]) -> None:
-    """Put the folder ``new`` at ``full``; the old ``full`` (if any) is deleted after."""
+def _swap(new: Path, full: Path, exchange: Callable[[Path, Path], bool], kept: dict) -> None:
+    """Put the folder ``new`` at ``full``; the old ``full`` (if any) is deleted after, once what was
+    saved into it since ``kept`` (see :func:`_keep`) has been moved across."""
     if not os.path.lexists(full):
         os.rename(new, full)
         _step("swapped")
+        (full / TEMP_MARKER).unlink()
         return
-    if exchange(new, full):
+    try:
+        mark_temporary(full)  # the old version, once moved beside, is this process's temporary folder
+        if exchange(new, full):
+            old = new
+        else:
+            old = full.with_name(f".{full.name}.old-{os.getpid()}")
+            os.rename(full, old)
+            _step("set_aside")
+            os.rename(new, full)
         _step("swapped")
-        _remove(new)  # it now holds the old version
-        return
-    old = full.with_name(f".{full.name}.old-{os.getpid()}")
-    os.rename(full, old)
-    _step("set_aside")
-    os.rename(new, full)
-    _step("swapped")
+    except BaseException:
+        (full / TEMP_MARKER).unlink(missing_ok=True)  # the old version is still (or, set aside, again) at full
+        raise
+    _settle(old, full, kept)
     _remove(old)
+    (full / TEMP_MARKER).unlink()
 
 
 def write_files(dest: Destination, writers: dict[str, Callable[[Path], None]]) -> Path:
@@ -232,16 +257,29 @@ def write_files(dest: Destination, writers: dict[str, Callable[[Path], None]]) -
     return replace(dest, build, frozenset(writers))
 
 
-def _keep(old: Path, new: Path, names: set[str]) -> None:
-    """Hard-link (or copy) every entry of ``old`` except ``names`` into ``new``."""
-    for entry in old.iterdir():
-        if entry.name in names or entry.name == MARKER:
+def _identity(path) -> tuple[int, int]:
+    info = os.lstat(path)
+    return info.st_dev, info.st_ino
+
+
+def _keep(old: Path, new: Path, skip: set[str], rel: str = "") -> dict[str, object]:
+    """Hard-link (or copy) every entry of ``old`` except ``skip`` (and the markers) into ``new``,
+    folders recursively; returns what was kept: relative path → the (device, inode) it was read
+    as, or ``"dir"`` for a folder."""
+    kept: dict[str, object] = {}
+    for entry in os.scandir(old):
+        if entry.name in skip or (not rel and entry.name in (MARKER, TEMP_MARKER)):
             continue
-        target = new / entry.name
-        if entry.is_dir() and not entry.is_symlink():
-            shutil.copytree(entry, target, symlinks=True, copy_function=_link_or_copy)
+        path = f"{rel}{entry.name}"
+        if entry.is_dir(follow_symlinks=False):
+            (new / entry.name).mkdir()
+            shutil.copystat(entry.path, new / entry.name, follow_symlinks=False)
+            kept[path] = "dir"
+            kept.update(_keep(Path(entry.path), new / entry.name, set(), f"{path}/"))
         else:
-            _link_or_copy(entry, target)
+            kept[path] = _identity(entry.path)
+            _link_or_copy(entry.path, new / entry.name)
+    return kept
 
 
 def _link_or_copy(src, dst) -> None:
@@ -254,16 +292,85 @@ def _link_or_copy(src, dst) -> None:
         shutil.copy2(src, dst)
 
 
+def _carry(old: Path, new: Path, kept: dict, rel: str = "") -> int:
+    """Move into ``new`` every entry of ``old`` that is not as :func:`_keep` linked it (saved,
+    replaced or made since); drop from ``new`` the links of files deleted from ``old`` since.
+    Returns the count of entries moved or dropped."""
+    changed, seen = 0, set()
+    for entry in os.scandir(old):
+        path = f"{rel}{entry.name}"
+        if not rel and entry.name in (MARKER, TEMP_MARKER):
+            continue
+        seen.add(path)
+        was, target = kept.get(path), new / entry.name
+        if entry.is_dir(follow_symlinks=False) and (was == "dir" or os.path.isdir(target) and not os.path.islink(target)):
+            changed += _carry(Path(entry.path), target, kept, f"{path}/")
+        elif was != _identity(entry.path):
+            try:
+                os.replace(entry.path, target)
+            except OSError:  # a folder where the file was saved (or the reverse): keep both
+                os.rename(entry.path, target.with_name(f"{entry.name}.saved-{uuid.uuid4().hex[:8]}"))
+            changed += 1
+    for path, was in kept.items():
+        gone = path.startswith(rel) and "/" not in path[len(rel):] and path not in seen and was != "dir"
+        if gone and os.path.lexists(new / path[len(rel):]) and _identity(new / path[len(rel):]) == was:
+            os.unlink(new / path[len(rel):])
+            kept[path] = None
+            changed += 1
+    return changed
+
+
+def _settle(old: Path, new: Path, kept: dict) -> None:
+    """:func:`_carry` until a few passes, a moment apart, find nothing more (a save that resolved the
+    folder's name before the exchange may still land in the old version)."""
+    quiet = 0
+    for _ in range(1000):
+        quiet = 0 if _carry(old, new, kept) else quiet + 1
+        if quiet >= SETTLE_PASSES:
+            return
+        time.sleep(SETTLE_PAUSE)
+
+
+def _stage(dest: Destination, full: Path, new: Path, owned: frozenset[str]) -> dict:
+    """Complete the built folder ``new``: links to the old folder's other files, and the marker
+    recording the files designer wrote. Returns what :func:`_keep` kept.
+
+    Raises
+    ------
+    OutputError
+        If a file the command wrote would replace an entry of the old folder designer did not write.
+    """
+    written = {name for name in os.listdir(new) if name != TEMP_MARKER}
+    before = recorded(full)
+    drop, kept = set(written), {}
+    if os.path.isdir(full) and not os.path.islink(full):
+        refuse_conflicts(dest.path, full, written, before)
+        drop |= {name for name in owned if is_designers(full, name, before)}
+        kept = _keep(full, new, drop)
+        # the files replaced too, so that one saved over them meanwhile is not taken for the old version
+        kept |= {name: _identity(full / name) for name in drop if os.path.lexists(full / name)}
+        _step("kept")
+    files = {name: rec for name in written if (rec := record(new / name)) is not None}
+    files |= {name: rec for name, rec in before.items() if name not in drop and is_designers(new, name, before)}
+    (new / MARKER).write_text(marker_text(files))
+    return kept
+
+
 def replace(dest: Destination, build: Callable[[Path], None], owned: frozenset[str] = frozenset(),
             exchange: Callable[[Path, Path], bool] = _exchange) -> Path:
     """Write the files of one command into ``dest`` as one atomic change.
 
     build : function writing the command's files into the (new, empty) folder it is given
-    owned : the names this command owns: an old file of that name is dropped even if ``build`` did
-        not write it again
+    owned : the names this command owns: an old file of that name that designer wrote is dropped
+        even if ``build`` did not write it again
 
-    Every other file already in the folder is kept. If ``build`` fails (or the process is
-    interrupted) the folder stays as it was.
+    Every other entry already in the folder is kept. If ``build`` fails (or the process is
+    interrupted, or the disk is full) the folder stays as it was.
+
+    Raises
+    ------
+    OutputError
+        If a file ``build`` wrote would replace one designer did not write, or the disk is full.
     """
     full = Path(os.path.abspath(dest.path))
     full.parent.mkdir(parents=True, exist_ok=True)
@@ -273,12 +380,14 @@ def replace(dest: Destination, build: Callable[[Path], None], owned: frozenset[s
         try:
             build(new)
             _step("built")
-            if os.path.isdir(full) and not os.path.islink(full):
-                _keep(full, new, set(os.listdir(new)) | set(owned))
-                _step("kept")
-            (new / MARKER).write_text("This folder was written by designer; it replaces only folders holding this file.\n")
+            kept = _stage(dest, full, new, owned)
             _step("staged")
-            _swap(new, full, exchange)
+            _swap(new, full, exchange, kept)
+        except OSError as exc:
+            _remove(new)
+            if exc.errno in NO_SPACE:
+                raise no_space(dest.path, exc) from None
+            raise
         except BaseException:
             _remove(new)
             raise
@@ -296,15 +405,9 @@ def write_error_log(dest: Destination | None, text: str) -> Path:
         writable = is_results_folder(full) or (dest.force and full.is_dir() and not full.is_symlink())
         if writable or not os.path.lexists(full):  # never replace a user's file or link just to log
             try:
-                if os.path.isdir(full):
-                    log = full / ERROR_LOG
-                    tmp = full / f".{ERROR_LOG}.tmp-{os.getpid()}"
-                    tmp.write_text(text)
-                    os.replace(tmp, log)
-                    return dest.path / ERROR_LOG
-                replace(dest, lambda folder: (folder / ERROR_LOG).write_text(text))
+                replace(dest, lambda folder: (folder / ERROR_LOG).write_text(text), frozenset({ERROR_LOG}))
                 return dest.path / ERROR_LOG
-            except OSError:
+            except OSError:  # OutputError too: a user's file of that name, a full disk
                 pass
     fd, name = tempfile.mkstemp(prefix="designer-error-", suffix=".log")
     with os.fdopen(fd, "w") as fh:
