@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import sys
 import traceback
 from pathlib import Path
@@ -129,6 +130,8 @@ def _parser() -> argparse.ArgumentParser:
     exp.add_argument("--rate", type=float, default=50.0, help="samples per second (default 50 Hz)")
     exp.add_argument("--format", choices=("csv", "json"), default="csv", help="file format (default csv)")
     exp.add_argument("--out", type=Path, help="output file (default: FOLDER/reference.csv or .json)")
+    exp.add_argument("--force", action="store_true", help="replace an existing --out file outside a results folder "
+                                                          "(never a link or a folder)")
     for name in FIGURE_COMMANDS:
         sub.choices[name].add_argument("--format", help="figure formats, comma-separated from png, pdf, svg (default png; png is always written)")
         sub.choices[name].add_argument("--dpi", type=int, help="resolution of the PNG figures (default 170)")
@@ -402,9 +405,9 @@ def cmd_reproduce(args) -> int:
 def cmd_export(args) -> int:
     from designer.report.export import export_folder
 
-    if not args.rate > 0:
-        raise ArgumentError(f"--rate must be > 0 Hz, got {args.rate:g}")
-    path, count = export_folder(args.folder, rate=args.rate, fmt=args.format, out=args.out)
+    if not (args.rate > 0 and math.isfinite(args.rate)):
+        raise ArgumentError(f"--rate must be a finite number > 0 Hz, got {args.rate:g}")
+    path, count = export_folder(args.folder, rate=args.rate, fmt=args.format, out=args.out, force=args.force)
     print(f"{path}: {count} samples at {args.rate:g} Hz")
     return EXIT_OK
 

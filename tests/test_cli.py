@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import subprocess
 import sys
 
@@ -238,7 +239,8 @@ def test_export_writes_samples_that_match_the_run(paper_run, tmp_path, capsys):
     ("cmd_sweep", {"jobs": None, "validate": -1}, "--validate must be between 0 and 10000000, got -1"),
     ("cmd_map", {"seeds": 2, "run": "run.npz"}, "--run and --seeds exclude each other"),
     ("cmd_map", {"seeds": None, "design": "heuristic"}, "--design is for --seeds"),
-    ("cmd_export", {"rate": 0.0}, "--rate must be > 0 Hz, got 0"),
+    ("cmd_export", {"rate": 0.0}, "--rate must be a finite number > 0 Hz, got 0"),
+    ("cmd_export", {"rate": math.inf}, "--rate must be a finite number > 0 Hz, got inf"),
 ])
 def test_command_line_argument_errors_are_argument_errors_not_mission_errors(command, args, needle):
     # Checked before any file is read: an argument error, exit 2 like argparse's own.

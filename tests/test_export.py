@@ -110,5 +110,194 @@ def test_csv_round_trip_and_summary_design(tmp_path):
     stored = json.loads(json.dumps({"design": design_summary(d, m)}))
     again = design_from_summary(stored, m)
     assert again.to_rows() == d.to_rows() and again.rest == d.rest  # rows: NaN arcs as None, comparable
-    with pytest.raises(ValueError, match="rate must be a positive number"):
-        reference_samples(m, d, 0.0)
+    for rate in (0.0, -1.0, math.inf, math.nan):
+        with pytest.raises(ValueError, match="--rate: must be a positive finite number of Hz"):
+            reference_samples(m, d, rate)
+
+
+# --------------------------------------------------------------------------- hostile input (issue 22)
+
+
+@pytest.fixture(scope="module")
+def stored():
+    """A summary.json as ``designer run`` writes it (its design and provenance parts), as data."""
+    from designer.report.files import design_summary, json_ready
+    from designer.report.provenance import provenance
+
+    m = mission()
+    d = heuristic_design(m)
+    return json.loads(json.dumps(json_ready({"design": design_summary(d, m), "provenance": provenance(m, kind="heuristic", seeds=[0])})))
+
+
+@pytest.fixture
+def folder(tmp_path, stored):
+    """A results folder holding ``stored`` as summary.json, and a user's file beside it."""
+    from designer.report import outputs
+
+    out = tmp_path / "results" / "paper"
+    outputs.write_files(outputs.Destination(out), {"summary.json": lambda p: p.write_text(json.dumps(stored))})
+    (tmp_path / "mine.csv").write_text("my data")
+    return out
+
+
+def _export(argv, capsys, expected=2):
+    from designer.cli import main
+
+    code = main(["export", *map(str, argv)])
+    err = capsys.readouterr().err
+    assert code == expected, err
+    if expected:
+        assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    return err
+
+
+def _leftovers(root):
+    return [p for p in root.rglob("*") if ".tmp-" in p.name]
+
+
+def test_export_into_a_results_folder_is_recorded_and_replaces_only_its_own_file(folder, capsys):
+    from designer.report.ownership import is_designers, recorded
+
+    _export([folder, "--rate", "10"], capsys, expected=0)
+    assert is_designers(folder, "reference.csv", recorded(folder))
+    _export([folder, "--rate", "20"], capsys, expected=0)  # its own file, unchanged: replaced
+    assert is_designers(folder, "reference.csv", recorded(folder))
+    (folder / "reference.csv").write_text("edited")
+    assert "reference.csv is changed since designer wrote it" in _export([folder], capsys)
+    assert (folder / "reference.csv").read_text() == "edited" and not _leftovers(folder.parent.parent)
+
+
+def test_export_never_overwrites_a_users_file_without_force(folder, capsys):
+    mine = folder.parent.parent / "mine.csv"
+    assert "mine.csv: exists and designer cannot tell it wrote it" in _export([folder, "--out", mine], capsys)
+    assert mine.read_text() == "my data"
+    _export([folder, "--out", mine, "--force", "--rate", "5"], capsys, expected=0)
+    assert mine.read_text().startswith("t_s,x_m,y_m")
+    new = folder.parent.parent / "new.csv"
+    _export([folder, "--out", new], capsys, expected=0)
+    assert new.stat().st_mode & 0o777 == 0o666 & ~_umask() and not _leftovers(folder.parent.parent)
+
+
+def _umask() -> int:
+    import os
+
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def test_export_never_replaces_a_link_or_a_folder_even_with_force(folder, capsys):
+    root = folder.parent.parent
+    (root / "link.csv").symlink_to(root / "mine.csv")
+    (root / "adir").mkdir()
+    for target in (root / "link.csv", root / "adir"):
+        for force in ([], ["--force"]):
+            assert "is a link or a folder, not a file; designer never replaces one" in _export([folder, "--out", target, *force], capsys)
+    assert (root / "link.csv").is_symlink() and (root / "mine.csv").read_text() == "my data" and (root / "adir").is_dir()
+    assert "its folder" in _export([folder, "--out", root / "nowhere" / "ref.csv"], capsys)
+    assert "its folder" in _export([folder, "--out", root / "mine.csv" / "ref.csv"], capsys)
+    assert not _leftovers(root)
+
+
+def test_two_exports_at_once_never_mix_their_files(folder):
+    import threading
+
+    from designer.report.export import export_folder
+    from designer.report.outputs import OutputError
+
+    root = folder.parent.parent
+    for force in (False, True):
+        target = root / f"both-{force}.csv"
+        outcomes = []
+
+        def one(rate):
+            try:
+                outcomes.append(export_folder(folder, rate=rate, out=target, force=force)[1])
+            except OutputError as exc:
+                outcomes.append(str(exc))
+
+        threads = [threading.Thread(target=one, args=(rate,)) for rate in (40.0, 41.0)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        counts = [o for o in outcomes if isinstance(o, int)]
+        with target.open() as fh:
+            assert len(list(csv.DictReader(fh))) in counts  # one export's whole file
+        assert len(counts) == 2 if force else len(counts) >= 1
+        assert all("made meanwhile" in o or "exists" in o for o in outcomes if isinstance(o, str))
+    assert not _leftovers(root)
+
+
+@pytest.mark.parametrize("rate, needle", [
+    ("inf", "--rate must be a finite number > 0 Hz, got inf"), ("nan", "--rate must be a finite number > 0 Hz, got nan"),
+    ("-1", "--rate must be a finite number > 0 Hz"),
+    ("1e9", "more than the 1,000,000 an export writes; give a lower --rate"),
+])
+def test_export_refuses_rates_it_cannot_write(folder, capsys, rate, needle):
+    assert needle in _export([folder, "--rate", rate], capsys)
+    assert not (folder / "reference.csv").exists()
+
+
+def _tamper(stored, change):
+    data = json.loads(json.dumps(stored))
+    return change(data) or data
+
+
+@pytest.mark.parametrize("change, needle", [
+    (lambda d: [1, 2], "must be a mapping, got list"),
+    (lambda d: d.update(provenance="a string"), "provenance: must be a mapping, got str"),
+    (lambda d: d["provenance"].update(mission="x"), "provenance.mission: must be the resolved mission"),
+    (lambda d: d["design"].update(phases=[]), "design.phases: must be a non-empty list"),
+    (lambda d: d.pop("design") and None, "design.phases: must be a non-empty list"),
+    (lambda d: d["design"].update(kind=3), "design.kind: must be heuristic or optimised"),
+    (lambda d: d["design"]["phases"][0].update(duration=1e9), "design.phases[1].t0: must be where the phase before ends"),
+    (lambda d: d["design"]["phases"][-1].update(duration=1e9), "over the mission time 1e+09 s"),
+    (lambda d: d["design"]["phases"][0].update(duration=-1), "design.phases[0].duration: must be at least 0"),
+    (lambda d: d["design"]["phases"][0].update(t0="0"), "design.phases[0].t0: must be a finite number"),
+    (lambda d: d["design"]["phases"][2].update(kind="Z"), "design.phases[2].kind: must be one of A, U1, U2, U3"),
+    (lambda d: d["design"]["phases"][2].update(cycle=True), "design.phases[2].cycle: must be a whole number"),
+    (lambda d: d["design"]["phases"][2].update(start=[1]), "design.phases[2].start: must be a point of 2 coordinates"),
+    (lambda d: d["design"]["phases"][2].update(end=[1, None]), "design.phases[2].end: must be a finite number"),
+    (lambda d: d["design"]["phases"][2].update(arc_length="x"), "design.phases[2].arc_length: must be a finite number"),
+    (lambda d: d["design"]["phases"][2].update(V_end=-1.0), "design.phases[2].V_end: must be at least 0"),
+    (lambda d: d["design"]["phases"].__setitem__(1, "row"), "design.phases[1]: must be a mapping, got str"),
+])
+def test_export_refuses_a_tampered_summary_in_one_line(folder, capsys, stored, change, needle):
+    (folder / "summary.json").write_text(json.dumps(_tamper(stored, change)))
+    line = _export([folder], capsys)
+    assert needle in line and "summary.json" in line
+    assert not (folder / "reference.csv").exists()
+
+
+@pytest.mark.parametrize("make, needle", [
+    (lambda p: p.write_bytes(b"\xff\xfe garbage"), "UnicodeDecodeError"),
+    (lambda p: p.mkdir(), "not a summary.json"),
+    (lambda p: os_mkfifo(p), "is not a regular file"),
+])
+def test_export_refuses_a_summary_that_is_not_a_file_of_text(folder, capsys, make, needle):
+    (folder / "summary.json").unlink()
+    make(folder / "summary.json")
+    assert needle in _export([folder], capsys)
+
+
+def os_mkfifo(path):
+    import os
+
+    os.mkfifo(path)
+
+
+def test_a_full_disk_during_an_export_exits_2_and_leaves_nothing(folder, capsys, monkeypatch):
+    import errno
+
+    from designer.report import export
+
+    def full(path, *args):
+        path.write_text("half")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(export, "write_samples", full)
+    root = folder.parent.parent
+    assert "no space left on the device (ENOSPC)" in _export([folder, "--out", root / "new.csv"], capsys)
+    assert "no space left on the device (ENOSPC)" in _export([folder], capsys)
+    assert not (root / "new.csv").exists() and not (folder / "reference.csv").exists() and not _leftovers(root)

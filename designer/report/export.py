@@ -11,17 +11,46 @@ acceleration as feed-forward; the radius tells a safety monitor how far off the 
 from __future__ import annotations
 
 import csv
+import errno
 import json
 import math
 import os
+import stat
+import uuid
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
 from designer.mission.model import Mission, MissionError, load_mission, parse_mission
-from designer.planning.phases import AXES, Design, Phase
+from designer.planning.phases import AXES, KINDS, Design, Phase
 from designer.planning.trajectory import acceleration, phase_index, reference
 from designer.prove.certificate import certify, error_radius
+from designer.report import outputs
+from designer.report.ownership import is_results_folder
+
+#: The most samples one export writes (a CSV of 10⁶ samples is about 150 MB and takes a minute).
+MAX_SAMPLES = 1_000_000
+#: The largest summary.json read (designer's own are well under 1 MiB).
+MAX_SUMMARY_BYTES = 64 << 20
+
+
+def sample_count(mission_time: float, rate: float) -> int:
+    """The samples of a reference over ``mission_time`` s at ``rate`` Hz: every ``1/rate`` s from 0,
+    and the mission time itself.
+
+    Raises
+    ------
+    MissionError
+        For a rate that is not a positive finite number, or more than :data:`MAX_SAMPLES` samples.
+    """
+    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not (rate > 0 and math.isfinite(rate)):
+        raise MissionError(f"--rate: must be a positive finite number of Hz, got {rate!r}")
+    count = mission_time * rate + 2
+    if not count <= MAX_SAMPLES:
+        raise MissionError(f"--rate {rate:g} Hz over the mission time {mission_time:g} s is {count:.3g} samples, more than "
+                           f"the {MAX_SAMPLES:,} an export writes; give a lower --rate")
+    return math.floor(mission_time * rate + 1e-9) + 1
 
 
 def columns(p: int) -> tuple[str, ...]:
@@ -47,10 +76,8 @@ def reference_samples(mission: Mission, design: Design, rate: float, certificate
     ``gps_expected`` (the plan: phase A), ``gps_certain`` (the certificate: the reference at least
     the error radius deep in X_a) and ``error_radius_m`` (the certified bound on ‖x − x̄_d‖, m).
     """
-    if not rate > 0 or not math.isfinite(rate):
-        raise ValueError(f"rate must be a positive number of Hz, got {rate!r}")
     T = design.mission_time
-    t = np.arange(math.floor(T * rate + 1e-9) + 1) / rate
+    t = np.arange(sample_count(T, rate)) / rate
     if T - t[-1] > 1e-9 / rate:
         t = np.append(t, T)
     p = mission.p
@@ -73,17 +100,61 @@ def reference_samples(mission: Mission, design: Design, rate: float, certificate
     return out
 
 
+def _number(value, what: str, *, at_least: float | None = None) -> float:
+    """``value`` as a finite float (at least ``at_least``), or a ValueError naming ``what``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{what}: must be a finite number, got {str(value)[:40]!r}")
+    if at_least is not None and value < at_least:
+        raise ValueError(f"{what}: must be at least {at_least:g}, got {value:g}")
+    return float(value)
+
+
+def _phase(row, i: int, p: int, t: float) -> Phase:
+    """Row ``i`` of a stored phase table, checked: a known kind, a whole cycle, a duration ≥ 0
+    starting where the previous phase ended (``t``, s), points of ``p`` coordinates."""
+    at = f"design.phases[{i}]"
+    if not isinstance(row, dict):
+        raise ValueError(f"{at}: must be a mapping, got {type(row).__name__}")
+    if row.get("kind") not in KINDS:
+        raise ValueError(f"{at}.kind: must be one of {', '.join(KINDS)}, got {str(row.get('kind'))[:40]!r}")
+    cycle = row.get("cycle")
+    if isinstance(cycle, bool) or not isinstance(cycle, int) or cycle < 0:
+        raise ValueError(f"{at}.cycle: must be a whole number ≥ 0, got {str(cycle)[:40]!r}")
+    t0, duration = _number(row.get("t0"), f"{at}.t0"), _number(row.get("duration"), f"{at}.duration", at_least=0.0)
+    if abs(t0 - t) > 1e-6 * max(1.0, abs(t)):
+        raise ValueError(f"{at}.t0: must be where the phase before ends ({t:g} s), got {t0:g}")
+    points = []
+    for key in ("start", "end"):
+        point = row.get(key)
+        if not isinstance(point, list) or len(point) != p:
+            raise ValueError(f"{at}.{key}: must be a point of {p} coordinates, got {str(point)[:40]}")
+        points.append(tuple(_number(v, f"{at}.{key}") for v in point))
+    arc = [math.nan if row.get(key) is None else _number(row.get(key), f"{at}.{key}") for key in ("arc_start", "arc_length")]
+    V = [_number(row.get(key), f"{at}.{key}", at_least=0.0) for key in ("V_start", "V_end")]
+    return Phase(row["kind"], cycle, t0, duration, *points, *arc, *V)
+
+
 def design_from_summary(data: dict, mission: Mission) -> Design:
-    """The design stored in a ``summary.json`` (its phase table; the non-position state rests at x̂(0))."""
-    nan = float("nan")
-    phases = tuple(
-        Phase(row["kind"], int(row["cycle"]), float(row["t0"]), float(row["duration"]), tuple(row["start"]),
-              tuple(row["end"]), nan if row["arc_start"] is None else float(row["arc_start"]),
-              nan if row["arc_length"] is None else float(row["arc_length"]), float(row["V_start"]), float(row["V_end"]))
-        for row in data["design"]["phases"]
-    )
-    return Design(data["design"]["kind"], phases, tuple(mission.x_hat0[mission.p:]), bool(data["design"]["feasible"]),
-                  tuple(data["design"].get("problems", ())), certified=bool(data["design"].get("certified", False)))
+    """The design stored in a ``summary.json`` (its phase table; the non-position state rests at x̂(0)).
+
+    Raises
+    ------
+    ValueError
+        Naming the first entry of ``design`` that is not as designer writes it.
+    """
+    stored = data.get("design") if isinstance(data, dict) else None
+    if not isinstance(stored, dict) or not isinstance(stored.get("phases"), list) or not stored["phases"]:
+        raise ValueError("design.phases: must be a non-empty list of phases")
+    if stored.get("kind") not in ("heuristic", "optimised"):
+        raise ValueError(f"design.kind: must be heuristic or optimised, got {str(stored.get('kind'))[:40]!r}")
+    phases, t = [], 0.0
+    for i, row in enumerate(stored["phases"]):
+        phases.append(_phase(row, i, mission.p, t))
+        t = phases[-1].t1
+    problems = stored.get("problems", ())
+    return Design(stored["kind"], tuple(phases), tuple(mission.x_hat0[mission.p:]), stored.get("feasible") is True,
+                  tuple(str(x) for x in problems) if isinstance(problems, list) else (),
+                  certified=stored.get("certified") is True)
 
 
 def load_result(folder: str | os.PathLike) -> tuple[Mission, Design]:
@@ -93,21 +164,41 @@ def load_result(folder: str | os.PathLike) -> tuple[Mission, Design]:
     Raises
     ------
     MissionError
-        When the folder has no usable summary.json.
+        When the folder has no usable summary.json, naming the entry that is wrong.
     """
     path = Path(folder) / "summary.json"
     try:
-        data = json.loads(path.read_text())
-        stored = data.get("provenance", {}).get("mission")
-        if stored is not None:
-            mission = parse_mission(stored, source=data["provenance"].get("mission_file", str(path)), name=stored["name"])
-        else:
+        data = json.loads(read_limited(path))
+        if not isinstance(data, dict):
+            raise ValueError(f"must be a mapping, got {type(data).__name__}")
+        block = data.get("provenance", {})
+        if not isinstance(block, dict):
+            raise ValueError(f"provenance: must be a mapping, got {type(block).__name__}")
+        stored = block.get("mission")
+        if isinstance(stored, dict):
+            source = block.get("mission_file") if isinstance(block.get("mission_file"), str) else str(path)
+            mission = parse_mission(stored, source=source, name=stored.get("name"))
+        elif stored is None and isinstance(data.get("mission"), dict) and isinstance(data["mission"].get("source"), str):
             mission = load_mission(data["mission"]["source"])
+        else:
+            raise ValueError("provenance.mission: must be the resolved mission (a mapping)")
         return mission, design_from_summary(data, mission)
     except MissionError:
         raise
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise MissionError(f"{path}: not a summary.json written by designer run ({exc.__class__.__name__}: {exc})") from None
+    except (OSError, ValueError, KeyError, TypeError, RecursionError) as exc:
+        raise MissionError(f"{path}: not a summary.json written by designer run ({exc.__class__.__name__}: {str(exc)[:200]})") from None
+
+
+def read_limited(path: Path, limit: int = MAX_SUMMARY_BYTES) -> str:
+    """The text of the regular file ``path``, refused past ``limit`` bytes (not a FIFO, not /dev/zero)."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    with os.fdopen(fd, "rb") as fh:
+        if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+            raise ValueError("is not a regular file")
+        data = fh.read(limit + 1)
+    if len(data) > limit:
+        raise ValueError(f"is larger than {limit >> 20} MiB")
+    return data.decode("utf-8")
 
 
 def write_samples(path: Path, samples: dict[str, np.ndarray], meta: dict, fmt: str) -> None:
@@ -128,24 +219,76 @@ def write_samples(path: Path, samples: dict[str, np.ndarray], meta: dict, fmt: s
 
 
 def export_folder(folder: str | os.PathLike, *, rate: float = 50.0, fmt: str = "csv",
-                  out: str | os.PathLike | None = None) -> tuple[Path, int]:
+                  out: str | os.PathLike | None = None, force: bool = False) -> tuple[Path, int]:
     """Sample the design of a results folder at ``rate`` Hz and write it (default ``folder/reference.<fmt>``).
+
+    The file is written as results are (:func:`write_file`): into a results folder as one of its
+    recorded files, elsewhere as a new file (an existing regular file only with ``force``).
 
     Returns
     -------
     (Path, int): the file written and the number of samples.
+
+    Raises
+    ------
+    MissionError
+        For a folder without a usable summary.json, a rate giving more than :data:`MAX_SAMPLES`
+        samples, or a file designer may not or cannot write (designer.report.outputs.OutputError).
     """
     from designer.pipeline import assess
 
     mission, design = load_result(folder)
+    try:
+        sample_count(design.mission_time, rate)  # before the certificate's work
+    except MissionError as exc:
+        raise MissionError(f"{Path(folder) / 'summary.json'}: {exc}") from None
     samples = reference_samples(mission, design, rate, assess(mission, design, certify_any=True).certificate)
     path = Path(out) if out is not None else Path(folder) / f"reference.{fmt}"
     meta = {"mission": mission.name, "design_kind": design.kind, "rate_hz": rate,
             "frame": "the mission's coordinates: metres, seconds", "mission_time_s": design.mission_time}
-    tmp = path.with_name(f".{path.name}.tmp")  # a failed write never leaves half a file under the real name
+    write_file(path, lambda p: write_samples(p, samples, meta, fmt), force)
+    return path, int(samples["t_s"].size)
+
+
+def write_file(path: Path, write: Callable[[Path], None], force: bool = False) -> None:
+    """Write one file at ``path`` by the rules of results folders (designer.report.outputs).
+
+    In a results folder (its parent holds the marker) the file goes in as one atomic change and
+    is recorded as designer's; it replaces only a file designer wrote there, unchanged. Elsewhere
+    it is written under a unique temporary name beside ``path`` and moved into place: as a new
+    file, or over an existing regular file only with ``force``. A link, a folder or anything else
+    at ``path`` is never replaced.
+
+    Raises
+    ------
+    designer.report.outputs.OutputError
+        With one line naming ``path`` and what is wrong.
+    """
+    parent = path.parent
+    if not parent.is_dir():
+        raise outputs.OutputError(f"{path}: its folder {parent} does not exist (or is not a folder); create it or give another --out")
+    if is_results_folder(parent):
+        outputs.write_files(outputs.prepare(parent, names=frozenset({path.name})), {path.name: write})
+        return
+    if os.path.islink(path) or os.path.lexists(path) and not os.path.isfile(path):
+        raise outputs.OutputError(f"{path}: is a link or a folder, not a file; designer never replaces one; give another --out")
+    if os.path.lexists(path) and not force:
+        raise outputs.OutputError(f"{path}: exists and designer cannot tell it wrote it; give another --out, or --force to replace it")
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:12]}")
     try:
-        write_samples(tmp, samples, meta, fmt)
-        os.replace(tmp, path)
+        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))  # the umask applies, as to any new file
+        write(tmp)
+        if force:
+            os.replace(tmp, path)
+        else:
+            os.link(tmp, path)  # never over a file made meanwhile (another export writing the same name)
+    except FileExistsError:
+        raise outputs.OutputError(f"{path}: was made meanwhile by someone else; give another --out, or --force to replace it") from None
+    except OSError as exc:
+        if exc.errno in outputs.NO_SPACE:
+            raise outputs.no_space(path, exc) from None
+        if exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+            raise outputs.OutputError(f"{path}: cannot write there ({exc.strerror})") from None
+        raise
     finally:
         tmp.unlink(missing_ok=True)
-    return path, int(samples["t_s"].size)
