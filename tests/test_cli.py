@@ -12,6 +12,7 @@ import pytest
 
 from designer.cli import main
 from designer.report import files as report
+from designer.report import outputs
 from factories import PAPER, ROOT, paper_dict, with_overrides
 
 import yaml
@@ -61,8 +62,7 @@ def test_run_writes_phase_table_and_figures(paper_run):
 def test_a_failed_run_leaves_the_good_result(paper_run, tmp_path, monkeypatch):
     _, good = paper_run
     out = tmp_path / "paper"
-    out.mkdir()
-    (out / "summary.json").write_text('{"kept": true}')
+    outputs.write_files(outputs.Destination(out), {"summary.json": lambda p: p.write_text('{"kept": true}')})
 
     def broken(result, folder):
         (folder / "fig1_field.png").write_bytes(b"half")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import pytest
 
@@ -168,3 +169,14 @@ def test_the_bisections_start_keeps_its_speed_rows_strictly(paper):
     assert rows.size and np.isfinite(prob.ubg[rows]).all()
     assert least_slack(start) > 10 * FEASIBLE_VIOLATION
     assert abs(least_slack(exact)) < 0.1 * least_slack(start)  # the optimum's speed rows were active
+
+
+def test_markdown_shows_an_error_quoting_user_strings_as_text():
+    from designer.campaign.compare import markdown
+
+    inject = "<script>alert(1)</script> | [x](javascript:alert(1)) **b**"
+    table = {"heuristic": {"passed": False, "error": f"InfeasibleDesign: {inject}; more", "failed_checks": []},
+             "optimised": {"passed": True, "mission_time": 6.0}}
+    text = markdown(table)
+    assert "<script" not in text and not re.search(r"(?<!\\)\]\(", text) and "**b**" not in text  # no link
+    assert "heuristic: &lt;script&gt;alert(1)&lt;/script&gt; \\| \\[x\\](javascript:alert(1)) \\*\\*b\\*\\*." in text

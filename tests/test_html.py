@@ -4,6 +4,7 @@ figure decoded; report.md says the same and links the figures beside it."""
 from __future__ import annotations
 
 import base64
+from html import escape as html_escape
 import json
 import re
 import shutil
@@ -15,21 +16,30 @@ from designer.pipeline import run_mission
 from designer.report import plots
 from designer.report.files import write_results
 from designer.report.html import _IMAGE_CHECK, FIGURES, SECTIONS, TIMELINE
-from factories import mission
+from designer.mission.model import parse_mission
+from factories import mission, paper_dict, with_overrides
 
 CHROMIUM = next((shutil.which(name) for name in ("chromium", "chromium-browser", "google-chrome") if shutil.which(name)), None)
 FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--virtual-time-budget=5000")
 
 
+#: User strings that would inject markup if a report showed them raw (the mission's name, its
+#: file's path and the field's units are the report's user strings).
+NAME = "paper <img src=x onerror=alert(1)> [x](javascript:alert(1)) | # h **b**"
+SOURCE = "problems/<script>alert(1)</script>|[y](javascript:alert(2)).yaml"
+UNITS = "µg/m³ <script>alert(3)</script> | `c` _e_"
+
+
 @pytest.fixture(scope="module")
 def folder(tmp_path_factory):
     # One heuristic run of the paper's mission, its figures at a low dpi to save time: the report
-    # is checked on what `designer run` really writes.
+    # is checked on what `designer run` really writes, for a mission whose strings try to inject markup.
     out = tmp_path_factory.mktemp("report") / "paper"
+    data = with_overrides(paper_dict(), {"field.units": UNITS})
     plots.set_output(dpi=50)
     try:
-        write_results(run_mission(mission(field__units="µg/m³"), "heuristic"), out)
+        write_results(run_mission(parse_mission(data, source=SOURCE, name=NAME), "heuristic"), out)
     finally:
         plots.set_output()
     return out
@@ -101,3 +111,20 @@ def test_the_browser_check_sees_a_broken_image(tmp_path):
     page.write_text(f'<!DOCTYPE html><html><body><img src="data:image/png;base64,{good}"><script>{_IMAGE_CHECK}</script>'
                     "</body></html>")
     assert 'data-images="0/1"' in _dump_dom(page, tmp_path / "profile")
+
+
+def test_no_user_string_injects_markup_into_either_report(folder):
+    page = (folder / "report.html").read_text(encoding="utf-8")
+    text = (folder / "report.md").read_text(encoding="utf-8")
+    for raw in ("<script>alert", "<img src=x"):
+        assert raw not in text, raw
+    assert not re.search(r"(?<!\\)\]\((?!fig)", text)  # no link but the figures'
+    for raw in ("<script>alert", "<img src=x"):
+        assert raw not in page, raw
+    assert page.count("<script>") == 1  # the page's own image check
+    assert html_escape(NAME) in page and html_escape(UNITS) in page
+    assert len(re.findall(r"^# ", text, re.M)) == 1 and "<" not in text  # one heading, no HTML at all
+    tables = [block.splitlines() for block in text.split("\n\n") if block.startswith("|")]
+    for table in tables:  # a user's | is escaped: every row of a table has the header's cells
+        assert len({len(re.findall(r"(?<!\\)\|", line)) for line in table}) == 1, table
+    assert "\\*\\*b\\*\\*" in text and "\\`c\\`" in text and "\\[x\\](javascript:alert(1))" in text

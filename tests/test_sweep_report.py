@@ -4,6 +4,7 @@ the weight simplex's coordinates, checked on hand-made rows."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 
@@ -47,3 +48,22 @@ def test_ternary_puts_the_corners_and_the_centre_where_the_docstring_says():
     np.testing.assert_allclose(ternary([1 / 3, 1 / 3, 1 / 3])[0], [0.5, math.sqrt(3) / 6])  # the centroid
     # a point on the edge w2 = 0 lies on the base, at the fraction w1 of the way
     np.testing.assert_allclose(ternary([0.3, 0.7, 0.0])[0], [0.7, 0.0])
+
+
+def test_markdown_shows_user_strings_as_text_never_as_markup():
+    from designer.mission.model import parse_mission
+    from factories import paper_dict
+
+    inject = "<script>alert(1)</script> | # h [x](javascript:alert(1)) **b** `c`"
+    m = parse_mission(paper_dict(), source=f"problems/{inject}.yaml", name="paper <img src=x onerror=alert(1)> | [y](javascript:z)")
+    rows = [_row(0, "heuristic", inject, False, reason=f"error: design.v_max: must be a number, got {inject!r}"),
+            _row(0, "optimised", inject, True, 6.25, failed_checks=inject)]
+    text = markdown(m, _sweep(rows))
+    for raw in ("<script", "<img", "**b**", "`c`"):
+        assert raw not in text, raw
+    assert not re.search(r"(?<!\\)\]\(", text)  # no link
+    assert len([line for line in text.splitlines() if line.startswith("# ")]) == 1
+    tables = [block.splitlines() for block in text.split("\n\n") if block.startswith("|")]
+    assert tables and all(len({len(re.findall(r"(?<!\\)\|", line)) for line in table}) == 1 for table in tables)
+    assert "&lt;script&gt;alert(1)&lt;/script&gt; \\| \\# h" not in text  # mid-line: the # needs no escape
+    assert "&lt;script&gt;alert(1)&lt;/script&gt; \\| # h \\[x\\](javascript:alert(1)) \\*\\*b\\*\\* \\`c\\`" in text

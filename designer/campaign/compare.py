@@ -13,6 +13,7 @@ import math
 from typing import Callable, Sequence
 
 from designer.campaign.weights import best_weights
+from designer.escape import md
 from designer.mapping.fieldmap import fit_map
 from designer.mission.limits import LIMITS
 from designer.mission.model import Mission
@@ -268,5 +269,5 @@ def markdown(table: dict) -> str:
     for k in labels:
         if "error" in table[k]:
             first = table[k]["error"].split(": ", 1)[-1].split("; ")[0]
-            lines.append(f"\n{head[k]}: {first}.")
+            lines.append(f"\n{head[k]}: {md(first)}.")
     return "\n".join(lines) + "\n"

@@ -23,6 +23,7 @@ import numpy as np  # noqa: E402
 
 from designer.campaign.sweep import Sweep, cell  # noqa: E402
 from designer.campaign.weights import speed_key  # noqa: E402
+from designer.escape import md, md_code  # noqa: E402
 from designer.mission.model import Mission  # noqa: E402
 from designer.report.files import write_files  # noqa: E402
 from designer.report.plots import save as _save  # noqa: E402
@@ -60,38 +61,38 @@ def markdown(mission: Mission, sweep: Sweep) -> str:
     """The sweep's summary: what was varied, the counts, the fastest point per design, every row."""
     spec, keys = sweep.spec, list(sweep.spec.keys)
     feasible = sum(bool(r["feasible"]) for r in sweep.rows)
-    lines = [f"# Sweep of {mission.name} ({mission.source})", ""]
+    lines = [f"# Sweep of {md(mission.name)} ({md(mission.source)})", ""]
     for v in spec.varies:
-        lines.append(f"- `{v.key}`: {len(v.values)} values ({v.text.partition('=')[2]})")
+        lines.append(f"- {md_code(v.key)}: {len(v.values)} values ({md(v.text.partition('=')[2])})")
     lines += [f"- {'zipped' if spec.zip else 'full grid'}: {len(spec.points())} points × {len(spec.designs)} design(s) "
               f"({', '.join(spec.designs)}); per point the mission's own seed"
               + (f" and {spec.validate} random seeds with the worst cases" if spec.validate else "") + " simulated",
               f"- rows: {len(sweep.rows)}: {feasible} feasible, {len(sweep.rows) - feasible - len(sweep.failed)} infeasible, "
               f"{len(sweep.failed)} not computed; {sweep.computed} computed in this run"
               + (f"; {sweep.losses}" if sweep.losses.workers else ""), ""]
-    lines += ["## Fastest feasible point per design", "", "| design | " + " | ".join(f"`{k}`" for k in keys)
+    lines += ["## Fastest feasible point per design", "", "| design | " + " | ".join(md_code(k) for k in keys)
               + " | mission time (s) | cycles | passes validation |", "|---|" + "---|" * (len(keys) + 3)]
     for design in spec.designs:
         b = best(sweep, design)
         if b is None:
             lines.append(f"| {design} | " + " | ".join("—" for _ in keys) + " | infeasible everywhere | — | — |")
         else:
-            lines.append(f"| {design} | " + " | ".join(_fmt(b[k]) for k in keys)
+            lines.append(f"| {design} | " + " | ".join(md(_fmt(b[k])) for k in keys)
                          + f" | {b['mission_time']:.3f} | {b['cycles']} | {_fmt(b['validation_passed'])} |")
-    lines += ["", "## Rows", "", "| point | " + " | ".join(f"`{k}`" for k in keys)
+    lines += ["", "## Rows", "", "| point | " + " | ".join(md_code(k) for k in keys)
               + " | design | feasible | cycles | mission time (s) | least v_max (m/s) | worst V/V_u | certified margin "
                 "| map nRMSE (band) | passes validation | wall (s) |", "|---|" + "---|" * (len(keys) + 10)]
     for r in sweep.rows:
-        lines.append(f"| {r['point']} | " + " | ".join(_fmt(r[k]) for k in keys) + f" | {r['design']} | {_fmt(r['feasible'])} | "
+        lines.append(f"| {r['point']} | " + " | ".join(md(_fmt(r[k])) for k in keys) + f" | {r['design']} | {_fmt(r['feasible'])} | "
                      f"{_fmt(r.get('cycles'))} | {_fmt(r.get('mission_time'), '{:.3f}')} | {_fmt(r.get('min_feasible_v_max'), '{:.3f}')} | "
                      f"{_fmt(r.get('worst_V_ratio'), '{:.3f}')} | {_fmt(r.get('certified_margin'), '{:.3g}')} | "
                      f"{_fmt(r.get('map_nrmse_band'), '{:.3f}')} | "
-                     + (_fmt(r.get("validation_passed")) + (f" ({r['failed_checks']})" if r.get("failed_checks") else ""))
+                     + (_fmt(r.get("validation_passed")) + (f" ({md(r['failed_checks'])})" if r.get("failed_checks") else ""))
                      + f" | {_fmt(r.get('wall_time'), '{:.2f}')} |")
     reasons = [r for r in sweep.rows if not r["feasible"]]
     if reasons:
         lines += ["", "## Infeasible or not computed", ""]
-        lines += [f"- point {r['point']} ({', '.join(f'{k} = {_fmt(r[k])}' for k in keys)}), {r['design']}: {_first(r['reason'])}"
+        lines += [f"- point {r['point']} ({', '.join(f'{md(k)} = {md(_fmt(r[k]))}' for k in keys)}), {r['design']}: {md(_first(r['reason']))}"
                   for r in reasons]
     return "\n".join(lines) + "\n"
 

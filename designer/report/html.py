@@ -18,6 +18,7 @@ import numpy as np
 
 from designer.report import plots
 
+from designer.escape import md
 from designer.mission.model import Mission
 from designer.report import plots_run
 
@@ -257,9 +258,8 @@ def _html(result, summary: dict, folder: Path) -> str:
 
 
 def _md_table(head: list[str], rows: list[list[str]]) -> str:
-    esc = lambda text: str(text).replace("|", "\\|")  # noqa: E731
-    lines = ["| " + " | ".join(esc(h) for h in head) + " |", "|" + "---|" * len(head)]
-    return "\n".join(lines + ["| " + " | ".join(esc(c) for c in row) + " |" for row in rows])
+    lines = ["| " + " | ".join(md(h) for h in head) + " |", "|" + "---|" * len(head)]
+    return "\n".join(lines + ["| " + " | ".join(md(c) for c in row) + " |" for row in rows])
 
 
 def _markdown(result, summary: dict, folder: Path) -> str:
@@ -270,13 +270,13 @@ def _markdown(result, summary: dict, folder: Path) -> str:
     pairs = lambda r: _md_table(["", ""], [[k, v] for k, v in r])  # noqa: E731
     verdict = "PASSED" if summary["validation"]["passed"] else "FAILED"
     parts = [
-        f"# Run report: {m.name}",
-        f"{_headline(d)}; validation {verdict}.",
-        "## Mission", mission_words(m, d), pairs(rows["Mission"]), figs("Mission"),
+        f"# Run report: {md(m.name)}",
+        f"{md(_headline(d), line_start=True)}; validation {verdict}.",
+        "## Mission", md(mission_words(m, d), line_start=True), pairs(rows["Mission"]), figs("Mission"),
         "## Design", pairs(rows["Design"]), "### Phase table", _md_table(*_phase_table(d)),
         "## Phase timeline", figs("Phase timeline"),
         "## Validation", pairs(rows["Validation"]), _md_table(*_check_table(summary)), figs("Validation"),
-        "## Map", _map_note(summary, m.field.units), _md_table(*_map_table(summary)), figs("Map"),
+        "## Map", md(_map_note(summary, m.field.units), line_start=True), _md_table(*_map_table(summary)), figs("Map"),
         "## Timing", pairs([(k, f"{t:.2f} s") for k, t in summary["timing"].items()]),
     ]
     return "\n\n".join(p for p in parts if p) + "\n"
