@@ -373,3 +373,12 @@ def test_a_full_disk_is_bad_output_and_leaves_nothing_behind(result, code):
     assert _tree(result) == before and sorted(p.name for p in result.parent.iterdir()) == ["paper"]
     with pytest.raises(OSError, match="Permission denied"):  # other errors are not disguised
         outputs.replace(Destination(result), lambda folder: (_ for _ in ()).throw(PermissionError(13, "Permission denied")))
+
+
+def test_the_error_log_never_replaces_a_users_log_in_a_forced_folder(tmp_path):
+    user = tmp_path / "mine"
+    user.mkdir()
+    (user / outputs.ERROR_LOG).write_text("my own log")
+    log = outputs.write_error_log(Destination(user, force=True), "Traceback …")
+    assert (user / outputs.ERROR_LOG).read_text() == "my own log" and log.parent != user and log.read_text() == "Traceback …"
+    log.unlink()

@@ -407,7 +407,7 @@ def write_error_log(dest: Destination | None, text: str) -> Path:
             try:
                 replace(dest, lambda folder: (folder / ERROR_LOG).write_text(text), frozenset({ERROR_LOG}))
                 return dest.path / ERROR_LOG
-            except OSError:  # OutputError too: a user's file of that name, a full disk
+            except (OSError, OutputError):  # a user's file of that name, a full disk: log beside instead
                 pass
     fd, name = tempfile.mkstemp(prefix="designer-error-", suffix=".log")
     with os.fdopen(fd, "w") as fh:

@@ -28,14 +28,14 @@ MAX_MARKER_BYTES = 1 << 20
 #: The first line of a marker; markers before the file records held only this line.
 NOTE = "This folder was written by designer; it replaces only the files this marker records, unchanged."
 _LEGACY_NOTE = "This folder was written by designer"
-#: The names designer gave its files before the marker recorded them: in a folder holding a marker of
-#: that time, a regular file of one of these names counts as designer's.
+#: The names of the files designer writes into a results folder. In a folder holding a marker of the
+#: time before the marker recorded files, a regular file of one of these names counts as designer's.
 FILE_NAMES = frozenset({
     "summary.json", "phases.csv", "run.npz", "map.json", "validation.json", "compare.json", "compare.md",
     "map_seeds.json", "map_seeds.md", "designer-error.log", "report.html", "report.md", "fig_falsification.png",
     "fig_validation_hist.png", "fig_validation_worst.png", "fig_compare.png", "fig_map_seeds.png",
     "sweep.json", "sweep.md", "sweep.parquet", "fig_sweep_time.png", "fig_sweep_tradeoff.png",
-    "fig_sweep_feasibility.png", "fig_sweep_simplex.png",
+    "fig_sweep_feasibility.png", "fig_sweep_simplex.png", "sweep.csv", "reference.csv", "reference.json",
     *(f"fig{i}_{name}.png" for i, name in ((1, "field"), (2, "trajectory"), (3, "gp_mean"), (4, "errors"),
                                             (5, "measurements"), (6, "rmse"), (7, "lyapunov"), (8, "gp_std"),
                                             (9, "gp_error"), (10, "timeline"))),
