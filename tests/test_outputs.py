@@ -355,6 +355,25 @@ def test_a_file_the_user_deleted_during_the_swap_stays_deleted(result):
     assert not (result / "validation.json").exists() and _complete(result, "new")
 
 
+def test_a_folder_saved_in_the_place_of_a_kept_file_during_the_swap_is_kept_beside_it(result):
+    def replace_by_folder(step):
+        if step == "staged":
+            (result / "validation.json").unlink()
+            (result / "validation.json").mkdir()
+            (result / "validation.json" / "note.txt").write_text("mine")
+            (result / "sub").mkdir()
+            (result / "sub" / "deep.txt").write_text("deep")
+
+    outputs._fault = replace_by_folder
+    try:
+        outputs.replace(Destination(result), _writer("new"))
+    finally:
+        outputs._fault = None
+    saved = [p for p in result.iterdir() if p.name.startswith("validation.json.saved-")]
+    assert len(saved) == 1 and (saved[0] / "note.txt").read_text() == "mine"
+    assert (result / "sub" / "deep.txt").read_text() == "deep" and _complete(result, "new")
+
+
 # --------------------------------------------------------------------------- a full disk (issue 22)
 
 

@@ -271,14 +271,17 @@ def _keep(old: Path, new: Path, skip: set[str], rel: str = "") -> dict[str, obje
         if entry.name in skip or (not rel and entry.name in (MARKER, TEMP_MARKER)):
             continue
         path = f"{rel}{entry.name}"
-        if entry.is_dir(follow_symlinks=False):
-            (new / entry.name).mkdir()
-            shutil.copystat(entry.path, new / entry.name, follow_symlinks=False)
-            kept[path] = "dir"
-            kept.update(_keep(Path(entry.path), new / entry.name, set(), f"{path}/"))
-        else:
-            kept[path] = _identity(entry.path)
-            _link_or_copy(entry.path, new / entry.name)
+        try:
+            if entry.is_dir(follow_symlinks=False):
+                (new / entry.name).mkdir()
+                shutil.copystat(entry.path, new / entry.name, follow_symlinks=False)
+                kept[path] = "dir"
+                kept.update(_keep(Path(entry.path), new / entry.name, set(), f"{path}/"))
+            else:
+                kept[path] = _identity(entry.path)
+                _link_or_copy(entry.path, new / entry.name)
+        except FileNotFoundError:  # removed by its owner while the links were made
+            kept.pop(path, None)
     return kept
 
 
@@ -303,14 +306,13 @@ def _carry(old: Path, new: Path, kept: dict, rel: str = "") -> int:
             continue
         seen.add(path)
         was, target = kept.get(path), new / entry.name
-        if entry.is_dir(follow_symlinks=False) and (was == "dir" or os.path.isdir(target) and not os.path.islink(target)):
-            changed += _carry(Path(entry.path), target, kept, f"{path}/")
-        elif was != _identity(entry.path):
-            try:
-                os.replace(entry.path, target)
-            except OSError:  # a folder where the file was saved (or the reverse): keep both
-                os.rename(entry.path, target.with_name(f"{entry.name}.saved-{uuid.uuid4().hex[:8]}"))
-            changed += 1
+        try:
+            if entry.is_dir(follow_symlinks=False) and (was == "dir" or os.path.isdir(target) and not os.path.islink(target)):
+                changed += _carry(Path(entry.path), target, kept, f"{path}/")
+            elif was != _identity(entry.path):
+                changed += _move(Path(entry.path), target)
+        except FileNotFoundError:  # moved or removed by its owner meanwhile
+            continue
     for path, was in kept.items():
         gone = path.startswith(rel) and "/" not in path[len(rel):] and path not in seen and was != "dir"
         if gone and os.path.lexists(new / path[len(rel):]) and _identity(new / path[len(rel):]) == was:
@@ -318,6 +320,18 @@ def _carry(old: Path, new: Path, kept: dict, rel: str = "") -> int:
             kept[path] = None
             changed += 1
     return changed
+
+
+def _move(entry: Path, target: Path) -> int:
+    """Move ``entry`` to ``target`` (over a file there); where one is a folder and the other not,
+    beside it under a new name, so that neither is lost. Returns 1."""
+    try:
+        os.replace(entry, target)
+    except OSError as exc:
+        if isinstance(exc, FileNotFoundError):
+            raise
+        os.rename(entry, target.with_name(f"{target.name}.saved-{uuid.uuid4().hex[:8]}"))
+    return 1
 
 
 def _settle(old: Path, new: Path, kept: dict) -> None:
