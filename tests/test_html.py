@@ -25,8 +25,8 @@ FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-
 
 
 #: User strings that would inject markup if a report showed them raw (the mission's name, its
-#: file's path and the field's units are the report's user strings).
-NAME = "paper <img src=x onerror=alert(1)> [x](javascript:alert(1)) | # h **b**"
+#: file's path and the field's units are the report's user strings; a name cannot hold < > | /).
+NAME = "paper [x](evil.html) # h __b__ &amp; _e_ `c` ~~s~~"
 SOURCE = "problems/<script>alert(1)</script>|[y](javascript:alert(2)).yaml"
 UNITS = "µg/m³ <script>alert(3)</script> | `c` _e_"
 
@@ -36,7 +36,7 @@ def folder(tmp_path_factory):
     # One heuristic run of the paper's mission, its figures at a low dpi to save time: the report
     # is checked on what `designer run` really writes, for a mission whose strings try to inject markup.
     out = tmp_path_factory.mktemp("report") / "paper"
-    data = with_overrides(paper_dict(), {"field.units": UNITS})
+    data = with_overrides(paper_dict(), {"field.units": UNITS, "name": NAME})
     plots.set_output(dpi=50)
     try:
         write_results(run_mission(parse_mission(data, source=SOURCE, name=NAME), "heuristic"), out)
@@ -98,7 +98,7 @@ def test_report_loads_in_headless_chromium_with_every_image_decoded(folder, tmp_
     dom = _dump_dom(folder / "report.html", tmp_path / "profile")
     images = sum(len(s) for s in FIGURES.values())
     assert f'data-images="{images}/{images}"' in dom
-    assert re.search(r"<h1>Run report: paper</h1>", dom)
+    assert f"<h1>Run report: {html_escape(NAME, quote=False)}</h1>" in dom  # the name as text, in the browser too
     for section in SECTIONS:
         assert f"<h2>{section}</h2>" in dom, section
 
@@ -116,7 +116,7 @@ def test_the_browser_check_sees_a_broken_image(tmp_path):
 def test_no_user_string_injects_markup_into_either_report(folder):
     page = (folder / "report.html").read_text(encoding="utf-8")
     text = (folder / "report.md").read_text(encoding="utf-8")
-    for raw in ("<script>alert", "<img src=x"):
+    for raw in ("<script>alert", "<img src=x", "__b__", "~~s~~", "[x](evil"):
         assert raw not in text, raw
     assert not re.search(r"(?<!\\)\]\((?!fig)", text)  # no link but the figures'
     for raw in ("<script>alert", "<img src=x"):
@@ -127,4 +127,5 @@ def test_no_user_string_injects_markup_into_either_report(folder):
     tables = [block.splitlines() for block in text.split("\n\n") if block.startswith("|")]
     for table in tables:  # a user's | is escaped: every row of a table has the header's cells
         assert len({len(re.findall(r"(?<!\\)\|", line)) for line in table}) == 1, table
-    assert "\\*\\*b\\*\\*" in text and "\\`c\\`" in text and "\\[x\\](javascript:alert(1))" in text
+    assert "# Run report: paper \\[x\\](evil.html) # h \\_\\_b\\_\\_ &amp;amp; \\_e\\_ \\`c\\` \\~\\~s\\~\\~\n" in text
+    assert "\\[y\\](javascript:alert(2))" in text and "&lt;script&gt;alert(3)&lt;/script&gt; \\| \\`c\\`" in text
