@@ -17,7 +17,7 @@ from designer.report import plots
 from designer.report.files import write_results
 from designer.report.html import _IMAGE_CHECK, FIGURES, SECTIONS, TIMELINE
 from designer.mission.model import parse_mission
-from factories import mission, paper_dict, with_overrides
+from factories import paper_dict, with_overrides
 
 CHROMIUM = next((shutil.which(name) for name in ("chromium", "chromium-browser", "google-chrome") if shutil.which(name)), None)
 FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",

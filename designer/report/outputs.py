@@ -33,8 +33,7 @@ from typing import Callable
 
 from designer.mission.model import MissionError
 from designer.report.ownership import (
-    FILE_NAMES, MARKER, TEMP_MARKER, is_designers, is_results_folder, mark_temporary, marker_text, record, recorded,
-    temp_owner,
+    MARKER, TEMP_MARKER, is_designers, is_results_folder, mark_temporary, marker_text, record, recorded, temp_owner,
 )
 
 #: The error log the command line writes into the output folder on an internal error.
