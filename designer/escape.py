@@ -5,7 +5,7 @@ boundary, emphasis or a link.
 
 Markdown passes HTML through, so ``<``, ``>``, ``&`` and quotes become entities (a renderer shows
 them as the characters); the characters that open Markdown syntax inside a line (``\\ ` * _ [ ] |
-~``) get a backslash (with ``[`` and ``]`` escaped no link or image can form, so no ``javascript:``
+~``; ``_`` unless between two letters) get a backslash (with ``[`` and ``]`` escaped no link or image can form, so no ``javascript:``
 link either); line breaks and control characters become spaces, so a string cannot start a line
 of its own. Where the string starts a line, its first character is escaped too if it could open a
 heading, quote, list or rule there.
@@ -16,7 +16,9 @@ from __future__ import annotations
 import html
 import re
 
-_INLINE = re.compile(r"([\\`*_\[\]|~])")
+#: Markdown's inline openers; an underscore between two letters or digits (``v_max``) opens no
+#: emphasis (CommonMark: intraword ``_``), so it is left as it is.
+_INLINE = re.compile(r"([\\`*\[\]|~]|(?<![^\W_])_|_(?![^\W_]))")
 _CONTROL = re.compile(r"[\x00-\x1f\x7f\u2028\u2029\x85]")
 _LINE_START = re.compile(r"^(?:[#>+=\-]|\d{1,9}[.)](?=\s|$))")
 

@@ -27,8 +27,9 @@ def _read_back(text: str) -> str:
 
 def _inert(text: str) -> bool:
     """No raw HTML, no newline, and every Markdown opener escaped."""
-    unescaped = re.sub(r"\\.", "", text)
-    return not re.search(r"[<>\n\r`*_\[\]|~]", unescaped) and not re.search(r"&(?!amp;|lt;|gt;|quot;|#x27;)", text)
+    unescaped = re.sub(r"\\.", "x", text)  # an escaped character reads as a letter
+    intraword = re.sub(r"(?<=[^\W_])_(?=[^\W_])", "", unescaped)  # v_max: no emphasis (CommonMark)
+    return not re.search(r"[<>\n\r`*_\[\]|~]", intraword) and not re.search(r"&(?!amp;|lt;|gt;|quot;|#x27;)", text)
 
 
 def test_the_corpus_is_inert_and_reads_back_as_it_was():
@@ -55,6 +56,8 @@ def test_a_line_start_that_would_open_a_block_is_escaped():
 
 def test_numbers_and_plain_words_are_left_alone():
     assert md("8.325 s, -1.5e-3 m/s") == "8.325 s, -1.5e-3 m/s" and md(6) == "6"
+    assert md("design.v_max stays_in_X_a") == "design.v_max stays_in_X_a"  # intraword _ opens nothing
+    assert md("_e_ __b__ a__b x_ _y") == "\\_e\\_ \\_\\_b\\_\\_ a\\_\\_b x\\_ \\_y"
 
 
 def test_code_spans_hold_the_text_verbatim_but_never_a_backtick_or_a_cell_end():
