@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import sys
 import traceback
 from pathlib import Path
@@ -141,6 +142,8 @@ def _parser() -> argparse.ArgumentParser:
     exp.add_argument("--setpoints", action="store_true", help="also write FOLDER/setpoints.csv, a PX4 TrajectorySetpoint stream (NED)")
     exp.add_argument("--geojson", action="store_true",
                      help="also write FOLDER/mission.geojson: path flown, GPS regions, reference (needs an origin)")
+    exp.add_argument("--force", action="store_true", help="replace an existing --out file outside a results folder "
+                                                          "(never a link or a folder)")
     for name in FIGURE_COMMANDS:
         sub.choices[name].add_argument("--format", help="figure formats, comma-separated from png, pdf, svg (default png; png is always written)")
         sub.choices[name].add_argument("--dpi", type=int, help="resolution of the PNG figures (default 170)")
@@ -178,10 +181,10 @@ def _seeds(mission: Mission, count: int) -> range:
     return range(mission.simulation.seed, mission.simulation.seed + count)
 
 
-def _destination(args, default: Path) -> outputs.Destination:
-    """The output folder (``--out`` or ``default``), checked before any work (designer.report.outputs.prepare);
-    kept on ``args`` so that an internal error can be logged there."""
-    args.destination = outputs.prepare(args.out or default, args.force)
+def _destination(args, default: Path, names: frozenset[str] = frozenset()) -> outputs.Destination:
+    """The output folder (``--out`` or ``default``), checked before any work (designer.report.outputs.prepare)
+    with the files ``names`` the command writes; kept on ``args`` so that an internal error can be logged there."""
+    args.destination = outputs.prepare(args.out or default, args.force, names)
     return args.destination
 
 
@@ -227,10 +230,10 @@ def cmd_check(args) -> int:
 def cmd_run(args) -> int:
     from designer.pipeline import run_mission
     from designer.planning.peaks import describe_flown, describe_peaks
-    from designer.report.files import write_results
+    from designer.report.files import RUN_FILES, write_results
 
     mission = _load(args.mission)
-    dest = _destination(args, Path("results") / mission.name)
+    dest = _destination(args, Path("results") / mission.name, RUN_FILES)
     out = dest.path
     result = run_mission(mission, args.design)
     _, s = write_results(result, dest)
@@ -447,8 +450,8 @@ def cmd_export(args) -> int:
     from designer.geometry.geodetic import check_origin
     from designer.report.export import export_folder
 
-    if not args.rate > 0:
-        raise ArgumentError(f"--rate must be > 0 Hz, got {args.rate:g}")
+    if not (args.rate > 0 and math.isfinite(args.rate)):
+        raise ArgumentError(f"--rate must be a finite number > 0 Hz, got {args.rate:g}")
     origin = None
     if args.origin is not None:
         try:
@@ -461,7 +464,8 @@ def cmd_export(args) -> int:
         if args.geojson and origin is None and load_result(args.folder)[0].export_origin is None:
             raise ArgumentError("--geojson needs a geodetic origin: give --origin LAT,LON,ALT or set export.origin "
                                 "in the mission")
-    path, count = export_folder(args.folder, rate=args.rate, fmt=args.format, out=args.out, axes=args.axes, origin=origin)
+    path, count = export_folder(args.folder, rate=args.rate, fmt=args.format, out=args.out, axes=args.axes, origin=origin,
+                                 force=args.force)
     print(f"{path}: {count} samples at {args.rate:g} Hz ({args.axes.upper()} axes)")
     if args.geojson or args.setpoints:
         from designer.report.flight import flight_files
@@ -475,7 +479,7 @@ def _figure_output(args):
     """The figure formats and dpi of ``--format`` and ``--dpi``, for the command's duration."""
     from contextlib import nullcontext
 
-    if args.command not in FIGURE_COMMANDS or not (args.format or args.dpi):
+    if args.command not in FIGURE_COMMANDS or (args.format is None and args.dpi is None):  # --dpi 0 is checked too
         return nullcontext()
     from designer.report import plots
 
@@ -505,7 +509,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         _say("interrupted: nothing was written")
         return EXIT_INTERRUPTED
-    except Exception as exc:  # noqa: BLE001 — every other failure is designer's fault: say so, exit 3
+    except Exception as exc:  # noqa: BLE001 — every other failure is designer's fault (but a full disk): say so, exit 3
+        if isinstance(exc, OSError) and exc.errno in outputs.NO_SPACE:
+            _say(f"error: {outputs.no_space(exc.filename or 'the output', exc)}")
+            return EXIT_BAD_INPUT
         cause = f"{exc.__class__.__name__}: {exc}" if str(exc) else exc.__class__.__name__
         if isinstance(exc, MemoryError):
             cause = "out of memory; make the mission smaller (simulation.dt, sensor.rate, map.grid, --seeds)"

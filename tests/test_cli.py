@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import subprocess
 import sys
 
@@ -11,6 +12,7 @@ import pytest
 
 from designer.cli import main
 from designer.report import files as report
+from designer.report import outputs
 from factories import PAPER, ROOT, paper_dict, with_overrides
 
 import yaml
@@ -60,8 +62,7 @@ def test_run_writes_phase_table_and_figures(paper_run):
 def test_a_failed_run_leaves_the_good_result(paper_run, tmp_path, monkeypatch):
     _, good = paper_run
     out = tmp_path / "paper"
-    out.mkdir()
-    (out / "summary.json").write_text('{"kept": true}')
+    outputs.write_files(outputs.Destination(out), {"summary.json": lambda p: p.write_text('{"kept": true}')})
 
     def broken(result, folder):
         (folder / "fig1_field.png").write_bytes(b"half")
@@ -238,7 +239,8 @@ def test_export_writes_samples_that_match_the_run(paper_run, tmp_path, capsys):
     ("cmd_sweep", {"jobs": None, "validate": -1}, "--validate must be between 0 and 10000000, got -1"),
     ("cmd_map", {"seeds": 2, "run": "run.npz"}, "--run and --seeds exclude each other"),
     ("cmd_map", {"seeds": None, "design": "heuristic"}, "--design is for --seeds"),
-    ("cmd_export", {"rate": 0.0}, "--rate must be > 0 Hz, got 0"),
+    ("cmd_export", {"rate": 0.0}, "--rate must be a finite number > 0 Hz, got 0"),
+    ("cmd_export", {"rate": math.inf}, "--rate must be a finite number > 0 Hz, got inf"),
 ])
 def test_command_line_argument_errors_are_argument_errors_not_mission_errors(command, args, needle):
     # Checked before any file is read: an argument error, exit 2 like argparse's own.

@@ -513,3 +513,94 @@ def test_a_long_simulation_says_its_estimate_before_it_starts(world, capsys, mon
     m = mission(design__kind="heuristic", simulation__dt=0.01, simulation__control_rate=100.0)
     simulate(m, heuristic_design(m), meter=True)
     assert "simulation: 883 steps, about 88 s (estimated)" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- IPOPT's options (issue 22)
+
+
+@pytest.mark.parametrize("options, needle", [
+    ({"output_file": "victim/thesis.tex"}, "design.solver_options.output_file: not allowed (writes a file); allowed: "),
+    ({"option_file_name": "victim/thesis.tex"}, "design.solver_options.option_file_name: not allowed (reads a file)"),
+    ({"hsllib": "/tmp/libevil.so"}, "design.solver_options.hsllib: not allowed (loads a library from a file)"),
+    ({"no_such_option": 1}, "design.solver_options.no_such_option: not an IPOPT option designer allows"),
+    ({"max_iter": "many"}, "design.solver_options.max_iter: must be an integer"),
+    ({"tol": -1}, "design.solver_options.tol: must be a finite number in (0, inf)"),
+    ({"linear_solver": "ma57"}, "design.solver_options.linear_solver: must be one of mumps"),
+])
+def test_solver_options_that_touch_files_or_are_unknown_are_refused_by_check_and_run(world, capsys, options, needle):
+    root, _ = world
+    m = _mission(root, {"design.kind": "optimised", "design.solver_options": options})
+    _refused(world, ["check", m], capsys, needle)
+    _refused(world, ["run", m], capsys, needle)
+    assert (root / "victim" / "thesis.tex").read_text() == "years of work"
+
+
+def test_reproduce_refuses_a_tampered_summary_that_sets_a_file_option(world, capsys):
+    root, out = world
+    mission = with_overrides(paper_dict(), {"name": "quick", **QUICK, "design.solver_options": {"output_file": "../../victim/thesis.tex"}})
+    folder = root / "results" / "tampered"
+    outputs.write_files(outputs.Destination(folder), {"summary.json": lambda p: p.write_text(json.dumps(
+        {"provenance": {"mission": mission, "design_kind": "optimised"}}))})
+    _refused(world, ["reproduce", folder], capsys, "design.solver_options.output_file: not allowed (writes a file)")
+    assert (root / "victim" / "thesis.tex").read_text() == "years of work"
+
+
+@pytest.mark.parametrize("dpi", ["0", "-5", "100000"])
+def test_a_dpi_out_of_range_is_refused_never_ignored(world, capsys, dpi):
+    root, _ = world
+    _refused(world, ["run", _mission(root, {}), "--dpi", dpi], capsys, f"--dpi: must be between 10 and 1200, got {dpi}")
+
+
+def test_a_dpi_that_is_not_a_whole_number_is_refused(world, capsys):
+    root, _ = world
+    with pytest.raises(SystemExit) as exit_:
+        main(["run", str(_mission(root, {})), "--dpi", "nan"])
+    assert exit_.value.code == 2 and "invalid int value: 'nan'" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- results folders (issue 22)
+
+
+def test_a_users_folder_of_designers_file_names_is_never_overwritten(world, capsys):
+    root, _ = world
+    m = _mission(root, {})
+    mine = root / "mine"
+    mine.mkdir()
+    (mine / "report.md").write_text("my report")
+    (mine / "summary.json").write_text('{"mine": true}')
+    _refused(world, ["run", m, "--out", mine], capsys, "holds files designer did not write (report.md, summary.json)")
+    _refused(world, ["run", m, "--out", mine, "--force"], capsys, "report.md is a file designer did not write")
+    assert (mine / "report.md").read_text() == "my report" and (mine / "summary.json").read_text() == '{"mine": true}'
+
+
+def test_a_folder_in_the_place_of_a_file_is_never_deleted(world, capsys):
+    root, out = world
+    photos = out / "report.html"
+    photos.mkdir()
+    (photos / "holiday.jpg").write_bytes(b"jpeg")
+    _refused(world, ["run", _mission(root, {}), "--out", out], capsys, "report.html is a folder; designer replaces only its own files")
+    assert (photos / "holiday.jpg").read_bytes() == b"jpeg"
+
+
+def test_a_users_folder_named_like_a_leftover_is_kept(world, capsys):
+    root, out = world
+    lookalike = out.parent / ".quick.tmp-999999"
+    lookalike.mkdir()
+    (lookalike / "thesis.tex").write_text("years of work")
+    assert main(["run", str(_mission(root, {})), "--out", str(out)]) in (0, 1)  # 1: the quick mission fails a check
+    assert (lookalike / "thesis.tex").read_text() == "years of work"
+
+
+@pytest.mark.parametrize("where", ["designer.report.files.write_json", "designer.pipeline.run_mission"])
+def test_a_full_disk_exits_2_in_one_line_and_leaves_nothing_behind(world, capsys, monkeypatch, where):
+    import errno
+
+    root, out = world
+    m = _mission(root, {})
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device", str(out / "summary.json"))
+
+    monkeypatch.setattr(where, full)
+    _refused(world, ["run", m], capsys, "no space left on the device (ENOSPC)")
+    assert sorted(p.name for p in out.iterdir()) == [outputs.MARKER, "summary.json"]
