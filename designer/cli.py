@@ -470,7 +470,8 @@ def cmd_export(args) -> int:
     if args.geojson or args.setpoints:
         from designer.report.flight import flight_files
 
-        for written in flight_files(args.folder, args.rate, setpoint_stream=args.setpoints, geojson=args.geojson, origin=origin):
+        for written in flight_files(args.folder, args.rate, setpoint_stream=args.setpoints, geojson=args.geojson,
+                                    origin=origin, force=args.force):
             print(f"{written}")
     return EXIT_OK
 

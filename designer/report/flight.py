@@ -10,16 +10,17 @@ import numpy as np
 
 from designer.mission.model import MissionError
 from designer.planning.phases import AXES
-from designer.report.export import load_result, reference_samples
+from designer.report.export import load_result, reference_samples, write_file
 from designer.report.geojson import mission_geojson, write_geojson
 from designer.report.setpoints import setpoints, write_setpoints
 
 
 def flight_files(folder: str | os.PathLike, rate: float, *, setpoint_stream: bool, geojson: bool,
-                 origin=None) -> list[Path]:
+                 origin=None, force: bool = False) -> list[Path]:
     """Write ``folder/setpoints.csv`` (the reference at ``rate`` Hz as PX4 TrajectorySetpoints, NED)
     and/or ``folder/mission.geojson`` (needs a geodetic ``origin``, else the mission's
-    ``export.origin``); return the files written.
+    ``export.origin``), each by the rules of results folders (designer.report.export.write_file);
+    return the files written.
 
     Raises
     ------
@@ -36,8 +37,12 @@ def flight_files(folder: str | os.PathLike, rate: float, *, setpoint_stream: boo
     samples = reference_samples(mission, design, rate, assess(mission, design, certify_any=True).certificate)
     written = []
     if setpoint_stream:
-        written.append(write_setpoints(Path(folder) / "setpoints.csv", setpoints(samples, mission, design)))
+        stream = setpoints(samples, mission, design)
+        write_file(Path(folder) / "setpoints.csv", lambda p: write_setpoints(p, stream), force)
+        written.append(Path(folder) / "setpoints.csv")
     if geojson:
         reference = np.stack([samples[f"{a}_m"] for a in AXES[: mission.p]], axis=1)
-        written.append(write_geojson(Path(folder) / "mission.geojson", mission_geojson(mission, design, reference, origin)))
+        collection = mission_geojson(mission, design, reference, origin)
+        write_file(Path(folder) / "mission.geojson", lambda p: write_geojson(p, collection), force)
+        written.append(Path(folder) / "mission.geojson")
     return written

@@ -81,12 +81,8 @@ def mission_geojson(mission, design: Design, reference: np.ndarray, origin) -> d
 
 
 def write_geojson(path: str | os.PathLike, collection: dict) -> Path:
-    """Write ``collection`` (atomically: a failed write leaves no half file), return the path."""
+    """Write ``collection`` at ``path`` (a new file: designer.report.export.write_file puts it in place
+    by the results-folder rules), return the path."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        tmp.write_text(json.dumps(collection, indent=1) + "\n")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    path.write_text(json.dumps(collection, indent=1) + "\n")
     return path

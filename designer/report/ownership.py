@@ -36,6 +36,7 @@ FILE_NAMES = frozenset({
     "fig_validation_hist.png", "fig_validation_worst.png", "fig_compare.png", "fig_map_seeds.png",
     "sweep.json", "sweep.md", "sweep.parquet", "fig_sweep_time.png", "fig_sweep_tradeoff.png",
     "fig_sweep_feasibility.png", "fig_sweep_simplex.png", "sweep.csv", "reference.csv", "reference.json",
+    "setpoints.csv", "mission.geojson",
     *(f"fig{i}_{name}.png" for i, name in ((1, "field"), (2, "trajectory"), (3, "gp_mean"), (4, "errors"),
                                             (5, "measurements"), (6, "rmse"), (7, "lyapunov"), (8, "gp_std"),
                                             (9, "gp_error"), (10, "timeline"))),

@@ -116,16 +116,12 @@ def setpoints(samples: dict, mission, design: Design) -> dict:
 
 
 def write_setpoints(path: str | os.PathLike, stream: dict) -> Path:
-    """Write a setpoint stream as CSV (atomically: a failed write leaves no half file), return the path."""
+    """Write a setpoint stream as CSV at ``path`` (a new file: designer.report.export.write_file puts it
+    in place by the results-folder rules), return the path."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        with tmp.open("w", newline="") as fh:
-            writer = csv.writer(fh)
-            writer.writerow(SETPOINT_COLUMNS)
-            for row in zip(*(stream[k] for k in SETPOINT_COLUMNS)):
-                writer.writerow([v.item() for v in row])
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(SETPOINT_COLUMNS)
+        for row in zip(*(stream[k] for k in SETPOINT_COLUMNS)):
+            writer.writerow([v.item() for v in row])
     return path
