@@ -327,3 +327,19 @@ def test_digital_control_rate_must_divide_the_step():
         mission(simulation__loop="analog")
     assert mission().simulation.control_rate == pytest.approx(1000.0) and mission().simulation.loop == "digital"
     assert mission(simulation__control_rate=250.0).simulation.substeps == 4
+
+
+def test_the_ideal_agent_is_simulated_bit_for_bit_as_before(one_cycle):
+    # Without ``vehicle:`` the loop must be the paper's ideal agent exactly as before the lagged
+    # vehicle existed: a hash of every run array and exact values, from main at f9d1eca.
+    # Regenerate: git checkout f9d1eca; the two simulations below, hashing V, x, x_hat, gps in order.
+    import hashlib
+
+    m, d = one_cycle
+    run = simulate(m, d, [0, 1])
+    digest = hashlib.sha256()
+    for a in (run.V, run.x, run.x_hat, run.gps):
+        digest.update(np.ascontiguousarray(a).tobytes())
+    assert digest.hexdigest() == "3c1fd64b12e10c717a83d2dff7b9eea70ba2e121088174c933639349ba6f1373"
+    assert run.V[1, 3000] == float.fromhex("0x1.102205ac47dfep-7") and run.command_gap is None
+    assert simulate(m, d, disturbance="worst_e1", record=False).V.max() == float.fromhex("0x1.3bf0486203f31p-3")

@@ -139,3 +139,26 @@ def test_simulation_step_must_suit_the_closed_loop():
 
 def test_dwell_bound_defaults_to_sharp():
     assert read_dwell(_section({}, "dwell")) == "sharp" and read_dwell(_section({"bound": "paper"}, "dwell")) == "paper"
+
+
+def test_vehicle_is_optional_and_read_with_its_refusals():
+    from designer.mission.settings import Vehicle
+
+    assert parse_mission(paper_dict()).vehicle is None
+    assert parse_mission(with_overrides(paper_dict(), {"vehicle": None})).vehicle is None
+    lagged = {"vehicle": {"velocity_lag": 0.05, "a_max": 120}}
+    assert parse_mission(with_overrides(paper_dict(), lagged)).vehicle == Vehicle(0.05, 120.0)
+    refuse = lambda over: _refusal(lambda: parse_mission(with_overrides(paper_dict(), over), source="x.yaml"))  # noqa: E731
+    assert refuse({"vehicle": {"velocity_lag": 0.05}}) == "x.yaml: vehicle.a_max: is required"
+    assert refuse({"vehicle": {"a_max": 3}}) == "x.yaml: vehicle.velocity_lag: is required"
+    assert refuse({"vehicle": {"velocity_lag": 0, "a_max": 3}}) == "x.yaml: vehicle.velocity_lag: must be > 0, got 0"
+    assert refuse({"vehicle": {"velocity_lag": 0.05, "a_max": "fast"}}).startswith("x.yaml: vehicle.a_max: must be a number")
+    assert refuse({"vehicle": [0.05, 3]}) == "x.yaml: vehicle: must be a mapping, got a list"
+    assert refuse({"vehicle": {"velocity_lag": 0.05, "a_max": 3, "tau": 1}}) == (
+        "x.yaml: vehicle.tau: unknown key (valid keys: a_max, velocity_lag)")
+    assert refuse({"vehicle": {"velocity_lag": 1e-4, "a_max": 3}}) == (
+        "x.yaml: vehicle.velocity_lag: 0.0001 s is too short a lag for simulation.dt = 0.001 s (RK4 would diverge): "
+        "use at least 0.0004 s or a shorter step")
+    assert refuse({**lagged, "simulation.loop": "continuous"}) == (
+        "x.yaml: vehicle: needs simulation.loop: digital (the lagged vehicle's certificate is of the sampled loop), "
+        "got continuous")

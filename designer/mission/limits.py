@@ -43,6 +43,8 @@ LIMITS = {
     "simulation.dt": (1e-5, 1.0),
     "simulation.seed": (0, 2**32 - 1),
     "simulation.settle": (0.0, 1e4),
+    "vehicle.velocity_lag": (1e-6, 1e3),
+    "vehicle.a_max": (1e-6, 1e6),
     "map.restarts": (0, 100),
     "map.grid": (2, 1000),
     "map.band": (1e-6, MAGNITUDE),

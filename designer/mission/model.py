@@ -28,12 +28,12 @@ from designer.geometry import PATHS, REGIONS, Polyline, read_path, read_region, 
 from designer.mission.limits import MIN_PATH_LENGTH, folder_name
 from designer.mission.readers import (
     read_bounds, read_design, read_disturbance, read_dwell, read_dynamics, read_field, read_gains, read_initial,
-    read_map, read_sensor, read_simulation,
+    read_map, read_sensor, read_simulation, read_vehicle,
 )
 from designer.mission.safeyaml import read_file
 from designer.mission.scalarfield import Field
 from designer.mission.section import Section
-from designer.mission.settings import DesignSettings, Disturbance, MapSettings, Sensor, SimulationSettings
+from designer.mission.settings import DesignSettings, Disturbance, MapSettings, Sensor, SimulationSettings, Vehicle
 
 __all__ = ["Mission", "MissionError", "load_mission", "parse_mission"]
 
@@ -71,6 +71,7 @@ class Mission:
     simulation: SimulationSettings
     map: MapSettings
     dwell_bound: str = "sharp"
+    vehicle: Vehicle | None = None
     warnings: tuple[str, ...] = field(default=(), compare=False)
     raw: Any = field(default=None, compare=False, repr=False)
 
@@ -173,6 +174,7 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     if sensor.rate * simulation.dt > 1.0:
         ss.fail(f"must be ≤ 1/simulation.dt = {1.0 / simulation.dt:g} Hz (one sample per simulation step at most), "
                 f"got {sensor.rate:g}", "rate")
+    vehicle = read_vehicle(top.section("vehicle") if top.has("vehicle") else top.raw("vehicle", None), simulation)
     map_settings = read_map(top.section("map", required=False))
     dwell_bound = read_dwell(top.section("dwell", required=False))
     top.done()
@@ -180,7 +182,7 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
         name=mission_name, source=source, field=field_, gps=gps, path=path, A=A,
         disturbance=disturbance, k1=k1, k2=k2, V_u=V_u, V_l=V_l, x0=x0, x_hat0=x_hat0,
         design=design_settings, sensor=sensor, simulation=simulation,
-        map=map_settings, dwell_bound=dwell_bound, warnings=warnings, raw=copy.deepcopy(data),
+        map=map_settings, dwell_bound=dwell_bound, vehicle=vehicle, warnings=warnings, raw=copy.deepcopy(data),
     )
 
 

@@ -22,7 +22,7 @@ from designer.mission.scalarfield import Field
 from designer.mission.section import Section, number
 from designer.mission.settings import (
     CERTIFICATES, DESIGN_KINDS, DWELL_BOUNDS, EXIT_LEVELS, HYPERPARAMETERS, INPUT_NOISES, LOOPS, MEANS, OBJECTIVES,
-    DesignSettings, Disturbance, MapSettings, Sensor, SimulationSettings,
+    DesignSettings, Disturbance, MapSettings, Sensor, SimulationSettings, Vehicle,
 )
 
 Matrix = tuple[tuple[float, ...], ...]
@@ -224,6 +224,24 @@ def read_simulation(sim: Section, A: Matrix, k1: Matrix, k2: Matrix) -> Simulati
         sim.fail(f"{simulation.dt:g} s is too long a step for the closed loop's fastest rate {fastest:g} 1/s "
                  f"(‖A − k1‖₂, ‖k2‖₂, ‖A‖₂): the simulation would diverge; use at most {MAX_STEP_RATE / fastest:.3g} s", "dt")
     return simulation
+
+
+def read_vehicle(vs: Section | None, simulation: SimulationSettings) -> Vehicle | None:
+    """``vehicle`` (optional; None: the paper's ideal agent): the velocity loop's time constant
+    ``velocity_lag`` (s) and its acceleration bound ``a_max`` (m/s²). The lag needs the digital loop
+    (its certificate, designer.prove.lag, is of the sampled loop) and a step short enough for RK4."""
+    if vs is None:
+        return None
+    lag = vs.number("velocity_lag", positive=True)
+    a_max = vs.number("a_max", positive=True)
+    vs.done()
+    if simulation.loop != "digital":
+        vs.fail("needs simulation.loop: digital (the lagged vehicle's certificate is of the sampled loop), "
+                f"got {simulation.loop}")
+    if simulation.dt / lag > MAX_STEP_RATE:
+        vs.fail(f"{lag:g} s is too short a lag for simulation.dt = {simulation.dt:g} s (RK4 would diverge): "
+                f"use at least {simulation.dt / MAX_STEP_RATE:.3g} s or a shorter step", "velocity_lag")
+    return Vehicle(lag, a_max)
 
 
 def read_map(ms: Section) -> MapSettings:

@@ -83,6 +83,23 @@ class DesignSettings:
 
 
 @dataclass(frozen=True)
+class Vehicle:
+    """The vehicle that flies the design (``vehicle:``; absent, the paper's ideal agent ``v = u``).
+
+    Its velocity ``v`` follows the command ``u`` through a first-order loop whose acceleration
+    saturates (designer.simulation.loop, designer.prove.lag)::
+
+        ẋ = A x + v + g,    v̇ = sat_{a_max}((u − v)/τ),    v(0) = u(0)
+
+    velocity_lag : float, s, the loop's time constant τ
+    a_max : float, m/s², the bound on ‖v̇‖ (the saturation keeps the direction of ``(u − v)/τ``)
+    """
+
+    velocity_lag: float
+    a_max: float
+
+
+@dataclass(frozen=True)
 class Sensor:
     """Field sensor: samples ``z = h(x) + N(0, sigma²)`` at ``rate`` Hz while on the path."""
 

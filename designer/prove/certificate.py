@@ -52,6 +52,9 @@ may lie up to ``h`` before the step), against the largest radius of that window.
 is not certain, e1 is carried by the growth law from ``max(r, R)``, and never below that start
 (with GPS held, ``D⁺r ≤ 0`` above ``R``, so ``D⁺r ≤ max(growth rate, 0)`` whatever the flag).
 ``V̄ = ½ r̄1² + ½ r2²``, and the radius is ``r̄1 + r2`` (``tracked``) or ``2√V̄`` (``worst_case``).
+
+*A lagged vehicle* (``vehicle:``) leaves e1 as it is and adds ``Δ`` to the bound on ‖e2‖, uniformly
+over the mission (designer.prove.lag): ``r2`` becomes ``r2 + Δ`` in the radius and in ``V̄``.
 """
 
 from __future__ import annotations
@@ -66,6 +69,7 @@ from designer.mission.model import Mission
 from designer.planning.dwell import expm1_ratio, rates
 from designer.planning.phases import Design
 from designer.planning.trajectory import reference, velocity
+from designer.prove.lag import Lag, lag_constants
 
 
 @dataclass(frozen=True)
@@ -130,6 +134,7 @@ class Loop:
     theta : float, the e2 filter's pole θ (ρ_{k+1} = θ ρ_k + drive_k)
     alpha_gamma : float, 1/s, αγ = ‖A‖ e^{‖A‖h}
     k2_norm : float, 1/s, ‖k2‖
+    lag : the lagged vehicle's constants (designer.prove.lag), None for the ideal agent
     """
 
     period: float
@@ -138,6 +143,7 @@ class Loop:
     theta: float = 0.0
     alpha_gamma: float = 0.0
     k2_norm: float = 0.0
+    lag: Lag | None = None
 
     def drive(self, speed, accel):
         """The e2 filter's input ``(h²/2)(αγ v + a)`` (m) for peak speed ``v`` and acceleration ``a``."""
@@ -150,13 +156,16 @@ class Loop:
     def e2_bound(self, speed: float, accel: float) -> float:
         """A bound on ‖e2‖ (m) at every moment of any reference whose speed stays within ``speed``
         (m/s) and acceleration within ``accel`` (m/s²): the filter's fixed point ``ρ ≤ drive/(1 − θ)``
-        (ρ_k rises monotonically to it from ρ_0 = 0), then the excursion within a period."""
+        (ρ_k rises monotonically to it from ρ_0 = 0), then the excursion within a period; plus
+        the lagged vehicle's ``Δ``."""
         if self.period == 0.0:
             return 0.0
         if not self.theta < 1.0:
             return math.inf
-        drive = self.drive(speed * (1.0 + PEAK_ALLOWANCE), accel * (1.0 + PEAK_ALLOWANCE))
-        return float(self.e2_within(drive / (1.0 - self.theta), drive))
+        speed, accel = speed * (1.0 + PEAK_ALLOWANCE), accel * (1.0 + PEAK_ALLOWANCE)
+        drive = self.drive(speed, accel)
+        e2 = float(self.e2_within(drive / (1.0 - self.theta), drive))
+        return e2 if self.lag is None else e2 + self.lag.e2(speed, accel, e2)
 
 
 def loop_constants(mission: Mission) -> Loop:
@@ -178,7 +187,7 @@ def loop_constants(mission: Mission) -> Loop:
     b = r.gbar * (1.0 + math.sqrt(n))
     c = kappa * b * (pi + kappa1)
     floor = (c + math.sqrt(c * c + 4.0 * ell * kappa * b * b)) / (2.0 * ell)
-    return Loop(h, ell, floor, theta, alpha * gamma, k2n)
+    return Loop(h, ell, floor, theta, alpha * gamma, k2n, lag_constants(mission))
 
 
 def hold_terms(mission: Mission, design: Design) -> Hold:
@@ -194,7 +203,10 @@ def hold_terms(mission: Mission, design: Design) -> Hold:
     drive = loop.drive(speed, accel)
     # ρ_{k+1} = θ ρ_k + drive_k from ρ_0 = 0 (samples), then the excursion within each period.
     rho = lfilter([0.0, 1.0], [1.0, -loop.theta], drive)
-    return Hold(h, loop.e2_within(rho, drive), loop.floor, loop.rate)
+    e2 = loop.e2_within(rho, drive)
+    if loop.lag is not None:  # what the lag adds, uniformly (designer.prove.lag)
+        e2 = e2 + loop.lag.e2(float(speed.max()), float(accel.max()), float(e2.max()))
+    return Hold(h, e2, loop.floor, loop.rate)
 
 
 def reference_peaks(mission: Mission, design: Design, h: float, periods: int) -> tuple[np.ndarray, np.ndarray]:

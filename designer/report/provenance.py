@@ -98,6 +98,8 @@ def resolved_mission(mission: Mission) -> dict:
         "map": {"restarts": mp.restarts, "mean": mp.mean, "grid": mp.grid, "band": mp.band,
                 "input_noise": mp.input_noise},
     }
+    if mission.vehicle is not None:
+        out["vehicle"] = {"velocity_lag": mission.vehicle.velocity_lag, "a_max": mission.vehicle.a_max}
     if mp.hyperparameters is None:
         b = mp.bounds
         out["map"]["bounds"] = {"amplitude": b.amplitude, "length_scale": b.length_scale, "noise": b.noise}

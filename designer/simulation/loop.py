@@ -17,6 +17,22 @@ disturbance is held over each step. Two loops (``simulation.loop``):
 - ``continuous``: GPS decided at the start of each step, u and v_r (with ``sgn(e1)``) evaluated
   afresh at every RK4 stage — the idealised loop of the paper.
 
+**A lagged vehicle** (``vehicle:`` in the mission, designer.mission.settings.Vehicle; the digital
+loop only). The command u no longer sets the velocity; the vehicle's velocity ``v`` follows it::
+
+    plant       ẋ  = A x + v + g,     v̇ = sat_{a_max}((u − v)/τ),     v(0) = u(0)
+    observer    x̂̇ = A x̂ + v + v_r
+
+The command carries a feed-forward of the known lag: ``u_k`` is the paper's plus ``τ φ_k``, with
+``φ_k = (Δẋ̄_d − A Δx̄_d)/h`` the reference's change over the coming period, so that the vehicle
+follows the reference's acceleration without falling behind by ``τ·a`` (designer.prove.lag §2).
+The saturation scales ``(u − v)/τ`` down to the norm ``a_max``, keeping its direction. The observer
+integrates the vehicle's model from the same held command (the model is exact, so its velocity
+equals the plant's ``v``, and one array serves both): e1 = x − x̂ then obeys the paper's equation,
+and the lag shows in e2 alone (designer.prove.lag). Plant, velocity and observer take the RK4 steps
+together. ``v(0) = u(0)``: the vehicle starts at the first command's velocity. Without
+``vehicle:`` the loop is the paper's ideal agent, ``v = u``, computed as before, bit for bit.
+
 Many runs are simulated together:
 every array carries the runs on its first axis, and each run draws its disturbance from its own
 seeded generator, so a run's numbers do not depend on which other runs share its batch.
@@ -72,6 +88,7 @@ class Run:
     seeds : tuple of int, one per run
     disturbance : str, the disturbance model
     measurements : tuple of Measurements, one per run (empty when not recorded)
+    command_gap : ndarray, shape (K, N+1), m/s, ‖u − v‖ of a lagged vehicle (None for the ideal agent)
     """
 
     t: np.ndarray
@@ -83,6 +100,7 @@ class Run:
     seeds: tuple[int, ...]
     disturbance: str
     measurements: tuple[Measurements, ...]
+    command_gap: np.ndarray | None = None
 
     @property
     def e1(self) -> np.ndarray:
@@ -137,7 +155,8 @@ def simulate(
     V = np.empty((K, steps + 1))
     gps = np.empty((K, steps + 1), bool)
     xs, xhs = (np.empty((K, steps + 1, n)), np.empty((K, steps + 1, n))) if record else (None, None)
-    held = None
+    held, v = None, None
+    gap = np.empty((K, steps + 1)) if loop.lag else None
     for k in range(steps + 1):
         on = mission.gps.contains(x[:, : mission.p])
         e1, e2 = x - xh, xh - xd_half[2 * k]
@@ -149,7 +168,16 @@ def simulate(
             break
         if loop.digital and k % loop.every == 0:  # a sample: read GPS, compute and hold v_r and u
             held = loop.sample(x, xh, xd_half[2 * k], vd_half[2 * k], on)
-        x, xh = loop.step(x, xh, k, xd_half[2 * k : 2 * k + 3], vd_half[2 * k : 2 * k + 3], on, held)
+            if loop.lag:
+                held = loop.feed_forward(held, k, xd_half, vd_half)
+        if loop.lag:
+            v = held[0].copy() if v is None else v  # v(0) = u(0)
+            gap[:, k] = np.linalg.norm(held[0] - v, axis=1)
+            x, xh, v = loop.lagged_step(x, xh, v, k, held)
+        else:
+            x, xh = loop.step(x, xh, k, xd_half[2 * k : 2 * k + 3], vd_half[2 * k : 2 * k + 3], on, held)
+    if loop.lag:
+        gap[:, steps] = np.linalg.norm(held[0] - v, axis=1)
 
     if not np.all(np.isfinite(V)):
         k = int(np.argmax(~np.all(np.isfinite(V), axis=0)))
@@ -161,7 +189,7 @@ def simulate(
             _measure(mission, design, t, xs[r], xhs[r], V[r], seed) for r, seed in enumerate(seeds)
         )
     return Run(t=t, x=xs, x_hat=xhs, x_d=xd_half[::2], V=V, gps=gps, seeds=seeds, disturbance=disturbance,
-               measurements=measurements)
+               measurements=measurements, command_gap=gap)
 
 
 def _runs(mission: Mission, seeds: Sequence[int] | None, disturbance: str,
@@ -191,7 +219,7 @@ def _steps(mission: Mission, design: Design, runs: int, record: bool) -> int:
                            f"and simulation.settle, more than designer allows ({MAX_STEPS}): raise simulation.dt "
                            "or lower simulation.settle")
     check_memory(mission.source, f"the simulation ({runs} run{'s' if runs > 1 else ''} of {steps} steps)",
-                 memory_needed(steps, runs, mission.n, record), "raise simulation.dt or lower simulation.settle")
+                 memory_needed(steps, runs, mission.n, record) + 8.0 * steps * runs * (mission.vehicle is not None), "raise simulation.dt or lower simulation.settle")
     return steps
 
 
@@ -208,6 +236,9 @@ class _Loop:
         self.disturbance, self.draws = disturbance, draws
         self.digital = mission.simulation.loop == "digital"
         self.every = mission.simulation.substeps
+        self.lag = mission.vehicle is not None
+        if self.lag:
+            self.tau, self.a_max = mission.vehicle.velocity_lag, mission.vehicle.a_max
 
     def force(self, x, xh, k):
         """The disturbance g of step ``k``, shape (K, n)."""
@@ -264,6 +295,35 @@ class _Loop:
         a3, b3 = f(x + 0.5 * dt * a2, xh + 0.5 * dt * b2, 1)
         a4, b4 = f(x + dt * a3, xh + dt * b3, 2)
         return x + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4), xh + dt / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
+
+
+    def feed_forward(self, held, k, xd, vd):
+        """The held (u, v_r) with the lag's feed-forward ``τ φ_k`` added to u: ``φ_k`` the
+        reference's ``(Δẋ̄_d − A Δx̄_d)/h`` over the coming control period (the reference at every
+        half step in ``xd``, ``vd``; held at the end of the mission)."""
+        j = min(2 * (k + self.every), xd.shape[0] - 1)
+        span = (j - 2 * k) * self.dt / 2
+        if span == 0.0:
+            return held
+        phi = ((vd[j] - vd[2 * k]) - (xd[j] - xd[2 * k]) @ self.A.T) / span
+        return held[0] + self.tau * phi, held[1]
+
+    def vehicle(self, u, v):
+        """The lagged vehicle's v̇ = sat_{a_max}((u − v)/τ), the saturation scaling the norm."""
+        a = (u - v) / self.tau
+        norm = np.linalg.norm(a, axis=1, keepdims=True)
+        return a * np.minimum(1.0, self.a_max / np.maximum(norm, 1e-300))
+
+    def lagged_step(self, x, xh, v, k, held):
+        """One RK4 step of plant, vehicle and observer from step ``k`` under the held (u, v_r)."""
+        g, dt, (u, v_r) = self.force(x, xh, k), self.dt, held
+        f = lambda a, b, c: (a @ self.A.T + c + g, b @ self.A.T + c + v_r, self.vehicle(u, c))  # noqa: E731
+        a1, b1, c1 = f(x, xh, v)
+        a2, b2, c2 = f(x + 0.5 * dt * a1, xh + 0.5 * dt * b1, v + 0.5 * dt * c1)
+        a3, b3, c3 = f(x + 0.5 * dt * a2, xh + 0.5 * dt * b2, v + 0.5 * dt * c2)
+        a4, b4, c4 = f(x + dt * a3, xh + dt * b3, v + dt * c3)
+        return tuple(z + dt / 6.0 * (p + 2 * q + 2 * r + w) for z, p, q, r, w in
+                     ((x, a1, a2, a3, a4), (xh, b1, b2, b3, b4), (v, c1, c2, c3, c4)))
 
 
 def memory_needed(steps: int, runs: int, n: int, record: bool = True) -> float:

@@ -72,4 +72,10 @@ def allowance(mission: Mission, e2: float | None = None) -> Allowance:
     d = mission.design
     if e2 is None:
         e2 = 0.0 if e2_from_reference(mission) else radius.loop.e2_bound(d.v_max, d.a_max)
+    lag = radius.loop.lag
+    if lag is not None and not math.isfinite(e2):  # designer.prove.lag §5: the saturation could bind
+        need = lag.a_needed(d.v_max, d.a_max or 0.0, 0.0)
+        raise InfeasibleDesign(
+            f"vehicle.a_max {lag.a_max:g} m/s² is below the {need:.4g} m/s² the lagged vehicle may be asked for "
+            f"(‖u − v‖/τ when the command jumps): raise vehicle.a_max or lower design.a_max and design.v_max")
     return Allowance(decay, radius, e2)

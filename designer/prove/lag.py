@@ -1,0 +1,223 @@
+"""What a lagged vehicle adds to the certified bound (``vehicle:``, designer.simulation.loop).
+
+The vehicle's velocity ``v`` follows the held command ``u_k`` through a first-order loop,
+``τ v̇ = sat(u_k − v)`` (the saturation keeps ``‖v̇‖ ≤ a_max``), from ``v(0) = u(0)``; the plant is
+``ẋ = A x + v + g``. The observer integrates the same vehicle model from the same command,
+``x̂̇ = A x̂ + v + v_r`` (the model is exact, so its velocity is the plant's).
+
+**1. e1 is the paper's.** ``ė1 = ẋ − x̂̇ = A e1 + g − v_r``: v cancels, saturated or not. The dwell
+bounds, the floor R and rate ℓ of the hold, the sliding gain ``ḡ`` (the mission's, as before) and
+the growth without GPS are unchanged. Treating the lag as an extra disturbance ``ḡ' = ḡ + sup‖v − u‖``
+instead would not do: when GPS returns the command jumps by ``v_r = k1 e1 + ḡ sgn(e1)``, up to
+``κ1 √(2V_u) + ḡ√n`` (2.09 m/s on paper.yaml, twenty times its ḡ = 0.104 m/s), and ``sgn(e1)`` makes
+``u̇`` unbounded, so ``sup‖v − u‖ ≤ τ sup‖u̇‖`` is infinite and ``ḡ'`` with it.
+
+**2. The lag shows in e2 = x̂ − x̄_d.** Let ``x̂ⁱ`` be the ideal vehicle's estimate (``v = u``) under
+the same sequence ``v_r,k``; its ``e2ⁱ`` is the hold's (designer.prove.certificate: it does not depend
+on ``v_r``, and ``‖e2ⁱ‖ ≤ E`` is bounded there). With ``δ = x̂ − x̂ⁱ`` (so ``e2 = e2ⁱ + δ``, ``δ_0 = 0``)
+and ``ρ_k = ẋ̄_d(t_k) − A x̂ⁱ_k − k2 e2ⁱ_k`` (so ``uⁱ_k = ρ_k − v_r,k`` and ``u_k = uⁱ_k − (A + k2)δ_k``),
+let ``m = v − ρ_k`` on ``[t_k, t_{k+1})``. While the saturation does not bind::
+
+    δ̇ = A δ + m + v_r,k,        τ ṁ = −m − v_r,k − (A + k2) δ_k,        m(t_k⁺) = m(t_k⁻) − Δρ_k
+
+(``Δρ_k = ρ_k − ρ_{k−1}``), with ``m(0) = u_0 − ρ_0 = −v_r,0`` from ``v(0) = u(0)``. The sliding term
+enters as a bounded level ``v_r,k``, not through its derivative: no boundary layer is needed. (With
+``z = δ + τ m``, ``ż = A δ − (A + k2)δ_k``: v_r cancels in z, and ``δ = z − τ m`` is of order ``τ‖v_r‖``.)
+
+**3. One period exactly.** On ``ξ = (δ, m)`` with the held ``(δ_k, v_r,k)`` as constant states, the
+ODE is linear, ``d/dt (ξ, δ_k, v_r) = N (ξ, δ_k, v_r)``; ``e^{Nh}`` gives
+``ξ_{k+1}⁻ = Φ ξ_k⁺ + Γ v_r,k`` and ``ξ_k⁺ = ξ_k⁻ + J Δρ_k``, ``J = (0, −I)``. So
+``ξ_k⁺ = Φ^k ξ_0 + Σ_j Φ^{k−1−j} Γ v_r,j + Σ_j Φ^{k−j} J Δρ_j`` and, for any output ``X ξ``::
+
+    ‖X ξ_k⁺‖ ≤ F_X ‖v_r,0‖ + G_X B + H_X D,    F_X = sup_i ‖X Φ^i J‖,  G_X = Σ_i ‖X Φ^i Γ‖,  H_X = Σ_i ‖X Φ^i J‖
+
+(peak-to-peak gains, summed until ``‖Φ^N‖ = q ≤`` :data:`TAIL`, the tail bounded by
+``‖X‖ q/(1 − q) Σ_{l<N} ‖Φ^l Y‖``), with ``B ≥ ‖v_r,k‖`` and ``D ≥ ‖Δρ_k‖``:
+
+- ``B = κ1 √(2V_u) + ḡ√n``: ``‖sgn(e1)‖ ≤ √n``, and ``‖e1‖ ≤ √(2V_u)`` while the certificate holds
+  (``V̄ ≤ V_u``; at the first moment it would fail the bound still held, so it never fails).
+- ``D = h(a + α v) + ‖A + k2‖ (h‖k2‖E + (h²/2)(αγ(v + ‖k2‖E) + a))``: ``Δρ_k`` is the reference's
+  ``Δẋ̄_d − A Δx̄_d`` (at most ``h(a + α v)``, α = ‖A‖, v and a its peak speed and acceleration) less
+  ``(A + k2)Δe2ⁱ_k``, and ``Δe2ⁱ_k`` integrates the hold's ``ė2ⁱ = A w + ẋ̄_d(t_k) − ẋ̄_d − k2 e2ⁱ_k``
+  (``‖w(s)‖ ≤ sγ(v + ‖k2‖E)``, γ = e^{αh}) over a period.
+
+Outputs: ``δ_k = [I 0] ξ_k⁺`` (``Δ_s``), ``m_k⁺ = [0 I] ξ_k⁺`` (``M_s``) and the command gap at a
+sample ``u_k − v(t_k) = [−(A + k2)  −I] ξ_k⁺ − v_r,k`` (``W = … + B``, the feedthrough).
+
+**4. Between samples.** ``u_k − v`` decays as ``e^{−s/τ}``, so ``‖u − v‖ ≤ W`` at all times; ``m`` runs
+from ``m_k⁺`` towards ``−v_r,k − (A + k2)δ_k``, so ``‖m‖ ≤ M = max(M_s, B + ‖A + k2‖Δ_s)``; and by
+Grönwall ``‖δ(t_k + s)‖ ≤ γ Δ_s + hγ(M + B) = Δ``.
+
+**5. Saturation.** ``‖v̇‖ = ‖u − v‖/τ ≤ W/τ``. When ``W ≤ τ a_max`` the saturation never binds
+(at the first moment it would, ``‖u − v‖ ≤ W`` still held), the system is the linear one above,
+and ``‖e2‖ ≤ E + Δ`` at all times. When ``W > τ a_max`` nothing is certified (:meth:`Lag.e2`
+is infinite): the vehicle cannot follow the command's jumps within the model. The certificate
+carries ``E + Δ`` wherever it carried the hold's ``E`` (the error radius ``r̄1 + ‖e2‖`` and
+``V̄ = ½r̄1² + ½‖e2‖²``).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+from designer.mission.model import Mission
+
+#: ‖Φ^N‖ at which the gains' sums stop (the rest is bounded, module docstring §3), and the most terms.
+TAIL = 1e-9
+MAX_TERMS = 2_000_000
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Peak-to-peak gains of one output ``X`` of the lag's sampled system (module docstring §3).
+
+    level : float, G_X, per m/s of ``B ≥ ‖v_r,k‖``
+    feed : float, K_X, per m/s² of ``Q ≥ ‖φ_k‖``
+    jump : float, H_X, per m/s of ``D ≥ ‖ε_k‖``
+    """
+
+    level: float
+    feed: float
+    jump: float
+
+    def bound(self, level: float, feed: float, jump: float) -> float:
+        """The bound ``G level + K feed + H jump`` on the output (m or m/s)."""
+        return self.level * level + self.feed * feed + self.jump * jump
+
+
+@dataclass(frozen=True)
+class Lag:
+    """The lagged vehicle's constants for a mission's digital loop (module docstring).
+
+    tau : float, s, the velocity loop's time constant
+    a_max : float, m/s², the vehicle's acceleration bound
+    period : float, s, the control period h
+    delta, m, gap : Gains of δ_k (m), m_k⁺ (m/s) and the command gap u_k − v(t_k) less v_r,k (m/s)
+    level : float, m/s, B ≥ ‖v_r,k‖ (and ≥ ‖v_r,0‖, the mission's initial error)
+    alpha, gamma, k2_norm, closed : ‖A‖ (1/s), e^{‖A‖h}, ‖k2‖ (1/s), ‖A + k2‖ (1/s)
+    """
+
+    tau: float
+    a_max: float
+    period: float
+    delta: Gains
+    m: Gains
+    gap: Gains
+    level: float
+    alpha: float
+    gamma: float
+    k2_norm: float
+    closed: float
+
+    def jump(self, speed: float, accel: float, e2_hold: float) -> float:
+        """D ≥ ‖ε_k‖ = ‖(A + k2)Δe2ⁱ_k‖ (m/s) for a reference within ``speed`` (m/s) and ``accel``
+        (m/s²) and the hold's ``‖e2ⁱ‖ ≤ e2_hold`` (m)."""
+        h = self.period
+        de2 = h * self.k2_norm * e2_hold + 0.5 * h * h * (self.alpha * self.gamma * (speed + self.k2_norm * e2_hold) + accel)
+        return self.closed * de2
+
+    def inputs(self, speed: float, accel: float, e2_hold: float) -> tuple[float, float, float]:
+        """The bounds (B, Q, D) the gains multiply; ``Q = a + α v ≥ ‖φ_k‖``."""
+        return self.level, accel + self.alpha * speed, self.jump(speed, accel, e2_hold)
+
+    def command_gap(self, speed: float, accel: float, e2_hold: float) -> float:
+        """W ≥ ‖u − v‖ (m/s) at every moment while the saturation does not bind."""
+        inputs = self.inputs(speed, accel, e2_hold)
+        return self.gap.bound(*inputs) + self.level + self.tau * inputs[1]
+
+    def e2(self, speed: float, accel: float, e2_hold: float) -> float:
+        """Δ ≥ ‖δ‖ (m), what the lag adds to the hold's bound on ‖e2‖; infinite when the vehicle's
+        ``a_max`` is below ``W/τ`` (the saturation could bind)."""
+        if self.command_gap(speed, accel, e2_hold) > self.tau * self.a_max:
+            return math.inf
+        inputs = self.inputs(speed, accel, e2_hold)
+        d_s = self.delta.bound(*inputs)
+        M = max(self.m.bound(*inputs), self.level + self.closed * d_s + self.tau * inputs[1])
+        h = self.period
+        return self.gamma * d_s + h * self.gamma * (M + self.level)
+
+    def a_needed(self, speed: float, accel: float, e2_hold: float) -> float:
+        """The least vehicle ``a_max`` (m/s²) under which the saturation never binds, W/τ."""
+        return self.command_gap(speed, accel, e2_hold) / self.tau
+
+
+def period_maps(A: np.ndarray, k2: np.ndarray, tau: float, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Φ, Γ, Γ_φ of one control period (module docstring §3):
+    ``ξ_{k+1}⁻ = Φ ξ_k⁺ + Γ v_r,k + Γ_φ φ_k``, shapes (2n, 2n), (2n, n), (2n, n), from the
+    exponential of the augmented linear ODE (held δ_k, v_r,k, φ_k as constant states)."""
+    n = A.shape[0]
+    I, Z = np.eye(n), np.zeros((n, n))
+    N = np.block([
+        [A, I, Z, I, Z],
+        [Z, -I / tau, -(A + k2) / tau, -I / tau, I],
+        [Z, Z, Z, Z, Z],
+        [Z, Z, Z, Z, Z],
+        [Z, Z, Z, Z, Z],
+    ])
+    E = expm(N * h)[: 2 * n]
+    Phi = E[:, : 2 * n].copy()
+    Phi[:, :n] += E[:, 2 * n : 3 * n]  # the held δ_k starts equal to δ
+    return Phi, E[:, 3 * n : 4 * n].copy(), E[:, 4 * n :].copy()
+
+
+def gains(Phi: np.ndarray, inputs: tuple[np.ndarray, np.ndarray, np.ndarray],
+          outputs: tuple[np.ndarray, ...]) -> tuple[Gains, ...]:
+    """The :class:`Gains` of each output matrix ``X`` for the inputs ``(Γ, K, J)``: the sums of
+    ``‖X Φ^i Γ‖``, ``‖X Φ^i K‖`` and ``‖X Φ^i J‖`` over ``i ≥ 0`` (tails bounded); all infinite
+    when Φ is not stable."""
+    Gamma, K, J = inputs
+    if not np.max(np.abs(np.linalg.eigvals(Phi))) < 1.0:  # the powers would not decay
+        return tuple(Gains(math.inf, math.inf, math.inf) for _ in outputs)
+    powers, P = [], np.eye(Phi.shape[0])
+    for i in range(MAX_TERMS):
+        if i % 256 == 0 and np.linalg.norm(P, 2) <= TAIL:
+            break
+        powers.append(P)
+        P = Phi @ P
+    q = float(np.linalg.norm(P, 2))
+    if not q < 1.0:
+        return tuple(Gains(math.inf, math.inf, math.inf) for _ in outputs)
+    stack = np.array(powers)  # Φ^i, i < N
+    norm = lambda M: np.linalg.norm(M, 2, axis=(1, 2))  # noqa: E731
+    own = [norm(stack @ Y) for Y in (Gamma, K, J)]
+    tail = q / (1.0 - q)
+    out = []
+    for X in outputs:
+        g, f, j = (norm(X @ stack @ Y) for Y in (Gamma, K, J))
+        x = float(np.linalg.norm(X, 2))
+        out.append(Gains(float(g.sum() + x * tail * own[0].sum()), float(f.sum() + x * tail * own[1].sum()),
+                         float(j.sum() + x * tail * own[2].sum())))
+    return tuple(out)
+
+
+@functools.lru_cache(maxsize=32)
+def _cached(A: tuple, k2: tuple, tau: float, h: float) -> tuple[Gains, Gains, Gains]:
+    A_, k2_ = np.array(A, float), np.array(k2, float)
+    n = A_.shape[0]
+    Phi, Gamma, Gamma_phi = period_maps(A_, k2_, tau, h)
+    J = np.vstack([np.zeros((n, n)), -np.eye(n)])
+    outputs = (np.hstack([np.eye(n), np.zeros((n, n))]), np.hstack([np.zeros((n, n)), np.eye(n)]),
+               np.hstack([-(A_ + k2_), -np.eye(n)]))
+    return gains(Phi, (Gamma, Gamma_phi + h * J, J), outputs)
+
+
+def lag_constants(mission: Mission) -> Lag | None:
+    """The :class:`Lag` of ``mission``'s vehicle (None for the ideal agent)."""
+    vehicle = mission.vehicle
+    if vehicle is None:
+        return None
+    h, n = mission.simulation.control_period, mission.n
+    A, k1, k2 = (np.array(x, float) for x in (mission.A, mission.k1, mission.k2))
+    delta, m, gap = _cached(mission.A, mission.k2, vehicle.velocity_lag, h)
+    gbar = mission.disturbance.gbar
+    e1 = np.subtract(mission.x0, mission.x_hat0)
+    start = float(np.linalg.norm(k1 @ e1 + gbar * np.sign(e1)))  # v_r,0: the agent starts with GPS
+    level = float(np.linalg.norm(k1, 2)) * math.sqrt(2.0 * mission.V_u) + gbar * math.sqrt(n)
+    alpha = float(np.linalg.norm(A, 2))
+    return Lag(vehicle.velocity_lag, vehicle.a_max, h, delta, m, gap, max(level, start), alpha,
+               math.exp(alpha * h), float(np.linalg.norm(k2, 2)), float(np.linalg.norm(A + k2, 2)))
