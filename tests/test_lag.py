@@ -118,6 +118,14 @@ def test_e1_is_the_ideal_agents_while_gps_is_on(lagged_cycle):
     assert first > 100
     np.testing.assert_allclose(b.e1[0, :first], a.e1[0, :first], atol=1e-12)
     assert np.abs(b.e2[0, :first]).max() > 10 * np.abs(a.e2[0, :first]).max()
+    # D bounds ε_k = −(A + k2)Δe2ⁱ_k, measured on the ideal run (one sample a step here).
+    from designer.prove.certificate import reference_peaks
+
+    hold, lag = hold_terms(ideal, d), lag_constants(m)
+    speed, accel = reference_peaks(ideal, d, ideal.simulation.control_period, hold.e2.size)
+    eps = np.linalg.norm(np.diff(a.e2[0], axis=0) @ (np.array(ideal.A) + np.array(ideal.k2)).T, axis=1)
+    D = lag.jump(float(speed.max()), float(accel.max()), float(hold.e2.max()))
+    assert eps.max() <= D < 20 * eps.max()
 
 
 def test_a_vehicle_too_weak_for_the_commands_jumps_is_refused():

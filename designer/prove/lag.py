@@ -12,41 +12,51 @@ instead would not do: when GPS returns the command jumps by ``v_r = k1 e1 + ḡ 
 ``κ1 √(2V_u) + ḡ√n`` (2.09 m/s on paper.yaml, twenty times its ḡ = 0.104 m/s), and ``sgn(e1)`` makes
 ``u̇`` unbounded, so ``sup‖v − u‖ ≤ τ sup‖u̇‖`` is infinite and ``ḡ'`` with it.
 
-**2. The lag shows in e2 = x̂ − x̄_d.** Let ``x̂ⁱ`` be the ideal vehicle's estimate (``v = u``) under
-the same sequence ``v_r,k``; its ``e2ⁱ`` is the hold's (designer.prove.certificate: it does not depend
-on ``v_r``, and ``‖e2ⁱ‖ ≤ E`` is bounded there). With ``δ = x̂ − x̂ⁱ`` (so ``e2 = e2ⁱ + δ``, ``δ_0 = 0``)
-and ``ρ_k = ẋ̄_d(t_k) − A x̂ⁱ_k − k2 e2ⁱ_k`` (so ``uⁱ_k = ρ_k − v_r,k`` and ``u_k = uⁱ_k − (A + k2)δ_k``),
-let ``m = v − ρ_k`` on ``[t_k, t_{k+1})``. While the saturation does not bind::
+**2. The lag shows in e2 = x̂ − x̄_d.** The command carries a feed-forward of the known lag,
+``u_k = ẋ̄_d(t_k) − A x̂_k − k2 e2_k − v_r,k + τ φ_k`` with ``φ_k = (Δẋ̄_d − A Δx̄_d)/h`` over the
+coming period (designer.simulation.loop). Let ``x̂ⁱ`` be the ideal vehicle's estimate (``v = u``,
+no feed-forward) under the same sequence ``v_r,k``; its ``e2ⁱ`` is the hold's (designer.prove.certificate:
+it does not depend on ``v_r``, and ``‖e2ⁱ‖ ≤ E`` there). With ``δ = x̂ − x̂ⁱ`` (``e2 = e2ⁱ + δ``,
+``δ_0 = 0``) and ``ρ_k = ẋ̄_d(t_k) − A x̂ⁱ_k − k2 e2ⁱ_k`` (so ``uⁱ_k = ρ_k − v_r,k`` and
+``u_k = uⁱ_k − (A + k2)δ_k + τφ_k``), let ``m = v − ρ_k`` on ``[t_k, t_{k+1})``. While the
+saturation does not bind::
 
-    δ̇ = A δ + m + v_r,k,        τ ṁ = −m − v_r,k − (A + k2) δ_k,        m(t_k⁺) = m(t_k⁻) − Δρ_k
+    δ̇ = A δ + m + v_r,k,     τ ṁ = −m − v_r,k − (A + k2) δ_k + τ φ_k,     m(t_k⁺) = m(t_k⁻) − Δρ_k
 
-(``Δρ_k = ρ_k − ρ_{k−1}``), with ``m(0) = u_0 − ρ_0 = −v_r,0`` from ``v(0) = u(0)``. The sliding term
-enters as a bounded level ``v_r,k``, not through its derivative: no boundary layer is needed. (With
-``z = δ + τ m``, ``ż = A δ − (A + k2)δ_k``: v_r cancels in z, and ``δ = z − τ m`` is of order ``τ‖v_r‖``.)
+and ``Δρ_{k+1} = h φ_k + ε_k`` exactly, ``ε_k = −(A + k2)Δe2ⁱ_k`` (``x̂ⁱ = x̄_d + e2ⁱ``). The sliding
+term enters as a bounded level ``v_r,k``, not through its derivative: no boundary layer is needed
+(with ``z = δ + τ m``, ``ż = A δ − (A + k2)δ_k``: v_r cancels in z, and ``δ = z − τ m`` is of
+order ``τ‖v_r‖``). Without the feed-forward the reference's acceleration would drive δ as
+``τ/λ(k2)·(a + αv)`` (0.17 m at 10 m/s²); with it, φ's drive cancels to first order in h.
 
-**3. One period exactly.** On ``ξ = (δ, m)`` with the held ``(δ_k, v_r,k)`` as constant states, the
-ODE is linear, ``d/dt (ξ, δ_k, v_r) = N (ξ, δ_k, v_r)``; ``e^{Nh}`` gives
-``ξ_{k+1}⁻ = Φ ξ_k⁺ + Γ v_r,k`` and ``ξ_k⁺ = ξ_k⁻ + J Δρ_k``, ``J = (0, −I)``. So
-``ξ_k⁺ = Φ^k ξ_0 + Σ_j Φ^{k−1−j} Γ v_r,j + Σ_j Φ^{k−j} J Δρ_j`` and, for any output ``X ξ``::
+The start ``v(0) = u(0)`` gives ``m(0) = u_0 − ρ_0 = −v_r,0``, which is the rest point of the
+system under the constant input ``v_r,0`` (``δ = 0, m = −v_r,0``: ``δ̇ = ṁ = 0``). So the run is
+the response to the input sequence extended by ``v_r,j = v_r,0`` for ``j < 0`` (and ``φ = ε = 0``):
+no separate transient.
 
-    ‖X ξ_k⁺‖ ≤ F_X ‖v_r,0‖ + G_X B + H_X D,    F_X = sup_i ‖X Φ^i J‖,  G_X = Σ_i ‖X Φ^i Γ‖,  H_X = Σ_i ‖X Φ^i J‖
+**3. One period exactly.** On ``ξ = (δ, m)`` with the held ``(δ_k, v_r,k, φ_k)`` as constant states,
+the ODE is linear, ``d/dt (ξ, δ_k, v_r, φ) = N (ξ, δ_k, v_r, φ)``; ``e^{Nh}`` gives
+``ξ_{k+1}⁻ = Φ ξ_k⁺ + Γ v_r,k + Γ_φ φ_k`` and ``ξ_{k+1}⁺ = ξ_{k+1}⁻ + J Δρ_{k+1}``, ``J = (0, −I)``,
+that is ``ξ_{k+1}⁺ = Φ ξ_k⁺ + Γ v_r,k + (Γ_φ + hJ) φ_k + J ε_k``. For any output ``X ξ``::
 
-(peak-to-peak gains, summed until ``‖Φ^N‖ = q ≤`` :data:`TAIL`, the tail bounded by
-``‖X‖ q/(1 − q) Σ_{l<N} ‖Φ^l Y‖``), with ``B ≥ ‖v_r,k‖`` and ``D ≥ ‖Δρ_k‖``:
+    ‖X ξ_k⁺‖ ≤ G_X B + K_X Q + H_X D,    G_X = Σ_i ‖X Φ^i Γ‖,  K_X = Σ_i ‖X Φ^i (Γ_φ + hJ)‖,  H_X = Σ_i ‖X Φ^i J‖
 
-- ``B = κ1 √(2V_u) + ḡ√n``: ``‖sgn(e1)‖ ≤ √n``, and ``‖e1‖ ≤ √(2V_u)`` while the certificate holds
-  (``V̄ ≤ V_u``; at the first moment it would fail the bound still held, so it never fails).
-- ``D = h(a + α v) + ‖A + k2‖ (h‖k2‖E + (h²/2)(αγ(v + ‖k2‖E) + a))``: ``Δρ_k`` is the reference's
-  ``Δẋ̄_d − A Δx̄_d`` (at most ``h(a + α v)``, α = ‖A‖, v and a its peak speed and acceleration) less
-  ``(A + k2)Δe2ⁱ_k``, and ``Δe2ⁱ_k`` integrates the hold's ``ė2ⁱ = A w + ẋ̄_d(t_k) − ẋ̄_d − k2 e2ⁱ_k``
-  (``‖w(s)‖ ≤ sγ(v + ‖k2‖E)``, γ = e^{αh}) over a period.
+(peak-to-peak gains over ``i ≥ 0``, summed until ``‖Φ^N‖ = q ≤`` :data:`TAIL`, the tail bounded by
+``‖X‖ q/(1 − q) Σ_{l<N} ‖Φ^l Y‖``; infinite when Φ has an eigenvalue of modulus ≥ 1), with
+``B ≥ ‖v_r,k‖``, ``Q ≥ ‖φ_k‖``, ``D ≥ ‖ε_k‖``:
+
+- ``B = max(κ1 √(2V_u) + ḡ√n, ‖v_r,0‖)``: ``‖sgn(e1)‖ ≤ √n``, and ``‖e1‖ ≤ √(2V_u)`` while the
+  certificate holds (``V̄ ≤ V_u``; at the first moment it would fail the bound still held, so it never fails).
+- ``Q = a + α v`` (α = ‖A‖, v and a the reference's peak speed and acceleration).
+- ``D = ‖A + k2‖ (h‖k2‖E + (h²/2)(αγ(v + ‖k2‖E) + a))``: ``Δe2ⁱ_k`` integrates the hold's
+  ``ė2ⁱ = A w + ẋ̄_d(t_k) − ẋ̄_d − k2 e2ⁱ_k`` (``‖w(s)‖ ≤ sγ(v + ‖k2‖E)``, γ = e^{αh}) over a period.
 
 Outputs: ``δ_k = [I 0] ξ_k⁺`` (``Δ_s``), ``m_k⁺ = [0 I] ξ_k⁺`` (``M_s``) and the command gap at a
-sample ``u_k − v(t_k) = [−(A + k2)  −I] ξ_k⁺ − v_r,k`` (``W = … + B``, the feedthrough).
+sample ``u_k − v(t_k) = [−(A + k2)  −I] ξ_k⁺ − v_r,k + τφ_k`` (``W = … + B + τQ``).
 
 **4. Between samples.** ``u_k − v`` decays as ``e^{−s/τ}``, so ``‖u − v‖ ≤ W`` at all times; ``m`` runs
-from ``m_k⁺`` towards ``−v_r,k − (A + k2)δ_k``, so ``‖m‖ ≤ M = max(M_s, B + ‖A + k2‖Δ_s)``; and by
-Grönwall ``‖δ(t_k + s)‖ ≤ γ Δ_s + hγ(M + B) = Δ``.
+from ``m_k⁺`` towards ``−v_r,k − (A + k2)δ_k + τφ_k``, so ``‖m‖ ≤ M = max(M_s, B + ‖A + k2‖Δ_s + τQ)``;
+and by Grönwall ``‖δ(t_k + s)‖ ≤ γ Δ_s + hγ(M + B) = Δ``.
 
 **5. Saturation.** ``‖v̇‖ = ‖u − v‖/τ ≤ W/τ``. When ``W ≤ τ a_max`` the saturation never binds
 (at the first moment it would, ``‖u − v‖ ≤ W`` still held), the system is the linear one above,
