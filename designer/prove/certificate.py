@@ -85,6 +85,9 @@ smaller of the two bounds at every step: on a stretch of certain GPS, also ``√
 in its ``j``-th control period from its first sample (``r_0`` the bound over the period before the
 stretch); off it, the growth law from ``max(r̄1, r_*)`` (from ``√(r_w² + R_c²)`` at the first step
 after certain GPS), whichever of that and the norm argument's start is smaller.
+
+*A lagged vehicle* (``vehicle:``) leaves e1 as it is and adds ``Δ`` to the bound on ‖e2‖, uniformly
+over the mission (designer.prove.lag): ``r2`` becomes ``r2 + Δ`` in the radius and in ``V̄``.
 """
 
 from __future__ import annotations
@@ -100,6 +103,7 @@ from designer.planning.dwell import expm1_ratio, rates
 from designer.planning.phases import Design
 from designer.planning.trajectory import reference, velocity
 from designer.prove.components import ComponentLaw, component_law
+from designer.prove.lag import Lag, lag_constants
 
 
 @dataclass(frozen=True)
@@ -168,6 +172,7 @@ class Loop:
     alpha_gamma : float, 1/s, αγ = ‖A‖ e^{‖A‖h}
     k2_norm : float, 1/s, ‖k2‖
     components : designer.prove.components.ComponentLaw, the component-wise law where it applies
+    lag : the lagged vehicle's constants (designer.prove.lag), None for the ideal agent
     """
 
     period: float
@@ -177,6 +182,7 @@ class Loop:
     alpha_gamma: float = 0.0
     k2_norm: float = 0.0
     components: ComponentLaw | None = None
+    lag: Lag | None = None
 
     @property
     def too_slow(self) -> bool:
@@ -196,13 +202,15 @@ class Loop:
     def e2_bound(self, speed: float, accel: float) -> float:
         """A bound on ‖e2‖ (m) at every moment of any reference whose speed stays within ``speed``
         (m/s) and acceleration within ``accel`` (m/s²): the filter's fixed point ``ρ ≤ drive/(1 − θ)``
-        (ρ_k rises monotonically to it from ρ_0 = 0), then the excursion within a period."""
+        (ρ_k rises monotonically to it from ρ_0 = 0), then the excursion within a period; plus
+        the lagged vehicle's ``Δ``."""
         if self.period == 0.0:
             return 0.0
         if not self.theta < 1.0:
             return math.inf
         speed, accel = speed * (1.0 + PEAK_ALLOWANCE), accel * (1.0 + PEAK_ALLOWANCE)
-        return float(self.e2_within(self.drive(speed) / (1.0 - self.theta), speed, accel))
+        e2 = float(self.e2_within(self.drive(speed) / (1.0 - self.theta), speed, accel))
+        return e2 if self.lag is None else e2 + self.lag.e2(speed, accel, e2)
 
 
 def loop_constants(mission: Mission) -> Loop:
@@ -223,11 +231,11 @@ def loop_constants(mission: Mission) -> Loop:
     ell = 0.5 * r.lambda_a - kappa * pi * kappa1
     components = component_law(mission)
     if not ell > 0.0:  # the norm argument finds no decay at this rate; the components may
-        return Loop(h, 0.0, math.inf, theta, alpha * gamma, k2n, components)
+        return Loop(h, 0.0, math.inf, theta, alpha * gamma, k2n, components, lag_constants(mission))
     b = r.gbar * (1.0 + math.sqrt(n))
     c = kappa * b * (pi + kappa1)
     floor = (c + math.sqrt(c * c + 4.0 * ell * kappa * b * b)) / (2.0 * ell)
-    return Loop(h, ell, floor, theta, alpha * gamma, k2n, components)
+    return Loop(h, ell, floor, theta, alpha * gamma, k2n, components, lag_constants(mission))
 
 
 def hold_terms(mission: Mission, design: Design) -> Hold:
@@ -242,7 +250,10 @@ def hold_terms(mission: Mission, design: Design) -> Hold:
     speed, accel = reference_peaks(mission, design, h, periods)
     # ρ_{k+1} = θ ρ_k + drive_k from ρ_0 = 0 (samples), then the excursion within each period.
     rho = lfilter([0.0, 1.0], [1.0, -loop.theta], loop.drive(speed))
-    return Hold(h, loop.e2_within(rho, speed, accel), loop.floor, loop.rate, loop.components)
+    e2 = loop.e2_within(rho, speed, accel)
+    if loop.lag is not None:  # what the lag adds, uniformly (designer.prove.lag)
+        e2 = e2 + loop.lag.e2(float(speed.max()), float(accel.max()), float(e2.max()))
+    return Hold(h, e2, loop.floor, loop.rate, loop.components)
 
 
 def reference_peaks(mission: Mission, design: Design, h: float, periods: int) -> tuple[np.ndarray, np.ndarray]:

@@ -109,6 +109,8 @@ def resolved_mission(mission: Mission) -> dict:
         out["path"]["corner_radius"] = mission.path.radius
     if mission.export_origin is not None:
         out["export"] = {"origin": list(mission.export_origin)}
+    if mission.vehicle is not None:
+        out["vehicle"] = {"velocity_lag": mission.vehicle.velocity_lag, "a_max": mission.vehicle.a_max}
     if mp.hyperparameters is None:
         b = mp.bounds
         out["map"]["bounds"] = {"amplitude": b.amplitude, "length_scale": b.length_scale, "noise": b.noise}
