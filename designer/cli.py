@@ -31,6 +31,8 @@ from designer.report import outputs
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: Most disturbance seeds one command simulates (validate, compare, map --seeds), and most processes.
 MAX_SEEDS, MAX_JOBS = 10_000_000, 256
+#: The most constant directions ``validate --falsify --directions`` simulates (a sweep of one batch).
+MAX_DIRECTIONS = 100_000
 #: Longest message printed (a message should name the field, not repeat the whole input).
 MAX_MESSAGE = 500
 
@@ -103,7 +105,12 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("--scheduler", help="run the batches on the existing Dask cluster at this address (tcp://HOST:PORT)")
     val.add_argument("--force", action="store_true", help=FORCE_HELP)
     val.add_argument("--falsify", action="store_true", help="also search for the disturbance that breaks the design (designer.prove.falsify)")
-    val.add_argument("--budget", type=int, default=2000, help="with --falsify: simulated runs of the search (default 2000)")
+    val.add_argument("--budget", type=int, default=2000, help="with --falsify: simulated runs of the evolution after the constants (default 2000)")
+    val.add_argument("--set", dest="space", choices=("ball", "box", "both"), default="both",
+                     help="with --falsify: the disturbance set searched: the ball ‖g‖ ≤ ḡ the certificate covers, the "
+                          "mission's box [low, high]^n, or both (default)")
+    val.add_argument("--directions", type=int, help="with --falsify: constant directions on the ḡ-sphere tried first "
+                                                    "(default 360 in 2-D, 1000 in 3-D)")
     cmp_ = sub.add_parser("compare", help="heuristic against optimised design on the same seeds")
     cmp_.add_argument("mission", type=Path, help="mission YAML file")
     cmp_.add_argument("--seeds", type=int, default=3, help="disturbance seeds simulated for each design (default 3)")
@@ -243,6 +250,8 @@ def cmd_validate(args) -> int:
         raise ArgumentError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
     if args.budget < 1:
         raise ArgumentError(f"--budget must be ≥ 1, got {args.budget}")
+    if args.directions is not None and not 1 <= args.directions <= MAX_DIRECTIONS:
+        raise ArgumentError(f"--directions must be between 1 and {MAX_DIRECTIONS}, got {args.directions}")
     mission = _load(args.mission)
     seeds = _seeds(mission, args.seeds)
     dest = _destination(args, Path("results") / mission.name)
@@ -253,7 +262,7 @@ def cmd_validate(args) -> int:
              f"{args.seeds} random runs and the worst cases")
     with open_pool(args.jobs, args.scheduler) as pool:
         proof = validate(assessment, seeds, pool=pool, progress=None if _silent() else print_progress,
-                         budget=args.budget if args.falsify else None)
+                         budget=args.budget if args.falsify else None, space=args.space, directions=args.directions)
         if pool.losses().workers:
             log.warning(f"  {pool.losses()}; every batch completed")
     write_validation(proof, dest)

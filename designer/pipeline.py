@@ -245,11 +245,13 @@ class Validation(_OfAssessment):
 
 
 def validate(assessment: Assessment, seeds: Sequence[int], *, pool=None, budget: int | None = None,
-             progress: Callable[[int, int], None] | None = None) -> Validation:
+             progress: Callable[[int, int], None] | None = None, space: str = "both",
+             directions: int | None = None) -> Validation:
     """Simulate the assessed design (its certificate computed) under the random disturbances
     ``seeds`` and the worst cases (designer.simulation.montecarlo.campaign), on ``pool`` (default this
     process); simulate the worst run again in full; with ``budget``, also search for the
-    disturbance that breaks it (designer.prove.falsify) and simulate the worst signal found."""
+    disturbance that breaks it (designer.prove.falsify: in ``space``, "ball", "box" or "both", after
+    ``directions`` constants on the ḡ-sphere) and simulate the worst signal found."""
     from designer.simulation.montecarlo import campaign
 
     mission, design = assessment.mission, assessment.design
@@ -260,5 +262,5 @@ def validate(assessment: Assessment, seeds: Sequence[int], *, pool=None, budget:
         return Validation(assessment, result, worst)
     from designer.prove import falsify
 
-    found = falsify.falsify(mission, design, budget=budget, assessment=assessment)
+    found = falsify.falsify(mission, design, budget=budget, space=space, directions=directions, assessment=assessment)
     return Validation(assessment, result, worst, found, falsify.worst_signal_run(mission, design, found))

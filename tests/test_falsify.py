@@ -1,62 +1,135 @@
-"""Falsification (designer/prove/falsify.py): the signals it searches, and what it finds on a design that
-fails (the paper's heuristic leaves X_a early) and on a certified one (it must not break it)."""
+"""Falsification (designer/prove/falsify.py): the sets it searches (ball, box, the ḡ-sphere's constants),
+the pieces aligned with the planned crossings, and what it finds on designs that fail (the paper's
+heuristic leaves X_a early; issue 21's lawn-mower design at 50 Hz re-enters the pad early under a
+constant push) and on a certified one (it must not break it)."""
 
 from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from designer.cli import main
+from designer.mission.model import parse_mission
 from designer.planning.heuristic import heuristic_design
+from designer.planning.phases import Design, Phase
 from designer.prove import falsify
+from designer.prove.validation import exit_levels, validate_run
 from designer.simulation.loop import simulate
 from designer.simulation.montecarlo import simulate_batch
-import yaml
 
 from factories import PAPER, mission, paper_bound, paper_dict, with_overrides
 
 GBAR = 0.06 * math.sqrt(3)  # DESIGN.md §1: the box [0, 0.06]³ lies in the ball of this radius
 COARSE = dict(simulation__dt=0.004)  # a 250 Hz loop: 4× fewer steps, to keep the searches fast
+LAWNMOWER = Path(__file__).resolve().parents[1] / "problems" / "lawnmower_survey.yaml"
 
 
 @settings(max_examples=50, deadline=None)
-@given(st.lists(st.floats(0.0, 1.0), min_size=3 * 5, max_size=3 * 5), st.booleans())
-def test_every_piece_lies_in_the_disturbance_set(values, ball):
+@given(st.lists(st.floats(0.0, 1.0), min_size=3 * 5, max_size=3 * 5), st.sampled_from(["ball", "box"]))
+def test_every_piece_lies_in_the_disturbance_set(values, space):
     m = mission()
-    signal = falsify._signals(m, np.array(values)[:, None], 5, ball)
+    signal = falsify.decode(m, np.reshape(values, (1, 5, 3)), space)
     assert signal.shape == (1, 5, 3)
-    if ball:
+    assert np.all(falsify.in_space(m, signal[0], space))
+    if space == "ball":
         assert np.all(np.linalg.norm(signal, axis=2) <= GBAR * (1 + 1e-12))
     else:
         assert np.all((signal >= 0.0) & (signal <= 0.06))
 
 
-def test_corners_reach_the_box_corners():
+@pytest.mark.parametrize("space", ["ball", "box"])
+def test_encode_inverts_decode_on_the_constants(space):
     m = mission()
-    corners = falsify._signals(m, falsify._corners(3, 2).T, 2, False)
-    assert {tuple(c) for c in corners[:, 0]} == {(a, b, c) for a in (0.0, 0.06) for b in (0.0, 0.06) for c in (0.0, 0.06)}
+    g = falsify.constants(m, space)
+    np.testing.assert_allclose(falsify.decode(m, falsify.encode(m, g, space), space), g, atol=1e-15)
 
 
-def test_a_signal_acts_only_from_its_piece_on():
-    # 10 pieces of 0.8825 s each; only piece 3 (from 2.6475 s) pushes: until then the run is the
-    # undisturbed one, bit for bit, and it differs after.
+def test_the_constants_are_the_sphere_and_the_box_corners():
+    m = mission()
+    g = falsify.constants(m, "both")
+    sphere, corners = g[:1000], g[1000:]
+    np.testing.assert_allclose(np.linalg.norm(sphere, axis=1), GBAR, rtol=1e-12)
+    assert {tuple(c) for c in corners} == {(a, b, c) for a in (0.0, 0.06) for b in (0.0, 0.06) for c in (0.0, 0.06)}
+    assert len(falsify.constants(m, "box")) == 8 and len(falsify.constants(m, "ball", 50)) == 50
+
+
+def test_the_directions_cover_the_circle_and_the_sphere_evenly():
+    circle = falsify.directions(2, 360)
+    angles = np.degrees(np.arctan2(circle[:, 1], circle[:, 0])) % 360
+    np.testing.assert_allclose(angles, np.arange(360), atol=1e-9)  # 1° apart, 0° first
+    sphere = falsify.directions(3, 1000)
+    np.testing.assert_allclose(np.linalg.norm(sphere, axis=1), 1.0, rtol=1e-12)
+    # Even cover: every direction's nearest neighbour within a factor 2 of the equal-area spacing
+    # √(4π/N), and no cap of 20° (solid angle 2π(1 − cos 20°)) empty of directions.
+    cosine = sphere @ sphere.T
+    np.fill_diagonal(cosine, -1.0)
+    nearest = np.arccos(cosine.max(axis=1))
+    spacing = math.sqrt(4 * math.pi / 1000)
+    assert spacing / 2 < nearest.min() and nearest.max() < 2 * spacing
+    probes = np.random.default_rng(1).standard_normal((2000, 3))
+    probes /= np.linalg.norm(probes, axis=1, keepdims=True)
+    assert np.degrees(np.arccos((probes @ sphere.T).max(axis=1))).max() < 20.0
+    other = falsify.directions(4, 20)
+    assert other.shape == (20, 4) and {tuple(r) for r in other[:8]} == {tuple(r) for r in np.vstack([np.eye(4), -np.eye(4)])}
+    np.testing.assert_allclose(np.linalg.norm(other, axis=1), 1.0)
+    with pytest.raises(ValueError, match="count must be ≥ 1"):
+        falsify.directions(2, 0)
+    with pytest.raises(ValueError, match="space must be one of ball, box, both"):
+        falsify.constants(mission(), "cube")
+
+
+def test_the_pieces_start_and_end_at_the_planned_crossings():
     m = mission(design__kind="heuristic")
     d = heuristic_design(m)
-    signal = np.zeros((1, 10, 3))
-    signal[0, 3] = (0.05, -0.02, 0.0)
-    pushed = simulate(m, d, disturbance="signal", signal=signal, record=False)
+    exits = [p.t1 for p in d.phases if p.kind == "A"][:-1] if d.phases[-1].kind == "A" else [p.t1 for p in d.phases if p.kind == "A"]
+    crossings = falsify.crossings(m, d)
+    for t in exits:  # every A → U1 switch of the table is a crossing (and the reference's own within a step)
+        assert np.min(np.abs(crossings - t)) < 1e-12
+    t = falsify.breakpoints(m, d, 30)
+    assert t[0] == 0.0 and t[-1] == pytest.approx(d.mission_time + m.simulation.settle) and len(t) - 1 >= 30
+    assert np.all(np.diff(t) >= m.simulation.dt)
+    for c in crossings:
+        if m.simulation.dt <= c <= t[-1] - m.simulation.dt:
+            assert np.min(np.abs(t - c)) < m.simulation.dt
+
+
+def test_an_aligned_signal_switches_exactly_at_its_breakpoint():
+    # A push only on the piece that starts at the first exit: until that step the run is the
+    # undisturbed one, bit for bit, and it differs after.
+    m = mission(design__kind="heuristic", **COARSE)
+    d = heuristic_design(m)
+    t = falsify.breakpoints(m, d, 4)
+    k = int(np.argmin(np.abs(t - d.phases[0].t1)))
+    signal = np.zeros((1, len(t) - 1, 3))
+    signal[0, k] = (0.05, -0.02, 0.0)
+    steps = falsify.per_step(m, d, t, signal)
+    first = int(np.argmax(np.any(steps[0] != 0.0, axis=1)))
+    assert first == math.ceil(t[k] / m.simulation.dt - 1e-9)
+    pushed = simulate(m, d, disturbance="signal", signal=steps, record=False)
     calm = simulate(m, d, disturbance="none", record=False)
-    start = pushed.t[-1] * 3 / 10
-    before = pushed.t <= start - 1e-9
-    np.testing.assert_array_equal(pushed.V[0][before], calm.V[0][before])
-    assert np.abs(pushed.V[0][~before] - calm.V[0][~before]).max() > 1e-6
-    zero = simulate(m, d, disturbance="signal", signal=np.zeros((1, 4, 3)), record=False)
-    np.testing.assert_array_equal(zero.V, calm.V)
+    np.testing.assert_array_equal(pushed.V[0][: first + 1], calm.V[0][: first + 1])
+    assert np.abs(pushed.V[0][first + 2 :] - calm.V[0][first + 2 :]).max() > 1e-6
+
+
+def test_the_sweep_scores_each_constant_as_validate_run_judges_it():
+    # Independent of the batch: each constant simulated alone and judged by validate_run's checks.
+    m = paper_bound(design__kind="heuristic", **COARSE)
+    d = heuristic_design(m)
+    found = falsify.sweep(m, d, "ball", 4)
+    levels = exit_levels(m, d)
+    for g, overrun, ratio in zip(found.g, found.overrun, found.V_ratio):
+        run = simulate(m, d, disturbance="signal", signal=g[None, None, :], record=False)
+        checks = {c.name: c for c in validate_run(m, run, 0, levels)}
+        dwell = min(checks[name].margin for name in ("stays_in_X_u", "stays_in_X_a"))
+        assert overrun == pytest.approx(-dwell, abs=1e-12) or (overrun > 0) == (dwell < 0)
+        assert (ratio > 1.0) == (checks["V_below_V_u"].margin < 0)
 
 
 def test_falsification_finds_the_heuristic_early_exit():
@@ -65,13 +138,62 @@ def test_falsification_finds_the_heuristic_early_exit():
     # as much as the worst of them.
     m = paper_bound(design__kind="heuristic", **COARSE)
     d = heuristic_design(m)
-    found = falsify.falsify(m, d, pieces=20, budget=120)
+    found = falsify.falsify(m, d, pieces=20, budget=120, directions=50)
     draws = simulate_batch(m, d, [0, 1, 2], "random")
     worst_draw = max(-min(row["margin"] for row in r.summary["stays"]) for r in draws)
     assert worst_draw > 0
     assert found.failed and found.overrun >= worst_draw
+    assert found.overrun >= found.sweep.overrun.max()  # the evolution starts from the worst constants
     assert found.within_certified_bound  # the bound on V holds even though the dwell check fails
-    assert found.evaluations >= 120 and found.V_signal.shape == (20, 3)
+    assert found.evaluations >= 120 + 58 and found.evaluations < 2 * 120 + 58 and found.V_signal.shape == (len(found.t) - 1, 3)
+
+
+#: Issue 21's design: lawnmower_survey.yaml at control_rate 50, certified (max V̄/V_u 0.326), as the
+#: optimiser made it on main f9d1eca. Frozen here so that the test keeps this situation whatever the
+#: design code becomes: on the return the agent runs ahead of its reference under a constant push,
+#: enters the pad early, and the first held correction pulls it out again.
+ISSUE_21 = (
+    ("A", 0.0, 2.6516176252037784, (-4.0, 5.0), (-1.0, 2.0000742852969484), math.nan, math.nan, 0.0012499999999999911, 1.539616641044977e-10),
+    ("U1", 2.6516176252037784, 0.8839163136759158, (-1.0, 2.0000742852969484), (-9.814708808472847e-10, 1.0), math.nan, math.nan, 1.539616641044977e-10, 7.835031387197418e-05),
+    ("U2", 3.535533938879694, 67.50000067463478, (-9.814708808472847e-10, 1.0), (20.00000000001819, 9.0), -9.814708808472847e-10, 108.00000000099966, 7.835031387197418e-05, 0.46765298074958406),
+    ("U3", 71.03553461351447, 15.083760993414133, (20.00000000001819, 9.0), (-3.8284271237623955, 5.171572876152947), math.nan, math.nan, 0.46765298074958406, 0.6967060404742883),
+)
+
+
+@pytest.fixture(scope="module")
+def issue_21():
+    """The mission at 50 Hz, the frozen design and its sweep of the 360 directions on the ḡ-sphere."""
+    data = with_overrides(yaml.safe_load(LAWNMOWER.read_text()), {"simulation.control_rate": 50})
+    m = parse_mission(data, source="lawnmower_survey.yaml", name="lawnmower_survey")
+    d = Design("optimised", tuple(Phase(kind, 0, *row) for kind, *row in ISSUE_21), (), True, certified=True)
+    return m, d, falsify.sweep(m, d, "ball")
+
+
+def test_the_sweep_finds_issue_21s_constant_push(issue_21):
+    # Issue 21: g = (−0.01237, 0.00686), ‖g‖ = ḡ, breaks stays_in_X_a by 1.427 s; 22 of the 360
+    # directions fail. The worst the sweep finds is that vector, to the 1° of its grid.
+    m, d, found = issue_21
+    assert len(found.g) == 360 and int(found.failures.sum()) == 22
+    g = found.g[found.worst]
+    assert np.linalg.norm(g) == pytest.approx(m.disturbance.gbar)
+    angle = math.degrees(math.atan2(g[1], g[0]))
+    assert angle == pytest.approx(math.degrees(math.atan2(0.00686, -0.01237)), abs=1.0)
+    assert found.overrun[found.worst] == pytest.approx(1.427, abs=2e-3)
+    run = simulate(m, d, disturbance="signal", signal=g[None, None, :], record=False)
+    checks = {c.name: c for c in validate_run(m, run, 0, exit_levels(m, d))}
+    assert checks["stays_in_X_a"].margin == pytest.approx(-found.overrun[found.worst], abs=1e-9)
+    assert found.V_ratio.max() < 1.0 and found.excess.max() <= 1e-9  # the bound on V holds: the dwell check fails
+
+
+def test_a_small_budget_falsifies_issue_21s_design(issue_21):
+    # The failing directions are scattered over 148°–212° (the sample phase at the re-entry decides):
+    # a 10° grid misses every one, a 3° grid holds four (156°, 174°, 186°, 204°). The search reports
+    # the failure with the overrun of its best constant or more.
+    m, d, found = issue_21
+    result = falsify.falsify(m, d, pieces=4, budget=16, space="ball", directions=120)
+    assert result.failed and result.overrun >= 1.0 and result.sweep.failures.any()
+    assert result.overrun >= result.sweep.overrun.max()
+    assert falsify.report(result)["constants"]["failures"] == int(result.sweep.failures.sum())
 
 
 @pytest.mark.parametrize("bound", ["sharp", "paper"])
@@ -86,19 +208,42 @@ def test_falsification_cannot_break_a_certified_design(bound):
     m = mission(dwell__bound=bound, **COARSE)
     d = optimised_design(m)
     assert d.certified and m.simulation.loop == "digital"
-    found = falsify.falsify(m, d, pieces=20, budget=100, ball=True)
+    found = falsify.falsify(m, d, pieces=20, budget=100, space="ball", directions=100)
     assert found.within_certified_bound and found.excess > -1e-6  # V = V̄ at t = 0: the check is live
     assert found.V_ratio < min(1.0, found.certified_ratio)
     data = falsify.report(found)
-    assert data["certified_bound"]["held"] and len(data["V_ratio"]["signal"]) == 20
+    assert data["certified_bound"]["held"] and len(data["V_ratio"]["signal"]) == len(found.t) - 1 >= 20
+    assert data["space"] == "ball" and data["constants"]["count"] == 100
 
 
 def test_validate_falsify_writes_its_report(tmp_path):
     out, path = tmp_path / "paper", tmp_path / "paper.yaml"
     path.write_text(yaml.safe_dump(with_overrides(paper_dict(), {"simulation.dt": 0.004})))
-    code = main(["validate", str(path), "--design", "heuristic", "--seeds", "2", "--falsify", "--budget", "40", "--out", str(out)])
+    code = main(["validate", str(path), "--design", "heuristic", "--seeds", "2", "--falsify", "--budget", "40",
+                 "--set", "box", "--out", str(out)])
     assert code == 1  # the heuristic leaves X_a early (fails the random draws and the search)
     data = json.loads((out / "validation.json").read_text())
     assert data["falsification"]["failed"] and data["falsification"]["dwell_overrun"]["worst"] > 0
+    assert data["falsification"]["space"] == "box" and data["falsification"]["constants"]["count"] == 8
     assert (out / "fig_falsification.png").stat().st_size > 10_000
-    assert main(["validate", str(PAPER), "--falsify", "--budget", "0", "--out", str(out)]) == 2
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--budget", "0"], "error: --budget must be ≥ 1, got 0"),
+    (["--directions", "0"], "error: --directions must be between 1 and 100000, got 0"),
+    (["--directions", "100001"], "error: --directions must be between 1 and 100000, got 100001"),
+    (["--directions", "-3"], "error: --directions must be between 1 and 100000, got -3"),
+    (["--directions", "many"], "invalid int value: 'many'"),
+    (["--set", "cube"], "invalid choice: 'cube'"),
+    (["--set", ""], "invalid choice: ''"),
+])
+def test_hostile_falsify_options_exit_2_with_one_line(tmp_path, capsys, args, needle):
+    # Checked before the mission is read; argparse's own refusals (a type or a choice) exit 2 too.
+    try:
+        code = main(["validate", str(PAPER), "--falsify", *args, "--out", str(tmp_path / "v")])
+    except SystemExit as exit_:
+        code = exit_.code
+    assert code == 2
+    err = capsys.readouterr().err
+    assert needle in err.strip().splitlines()[-1] and "Traceback" not in err
+    assert not (tmp_path / "v").exists()
