@@ -123,8 +123,8 @@ def test_designer_validate_certifies_once_and_its_writer_never_simulates(tmp_pat
     # One whole `designer validate --falsify` on 3 seeds (~8 s, most of it the figures and the search).
     certified, simulated = _count(monkeypatch, "designer.prove.certificate", "certify"), _count(monkeypatch, "designer.simulation.loop", "simulate")
     inside = _simulations_inside(monkeypatch, "write_validation", simulated)
-    args = ["validate", str(PAPER), "--seeds", "3", "--falsify", "--budget", "40", "--out", str(tmp_path / "v"), "--dpi", "30", "--quiet"]
+    args = ["validate", str(PAPER), "--seeds", "3", "--falsify", "--budget", "40", "--directions", "50", "--out", str(tmp_path / "v"), "--dpi", "30", "--quiet"]
     assert main(args) in (0, 1)
     assert len(certified) == 1 and [count for count, _, _ in inside] == [0]
-    # the random batch, the two worst cases, the worst run again, the search's generations and its worst signal
+    # the random batch, the two worst cases, the worst run again, the search's constants and generations, and its worst signal
     assert len(simulated) > 5

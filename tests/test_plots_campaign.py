@@ -48,13 +48,14 @@ def test_comparison_when_no_design_can_fly_shows_the_v_max_each_needs():
 def test_falsification_draws_the_worst_signal_and_its_run_against_the_certified_bound():
     from types import SimpleNamespace
 
-    from designer.prove.falsify import Falsification
+    from designer.prove.falsify import Falsification, Sweep
     from designer.simulation.loop import Run
     from factories import mission
 
     m = mission()
     signal = np.arange(3 * m.n, dtype=float).reshape(3, m.n) / 100.0
-    found = Falsification(np.linspace(0.0, 6.0, 4), signal, signal, 0.7, -0.1, 0.9, -0.05, 40, "box")
+    sweep = Sweep(np.zeros((1, m.n)), np.zeros(1), np.zeros(1), np.zeros(1))
+    found = Falsification(np.linspace(0.0, 6.0, 4), signal, signal, 0.7, -0.1, 0.9, -0.05, 40, "box", sweep)
     t = np.linspace(0.0, 6.0, 61)
     V = 0.01 + 0.001 * t
     run = Run(t, None, None, np.zeros((t.size, m.n)), V[None], (t < 3.0)[None], (0,), "signal", ())
