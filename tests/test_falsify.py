@@ -81,6 +81,8 @@ def test_the_directions_cover_the_circle_and_the_sphere_evenly():
     np.testing.assert_allclose(np.linalg.norm(other, axis=1), 1.0)
     with pytest.raises(ValueError, match="count must be ≥ 1"):
         falsify.directions(2, 0)
+    with pytest.raises(ValueError, match="count must be ≥ 1, got 0"):
+        falsify.constants(mission(), "ball", 0)
     with pytest.raises(ValueError, match="space must be one of ball, box, both"):
         falsify.constants(mission(), "cube")
 

@@ -160,7 +160,7 @@ def constants(mission: Mission, space: str = "both", count: int | None = None) -
     n, dist = mission.n, mission.disturbance
     rows = []
     if "ball" in _spaces(space):
-        rows.append(dist.gbar * directions(n, count or DIRECTIONS.get(n, DIRECTIONS_OTHER)))
+        rows.append(dist.gbar * directions(n, DIRECTIONS.get(n, DIRECTIONS_OTHER) if count is None else count))
     if "box" in _spaces(space):
         bits = (np.arange(2**n)[:, None] >> np.arange(n)) & 1
         rows.append(np.where(bits == 1, dist.high, dist.low).astype(float))
