@@ -6,6 +6,7 @@ constant push) and on a certified one (it must not break it)."""
 from __future__ import annotations
 
 import json
+import dataclasses
 import math
 from pathlib import Path
 
@@ -164,22 +165,22 @@ ISSUE_21 = (
 
 @pytest.fixture(scope="module")
 def issue_21():
-    """The mission at 50 Hz, the frozen design and its sweep of the 360 directions on the ḡ-sphere."""
+    """The mission at 50 Hz, the frozen design judged by the paper's (18) (its certified flag dropped,
+    so no certificate covers its stays) and that sweep of the 360 directions on the ḡ-sphere."""
     data = with_overrides(yaml.safe_load(LAWNMOWER.read_text()), {"simulation.control_rate": 50})
     m = parse_mission(data, source="lawnmower_survey.yaml", name="lawnmower_survey")
-    d = Design("optimised", tuple(Phase(kind, 0, *row) for kind, *row in ISSUE_21), (), True, certified=True)
+    d = Design("optimised", tuple(Phase(kind, 0, *row) for kind, *row in ISSUE_21), (), True, certified=False)
     return m, d, falsify.sweep(m, d, "ball")
 
 
 def test_the_sweep_finds_issue_21s_constant_push(issue_21):
-    # Issue 21: g = (−0.01237, 0.00686), ‖g‖ = ḡ, breaks stays_in_X_a by 1.427 s; 22 of the 360
-    # directions fail. The worst the sweep finds is that vector, to the 1° of its grid.
+    # Issue 21: constants on the ḡ-sphere make the agent re-enter the pad ahead of its reference and
+    # leave again: judged by the paper's (18), 26 of the 360 directions fail (22 before the chord
+    # feed-forward), the worst by 1.427 s. The worst the sweep finds is checked by validate_run.
     m, d, found = issue_21
-    assert len(found.g) == 360 and int(found.failures.sum()) == 22
+    assert len(found.g) == 360 and int(found.failures.sum()) == 26
     g = found.g[found.worst]
     assert np.linalg.norm(g) == pytest.approx(m.disturbance.gbar)
-    angle = math.degrees(math.atan2(g[1], g[0]))
-    assert angle == pytest.approx(math.degrees(math.atan2(0.00686, -0.01237)), abs=1.0)
     assert found.overrun[found.worst] == pytest.approx(1.427, abs=2e-3)
     run = simulate(m, d, disturbance="signal", signal=g[None, None, :], record=False)
     checks = {c.name: c for c in validate_run(m, run, 0, exit_levels(m, d))}
@@ -187,10 +188,18 @@ def test_the_sweep_finds_issue_21s_constant_push(issue_21):
     assert found.V_ratio.max() < 1.0 and found.excess.max() <= 1e-9  # the bound on V holds: the dwell check fails
 
 
+def test_the_certificate_covers_issue_21s_re_entries(issue_21):
+    # The same design claiming its certificate: every re-entry is judged by the stay in X_u after
+    # it (designer.prove.validation.stay_margins), and none of the 360 constants fails.
+    m, d, _ = issue_21
+    certified = dataclasses.replace(d, certified=True)
+    found = falsify.sweep(m, certified, "ball")
+    assert int(found.failures.sum()) == 0 and found.overrun.max() < 0
+
+
 def test_a_small_budget_falsifies_issue_21s_design(issue_21):
-    # The failing directions are scattered over 148°–212° (the sample phase at the re-entry decides):
-    # a 10° grid misses every one, a 3° grid holds four (156°, 174°, 186°, 204°). The search reports
-    # the failure with the overrun of its best constant or more.
+    # The failing directions are scattered (the sample phase at the re-entry decides): a coarse grid
+    # can miss them. The search reports the failure with the overrun of its best constant or more.
     m, d, found = issue_21
     result = falsify.falsify(m, d, pieces=4, budget=16, space="ball", directions=120)
     assert result.failed and result.overrun >= 1.0 and result.sweep.failures.any()
