@@ -346,8 +346,9 @@ def test_digital_control_rate_must_divide_the_step():
 
 def test_the_ideal_agent_is_simulated_bit_for_bit_as_before(one_cycle):
     # Without ``vehicle:`` the loop must be the paper's ideal agent exactly as before the lagged
-    # vehicle existed: a hash of every run array and exact values, from main at f9d1eca.
-    # Regenerate: git checkout f9d1eca; the two simulations below, hashing V, x, x_hat, gps in order.
+    # vehicle existed: a hash of every run array and exact values, from 6beb32d (the digital loop with
+    # the chord feed-forward, before the vehicle was merged).
+    # Regenerate: git checkout 6beb32d; the two simulations below, hashing V, x, x_hat, gps in order.
     import hashlib
 
     m, d = one_cycle
@@ -355,6 +356,6 @@ def test_the_ideal_agent_is_simulated_bit_for_bit_as_before(one_cycle):
     digest = hashlib.sha256()
     for a in (run.V, run.x, run.x_hat, run.gps):
         digest.update(np.ascontiguousarray(a).tobytes())
-    assert digest.hexdigest() == "3c1fd64b12e10c717a83d2dff7b9eea70ba2e121088174c933639349ba6f1373"
-    assert run.V[1, 3000] == float.fromhex("0x1.102205ac47dfep-7") and run.command_gap is None
-    assert simulate(m, d, disturbance="worst_e1", record=False).V.max() == float.fromhex("0x1.3bf0486203f31p-3")
+    assert digest.hexdigest() == "52599f30cee120c6f83b3f7a0a9d81ec7c23d5262935f3c6ace73c1ce82e82f8"
+    assert run.V[1, 3000] == float.fromhex("0x1.083e6851eb597p-7") and run.command_gap is None
+    assert simulate(m, d, disturbance="worst_e1", record=False).V.max() == float.fromhex("0x1.3086ab94b2835p-3")

@@ -94,6 +94,9 @@ NON_DEFAULT = {
     "path.shape": {"path": {"shape": "polyline", "points": [[2.0, 0.0], [0.0, 2.0], [-2.0, 0.0]]}},
     "path.center": {"path.center": [0.1, 0.0]},
     "path.radius": {"path.radius": 2.5},
+    "path.corner_radius": {"path": {"shape": "polyline", "points": [[2.0, 0.0], [0.0, 2.0], [-2.0, 0.0]], "corner_radius": 0.3}},
+    "export.origin": {"export.origin": [47.37, 8.54, 408.0]},
+    "vehicle": {"vehicle": {"velocity_lag": 0.05, "a_max": 500.0}},
     "dynamics.A": {"dynamics.A": 0.4},
     "disturbance.kind": {"disturbance.kind": "uniform"},  # its only choice
     "disturbance.low": {"disturbance.low": -0.01},

@@ -12,6 +12,7 @@ solved with, designer.planning.optimise.search).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from designer.mission.model import Mission
