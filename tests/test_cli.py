@@ -83,7 +83,8 @@ def test_check_accepts_the_paper(capsys):
     "overrides, needle",
     [
         ({"gps.radius": -1}, "gps.radius: must be > 0, got -1"),
-        ({"design.colour": "red"}, "design.colour: unknown key"),
+        ({"design.colour": "red"}, "design: unknown key 'colour' (valid keys: "),
+        ({"design.vmax": 3.0, "design.v_max": ...}, "design: unknown key 'vmax' — did you mean 'v_max'?"),
         ({"bounds.V_l": 1.0}, "bounds.V_l: must be < V_u"),
     ],
 )

@@ -83,8 +83,8 @@ def _text(content: str):
 
 # (id, edit of the paper file's text, field the message must name (None: file-level), phrase)
 BAD = [
-    ("unknown-top", _replace("name: paper\n", "name: paper\ncolour: red\n"), "colour", "unknown key"),
-    ("unknown-nested", _replace("  radius: 1.0\n", "  radius: 1.0\n  colour: red\n"), "gps.colour", "unknown key"),
+    ("unknown-top", _replace("name: paper\n", "name: paper\ncolour: red\n"), None, "unknown key 'colour' (valid keys"),
+    ("unknown-nested", _replace("  radius: 1.0\n", "  radius: 1.0\n  colour: red\n"), "gps", "unknown key 'colour' (valid keys"),
     ("string-for-number", _replace("  radius: 1.0\n", "  radius: one\n"), "gps.radius", "must be a number"),
     ("quoted-number", _replace("  radius: 1.0\n", "  radius: '1.0'\n"), "gps.radius", "must be a number"),
     ("list-for-number", _replace("v_max: 10.0", "v_max: [10.0]"), "design.v_max", "must be a number"),
@@ -150,13 +150,13 @@ BAD = [
     ("bounds-not-number", _overrides(map__bounds={"noise": [0.01, "big"]}), "map.bounds.noise", "item 1: must be a number"),
     ("bounds-not-list", _overrides(map__bounds={"noise": 0.1}), "map.bounds.noise", "must be a list"),
     ("bounds-nan", _replace("  grid: 50\n", "  grid: 50\n  bounds: {noise: [.nan, 1.0]}\n"), "map.bounds.noise", "must be finite"),
-    ("bounds-unknown-key", _overrides(map__bounds={"lengthscale": [0.5, 0.8]}), "map.bounds.lengthscale", "unknown key"),
+    ("bounds-unknown-key", _overrides(map__bounds={"lengthscale": [0.5, 0.8]}), "map.bounds", "unknown key 'lengthscale' — did you mean 'length_scale'?"),
     ("bounds-not-mapping", _overrides(map__bounds=[0.5, 0.8]), "map.bounds", "must be a mapping"),
     ("hyperparameters-missing-key", _overrides(map__hyperparameters={"amplitude": 2.0, "length_scale": 1.0}), "map.hyperparameters.noise", "is required"),
     ("hyperparameters-zero", _overrides(map__hyperparameters={"amplitude": 2.0, "length_scale": 0.0, "noise": 0.05}), "map.hyperparameters.length_scale", "must be > 0"),
     ("hyperparameters-negative", _overrides(map__hyperparameters={"amplitude": -2.0, "length_scale": 1.0, "noise": 0.05}), "map.hyperparameters.amplitude", "must be > 0"),
     ("hyperparameters-noise-zero", _overrides(map__hyperparameters={"amplitude": 2.0, "length_scale": 1.0, "noise": 0}), "map.hyperparameters.noise", "must be > 0"),
-    ("hyperparameters-unknown-key", _overrides(map__hyperparameters={"amplitude": 2.0, "length_scale": 1.0, "noise": 0.05, "mean": 1.0}), "map.hyperparameters.mean", "unknown key"),
+    ("hyperparameters-unknown-key", _overrides(map__hyperparameters={"amplitude": 2.0, "length_scale": 1.0, "noise": 0.05, "mean": 1.0}), "map.hyperparameters", "unknown key 'mean' (valid keys"),
     ("hyperparameters-with-bounds", _overrides(map__hyperparameters={"amplitude": 2.0, "length_scale": 1.0, "noise": 0.05}, map__bounds={"noise": [0.01, 0.1]}),
      "map.hyperparameters", "cannot be combined with map.bounds"),
     ("input-noise-choice", _overrides(map__input_noise="estimated"), "map.input_noise", "must be one of observed, corrected, design, got 'estimated'"),

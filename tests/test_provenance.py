@@ -76,3 +76,48 @@ def test_reproduce_without_provenance_exits_2(tmp_path, capsys):
     (tmp_path / "summary.json").write_text('{"design": {}}')
     assert main(["reproduce", str(tmp_path)]) == 2
     assert "no summary.json with a provenance block" in capsys.readouterr().err
+
+
+def _git(*args, cwd):
+    import subprocess
+
+    subprocess.run(["git", *args], cwd=cwd, check=True, capture_output=True,
+                   env={"GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t", "GIT_COMMITTER_NAME": "t",
+                        "GIT_COMMITTER_EMAIL": "t@t", "HOME": str(cwd), "PATH": __import__("os").environ["PATH"]})
+
+
+def test_git_commit_is_read_in_a_clone_and_in_a_worktree_and_marks_changes(tmp_path):
+    import shutil
+    import subprocess
+
+    from designer.report.provenance import git_commit
+
+    if shutil.which("git") is None:
+        pytest.skip("git is not installed")
+    repo = tmp_path / "repo"
+    (repo / "designer").mkdir(parents=True)
+    (repo / "designer" / "x.py").write_text("a = 1\n")
+    _git("init", "-q", cwd=repo)
+    _git("add", ".", cwd=repo)
+    _git("commit", "-q", "-m", "one", cwd=repo)
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True, text=True).stdout.strip()
+    assert len(head) == 40 and (repo / ".git").is_dir()
+    assert git_commit(repo) == head
+    (repo / "designer" / "x.py").write_text("a = 2\n")
+    assert git_commit(repo) == head + "+dirty"
+    _git("worktree", "add", "-q", str(tmp_path / "wt"), "-b", "side", cwd=repo)
+    assert (tmp_path / "wt" / ".git").is_file()  # a worktree's .git is a file naming the real one
+    assert git_commit(tmp_path / "wt") == head
+    # a folder inside a work tree (an installed package, say) is not the top of one: no commit
+    assert git_commit(repo / "designer") is None
+    assert git_commit(tmp_path) is None
+
+
+def test_git_commit_of_this_checkout_is_recorded():
+    from designer.mission.model import load_mission
+    from designer.report.provenance import provenance
+
+    if not (ROOT / ".git").exists():
+        pytest.skip("designer does not run from a git checkout")
+    commit = provenance(load_mission(PAPER), kind="heuristic", seeds=[0])["git_commit"]
+    assert commit is not None and len(commit.split("+")[0]) == 40

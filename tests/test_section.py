@@ -38,9 +38,9 @@ def test_a_null_is_not_given_and_a_missing_key_is_required():
 def test_done_refuses_the_first_key_nobody_took_listing_the_valid_ones():
     s = Section({"b": 1, "a": 2, "colour": 3}, "sec", "x.yaml")
     s.raw("b"), s.raw("a")
-    assert _refusal(s.done) == "x.yaml: sec.colour: unknown key (valid keys: a, b)"
+    assert _refusal(s.done) == "x.yaml: sec: unknown key 'colour' (valid keys: a, b)"
     t = Section({1: 2}, "", "x.yaml")
-    assert _refusal(t.done) == "x.yaml: 1: unknown key (valid keys: )"
+    assert _refusal(t.done) == "x.yaml: unknown key 1 (valid keys: )"
 
 
 @pytest.mark.parametrize("value, message", [

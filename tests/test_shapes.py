@@ -103,7 +103,7 @@ BOX = {"shape": "box", "lower": [-2.6, -2.6], "upper": [-0.2, -0.2]}
         ("lawnmower_field", {"path.over.vertices": [[0.3, 0.3], [3.5, 3.0], [3.5, 0.3], [0.3, 3.0]]}, "path.over.vertices", "intersect"),
         ("lawnmower_field", {"path.direction": "x"}, "path.direction", "rectangle"),
         ("lawnmower_field", {"path.over.shape": "circle"}, "path.over.shape", "must be one of"),
-        ("lawnmower_field", {"path.colour": "red"}, "path.colour", "unknown key"),
+        ("lawnmower_field", {"path.colour": "red"}, "path", "unknown key 'colour' (valid keys"),
         ("lawnmower_field", {"path.over.vertices": [[-1.0, -1.0], [3.5, 0.3], [4.0, 2.6]]}, "path", "enters the GPS region"),
         ("lawnmower_field", {"design.cushion_depth": 1.5}, "design.cushion_depth", "does not fit"),
         ("lawnmower_field", {"field.sources": [[1.0, 2.0, 3.0, 4.0]]}, "field.sources", "[x, y, intensity]"),

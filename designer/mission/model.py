@@ -169,7 +169,7 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     design_settings = read_design(top.section("design"), gps, V_u)
     ss = top.section("sensor")
     sensor = read_sensor(ss)
-    simulation = read_simulation(top.section("simulation"), A, k1, k2)
+    simulation = read_simulation(top.section("simulation", required=False), A, k1, k2)
     if sensor.rate * simulation.dt > 1.0:
         ss.fail(f"must be ≤ 1/simulation.dt = {1.0 / simulation.dt:g} Hz (one sample per simulation step at most), "
                 f"got {sensor.rate:g}", "rate")

@@ -8,6 +8,7 @@ import math
 from typing import Any, Callable
 
 from designer.mission.errors import MissionError, kind, show
+from designer.mission.keys import closest, misspelling
 from designer.mission.limits import LIMITS, MAGNITUDE
 
 
@@ -45,14 +46,22 @@ class Section:
         self.taken.add(key)
         if key not in self.data or self.data[key] is None:
             if default is ...:
-                self.fail("is required", key)
+                self._missing(key)
             return default
         return self.data[key]
+
+    def _missing(self, key: str) -> None:
+        """Refuse the missing required ``key``: by the typo that stands for it when one does (a
+        typo hides the cause behind "is required"), else as required."""
+        typo = misspelling(key, self.data)
+        if typo is not None:
+            self.fail(f"unknown key {typo!r} — did you mean {key!r}?")
+        self.fail("is required", key)
 
     def section(self, key: str, required: bool = True) -> "Section":
         """The reader of the mapping under ``key``."""
         if required and key not in self.data:
-            self.fail("is required", key)
+            self._missing(key)
         return type(self)(self.raw(key, {}), self.name(key), self.source)
 
     def at(self, key: str, i: int, value: Any) -> "Section":
@@ -152,12 +161,15 @@ class Section:
         return tuple(tuple(scalar if i == j else 0.0 for j in range(n)) for i in range(n))
 
     def done(self) -> None:
-        """Refuse the first key nobody took, listing the valid ones."""
+        """Refuse the first key nobody took: with the valid key it most likely misspells, else
+        listing the valid ones (``design: unknown key 'vmax' — did you mean 'v_max'?``)."""
         unknown = [k for k in self.data if k not in self.taken]
         if unknown:
-            valid = ", ".join(sorted(self.taken))
             key = unknown[0]
-            self.fail(f"unknown key (valid keys: {valid})", show(key)[1:-1] if isinstance(key, str) else show(key))
+            guess = closest(key, self.taken) if isinstance(key, str) else None
+            if guess is not None:
+                self.fail(f"unknown key {show(key)} — did you mean {guess!r}?")
+            self.fail(f"unknown key {show(key)} (valid keys: {', '.join(sorted(self.taken))})")
 
 
 def number(value: Any, fail: Callable[[str], None], magnitude: float = MAGNITUDE) -> float:

@@ -123,20 +123,27 @@ def mission_yaml(mission: Mission) -> str:
     return yaml.dump(resolved_mission(mission), Dumper=Dumper, sort_keys=False, allow_unicode=True, width=100)
 
 
-def _git_commit() -> str | None:
-    """The commit of the checkout designer runs from (``+dirty`` with uncommitted changes), or None."""
-    root = Path(__file__).resolve().parents[1]
+def git_commit(root: Path = Path(__file__).resolve().parents[2]) -> str | None:
+    """The commit of the checkout at ``root`` (default: the folder holding the ``designer``
+    package), ``+dirty`` with uncommitted changes; None unless ``root`` is the top of a git work tree
+    (an installed designer inside some other repository is not that repository's commit).
+
+    ``.git`` is a folder in a clone and a file in a worktree made by ``git worktree add``; git
+    itself is asked, so both count.
+    """
     if not (root / ".git").exists():
         return None
     try:
-        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5)
+        top = subprocess.run(["git", "-C", str(root), "rev-parse", "--show-toplevel", "HEAD"],
+                             capture_output=True, text=True, timeout=5)
         dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
                                capture_output=True, text=True, timeout=5)
     except (OSError, subprocess.SubprocessError):
         return None
-    if head.returncode != 0:
+    lines = top.stdout.splitlines()
+    if top.returncode != 0 or len(lines) != 2 or Path(lines[0]).resolve() != root.resolve():
         return None
-    return head.stdout.strip() + ("+dirty" if dirty.returncode == 0 and dirty.stdout.strip() else "")
+    return lines[1] + ("+dirty" if dirty.returncode == 0 and dirty.stdout.strip() else "")
 
 
 def _ipopt_version() -> str | None:
@@ -187,7 +194,7 @@ def provenance(mission: Mission, *, kind: str, seeds: list[int], command: list[s
     """
     return {
         **versions(),
-        "git_commit": _git_commit(),
+        "git_commit": git_commit(),
         "platform": platform.platform(),
         "command": list(sys.argv if command is None else command),
         "timestamp": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
