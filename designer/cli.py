@@ -4,7 +4,7 @@ Exit codes: 0 success; 1 the run completed but validation failed (or, for reprod
 differs); 2 bad input, an infeasible mission or an output folder designer may not write (a one-line
 message on stderr, never a traceback); 3 an internal error (one line naming the cause; the traceback
 goes to ``designer-error.log`` in the output folder, or to stderr with ``--debug``); 130 interrupted
-by Ctrl-C (nothing half-written).
+by Ctrl-C (nothing half-written); 141 the reader of the output closed it (``| head``), quietly.
 
 Messages go through :mod:`logging` on the ``designer`` logger: ``--quiet`` shows only warnings and
 errors, ``--verbose`` adds debug lines. Progress lines are logged at INFO, so code that prints
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 import traceback
 from pathlib import Path
@@ -29,6 +30,8 @@ from designer.progress import quiet
 from designer.report import outputs
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+#: A closed stdout (``designer check x.yaml | head -1``): the shell's status of a process ended by SIGPIPE.
+EXIT_CLOSED_PIPE = 141
 #: Most disturbance seeds one command simulates (validate, compare, map --seeds), and most processes.
 MAX_SEEDS, MAX_JOBS = 10_000_000, 256
 #: Longest message printed (a message should name the field, not repeat the whole input).
@@ -49,7 +52,8 @@ class ArgumentError(ValueError):
 DESCRIPTION = ("Design, optimise and prove GPS-switching trajectories for an agent mapping a scalar field "
                "in a GPS-denied region.")
 EPILOG = ("exit codes: 0 done and validated; 1 done, but a validation check failed (reproduce: a number "
-          "differs); 2 bad input, an infeasible mission or a refused output folder; 3 internal error; 130 interrupted")
+          "differs); 2 bad input, an infeasible mission or a refused output folder; 3 internal error; 130 interrupted; "
+          "141 the output's reader closed it. -q, -v and --debug go before or after the command.")
 
 
 def _silent() -> bool:
@@ -82,9 +86,7 @@ def configure_logging(verbose: bool = False, quiet: bool = False) -> None:
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="designer", description=DESCRIPTION, epilog=EPILOG)
     parser.add_argument("--version", action="version", version=f"designer {__version__}")
-    talk = parser.add_mutually_exclusive_group()
-    talk.add_argument("-q", "--quiet", action="store_true", help="only warnings and errors on stderr (no progress)")
-    talk.add_argument("-v", "--verbose", action="store_true", help="also debug messages on stderr")
+    _global_options(parser, False)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     run = sub.add_parser("run", help="design, simulate, validate and map a mission; write results/<mission>/")
     run.add_argument("mission", type=Path, help="mission YAML file")
@@ -146,9 +148,30 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--jobs", type=int, help="worker processes of a local Dask cluster (default: one per core; 1: this process)")
     sw.add_argument("--scheduler", help="run on the existing Dask cluster at this address (tcp://HOST:PORT)")
     sw.add_argument("--resume", action="store_true", help="keep the rows of an earlier run of this sweep in --out; compute the rest")
-    for command in sub.choices.values():  # --quiet after the command too (as before it)
-        command.add_argument("--quiet", dest="quiet_here", action="store_true", help="only warnings and errors on stderr (no progress)")
+    for command in sub.choices.values():  # the global options after the command too (as before it)
+        _global_options(command, argparse.SUPPRESS)
     return parser
+
+
+def _global_options(parser: argparse.ArgumentParser, default) -> None:
+    """-q, -v and --debug on ``parser``: the main one (``default`` False) or a command's (``default``
+    SUPPRESS, so that an option not given after the command keeps its value from before it)."""
+    talk = parser.add_mutually_exclusive_group()
+    talk.add_argument("-q", "--quiet", action="store_true", default=default, help="only warnings and errors on stderr (no progress)")
+    talk.add_argument("-v", "--verbose", action="store_true", default=default, help="also debug messages on stderr")
+    parser.add_argument("--debug", action="store_true", default=default,
+                        help="on an internal error, the traceback on stderr instead of in designer-error.log")
+
+
+def _closed_pipe() -> int:
+    """The reader of stdout went away (``designer check x.yaml | head -1``): end quietly with the
+    shell's status for a closed pipe; stdout is pointed at /dev/null so that Python's own flush
+    at exit does not fail on it again."""
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (OSError, ValueError):  # a stdout without a file descriptor (a test's capture): nothing to flush
+        pass
+    return EXIT_CLOSED_PIPE
 
 
 def _load(path: Path) -> Mission:
@@ -222,6 +245,7 @@ def cmd_run(args) -> int:
         ("dwell", f"{s['dwell']['bound']} bound, λ_a {s['dwell']['lambda_a']:g}, "
                   + (f"μ(A) {s['dwell']['grow']:g}" if s['dwell']['bound'] == "sharp" else f"λ_u {s['dwell']['lambda_u']:g}")
                   + f", Δt_a ≥ {s['dwell']['dt_a_min']:.4f} s, Δt_u ≤ {s['dwell']['dt_u_max']:.4f} s"),
+        ("bounds", f"V_u {mission.V_u:.4g} m² (‖x − x̂‖ ≤ √(2·V_u) = {mission.max_position_error:.4g} m), V_l {mission.V_l:.4g} m²"),
         ("simulation", f"max V/V_u {v['max_V_ratio']:.3f}, {v['dwell_violations']} dwell violations, {v['gps_flickers']} GPS flickers"),
         ("map", f"{mp['measurements']} samples; nRMSE grid/band: "
                 + ", ".join(f"{k} {mp[k]['nrmse']:.3f}/{mp[k]['nrmse_band']:.3f}" for k in mp if isinstance(mp[k], dict))),
@@ -427,16 +451,22 @@ def _figure_output(args):
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    debug = "--debug" in argv  # accepted anywhere on the line: a traceback on stderr instead of the log
-    args = _parser().parse_args([a for a in argv if a != "--debug"])
-    args.quiet = args.quiet or args.quiet_here
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if args.quiet and args.verbose:
+        parser.error("argument -q/--quiet: not allowed with argument -v/--verbose")
+    debug = args.debug
     configure_logging(verbose=args.verbose, quiet=args.quiet)
     interrupt.install()
     try:
         commands = {"run": cmd_run, "check": cmd_check, "validate": cmd_validate, "compare": cmd_compare, "map": cmd_map,
                     "sweep": cmd_sweep, "reproduce": cmd_reproduce, "export": cmd_export}
         with _figure_output(args), quiet(args.quiet):
-            return commands[args.command](args)
+            code = commands[args.command](args)
+            sys.stdout.flush()  # a closed pipe is found here, not in Python's flush at exit
+            return code
+    except BrokenPipeError:
+        return _closed_pipe()
     except (ArgumentError, MissionError, InfeasibleDesign, ClusterError) as exc:
         _say(f"error: {exc}")
         return EXIT_BAD_INPUT

@@ -23,12 +23,19 @@ def _single_threaded_blas():
 @pytest.fixture(scope="session")
 def paper_run(tmp_path_factory):
     """`designer run` of the paper's mission, heuristic design: (exit code, results folder); shared by
-    the command-line and provenance tests."""
+    the command-line and provenance tests. The table it printed is kept beside the folder, in
+    ``stdout.txt``."""
+    import contextlib
+    import io
+
     from designer.cli import main
     from factories import PAPER
 
     out = tmp_path_factory.mktemp("results") / "paper"
-    code = main(["run", str(PAPER), "--out", str(out), "--design", "heuristic"])
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        code = main(["run", str(PAPER), "--out", str(out), "--design", "heuristic"])
+    (out.parent / "stdout.txt").write_text(printed.getvalue(), encoding="utf-8")
     return code, out
 
 

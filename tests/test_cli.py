@@ -43,6 +43,13 @@ def test_run_writes_the_summary_contract(paper_run):
     assert all({"name", "passed", "margin"} <= set(c) for c in summary["validation"]["checks"])
 
 
+def test_run_table_shows_V_u_both_ways(paper_run):
+    _, out = paper_run
+    table = (out.parent / "stdout.txt").read_text(encoding="utf-8")
+    # V_u = 0.2025 m² allows ‖x − x̂‖ ≤ √(2 · 0.2025) = √0.405 = 0.6364 m
+    assert "  bounds      V_u 0.2025 m² (‖x − x̂‖ ≤ √(2·V_u) = 0.6364 m), V_l 0.0001 m²" in table.splitlines()
+
+
 def test_run_writes_phase_table_and_figures(paper_run):
     _, out = paper_run
     summary = json.loads((out / "summary.json").read_text())
@@ -155,6 +162,55 @@ def test_quiet_silences_progress_and_warnings_still_show(tmp_path, capsys):
     # after the command too
     assert main(["check", str(low), "--quiet"]) == 0 and cli._silent()
     main(["check", str(low)])
+
+
+@pytest.mark.parametrize("argv, quiet, verbose", [
+    (["-q", "check", "M"], True, False), (["check", "M", "-q"], True, False), (["check", "-q", "M"], True, False),
+    (["--quiet", "check", "M"], True, False), (["check", "M", "--quiet"], True, False),
+    (["-v", "check", "M"], False, True), (["check", "M", "-v"], False, True), (["check", "M", "--verbose"], False, True),
+    (["check", "M"], False, False),
+])
+def test_global_options_go_on_either_side_of_the_command(argv, quiet, verbose):
+    from designer.cli import _parser
+
+    args = _parser().parse_args(argv)
+    assert (args.quiet, args.verbose, args.debug) == (quiet, verbose, False)
+    for where in (0, len(argv)):
+        assert _parser().parse_args([*argv[:where], "--debug", *argv[where:]]).debug
+
+
+@pytest.mark.parametrize("argv", [["-q", "check", "M", "-v"], ["-v", "run", "M", "--quiet"], ["check", "M", "-q", "-v"]])
+def test_quiet_and_verbose_together_are_refused_on_either_side(argv, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    assert exit_.value.code == 2 and "not allowed with" in capsys.readouterr().err
+
+
+def test_debug_is_in_the_help():
+    from designer.cli import _parser
+
+    import argparse
+
+    parser = _parser()
+    assert "--debug" in parser.format_help()
+    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices
+    for name, sub in commands.items():
+        assert all(flag in sub.format_help() for flag in ("--debug", "--quiet", "--verbose")), name
+
+
+def test_a_closed_pipe_ends_quietly_and_leaves_no_log(tmp_path):
+    import os
+
+    read, write = os.pipe()
+    os.close(read)  # the reader is gone before designer writes (`designer check x.yaml | head -0`)
+    try:
+        proc = subprocess.run([sys.executable, "-m", "designer", "check", str(PAPER)], stdout=write,
+                              stderr=subprocess.PIPE, text=True, cwd=ROOT, env={**os.environ, "TMPDIR": str(tmp_path)},
+                              timeout=300)
+    finally:
+        os.close(write)
+    assert proc.returncode in (0, 141) and proc.stderr == ""
+    assert list(tmp_path.iterdir()) == []  # no designer-error-*.log
 
 
 def test_check_show_prints_a_mission_that_reads_back_equal(capsys):

@@ -71,6 +71,7 @@ def test_report_holds_the_run(folder):
         if isinstance(metrics, dict):
             assert model in page and f"{metrics['nrmse_band']:.4g}" in page
     assert "µg/m³" in page  # the field's unit
+    assert "√(2·V_u) = 0.6364 m" in page  # V_u = 0.2025 m² as the position error it allows, √0.405 m
     assert (folder / TIMELINE).stat().st_size > 20_000
 
 

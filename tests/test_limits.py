@@ -20,13 +20,16 @@ from factories import ROOT, paper_dict, with_overrides
 
 LAWNMOWER = ROOT / "problems" / "lawnmower_field.yaml"
 #: The one a mission must hold for its key to be read at all (the paper has no lawn mower and fits its map).
-NEEDS = {"path.spacing": LAWNMOWER, **{f"map.hyperparameters.{k}": "fixed" for k in ("amplitude", "length_scale", "noise")}}
+NEEDS = {"path.spacing": LAWNMOWER, "bounds.max_position_error": "no V_u",
+         **{f"map.hyperparameters.{k}": "fixed" for k in ("amplitude", "length_scale", "noise")}}
 
 
 def _base(key: str) -> dict:
     need = NEEDS.get(key)
     if need == "fixed":
         return with_overrides(paper_dict(), {"map.hyperparameters": {"amplitude": 1.0, "length_scale": 1.0, "noise": 0.1}})
+    if need == "no V_u":  # max_position_error stands for V_u
+        return with_overrides(paper_dict(), {"bounds.V_u": ...})
     return yaml.safe_load(need.read_text()) if need else paper_dict()
 
 

@@ -138,7 +138,23 @@ BAD = [
     # cushion depth must be ≥ 2√V_u = 0.9 m (DESIGN.md §3).
     ("cushion-too-shallow", _replace("# cushion_depth: 0.9", "cushion_depth: 0.5"), "design.cushion_depth", "2√V_u"),
     ("cushion-too-deep", _replace("# cushion_depth: 0.9", "cushion_depth: 1.5"), "design.cushion_depth", "does not fit"),
+    ("cushion-too-deep-says-its-fix", _replace("# cushion_depth: 0.9", "cushion_depth: 1.5"), "design.cushion_depth",
+     "1.5 m does not fit inside the GPS region (depth available 1 m): set it below 1 m or make the GPS region larger"),
+    # the default 2√V_u = 2√2 m does not fit a 1 m disk: it fits for V_u < (1/2)² = 0.25 m², r < 1/√2 = 0.707107 m
+    ("cushion-derived-too-deep", _replace("V_u: 0.2025", "V_u: 2.0"), "design.cushion_depth",
+     "2.82843 m does not fit inside the GPS region (depth available 1 m); not set in the file, it is derived as "
+     "2√V_u from V_u = 2 m² (max position error √(2·V_u) = 2 m): make the GPS region larger (gps) or bounds.V_u "
+     "smaller (< 0.25 m², i.e. bounds.max_position_error < 0.707107 m)"),
     ("V0-above-V_u", _replace("V_u: 0.2025", "V_u: 0.1"), "initial.x_hat", "must be < bounds.V_u"),
+    ("V0-above-V_u-says-its-cause", _replace("V_u: 0.2025", "V_u: 0.1"), "initial.x_hat",
+     "derived from initial.x and initial.x_hat, must be < bounds.V_u = 0.1 m²: start x_hat closer to x, or raise bounds.V_u"),
+    # bounds.max_position_error r stands for V_u = r²/2
+    ("error-and-V_u", _overrides(bounds__max_position_error=0.5), "bounds.max_position_error",
+     "give bounds.V_u or bounds.max_position_error, not both"),
+    ("error-not-positive", _overrides(bounds__V_u=..., bounds__max_position_error=-0.5), "bounds.max_position_error", "must be > 0"),
+    ("error-below-V_l", _overrides(bounds__V_u=..., bounds__max_position_error=0.01), "bounds.V_l",
+     "must be < V_u = max_position_error²/2 = 5e-05, got 0.0001"),
+    ("neither-V_u-nor-error", _overrides(bounds__V_u=...), "bounds.V_u", "is required (or give bounds.max_position_error, m"),
     ("bad-choice", _replace("kind: optimised", "kind: clever"), "design.kind", "must be one of"),
     # map: the GP's hyperparameter search (bounds), fixed hyperparameters and the noisy-input model's input noise
     ("bounds-pair-short", _overrides(map__bounds={"noise": [0.1]}), "map.bounds.noise", "must be [lo, hi] with 0 < lo < hi, got [0.1]"),
@@ -266,3 +282,21 @@ def test_the_survey_plane_of_a_3d_mission_is_checked():
     paper = load_mission(PAPER)
     with pytest.raises(ValueError, match="for a 2-D mission"):
         paper.on_survey_plane(0.0, paper.path)
+
+
+@pytest.mark.parametrize("error", [0.636396, 0.6, 0.7, 0.55])  # V(0) = 0.147 < V_u < 0.25 (the cushion): 0.5424 < r < 0.7071 m
+def test_max_position_error_stands_for_V_u_exactly(error):
+    data = paper_dict()
+    del data["bounds"]["V_u"]
+    data["bounds"]["max_position_error"] = error
+    m = parse_mission(data, source="m.yaml", name="m")
+    # V = ½‖e1‖² + ½‖e2‖² ≥ ½‖e1‖² (DESIGN.md §1): ‖e1‖ ≤ r exactly when V ≤ r²/2
+    assert m.V_u == error * error / 2
+    assert m.max_position_error == pytest.approx(error, rel=1e-15)
+    data["bounds"] = {"V_u": error * error / 2, "V_l": data["bounds"]["V_l"]}
+    assert parse_mission(data, source="m.yaml", name="m") == m
+
+
+def test_max_position_error_of_the_paper():
+    # √(2 · 0.2025) = √0.405 = 0.63639610306789... m
+    assert load_mission(PAPER).max_position_error == pytest.approx(0.6363961030678927, rel=1e-15)

@@ -121,3 +121,20 @@ def test_git_commit_of_this_checkout_is_recorded():
         pytest.skip("designer does not run from a git checkout")
     commit = provenance(load_mission(PAPER), kind="heuristic", seeds=[0])["git_commit"]
     assert commit is not None and len(commit.split("+")[0]) == 40
+
+
+def test_check_show_gives_V_u_both_ways_and_reads_back_equal(tmp_path, capsys):
+    from designer.mission.model import load_mission
+
+    data = yaml.safe_load(PAPER.read_text())
+    del data["bounds"]["V_u"]
+    data["bounds"]["max_position_error"] = 0.6
+    given = tmp_path / "m.yaml"
+    given.write_text(yaml.safe_dump(data))
+    assert main(["check", str(given), "--show"]) == 0
+    shown = capsys.readouterr().out
+    # r = 0.6 m stands for V_u = 0.6²/2 = 0.18 m², shown with the r it allows
+    assert "  V_u: 0.18  # m²; allows ‖x − x̂‖ ≤ √(2·V_u) = 0.6 m (max_position_error)" in shown.splitlines()
+    resolved = tmp_path / "resolved.yaml"
+    resolved.write_text(shown)
+    assert load_mission(resolved).V_u == load_mission(given).V_u == 0.18

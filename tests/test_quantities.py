@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 from designer.mission.model import MissionError
-from designer.mission.quantities import initial_level, least_eigenvalue, lipschitz_constant
+from designer.mission.quantities import (
+    initial_level, least_eigenvalue, level_of_position_error, lipschitz_constant, position_error_bound,
+)
 from designer.planning.dwell import rates
 from factories import mission
 
@@ -43,3 +45,13 @@ def test_one_definition_serves_the_mission_the_file_check_and_the_rates():
     k1 = [[0.6, 0.4, 0], [0, 0.6, 0], [0, 0, 3]]  # symmetric part's λ_min = 0.6 − 0.2 = 0.4 < L_f = 0.5
     with pytest.raises(MissionError, match=f"λ_min\\(k1\\) = {least_eigenvalue(k1):g} must exceed L_f = ‖A‖₂ = 0.5"):
         mission(gains__k1=k1)
+
+
+@pytest.mark.parametrize("V", [0.2025, 1e-4, 2.0, 0.0])
+def test_position_error_bound_is_that_of_the_largest_e1_at_that_level(V):
+    # all of V in e1 (e2 = 0): ½‖e1‖² = V gives ‖e1‖ = √(2V); any e2 ≠ 0 leaves less for e1
+    e1 = np.array([3.0, -4.0, 12.0]) / 13.0 * math.sqrt(2.0 * V)
+    assert position_error_bound(V) == pytest.approx(float(np.linalg.norm(e1)), rel=1e-14, abs=1e-300)
+    assert initial_level(e1, np.zeros(3)) == pytest.approx(V, rel=1e-14, abs=1e-300)
+    assert level_of_position_error(position_error_bound(V)) == pytest.approx(V, rel=1e-15, abs=1e-300)
+    assert level_of_position_error(0.6) == 0.18

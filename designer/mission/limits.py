@@ -29,6 +29,7 @@ LIMITS = {
     "field.gamma": (1e-12, 1e12),
     "bounds.V_u": (1e-12, 1e6),
     "bounds.V_l": (1e-12, 1e6),
+    "bounds.max_position_error": (1.5e-6, 1.4e3),  # inside √(2·V_u)'s range: V_u = max_position_error²/2
     "disturbance.low": (-1e6, 1e6),
     "disturbance.high": (-1e6, 1e6),
     "disturbance.gbar": (0.0, 1e6),

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from designer.mission.quantities import initial_level, lipschitz_constant
+from designer.mission.quantities import initial_level, lipschitz_constant, position_error_bound
 from designer.mission.errors import MissionError, kind
 from designer.geometry import PATHS, REGIONS, Polyline, read_path, read_region, segments_meet_region
 from designer.mission.limits import MIN_PATH_LENGTH, folder_name
@@ -126,6 +126,12 @@ class Mission:
         return dataclasses.replace(self, field=self.field.slice(2, z0), path=path, raw=None)
 
     @property
+    def max_position_error(self) -> float:
+        """``√(2·V_u)``, m: the bound on ``‖x − x̂‖`` while ``V ≤ V_u`` (``bounds.max_position_error``, when the
+        file gives it instead of ``V_u``; designer.mission.quantities.position_error_bound)."""
+        return position_error_bound(self.V_u)
+
+    @property
     def V0(self) -> float:
         """Lyapunov function at t = 0: ``½‖x(0) − x̂(0)‖²`` (the reference starts at ``x̂(0)``)."""
         return initial_level(self.x0, self.x_hat0)
@@ -165,7 +171,8 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     V_u, V_l = read_bounds(top.section("bounds"))
     V0 = initial_level(x0, x_hat0)
     if V0 >= V_u:
-        ins.fail(f"V(0) = ½‖x − x̂‖² = {V0:g} must be < bounds.V_u = {V_u:g}", "x_hat")
+        ins.fail(f"V(0) = ½‖x − x̂‖² = {V0:g} m², derived from initial.x and initial.x_hat, must be < bounds.V_u = "
+                 f"{V_u:g} m²: start x_hat closer to x, or raise bounds.V_u (or bounds.max_position_error)", "x_hat")
     design_settings = read_design(top.section("design"), gps, V_u)
     ss = top.section("sensor")
     sensor = read_sensor(ss)

@@ -13,7 +13,8 @@ import math
 
 import numpy as np
 
-from designer.mission.quantities import least_eigenvalue, lipschitz_constant
+from designer.mission.keys import misspelling
+from designer.mission.quantities import least_eigenvalue, level_of_position_error, lipschitz_constant
 from designer.mission.errors import kind, show
 from designer.geometry import Union, union_members
 from designer.mapping.hyperparameters import HyperparameterBounds, Hyperparameters
@@ -124,11 +125,24 @@ def read_disturbance(dist: Section, n: int) -> tuple[Disturbance, tuple[str, ...
 
 
 def read_bounds(bs: Section) -> tuple[float, float]:
-    """``bounds``: ``0 < V_l < V_u``."""
-    V_u = bs.number("V_u", positive=True)
+    """``bounds``: ``0 < V_l < V_u``, m²; ``max_position_error`` (m) may stand for ``V_u``, as the
+    level ``V_u = max_position_error²/2`` whose bound √(2·V_u) on ‖x − x̂‖ it is (exact both ways)."""
+    if bs.has("max_position_error"):
+        if bs.has("V_u"):
+            bs.fail("give bounds.V_u or bounds.max_position_error, not both (V_u = max_position_error²/2)",
+                    "max_position_error")
+        V_u = level_of_position_error(bs.number("max_position_error", positive=True))
+        bs.raw("V_u", None)
+        named = f"V_u = max_position_error²/2 = {V_u:g}"
+    else:
+        bs.raw("max_position_error", None)
+        if not bs.has("V_u") and misspelling("V_u", bs.data) is None:
+            bs.fail("is required (or give bounds.max_position_error, m, for V_u = max_position_error²/2)", "V_u")
+        V_u = bs.number("V_u", positive=True)
+        named = f"V_u = {V_u:g}"
     V_l = bs.number("V_l", positive=True)
     if V_l >= V_u:
-        bs.fail(f"must be < V_u = {V_u:g}, got {V_l:g}", "V_l")
+        bs.fail(f"must be < {named}, got {V_l:g}", "V_l")
     bs.done()
     return V_u, V_l
 
@@ -170,8 +184,10 @@ def _weights(dg: Section) -> tuple[float, float, float]:
 
 
 def _cushion_depth(dg: Section, gps, V_u: float) -> float:
-    """``design.cushion_depth``: at least ``2√V_u`` (the default), and less than every GPS region's inradius."""
+    """``design.cushion_depth``: at least ``2√V_u`` (the default), and less than every GPS region's
+    inradius; a default that does not fit says what it is derived from and which keys change it."""
     min_depth = 2.0 * math.sqrt(V_u)
+    given = dg.has("cushion_depth")
     depth = dg.number("cushion_depth", min_depth, positive=True)
     if depth < min_depth * (1 - 1e-12):
         dg.fail(f"must be ≥ 2√V_u = {min_depth:g} m so the agent is surely back in X_a, got {depth:g}", "cushion_depth")
@@ -181,7 +197,14 @@ def _cushion_depth(dg: Section, gps, V_u: float) -> float:
         if depth >= member.inradius:
             item = "counting the members of nested unions in order" if nested else f"gps.regions item {k}"
             which = "the GPS region" if len(members) == 1 else f"GPS region {k} ({item})"
-            dg.fail(f"{depth:g} m does not fit inside {which} (depth available {member.inradius:g} m)", "cushion_depth")
+            fit = f"{depth:g} m does not fit inside {which} (depth available {member.inradius:g} m)"
+            if given:
+                dg.fail(f"{fit}: set it below {member.inradius:g} m or make the GPS region larger (gps)", "cushion_depth")
+            # the default 2√V_u fits when V_u < (inradius/2)², i.e. max_position_error < inradius/√2
+            V_u_fits, error_fits = (member.inradius / 2.0) ** 2, member.inradius / math.sqrt(2.0)
+            dg.fail(f"{fit}; not set in the file, it is derived as 2√V_u from V_u = {V_u:g} m² (max position error "
+                    f"√(2·V_u) = {math.sqrt(2.0 * V_u):g} m): make the GPS region larger (gps) or bounds.V_u smaller "
+                    f"(< {V_u_fits:.6g} m², i.e. bounds.max_position_error < {error_fits:.6g} m)", "cushion_depth")
     return depth
 
 

@@ -133,6 +133,7 @@ def _rows(summary: dict, mission: Mission) -> dict[str, list[tuple[str, str]]]:
                       + (f", units {f.units}" if f.units else "")),
             ("v_max", f"{mission.design.v_max:g} m/s"),
             ("V0 / V_u / V_l", f"{w['V0']:.4g} / {w['V_u']:.4g} / {w['V_l']:.4g} m²"),
+            ("max position error", f"√(2·V_u) = {mission.max_position_error:.4g} m (bound on ‖x − x̂‖ while V ≤ V_u)"),
             ("dwell bound", f"{w['bound']}: λ_a {w['lambda_a']:g} 1/s, λ_u {w['lambda_u']:g} 1/s, ḡ {w['gbar']:.4g} m/s"),
             ("dwell limits", f"Δt_a ≥ {w['dt_a_min']:.4f} s with GPS, Δt_u ≤ {w['dt_u_max']:.4f} s without"),
             ("sensor", f"{mission.sensor.rate:g} Hz, σ = {mission.sensor.sigma:g}" + (f" {f.units}" if f.units else "")),

@@ -17,6 +17,7 @@ import json
 import math
 import os
 import platform
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -120,7 +121,11 @@ def mission_yaml(mission: Mission) -> str:
         return dumper.represent_sequence("tag:yaml.org,2002:seq", items, flow_style=bool(items) and (flat or inner))
 
     Dumper.add_representer(list, as_list)
-    return yaml.dump(resolved_mission(mission), Dumper=Dumper, sort_keys=False, allow_unicode=True, width=100)
+    text = yaml.dump(resolved_mission(mission), Dumper=Dumper, sort_keys=False, allow_unicode=True, width=100)
+    # V_u both ways: the level (m²) and the position error it allows, √(2·V_u) (m), as a comment
+    # (one of the two keys is read back: bounds.max_position_error stands for V_u)
+    comment = f"  # m²; allows ‖x − x̂‖ ≤ √(2·V_u) = {mission.max_position_error:.6g} m (max_position_error)"
+    return re.sub(r"^(  V_u: \S+)$", lambda found: found.group(1) + comment, text, count=1, flags=re.M)
 
 
 def git_commit(root: Path = Path(__file__).resolve().parents[2]) -> str | None:
