@@ -80,7 +80,7 @@ def test_an_unknown_key_like_no_valid_one_lists_the_valid_ones():
 def test_a_missing_key_next_to_a_valid_neighbour_is_required_not_misspelt():
     data = paper_dict()
     del data["bounds"]["V_u"]  # V_l is alike (difflib ratio 0.67) but a valid key
-    assert _message(data) == "m.yaml: bounds.V_u: is required"
+    assert _message(data) == "m.yaml: bounds.V_u: is required (or give bounds.max_position_error, m, for V_u = max_position_error²/2)"
     del data["gains"]
     assert _message(data) == "m.yaml: gains: is required"
 
