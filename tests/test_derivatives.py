@@ -115,3 +115,17 @@ def test_hessian_of_lagrangian_against_differences_of_the_gradient(case):
         e[k] = h
         col = (grad_lag(x + e) - grad_lag(x - e)) / (2 * h)
         assert np.allclose(H[:, k], col, rtol=1e-4, atol=1e-4), f"column {k}"
+
+
+def test_clear_cache_forgets_the_problems_and_their_derivatives():
+    from designer.planning.optimise import clear_cache
+    from designer.planning.optimise.derivatives import pair_function
+
+    m = mission()
+    geo = plan(m, 2)
+    first = problem(m, geo)[0]
+    key = first.parts["keys"][0]
+    pair = pair_function(m, None, key)
+    assert problem(m, geo)[0] is first and pair_function(m, None, key) is pair  # cached
+    clear_cache()
+    assert problem(m, geo)[0] is not first and pair_function(m, None, key) is not pair

@@ -28,7 +28,8 @@ propagated exactly from V(0); the certificate is recomputed from it downstream b
 """
 
 from designer.planning.optimise.bounds import Bounds, necessary_bounds
-from designer.planning.optimise.builder import clear_cache, problem
+from designer.planning.optimise.builder import problem
+from designer.planning.optimise.derivatives import clear_cache
 from designer.planning.optimise.plan import Plan, plan
 from designer.planning.optimise.search import coverage, optimised_design
 from designer.planning.optimise.solve import IPOPT_OPTIONS, Attempt

@@ -121,12 +121,10 @@ _CYCLES: "OrderedDict[tuple, CycleFunction]" = OrderedDict()
 
 
 def clear_cache() -> None:
-    """Forget every built problem and per-cycle Function (benchmarks measure cold builds)."""
-    from designer.planning.optimise import derivatives  # it builds on this module
-
+    """Forget every built problem and per-cycle Function (designer.planning.optimise.derivatives,
+    which builds on this module, forgets its own Functions with these: its ``clear_cache``)."""
     _PROBLEMS.clear()
     _CYCLES.clear()
-    derivatives.clear()
 
 
 def structure(mission: Mission) -> tuple:

@@ -20,6 +20,7 @@ import numpy as np
 
 from designer.mission.model import Mission
 from designer.planning.optimise.builder import CACHE_SIZE, PARAMS, Problem, cycle_function, structure
+from designer.planning.optimise.builder import clear_cache as clear_built
 
 
 @dataclass(frozen=True)
@@ -87,7 +88,9 @@ def pair_function(mission: Mission, prev, key) -> PairFunction:
     return built
 
 
-def clear() -> None:
+def clear_cache() -> None:
+    """Forget every built problem, per-cycle Function and pair Function (benchmarks measure cold builds)."""
+    clear_built()
     _PAIRS.clear()
 
 
