@@ -30,7 +30,7 @@ _EXPORTS = {
     "Design": "designer.planning.phases",
     "Phase": "designer.planning.phases",
     "InfeasibleDesign": "designer.planning.phases",
-    "Result": "designer.pipeline",
+    "Result": "designer.api",
     "Run": "designer.simulation.loop",
     "FieldMap": "designer.mapping.fieldmap",
     "necessary_bounds": "designer.planning.feasibility",

@@ -18,17 +18,59 @@ computes anything itself. The optimiser (designer.planning.optimise) is imported
 
 from __future__ import annotations
 
+import dataclasses
+import logging
 import numbers
+import os
+from pathlib import Path
 from typing import Callable, Sequence
 
+from designer import pipeline
 from designer.mapping.fieldmap import FieldMap
 from designer.mission.model import Mission, load_mission
-from designer.pipeline import Result, Validation, assess, make_design, run_mission
+from designer.pipeline import assess, make_design, run_mission
 from designer.pipeline import validate as validate_assessed
 from designer.planning.phases import Design
 from designer.simulation.loop import Run
 
-__all__ = ["load_mission", "design", "simulate", "validate", "fit_map", "run", "Validation"]
+__all__ = ["load_mission", "design", "simulate", "validate", "fit_map", "run", "Result", "Validation"]
+
+log = logging.getLogger("designer")
+
+
+@dataclasses.dataclass(frozen=True)
+class Result(pipeline.Result):
+    """Everything one run of the pipeline produced (designer.pipeline.Result), and its writers:
+    the pipeline computes, the API writes (designer.report.files)."""
+
+    def summary(self) -> dict:
+        """The content of ``summary.json`` (see ``designer/schemas/summary.schema.json``)."""
+        from designer.report.files import summary
+
+        return summary(self)
+
+    def write(self, folder: str | os.PathLike) -> Path:
+        """Write ``summary.json``, ``phases.csv``, ``run.npz`` and the figures into ``folder``
+        (replaced only once complete); returns the folder."""
+        from designer.report.files import write_results
+
+        return write_results(self, folder)[0]
+
+
+@dataclasses.dataclass(frozen=True)
+class Validation(pipeline.Validation):
+    """The proof of a design under many disturbances (designer.pipeline.Validation), and its writer."""
+
+    def write(self, folder: str | os.PathLike) -> Path:
+        """Write ``validation.json`` and its figures (``fig_validation_*``) into ``folder``; returns the folder."""
+        from designer.report.files import write_validation
+
+        return write_validation(self, folder)
+
+
+def _as(cls, value):
+    """``value`` (a dataclass of the pipeline) as its API subclass ``cls``, field for field."""
+    return cls(**{f.name: getattr(value, f.name) for f in dataclasses.fields(value)})
 
 
 def design(mission: Mission, kind: str | None = None) -> Design:
@@ -42,7 +84,7 @@ def design(mission: Mission, kind: str | None = None) -> Design:
 
     Returns
     -------
-    Design, the phase table (times in s, positions in m, the bounds V̄ dimensionless); see
+    Design, the phase table (times in s, positions in m, the bounds V̄ in m²); see
     :meth:`Design.to_rows` and :meth:`Design.to_dataframe`.
 
     Raises
@@ -66,6 +108,8 @@ def simulate(mission: Mission, design: Design, seed: int | Sequence[int] | None 
 
     Parameters
     ----------
+    mission : Mission, from :func:`load_mission` (or :meth:`Mission.replace`)
+    design : Design, the phase table to follow, from :func:`design`
     seed : int, or a sequence of int for several runs at once (default the mission's
         ``simulation.seed``); each run draws its disturbance and sensor noise from its own seed
     disturbance : "random" (the mission's uniform model), "worst_e1", "outward" or "none"
@@ -86,20 +130,23 @@ def validate(mission: Mission, design: Design, seeds: int | Sequence[int] = 200,
 
     Parameters
     ----------
+    mission : Mission, from :func:`load_mission`
+    design : Design, the design to prove, from :func:`design`
     seeds : int, that many seeds from the mission's ``simulation.seed`` up; or the seeds themselves
     jobs : int, worker processes of a local Dask cluster to spread the runs over (1: this process)
     progress : called as ``progress(done, total)`` after each batch of runs
 
     Returns
     -------
-    Validation (designer.pipeline), with ``passed``, ``certified_margin``, ``report()`` and ``write(folder)``.
+    Validation, with ``passed``, ``certified_margin``, ``report()`` and ``write(folder)``.
     """
     from designer.cluster import open_pool
 
     if isinstance(seeds, numbers.Integral):
         seeds = range(mission.simulation.seed, mission.simulation.seed + seeds)
     with open_pool(jobs) as pool:
-        return validate_assessed(assess(mission, design, certify_any=True), seeds, pool=pool, progress=progress)
+        proof = validate_assessed(assess(mission, design, certify_any=True), seeds, pool=pool, progress=progress)
+    return _as(Validation, proof)
 
 
 def fit_map(mission: Mission, design: Design, run: Run, *, input_noise: str | None = None, index: int = 0) -> FieldMap:
@@ -107,6 +154,8 @@ def fit_map(mission: Mission, design: Design, run: Run, *, input_noise: str | No
 
     Parameters
     ----------
+    mission : Mission; design : Design, the design ``run`` followed
+    run : Run, from :func:`simulate` (with its measurements)
     input_noise : what the noisy-input model is given: "observed", "corrected" or "design"
         (default the mission's ``map.input_noise``)
 
@@ -131,11 +180,22 @@ def fit_map(mission: Mission, design: Design, run: Run, *, input_noise: str | No
 def run(mission: Mission, kind: str | None = None) -> Result:
     """Design, simulate, validate and map ``mission``: what ``designer run`` does.
 
+    Parameters
+    ----------
+    mission : Mission, from :func:`load_mission`
+    kind : "heuristic" or "optimised" (default the mission's ``design.kind``)
+
     Returns
     -------
     Result, every stage's output (``design``, ``run``, ``design_checks``, ``run_checks``,
-    ``fieldmap``), ``passed``, ``timing`` (s per stage), ``summary()`` (the content of
+    ``fieldmap``), ``passed`` (whether every check passed; when not, a warning names the failed
+    checks on the ``designer`` logger), ``timing`` (s per stage), ``summary()`` (the content of
     ``summary.json``) and ``write(folder)``.
     """
-    return run_mission(mission, kind)
+    result = _as(Result, run_mission(mission, kind))
+    if not result.passed:
+        failed = [c.name for c in result.design_checks + result.run_checks if not c.passed]
+        log.warning(f"{mission.source}: the {result.design.kind} design fails validation ({', '.join(failed)}): "
+                    "result.passed is False")
+    return result
 

@@ -2,16 +2,18 @@
 
 Each stage is a pure function of the ones before it. What every later stage reads about a design —
 its certificate and the exit level of each stay in X_a — is computed once, by :func:`assess`,
-into an :class:`Assessment`. The commands (run, validate, compare, a sweep's point) and the report
-writers take it instead of computing it again; a writer only writes what the pipeline made.
+into an :class:`Assessment` (both defined in designer.prove.assessment, and named here too). The
+commands (run, validate, compare, a sweep's point) and the report writers take it instead of
+computing it again; a writer only writes what the pipeline made.
+
+The pipeline computes; it imports no writer (designer.report), no campaign (designer.campaign):
+those import it. Writing a Result is the API's (designer.api) and the commands' business.
 """
 
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Callable, Sequence
 
 from designer.mapping.fieldmap import FieldMap, InputNoise, fit_map, input_noise
@@ -20,40 +22,9 @@ from designer.mission.settings import DESIGN_KINDS
 from designer.planning.dwell import Rates, rates
 from designer.planning.heuristic import explain, heuristic_design
 from designer.planning.phases import Design, InfeasibleDesign
-from designer.prove import certificate
-from designer.prove.validation import Check, exit_levels, validate_design, validate_run
+from designer.prove.assessment import Assessment, assess
+from designer.prove.validation import Check, validate_design, validate_run
 from designer.simulation.loop import Run, simulate
-
-
-@dataclass(frozen=True)
-class Assessment:
-    """A mission's design with what is proven of it, computed once by :func:`assess`.
-
-    mission : Mission; design : Design, the phase table (s, m, dimensionless V̄)
-    certificate : designer.prove.certificate.Certificate (the certified bound V̄_c on its time grid in s),
-        or None when the design does not claim the certified accounting and none was asked for
-    exit_levels : tuple of float, per cycle the level V̄ its stay in X_a is planned to reach
-        (:func:`designer.prove.validation.exit_levels`)
-    """
-
-    mission: Mission
-    design: Design
-    certificate: certificate.Certificate | None
-    exit_levels: tuple[float, ...]
-
-    @property
-    def certified_margin(self) -> float:
-        """``V_u − max V̄_c`` of the certificate (dimensionless; ≥ 0: the bound is proven)."""
-        if self.certificate is None:
-            raise ValueError("the design was assessed without its certificate: assess(..., certify_any=True)")
-        return self.certificate.margin
-
-
-def assess(mission: Mission, design: Design, *, certify_any: bool = False) -> Assessment:
-    """Certify ``design`` (when it claims the certified accounting, or with ``certify_any``) and
-    plan its exit levels: the one place both are computed."""
-    cert = certificate.certify(mission, design) if design.certified or certify_any else None
-    return Assessment(mission, design, cert, tuple(exit_levels(mission, design, cert)))
 
 
 def _design(mission: Mission, kind: str) -> Design:
@@ -133,9 +104,9 @@ class _OfAssessment:
 class Result(_OfAssessment):
     """Everything one run of the pipeline produced.
 
-    assessment : Assessment, the design (s, m, dimensionless V̄) with its certificate and exit levels
+    assessment : Assessment, the design (s, m, V̄ in m²) with its certificate and exit levels
     rates : designer.planning.dwell.Rates (λ_a, growth rate in 1/s)
-    run : Run, the simulated run (t in s, states in state units, V dimensionless)
+    run : Run, the simulated run (t in s, states in state units, V in m²)
     design_checks, run_checks : list of Check, each with its margin in the unit its detail names
     fieldmap : FieldMap, the GP maps (field units on a grid in m)
     input_noises : dict of kind → InputNoise, every kind :func:`designer.mapping.fieldmap.input_noise` gives,
@@ -161,19 +132,6 @@ class Result(_OfAssessment):
     def passed(self) -> bool:
         """Whether every design check and every check of the run passed."""
         return all(c.passed for c in self.design_checks + self.run_checks)
-
-    def summary(self) -> dict:
-        """The content of ``summary.json`` (see ``designer/schemas/summary.schema.json``)."""
-        from designer.report.files import summary
-
-        return summary(self)
-
-    def write(self, folder: str | os.PathLike) -> Path:
-        """Write ``summary.json``, ``phases.csv``, ``run.npz`` and the figures into ``folder``
-        (replaced only once complete); returns the folder."""
-        from designer.report.files import write_results
-
-        return write_results(self, folder)[0]
 
 
 def checked_run(assessment: Assessment, seeds: Sequence[int] | None = None) -> tuple[Run, list[list[Check]]]:
@@ -228,7 +186,7 @@ class Validation(_OfAssessment):
 
     @property
     def certified_margin(self) -> float:
-        """``V_u − max V̄_c`` of the certified bound (dimensionless; ≥ 0: the bound is proven)."""
+        """``V_u − max V̄_c`` of the certified bound (m²; ≥ 0: the bound is proven)."""
         return self.campaign.certified_margin
 
     def report(self) -> dict:
@@ -236,12 +194,6 @@ class Validation(_OfAssessment):
         from designer.simulation.montecarlo import report
 
         return report(self.mission, self.design, self.campaign)
-
-    def write(self, folder: str | os.PathLike) -> Path:
-        """Write ``validation.json`` and its figures (``fig_validation_*``) into ``folder``; returns the folder."""
-        from designer.report.files import write_validation
-
-        return write_validation(self, folder)
 
 
 def validate(assessment: Assessment, seeds: Sequence[int], *, pool=None, budget: int | None = None,

@@ -149,3 +149,43 @@ def test_schemas_are_valid_and_describe_every_number():
     assert all(unit in text for unit in ("end of the last U3, s", "m/s", "field units", "1/s"))
     with pytest.raises(ValueError, match="schema name must be one of"):
         schema("nope")
+
+
+#: The public API (README, "Python API"): names may be added, never taken away.
+PUBLIC = ("__version__", "load_mission", "design", "simulate", "validate", "fit_map", "run", "Validation", "Mission",
+          "MissionError", "Design", "Phase", "InfeasibleDesign", "Result", "Run", "FieldMap", "necessary_bounds",
+          "reference_samples")
+
+
+def test_the_public_names_stay():
+    assert [name for name in PUBLIC if name not in designer.__all__] == []
+    for name in PUBLIC:
+        assert getattr(designer, name) is not None, name
+
+
+@pytest.mark.parametrize("name, parameters", [
+    ("simulate", ("mission", "design", "seed", "disturbance")),
+    ("validate", ("mission", "design", "seeds", "jobs", "progress")),
+    ("fit_map", ("mission", "design", "run", "input_noise")),
+    ("design", ("mission", "kind")),
+    ("run", ("mission", "kind")),
+])
+def test_help_lists_every_parameter(name, parameters):
+    doc = getattr(designer, name).__doc__
+    section = doc.split("Parameters\n    ----------\n", 1)[1].split("\n\n", 1)[0]
+    assert [p for p in parameters if not re.search(rf"^    {p}\b|; {p} :", section, re.M)] == []
+
+
+def test_run_warns_when_its_result_fails_validation(caplog):
+    # the paper's heuristic at 10 m/s fails stays_in_X_a in simulation (README, "Designs")
+    import logging
+
+    m = designer.load_mission(PAPER)
+    with caplog.at_level(logging.WARNING, logger="designer"):
+        result = designer.run(m, "heuristic")
+    assert isinstance(result, designer.Result) and result.passed is False
+    failed = [c.name for c in result.design_checks + result.run_checks if not c.passed]
+    (record,) = [r for r in caplog.records if r.levelno == logging.WARNING]
+    assert record.name == "designer" and "fails validation" in record.getMessage()
+    assert all(name in record.getMessage() for name in failed) and "result.passed is False" in record.getMessage()
+    assert result.summary()["validation"]["passed"] is False  # the API's Result writes as the pipeline's would

@@ -11,7 +11,7 @@ import pytest
 
 from designer import pipeline
 from designer.prove.validation import run_summary
-from designer.report.files import json_ready, summary, write_json
+from designer.report.files import json_ready, summary, write_json, write_validation
 from factories import mission
 
 
@@ -74,7 +74,7 @@ def test_the_validation_writer_draws_the_runs_the_pipeline_made(tmp_path, monkey
     drawn = []  # what each figure was given; an empty figure stands for it (drawing them is slow)
     monkeypatch.setattr(plots_run, "worst_run", lambda *a, **kw: drawn.append(a) or plt.subplots(figsize=(1, 1))[1])
     monkeypatch.setattr(plots_campaign, "worst_ratio_histogram", lambda *a, **kw: plt.subplots(figsize=(1, 1))[1])
-    proof.write(tmp_path)
+    write_validation(proof, tmp_path)
     (args,) = drawn
     assert args[2] is proof.worst_run and args[4] is assessment.certificate.t
     data = json.loads((tmp_path / "validation.json").read_text())

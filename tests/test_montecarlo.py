@@ -54,6 +54,9 @@ def test_percentile_bounds_the_exact_percentile_within_a_bin():
     for q in (50, 99, 100):
         exact = ratios[int(np.ceil(q / 100 * len(ratios))) - 1]  # the smallest run with ≥ q % at or below it
         assert exact <= percentile(t, q) <= exact * RATIO_EDGES[1] / RATIO_EDGES[0]
+        assert percentile(t, q) <= t.worst[0] == ratios[-1]  # no percentile above the maximum
+    one = tally(runs[:1])  # a single run (a worst case): every percentile is its value
+    assert percentile(one, 50) == percentile(one, 99) == one.worst[0] == runs[0].max_V_ratio
 
 
 def test_batched_runs_equal_single_runs():

@@ -53,31 +53,6 @@ def test_differences_skip_wall_clock_times_but_not_the_mission_time():
     assert differences(old, new, rtol=1e-6)[0] == ["design.solver.candidates[0].cycles: stored 2, rerun 3"]
 
 
-def test_reproduce_agrees_then_names_a_changed_number(paper_run, tmp_path, capsys):
-    import shutil
-
-    _, out = paper_run
-    copy = tmp_path / "paper"
-    shutil.copytree(out, copy)
-    assert main(["reproduce", str(copy)]) == 0
-    assert "all agree" in capsys.readouterr().out
-    path = copy / "summary.json"
-    data = json.loads(path.read_text())
-    data["design"]["mission_time"] *= 1.001
-    data["validation"]["checks"][0]["passed"] = not data["validation"]["checks"][0]["passed"]
-    path.write_text(json.dumps(data))
-    assert main(["reproduce", str(copy)]) == 1
-    text = capsys.readouterr().out
-    assert "differs: design.mission_time: stored" in text and "differs: validation.checks[0].passed" in text
-    assert "2 differ" in text
-
-
-def test_reproduce_without_provenance_exits_2(tmp_path, capsys):
-    (tmp_path / "summary.json").write_text('{"design": {}}')
-    assert main(["reproduce", str(tmp_path)]) == 2
-    assert "no summary.json with a provenance block" in capsys.readouterr().err
-
-
 def _git(*args, cwd):
     import subprocess
 

@@ -9,7 +9,8 @@ import math
 import pytest
 import yaml
 
-from designer.campaign.sweep import COLUMNS, make_spec, parse_vary, read_rows, run_sweep, simplex
+from designer.campaign.sweep import COLUMNS, make_spec, parse_vary, read_rows, run_sweep
+from designer.campaign.weights import simplex
 from designer.cli import main
 from designer.mission.model import MissionError
 from designer.pipeline import make_design

@@ -8,7 +8,7 @@ from dataclasses import replace
 import pytest
 
 from designer.campaign.compare import _variants, best_label, markdown
-from designer.campaign.sweep import simplex
+from designer.campaign.weights import simplex
 from designer.campaign.weights import best_weights
 from designer.pipeline import make_design
 from designer.planning.heuristic import heuristic_design

@@ -31,6 +31,7 @@ from typing import Any, Callable, Iterable, Sequence
 
 import yaml
 
+from designer.campaign.weights import simplex, tidy
 from designer.cluster import Losses, Pool
 from designer.mission.model import Mission, MissionError
 from designer.mission.settings import DESIGN_KINDS
@@ -104,11 +105,6 @@ def _number(text: str, whole: str) -> float:
     return value
 
 
-def _tidy(x: float) -> float:
-    """A computed grid value to 12 significant digits (0.3, not 0.30000000000000004)."""
-    return float(f"{x:.12g}")
-
-
 def _split(values: str) -> list[str]:
     """Split a list at commas outside brackets, so ``[0.2, 0.6, 0.2],[0.3, 0.4, 0.3]`` is two items."""
     items, depth, start = [], 0, 0
@@ -120,19 +116,6 @@ def _split(values: str) -> list[str]:
             start = i + 1
     items.append(values[start:])
     return [item.strip() for item in items]
-
-
-def simplex(step: float) -> list[tuple[float, float, float]]:
-    """Every ``(w0, w1, w2)`` with ``w_i = k_i · step``, each ``k_i ≥ 1`` and ``Σ w_i = 1``.
-
-    ``1/step`` must be a whole number ≥ 3 (so the paper's 0.2/0.6/0.2 lies on the grids of 0.2,
-    0.1, 0.05, …).
-    """
-    count = round(1.0 / step)
-    if count < 3 or abs(count * step - 1.0) > 1e-9:
-        raise ValueError(f"1/STEP must be a whole number ≥ 3, got 1/{step:g} = {1.0 / step:g}")
-    return [(_tidy(i / count), _tidy(j / count), _tidy((count - i - j) / count))
-            for i in range(1, count - 1) for j in range(1, count - i)]
 
 
 def parse_vary(text: str) -> Vary:
@@ -160,7 +143,7 @@ def parse_vary(text: str) -> Vary:
         if n != int(n) or n < 1 or (n == 1 and lo != hi):
             raise _error(text, f"the range LO:HI:N needs a whole N ≥ 2 (or N = 1 with LO = HI), got N = {parts[2]}")
         n = int(n)
-        grid = [_tidy(lo + (hi - lo) * k / (n - 1)) if n > 1 else lo for k in range(n)]
+        grid = [tidy(lo + (hi - lo) * k / (n - 1)) if n > 1 else lo for k in range(n)]
         if all(p.strip().lstrip("+-").isdigit() for p in parts[:2]) and all(g == int(g) for g in grid):
             grid = [int(g) for g in grid]
         return Vary(key, tuple(grid), text)

@@ -3,15 +3,32 @@
 The heuristic splits the longest stay outside GPS between U1, U2 and U3 by fixed weights; the
 paper's 0.2/0.6/0.2 is one point of the simplex ``w0 + w1 + w2 = 1``. Comparing the optimiser with
 that one point is not fair to the heuristic, so :func:`best_weights` searches the simplex grid
-(designer.campaign.sweep.simplex) for the fastest feasible weights.
+(:func:`simplex`, which the sweeps' ``simplex:STEP`` walks too) for the fastest feasible weights.
 """
 
 from __future__ import annotations
 
-from designer.campaign.sweep import simplex
 from designer.mission.model import Mission
 from designer.planning.heuristic import heuristic_design
 from designer.planning.phases import Design, InfeasibleDesign
+
+
+def tidy(x: float) -> float:
+    """A computed grid value to 12 significant digits (0.3, not 0.30000000000000004)."""
+    return float(f"{x:.12g}")
+
+
+def simplex(step: float) -> list[tuple[float, float, float]]:
+    """Every ``(w0, w1, w2)`` with ``w_i = k_i · step``, each ``k_i ≥ 1`` and ``Σ w_i = 1``.
+
+    ``1/step`` must be a whole number ≥ 3 (so the paper's 0.2/0.6/0.2 lies on the grids of 0.2,
+    0.1, 0.05, …).
+    """
+    count = round(1.0 / step)
+    if count < 3 or abs(count * step - 1.0) > 1e-9:
+        raise ValueError(f"1/STEP must be a whole number ≥ 3, got 1/{step:g} = {1.0 / step:g}")
+    return [(tidy(i / count), tidy(j / count), tidy((count - i - j) / count))
+            for i in range(1, count - 1) for j in range(1, count - i)]
 
 
 def speed_key(mission_time: float, peak_speed: float) -> tuple[float, float]:

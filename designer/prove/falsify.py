@@ -146,7 +146,7 @@ def falsify(
     rng = np.random.default_rng([seed, 2])
     init = np.vstack([_corners(mission.n, pieces), rng.uniform(0.0, 1.0, (population - 2 ** mission.n, dims))])
     if assessment is None:
-        from designer.pipeline import assess
+        from designer.prove.assessment import assess
 
         assessment = assess(mission, design, certify_any=True)
     cert, levels = assessment.certificate, assessment.exit_levels

@@ -306,13 +306,12 @@ def write_validation(validation, out) -> Path:
     return write_files(out, writers)
 
 
-def write_comparison(table: dict, out) -> Path:
-    """Write ``compare.json``, ``compare.md`` and ``fig_compare.png`` into ``out``."""
-    from designer.campaign.compare import markdown
-
+def write_comparison(table: dict, out, text: str) -> Path:
+    """Write ``compare.json`` (``table``), ``compare.md`` (``text``, the table in Markdown:
+    designer.campaign.compare.markdown) and ``fig_compare.png`` into ``out``."""
     return write_files(out, {
         "fig_compare.png": lambda p: _save(plots_campaign.comparison(table), p),
-        "compare.md": lambda p: p.write_text(markdown(table)),
+        "compare.md": lambda p: p.write_text(text),
         "compare.json": lambda p: write_json(p, table),
     })
 

@@ -1,11 +1,11 @@
-"""Where a result came from, and rerunning it: the ``provenance`` block of ``summary.json``.
+"""Where a result came from: the ``provenance`` block of ``summary.json``, and how two summaries differ.
 
 The block holds what is needed to tell whether two results can be compared — the versions of
 designer, Python, NumPy, SciPy, CasADi and IPOPT, the platform, the git commit of a checkout — and
 what is needed to run it again: the resolved mission (every default filled in, so the result does
 not depend on the defaults of the version that reads it), the design kind and the seeds.
-``designer reproduce FOLDER`` reruns that and compares every number of the new summary with the
-stored one.
+``designer reproduce FOLDER`` (designer.campaign.reproduce) reruns that and compares every number
+of the new summary with the stored one (:func:`differences`).
 """
 
 from __future__ import annotations
@@ -13,7 +13,6 @@ from __future__ import annotations
 import copy
 import datetime
 import hashlib
-import json
 import math
 import os
 import platform
@@ -24,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from designer import __version__
-from designer.mission.model import Mission, MissionError, parse_mission
+from designer.mission.model import Mission
 
 #: Keys of summary.json that a rerun cannot reproduce: wall-clock times and the provenance itself.
 UNREPRODUCIBLE = ("timing", "provenance")
@@ -247,45 +246,3 @@ def differences(old: dict, new: dict, *, rtol: float = 1e-6, atol: float = 1e-9)
         elif x != y:
             out.append(f"{key}: stored {x!r}, rerun {y!r}")
     return out, len(set(a) | set(b))
-
-
-def reproduce(folder: str | os.PathLike, *, rtol: float = 1e-6, atol: float = 1e-9) -> tuple[list[str], int]:
-    """Rerun the result in ``folder`` from its provenance and compare every number of the summaries.
-
-    Returns
-    -------
-    (list of str, int): the differences, each ``"path: stored …, rerun …"``, and the count of numbers
-    and other leaves compared.
-
-    Raises
-    ------
-    MissionError
-        When the folder has no readable summary.json with a provenance block.
-    """
-    import logging
-
-    from designer.pipeline import run_mission
-    from designer.report.files import json_ready, summary
-
-    folder = Path(folder)
-    path = folder / "summary.json"
-    try:
-        stored = json.loads(path.read_text())
-        block = stored["provenance"]
-        data, kind = block["mission"], block["design_kind"]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise MissionError(f"{path}: no summary.json with a provenance block to reproduce ({exc.__class__.__name__}: {exc})") from None
-    log = logging.getLogger("designer.report.provenance")
-    now = versions()
-    for name, version in now.items():
-        if block.get(name) != version:
-            log.warning(f"warning: {name} {block.get(name)} made the result, {version} reruns it")
-    sha = file_sha256(block.get("mission_file", ""))
-    if sha is not None and block.get("mission_sha256") not in (None, sha):
-        log.warning(f"warning: {block['mission_file']} changed since the run; the stored resolved mission is rerun")
-    source = block.get("mission_file") or f"{path}: provenance.mission"
-    mission = parse_mission(data, source=source, name=data.get("name", folder.name))
-    result = run_mission(mission, kind)
-    fresh = json.loads(json.dumps(json_ready(summary(result))))
-    return differences(stored, fresh, rtol=rtol, atol=atol)
-

@@ -66,7 +66,7 @@ def simulate_batch(mission: Mission, design: Design, seeds: Sequence[int], distu
                    levels: Sequence[float] | None = None) -> list[RunReport]:
     """Simulate ``seeds`` together under ``disturbance`` and check every run.
 
-    levels : the design's exit levels (designer.pipeline.Assessment.exit_levels; planned here when not given)
+    levels : the design's exit levels (designer.prove.assessment.Assessment.exit_levels; planned here when not given)
     """
     run = simulate(mission, design, seeds, disturbance=disturbance)
     levels = exit_levels(mission, design) if levels is None else levels
@@ -174,10 +174,11 @@ def tally_batch(mission: Mission, design: Design, seeds: Sequence[int], disturba
 
 
 def percentile(t: Tally, q: float) -> float:
-    """The upper edge of the :data:`RATIO_EDGES` bin holding the ``q``-th percentile of the runs'
-    max V/V_u (an upper bound within 1.2 %)."""
+    """An upper bound (within 1.2 %) on the ``q``-th percentile of the runs' max V/V_u: the upper
+    edge of the :data:`RATIO_EDGES` bin holding it, or the largest run's where that is lower (no
+    percentile exceeds the maximum; a single run's percentiles are its value)."""
     k = int(np.searchsorted(np.cumsum(t.histogram), q / 100.0 * t.runs, side="left"))
-    return float(RATIO_EDGES[min(k, RATIO_EDGES.size - 2) + 1])
+    return min(float(RATIO_EDGES[min(k, RATIO_EDGES.size - 2) + 1]), float(t.worst[0]))
 
 
 @dataclass(frozen=True)
@@ -216,10 +217,10 @@ def campaign(
 
     seeds : a sequence of int (a ``range`` costs no memory)
     progress : called as ``progress(done, total)`` after each batch
-    assessment : the design's designer.pipeline.Assessment with its certificate (made here when not given)
+    assessment : the design's designer.prove.assessment.Assessment with its certificate (made here when not given)
     """
     if assessment is None:
-        from designer.pipeline import assess
+        from designer.prove.assessment import assess
 
         assessment = assess(mission, design, certify_any=True)
     pool = pool or Pool()
