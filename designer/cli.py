@@ -1,4 +1,4 @@
-"""Command line: designer run, check, validate, compare, map, sweep, reproduce and export.
+"""Command line: designer run, check, validate, compare, map, sweep, reproduce, export and init.
 
 Exit codes: 0 success; 1 the run completed but validation failed (or, for reproduce, a number
 differs); 2 bad input, an infeasible mission or an output folder designer may not write (a one-line
@@ -25,6 +25,7 @@ from designer import __version__, interrupt
 from designer.cluster import ClusterError
 from designer.mission.model import Mission, MissionError, load_mission
 from designer.mission.settings import DESIGN_KINDS
+from designer.mission.templates import TEMPLATES, write_template
 from designer.planning.phases import InfeasibleDesign
 from designer.progress import quiet
 from designer.report import outputs
@@ -134,6 +135,9 @@ def _parser() -> argparse.ArgumentParser:
     for name in FIGURE_COMMANDS:
         sub.choices[name].add_argument("--format", help="figure formats, comma-separated from png, pdf, svg (default png; png is always written)")
         sub.choices[name].add_argument("--dpi", type=int, help="resolution of the PNG figures (default 170)")
+    init = sub.add_parser("init", help="write a commented mission file that runs as it is, to start from")
+    init.add_argument("--template", choices=tuple(TEMPLATES), default="paper", help="the kind of mission (default paper)")
+    init.add_argument("--out", type=Path, default=Path("mission.yaml"), help="the new file (default mission.yaml; never overwritten)")
     sw = sub.add_parser("sweep", help="design, check and map a mission at every point of a parameter grid")
     sw.add_argument("mission", type=Path, help="mission YAML file")
     sw.add_argument("--vary", action="append", default=[], metavar="KEY=VALUES",
@@ -164,9 +168,8 @@ def _global_options(parser: argparse.ArgumentParser, default) -> None:
 
 
 def _closed_pipe() -> int:
-    """The reader of stdout went away (``designer check x.yaml | head -1``): end quietly with the
-    shell's status for a closed pipe; stdout is pointed at /dev/null so that Python's own flush
-    at exit does not fail on it again."""
+    """The reader of stdout went away (``designer check x.yaml | head -1``): end quietly, stdout
+    pointed at /dev/null so that Python's own flush at exit does not fail on it again."""
     try:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     except (OSError, ValueError):  # a stdout without a file descriptor (a test's capture): nothing to flush
@@ -315,7 +318,7 @@ def cmd_compare(args) -> int:
     out = dest.path
     log.info(f"{mission.name}: comparing designs on {args.seeds} seeds (the v_max bisections take a while)")
     table = compare(mission, seeds=seeds, max_cycles=args.max_cycles)
-    write_comparison(table, dest)
+    write_comparison(table, dest, markdown(table))
     print(markdown(table), end="")
     print(f"results: {out / 'compare.json'}, {out / 'compare.md'}, {out / 'fig_compare.png'}")
     # The comparison completed: a design failing validation is a finding (the table names it), not an error.
@@ -413,7 +416,7 @@ def _say(message: str) -> None:
 
 
 def cmd_reproduce(args) -> int:
-    from designer.report.provenance import reproduce
+    from designer.campaign.reproduce import reproduce
 
     differences, checked = reproduce(args.folder, rtol=args.rtol, atol=args.atol)
     for diff in differences:
@@ -430,6 +433,13 @@ def cmd_export(args) -> int:
         raise ArgumentError(f"--rate must be > 0 Hz, got {args.rate:g}")
     path, count = export_folder(args.folder, rate=args.rate, fmt=args.format, out=args.out)
     print(f"{path}: {count} samples at {args.rate:g} Hz")
+    return EXIT_OK
+
+
+def cmd_init(args) -> int:
+    path = write_template(args.template, args.out)
+    print(f"{path}: a {args.template} mission; check it with `designer check {path}`, run it with "
+          f"`designer run {path} --out runs/{args.template}`")
     return EXIT_OK
 
 
@@ -460,7 +470,7 @@ def main(argv: list[str] | None = None) -> int:
     interrupt.install()
     try:
         commands = {"run": cmd_run, "check": cmd_check, "validate": cmd_validate, "compare": cmd_compare, "map": cmd_map,
-                    "sweep": cmd_sweep, "reproduce": cmd_reproduce, "export": cmd_export}
+                    "sweep": cmd_sweep, "reproduce": cmd_reproduce, "export": cmd_export, "init": cmd_init}
         with _figure_output(args), quiet(args.quiet):
             code = commands[args.command](args)
             sys.stdout.flush()  # a closed pipe is found here, not in Python's flush at exit
