@@ -222,3 +222,45 @@ def test_infeasibility_message_is_a_summary_and_the_worst_three():
     least = {k: float(text.split(f"{k} ≥ ")[1].split(",")[0].split(" ")[0]) for k in ("U1", "U3")}
     w0, w2 = least["U1"] + 1e-3, least["U3"] + 1e-3
     assert heuristic_design(m.replace("design.weights", [w0, 1 - w0 - w2, w2])).feasible
+
+
+# --------------------------------------------------------------------------- issue 28: the Fix of a too-slow heuristic
+
+
+def _weights_in(text: str):
+    found = re.search(r"give design\.weights \[([^\]]*)\]", text)
+    return tuple(float(w) for w in found.group(1).split(", ")) if found else None
+
+
+@pytest.mark.parametrize("v_max", [6.0, 5.0, 3.0, 2.5, 2.0, 1.2])
+def test_the_fix_suggests_only_weights_that_sum_to_one_and_are_feasible(v_max):
+    from designer.planning.heuristic import explain, least_weights
+
+    m = mission(design__kind="heuristic", design__v_max=v_max)
+    d = heuristic_design(m)
+    assert not d.feasible
+    text = explain(m, d)
+    weights = _weights_in(text)
+    if weights is not None:
+        assert abs(sum(weights) - 1.0) < 1e-12 and all(0.0 < w < 1.0 for w in weights)
+        assert heuristic_design(m.replace("design.weights", list(weights))).feasible  # designed with them: feasible
+    else:
+        # none: U1 and U3 alone need the whole stay outside GPS at this speed
+        assert "no design.weights summing to 1 make it feasible" in text
+        assert sum(least_weights(m, d)) > 0.999
+    assert not re.search(r"U[13] ≥", text)  # no bare lower bounds that may sum past 1
+    # at 3 m/s weights exist (0.234/0.321/0.445); at 1.2 m/s U1 and U3 need 0.585 + 1.11
+    assert (weights is not None) == (v_max >= 2.5)
+
+
+def test_the_least_v_max_of_the_heuristic_is_feasible_and_just_so():
+    from designer.planning.heuristic import SPEED_TOL, explain, least_v_max
+
+    m = mission(design__kind="heuristic", design__v_max=3.0)
+    least = least_v_max(m)
+    # the paper's U3 runs 1.9 m (1 m out of the disk's edge plus the 0.9 m cushion) in 0.2 · 2.6716 s:
+    # 15/8 · 1.9 / 0.53432 = 6.667 m/s
+    assert least == pytest.approx(15 / 8 * 1.9 / (0.2 * 2.6716), rel=2 * SPEED_TOL)
+    assert heuristic_design(m.replace("design.v_max", least)).feasible
+    assert not heuristic_design(m.replace("design.v_max", least * (1 - 2 * SPEED_TOL))).feasible
+    assert f"raise design.v_max to at least {least:.4g} m/s" in explain(m, heuristic_design(m))

@@ -206,12 +206,90 @@ def heuristic_design(mission: Mission) -> Design:
     return Design("heuristic", tuple(phases), rest, feasible=not problems, problems=ordered)
 
 
+#: Most tries of :func:`feasible_weights` (each one heuristic design, a tenth of a second or so).
+WEIGHT_TRIES = 4
+#: Relative width to which :func:`least_v_max` narrows the least feasible speed.
+SPEED_TOL = 1e-3
+
+
+def _designed(mission: Mission) -> Design | None:
+    """The heuristic design of ``mission``, or None where it cannot be made at all (too many cycles)."""
+    try:
+        return heuristic_design(mission)
+    except InfeasibleDesign:
+        return None
+
+
+def least_weights(mission: Mission, design: Design) -> tuple[float, float]:
+    """The least U1 and U3 weights at ``design``'s distances and the mission's ``v_max``: a segment
+    of weight ``w`` peaking at ``v`` needs ``w · v / v_max``."""
+    v_max, (w0, _, w2) = mission.design.v_max, mission.design.weights
+    need = lambda kind, w: max(w * ph.peak_speed / v_max for ph in design.phases if ph.kind == kind)  # noqa: E731
+    return need("U1", w0), need("U3", w2)
+
+
+def feasible_weights(mission: Mission, design: Design) -> tuple[float, float, float] | None:
+    """Weights ``(w0, w1, w2)`` (multiples of 0.001, summing to 1) with which the heuristic is
+    feasible at the mission's ``v_max``, or None when none is found.
+
+    Each try gives U1 and U3 their least weights (:func:`least_weights`, rounded up) and U2 the
+    rest; a smaller U2 weight means shorter arcs and more cycles, which move the path points and
+    so the distances, so each try is designed and checked, and the next starts from its distances.
+    None when U1 and U3 alone need the whole stay, or no try is feasible.
+    """
+    for _ in range(WEIGHT_TRIES):
+        w0, w2 = (math.ceil(w * 1000 - 1e-9) / 1000 for w in least_weights(mission, design))
+        if w0 + w2 > 0.999:  # nothing left for U2: no split of the stay carries both segments
+            return None
+        weights = (w0, round(1.0 - w0 - w2, 3), w2)
+        mission = mission.replace("design.weights", list(weights))
+        design = _designed(mission)
+        if design is None:
+            return None
+        if design.feasible:
+            return weights
+    return None
+
+
+def least_v_max(mission: Mission) -> float | None:
+    """The least ``v_max`` (m/s, to :data:`SPEED_TOL`) at which the heuristic with the mission's
+    weights is feasible, found by doubling the mission's until feasible and then bisecting; None
+    when no speed up to designer's limit on ``design.v_max`` is."""
+    from designer.mission.limits import LIMITS
+
+    feasible = lambda v: (d := _designed(mission.replace("design.v_max", v))) is not None and d.feasible  # noqa: E731
+    lo, hi, top = 0.0, mission.design.v_max, LIMITS["design.v_max"][1]
+    while not feasible(hi):
+        if hi >= top:
+            return None
+        lo, hi = hi, min(2.0 * hi, top)
+    while hi - lo > SPEED_TOL * hi:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if feasible(mid) else (mid, hi)
+    return hi
+
+
+def _speed_fix(mission: Mission, design: Design) -> str:
+    """What would make a too-slow heuristic feasible: weights that sum to 1 and are feasible, or
+    that none are, and the least ``v_max`` with the mission's weights."""
+    weights = feasible_weights(mission, design)
+    least = least_v_max(mission)
+    speed = (f"raise design.v_max to at least {least:.4g} m/s (with these weights)" if least is not None
+             else "no v_max up to designer's limit makes the heuristic feasible")
+    now = "/".join(f"{w:g}" for w in mission.design.weights)
+    if weights is not None:
+        return (f"Fix: {speed}, or give design.weights [{', '.join(f'{w:g}' for w in weights)}] "
+                f"(U1/U2/U3, now {now}), or use the optimised design")
+    w0, w2 = least_weights(mission, design)
+    return (f"Fix: {speed}; no design.weights summing to 1 make it feasible at v_max {mission.design.v_max:g} m/s "
+            f"(U1 and U3 alone need {w0:.3g} + {w2:.3g} of the stay, now {now}); or use the optimised design")
+
+
 def explain(mission: Mission, design: Design, worst: int = 3) -> str:
     """Why a heuristic design is infeasible, in one short line: a summary naming the limit and what
-    would fix it, then the ``worst`` worst problems (``design.problems`` has them all, worst first).
-
-    The weights it suggests are the least each segment kind needs at these distances and this
-    ``v_max``: a segment of weight ``w`` peaking at ``v`` needs ``w · v / v_max``.
+    would fix it (:func:`_speed_fix`: only weights that sum to 1 and are feasible, checked by
+    designing with them), then the ``worst`` worst problems (``design.problems`` has them all,
+    worst first).
     """
     v_max = mission.design.v_max
     fast = sorted((ph for ph in design.phases if ph.kind != "A" and ph.peak_speed > v_max * (1 + 1e-9)),
@@ -220,15 +298,11 @@ def explain(mission: Mission, design: Design, worst: int = 3) -> str:
     parts, clauses = [], list(geometric)
     if fast:
         kinds = {kind: sum(ph.kind == kind for ph in fast) for kind in ("U1", "U2", "U3")}
-        weights = dict(zip(("U1", "U2", "U3"), mission.design.weights))
-        least = {kind: max(weights[kind] * ph.peak_speed / v_max for ph in fast if ph.kind == kind)
-                 for kind, n in kinds.items() if n}
         outside = sum(ph.kind != "A" for ph in design.phases)
         parts.append(
             f"{len(fast)} of {outside} segments outside GPS break v_max {v_max:g} m/s "
             f"({', '.join(f'{k} ×{n}' for k, n in kinds.items() if n)}), the fastest needs v_max ≥ {design.peak_speed:.4g} m/s. "
-            f"Fix: raise design.v_max, or give design.weights {', '.join(f'{k} ≥ {w:.3g}' for k, w in least.items())} "
-            f"(now {'/'.join(f'{w:g}' for w in mission.design.weights)} for U1/U2/U3), or use the optimised design")
+            + _speed_fix(mission, design))
         clauses += [f"cycle {ph.cycle} {ph.kind}, {ph.distance:.4g} m in {ph.duration:.4g} s: {ph.peak_speed:.4g} m/s"
                     for ph in fast]
     if geometric:
