@@ -102,3 +102,29 @@ def test_the_browser_check_sees_a_broken_image(tmp_path):
     page.write_text(f'<!DOCTYPE html><html><body><img src="data:image/png;base64,{good}"><script>{_IMAGE_CHECK}</script>'
                     "</body></html>")
     assert 'data-images="0/1"' in _dump_dom(page, tmp_path / "profile")
+
+
+# --------------------------------------------------------------------------- issue 28: numbers that agree
+
+
+def test_margins_print_no_minus_zero_and_a_pass_below_zero_says_it_is_within_the_tolerance():
+    from designer.prove import validation
+    from designer.report import html as report_html
+
+    assert report_html.TOLERANCE == validation._TOL  # the tolerance stated is the one applied
+    checks = [{"scope": "design", "name": "a", "passed": True, "margin": -0.0, "detail": "x"},
+              {"scope": "run", "name": "b", "passed": True, "margin": -9.6e-10, "detail": "y"},
+              {"scope": "run", "name": "c", "passed": False, "margin": -0.25, "detail": "z"}]
+    head, rows = report_html._check_table({"validation": {"checks": checks}})
+    assert [r[3] for r in rows] == ["0", "-9.6e-10 (within the tolerance)", "-0.25"]
+    assert "passes when ≥ −1e-07" in head[3] and "1%" in head[3]
+
+
+def test_the_phase_table_numbers_cycles_from_0_as_phases_csv_does(folder):
+    import csv
+
+    page = (folder / "report.html").read_text(encoding="utf-8")
+    with open(folder / "phases.csv", newline="") as fh:
+        first = [row for row in csv.DictReader(fh)][0]
+    assert first["cycle"] == "0" and "<th>cycle (from 0)</th>" in page
+    assert re.search(r"<tr><td>0</td><td>A</td>", page)

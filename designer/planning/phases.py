@@ -140,7 +140,7 @@ class Design:
         ``cycle``, ``kind``; ``t_start_s``, ``t_end_s``, ``duration_s`` (s); ``start_x_m``,
         ``start_y_m`` [, ``start_z_m``] and ``end_x_m`` … (m); ``arc_start_m``, ``arc_length_m``
         (m, None off the path); ``V_bar_start``, ``V_bar_end`` (the planned bounds V̄ on the
-        Lyapunov function, dimensionless); ``peak_speed_m_s`` (m/s); ``with_gps`` (bool).
+        Lyapunov function, m²); ``peak_speed_m_s`` (m/s); ``with_gps`` (bool).
         """
         p = len(self.phases[0].start)
         rows = []

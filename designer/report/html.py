@@ -19,6 +19,7 @@ import numpy as np
 from designer.report import plots
 
 from designer.mission.model import Mission
+from designer.prove.validation import SAMPLED_TOL
 from designer.report import plots_run
 
 #: The timeline figure, drawn by :func:`write_report` into the run's folder.
@@ -43,6 +44,10 @@ FIGURES = {
 
 #: Past this many phases the table is folded (it stays in the page, and whole in phases.csv).
 FOLD_PHASES = 40
+#: How far below 0 a check's margin may fall and the check still pass, in the margin's unit: the
+#: rounding of the solver and of the arithmetic (designer.prove.validation's; tests/test_html.py
+#: holds the two equal). The report states it beside the margins.
+TOLERANCE = 1e-7
 
 # Sets data-images="decoded/total" on <body> once the page has loaded: a headless browser's
 # --dump-dom shows whether every embedded figure decoded.
@@ -95,7 +100,7 @@ def _num(value, fmt: str = "{:.4g}") -> str:
     if isinstance(value, (int, np.integer)):
         return str(int(value))
     if isinstance(value, (float, np.floating)):
-        return fmt.format(float(value))
+        return fmt.format(float(value) + 0.0)  # + 0.0: −0 prints as 0
     return str(value)
 
 
@@ -156,9 +161,9 @@ def _rows(summary: dict, mission: Mission) -> dict[str, list[tuple[str, str]]]:
 
 
 def _phase_table(design) -> tuple[list[str], list[list[str]]]:
-    head = ["cycle", "kind", "t0 (s)", "t1 (s)", "duration (s)", "start (m)", "end (m)", "arc start (m)",
+    head = ["cycle (from 0)", "kind", "t0 (s)", "t1 (s)", "duration (s)", "start (m)", "end (m)", "arc start (m)",
             "arc length (m)", "V̄ start (m²)", "V̄ end (m²)", "peak speed (m/s)"]
-    rows = [[str(ph.cycle + 1), ph.kind, f"{ph.t0:.4f}", f"{ph.t1:.4f}", f"{ph.duration:.4f}", _point(np.round(ph.start, 4)),
+    rows = [[str(ph.cycle), ph.kind, f"{ph.t0:.4f}", f"{ph.t1:.4f}", f"{ph.duration:.4f}", _point(np.round(ph.start, 4)),
              _point(np.round(ph.end, 4)), _num(None if math.isnan(ph.arc_start) else ph.arc_start),
              _num(None if math.isnan(ph.arc_length) else ph.arc_length), f"{ph.V_start:.4g}", f"{ph.V_end:.4g}",
              f"{ph.peak_speed:.4g}"] for ph in design.phases]
@@ -166,9 +171,12 @@ def _phase_table(design) -> tuple[list[str], list[list[str]]]:
 
 
 def _check_table(summary: dict) -> tuple[list[str], list[list[str]]]:
-    rows = [[c["scope"], c["name"], "pass" if c["passed"] else "FAIL", _num(c["margin"]), c["detail"]]
+    # a margin below 0 by no more than the checks' tolerance passes: say so beside it
+    within = lambda c: " (within the tolerance)" if c["passed"] and c["margin"] < 0 else ""  # noqa: E731
+    rows = [[c["scope"], c["name"], "pass" if c["passed"] else "FAIL", _num(c["margin"]) + within(c), c["detail"]]
             for c in summary["validation"]["checks"]]
-    return ["scope", "check", "result", "margin", "what was compared (margin's unit)"], rows
+    margin = f"margin (passes when ≥ −{TOLERANCE:g}; sampled a_max, u_max: ≥ −{SAMPLED_TOL:.0%} of the limit)"
+    return ["scope", "check", "result", margin, "what was compared (margin's unit)"], rows
 
 
 def _map_table(summary: dict) -> tuple[list[str], list[list[str]]]:

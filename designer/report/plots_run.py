@@ -132,10 +132,10 @@ def phase_timeline(mission: Mission, design: Design, run: Run, rates: Rates, cer
         strip.broken_barh([(ph.t0, ph.duration)], (0, 1), color=PHASE_COLOURS[ph.kind], lw=0)
     if not long:
         for c, (start, _) in enumerate(_cycle_spans(design)):
-            strip.text(start, 1.08, f"cycle {c + 1}", fontsize=7, va="bottom")
+            strip.text(start, 1.08, f"cycle {c}", fontsize=7, va="bottom")  # 0-based, as phases.csv
     else:
         strip.add_patch(plt.Rectangle((t0, -0.04), t1 - t0, 1.08, fill=False, ec="k", lw=1.2, clip_on=False))
-        strip.text(t1, 1.08, f" boxed, below: around cycle {worst + 1}, where V peaks highest without GPS",
+        strip.text(t1, 1.08, f" boxed, below: around cycle {worst}, where V peaks highest without GPS",
                    fontsize=7, va="bottom", ha="right" if t1 > 0.6 * run.t[-1] else "left")
     strip.set(ylim=(0, 1.45), yticks=[], xlim=(run.t[0], run.t[-1]), xlabel="t (s)" if long else None,
               title=f"Phase timeline: {design.kind} design, {design.cycles} cycle{'s' if design.cycles != 1 else ''}, "
@@ -169,8 +169,8 @@ def phase_timeline(mission: Mission, design: Design, run: Run, rates: Rates, cer
     legend_outside(gps_ax)
     spans = _cycle_spans(design)
     for ph in design.phases:
-        cyc_ax.broken_barh([(ph.t0 - spans[ph.cycle][0], ph.duration)], (ph.cycle + 0.6, 0.8), color=PHASE_COLOURS[ph.kind], lw=0)
-    cyc_ax.set(ylim=(design.cycles + 0.5, 0.5), xlabel="time since the cycle began (s)", ylabel="cycle",
+        cyc_ax.broken_barh([(ph.t0 - spans[ph.cycle][0], ph.duration)], (ph.cycle - 0.4, 0.8), color=PHASE_COLOURS[ph.kind], lw=0)
+    cyc_ax.set(ylim=(design.cycles - 0.5, -0.5), xlabel="time since the cycle began (s)", ylabel="cycle (from 0)",
                title="Phases cycle by cycle")
     cyc_ax.yaxis.set_major_locator(MaxNLocator(integer=True, nbins=12))
     lengths = np.array([b - a for a, b in spans])
@@ -180,7 +180,7 @@ def phase_timeline(mission: Mission, design: Design, run: Run, rates: Rates, cer
         # the rest would squash them all: cut it at the axis and say how long it is.
         cyc_ax.set_xlim(0, 1.15 * typical)
         for c in np.flatnonzero(lengths > 1.15 * typical):
-            cyc_ax.text(1.13 * typical, c + 1, f"{lengths[c]:.1f} s →", fontsize=7, ha="right", va="center",
+            cyc_ax.text(1.13 * typical, c, f"{lengths[c]:.1f} s →", fontsize=7, ha="right", va="center",
                         bbox=dict(fc="w", ec="none", pad=0.5))
     else:
         cyc_ax.set_xlim(left=0)
