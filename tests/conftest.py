@@ -2,6 +2,8 @@
 vary); BLAS on one thread (the test matrices are small: more threads only add overhead, and on a
 shared machine their spinning slows the run down many times over)."""
 
+from pathlib import Path
+
 import matplotlib
 import pytest
 from threadpoolctl import threadpool_limits
@@ -58,3 +60,21 @@ def heuristic_paper():
     m = mission()
     d = heuristic_design(m)
     return m, d, simulate(m, d)
+
+
+#: Fixtures that run a whole mission (a `designer run`, its report, the optimiser): a test using
+#: one is slow (marked here, once, rather than in every file).
+SLOW_FIXTURES = {"paper_run", "folder", "paper_result", "result", "heuristic_paper"}
+#: Test files whose every test designs with the optimiser, simulates campaigns or runs commands
+#: end to end (README, "How it is checked": `pytest -m "not slow"` is the quick run).
+SLOW_FILES = {
+    "test_optimise.py", "test_search.py", "test_solve.py", "test_compare.py", "test_sweep.py", "test_falsify.py",
+    "test_missions.py", "test_pipeline.py", "test_cluster.py", "test_hostile.py", "test_reproduce.py",
+    "test_stall.py", "test_bounds.py", "test_guesses.py", "test_hold.py", "test_mapstudy.py",
+}
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if Path(str(item.fspath)).name in SLOW_FILES or SLOW_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.slow)
