@@ -53,8 +53,10 @@ def test_phase_timeline_draws_every_phase_where_the_table_puts_it(heuristic_pape
         assert (t0, width) == pytest.approx((ph.t0, ph.duration))
     by_cycle = sorted(boxes(cycles), key=lambda b: (b[2], b[0]))
     starts = {c: min(ph.t0 for ph in d.phases if ph.cycle == c) for c in range(d.cycles)}
-    expected = sorted(((ph.t0 - starts[ph.cycle], ph.duration, ph.cycle + 0.6) for ph in d.phases), key=lambda b: (b[2], b[0]))
+    # each cycle's bar centred on its number, counted from 0 as in phases.csv
+    expected = sorted(((ph.t0 - starts[ph.cycle], ph.duration, ph.cycle - 0.4) for ph in d.phases), key=lambda b: (b[2], b[0]))
     np.testing.assert_allclose(by_cycle, expected, atol=1e-9)
+    assert [t.get_text() for t in strip.texts] == [f"cycle {c}" for c in range(d.cycles)]
     # V̄(t) is the design's bound, V(t) the run's, and the GPS flag the run's.
     sim, bound = v_ax.get_lines()[:2]
     np.testing.assert_allclose(bound.get_ydata(), d.bound(rates(m), run.t))
