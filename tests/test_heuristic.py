@@ -218,10 +218,9 @@ def test_infeasibility_message_is_a_summary_and_the_worst_three():
     text = str(err.value)
     assert "\n" not in text and text.count("; cycle ") == 2 and "(and 7 more)" in text and len(text) < 500
     assert f"the fastest needs v_max ≥ {max(needs):.4g} m/s" in text and "(U1 ×5, U3 ×5)" in text
-    # The weights it names as needed do make the design feasible (at these distances and v_max).
-    least = {k: float(text.split(f"{k} ≥ ")[1].split(",")[0].split(" ")[0]) for k in ("U1", "U3")}
-    w0, w2 = least["U1"] + 1e-3, least["U3"] + 1e-3
-    assert heuristic_design(m.replace("design.weights", [w0, 1 - w0 - w2, w2])).feasible
+    # The weights it names sum to 1 and make the design feasible as they are.
+    weights = _weights_in(text)
+    assert abs(sum(weights) - 1.0) < 1e-12 and heuristic_design(m.replace("design.weights", list(weights))).feasible
 
 
 # --------------------------------------------------------------------------- issue 28: the Fix of a too-slow heuristic
@@ -246,7 +245,7 @@ def test_the_fix_suggests_only_weights_that_sum_to_one_and_are_feasible(v_max):
         assert heuristic_design(m.replace("design.weights", list(weights))).feasible  # designed with them: feasible
     else:
         # none: U1 and U3 alone need the whole stay outside GPS at this speed
-        assert "no design.weights summing to 1 make it feasible" in text
+        assert "no design.weights summing to 1 can work" in text
         assert sum(least_weights(m, d)) > 0.999
     assert not re.search(r"U[13] ≥", text)  # no bare lower bounds that may sum past 1
     # at 3 m/s weights exist (0.234/0.321/0.445); at 1.2 m/s U1 and U3 need 0.585 + 1.11
@@ -263,4 +262,4 @@ def test_the_least_v_max_of_the_heuristic_is_feasible_and_just_so():
     assert least == pytest.approx(15 / 8 * 1.9 / (0.2 * 2.6716), rel=2 * SPEED_TOL)
     assert heuristic_design(m.replace("design.v_max", least)).feasible
     assert not heuristic_design(m.replace("design.v_max", least * (1 - 2 * SPEED_TOL))).feasible
-    assert f"raise design.v_max to at least {least:.4g} m/s" in explain(m, heuristic_design(m))
+    assert f"raise design.v_max to ≥ {least:.4g} m/s" in explain(m, heuristic_design(m))

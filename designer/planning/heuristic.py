@@ -274,15 +274,14 @@ def _speed_fix(mission: Mission, design: Design) -> str:
     that none are, and the least ``v_max`` with the mission's weights."""
     weights = feasible_weights(mission, design)
     least = least_v_max(mission)
-    speed = (f"raise design.v_max to at least {least:.4g} m/s (with these weights)" if least is not None
+    speed = (f"raise design.v_max to ≥ {least:.4g} m/s" if least is not None
              else "no v_max up to designer's limit makes the heuristic feasible")
     now = "/".join(f"{w:g}" for w in mission.design.weights)
     if weights is not None:
-        return (f"Fix: {speed}, or give design.weights [{', '.join(f'{w:g}' for w in weights)}] "
-                f"(U1/U2/U3, now {now}), or use the optimised design")
+        return f"Fix: {speed}, or give design.weights [{', '.join(f'{w:g}' for w in weights)}] (now {now}), or use the optimised design"
     w0, w2 = least_weights(mission, design)
-    return (f"Fix: {speed}; no design.weights summing to 1 make it feasible at v_max {mission.design.v_max:g} m/s "
-            f"(U1 and U3 alone need {w0:.3g} + {w2:.3g} of the stay, now {now}); or use the optimised design")
+    return (f"Fix: {speed}; no design.weights summing to 1 can work at {mission.design.v_max:g} m/s "
+            f"(U1 and U3 alone need {w0:.3g} + {w2:.3g} of the stay); or use the optimised design")
 
 
 def explain(mission: Mission, design: Design, worst: int = 3) -> str:
