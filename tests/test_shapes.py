@@ -349,8 +349,11 @@ def test_the_cushion_must_fit_in_every_member_of_nested_unions():
     data = _data("lawnmower_field")
     small = {"shape": "disk", "center": [-3.6, -0.5], "radius": 0.5}  # shallower than the 0.6 m cushion
     data["gps"] = {"shape": "union", "regions": [{"shape": "disk", "center": [-1.4, -1.4], "radius": 1.0}, small]}
+    # the default depth 2√V_u = 0.6 m fits a member of depth 0.5 m for V_u < 0.25² = 0.0625 m², r < 0.5/√2 m
+    fix = ("; not set in the file, it is derived as 2√V_u from V_u = 0.09 m² (max position error √(2·V_u) = 0.424264 m): "
+           "make the GPS region larger (gps) or bounds.V_u smaller (< 0.0625 m², i.e. bounds.max_position_error < 0.353553 m)")
     assert _error(data).endswith("design.cushion_depth: 0.6 m does not fit inside GPS region 1 (gps.regions item 1) "
-                                 "(depth available 0.5 m)")
+                                 "(depth available 0.5 m)" + fix)
     data["gps"]["regions"] = [{"shape": "union", "regions": data["gps"]["regions"]}]  # the same leaves, nested
     assert _error(data).endswith("design.cushion_depth: 0.6 m does not fit inside GPS region 1 (counting the members "
-                                 "of nested unions in order) (depth available 0.5 m)")
+                                 "of nested unions in order) (depth available 0.5 m)" + fix)
