@@ -120,7 +120,8 @@ def test_design_defaults_and_the_cushion_depth_in_every_member():
     # The default depth is 2√V_u = 2·0.05 = 0.1 m.
     assert read_design(_section({"v_max": 2.0}, "design"), gps, 0.0025).cushion_depth == pytest.approx(0.1, rel=1e-15)
     assert _refusal(lambda: read_design(_section({"v_max": 2.0, "cushion_depth": 0.3}, "design"), gps, 0.0025)) == (
-        "x.yaml: design.cushion_depth: 0.3 m does not fit inside GPS region 1 (gps.regions item 1) (depth available 0.25 m)")
+        "x.yaml: design.cushion_depth: 0.3 m does not fit inside GPS region 1 (gps.regions item 1) (depth available 0.25 m): "
+        "set it below 0.25 m or make the GPS region larger (gps)")
     assert _refusal(lambda: read_design(_section({"v_max": 2.0, "weights": [0.2, 0.2, 0.2]}, "design"), gps, 0.0025)) == (
         "x.yaml: design.weights: must sum to 1, got 0.6")
 
