@@ -81,6 +81,7 @@ def test_report_holds_the_run(folder):
         if isinstance(metrics, dict):
             assert model in page and f"{metrics['nrmse_band']:.4g}" in page
     assert "µg/m³" in page  # the field's unit
+    assert "√(2·V_u) = 0.6364 m" in page  # V_u = 0.2025 m² as the position error it allows, √0.405 m
     assert (folder / TIMELINE).stat().st_size > 20_000
 
 
@@ -129,3 +130,29 @@ def test_no_user_string_injects_markup_into_either_report(folder):
         assert len({len(re.findall(r"(?<!\\)\|", line)) for line in table}) == 1, table
     assert "# Run report: paper \\[x\\](evil.html) # h \\_\\_b\\_\\_ &amp;amp; \\_e\\_ \\`c\\` \\~\\~s\\~\\~\n" in text
     assert "\\[y\\](javascript:alert(2))" in text and "&lt;script&gt;alert(3)&lt;/script&gt; \\| \\`c\\`" in text
+
+
+# --------------------------------------------------------------------------- issue 28: numbers that agree
+
+
+def test_margins_print_no_minus_zero_and_a_pass_below_zero_says_it_is_within_the_tolerance():
+    from designer.prove import validation
+    from designer.report import html as report_html
+
+    assert report_html.TOLERANCE == validation._TOL  # the tolerance stated is the one applied
+    checks = [{"scope": "design", "name": "a", "passed": True, "margin": -0.0, "detail": "x"},
+              {"scope": "run", "name": "b", "passed": True, "margin": -9.6e-10, "detail": "y"},
+              {"scope": "run", "name": "c", "passed": False, "margin": -0.25, "detail": "z"}]
+    head, rows = report_html._check_table({"validation": {"checks": checks}})
+    assert [r[3] for r in rows] == ["0", "-9.6e-10 (within the tolerance)", "-0.25"]
+    assert "passes when ≥ −1e-07" in head[3] and "1%" in head[3]
+
+
+def test_the_phase_table_numbers_cycles_from_0_as_phases_csv_does(folder):
+    import csv
+
+    page = (folder / "report.html").read_text(encoding="utf-8")
+    with open(folder / "phases.csv", newline="") as fh:
+        first = [row for row in csv.DictReader(fh)][0]
+    assert first["cycle"] == "0" and "<th>cycle (from 0)</th>" in page
+    assert re.search(r"<tr><td>0</td><td>A</td>", page)

@@ -83,8 +83,8 @@ def _text(content: str):
 
 # (id, edit of the paper file's text, field the message must name (None: file-level), phrase)
 BAD = [
-    ("unknown-top", _replace("name: paper\n", "name: paper\ncolour: red\n"), "colour", "unknown key"),
-    ("unknown-nested", _replace("  radius: 1.0\n", "  radius: 1.0\n  colour: red\n"), "gps.colour", "unknown key"),
+    ("unknown-top", _replace("name: paper\n", "name: paper\ncolour: red\n"), None, "unknown key 'colour' (valid keys"),
+    ("unknown-nested", _replace("  radius: 1.0\n", "  radius: 1.0\n  colour: red\n"), "gps", "unknown key 'colour' (valid keys"),
     ("string-for-number", _replace("  radius: 1.0\n", "  radius: one\n"), "gps.radius", "must be a number"),
     ("quoted-number", _replace("  radius: 1.0\n", "  radius: '1.0'\n"), "gps.radius", "must be a number"),
     ("list-for-number", _replace("v_max: 10.0", "v_max: [10.0]"), "design.v_max", "must be a number"),
@@ -138,7 +138,23 @@ BAD = [
     # cushion depth must be ≥ 2√V_u = 0.9 m (DESIGN.md §3).
     ("cushion-too-shallow", _replace("# cushion_depth: 0.9", "cushion_depth: 0.5"), "design.cushion_depth", "2√V_u"),
     ("cushion-too-deep", _replace("# cushion_depth: 0.9", "cushion_depth: 1.5"), "design.cushion_depth", "does not fit"),
+    ("cushion-too-deep-says-its-fix", _replace("# cushion_depth: 0.9", "cushion_depth: 1.5"), "design.cushion_depth",
+     "1.5 m does not fit inside the GPS region (depth available 1 m): set it below 1 m or make the GPS region larger"),
+    # the default 2√V_u = 2√2 m does not fit a 1 m disk: it fits for V_u < (1/2)² = 0.25 m², r < 1/√2 = 0.707107 m
+    ("cushion-derived-too-deep", _replace("V_u: 0.2025", "V_u: 2.0"), "design.cushion_depth",
+     "2.82843 m does not fit inside the GPS region (depth available 1 m); not set in the file, it is derived as "
+     "2√V_u from V_u = 2 m² (max position error √(2·V_u) = 2 m): make the GPS region larger (gps) or bounds.V_u "
+     "smaller (< 0.25 m², i.e. bounds.max_position_error < 0.707107 m)"),
     ("V0-above-V_u", _replace("V_u: 0.2025", "V_u: 0.1"), "initial.x_hat", "must be < bounds.V_u"),
+    ("V0-above-V_u-says-its-cause", _replace("V_u: 0.2025", "V_u: 0.1"), "initial.x_hat",
+     "derived from initial.x and initial.x_hat, must be < bounds.V_u = 0.1 m²: start x_hat closer to x, or raise bounds.V_u"),
+    # bounds.max_position_error r stands for V_u = r²/2
+    ("error-and-V_u", _overrides(bounds__max_position_error=0.5), "bounds.max_position_error",
+     "give bounds.V_u or bounds.max_position_error, not both"),
+    ("error-not-positive", _overrides(bounds__V_u=..., bounds__max_position_error=-0.5), "bounds.max_position_error", "must be > 0"),
+    ("error-below-V_l", _overrides(bounds__V_u=..., bounds__max_position_error=0.01), "bounds.V_l",
+     "must be < V_u = max_position_error²/2 = 5e-05, got 0.0001"),
+    ("neither-V_u-nor-error", _overrides(bounds__V_u=...), "bounds.V_u", "is required (or give bounds.max_position_error, m"),
     ("bad-choice", _replace("kind: optimised", "kind: clever"), "design.kind", "must be one of"),
     # map: the GP's hyperparameter search (bounds), fixed hyperparameters and the noisy-input model's input noise
     ("bounds-pair-short", _overrides(map__bounds={"noise": [0.1]}), "map.bounds.noise", "must be [lo, hi] with 0 < lo < hi, got [0.1]"),
@@ -150,13 +166,13 @@ BAD = [
     ("bounds-not-number", _overrides(map__bounds={"noise": [0.01, "big"]}), "map.bounds.noise", "item 1: must be a number"),
     ("bounds-not-list", _overrides(map__bounds={"noise": 0.1}), "map.bounds.noise", "must be a list"),
     ("bounds-nan", _replace("  grid: 50\n", "  grid: 50\n  bounds: {noise: [.nan, 1.0]}\n"), "map.bounds.noise", "must be finite"),
-    ("bounds-unknown-key", _overrides(map__bounds={"lengthscale": [0.5, 0.8]}), "map.bounds.lengthscale", "unknown key"),
+    ("bounds-unknown-key", _overrides(map__bounds={"lengthscale": [0.5, 0.8]}), "map.bounds", "unknown key 'lengthscale' — did you mean 'length_scale'?"),
     ("bounds-not-mapping", _overrides(map__bounds=[0.5, 0.8]), "map.bounds", "must be a mapping"),
     ("hyperparameters-missing-key", _overrides(map__hyperparameters={"amplitude": 2.0, "length_scale": 1.0}), "map.hyperparameters.noise", "is required"),
     ("hyperparameters-zero", _overrides(map__hyperparameters={"amplitude": 2.0, "length_scale": 0.0, "noise": 0.05}), "map.hyperparameters.length_scale", "must be > 0"),
     ("hyperparameters-negative", _overrides(map__hyperparameters={"amplitude": -2.0, "length_scale": 1.0, "noise": 0.05}), "map.hyperparameters.amplitude", "must be > 0"),
     ("hyperparameters-noise-zero", _overrides(map__hyperparameters={"amplitude": 2.0, "length_scale": 1.0, "noise": 0}), "map.hyperparameters.noise", "must be > 0"),
-    ("hyperparameters-unknown-key", _overrides(map__hyperparameters={"amplitude": 2.0, "length_scale": 1.0, "noise": 0.05, "mean": 1.0}), "map.hyperparameters.mean", "unknown key"),
+    ("hyperparameters-unknown-key", _overrides(map__hyperparameters={"amplitude": 2.0, "length_scale": 1.0, "noise": 0.05, "mean": 1.0}), "map.hyperparameters", "unknown key 'mean' (valid keys"),
     ("hyperparameters-with-bounds", _overrides(map__hyperparameters={"amplitude": 2.0, "length_scale": 1.0, "noise": 0.05}, map__bounds={"noise": [0.01, 0.1]}),
      "map.hyperparameters", "cannot be combined with map.bounds"),
     ("input-noise-choice", _overrides(map__input_noise="estimated"), "map.input_noise", "must be one of observed, corrected, design, got 'estimated'"),
@@ -266,3 +282,21 @@ def test_the_survey_plane_of_a_3d_mission_is_checked():
     paper = load_mission(PAPER)
     with pytest.raises(ValueError, match="for a 2-D mission"):
         paper.on_survey_plane(0.0, paper.path)
+
+
+@pytest.mark.parametrize("error", [0.636396, 0.6, 0.7, 0.55])  # V(0) = 0.147 < V_u < 0.25 (the cushion): 0.5424 < r < 0.7071 m
+def test_max_position_error_stands_for_V_u_exactly(error):
+    data = paper_dict()
+    del data["bounds"]["V_u"]
+    data["bounds"]["max_position_error"] = error
+    m = parse_mission(data, source="m.yaml", name="m")
+    # V = ½‖e1‖² + ½‖e2‖² ≥ ½‖e1‖² (DESIGN.md §1): ‖e1‖ ≤ r exactly when V ≤ r²/2
+    assert m.V_u == error * error / 2
+    assert m.max_position_error == pytest.approx(error, rel=1e-15)
+    data["bounds"] = {"V_u": error * error / 2, "V_l": data["bounds"]["V_l"]}
+    assert parse_mission(data, source="m.yaml", name="m") == m
+
+
+def test_max_position_error_of_the_paper():
+    # √(2 · 0.2025) = √0.405 = 0.63639610306789... m
+    assert load_mission(PAPER).max_position_error == pytest.approx(0.6363961030678927, rel=1e-15)

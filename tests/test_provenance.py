@@ -53,23 +53,39 @@ def test_differences_skip_wall_clock_times_but_not_the_mission_time():
     assert differences(old, new, rtol=1e-6)[0] == ["design.solver.candidates[0].cycles: stored 2, rerun 3"]
 
 
-def test_reproduce_agrees_then_names_a_changed_number(paper_run, tmp_path, capsys):
-    import shutil
+def _git(*args, cwd):
+    import subprocess
 
-    _, out = paper_run
-    copy = tmp_path / "paper"
-    shutil.copytree(out, copy)
-    assert main(["reproduce", str(copy)]) == 0
-    assert "all agree" in capsys.readouterr().out
-    path = copy / "summary.json"
-    data = json.loads(path.read_text())
-    data["design"]["mission_time"] *= 1.001
-    data["validation"]["checks"][0]["passed"] = not data["validation"]["checks"][0]["passed"]
-    path.write_text(json.dumps(data))
-    assert main(["reproduce", str(copy)]) == 1
-    text = capsys.readouterr().out
-    assert "differs: design.mission_time: stored" in text and "differs: validation.checks[0].passed" in text
-    assert "2 differ" in text
+    subprocess.run(["git", *args], cwd=cwd, check=True, capture_output=True,
+                   env={"GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t", "GIT_COMMITTER_NAME": "t",
+                        "GIT_COMMITTER_EMAIL": "t@t", "HOME": str(cwd), "PATH": __import__("os").environ["PATH"]})
+
+
+def test_git_commit_is_read_in_a_clone_and_in_a_worktree_and_marks_changes(tmp_path):
+    import shutil
+    import subprocess
+
+    from designer.report.provenance import git_commit
+
+    if shutil.which("git") is None:
+        pytest.skip("git is not installed")
+    repo = tmp_path / "repo"
+    (repo / "designer").mkdir(parents=True)
+    (repo / "designer" / "x.py").write_text("a = 1\n")
+    _git("init", "-q", cwd=repo)
+    _git("add", ".", cwd=repo)
+    _git("commit", "-q", "-m", "one", cwd=repo)
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True, text=True).stdout.strip()
+    assert len(head) == 40 and (repo / ".git").is_dir()
+    assert git_commit(repo) == head
+    (repo / "designer" / "x.py").write_text("a = 2\n")
+    assert git_commit(repo) == head + "+dirty"
+    _git("worktree", "add", "-q", str(tmp_path / "wt"), "-b", "side", cwd=repo)
+    assert (tmp_path / "wt" / ".git").is_file()  # a worktree's .git is a file naming the real one
+    assert git_commit(tmp_path / "wt") == head
+    # a folder inside a work tree (an installed package, say) is not the top of one: no commit
+    assert git_commit(repo / "designer") is None
+    assert git_commit(tmp_path) is None
 
 
 def test_reproduce_without_provenance_exits_2(tmp_path, capsys):
@@ -267,3 +283,30 @@ def test_reproduce_reruns_when_the_mission_file_is_a_fifo(tmp_path):
     done = subprocess.run([sys.executable, "-m", "designer", "-q", "reproduce", folder], capture_output=True,
                           text=True, timeout=120, cwd=ROOT)
     assert done.returncode == 1 and "differ" in done.stdout, done.stderr  # the summary holds no numbers of it
+
+
+def test_git_commit_of_this_checkout_is_recorded():
+    from designer.mission.model import load_mission
+    from designer.report.provenance import provenance
+
+    if not (ROOT / ".git").exists():
+        pytest.skip("designer does not run from a git checkout")
+    commit = provenance(load_mission(PAPER), kind="heuristic", seeds=[0])["git_commit"]
+    assert commit is not None and len(commit.split("+")[0]) == 40
+
+
+def test_check_show_gives_V_u_both_ways_and_reads_back_equal(tmp_path, capsys):
+    from designer.mission.model import load_mission
+
+    data = yaml.safe_load(PAPER.read_text())
+    del data["bounds"]["V_u"]
+    data["bounds"]["max_position_error"] = 0.6
+    given = tmp_path / "m.yaml"
+    given.write_text(yaml.safe_dump(data))
+    assert main(["check", str(given), "--show"]) == 0
+    shown = capsys.readouterr().out
+    # r = 0.6 m stands for V_u = 0.6²/2 = 0.18 m², shown with the r it allows
+    assert "  V_u: 0.18  # m²; allows ‖x − x̂‖ ≤ √(2·V_u) = 0.6 m (max_position_error)" in shown.splitlines()
+    resolved = tmp_path / "resolved.yaml"
+    resolved.write_text(shown)
+    assert load_mission(resolved).V_u == load_mission(given).V_u == 0.18

@@ -223,7 +223,7 @@ def scores(mission: Mission, design: Design, signals: np.ndarray, cert=None,
         pieces ``t`` (s, shape (pieces + 1,)) when given
     cert : the design's designer.prove.certificate.Certificate (computed when not given)
     levels : the design's exit levels (planned when not given)
-    claim : the certificate the design claims (designer.pipeline.Assessment.claim): its stays are then
+    claim : the certificate the design claims (designer.prove.assessment.Assessment.claim): its stays are then
         judged as designer.prove.validation.validate_run judges a certified design's
     """
     cert = certify(mission, design) if cert is None else cert
@@ -247,7 +247,7 @@ def sweep(mission: Mission, design: Design, space: str = "both", count: int | No
           assessment=None) -> Sweep:
     """Stage 1: every constant of :func:`constants` simulated and scored (one batch).
 
-    assessment : the design's designer.pipeline.Assessment with its certificate (made here when not given)
+    assessment : the design's designer.prove.assessment.Assessment with its certificate (made here when not given)
     """
     assessment = _assessment(mission, design, assessment)
     g = constants(mission, space, count)
@@ -259,7 +259,7 @@ def sweep(mission: Mission, design: Design, space: str = "both", count: int | No
 def _assessment(mission: Mission, design: Design, assessment):
     if assessment is not None:
         return assessment
-    from designer.pipeline import assess
+    from designer.prove.assessment import assess
 
     return assess(mission, design, certify_any=True)
 
@@ -353,7 +353,7 @@ def falsify(
     space : "ball" (‖g‖ ≤ ḡ, what the certificate covers), "box" (the mission's ``[low, high]^n``) or
         "both"
     directions : int, constant directions on the ḡ-sphere (default :data:`DIRECTIONS`)
-    assessment : the design's designer.pipeline.Assessment with its certificate (made here when not given)
+    assessment : the design's designer.prove.assessment.Assessment with its certificate (made here when not given)
     """
     if pieces < 1 or budget < 1:
         raise ValueError(f"pieces and budget must be ≥ 1, got {pieces} and {budget}")

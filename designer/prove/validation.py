@@ -276,7 +276,7 @@ def validate_run(mission: Mission, run: Run, index: int = 0, levels: list[float]
     """Check one simulated run (``index`` into the run's batch) against the dwell-time theory.
 
     levels : the planned exit level of each cycle (:func:`exit_levels`; default V_l)
-    certificate : the certificate of a design that claims it (designer.pipeline.Assessment.claim);
+    certificate : the certificate of a design that claims it (designer.prove.assessment.Assessment.claim);
         then stays in X_a are judged as :func:`stay_margins` says with ``covered``, and the run is
         checked against the certificate itself (:func:`certificate_checks`)
     """

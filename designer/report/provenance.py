@@ -1,11 +1,11 @@
-"""Where a result came from, and rerunning it: the ``provenance`` block of ``summary.json``.
+"""Where a result came from: the ``provenance`` block of ``summary.json``, and how two summaries differ.
 
 The block holds what is needed to tell whether two results can be compared — the versions of
 designer, Python, NumPy, SciPy, CasADi and IPOPT, the platform, the git commit of a checkout — and
 what is needed to run it again: the resolved mission (every default filled in, so the result does
 not depend on the defaults of the version that reads it), the design kind and the seeds.
-``designer reproduce FOLDER`` reruns that and compares every number of the new summary with the
-stored one.
+``designer reproduce FOLDER`` (designer.campaign.reproduce) reruns that and compares every number
+of the new summary with the stored one (:func:`differences`).
 """
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ from __future__ import annotations
 import copy
 import datetime
 import hashlib
-import json
 import math
 import os
 import platform
+import re
 import stat
 import subprocess
 import sys
@@ -133,23 +133,34 @@ def mission_yaml(mission: Mission) -> str:
         return dumper.represent_sequence("tag:yaml.org,2002:seq", items, flow_style=bool(items) and (flat or inner))
 
     Dumper.add_representer(list, as_list)
-    return yaml.dump(resolved_mission(mission), Dumper=Dumper, sort_keys=False, allow_unicode=True, width=100)
+    text = yaml.dump(resolved_mission(mission), Dumper=Dumper, sort_keys=False, allow_unicode=True, width=100)
+    # V_u both ways: the level (m²) and the position error it allows, √(2·V_u) (m), as a comment
+    # (one of the two keys is read back: bounds.max_position_error stands for V_u)
+    comment = f"  # m²; allows ‖x − x̂‖ ≤ √(2·V_u) = {mission.max_position_error:.6g} m (max_position_error)"
+    return re.sub(r"^(  V_u: \S+)$", lambda found: found.group(1) + comment, text, count=1, flags=re.M)
 
 
-def _git_commit() -> str | None:
-    """The commit of the checkout designer runs from (``+dirty`` with uncommitted changes), or None."""
-    root = Path(__file__).resolve().parents[1]
+def git_commit(root: Path = Path(__file__).resolve().parents[2]) -> str | None:
+    """The commit of the checkout at ``root`` (default: the folder holding the ``designer``
+    package), ``+dirty`` with uncommitted changes; None unless ``root`` is the top of a git work tree
+    (an installed designer inside some other repository is not that repository's commit).
+
+    ``.git`` is a folder in a clone and a file in a worktree made by ``git worktree add``; git
+    itself is asked, so both count.
+    """
     if not (root / ".git").exists():
         return None
     try:
-        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5)
+        top = subprocess.run(["git", "-C", str(root), "rev-parse", "--show-toplevel", "HEAD"],
+                             capture_output=True, text=True, timeout=5)
         dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
                                capture_output=True, text=True, timeout=5)
     except (OSError, subprocess.SubprocessError):
         return None
-    if head.returncode != 0:
+    lines = top.stdout.splitlines()
+    if top.returncode != 0 or len(lines) != 2 or Path(lines[0]).resolve() != root.resolve():
         return None
-    return head.stdout.strip() + ("+dirty" if dirty.returncode == 0 and dirty.stdout.strip() else "")
+    return lines[1] + ("+dirty" if dirty.returncode == 0 and dirty.stdout.strip() else "")
 
 
 def _ipopt_version() -> str | None:
@@ -213,7 +224,7 @@ def provenance(mission: Mission, *, kind: str, seeds: list[int], command: list[s
     """
     return {
         **versions(),
-        "git_commit": _git_commit(),
+        "git_commit": git_commit(),
         "platform": platform.platform(),
         "command": list(sys.argv if command is None else command),
         "timestamp": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
@@ -283,51 +294,3 @@ def stored_run(block: Any, where: str, default_name: str) -> tuple[Mission, str]
     source = source if isinstance(source, str) and source else f"{where}: provenance.mission"
     name = data.get("name", default_name)
     return parse_mission(data, source=source[:300], name=name if isinstance(name, str) else default_name), kind
-
-
-def reproduce(folder: str | os.PathLike, *, rtol: float = 1e-6, atol: float = 1e-9) -> tuple[list[str], int]:
-    """Rerun the result in ``folder`` from its provenance and compare every number of the summaries.
-
-    rtol, atol : tolerances of a number (finite, ≥ 0)
-
-    Returns
-    -------
-    (list of str, int): the differences, each ``"path: stored …, rerun …"``, and the count of numbers
-    and other leaves compared.
-
-    Raises
-    ------
-    MissionError
-        When the folder has no readable summary.json with a valid provenance block, or a
-        tolerance is not a finite number ≥ 0.
-    """
-    import logging
-
-    from designer.pipeline import run_mission
-    from designer.report.files import json_ready, summary
-
-    for name, tol in (("--rtol", rtol), ("--atol", atol)):
-        if not (math.isfinite(tol) and tol >= 0):
-            raise MissionError(f"{name}: must be a finite number ≥ 0, got {tol:g}")
-    folder = Path(folder)
-    path = folder / "summary.json"
-    try:
-        if file_sha256(path) is None:
-            raise OSError("not a readable regular file of at most 10 MB")
-        stored = json.loads(path.read_text())
-        block = stored["provenance"]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise MissionError(f"{path}: no summary.json with a provenance block to reproduce ({exc.__class__.__name__}: {exc})") from None
-    mission, kind = stored_run(block, str(path), folder.name)
-    log = logging.getLogger("designer.report.provenance")
-    now = versions()
-    for name, version in now.items():
-        if block.get(name) != version:
-            log.warning(f"warning: {name} {str(block.get(name))[:40]} made the result, {version} reruns it")
-    mission_file = block.get("mission_file")
-    sha = file_sha256(mission_file) if isinstance(mission_file, str) and mission_file else None
-    if sha is not None and block.get("mission_sha256") not in (None, sha):
-        log.warning(f"warning: {mission_file[:300]} changed since the run; the stored resolved mission is rerun")
-    result = run_mission(mission, kind)
-    fresh = json.loads(json.dumps(json_ready(summary(result))))
-    return differences(stored, fresh, rtol=rtol, atol=atol)
