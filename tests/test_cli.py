@@ -139,7 +139,7 @@ def test_help_has_no_restructured_text():
     assert all(c in proc.stdout for c in ("run", "check", "reproduce", "export", "--quiet", "exit codes"))
     import argparse
 
-    from designer.cli import _parser
+    from designer.arguments import parser as _parser
 
     parser = _parser()
     commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices
@@ -172,7 +172,7 @@ def test_quiet_silences_progress_and_warnings_still_show(tmp_path, capsys):
     (["check", "M"], False, False),
 ])
 def test_global_options_go_on_either_side_of_the_command(argv, quiet, verbose):
-    from designer.cli import _parser
+    from designer.arguments import parser as _parser
 
     args = _parser().parse_args(argv)
     assert (args.quiet, args.verbose, args.debug) == (quiet, verbose, False)
@@ -188,7 +188,7 @@ def test_quiet_and_verbose_together_are_refused_on_either_side(argv, capsys):
 
 
 def test_debug_is_in_the_help():
-    from designer.cli import _parser
+    from designer.arguments import parser as _parser
 
     import argparse
 

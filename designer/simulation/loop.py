@@ -155,19 +155,12 @@ def simulate(
     half = np.arange(2 * steps + 1) * (dt / 2)
     xd_half, vd_half = reference(design, mission.path, half)
     chord = _chords(mission, design, t) if mission.simulation.loop == "digital" else None
-    draws = None
-    if disturbance == "random":
-        draws = _random_disturbance(mission, seeds, steps)
-    elif disturbance == "signal":
-        piece = np.minimum((np.arange(steps) * signal.shape[1]) // steps, signal.shape[1] - 1)
-        draws = signal[:, piece]
-    loop = _Loop(mission, disturbance, draws)
+    loop = _Loop(mission, disturbance, _draws(mission, seeds, disturbance, signal, steps))
     x = np.tile(np.asarray(mission.x0, float), (K, 1))
     xh = np.tile(np.asarray(mission.x_hat0, float), (K, 1))
     V = np.empty((K, steps + 1))
     gps = np.empty((K, steps + 1), bool)
     xs, xhs = (np.empty((K, steps + 1, n)), np.empty((K, steps + 1, n))) if record else (None, None)
-    held = None
     estimate = max(steps / WORK["run"].per_second, K * steps / WORK["campaign"].per_second)
     progress = Meter("simulation", steps, "steps", estimate if meter else 0.0)
     held, v = None, None
@@ -196,10 +189,7 @@ def simulate(
     if loop.lag:
         gap[:, steps] = np.linalg.norm(held[0] - v, axis=1)
 
-    if not np.all(np.isfinite(V)):
-        k = int(np.argmax(~np.all(np.isfinite(V), axis=0)))
-        raise MissionError(f"{mission.source}: the simulation diverged (non-finite state at t = {t[k]:.4g} s): "
-                           "lower simulation.dt or the gains")
+    _check_finite(mission, t, V)
     measurements: tuple[Measurements, ...] = ()
     if record:
         measurements = tuple(
@@ -207,6 +197,25 @@ def simulate(
         )
     return Run(t=t, x=xs, x_hat=xhs, x_d=xd_half[::2], V=V, gps=gps, seeds=seeds, disturbance=disturbance,
                measurements=measurements, command_gap=gap)
+
+
+def _draws(mission: Mission, seeds: tuple[int, ...], disturbance: str, signal: np.ndarray | None,
+           steps: int) -> np.ndarray | None:
+    """The disturbance of every step of every run ("random", "signal"), shape (K, steps, n), else None."""
+    if disturbance == "random":
+        return _random_disturbance(mission, seeds, steps)
+    if disturbance == "signal":
+        piece = np.minimum((np.arange(steps) * signal.shape[1]) // steps, signal.shape[1] - 1)
+        return signal[:, piece]
+    return None
+
+
+def _check_finite(mission: Mission, t: np.ndarray, V: np.ndarray) -> None:
+    """Refuse a run that diverged (MissionError naming the first non-finite moment)."""
+    if not np.all(np.isfinite(V)):
+        k = int(np.argmax(~np.all(np.isfinite(V), axis=0)))
+        raise MissionError(f"{mission.source}: the simulation diverged (non-finite state at t = {t[k]:.4g} s): "
+                           "lower simulation.dt or the gains")
 
 
 def _chords(mission: Mission, design: Design, t: np.ndarray) -> np.ndarray:
