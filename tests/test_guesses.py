@@ -13,7 +13,7 @@ from designer.planning.dwell import rates
 from designer.planning.heuristic import heuristic_design
 from designer.planning.optimise.builder import RHO_MAX, T_MIN, PARAMS, problem
 from designer.planning.optimise.guesses import (Start, arc_time, constructed, from_design, pack, parameters,
-                                                 resampled, segment_time)
+                                                 resampled, segment_time, without)
 from designer.planning.optimise.hold import allowance
 from designer.planning.optimise.plan import Plan, plan
 from factories import mission
@@ -197,3 +197,16 @@ def test_from_design_round_trips_the_heuristics_table():
     x = pack(m, prob, start, hold)
     assert float(prob.evaluate(x=x, p=parameters(m, hold))["mission_time"]) == pytest.approx(d.mission_time)
     assert np.allclose(np.array(prob.evaluate(x=x, p=parameters(m, hold))["exit"]).T, start.exits)
+
+
+def test_without_drops_the_named_cycles_and_keeps_the_rest_as_they_are():
+    rng = np.random.default_rng(3)
+    N = 5
+    start = Start(rng.uniform(0.1, 1.0, (N, 4)), np.arange(N) * 2.0, np.array([2.0, 1e-11, 2.0, 2.0, 2.0]),
+                  rng.normal(size=(N, 2)), rng.normal(size=(N, 2)), "solution")
+    out = without(start, [1], "rebuilt")
+    kept = [0, 2, 3, 4]
+    assert out.cycles == 4 and out.source == "rebuilt"
+    for name in ("durations", "starts", "deltas", "exits", "cushions"):
+        assert np.array_equal(getattr(out, name), getattr(start, name)[kept])
+    assert out.deltas.sum() == 8.0  # the arcs kept, the hop's 1e-11 m gone

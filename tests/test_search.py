@@ -5,11 +5,13 @@ ending at the iteration limit, and the mission file's design.cycles and design.s
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 
-from designer.mission.model import MissionError, parse_mission
+from designer.mission.model import MissionError, load_mission, parse_mission
 from designer.planning.optimise import coverage, optimised_design
+from designer.planning.optimise.degenerate import MIN_ARC, degenerate_cycles
 from designer.planning.optimise.search import _Search
 from designer.planning.phases import InfeasibleDesign
 from designer.prove.certificate import certify
@@ -73,11 +75,13 @@ def test_coverage_says_which_counts_cover_the_path(small_loop):
     assert all(c.passed for c in validate_design(m, design))
 
 
-def test_a_pinned_count_too_small_says_how_much_of_the_path_it_covers(small_loop):
+def test_a_pinned_count_too_small_says_how_much_of_the_path_it_covers():
     # The certified count is also solved as the paper's problem (uncertified) for a start, which
-    # comes closer to covering the path; the message is about the mission's own problem.
-    m, _, pinned = small_loop
-    least = min(n for n, t in pinned.items() if math.isfinite(t))
+    # comes closer to covering the path; the message is about the mission's own problem. The test
+    # needs a count that is short from every start yet allowed by the bounds: the 4 cycles of
+    # loop(6.0) are (the 6 of loop(9.0), the least its bounds allow, are feasible pinned).
+    m = loop(6.0)
+    least = 5
     search = _Search(m, None)
     assert search.count(least - 1, thorough=True) is None
     closest = lambda paper: min(a.worst_violation for a in search.solves if a.paper_problem == paper)  # noqa: E731
@@ -213,3 +217,33 @@ def test_a_speed_with_no_feasible_point_is_given_up_early():
     statuses = [a.status for a in search.solves]
     assert statuses and all(s.startswith("Hopeless_At_Iteration_") for s in statuses), statuses
     assert all(HOPELESS_ITERATIONS <= a.iterations < IPOPT_OPTIONS["max_iter"] for a in search.solves)
+
+
+# --------------------------------------------------------------------------- degenerate cycles
+
+MISSIONS = Path(__file__).resolve().parent / "missions"
+PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+
+
+def _best_pinned(m, k: int) -> float:
+    """The mission time of ``k`` cycles solved from every start of a pinned count and from the
+    start built from ``k + 1`` cycles' solve when that one has a degenerate cycle (inf: none feasible)."""
+    search = _Search(m, None)
+    search.count(k, thorough=True)
+    search.count(k + 1)  # its degenerate solve, if any, re-solves k from the rebuilt start (_Search._rebuild)
+    a = search.best.get(k)
+    assert a is None or degenerate_cycles(a).size == 0
+    return a.mission_time if a is not None else math.inf
+
+
+@pytest.mark.parametrize("path", [MISSIONS / "mower_15x9.yaml", PROBLEMS / "paper.yaml",
+                                  PROBLEMS / "lawnmower_field.yaml", PROBLEMS / "pipeline_inspection.yaml"],
+                         ids=lambda p: p.stem)
+def test_the_search_has_no_hop_and_beats_the_pinned_neighbours(path):
+    m = load_mission(path)
+    d = optimised_design(m, quiet_progress=True)
+    arcs = [ph.arc_length for ph in d.phases if ph.kind == "U2"]
+    assert min(arcs) >= MIN_ARC, arcs
+    N = d.cycles
+    pinned = {k: _best_pinned(m, k) for k in (N - 1, N, N + 1) if k >= 1}
+    assert d.mission_time <= min(pinned.values()) * (1.0 + 1e-6), (d.mission_time, pinned)

@@ -130,6 +130,15 @@ def truncated(start: Start, N: int, source: str) -> Start:
     return Start(start.durations[:N], start.starts[:N], start.deltas[:N], start.exits[:N], start.cushions[:N], source)
 
 
+def without(start: Start, dropped, source: str) -> Start:
+    """``start`` with the cycles ``dropped`` (indices) removed and the others kept as they are: a
+    solution of N cycles whose dropped cycles are degenerate hops (arcs of next to nothing) made a
+    start of fewer cycles. Its arcs still cover what ``start``'s covered, less the dropped arcs."""
+    keep = np.setdiff1d(np.arange(start.cycles), np.asarray(dropped, int))
+    return Start(start.durations[keep], start.starts[keep], start.deltas[keep], start.exits[keep],
+                 start.cushions[keep], source)
+
+
 def resampled(start: Start, geo: Plan, length: float, source: str) -> Start:
     """A neighbouring count's start moved to the plan ``geo``'s count: the first cycle (from x̂(0))
     kept, the others interpolated along the path (neighbouring counts' optima are nearly alike

@@ -12,7 +12,10 @@ Each count starts from its nearest solved count's solution resampled to it (neig
 are nearly alike cycle by cycle). A solve that fails to converge is retried from a constructed
 start (or the heuristic's), with IPOPT's other barrier update, and from the solution of the
 paper's problem at that count; a count that fails from every start is reported and stepped over,
-never the end of the search. A pinned count that comes out short is tried from every start too.
+never the end of the search. A pinned count that comes out short is tried from every start too,
+and from its upper neighbour's solve. A solve with a degenerate cycle (a U2 arc under 1 mm,
+designer.planning.optimise.degenerate) is never a count's answer: its other cycles are a start of
+the count below, solved at once, and the search's answer is the best count it found.
 
 A certified design under the digital loop keeps the hold's allowance (designer.planning.optimise.hold).
 When the mission leaves the acceleration free, its bound on ‖e2‖ is first taken from the
@@ -26,18 +29,17 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-import numpy as np
-
 from designer.geometry import union_members
 from designer.mission.model import Mission
-from designer.planning.dwell import rates
 from designer.planning.heuristic import heuristic_design
 from designer.planning.optimise.bounds import necessary_bounds, raise_if_hopeless
+from designer.planning.optimise.degenerate import degenerate_cycles, rebuilt, why_not
 from designer.planning.optimise.guesses import Start, constructed, from_design, resampled, truncated
 from designer.planning.optimise.hold import Allowance, allowance, e2_from_reference
 from designer.planning.optimise.plan import Plan, plan
-from designer.planning.optimise.solve import Attempt, failure_message, solve
-from designer.planning.phases import PEAK_RATE, Design, InfeasibleDesign, Phase, as_point
+from designer.planning.optimise.solve import Attempt, solve
+from designer.planning.optimise.table import candidate_rows, phase_table
+from designer.planning.phases import PEAK_RATE, Design, InfeasibleDesign, as_point
 from designer.progress import quiet, say
 from designer.prove.certificate import hold_terms
 
@@ -73,6 +75,8 @@ class _Search:
         self._heuristic = None
         self.coverage: dict[int, float] = {}  # short counts: the most of the path they covered, m
         self.converged: dict[int, Attempt] = {}  # per count on its own plan, the best converged solve (feasible or short)
+        self.rebuilt: dict[int, Start] = {}  # count → start built from a degenerate solve of more cycles (tried first)
+        self.hopped: set[int] = set()  # counts whose degenerate solve was made a start of fewer cycles
         self.rounds = 0  # times the hold's allowance was raised (see :meth:`held`)
         self._e2_needed: dict[int, float] = {}  # id of a solve (kept in self.solves) → its reference's ‖e2‖ bound, m
         self.hold = self._first_allowance()
@@ -116,7 +120,7 @@ class _Search:
             self.best = {n: b for n, b in known.items() if b is None}
             own = a.problem.plan == plan(m, a.cycles)
             again = self.count(a.cycles) if own else self._run(m, a.problem.plan, a.as_start("own hold"))
-            if again is None or not again.feasible:
+            if again is None or not again.feasible or degenerate_cycles(again).size:
                 self.hold, self.best, self.rounds = kept, known, HOLD_ROUNDS
                 say(f"optimise: {a.cycles:4d} cycles  kept: its reference needs ‖e2‖ ≤ {e2:.4g} m, "
                     f"which it cannot be solved for (the certificate judges it with {kept.e2:.4g} m)")
@@ -172,7 +176,7 @@ class _Search:
         def cold():  # the heuristic's start, else a constructed one
             return heuristic or self._constructed(m, geo)
 
-        starts = []
+        starts = [(lambda: self.rebuilt.pop(N), None)] if mine and N in self.rebuilt else []
         if self.warm is not None and self.warm.cycles == N:
             starts.append((lambda: _slowed(from_design(self.warm, "given design"), self.warm.peak_speed / d.v_max), None))
         near = self._nearest(N)
@@ -194,10 +198,17 @@ class _Search:
             if start is None:
                 continue
             a = self._run(m, geo, start, retry)
-            if a.feasible:
+            hops = a.feasible and degenerate_cycles(a).size > 0
+            if hops and mine:
+                self._rebuild(a)
+            if a.feasible and not hops:
                 result = a
                 break
-            if a.short:
+            if hops:  # a hop is never the count's answer; it counts as a short solve for the next start
+                shorts += 1
+                if not thorough and shorts >= (2 if N <= SECOND_OPINION_CYCLES else 1):
+                    break
+            elif a.short:
                 shorts += 1
                 if a.coverage > self.coverage.get(N, 0.0) and mine:
                     self.coverage[N], self.converged[N] = a.coverage, a
@@ -211,6 +222,27 @@ class _Search:
             if result is not None:
                 self.converged[N] = result
         return result
+
+    def _rebuild(self, a: Attempt) -> None:
+        """The solve ``a`` (feasible, with degenerate cycles, designer.planning.optimise.degenerate)
+        made a start of the count it really uses: kept for that count's first start when it is not
+        solved yet; else solved now, and its best when faster (or when it had none)."""
+        start = None if a.cycles in self.hopped else rebuilt(a)
+        if start is None:  # no hop, or this count's hops were dropped once already (the next hop is much alike)
+            return
+        self.hopped.add(a.cycles)
+        n, m = start.cycles, self.mission
+        if n not in self.best:
+            self.rebuilt[n] = start
+            return
+        b = self._run(m, plan(m, n), start)
+        if b.feasible and degenerate_cycles(b).size:
+            return self._rebuild(b)
+        old = self.best[n]
+        if b.feasible and (old is None or b.mission_time < old.mission_time - 1e-9):
+            say(f"optimise: {n:4d} cycles  {b.mission_time:.6g} s from {a.cycles} cycles' solve without its degenerate cycles")
+            self.best[n] = self.converged[n] = b
+            self.coverage.pop(n, None)
 
     def _paper_start(self, geo: Plan) -> Start | None:
         """The solution of the paper's problem (uncertified, exit at V_l) at the same count."""
@@ -265,7 +297,8 @@ def _search_counts(search: _Search, lo: int, hi: int) -> int | None:
         if f(better) < f(m) - 1e-9:
             m = better
             continue
-        return m
+        # A degenerate solve may have made a count solved earlier faster (_Search._rebuild).
+        return min((k for k, b in search.best.items() if b is not None), key=f, default=m)
 
 
 def _least_covering(search: _Search, lo: int, hi: int) -> int | None:
@@ -278,6 +311,10 @@ def _least_covering(search: _Search, lo: int, hi: int) -> int | None:
     length = search.mission.path.length
     short, n, step = lo - 1, lo, 1
     while search.count(n) is None:
+        rescued = [k for k, b in search.best.items() if b is not None]
+        if rescued:  # a degenerate solve of n made a smaller count feasible (_Search._rebuild)
+            n = min(rescued)
+            break
         if n >= hi:
             return None
         short = n
@@ -288,6 +325,7 @@ def _least_covering(search: _Search, lo: int, hi: int) -> int | None:
             n, step = n + step, 2 * step
         n = min(n, hi)
     search.held(search.best[n])  # the count's reference may need a larger hold allowance (re-solved in place)
+    short = max((k for k, b in search.best.items() if b is None and k < n), default=lo - 1)
     covering, below = n, n - 1
     while covering - short > 1:
         if search.count(below) is None:
@@ -353,11 +391,13 @@ def optimised_design(mission: Mission, cycles: int | None = None, *, solver_opti
     raise_if_hopeless(mission, bounds, max_cycles)
     search = _Search(mission, solver_options, _fail_at, warm)
     if pinned is not None:
-        best_n = pinned if search.count(pinned, thorough=True) is not None else None
+        if search.count(pinned, thorough=True) is None and pinned in search.coverage:
+            search.count(pinned + 1)  # a degenerate solve of one more cycle is a start of the pinned count
+        best_n = pinned if search.best.get(pinned) is not None else None
     else:
         best_n = _search_counts(search, max(1, bounds.least_cycles), max_cycles)
     if best_n is None:
-        raise InfeasibleDesign(failure_message(mission, search.solves))
+        raise InfeasibleDesign(why_not(mission, search.solves, pinned))
     best = search.held(_member_search(search, search.best[best_n]))
     return _design_from(mission, best, search, bounds.least_cycles)
 
@@ -434,41 +474,8 @@ def _member_search(search: _Search, best: Attempt) -> Attempt:
 
 def _design_from(mission: Mission, attempt: Attempt, search: _Search, least_cycles: int) -> Design:
     """The phase table of a solution, with V̄ propagated exactly from V(0) (eqs. 22, 24)."""
-    prob, x = attempt.problem, attempt.x
-    r = rates(mission)
-    named = prob.evaluate(x=x, p=attempt.params)
-    exits, cushions = np.array(named["exit"]), np.array(named["cushion"])
-    qs, rs = np.array(named["q"]), np.array(named["r"])
-    val = {name: x[ix] for name, ix in prob.variables.items()}
-    p = mission.p
-    nan = float("nan")
-    phases: list[Phase] = []
-    t, V = 0.0, mission.V0
-    here = as_point(mission.x_hat0[:p])
-    for i in range(prob.cycles):
-        exit_point, cushion = as_point(exits[:, i]), as_point(cushions[:, i])
-        on_path, leave = as_point(qs[:, i]), as_point(rs[:, i])
-        s_i, d_i = float(val["s"][i]), float(val["delta"][i])
-        segments = (
-            ("A", here, exit_point, nan, nan, float(val["T_A"][i])),
-            ("U1", exit_point, on_path, nan, nan, float(val["T_U1"][i])),
-            ("U2", on_path, leave, s_i, d_i, float(val["T_U2"][i])),
-            ("U3", leave, cushion, nan, nan, float(val["T_U3"][i])),
-        )
-        for kind, a, b, arc_start, arc_length, duration in segments:
-            V_end = float(r.decay(V, duration) if kind == "A" else r.growth(V, duration))
-            phases.append(Phase(kind, i, t, duration, a, b, arc_start, arc_length, V, V_end))
-            t, V = t + duration, V_end
-        here = cushion
-    candidates = []
-    for n in sorted(search.best):
-        a = search.best[n]
-        tried = [s for s in search.solves if s.cycles == n]
-        row = {"cycles": n, "feasible": a is not None, "mission_time": a.mission_time if a else None,
-               "status": a.status if a else tried[-1].status if tried else "?",
-               "iterations": sum(s.iterations for s in tried), "solve_time": sum(s.solve_time for s in tried),
-               "build_time": sum(s.build_time for s in tried), "solves": len(tried)}
-        candidates.append(row)
+    prob = attempt.problem
+    phases = phase_table(mission, attempt)
     solves = [s.row() for s in search.solves]
     solver = {
         "status": attempt.status,
@@ -485,8 +492,8 @@ def _design_from(mission: Mission, attempt: Attempt, search: _Search, least_cycl
         "least_cycles": least_cycles,
         "hold_e2": attempt.hold.e2,
         "iteration_limit": sum(s.status == "Maximum_Iterations_Exceeded" for s in search.solves),
-        "candidates": candidates,
+        "candidates": candidate_rows(search.best, search.solves),
         "solves": solves,
     }
-    rest = as_point(mission.x_hat0[p:])
+    rest = as_point(mission.x_hat0[mission.p:])
     return Design("optimised", tuple(phases), rest, feasible=attempt.feasible, solver=solver, certified=mission.design.certified)
