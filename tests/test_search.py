@@ -236,7 +236,7 @@ def _best_pinned(m, k: int) -> float:
     return a.mission_time if a is not None else math.inf
 
 
-@pytest.mark.parametrize("path", [MISSIONS / "mower_15x9.yaml", PROBLEMS / "paper.yaml",
+@pytest.mark.parametrize("path", [MISSIONS / "mower_20x10.yaml", PROBLEMS / "paper.yaml",
                                   PROBLEMS / "lawnmower_field.yaml", PROBLEMS / "pipeline_inspection.yaml"],
                          ids=lambda p: p.stem)
 def test_the_search_has_no_hop_and_beats_the_pinned_neighbours(path):
