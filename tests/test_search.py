@@ -250,3 +250,13 @@ def test_the_search_has_no_hop_and_beats_the_pinned_neighbours(path):
     # count's (the heuristic's) end in neighbouring local optima, measured up to 1.6e-4 apart
     # (pipeline_inspection); a hop costs seconds (2.9 % on mower_20x10), a missed count more.
     assert d.mission_time <= min(pinned.values()) * (1.0 + 5e-4), (d.mission_time, pinned)
+
+
+def test_a_pinned_count_is_rebuilt_from_its_upper_neighbours_hop():
+    # mower_20x10's 4 cycles come out short from every start of their own (87.49 of 87.5 m); a
+    # solve of 5 cycles parks its first as a hop, and its other 4 cycles cover the path.
+    m = load_mission(MISSIONS / "mower_20x10.yaml").replace("design.cycles", 4)
+    d = optimised_design(m, quiet_progress=True)
+    assert d.cycles == 4 and d.mission_time == pytest.approx(66.476, abs=1e-3)
+    assert "degenerate dropped" in d.solver["warm_start"]
+    assert min(ph.arc_length for ph in d.phases if ph.kind == "U2") >= MIN_ARC
