@@ -12,7 +12,7 @@ Each count starts from its nearest solved count's solution resampled to it (neig
 are nearly alike cycle by cycle). A solve that fails to converge is retried from a constructed
 start (or the heuristic's), with IPOPT's other barrier update, and from the solution of the
 paper's problem at that count; a count that fails from every start is reported and stepped over,
-never the end of the search. A pinned count that comes out short is tried from every start too,
+never the end of the search. A pinned count that fails or comes out short is tried from every start,
 and from its upper neighbour's solve. A solve with a degenerate cycle (a U2 arc under 1 mm,
 designer.planning.optimise.degenerate) is never a count's answer: its other cycles are a start of
 the count below, solved at once, and the search's answer is the best count it found.
@@ -391,7 +391,7 @@ def optimised_design(mission: Mission, cycles: int | None = None, *, solver_opti
     raise_if_hopeless(mission, bounds, max_cycles)
     search = _Search(mission, solver_options, _fail_at, warm)
     if pinned is not None:
-        if search.count(pinned, thorough=True) is None and pinned in search.coverage:
+        if search.count(pinned, thorough=True) is None:
             search.count(pinned + 1)  # a degenerate solve of one more cycle is a start of the pinned count
         best_n = pinned if search.best.get(pinned) is not None else None
     else:
