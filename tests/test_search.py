@@ -260,3 +260,12 @@ def test_a_pinned_count_is_rebuilt_from_its_upper_neighbours_hop():
     assert d.cycles == 4 and d.mission_time == pytest.approx(66.476, abs=1e-3)
     assert "degenerate dropped" in d.solver["warm_start"]
     assert min(ph.arc_length for ph in d.phases if ph.kind == "U2") >= MIN_ARC
+
+
+def test_coverage_answers_a_hop_with_the_count_below():
+    # "Can at most 6 cycles cover mower_20x10?": its solves of 5 and 6 cycles cover the path with
+    # hops; the answer is a design of the 4 cycles they really use, none of them a hop.
+    m = load_mission(MISSIONS / "mower_20x10.yaml")
+    design, covered = coverage(m, 6)
+    assert covered == m.path.length and design.cycles == 4
+    assert min(ph.arc_length for ph in design.phases if ph.kind == "U2") >= MIN_ARC

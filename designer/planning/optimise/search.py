@@ -198,8 +198,7 @@ class _Search:
             if start is None:
                 continue
             a = self._run(m, geo, start, retry)
-            hops = a.feasible and degenerate_cycles(a).size > 0
-            if hops and mine:
+            if (hops := a.feasible and degenerate_cycles(a).size > 0) and mine:
                 self._rebuild(a)
             if a.feasible and not hops:
                 result = a
@@ -238,8 +237,7 @@ class _Search:
         b = self._run(m, plan(m, n), start)
         if b.feasible and degenerate_cycles(b).size:
             return self._rebuild(b)
-        old = self.best[n]
-        if b.feasible and (old is None or b.mission_time < old.mission_time - 1e-9):
+        if b.feasible and (self.best[n] is None or b.mission_time < self.best[n].mission_time - 1e-9):
             say(f"optimise: {n:4d} cycles  {b.mission_time:.6g} s from {a.cycles} cycles' solve without its degenerate cycles")
             self.best[n] = self.converged[n] = b
             self.coverage.pop(n, None)
@@ -409,12 +407,13 @@ def coverage(mission: Mission, cycles: int, warm: Design | None = None) -> tuple
     that a solve stops at its first iterate that keeps every row and the hold's allowance is not
     raised (that only changes which design is returned, never whether one is); above
     :data:`SECOND_OPINION_CYCLES` cycles, a solve that comes out short is final too, and only the
-    given, the nearest and the cold start are tried.
+    given, the nearest and the cold start are tried. A covering solve with a degenerate cycle
+    answers through the count below, solved from its other cycles (the question is "at most").
 
     Returns
     -------
-    (Design, L) when the count covers the path (a feasible design of it, not its optimum); (None, C) when it does not,
-    C (m) the most of the path its elastic solve covered (0 when no start converged)
+    (Design, L) when at most ``cycles`` cycles cover the path (a feasible design, not the optimum); (None, C) when
+    not, C (m) the most of the path its elastic solve covered (0 when no start converged)
 
     Raises
     ------
@@ -425,6 +424,8 @@ def coverage(mission: Mission, cycles: int, warm: Design | None = None) -> tuple
     raise_if_hopeless(mission, bounds, cycles)
     search = _Search(mission, None, warm=warm, first_feasible=True)
     a = search.count(cycles, thorough=cycles <= SECOND_OPINION_CYCLES)
+    while a is None and search.rebuilt:  # each rebuilt count is below the one solved before it
+        a = search.count(max(search.rebuilt))
     if a is None:
         return None, search.coverage.get(cycles, 0.0)
     return _design_from(mission, a, search, bounds.least_cycles), mission.path.length
