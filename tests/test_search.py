@@ -5,11 +5,13 @@ ending at the iteration limit, and the mission file's design.cycles and design.s
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 
-from designer.mission.model import MissionError, parse_mission
+from designer.mission.model import MissionError, load_mission, parse_mission
 from designer.planning.optimise import coverage, optimised_design
+from designer.planning.optimise.degenerate import MIN_ARC, degenerate_cycles
 from designer.planning.optimise.search import _Search
 from designer.planning.phases import InfeasibleDesign
 from designer.prove.certificate import certify
@@ -73,11 +75,13 @@ def test_coverage_says_which_counts_cover_the_path(small_loop):
     assert all(c.passed for c in validate_design(m, design))
 
 
-def test_a_pinned_count_too_small_says_how_much_of_the_path_it_covers(small_loop):
+def test_a_pinned_count_too_small_says_how_much_of_the_path_it_covers():
     # The certified count is also solved as the paper's problem (uncertified) for a start, which
-    # comes closer to covering the path; the message is about the mission's own problem.
-    m, _, pinned = small_loop
-    least = min(n for n, t in pinned.items() if math.isfinite(t))
+    # comes closer to covering the path; the message is about the mission's own problem. The test
+    # needs a count that is short from every start yet allowed by the bounds: the 4 cycles of
+    # loop(6.0) are (the 6 of loop(9.0), the least its bounds allow, are feasible pinned).
+    m = loop(6.0)
+    least = 5
     search = _Search(m, None)
     assert search.count(least - 1, thorough=True) is None
     closest = lambda paper: min(a.worst_violation for a in search.solves if a.paper_problem == paper)  # noqa: E731
@@ -187,7 +191,7 @@ def test_bad_design_cycles_say_why(value, message):
 def test_a_small_short_count_gets_a_second_opinion():
     # The 2 cycles of underwater_thermal cover 17.6 of 23.9 m from the heuristic's first cycles (a
     # local maximum of the coverage), all of it from the next start: the search keeps the 2-cycle
-    # design (22.667 s) instead of stepping to 3 cycles (26.2 s).
+    # design (22.583 s) instead of stepping to 3 cycles (26.1 s).
     from pathlib import Path
 
     from designer.mission.model import load_mission
@@ -196,7 +200,7 @@ def test_a_small_short_count_gets_a_second_opinion():
     d = optimised_design(m, quiet_progress=True)
     two = [r for r in d.solver["solves"] if r["cycles"] == 2]
     assert two[0]["coverage"] < 0.8 * m.path.length and any(r["feasible"] for r in two)
-    assert d.cycles == 2 and d.mission_time == pytest.approx(22.667, abs=1e-3)
+    assert d.cycles == 2 and d.mission_time == pytest.approx(22.583, abs=1e-3)
 
 
 def test_a_speed_with_no_feasible_point_is_given_up_early():
@@ -213,3 +217,55 @@ def test_a_speed_with_no_feasible_point_is_given_up_early():
     statuses = [a.status for a in search.solves]
     assert statuses and all(s.startswith("Hopeless_At_Iteration_") for s in statuses), statuses
     assert all(HOPELESS_ITERATIONS <= a.iterations < IPOPT_OPTIONS["max_iter"] for a in search.solves)
+
+
+# --------------------------------------------------------------------------- degenerate cycles
+
+MISSIONS = Path(__file__).resolve().parent / "missions"
+PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+
+
+def _best_pinned(m, k: int) -> float:
+    """The mission time of ``k`` cycles solved from every start of a pinned count and from the
+    start built from ``k + 1`` cycles' solve when that one has a degenerate cycle (inf: none feasible)."""
+    search = _Search(m, None)
+    search.count(k, thorough=True)
+    search.count(k + 1)  # its degenerate solve, if any, re-solves k from the rebuilt start (_Search._rebuild)
+    a = search.best.get(k)
+    assert a is None or degenerate_cycles(a).size == 0
+    return a.mission_time if a is not None else math.inf
+
+
+@pytest.mark.parametrize("path", [MISSIONS / "mower_20x10.yaml", PROBLEMS / "paper.yaml",
+                                  PROBLEMS / "lawnmower_field.yaml", PROBLEMS / "pipeline_inspection.yaml"],
+                         ids=lambda p: p.stem)
+def test_the_search_has_no_hop_and_beats_the_pinned_neighbours(path):
+    m = load_mission(path)
+    d = optimised_design(m, quiet_progress=True)
+    arcs = [ph.arc_length for ph in d.phases if ph.kind == "U2"]
+    assert min(arcs) >= MIN_ARC, arcs
+    N = d.cycles
+    pinned = {k: _best_pinned(m, k) for k in (N - 1, N, N + 1) if k >= 1}
+    # The NLP is not convex: the search's start of a count (its neighbour's solution) and a pinned
+    # count's (the heuristic's) end in neighbouring local optima, measured up to 1.6e-4 apart
+    # (pipeline_inspection); a hop costs seconds (2.9 % on mower_20x10), a missed count more.
+    assert d.mission_time <= min(pinned.values()) * (1.0 + 5e-4), (d.mission_time, pinned)
+
+
+def test_a_pinned_count_is_rebuilt_from_its_upper_neighbours_hop():
+    # mower_20x10's 4 cycles come out short from every start of their own (87.49 of 87.5 m); a
+    # solve of 5 cycles parks its first as a hop, and its other 4 cycles cover the path.
+    m = load_mission(MISSIONS / "mower_20x10.yaml").replace("design.cycles", 4)
+    d = optimised_design(m, quiet_progress=True)
+    assert d.cycles == 4 and d.mission_time == pytest.approx(66.476, abs=1e-3)
+    assert "degenerate dropped" in d.solver["warm_start"]
+    assert min(ph.arc_length for ph in d.phases if ph.kind == "U2") >= MIN_ARC
+
+
+def test_coverage_answers_a_hop_with_the_count_below():
+    # "Can at most 6 cycles cover mower_20x10?": its solves of 5 and 6 cycles cover the path with
+    # hops; the answer is a design of the 4 cycles they really use, none of them a hop.
+    m = load_mission(MISSIONS / "mower_20x10.yaml")
+    design, covered = coverage(m, 6)
+    assert covered == m.path.length and design.cycles == 4
+    assert min(ph.arc_length for ph in design.phases if ph.kind == "U2") >= MIN_ARC
