@@ -139,3 +139,30 @@ def test_simulation_step_must_suit_the_closed_loop():
 
 def test_dwell_bound_defaults_to_sharp():
     assert read_dwell(_section({}, "dwell")) == "sharp" and read_dwell(_section({"bound": "paper"}, "dwell")) == "paper"
+
+
+def test_disturbance_process_is_white_unless_named_and_reads_its_parameters():
+    base = {"low": 0.0, "high": 0.06}
+    plain = read_disturbance(_section({**base, "correlation_time": 2}, "disturbance"), 3)[0]
+    assert (plain.process.kind, plain.process.correlation_time, plain.process_named) == ("white", 2.0, False)
+    ou = read_disturbance(_section({**base, "process": "ou", "correlation_time": 0.5}, "disturbance"), 3)[0].process
+    assert (ou.kind, ou.correlation_time, ou.switch_rate) == ("ou", 0.5, 1.0)
+    assert read_disturbance(_section({**base, "process": "white"}, "disturbance"), 3)[0].process_named
+    mix = {**base, "process": "mixture", "weights": {"constant": 0.5, "piecewise": 0.5}, "switch_rate": 3}
+    got = read_disturbance(_section(mix, "disturbance"), 3)[0].process
+    assert got.weights == (("constant", 0.5), ("piecewise", 0.5)) and got.switch_rate == 3.0
+
+
+@pytest.mark.parametrize("extra, message", [
+    ({"process": "pink"}, "disturbance.process: must be one of"),
+    ({"process": "ou", "correlation_time": 0}, "disturbance.correlation_time: must be > 0, got 0"),
+    ({"process": "ou", "correlation_time": float("nan")}, "disturbance.correlation_time: must be finite, got nan"),
+    ({"process": "piecewise", "switch_rate": 1e9}, "disturbance.switch_rate: "),
+    ({"process": "mixture", "weights": [0.5, 0.5]}, "disturbance.weights: must be a mapping of processes"),
+    ({"process": "mixture", "weights": {"pink": 1.0}}, "disturbance.weights: unknown process 'pink'; valid: white"),
+    ({"process": "mixture", "weights": {"ou": True}}, "disturbance.weights: ou: must be a number"),
+    ({"process": "mixture", "weights": {"ou": 0.5}}, "disturbance.weights: must be ≥ 0 and sum to 1, got [0.5]"),
+])
+def test_a_wrong_disturbance_process_is_refused_in_one_line(extra, message):
+    refusal = _refusal(lambda: read_disturbance(_section({"low": 0.0, "high": 0.06, **extra}, "disturbance"), 3))
+    assert refusal.startswith(f"x.yaml: {message}") and "\n" not in refusal

@@ -32,6 +32,8 @@ LIMITS = {
     "disturbance.low": (-1e6, 1e6),
     "disturbance.high": (-1e6, 1e6),
     "disturbance.gbar": (0.0, 1e6),
+    "disturbance.correlation_time": (1e-6, 1e6),
+    "disturbance.switch_rate": (1e-6, 1e4),  # a gust at most every 0.1 ms: a few per plant step
     "design.v_max": (1e-6, 1e4),
     "design.a_max": (1e-6, 1e6),
     "design.u_max": (1e-6, 1e6),

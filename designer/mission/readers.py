@@ -20,6 +20,7 @@ from designer.mapping.hyperparameters import HyperparameterBounds, Hyperparamete
 from designer.mission.limits import LIMITS, MAX_SOURCES, MAX_STATE, MAX_STEP_RATE
 from designer.mission.scalarfield import Field
 from designer.mission.section import Section, number
+from designer.simulation.processes import COMPONENTS, PROCESSES, VALIDATE_WEIGHTS, Process, ProcessError
 from designer.mission.settings import (
     CERTIFICATES, DESIGN_KINDS, DWELL_BOUNDS, EXIT_LEVELS, HYPERPARAMETERS, INPUT_NOISES, LOOPS, MEANS, OBJECTIVES,
     DesignSettings, Disturbance, MapSettings, Sensor, SimulationSettings,
@@ -119,8 +120,30 @@ def read_disturbance(dist: Section, n: int) -> tuple[Disturbance, tuple[str, ...
         gbar = user
     else:
         dist.raw("gbar", None)
+    process = _process(dist)
     dist.done()
-    return Disturbance(low, high, gbar), warnings
+    return Disturbance(low, high, gbar, process, dist.has("process")), warnings
+
+
+def _process(dist: Section) -> Process:
+    """``disturbance.process`` (designer.simulation.processes, default white) with its
+    ``correlation_time`` (s), ``switch_rate`` (1/s) and mixture ``weights`` (a mapping of
+    processes to probabilities)."""
+    kind_ = dist.choice("process", PROCESSES, "white")
+    tau = dist.number("correlation_time", 1.0, positive=True)
+    rate = dist.number("switch_rate", 1.0, positive=True)
+    weights = dist.raw("weights", dict(VALIDATE_WEIGHTS))
+    if not isinstance(weights, dict) or not weights:
+        dist.fail(f"must be a mapping of processes ({', '.join(COMPONENTS)}) to probabilities, got {kind(weights)}", "weights")
+    for name, w in weights.items():
+        if name not in COMPONENTS:
+            dist.fail(f"unknown process {show(name)}; valid: {', '.join(COMPONENTS)}", "weights")
+        number(w, lambda m, name=name: dist.fail(f"{name}: {m}", "weights"))
+    try:
+        return Process(kind_, tau, rate, tuple((name, float(w)) for name, w in weights.items()))
+    except ProcessError as exc:  # the weights' sum: the other fields were checked above
+        field_name, message = str(exc).split(": ", 1)
+        dist.fail(message, field_name)
 
 
 def read_bounds(bs: Section) -> tuple[float, float]:

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 from designer.mapping.hyperparameters import HyperparameterBounds, Hyperparameters
+from designer.simulation.processes import Process
 
 #: How a switching trajectory may be designed (``design.kind``): the paper's fixed weights, or the NLP.
 DESIGN_KINDS = ("heuristic", "optimised")
@@ -32,14 +33,20 @@ DWELL_BOUNDS = ("sharp", "paper")
 
 @dataclass(frozen=True)
 class Disturbance:
-    """Unmodelled dynamics ``g``: each component drawn uniformly from ``[low, high]`` every step.
+    """Unmodelled dynamics ``g``, every sample in the box ``[low, high]ⁿ``.
 
     gbar : float, the bound on ``‖g‖`` used by the theory (derived from the box unless set larger)
+    process : designer.simulation.processes.Process, how a random run's ``g`` moves in the box
+        (white noise, a new draw each step, unless the file names another)
+    process_named : bool, whether the file names ``disturbance.process`` (else ``designer validate``
+        simulates its default mixture, with the file's correlation time, switch rate and weights)
     """
 
     low: float
     high: float
     gbar: float
+    process: Process = Process()
+    process_named: bool = False
 
 
 @dataclass(frozen=True)

@@ -38,6 +38,7 @@ from designer.mission.model import Mission, MissionError
 from designer.planning.dwell import rates
 from designer.planning.phases import Design
 from designer.planning.trajectory import reference
+from designer.simulation.processes import sample
 
 #: Disturbance models a run can be simulated under.
 DISTURBANCES = ("random", "worst_e1", "outward", "none", "signal")
@@ -290,9 +291,11 @@ def memory_needed(steps: int, runs: int, n: int, record: bool = True) -> float:
 
 
 def _random_disturbance(mission: Mission, seeds: tuple[int, ...], steps: int) -> np.ndarray:
-    """Uniform draws, shape (K, steps, n), each run from its own generator (seed, stream 0)."""
-    lo, hi = mission.disturbance.low, mission.disturbance.high
-    return np.stack([np.random.default_rng([s, 0]).uniform(lo, hi, (steps, mission.n)) for s in seeds])
+    """The mission's disturbance process (designer.simulation.processes), shape (K, steps, n),
+    each run from its own generator (seed, stream 0)."""
+    d = mission.disturbance
+    return np.stack([sample(d.process, d.low, d.high, mission.n, steps, mission.simulation.dt,
+                            np.random.default_rng([s, 0])) for s in seeds])
 
 
 def _measure(mission: Mission, design: Design, t, x, x_hat, V, seed: int) -> Measurements:

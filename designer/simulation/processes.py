@@ -1,0 +1,118 @@
+"""Disturbance processes: how a random run's disturbance ``g(t)`` moves inside the mission's box.
+
+Every process samples only the box ``[low, high]ⁿ`` (which lies in the ball ``‖g‖ ≤ ḡ`` the
+certificate covers), so a run under any of them is a run the certificate speaks for:
+
+- ``white``: a new uniform draw every plant step (the mission file's default). At a 1 kHz step
+  such noise averages out over a stay outside GPS, and the runs never come near the worst case.
+- ``constant``: one uniform draw per run, held (a current, a wind, a bias).
+- ``ou``: an Ornstein–Uhlenbeck process ``z`` per component with correlation time ``τ``
+  (stationary N(0, 1), started from that law), passed through the bounded map
+  ``low + (high − low) Φ(z)`` (Φ the standard normal CDF): each sample is uniform on the box
+  and neighbouring samples are correlated over about ``τ``.
+- ``piecewise``: a new uniform draw at the instants of a Poisson process of rate ``switch_rate``
+  (gusts), held between them.
+- ``mixture``: each run draws one of the above with the probabilities ``weights``.
+
+A run's samples come only from its own generator, so they do not depend on the other runs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import lfilter
+from scipy.special import ndtr
+
+#: The processes a mission's ``disturbance.process`` may name.
+PROCESSES = ("white", "constant", "ou", "piecewise", "mixture")
+#: The processes a mixture mixes.
+COMPONENTS = ("white", "constant", "ou", "piecewise")
+#: The mixture ``designer validate`` simulates by default: mostly the correlated processes a
+#: stay outside GPS feels (white noise averages out), some white for the old behaviour.
+VALIDATE_WEIGHTS = (("white", 0.1), ("constant", 0.4), ("ou", 0.3), ("piecewise", 0.2))
+
+
+class ProcessError(ValueError):
+    """A disturbance process specified wrongly (the field named)."""
+
+
+@dataclass(frozen=True)
+class Process:
+    """A disturbance process (see the module docstring).
+
+    kind : one of :data:`PROCESSES`
+    correlation_time : float, s, the OU process's correlation time τ (``ou`` and mixtures)
+    switch_rate : float, 1/s, the Poisson rate of new draws (``piecewise`` and mixtures)
+    weights : tuple of (component, probability), the mixture's, summing to 1
+    """
+
+    kind: str = "white"
+    correlation_time: float = 1.0
+    switch_rate: float = 1.0
+    weights: tuple[tuple[str, float], ...] = VALIDATE_WEIGHTS
+
+    def __post_init__(self):
+        if self.kind not in PROCESSES:
+            raise ProcessError(f"process: must be one of {', '.join(PROCESSES)}, got {self.kind!r}")
+        for name in ("correlation_time", "switch_rate"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ProcessError(f"{name}: must be a finite number > 0, got {value!r}")
+        names = [c for c, _ in self.weights]
+        if not names or any(c not in COMPONENTS for c in names) or len(set(names)) != len(names):
+            raise ProcessError(f"weights: must map distinct processes of {', '.join(COMPONENTS)} to probabilities, got {names}")
+        probabilities = [w for _, w in self.weights]
+        if any(not (math.isfinite(w) and w >= 0) for w in probabilities) or abs(sum(probabilities) - 1.0) > 1e-9:
+            raise ProcessError(f"weights: must be ≥ 0 and sum to 1, got {probabilities}")
+
+
+def sample(process: Process, low: float, high: float, n: int, steps: int, dt: float,
+           rng: np.random.Generator) -> np.ndarray:
+    """One run's disturbance at every plant step, shape (steps, n), each entry in ``[low, high]``.
+
+    dt : float, s, the plant step over which each sample is held
+    rng : the run's own generator (``white`` draws from it exactly as designer always has)
+    """
+    kind = process.kind
+    if kind == "mixture":
+        names = [c for c, _ in process.weights]
+        p = np.array([w for _, w in process.weights])
+        kind = names[int(rng.choice(len(names), p=p / p.sum()))]
+    if kind == "white":
+        return rng.uniform(low, high, (steps, n))
+    if kind == "constant":
+        return np.broadcast_to(rng.uniform(low, high, n), (steps, n)).copy()
+    if kind == "piecewise":
+        return _piecewise(process.switch_rate, low, high, n, steps, dt, rng)
+    return _ou(process.correlation_time, low, high, n, steps, dt, rng)
+
+
+def _piecewise(rate: float, low: float, high: float, n: int, steps: int, dt: float,
+               rng: np.random.Generator) -> np.ndarray:
+    """Uniform draws renewed at Poisson instants of ``rate`` 1/s (exponential gaps), held between."""
+    horizon, gaps = steps * dt, []
+    total = 0.0
+    while total < horizon:  # about rate·horizon + 1 gaps
+        gap = rng.exponential(1.0 / rate, 64)
+        gaps.append(gap)
+        total += float(gap.sum())
+    instants = np.cumsum(np.concatenate(gaps))
+    instants = instants[instants < horizon]
+    levels = rng.uniform(low, high, (instants.size + 1, n))
+    # The piece holding step k is the number of switches at or before its start k·dt.
+    piece = np.searchsorted(instants, np.arange(steps) * dt, side="right")
+    return levels[piece]
+
+
+def _ou(tau: float, low: float, high: float, n: int, steps: int, dt: float, rng: np.random.Generator) -> np.ndarray:
+    """The OU process sampled exactly at the steps (AR(1) with ``a = e^{−dt/τ}``), mapped into the box."""
+    a = math.exp(-dt / tau)
+    shocks = rng.standard_normal((steps, n))
+    drive = math.sqrt(1.0 - a * a) * shocks
+    drive[:1] = shocks[:1]  # z[0] from the stationary law N(0, 1)
+    z = lfilter([1.0], [1.0, -a], drive, axis=0)  # z[k] = a z[k−1] + drive[k]
+    # Φ(z) ∈ [0, 1]; the clip only guards low + (high − low)·1 rounding above high.
+    return np.clip(low + (high - low) * ndtr(z), low, high)

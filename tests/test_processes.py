@@ -1,0 +1,85 @@
+"""Disturbance processes (designer/simulation/processes.py): every sample path stays in the
+mission's box (so in the ball ḡ the certificate covers), each process has the statistics it
+claims, and white noise is the draws designer always made."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from designer.simulation.processes import COMPONENTS, PROCESSES, Process, ProcessError, sample
+
+finite = st.floats(-1e3, 1e3, allow_nan=False)
+
+
+@settings(max_examples=60, deadline=None)
+@given(kind=st.sampled_from(PROCESSES), a=finite, b=finite, n=st.integers(1, 4), steps=st.integers(1, 400),
+       dt=st.floats(1e-4, 0.5), tau=st.floats(1e-3, 1e3), rate=st.floats(1e-3, 1e3), seed=st.integers(0, 2**32 - 1))
+def test_every_sample_path_stays_in_the_box_and_so_in_the_ball(kind, a, b, n, steps, dt, tau, rate, seed):
+    low, high = min(a, b), max(a, b)
+    g = sample(Process(kind, tau, rate), low, high, n, steps, dt, np.random.default_rng([seed, 0]))
+    assert g.shape == (steps, n) and np.all(np.isfinite(g))
+    assert np.all(g >= low) and np.all(g <= high)
+    gbar = math.sqrt(n) * max(abs(low), abs(high))  # the derived ḡ of designer.mission.readers
+    assert np.all(np.linalg.norm(g, axis=1) <= gbar * (1 + 1e-12))
+
+
+def test_white_is_the_uniform_draw_designer_always_made():
+    rng = lambda: np.random.default_rng([7, 0])  # noqa: E731
+    assert np.array_equal(sample(Process("white"), 0.0, 0.06, 3, 500, 1e-3, rng()), rng().uniform(0.0, 0.06, (500, 3)))
+
+
+def test_constant_holds_one_uniform_draw():
+    g = sample(Process("constant"), -1.0, 2.0, 3, 100, 1e-3, np.random.default_rng(1))
+    assert np.array_equal(g, np.tile(np.random.default_rng(1).uniform(-1.0, 2.0, 3), (100, 1)))
+
+
+def test_ou_is_uniform_in_the_box_with_the_autocorrelation_of_its_time():
+    tau, dt = 0.05, 1e-3
+    g = sample(Process("ou", correlation_time=tau), 0.0, 1.0, 1, 400_000, dt, np.random.default_rng(3))[:, 0]
+    # The bounded map Φ(z) of a stationary N(0,1) is uniform: mean 1/2, variance 1/12.
+    assert abs(g.mean() - 0.5) < 0.01 and abs(g.var() - 1 / 12) < 0.005
+    # Back through Φ⁻¹ the lag-τ/dt autocorrelation of an OU process is e^{-1}.
+    from scipy.special import ndtri
+
+    z = ndtri(g)
+    lag = int(round(tau / dt))
+    assert abs(np.corrcoef(z[:-lag], z[lag:])[0, 1] - math.exp(-1)) < 0.02
+
+
+def test_piecewise_switches_at_the_poisson_rate():
+    rate, dt, steps = 20.0, 1e-3, 200_000  # 200 s: about 4000 switches
+    g = sample(Process("piecewise", switch_rate=rate), 0.0, 1.0, 2, steps, dt, np.random.default_rng(4))
+    switches = int(np.count_nonzero(np.any(np.diff(g, axis=0) != 0, axis=1)))
+    expected = rate * steps * dt
+    assert abs(switches - expected) < 4 * math.sqrt(expected)  # Poisson: sd √mean
+    assert np.all(np.diff(g[:, 0])[np.diff(g[:, 1]) == 0] == 0)  # both components switch together
+
+
+def test_mixture_picks_its_components_in_proportion():
+    mix = Process("mixture", weights=(("constant", 0.25), ("white", 0.75)))
+    kinds = []
+    for seed in range(2000):
+        g = sample(mix, 0.0, 1.0, 1, 20, 1e-3, np.random.default_rng([seed, 0]))
+        kinds.append("constant" if np.all(g == g[0]) else "white")
+    share = kinds.count("constant") / len(kinds)
+    assert abs(share - 0.25) < 4 * math.sqrt(0.25 * 0.75 / 2000)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"kind": "pink"}, "process: must be one of white, constant, ou, piecewise, mixture, got 'pink'"),
+    ({"kind": "ou", "correlation_time": 0.0}, "correlation_time: must be a finite number > 0, got 0.0"),
+    ({"kind": "ou", "correlation_time": float("nan")}, "correlation_time: must be a finite number > 0, got nan"),
+    ({"kind": "piecewise", "switch_rate": -1.0}, "switch_rate: must be a finite number > 0, got -1.0"),
+    ({"kind": "mixture", "weights": (("ou", 0.5),)}, "weights: must be ≥ 0 and sum to 1, got [0.5]"),
+    ({"kind": "mixture", "weights": (("ou", 1.5), ("white", -0.5))}, "weights: must be ≥ 0 and sum to 1, got [1.5, -0.5]"),
+    ({"kind": "mixture", "weights": (("mixture", 1.0),)}, "weights: must map distinct processes of "
+     f"{', '.join(COMPONENTS)} to probabilities, got ['mixture']"),
+])
+def test_a_wrong_process_is_refused_naming_its_field(kwargs, message):
+    with pytest.raises(ProcessError) as info:
+        Process(**kwargs)
+    assert str(info.value) == message
