@@ -12,7 +12,7 @@ from hypothesis import given, settings, strategies as st
 
 from designer.simulation.processes import COMPONENTS, PROCESSES, Process, ProcessError, sample
 
-finite = st.floats(-1e3, 1e3, allow_nan=False)
+finite = st.floats(-1e3, 1e3, allow_nan=False, allow_subnormal=False)  # subnormal norms round
 
 
 @settings(max_examples=60, deadline=None)
