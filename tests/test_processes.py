@@ -12,7 +12,7 @@ from hypothesis import given, settings, strategies as st
 
 from designer.simulation.processes import COMPONENTS, PROCESSES, Process, ProcessError, sample
 
-finite = st.floats(-1e3, 1e3, allow_nan=False, allow_subnormal=False)  # subnormal norms round
+finite = st.floats(-1e3, 1e3, allow_nan=False, allow_subnormal=False)
 
 
 @settings(max_examples=60, deadline=None)
@@ -23,8 +23,10 @@ def test_every_sample_path_stays_in_the_box_and_so_in_the_ball(kind, a, b, n, st
     g = sample(Process(kind, tau, rate), low, high, n, steps, dt, np.random.default_rng([seed, 0]))
     assert g.shape == (steps, n) and np.all(np.isfinite(g))
     assert np.all(g >= low) and np.all(g <= high)
-    gbar = math.sqrt(n) * max(abs(low), abs(high))  # the derived ḡ of designer.mission.readers
-    assert np.all(np.linalg.norm(g, axis=1) <= gbar * (1 + 1e-12))
+    # ‖g‖ ≤ ḡ = √n·max(|low|, |high|), the derived ḡ of designer.mission.readers (scaled by
+    # max(|low|, |high|) first, so that squaring tiny entries cannot underflow)
+    scale = max(abs(low), abs(high)) or 1.0
+    assert np.all(np.linalg.norm(g / scale, axis=1) <= math.sqrt(n) * (1 + 1e-12))
 
 
 def test_white_is_the_uniform_draw_designer_always_made():
