@@ -24,6 +24,8 @@ from designer import __version__, interrupt
 from designer.cluster import ClusterError
 from designer.mission.model import Mission, MissionError, load_mission
 from designer.mission.settings import DESIGN_KINDS
+from designer.prove.confidence import probability
+from designer.simulation.processes import PROCESSES
 from designer.planning.phases import InfeasibleDesign
 from designer.progress import quiet
 from designer.report import outputs
@@ -104,6 +106,9 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("--force", action="store_true", help=FORCE_HELP)
     val.add_argument("--falsify", action="store_true", help="also search for the disturbance that breaks the design (designer.prove.falsify)")
     val.add_argument("--budget", type=int, default=2000, help="with --falsify: simulated runs of the search (default 2000)")
+    val.add_argument("--process", choices=PROCESSES, help="disturbance process of the random runs (default: the mission's, if named, else mixture)")
+    val.add_argument("--confidence", type=probability, default=0.95, help="confidence of the failure bound, in (0, 1) (default 0.95)")
+    val.add_argument("--target", type=probability, help="stop once the failure bound is below this probability, or a run fails (at most --seeds runs)")
     cmp_ = sub.add_parser("compare", help="heuristic against optimised design on the same seeds")
     cmp_.add_argument("mission", type=Path, help="mission YAML file")
     cmp_.add_argument("--seeds", type=int, default=3, help="disturbance seeds simulated for each design (default 3)")
@@ -253,23 +258,23 @@ def cmd_validate(args) -> int:
     from designer.cluster import open_pool
     from designer.pipeline import assessed_design, validate
     from designer.report.files import write_validation
-    from designer.simulation.montecarlo import print_progress
+    from designer.simulation.montecarlo import bound_line, print_progress, validation_mission
 
     if not 1 <= args.jobs <= MAX_JOBS:
         raise ArgumentError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
     if args.budget < 1:
         raise ArgumentError(f"--budget must be ≥ 1, got {args.budget}")
-    mission = _load(args.mission)
+    mission = validation_mission(_load(args.mission), args.process)
     seeds = _seeds(mission, args.seeds)
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
     assessment = assessed_design(mission, args.design, certify_any=True)
     design = assessment.design
     log.info(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
-             f"{args.seeds} random runs and the worst cases")
+             f"{args.seeds} random runs ({mission.disturbance.process.kind}) and the worst cases")
     with open_pool(args.jobs, args.scheduler) as pool:
         proof = validate(assessment, seeds, pool=pool, progress=None if _silent() else print_progress,
-                         budget=args.budget if args.falsify else None)
+                         budget=args.budget if args.falsify else None, confidence=args.confidence, target=args.target)
         if pool.losses().workers:
             log.warning(f"  {pool.losses()}; every batch completed")
     write_validation(proof, dest)
@@ -279,6 +284,7 @@ def cmd_validate(args) -> int:
                    f"X_a stays {c['stays_in_X_a']['violations']}/{c['stays_in_X_a']['count']} short (least margin {c['stays_in_X_a']['least_margin']:.3f} s), "
                    f"{c['gps_flickers']['total']} flickers")
             for case, c in data["cases"].items()]
+    rows.append(("p_fail", bound_line(data["confidence"])))  # --seeds ≥ 1: there are random runs
     rows.append(("certificate", f"{'certified' if data['certified'] else 'NOT certified'}: margin V_u − max V̄_c = {data['certified_margin']:.4g}"))
     if found is not None:
         from designer.prove import falsify

@@ -252,15 +252,18 @@ class Validation(_OfAssessment):
 
 
 def validate(assessment: Assessment, seeds: Sequence[int], *, pool=None, budget: int | None = None,
-             progress: Callable[[int, int], None] | None = None) -> Validation:
+             progress: Callable[[int, int], None] | None = None, confidence: float = 0.95,
+             target: float | None = None) -> Validation:
     """Simulate the assessed design (its certificate computed) under the random disturbances
     ``seeds`` and the worst cases (designer.simulation.montecarlo.campaign), on ``pool`` (default this
     process); simulate the worst run again in full; with ``budget``, also search for the
-    disturbance that breaks it (designer.prove.falsify) and simulate the worst signal found."""
+    disturbance that breaks it (designer.prove.falsify) and simulate the worst signal found.
+    ``confidence`` and ``target`` are the campaign's (its failure bound, and stopping early)."""
     from designer.simulation.montecarlo import campaign
 
     mission, design = assessment.mission, assessment.design
-    result = campaign(mission, design, seeds, pool=pool, progress=progress, assessment=assessment)
+    result = campaign(mission, design, seeds, pool=pool, progress=progress, assessment=assessment,
+                      confidence=confidence, target=target)
     disturbance, seed, _ = result.worst
     worst = simulate(mission, design, [seed], disturbance=disturbance)
     if budget is None:

@@ -12,7 +12,10 @@ import yaml
 from designer.cli import main
 from designer.planning.heuristic import heuristic_design
 from designer.simulation.loop import simulate
-from designer.simulation.montecarlo import RATIO_EDGES, campaign, merge, percentile, report, simulate_batch, tally
+from designer.prove.confidence import upper_bound
+from designer.simulation.montecarlo import (
+    RATIO_EDGES, campaign, merge, percentile, report, simulate_batch, tally, validation_mission,
+)
 from factories import mission, paper_dict, with_overrides
 
 
@@ -35,7 +38,7 @@ def test_merged_tallies_equal_the_tally_of_all_runs():
     whole = tally(runs)
     merged = merge(merge(tally(runs[:1]), tally(runs[1:4])), tally(runs[4:]))
     for name in ("runs", "passed", "worst", "ratio_sum", "stays_u", "stays_a", "flickers", "coverage", "failures",
-                 "failure_count", "worst_stays"):
+                 "failure_count", "worst_stays", "check_failures"):
         assert getattr(merged, name) == getattr(whole, name), name
     np.testing.assert_array_equal(merged.histogram, whole.histogram)
     ratios = [r.max_V_ratio for r in runs]
@@ -96,6 +99,59 @@ def test_report_counts_agree_with_the_runs():
     assert data["certified"] is (data["certified_margin"] >= 0)
 
 
+def test_the_failure_bound_counts_the_random_runs_overall_and_per_check():
+    m = mission(design__kind="heuristic", simulation__dt=0.01)
+    d = heuristic_design(m)
+    runs = simulate_batch(m, d, list(range(5)), "random")
+    c = report(m, d, campaign(m, d, list(range(5)), confidence=0.9))["confidence"]
+    k = sum(not r.passed for r in runs)
+    assert (c["runs"], c["failures"], c["level"]) == (5, k, 0.9)
+    assert c["p_fail_upper"] == upper_bound(k, 5, 0.9)
+    assert set(c["checks"]) == set(runs[0].checks)
+    for name, row in c["checks"].items():
+        failed = sum(any(f["check"] == name for f in r.failures) for r in runs)
+        assert row == {"failures": failed, "p_fail_upper": upper_bound(failed, 5, 0.9)}
+    assert "certified by its certificate, not by the sample" in c["note"]
+
+
+def test_a_target_stops_at_the_first_failing_batch_and_keeps_the_worst_cases():
+    m = mission(design__kind="heuristic", simulation__dt=0.01)  # the heuristic exits X_a early: runs fail
+    d = heuristic_design(m)
+    stopped = campaign(m, d, range(40), batch=4, target=1e-3)
+    first = next(i for i in range(0, 40, 4) if not all(r.passed for r in simulate_batch(m, d, list(range(i, i + 4)), "random")))
+    assert stopped.cases["random"].runs == first + 4 and set(stopped.cases) == {"random", "worst_e1", "outward"}
+
+
+def test_a_target_stops_once_the_bound_is_below_it():
+    m = mission(design__kind="heuristic", simulation__dt=0.01, disturbance__high=0.0, disturbance__low=0.0)
+    d = heuristic_design(m)
+    c = campaign(m, d, range(100), batch=10, target=0.2)  # 0 of n: 1 − 0.05^{1/n} < 0.2 from n = 14
+    assert c.cases["random"].runs == 20 and c.cases["random"].passed == 20
+
+
+def test_validate_simulates_the_mixture_unless_the_file_names_a_process():
+    assert validation_mission(mission()).disturbance.process.kind == "mixture"
+    assert validation_mission(mission(), "ou").disturbance.process.kind == "ou"
+    named = mission(disturbance__process="constant")
+    assert validation_mission(named).disturbance.process.kind == "constant"
+    assert mission().disturbance.process.kind == "white"  # simulate and run keep the white noise
+
+
+@pytest.mark.parametrize("option, value, message", [
+    ("--confidence", "0", "must lie in (0, 1), got 0"), ("--confidence", "1", "must lie in (0, 1), got 1"),
+    ("--confidence", "nan", "must lie in (0, 1), got nan"), ("--confidence", "x", "must be a probability in (0, 1), got 'x'"),
+    ("--target", "0", "must lie in (0, 1), got 0"), ("--target", "1", "must lie in (0, 1), got 1"),
+    ("--target", "-1e-3", "must lie in (0, 1), got -1e-3"), ("--target", "nan", "must lie in (0, 1), got nan"),
+    ("--process", "pink", "invalid choice: 'pink'"),
+])
+def test_validate_refuses_a_bad_confidence_target_or_process(tmp_path, capsys, option, value, message):
+    with pytest.raises(SystemExit) as info:
+        main(["validate", str(tmp_path / "x.yaml"), f"{option}={value}"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument {option}: {message}" in err and "Traceback" not in err
+
+
 def test_validate_exits_1_naming_check_seed_and_time(tmp_path, capsys):
     path = tmp_path / "paper.yaml"
     path.write_text(yaml.safe_dump(with_overrides(paper_dict(), {"design.kind": "heuristic"})))
@@ -117,6 +173,9 @@ def test_validate_exits_1_naming_check_seed_and_time(tmp_path, capsys):
     assert re.search(r"FAILED stays_in_X_a: run seed \d+ \(random\) at t = \d+\.\d+ s", err)
     data = json.loads((out / "validation.json").read_text())
     assert data["passed"] is False and data["cases"]["random"]["runs"] == 3
+    assert data["confidence"]["process"] == "mixture" and data["confidence"]["runs"] == 3
+    assert re.search(r"p_fail +\d of 3 random runs \(mixture\) failed: p_fail ≤ [\d.e-]+ at 95 % .*"
+                     "certified by its certificate, not by the sample", captured.out)
     assert {"worst_e1", "outward"} <= set(data["cases"])
     for name in ("fig_validation_hist.png", "fig_validation_worst.png"):
         assert (out / name).stat().st_size > 10_000

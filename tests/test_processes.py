@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from designer.simulation.processes import COMPONENTS, PROCESSES, Process, ProcessError, sample
+from designer.simulation.processes import COMPONENTS, PROCESSES, Process, ProcessError, for_validation, sample
 
 finite = st.floats(-1e3, 1e3, allow_nan=False, allow_subnormal=False)
 
@@ -85,3 +85,12 @@ def test_a_wrong_process_is_refused_naming_its_field(kwargs, message):
     with pytest.raises(ProcessError) as info:
         Process(**kwargs)
     assert str(info.value) == message
+
+
+def test_validate_simulates_the_override_else_the_named_process_else_the_mixture():
+    ou = Process("ou", correlation_time=0.3)
+    assert for_validation(ou, named=True) == ou
+    assert for_validation(ou, named=False) == Process("mixture", correlation_time=0.3)
+    assert for_validation(ou, named=True, override="white") == Process("white", correlation_time=0.3)
+    with pytest.raises(ProcessError, match="process: must be one of"):
+        for_validation(ou, named=True, override="pink")

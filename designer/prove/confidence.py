@@ -11,8 +11,7 @@ certified design is certified by its certificate, not by the sample.
 from __future__ import annotations
 
 import math
-
-from scipy.stats import beta
+from argparse import ArgumentTypeError
 
 #: The default confidence of ``designer validate --confidence``.
 CONFIDENCE = 0.95
@@ -35,6 +34,8 @@ def upper_bound(failures: int, runs: int, confidence: float = CONFIDENCE) -> flo
         raise ValueError(f"need 0 ≤ failures ≤ runs and runs ≥ 1, got {failures} of {runs}")
     if failures == runs:
         return 1.0
+    from scipy.stats import beta  # here: the command line imports this module for probability()
+
     return float(beta.ppf(confidence, failures + 1, runs - failures))
 
 
@@ -46,3 +47,15 @@ def runs_needed(target: float, confidence: float = CONFIDENCE) -> int:
     while upper_bound(0, n, confidence) >= target:  # the closed form's rounding, at most a step or two
         n += 1
     return n
+
+
+def probability(text: str) -> float:
+    """A probability in the open interval (0, 1), read from the command line (the argparse
+    ``type`` of ``--confidence`` and ``--target``: 0, 1, nan and words are refused, exit code 2)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise ArgumentTypeError(f"must be a probability in (0, 1), got {text!r}") from None
+    if not 0.0 < value < 1.0:  # nan fails this too
+        raise ArgumentTypeError(f"must lie in (0, 1), got {text}")
+    return value

@@ -10,7 +10,7 @@ where they ran, and the memory held does not grow with the number of runs.
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from fractions import Fraction
 from typing import Callable, Sequence
 
@@ -20,8 +20,10 @@ from designer.cluster import ClusterError, Pool
 from designer.mission.model import Mission
 from designer.planning.phases import Design
 from designer.prove.certificate import Certificate
+from designer.prove.confidence import CONFIDENCE, upper_bound
 from designer.prove.validation import exit_levels, run_summary, validate_run
 from designer.simulation.loop import simulate
+from designer.simulation.processes import for_validation
 
 #: The worst cases simulated beside the random draws (see designer.simulation.loop.simulate).
 WORST_CASES = ("worst_e1", "outward")
@@ -39,6 +41,7 @@ class RunReport:
     failures : tuple of dict, each {check, time, margin}
     summary : dict, designer.prove.validation.run_summary of the run (its stays against their bounds)
     coverage_margin : float, m, 2√V_u − farthest path point from the real trajectory
+    checks : tuple of str, the names of every check the run was put to
     """
 
     seed: int
@@ -48,6 +51,7 @@ class RunReport:
     failures: tuple[dict, ...]
     summary: dict
     coverage_margin: float
+    checks: tuple[str, ...] = ()
 
 
 def _failure_time(check: str, mission: Mission, run, index: int, summary: dict) -> float:
@@ -82,7 +86,8 @@ def simulate_batch(mission: Mission, design: Design, seeds: Sequence[int], distu
             for c in checks if not c.passed
         )
         coverage = next(c.margin for c in checks if c.name == "path_covered")
-        reports.append(RunReport(seed, disturbance, summary["max_V_ratio"], not failures, failures, summary, coverage))
+        reports.append(RunReport(seed, disturbance, summary["max_V_ratio"], not failures, failures, summary, coverage,
+                                 tuple(c.name for c in checks)))
     return reports
 
 
@@ -110,6 +115,7 @@ class Tally:
     failures : tuple of dict, the first :data:`FAILURES_KEPT` failed checks in seed order, each
         {check, time, margin, seed, disturbance}; failure_count counts them all
     worst_stays : the stays of the worst run
+    check_failures : tuple of (check, runs that failed it), every check the runs were put to
     """
 
     runs: int
@@ -124,6 +130,16 @@ class Tally:
     failures: tuple[dict, ...]
     failure_count: int
     worst_stays: tuple[dict, ...]
+    check_failures: tuple[tuple[str, int], ...] = ()
+
+
+def _count_checks(*counts: tuple[tuple[str, int], ...]) -> tuple[tuple[str, int], ...]:
+    """Runs failing each check, summed over ``counts`` (the checks in order of first appearance)."""
+    total: dict[str, int] = {}
+    for pairs in counts:
+        for name, k in pairs:
+            total[name] = total.get(name, 0) + k
+    return tuple(total.items())
 
 
 def _stays(reports: Sequence[RunReport], region: str) -> tuple:
@@ -147,6 +163,8 @@ def tally(reports: Sequence[RunReport]) -> Tally:
         coverage=min(r.coverage_margin for r in reports),
         failures=tuple(failures[:FAILURES_KEPT]), failure_count=len(failures),
         worst_stays=tuple(reports[k].summary["stays"]),
+        check_failures=_count_checks(*(
+            tuple((name, int(any(f["check"] == name for f in r.failures))) for name in r.checks) for r in reports)),
     )
 
 
@@ -167,6 +185,7 @@ def merge(a: Tally, b: Tally) -> Tally:
         coverage=min(a.coverage, b.coverage),
         failures=(a.failures + b.failures)[:FAILURES_KEPT], failure_count=a.failure_count + b.failure_count,
         worst_stays=b.worst_stays if b_worse else a.worst_stays,
+        check_failures=_count_checks(a.check_failures, b.check_failures),
     )
 
 
@@ -185,10 +204,16 @@ def percentile(t: Tally, q: float) -> float:
 
 @dataclass(frozen=True)
 class Campaign:
-    """A validation campaign: the summary of the random runs and of each worst case."""
+    """A validation campaign: the summary of the random runs and of each worst case.
+
+    confidence : float, the confidence of the failure bound (designer.prove.confidence)
+    process : str, the disturbance process of the random runs (designer.simulation.processes)
+    """
 
     cases: dict[str, Tally]
     certified_margin: float
+    confidence: float = CONFIDENCE
+    process: str = "white"
 
     @property
     def passed(self) -> bool:
@@ -210,6 +235,8 @@ def campaign(
     batch: int = BATCH,
     progress: Callable[[int, int], None] | None = None,
     assessment=None,
+    confidence: float = CONFIDENCE,
+    target: float | None = None,
 ) -> Campaign:
     """Simulate the random runs ``seeds`` and the worst cases, and check each.
 
@@ -220,36 +247,51 @@ def campaign(
     seeds : a sequence of int (a ``range`` costs no memory)
     progress : called as ``progress(done, total)`` after each batch
     assessment : the design's designer.pipeline.Assessment with its certificate (made here when not given)
+    confidence : float in (0, 1), of the Clopper–Pearson bound on the random runs' failure probability
+    target : with it, stop after the first batch (in seed order) that leaves the bound below
+        ``target`` or holds a failure; ``seeds`` is then the cap
     """
     if assessment is None:
         from designer.pipeline import assess
 
         assessment = assess(mission, design, certify_any=True)
     pool = pool or Pool()
-    starts = range(0, len(seeds), batch)
     levels, claim = assessment.exit_levels, assessment.claim
-    tasks = [(mission, design, seeds[i : i + batch], "random", levels, claim) for i in starts]
-    tasks += [(mission, design, [mission.simulation.seed], case, levels, claim) for case in WORST_CASES]
+    # The worst cases first, so that a campaign stopped early (``target``) still has them.
+    tasks = [(mission, design, [mission.simulation.seed], case, levels, claim) for case in WORST_CASES]
+    tasks += [(mission, design, seeds[i : i + batch], "random", levels, claim) for i in range(0, len(seeds), batch)]
     total, done = len(seeds) + len(WORST_CASES), 0
-    random_part, ready, next_batch = None, {}, 0
+    random_part, ready, next_batch, enough = None, {}, len(WORST_CASES), False
     cases: dict[str, Tally] = {}
     for i, result, error in pool.imap(tally_batch, tasks):
         if error is not None:
             raise ClusterError(f"validation batch {i} ({len(tasks[i][2])} runs from seed {tasks[i][2][0]}) not run: {error}")
         done += result.runs
-        if i >= len(starts):
+        if i < len(WORST_CASES):
             cases[tasks[i][3]] = result
         else:
             # Merge the random batches in seed order; hold only those that finished early.
             ready[i] = result
-            while next_batch in ready:
+            while next_batch in ready and not enough:
                 part = ready.pop(next_batch)
                 random_part = part if random_part is None else merge(random_part, part)
                 next_batch += 1
+                # Stopped at a batch in seed order, so the runs kept do not depend on the cluster's timing.
+                enough = target is not None and (random_part.passed < random_part.runs
+                                                 or upper_bound(0, random_part.runs, confidence) < target)
         if progress:
             progress(done, total)
+        if enough and len(cases) == len(WORST_CASES):
+            break
     ordered = ({"random": random_part} if random_part is not None else {}) | {case: cases[case] for case in WORST_CASES}
-    return Campaign(ordered, assessment.certified_margin)
+    return Campaign(ordered, assessment.certified_margin, confidence, mission.disturbance.process.kind)
+
+
+def validation_mission(mission: Mission, override: str | None = None) -> Mission:
+    """``mission`` with the disturbance process ``designer validate`` simulates
+    (designer.simulation.processes.for_validation; ``override`` is ``--process``)."""
+    d = mission.disturbance
+    return replace(mission, disturbance=replace(d, process=for_validation(d.process, d.process_named, override)))
 
 
 def print_progress(done: int, total: int) -> None:
@@ -292,4 +334,31 @@ def report(mission: Mission, design: Design, result: Campaign) -> dict:
         "cases": cases,
         "failures": [f for t in result.cases.values() for f in t.failures],
         "failure_count": sum(t.failure_count for t in result.cases.values()),
+        "confidence": confidence_report(result),
     }
+
+
+def confidence_report(result: Campaign) -> dict | None:
+    """The random runs' failures k of n, for the whole run and per check, each with its one-sided
+    Clopper–Pearson upper bound on the failure probability (designer.prove.confidence); None
+    without random runs. The worst cases are single deterministic runs, not samples: not counted."""
+    t = result.cases.get("random")
+    if t is None:
+        return None
+    c = result.confidence
+    return {
+        "level": c, "process": result.process, "runs": t.runs, "failures": t.runs - t.passed,
+        "p_fail_upper": upper_bound(t.runs - t.passed, t.runs, c),
+        "checks": {name: {"failures": k, "p_fail_upper": upper_bound(k, t.runs, c)} for name, k in t.check_failures},
+        "note": "a bound on failures under the sampled disturbance process only; a design is certified by its "
+                "certificate, not by the sample",
+    }
+
+
+def bound_line(c: dict) -> str:
+    """The printed failure bound (a :func:`confidence_report`): k of n random runs, overall and per
+    check, and what it does not say."""
+    checks = ", ".join(f"{name} {v['failures']} (≤ {v['p_fail_upper']:.2g})" for name, v in c["checks"].items())
+    return (f"{c['failures']} of {c['runs']} random runs ({c['process']}) failed: p_fail ≤ {c['p_fail_upper']:.2g} at "
+            f"{100 * c['level']:g} % (Clopper–Pearson; per check: {checks}); this bounds the sampled process only: "
+            "a design is certified by its certificate, not by the sample")

@@ -20,7 +20,7 @@ A run's samples come only from its own generator, so they do not depend on the o
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.signal import lfilter
@@ -116,3 +116,12 @@ def _ou(tau: float, low: float, high: float, n: int, steps: int, dt: float, rng:
     z = lfilter([1.0], [1.0, -a], drive, axis=0)  # z[k] = a z[k−1] + drive[k]
     # Φ(z) ∈ [0, 1]; the clip only guards low + (high − low)·1 rounding above high.
     return np.clip(low + (high - low) * ndtr(z), low, high)
+
+
+def for_validation(process: Process, named: bool, override: str | None = None) -> Process:
+    """The process ``designer validate`` simulates: ``override`` (``--process``) when given, else the
+    mission's when its file names one, else the mixture (with the file's parameters): white noise
+    alone averages out over a stay outside GPS and never nears the worst case."""
+    if override is not None and override not in PROCESSES:
+        raise ProcessError(f"process: must be one of {', '.join(PROCESSES)}, got {override!r}")
+    return replace(process, kind=override or (process.kind if named else "mixture"))
