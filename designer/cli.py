@@ -134,14 +134,12 @@ def _parser() -> argparse.ArgumentParser:
     exp.add_argument("--rate", type=float, default=50.0, help="samples per second (default 50 Hz)")
     exp.add_argument("--format", choices=("csv", "json"), default="csv", help="file format (default csv)")
     exp.add_argument("--out", type=Path, help="output file (default: FOLDER/reference.csv or .json)")
-    exp.add_argument("--axes", choices=("enu", "ned"), default="enu",
-                     help="axes of the reference: enu (the mission's x, y, z as east, north, up; default) or ned")
+    exp.add_argument("--axes", choices=("enu", "ned"), default="enu", help="axes of the reference: enu (the mission's x, y, z as east, north, up; default) or ned")
     exp.add_argument("--origin", metavar="LAT,LON,ALT",
                      help="WGS-84 latitude, longitude (degrees) and height (m) of the mission's (0, 0, 0): adds "
                           "lat_deg, lon_deg, alt_m (default: the mission's export.origin)")
     exp.add_argument("--setpoints", action="store_true", help="also write FOLDER/setpoints.csv, a PX4 TrajectorySetpoint stream (NED)")
-    exp.add_argument("--geojson", action="store_true",
-                     help="also write FOLDER/mission.geojson: path flown, GPS regions, reference (needs an origin)")
+    exp.add_argument("--geojson", action="store_true", help="also write FOLDER/mission.geojson: path flown, GPS regions, reference (needs an origin)")
     for name in FIGURE_COMMANDS:
         sub.choices[name].add_argument("--format", help="figure formats, comma-separated from png, pdf, svg (default png; png is always written)")
         sub.choices[name].add_argument("--dpi", type=int, help="resolution of the PNG figures (default 170)")
