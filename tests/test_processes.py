@@ -94,3 +94,18 @@ def test_validate_simulates_the_override_else_the_named_process_else_the_mixture
     assert for_validation(ou, named=True, override="white") == Process("white", correlation_time=0.3)
     with pytest.raises(ProcessError, match="process: must be one of"):
         for_validation(ou, named=True, override="pink")
+
+
+def test_a_run_is_simulated_under_the_missions_process():
+    # The constant process's run is the run under its one draw held as a signal (designer.simulation.loop).
+    from designer.planning.heuristic import heuristic_design
+    from designer.simulation.loop import simulate
+    from factories import mission
+
+    m = mission(design__kind="heuristic", simulation__dt=0.01, disturbance__process="constant")
+    d = heuristic_design(m)
+    draw = np.random.default_rng([5, 0]).uniform(m.disturbance.low, m.disturbance.high, m.n)
+    run = simulate(m, d, [5])
+    held = simulate(m, d, [5], disturbance="signal", signal=draw[None, None, :])
+    np.testing.assert_array_equal(run.V, held.V)
+    assert not np.array_equal(run.V, simulate(mission(design__kind="heuristic", simulation__dt=0.01), d, [5]).V)
