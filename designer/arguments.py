@@ -12,6 +12,8 @@ from pathlib import Path
 from designer import __version__
 from designer.mission.settings import DESIGN_KINDS
 from designer.mission.templates import TEMPLATES
+from designer.prove.confidence import probability
+from designer.simulation.processes import PROCESSES
 
 #: The commands that draw figures, and so take --format and --dpi.
 FIGURE_COMMANDS = ("run", "validate", "compare", "map")
@@ -50,6 +52,9 @@ def parser() -> argparse.ArgumentParser:
     val.add_argument("--force", action="store_true", help=FORCE_HELP)
     val.add_argument("--falsify", action="store_true", help="also search for the disturbance that breaks the design (designer.prove.falsify)")
     val.add_argument("--budget", type=int, default=2000, help="with --falsify: simulated runs of the evolution after the constants (default 2000)")
+    val.add_argument("--process", choices=PROCESSES, help="disturbance process of the random runs (default: the mission's, if named, else mixture)")
+    val.add_argument("--confidence", type=probability, default=0.95, help="confidence of the failure bound, in (0, 1) (default 0.95)")
+    val.add_argument("--target", type=probability, help="stop once the failure bound is below this probability, or a run fails (at most --seeds runs)")
     val.add_argument("--set", dest="space", choices=("ball", "box", "both"), default="both",
                      help="with --falsify: the disturbance set searched: the ball ‖g‖ ≤ ḡ the certificate covers, the "
                           "mission's box [low, high]^n, or both (default)")

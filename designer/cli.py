@@ -186,7 +186,7 @@ def cmd_validate(args) -> int:
     from designer.pipeline import assessed_design, validate
     from designer.report.files import write_validation
     from designer.simulation.loop import memory_needed, plant_steps
-    from designer.simulation.montecarlo import BATCH, WORST_CASES, print_progress
+    from designer.simulation.montecarlo import BATCH, WORST_CASES, bound_line, print_progress, validation_mission
 
     if not 1 <= args.jobs <= MAX_JOBS:
         raise ArgumentError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
@@ -195,7 +195,7 @@ def cmd_validate(args) -> int:
     probe(args.scheduler, SCHEDULER_TIMEOUT)
     if args.directions is not None and not 1 <= args.directions <= MAX_DIRECTIONS:
         raise ArgumentError(f"--directions must be between 1 and {MAX_DIRECTIONS}, got {args.directions}")
-    mission = _load(args.mission)
+    mission = validation_mission(_load(args.mission), args.process)
     seeds = _seeds(mission, args.seeds)
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
@@ -206,12 +206,12 @@ def cmd_validate(args) -> int:
     steps = plant_steps(mission, design)
     seconds = campaign_work(mission.source, runs, steps, budget)
     log.info(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
-             f"{args.seeds} random runs and the worst cases (about {duration(seconds)} on one core)")
+             f"{args.seeds} random runs ({mission.disturbance.process.kind}) and the worst cases (about {duration(seconds)} on one core)")
     meter = Meter("validation", runs, "runs", seconds if not _silent() else 0.0)
     with open_pool(args.jobs, args.scheduler, task_bytes=memory_needed(steps, BATCH, mission.n, record=False)) as pool:
         proof = validate(assessment, seeds, pool=pool, budget=args.budget if args.falsify else None,
                          progress=None if _silent() else lambda done, total: (print_progress(done, total), meter.update(done)),
-                         space=args.space, directions=args.directions)
+                         space=args.space, directions=args.directions, confidence=args.confidence, target=args.target)
         if pool.losses().workers:
             log.warning(f"  {pool.losses()}; every batch completed")
     write_validation(proof, dest)
@@ -221,6 +221,7 @@ def cmd_validate(args) -> int:
                    f"X_a stays {c['stays_in_X_a']['violations']}/{c['stays_in_X_a']['count']} short (least margin {c['stays_in_X_a']['least_margin']:.3f} s), "
                    f"{c['gps_flickers']['total']} flickers")
             for case, c in data["cases"].items()]
+    rows.append(("p_fail", bound_line(data["confidence"])))  # --seeds ≥ 1: there are random runs
     rows.append(("certificate", f"{'certified' if data['certified'] else 'NOT certified'}: margin V_u − max V̄_c = {data['certified_margin']:.4g}"))
     if found is not None:
         from designer.prove import falsify

@@ -155,11 +155,38 @@ def test_vehicle_is_optional_and_read_with_its_refusals():
     assert refuse({"vehicle": {"velocity_lag": 0, "a_max": 3}}) == "x.yaml: vehicle.velocity_lag: must be > 0, got 0"
     assert refuse({"vehicle": {"velocity_lag": 0.05, "a_max": "fast"}}).startswith("x.yaml: vehicle.a_max: must be a number")
     assert refuse({"vehicle": [0.05, 3]}) == "x.yaml: vehicle: must be a mapping, got a list"
-    assert refuse({"vehicle": {"velocity_lag": 0.05, "a_max": 3, "tau": 1}}) == (
-        "x.yaml: vehicle.tau: unknown key (valid keys: a_max, velocity_lag)")
+    assert refuse({"vehicle": {"velocity_lag": 0.05, "a_max": 3, "tau": 1}}).startswith(
+        "x.yaml: vehicle: unknown key 'tau'")
     assert refuse({"vehicle": {"velocity_lag": 1e-4, "a_max": 3}}) == (
         "x.yaml: vehicle.velocity_lag: 0.0001 s is too short a lag for simulation.dt = 0.001 s (RK4 would diverge): "
         "use at least 0.0004 s or a shorter step")
     assert refuse({**lagged, "simulation.loop": "continuous"}) == (
         "x.yaml: vehicle: needs simulation.loop: digital (the lagged vehicle's certificate is of the sampled loop), "
         "got continuous")
+
+
+def test_disturbance_process_is_white_unless_named_and_reads_its_parameters():
+    base = {"low": 0.0, "high": 0.06}
+    plain = read_disturbance(_section({**base, "correlation_time": 2}, "disturbance"), 3)[0]
+    assert (plain.process.kind, plain.process.correlation_time, plain.process_named) == ("white", 2.0, False)
+    ou = read_disturbance(_section({**base, "process": "ou", "correlation_time": 0.5}, "disturbance"), 3)[0].process
+    assert (ou.kind, ou.correlation_time, ou.switch_rate) == ("ou", 0.5, 1.0)
+    assert read_disturbance(_section({**base, "process": "white"}, "disturbance"), 3)[0].process_named
+    mix = {**base, "process": "mixture", "weights": {"constant": 0.5, "piecewise": 0.5}, "switch_rate": 3}
+    got = read_disturbance(_section(mix, "disturbance"), 3)[0].process
+    assert got.weights == (("constant", 0.5), ("piecewise", 0.5)) and got.switch_rate == 3.0
+
+
+@pytest.mark.parametrize("extra, message", [
+    ({"process": "pink"}, "disturbance.process: must be one of"),
+    ({"process": "ou", "correlation_time": 0}, "disturbance.correlation_time: must be > 0, got 0"),
+    ({"process": "ou", "correlation_time": float("nan")}, "disturbance.correlation_time: must be finite, got nan"),
+    ({"process": "piecewise", "switch_rate": 1e9}, "disturbance.switch_rate: "),
+    ({"process": "mixture", "weights": [0.5, 0.5]}, "disturbance.weights: must be a mapping of processes"),
+    ({"process": "mixture", "weights": {"pink": 1.0}}, "disturbance.weights: unknown process 'pink'; valid: white"),
+    ({"process": "mixture", "weights": {"ou": True}}, "disturbance.weights: ou: must be a number"),
+    ({"process": "mixture", "weights": {"ou": 0.5}}, "disturbance.weights: must be ≥ 0 and sum to 1, got [0.5]"),
+])
+def test_a_wrong_disturbance_process_is_refused_in_one_line(extra, message):
+    refusal = _refusal(lambda: read_disturbance(_section({"low": 0.0, "high": 0.06, **extra}, "disturbance"), 3))
+    assert refusal.startswith(f"x.yaml: {message}") and "\n" not in refusal
