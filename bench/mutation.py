@@ -1,23 +1,28 @@
 """Mutation testing of the proof's modules: plant one plausible bug at a time, see if the tests notice.
 
-    python bench/mutation.py [--module dwell] [--list] [--timeout 600]
+    python bench/mutation.py [--module dwell [--module hold ...]] [--list] [--timeout 600]
 
-Each mutation is a single-line edit (an exact substring of the module, replaced) that a tired
-engineer could make: a sign, a factor of two, min for max, a dropped term, an off-by-one. The
-package and its tests are copied to a temporary folder; each mutant is applied to the copy, the
-test modules concerned are run there (``pytest -x``, hypothesis seeded: a flaky property test
-must not count as a kill), and the copy restored; the unmutated copy must pass first. A mutant is killed
-when the tests fail (or time out). Prints each mutant's fate and the kill rate per module; a
-survivor is either a missing test or an equivalent mutant (the docstring of the list says which
-ones are known to be equivalent). Never asserts: it is a measurement, like the benchmarks.
+Each mutation is a single edit (an exact substring of the module, found exactly once, replaced)
+that a tired engineer could make: a sign, a factor of two, min for max, a dropped term, an
+off-by-one, swapped arguments, ``<`` for ``<=``. The substrings are short pieces of one line, so
+edits elsewhere in a file leave them applicable; one that no longer matches is reported as not
+applied (update it), never silently skipped. The package and its tests are copied to a temporary
+folder; each mutant is applied to the copy and the module's OWN test file (``tests/test_<module>.py``,
+the layout rule of tests/test_layout.py) is run there (``pytest -x``, hypothesis seeded: a flaky
+property test must not count as a kill), and the copy restored; the unmutated copy must pass
+first. A mutant is killed when the tests fail (or time out). Prints each mutant's fate and the kill
+rate per module; a survivor is either a missing test or an equivalent mutant (the comment after the
+list says which ones are known to be equivalent). Never asserts: it is a measurement, like the
+benchmarks.
 
-The NLP's constraint groups (designer/planning/optimise/constraints.py) are mutated too; their tests
-(tests/test_optimise.py) solve many NLPs, so ``--module constraints`` takes minutes per mutant.
+Slow files: tests/test_certificate.py takes minutes per surviving mutant (it simulates), and
+tests/test_falsify.py about a minute; ``--module`` (repeatable) runs one module at a time.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import subprocess
 import sys
@@ -31,23 +36,24 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @dataclass(frozen=True)
 class Mutant:
-    module: str  # designer/<module>.py
+    module: str  # the module's name: designer/**/<module>.py (module names are unique)
     old: str  # an exact substring of the module, found exactly once
     new: str
     what: str
 
 
-TESTS = {
-    "dwell": ["tests/test_dwell.py"],
-    "trajectory": ["tests/test_trajectory.py"],
-    "certificate": ["tests/test_certificate.py"],
-    "validation": ["tests/test_validation.py"],
-    "constraints": ["tests/test_constraints.py", "tests/test_optimise.py"],
-}
+def source(module: str) -> Path:
+    """The module's file under designer/, relative to the package (``planning/dwell.py``)."""
+    found = sorted((ROOT / "designer").rglob(f"{module}.py"))
+    if len(found) != 1:
+        raise SystemExit(f"module {module!r}: {len(found)} files designer/**/{module}.py, expected one")
+    return found[0].relative_to(ROOT / "designer")
 
-#: Where each module lives under designer/.
-FILES = {"dwell": "planning/dwell.py", "trajectory": "planning/trajectory.py", "certificate": "prove/certificate.py",
-         "validation": "prove/validation.py", "constraints": "planning/optimise/constraints.py"}
+
+def tests_of(module: str) -> str:
+    """The module's own test file."""
+    return f"tests/test_{module}.py"
+
 
 MUTANTS = [
     # dwell: rates and the two growth laws
@@ -109,12 +115,53 @@ MUTANTS = [
     Mutant("validation", 'checks.append(_check("path_coverage", coverage - 1.0,', 'checks.append(_check("path_coverage", coverage - 0.9,', "90 % coverage passes"),
     Mutant("validation", "first_exit = next((s.t0 for s in periods if not s.with_gps), 0.0)", "first_exit = 0.0", "max V counted from t = 0"),
     Mutant("validation", "tol = 2.0 * math.sqrt(mission.V_u)", "tol = 4.0 * math.sqrt(mission.V_u)", "path covered within twice the radius"),
-    # the NLP's constraint groups (designer/planning/optimise/constraints.py; tests/test_optimise.py is slow)
+    Mutant("validation", "float(cert.V_bar[certain[-1] + 1])", "float(cert.V_bar[certain[-1]])", "free exit level one step early"),
+    Mutant("validation", "float(cert.V_bar[certain[-1] + 1])", "float(cert.V_bar[certain[0] + 1])", "free exit level at the first certain step of A"),
+    Mutant("validation", "return [ph.V_end for ph in a_phases]", "return [ph.V_start for ph in a_phases]", "free exit level of the paper's accounting at A's start"),
+    Mutant("validation", "level = levels[min(k, len(levels) - 1)] if levels", "level = levels[min(k + 1, len(levels) - 1)] if levels", "stay in X_a judged at the next cycle's level"),
+    Mutant("validation", "elif i < len(periods) - 1:", "elif i < len(periods):", "the open last stay in X_a judged"),
+    Mutant("validation", "float(np.min(-mission.gps.signed_distance(cushions)))", "float(np.max(-mission.gps.signed_distance(cushions)))", "cushion depth of the deepest cushion"),
+    Mutant("validation", 'elif ph.kind in ("U1", "U2"):', 'elif ph.kind == "U2":', "U1 not checked outside X_a"),
+    # falsify: the signals searched and their scores
+    Mutant("falsify", "return lo + (hi - lo) * y", "return (hi - lo) * y", "box signal without its lower end"),
+    Mutant("falsify", "z = 2.0 * y - 1.0", "z = y - 1.0", "ball: only the negative half-cube"),
+    Mutant("falsify", "z / np.maximum(norm, 1.0)", "z / norm", "ball: every candidate pushed onto the sphere"),
+    Mutant("falsify", 'ratio[i] = summary["max_V_ratio"]', 'ratio[i] = summary["max_V"]', "V/V_u without the division"),
+    Mutant("falsify", 'overrun[i] = -min((row["margin"]', 'overrun[i] = min((row["margin"]', "overrun of the wrong sign"),
+    Mutant("falsify", "- cert.V_bar)) / mission.V_u", "- cert.V_bar)) / mission.V_l", "excess over V̄ scaled by V_l"),
+    Mutant("falsify", "return self.excess <= 1e-9", "return self.excess <= 1e-3", "V above V̄ by 1e-3 V_u tolerated"),
+    Mutant("falsify", "self.overrun > TOLERANCE or not self.within_certified_bound", "self.overrun > TOLERANCE", "failed ignores the certified bound"),
+    Mutant("falsify", 'verdict = "FAILED" if result.failed else "passed"', 'verdict = "FAILED" if not result.failed else "passed"', "verdict inverted"),
+    # phases: the planned bound
+    Mutant("phases", "tau = np.maximum(t[sel] - ph.t0, 0.0)", "tau = np.maximum(1.05 * (t[sel] - ph.t0), 0.0)", "Design.bound: elapsed time scaled by 1.05"),
+    Mutant("phases", 'index = np.clip(np.searchsorted(starts, t, side="right") - 1,', 'index = np.clip(np.searchsorted(starts, t, side="right"),', "Design.bound: the next phase's law"),
+    Mutant("phases", "out[after] = rates.decay(self.phases[-1].V_end, t[after] - end)", "out[after] = rates.growth(self.phases[-1].V_end, t[after] - end)", "Design.bound grows after the mission"),
+    # model: a checked replace
+    Mutant("model", "data = copy.deepcopy(self.raw) if", "data = copy.copy(self.raw) if", "Mission.replace: a shallow copy"),
+    # hold: the certified NLP's allowance for the digital loop
+    Mutant("hold", "radius.loop.e2_bound(d.v_max, d.a_max)", "radius.loop.e2_bound(d.a_max, d.v_max)", "a priori ‖e2‖ bound: v_max and a_max swapped"),
+    Mutant("hold", "return 0.5 * self.e2**2", "return self.e2**2", "hold_V = e2² (no ½)"),
+    Mutant("hold", "return keeps_hold(mission) and mission.design.a_max is None", "return keeps_hold(mission) and mission.design.a_max is not None", "e2 from the reference when a_max is set"),
+    Mutant("hold", 'return mission.design.certified and mission.simulation.loop == "digital"', 'return mission.simulation.loop == "digital"', "uncertified designs keep the hold"),
+    Mutant("hold", "if loop is not None and not math.isfinite(loop.floor):", "if False:", "a too slow loop not refused"),
+    Mutant("hold", "decay = decay_law(rates(mission).lambda_a, loop)", "decay = decay_law(rates(mission).lambda_a, None)", "digital decay without the floor"),
+    Mutant("hold", "e2 = 0.0 if e2_from_reference(mission) else", "e2 = 0.0 if not e2_from_reference(mission) else", "a priori bound dropped when a_max is set"),
+    Mutant("hold", "Radius(error_radius(mission, 1.0), decay,", "Radius(error_radius(mission, 0.5), decay,", "radius scale at V = ½"),
+    # outputs: which folders are designer's, and the error log
+    Mutant("outputs", "if path.is_symlink() or not path.is_dir():", "if not path.is_dir():", "is_results_folder without its symlink check"),
+    Mutant("outputs", "return all(entry.name in KNOWN_FILES for entry", "return any(entry.name in KNOWN_FILES for entry", "results folder: any for all"),
+    Mutant("outputs", "or (dest.force and full.is_dir() and not full.is_symlink())", "or (full.is_dir() and not full.is_symlink())", "error log into a user's folder without --force"),
+    Mutant("outputs", "if writable or not os.path.lexists(full):", "if writable or not os.path.exists(full):", "error log replaces a dangling link"),
+    Mutant("outputs", "if os.path.islink(src):", "if False:", "a kept link becomes a hard link to its target"),
+    Mutant("outputs", 'if match["kind"] == "old" and not os.path.lexists(full):', 'if match["kind"] == "old":', "an old version moved back over the result"),
+    Mutant("outputs", "time.time() - entry.lstat().st_mtime > LEGACY_AGE", "time.time() - entry.lstat().st_mtime < LEGACY_AGE", "fresh legacy leftovers removed, old ones kept"),
+    Mutant("outputs", "_keep(full, new, set(os.listdir(new)) | set(owned))", "_keep(full, new, set(os.listdir(new)))", "owned files not written again are kept"),
+    # the NLP's constraint groups (designer/planning/optimise/constraints.py)
     Mutant("constraints", "PEAK_ACCEL * norm(b - a) / c.a_max)", "PEAK_ACCEL * norm(b - a) / (c.a_max / 0.95))", "a_max on straight segments scaled by 0.95"),
     Mutant("constraints", "((c.delta * S(rho, 2)) ** 2", "((0.5 * c.delta * S(rho, 2)) ** 2", "the arc's S″ halved"),
     Mutant("constraints", "k = PEAK_RATE * (1.0 + MARGIN)", "k = 1.8 * (1.0 + MARGIN)", "peak speed 1.8 for 15/8"),
-    Mutant("constraints", 'start = math.log(V_l) if exit_level == "fixed" else certain', "start = math.log(V_l)", "(19) from V_l whatever the exit level"),
-    Mutant("constraints", "+ 0.5 * (c.ell_in - lambda_a * rho_j * c.T_A)", "+ (c.ell_in - lambda_a * rho_j * c.T_A)", "certified radius ∝ V̄ instead of √V̄"),
+    Mutant("constraints", 'start = decay.floored(math.log(V_l) if exit_level == "fixed" else certain)', "start = decay.floored(math.log(V_l))", "(19) from V_l whatever the exit level"),
+    Mutant("constraints", "exp(0.5 * ell_in - d.rate * (t - h))", "exp(ell_in - d.rate * (t - h))", "certified radius ∝ V̄ instead of √V̄"),
     Mutant("constraints", "c.ell_exit - c.ell_in + law.lambda_a * c.T_A", "c.ell_exit - c.ell_in + 2.0 * law.lambda_a * c.T_A", "decay in A twice too fast"),
     Mutant("constraints", "u_T = -ca.mtimes(ca.DM(A), full) * T", "u_T = ca.mtimes(ca.DM(A), full) * T", "u = ẋ̄_d + A x̄_d"),
 ]
@@ -132,13 +179,14 @@ def run(mutants: list[Mutant], timeout: float) -> list[tuple[Mutant, str, float]
         copy.mkdir()
         for part in ("designer", "tests", "problems"):
             shutil.copytree(ROOT / part, copy / part, ignore=shutil.ignore_patterns("__pycache__", ".hypothesis"))
+        env = {**os.environ, "PYTHONPATH": str(copy)}  # the copy's package, not an installed one
         for module in sorted({m.module for m in mutants}):  # the unmutated copy must pass first
-            proc = subprocess.run([sys.executable, "-m", "pytest", *TESTS[module], "-x", "-q", "-p", "no:cacheprovider", "--hypothesis-seed=0"],
-                                  cwd=copy, capture_output=True, timeout=timeout)
+            proc = subprocess.run([sys.executable, "-m", "pytest", tests_of(module), "-x", "-q", "-p", "no:cacheprovider", "--hypothesis-seed=0"],
+                                  cwd=copy, env=env, capture_output=True, timeout=timeout)
             if proc.returncode != 0:
                 raise SystemExit(f"the tests of {module} fail without any mutation:\n{proc.stdout.decode()[-2000:]}")
         for m in mutants:
-            path = copy / "designer" / FILES[m.module]
+            path = copy / "designer" / source(m.module)
             original = path.read_text()
             if original.count(m.old) != 1:
                 out.append((m, f"NOT APPLIED ({original.count(m.old)} matches)", 0.0))
@@ -146,8 +194,8 @@ def run(mutants: list[Mutant], timeout: float) -> list[tuple[Mutant, str, float]
             path.write_text(original.replace(m.old, m.new))
             start = time.perf_counter()
             try:
-                proc = subprocess.run([sys.executable, "-m", "pytest", *TESTS[m.module], "-x", "-q", "-p", "no:cacheprovider", "--hypothesis-seed=0"],
-                                      cwd=copy, capture_output=True, timeout=timeout)
+                proc = subprocess.run([sys.executable, "-m", "pytest", tests_of(m.module), "-x", "-q", "-p", "no:cacheprovider", "--hypothesis-seed=0"],
+                                      cwd=copy, env=env, capture_output=True, timeout=timeout)
                 fate = "killed" if proc.returncode != 0 else "SURVIVED"
             except subprocess.TimeoutExpired:
                 fate = "killed (timeout)"
@@ -160,19 +208,21 @@ def run(mutants: list[Mutant], timeout: float) -> list[tuple[Mutant, str, float]
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--module", choices=sorted(TESTS), help="only this module's mutants")
-    parser.add_argument("--list", action="store_true", help="list the mutants and stop")
+    modules = sorted({m.module for m in MUTANTS})
+    parser.add_argument("--module", action="append", choices=modules, help="only this module's mutants (repeatable)")
+    parser.add_argument("--list", action="store_true", help="list the mutants (flagging any that no longer apply) and stop")
     parser.add_argument("--timeout", type=float, default=600.0, help="seconds per test run (a timeout counts as killed)")
     args = parser.parse_args()
-    mutants = [m for m in MUTANTS if args.module in (None, m.module)]
+    mutants = [m for m in MUTANTS if args.module is None or m.module in args.module]
     if args.list:
-        for m in mutants:
-            print(f"{m.module:<12} {m.what}")
+        for m in mutants:  # and whether each still applies to the working tree
+            count = (ROOT / "designer" / source(m.module)).read_text().count(m.old)
+            print(f"{m.module:<12} {'' if count == 1 else f'NOT APPLICABLE ({count} matches) '}{m.what}")
         return
     results = run(mutants, args.timeout)
     print()
     total_killed = total = 0
-    for module in TESTS:
+    for module in dict.fromkeys(m.module for m in mutants):
         mine = [(m, f) for m, f, _ in results if m.module == module and not f.startswith("NOT")]
         if not mine:
             continue

@@ -42,6 +42,67 @@ def test_corners_reach_the_box_corners():
     assert {tuple(c) for c in corners[:, 0]} == {(a, b, c) for a in (0.0, 0.06) for b in (0.0, 0.06) for c in (0.0, 0.06)}
 
 
+def test_box_and_ball_signals_by_hand():
+    # The box maps each coordinate y ∈ [0, 1] to low + (high − low)·y; the ball maps the cube
+    # 2y − 1 into the unit ball (points inside it stay, points outside go radially onto the sphere)
+    # and scales by ḡ.
+    m = mission(disturbance__low=-0.02, disturbance__high=0.04)
+    y = np.array([0.0, 0.25, 1.0] + [0.5] * 3 + [0.75] * 3 + [1.0, 1.0, 0.0])
+    box = falsify._signals(m, y[:, None], 4, False)[0]
+    np.testing.assert_allclose(box[0], [-0.02, -0.02 + 0.25 * 0.06, 0.04], rtol=1e-12)
+    ball = falsify._signals(mission(), y[:, None], 4, True)[0]
+    np.testing.assert_allclose(ball[1], [0.0, 0.0, 0.0], atol=1e-15)  # the centre of the cube
+    np.testing.assert_allclose(ball[2], [0.5 * GBAR] * 3, rtol=1e-12)  # ‖(½, ½, ½)‖ < 1: unchanged
+    np.testing.assert_allclose(ball[3], [GBAR / math.sqrt(3), GBAR / math.sqrt(3), -GBAR / math.sqrt(3)], rtol=1e-12)
+    np.testing.assert_allclose(ball[0], GBAR * np.array([-1.0, -0.5, 1.0]) / 1.5, rtol=1e-12)  # ‖z‖ = 1.5
+
+
+def _verdict(**overrides):
+    fields = dict(t=np.zeros(2), V_signal=np.zeros((1, 3)), overrun_signal=np.zeros((1, 3)), V_ratio=0.5,
+                  overrun=-0.1, certified_ratio=0.9, excess=-0.01, evaluations=10, space="box")
+    return falsify.Falsification(**{**fields, **overrides})
+
+
+def test_failed_by_any_of_the_three_claims():
+    assert not _verdict().failed and _verdict().within_certified_bound
+    assert _verdict(V_ratio=1.001).failed
+    assert _verdict(overrun=1e-6).failed and not _verdict(overrun=1e-8).failed
+    assert _verdict(excess=1e-6).failed and not _verdict(excess=1e-6).within_certified_bound
+    assert not _verdict(excess=1e-10).failed  # rounding of the interpolated V
+    assert falsify.line(_verdict()).startswith("passed: worst of 10 signals")
+    assert falsify.line(_verdict(V_ratio=2.0)).startswith("FAILED: worst of 10 signals: V/V_u 2.000")
+
+
+def test_scores_against_the_run_they_simulate():
+    # One batched simulation of two signals, scored by hand: the largest V after the first loss of
+    # GPS over V_u; the overrun as the worst stay margin (designer.prove.validation's stays, bounds
+    # by eqs. 18–19 written out under the paper's bound); the excess over a hand-made bound V̄ = 0.01.
+    from designer.prove.certificate import Certificate
+    from designer.prove.validation import stays
+
+    m = paper_bound(design__kind="heuristic", **COARSE)
+    d = heuristic_design(m)
+    signals = np.zeros((2, 4, 3))
+    signals[1] = 0.06
+    t = np.linspace(0.0, d.mission_time, 101)
+    flat = Certificate(t, np.full(t.size, 0.01), np.ones(t.size - 1, bool), 0.0)
+    ratio, overrun, excess = falsify.scores(m, d, signals, flat, [m.V_l] * d.cycles)
+    run = simulate(m, d, [m.simulation.seed], disturbance="signal", signal=signals, record=False)
+    c = GBAR**2 / 4  # λ_u = 2
+    for i in range(2):
+        V, gps = run.V[i], run.gps[i]
+        first_exit = run.t[np.argmax(~gps)]
+        assert ratio[i] == pytest.approx(V[run.t >= first_exit].max() / 0.2025, rel=1e-12)
+        periods, _ = stays(run.t, gps, V)
+        margins = [math.log((0.2025 + c) / (s.V_start + c)) / 2.0 - s.duration if not s.with_gps
+                   else s.duration - math.log(max(s.V_start / 1e-4, 1.0)) / 5.0
+                   for k, s in enumerate(periods) if not s.with_gps or k < len(periods) - 1]  # an open last X_a: not judged
+        assert overrun[i] == pytest.approx(-min(margins), rel=1e-9)
+        assert excess[i] == pytest.approx((np.interp(t, run.t, V) - 0.01).max() / 0.2025, rel=1e-12)
+    assert overrun[0] > 0  # the heuristic leaves X_a early (DESIGN.md §5): the sign shows
+    assert ratio[1] > 100 * ratio[0]  # the constant push at the box's corner shows
+
+
 def test_a_signal_acts_only_from_its_piece_on():
     # 10 pieces of 0.8825 s each; only piece 3 (from 2.6475 s) pushes: until then the run is the
     # undisturbed one, bit for bit, and it differs after.

@@ -8,7 +8,7 @@ import pytest
 
 from designer.planning.optimise import optimised_design
 from designer.planning.optimise.constraints import CERTIFY_MARGIN, Decay
-from designer.planning.optimise.hold import allowance, forms
+from designer.planning.optimise.hold import allowance, e2_from_reference, forms, keeps_hold
 from designer.planning.phases import Design, InfeasibleDesign, Phase
 from designer.prove.certificate import certify, hold_terms, loop_constants
 from factories import mission
@@ -35,6 +35,27 @@ def test_e2_bound_is_the_filters_fixed_point_and_covers_every_period():
     move = Design("heuristic", (Phase("A", 0, 0.0, T, (0.2, 0.3), (0.2 + d, 0.3), nan, nan, 0.1, 0.1),), (math.pi / 6,), True)
     peak_v, peak_a = 15 / 8 * d / T, 10 / math.sqrt(3) * d / T**2
     assert hold_terms(m, move).e2.max() <= loop_constants(m).e2_bound(peak_v, peak_a)
+
+
+def test_a_priori_e2_bound_at_the_missions_v_max_and_a_max():
+    # Issue 27: a certified digital-loop mission that bounds the acceleration keeps the a priori
+    # bound on ‖e2‖ at v_max = 10 m/s and a_max = 40 m/s², written out as in the test above (with
+    # the bound's allowance of 1e-3 on each peak); hold_V = ½ e2².
+    m = mission(simulation__dt=H, design__a_max=40.0)
+    assert keeps_hold(m) and not e2_from_reference(m)
+    alpha, gamma, k2 = 0.5, math.exp(0.5 * H), 3.0
+    theta = (1 - k2 * H) + 0.5 * H**2 * alpha * gamma * k2
+    drive = 0.5 * H**2 * (alpha * gamma * 10.0 + 40.0) * (1 + 1e-3)
+    expected = drive / (1 - theta) * (1 + 0.5 * H**2 * alpha * gamma * k2) + drive
+    kept = allowance(m)
+    assert kept.e2 == pytest.approx(expected, rel=1e-9)
+    assert kept.V == pytest.approx(0.5 * expected**2, rel=1e-9)
+    assert allowance(m, 0.01).e2 == 0.01 and allowance(m, 0.01).V == pytest.approx(5e-5, rel=1e-12)
+    # Without a_max the bound comes from a design's reference: none a priori.
+    free = mission(simulation__dt=H)
+    assert e2_from_reference(free) and allowance(free).e2 == 0.0
+    assert not keeps_hold(mission(simulation__dt=H, design__certified=False))
+    assert not e2_from_reference(mission(simulation__dt=H, design__certified=False))
 
 
 @pytest.mark.parametrize("ell, T", [(math.log(0.2), 0.0), (math.log(1e-4), 0.7), (math.log(3e-6), 2.5)])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -250,6 +251,20 @@ def test_replace_is_the_mission_of_the_changed_file():
     with pytest.raises(MissionError) as info:
         m.replace("design..v_max", 1)
     assert str(info.value) == "x.yaml: 'design..v_max': not a dotted mission-file key such as 'design.v_max'"
+
+
+def test_replace_leaves_the_original_mission_unchanged():
+    # Issue 27: replace works on a deep copy of the file; the mission it was called on keeps its
+    # file, nested sections included, and a second replace starts from the original again.
+    m = parse_mission(paper_dict(), source="x.yaml", name="paper")
+    before = copy.deepcopy(m.raw)
+    changed = m.replace("design.v_max", 3.0)
+    assert changed.design.v_max == 3.0 and changed.raw["design"]["v_max"] == 3.0
+    m.replace("gps.center", [0.5, 0.5])
+    assert m.raw == before and m.raw["design"]["v_max"] == 10.0 and m.raw["gps"]["center"] == [0.0, 0.0]
+    assert m.design.v_max == 10.0
+    assert m.replace("design.a_max", 5.0).design.v_max == 10.0  # not the 3.0 set on the copy
+    assert m == parse_mission(paper_dict(), source="x.yaml", name="paper")
 
 
 def test_the_survey_plane_of_a_3d_mission_is_checked():

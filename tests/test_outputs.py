@@ -196,3 +196,56 @@ def test_the_error_log_never_replaces_a_file_even_with_force(tmp_path):
     log = outputs.write_error_log(Destination(afile, force=True), "Traceback …")
     assert afile.read_text() == "mine" and log.parent != tmp_path
     log.unlink()
+
+
+def test_a_folder_with_one_foreign_file_is_not_designers(tmp_path):
+    # Issue 27: designer's file names beside a user's file do not make the folder designer's.
+    mixed = tmp_path / "mixed"
+    mixed.mkdir()
+    (mixed / "summary.json").write_text("{}")
+    (mixed / "notes.txt").write_text("mine")
+    assert not outputs.is_results_folder(mixed)
+    with pytest.raises(OutputError, match=r"holds files designer did not write \(notes.txt\)"):
+        prepare(mixed)
+    assert sorted(p.name for p in mixed.iterdir()) == ["notes.txt", "summary.json"]
+
+
+def test_the_error_log_never_follows_a_link(tmp_path, result):
+    # Issue 27: a link to a results folder is the user's link, not designer's folder: the error log
+    # goes elsewhere and the linked folder stays as it was; a dangling link is not replaced either.
+    link = tmp_path / "link"
+    link.symlink_to(result)
+    before = _tree(result)
+    assert not outputs.is_results_folder(link)
+    log = outputs.write_error_log(Destination(link), "Traceback …")
+    assert log.parent not in (link, result) and log.read_text() == "Traceback …"
+    log.unlink()
+    assert _tree(result) == before and link.is_symlink() and os.readlink(link) == str(result)
+    dangling = tmp_path / "dangling"
+    dangling.symlink_to(tmp_path / "nowhere")
+    log = outputs.write_error_log(Destination(dangling), "Traceback …")
+    assert log.parent not in (dangling, tmp_path) and log.read_text() == "Traceback …"
+    log.unlink()
+    assert dangling.is_symlink() and os.readlink(dangling) == str(tmp_path / "nowhere")
+    assert not (tmp_path / "nowhere").exists()
+
+
+def test_a_link_in_a_results_folder_is_kept_as_a_link(tmp_path, result):
+    target = tmp_path / "data.csv"
+    target.write_text("the user's data")
+    (result / "data.csv").symlink_to(target)
+    outputs.replace(Destination(result), _writer("new"))
+    kept = result / "data.csv"
+    assert kept.is_symlink() and os.readlink(kept) == str(target) and _complete(result, "new")
+
+
+def test_legacy_leftovers_are_removed_only_when_old(tmp_path, result):
+    # Temporary folders of older designer versions (mkdtemp's 8-character suffix, no process id)
+    # are removed once older than LEGACY_AGE; a younger one may belong to a running designer.
+    old, young = tmp_path / ".paper.tmp-abcd1234", tmp_path / ".paper.tmp-efgh5678"
+    for folder in (old, young):
+        folder.mkdir()
+    stale = os.stat(old).st_mtime - outputs.LEGACY_AGE - 60
+    os.utime(old, (stale, stale))
+    outputs.replace(Destination(result), _writer("new"))
+    assert not old.exists() and young.is_dir() and _complete(result, "new")

@@ -43,3 +43,21 @@ def test_design_bound_follows_the_table(bound):
     # and the table itself is consistent: each phase ends where its law takes it
     for ph in d.phases:
         assert ph.V_end == pytest.approx(planned(bound, ph.V_start, ph.kind, ph.duration), rel=1e-10)
+
+
+@pytest.mark.parametrize("bound", ["paper", "sharp"])
+def test_design_bound_meets_the_table_at_every_phase_end(bound):
+    # Issue 27: Design.bound at each phase's end is the table's V_end (the heuristic carries V̄
+    # through the table by eqs. 22, 24 itself), and the curve is continuous at every phase start:
+    # just before it, the previous phase's end value; at it, the phase's V_start.
+    m = mission(dwell__bound=bound, design__kind="heuristic")
+    d = heuristic_design(m)
+    r = rates(m)
+    eps = 1e-9
+    ends = np.array([ph.t1 - eps for ph in d.phases])
+    np.testing.assert_allclose(d.bound(r, ends), [ph.V_end for ph in d.phases], rtol=1e-6)
+    starts = np.array([ph.t0 for ph in d.phases])
+    np.testing.assert_allclose(d.bound(r, starts), [ph.V_start for ph in d.phases], rtol=1e-12)
+    before = np.array([ph.t0 - eps for ph in d.phases[1:]])
+    np.testing.assert_allclose(d.bound(r, before), [ph.V_start for ph in d.phases[1:]], rtol=1e-6)
+    np.testing.assert_allclose(d.bound(r, np.array([0.0])), [m.V0], rtol=1e-12)

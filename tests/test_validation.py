@@ -11,9 +11,9 @@ import pytest
 
 from designer.planning.heuristic import heuristic_design
 from designer.planning.phases import Design, Phase
-from designer.prove.validation import FLICKER, stays, validate_design, validate_run
+from designer.prove.validation import FLICKER, Stay, exit_levels, stay_margins, stays, validate_design, validate_run
 from designer.simulation.loop import simulate
-from factories import paper_bound
+from factories import mission, paper_bound
 
 LA, LU = 5.0, 2.0  # DESIGN.md §2
 GBAR = 0.06 * math.sqrt(3)
@@ -173,6 +173,67 @@ def test_arc_missing(paper):
     assert by_name(checks)["path_coverage"].margin == pytest.approx(-0.5, abs=1e-12)
 
 
+def test_U1_inside_X_a_fails(paper):
+    # U1 of cycle 0 started halfway between the exit point and the centre: the straight move runs
+    # inside the unit disk; its least distance outside is |segment's closest point to 0| − 1.
+    m, d = paper
+    ph = list(d.phases)
+    a = np.array(ph[1].start) * 0.5
+    b = np.array(ph[1].end)
+    ph[1] = dataclasses.replace(ph[1], start=tuple(a))
+    s = np.clip(-a @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
+    expected = float(np.linalg.norm(a + s * (b - a))) - 1.0
+    check = by_name(validate_design(m, retimed(d, ph)))["U1_U2_in_X_u"]
+    assert expected < -0.4 and not check.passed
+    assert check.margin == pytest.approx(expected, abs=1e-6)
+
+
+# --------------------------------------------------------------------------- exit_levels()
+
+
+def test_exit_levels_of_the_paper_accounting(paper):
+    # Fixed level: V_l for every cycle. Free level, uncertified design: the table's V̄ at the end of
+    # each A, V̄ at its start decayed by eq. (22) over its duration.
+    m, d = paper
+    assert exit_levels(m, d) == [V_L] * d.cycles
+    free = m.replace("design.exit_level", "free")
+    expected = [ph.V_start * math.exp(-LA * ph.duration) for ph in d.phases if ph.kind == "A"]
+    assert len(expected) == d.cycles
+    np.testing.assert_allclose(exit_levels(free, d), expected, rtol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def free_certified():
+    """The NLP's certified design of the paper's mission with a free exit level (500 Hz digital
+    loop), and its certificate."""
+    from designer.planning.optimise import optimised_design
+    from designer.prove.certificate import certify
+
+    m = mission(design__exit_level="free")
+    d = optimised_design(m)
+    return m, d, certify(m, d)
+
+
+def test_free_exit_level_is_the_bound_at_the_end_of_the_last_certain_step(free_certified):
+    # Issue 27: each A's level, recomputed here by walking the certificate's steps: the bound V̄ at
+    # the end of the last step of that A on which GPS is certain (a step belongs to the A its
+    # midpoint lies in). It is at most V̄ at either end of every certain step of that A.
+    m, d, cert = free_certified
+    assert d.certified and cert.certified and m.simulation.loop == "digital"
+    levels = exit_levels(m, d, cert)
+    a_phases = [ph for ph in d.phases if ph.kind == "A"]
+    assert len(levels) == len(a_phases) == d.cycles
+    for ph, level in zip(a_phases, levels):
+        certain = [k for k in range(cert.with_gps.size)
+                   if cert.with_gps[k] and ph.t0 < 0.5 * (cert.t[k] + cert.t[k + 1]) < ph.t1]
+        assert len(certain) > 10  # the A is mostly certain: the level is not the fallback V_end
+        assert level == cert.V_bar[certain[-1] + 1]
+        for k in certain:
+            assert level <= cert.V_bar[k] and level <= cert.V_bar[k + 1]
+        assert level < cert.V_bar[certain[-1]]  # V̄ falls on a certain step: the step's end, not its start
+        assert level >= ph.V_end * (1 - 1e-9)  # the certified bound is never below the table's
+
+
 # --------------------------------------------------------------------------- stays()
 
 
@@ -222,8 +283,6 @@ def test_stays_keep_a_short_last_stay():
 def test_stay_margins_from_the_real_V_at_the_start(paper):
     # A stay in X_u from V = 0.01 may last (1/λ_u) ln((V_u + c)/(0.01 + c)) (eq. 19, paper bound); one
     # in X_a from V = 0.05 must last (1/λ_a) ln(0.05/V_l) (eq. 18). The last, open stay is not judged.
-    from designer.prove.validation import Stay, stay_margins
-
     m, _ = paper
     rows = stay_margins(m, [Stay(True, 0.0, 2.0, 0.05), Stay(False, 2.0, 3.0, 0.01), Stay(True, 3.0, 3.1, 0.2)])
     assert [r["region"] for r in rows] == ["X_a", "X_u"]
@@ -231,6 +290,21 @@ def test_stay_margins_from_the_real_V_at_the_start(paper):
     assert rows[0]["margin"] == pytest.approx(2.0 - math.log(0.05 / V_L) / LA, rel=1e-12)
     assert rows[1]["bound"] == pytest.approx(math.log((V_U + C) / (0.01 + C)) / LU, rel=1e-12)
     assert rows[1]["margin"] == pytest.approx(rows[1]["bound"] - 1.0, rel=1e-12)
+
+
+def test_stay_margins_take_each_cycles_own_exit_level(paper):
+    # The k-th stay in X_a that ends is judged against levels[k] (eq. 18 to that level); a stay
+    # beyond the list takes the last level. Stays in X_u ignore the levels.
+    m, _ = paper
+    periods = [Stay(True, 0.0, 1.0, 0.05), Stay(False, 1.0, 2.0, 0.01), Stay(True, 2.0, 3.0, 0.04),
+               Stay(False, 3.0, 4.0, 0.02), Stay(True, 4.0, 5.0, 0.03), Stay(False, 5.0, 6.0, 0.02), Stay(True, 6.0, 6.5, 0.1)]
+    rows = stay_margins(m, periods, [0.01, 0.001])
+    in_a = [r for r in rows if r["region"] == "X_a"]
+    assert [r["t0"] for r in in_a] == [0.0, 2.0, 4.0]  # the open last stay is not judged
+    for row, level in zip(in_a, (0.01, 0.001, 0.001)):
+        assert row["bound"] == pytest.approx(math.log(row["V_start"] / level) / LA, rel=1e-12)
+    assert [r["bound"] for r in rows if r["region"] == "X_u"] == pytest.approx(
+        [math.log((V_U + C) / (V + C)) / LU for V in (0.01, 0.02, 0.02)], rel=1e-12)
 
 
 # --------------------------------------------------------------------------- validate_run
