@@ -152,7 +152,7 @@ MUTANTS = [
     Mutant("outputs", "return all(entry.name in KNOWN_FILES for entry", "return any(entry.name in KNOWN_FILES for entry", "results folder: any for all"),
     Mutant("outputs", "or (dest.force and full.is_dir() and not full.is_symlink())", "or (full.is_dir() and not full.is_symlink())", "error log into a user's folder without --force"),
     Mutant("outputs", "if writable or not os.path.lexists(full):", "if writable or not os.path.exists(full):", "error log replaces a dangling link"),
-    Mutant("outputs", "if os.path.islink(src):", "if False:", "a kept link becomes a hard link to its target"),
+    Mutant("outputs", "if entry.is_dir() and not entry.is_symlink():", "if entry.is_dir():", "a kept link to a folder copied as a folder"),
     Mutant("outputs", 'if match["kind"] == "old" and not os.path.lexists(full):', 'if match["kind"] == "old":', "an old version moved back over the result"),
     Mutant("outputs", "time.time() - entry.lstat().st_mtime > LEGACY_AGE", "time.time() - entry.lstat().st_mtime < LEGACY_AGE", "fresh legacy leftovers removed, old ones kept"),
     Mutant("outputs", "_keep(full, new, set(os.listdir(new)) | set(owned))", "_keep(full, new, set(os.listdir(new)))", "owned files not written again are kept"),
@@ -168,7 +168,9 @@ MUTANTS = [
 
 #: Tried and left out as equivalent: the phase lookup's ``side="left"`` (at a joint both phases give
 #: the same point and a zero velocity: the reference is C²) and dropping the ``rho > 1`` mask of
-#: ẋ̄_d (S′ is clipped to 0 there anyway).
+#: ẋ̄_d (S′ is clipped to 0 there anyway); in exit_levels, certain steps of earlier cycles counted
+#: (``ends > 0``: the last certain step of an A lies in that A); in outputs, a kept link hard-linked
+#: instead of re-made (Linux's link(2) links the symlink itself, not its target).
 
 
 
@@ -209,11 +211,13 @@ def run(mutants: list[Mutant], timeout: float) -> list[tuple[Mutant, str, float]
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     modules = sorted({m.module for m in MUTANTS})
-    parser.add_argument("--module", action="append", choices=modules, help="only this module's mutants (repeatable)")
+    parser.add_argument("--module", action="append", choices=modules, help="only this module's mutants (repeatable; run in the order given)")
     parser.add_argument("--list", action="store_true", help="list the mutants (flagging any that no longer apply) and stop")
     parser.add_argument("--timeout", type=float, default=600.0, help="seconds per test run (a timeout counts as killed)")
     args = parser.parse_args()
     mutants = [m for m in MUTANTS if args.module is None or m.module in args.module]
+    if args.module:  # in the order asked for (the slow modules last, or first)
+        mutants.sort(key=lambda m: args.module.index(m.module))
     if args.list:
         for m in mutants:  # and whether each still applies to the working tree
             count = (ROOT / "designer" / source(m.module)).read_text().count(m.old)

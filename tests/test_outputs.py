@@ -230,13 +230,20 @@ def test_the_error_log_never_follows_a_link(tmp_path, result):
     assert not (tmp_path / "nowhere").exists()
 
 
-def test_a_link_in_a_results_folder_is_kept_as_a_link(tmp_path, result):
-    target = tmp_path / "data.csv"
+def test_links_in_a_results_folder_are_kept_as_links(tmp_path, result):
+    # The user's links to a file and to a folder stay links to the same targets (a folder's content
+    # is not copied in); the targets are untouched.
+    target, folder = tmp_path / "data.csv", tmp_path / "raw"
     target.write_text("the user's data")
+    folder.mkdir()
+    (folder / "log.txt").write_text("the user's log")
     (result / "data.csv").symlink_to(target)
+    (result / "raw").symlink_to(folder)
     outputs.replace(Destination(result), _writer("new"))
-    kept = result / "data.csv"
-    assert kept.is_symlink() and os.readlink(kept) == str(target) and _complete(result, "new")
+    for name, to in (("data.csv", target), ("raw", folder)):
+        assert (result / name).is_symlink() and os.readlink(result / name) == str(to)
+    assert _complete(result, "new") and target.read_text() == "the user's data"
+    assert sorted(p.name for p in folder.iterdir()) == ["log.txt"]
 
 
 def test_legacy_leftovers_are_removed_only_when_old(tmp_path, result):
