@@ -1,6 +1,6 @@
 """Mutation testing of the proof's modules: plant one plausible bug at a time, see if the tests notice.
 
-    python bench/mutation.py [--module dwell [--module hold ...]] [--list] [--timeout 600]
+    python bench/mutation.py [--module dwell [--module hold ...]] [--match TEXT] [--list] [--timeout 600]
 
 Each mutation is a single edit (an exact substring of the module, found exactly once, replaced)
 that a tired engineer could make: a sign, a factor of two, min for max, a dropped term, an
@@ -182,9 +182,12 @@ def run(mutants: list[Mutant], timeout: float) -> list[tuple[Mutant, str, float]
         for part in ("designer", "tests", "problems"):
             shutil.copytree(ROOT / part, copy / part, ignore=shutil.ignore_patterns("__pycache__", ".hypothesis"))
         env = {**os.environ, "PYTHONPATH": str(copy)}  # the copy's package, not an installed one
-        for module in sorted({m.module for m in mutants}):  # the unmutated copy must pass first
-            proc = subprocess.run([sys.executable, "-m", "pytest", tests_of(module), "-x", "-q", "-p", "no:cacheprovider", "--hypothesis-seed=0"],
-                                  cwd=copy, env=env, capture_output=True, timeout=timeout)
+        for module in dict.fromkeys(m.module for m in mutants):  # the unmutated copy must pass first
+            try:
+                proc = subprocess.run([sys.executable, "-m", "pytest", tests_of(module), "-x", "-q", "-p", "no:cacheprovider", "--hypothesis-seed=0"],
+                                      cwd=copy, env=env, capture_output=True, timeout=timeout)
+            except subprocess.TimeoutExpired:
+                raise SystemExit(f"the tests of {module} take more than --timeout {timeout:g} s without any mutation: raise it") from None
             if proc.returncode != 0:
                 raise SystemExit(f"the tests of {module} fail without any mutation:\n{proc.stdout.decode()[-2000:]}")
         for m in mutants:
@@ -212,10 +215,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     modules = sorted({m.module for m in MUTANTS})
     parser.add_argument("--module", action="append", choices=modules, help="only this module's mutants (repeatable; run in the order given)")
+    parser.add_argument("--match", help="only the mutants whose description contains this text")
     parser.add_argument("--list", action="store_true", help="list the mutants (flagging any that no longer apply) and stop")
     parser.add_argument("--timeout", type=float, default=600.0, help="seconds per test run (a timeout counts as killed)")
     args = parser.parse_args()
-    mutants = [m for m in MUTANTS if args.module is None or m.module in args.module]
+    mutants = [m for m in MUTANTS if (args.module is None or m.module in args.module) and (args.match or "") in m.what]
     if args.module:  # in the order asked for (the slow modules last, or first)
         mutants.sort(key=lambda m: args.module.index(m.module))
     if args.list:
