@@ -88,6 +88,50 @@ def test_the_directions_cover_the_circle_and_the_sphere_evenly():
         falsify.constants(mission(), "cube")
 
 
+def _verdict(**overrides):
+    fields = dict(t=np.zeros(2), V_signal=np.zeros((1, 3)), overrun_signal=np.zeros((1, 3)), V_ratio=0.5,
+                  overrun=-0.1, certified_ratio=0.9, excess=-0.01, evaluations=10, space="box", sweep=None)
+    return falsify.Falsification(**{**fields, **overrides})
+
+
+def test_failed_by_any_of_the_three_claims():
+    assert not _verdict().failed and _verdict().within_certified_bound
+    assert _verdict(V_ratio=1.001).failed
+    assert _verdict(overrun=1e-6).failed and not _verdict(overrun=1e-8).failed
+    assert _verdict(excess=1e-6).failed and not _verdict(excess=1e-6).within_certified_bound
+    assert not _verdict(excess=1e-10).failed  # rounding of the interpolated V
+
+
+def test_scores_against_the_run_they_simulate():
+    # One batched simulation of two signals, scored by hand: the largest V after the first loss of
+    # GPS over V_u; the overrun as the worst stay margin (designer.prove.validation's stays, bounds
+    # by eqs. 18–19 written out under the paper's bound); the excess over a hand-made bound V̄ = 0.01.
+    from designer.prove.certificate import Certificate
+    from designer.prove.validation import stays
+
+    m = paper_bound(design__kind="heuristic", **COARSE)
+    d = heuristic_design(m)
+    signals = np.zeros((2, 4, 3))
+    signals[1] = 0.06
+    t = np.linspace(0.0, d.mission_time, 101)
+    flat = Certificate(t, np.full(t.size, 0.01), np.ones(t.size - 1, bool), 0.0)
+    ratio, overrun, excess = falsify.scores(m, d, signals, flat, [m.V_l] * d.cycles)
+    run = simulate(m, d, [m.simulation.seed], disturbance="signal", signal=signals, record=False)
+    c = GBAR**2 / 4  # λ_u = 2
+    for i in range(2):
+        V, gps = run.V[i], run.gps[i]
+        first_exit = run.t[np.argmax(~gps)]
+        assert ratio[i] == pytest.approx(V[run.t >= first_exit].max() / 0.2025, rel=1e-12)
+        periods, _ = stays(run.t, gps, V)
+        margins = [math.log((0.2025 + c) / (s.V_start + c)) / 2.0 - s.duration if not s.with_gps
+                   else s.duration - math.log(max(s.V_start / 1e-4, 1.0)) / 5.0
+                   for k, s in enumerate(periods) if not s.with_gps or k < len(periods) - 1]  # an open last X_a: not judged
+        assert overrun[i] == pytest.approx(-min(margins), rel=1e-9)
+        assert excess[i] == pytest.approx((np.interp(t, run.t, V) - 0.01).max() / 0.2025, rel=1e-12)
+    assert overrun[0] > 0  # the heuristic leaves X_a early (DESIGN.md §5): the sign shows
+    assert ratio[1] > 100 * ratio[0]  # the constant push at the box's corner shows
+
+
 def test_the_pieces_start_and_end_at_the_planned_crossings():
     m = mission(design__kind="heuristic")
     d = heuristic_design(m)
@@ -101,6 +145,23 @@ def test_the_pieces_start_and_end_at_the_planned_crossings():
     for c in crossings:
         if m.simulation.dt <= c <= t[-1] - m.simulation.dt:
             assert np.min(np.abs(t - c)) < m.simulation.dt
+
+
+def test_a_signal_acts_only_from_its_piece_on():
+    # 10 pieces of 0.8825 s each; only piece 3 (from 2.6475 s) pushes: until then the run is the
+    # undisturbed one, bit for bit, and it differs after.
+    m = mission(design__kind="heuristic")
+    d = heuristic_design(m)
+    signal = np.zeros((1, 10, 3))
+    signal[0, 3] = (0.05, -0.02, 0.0)
+    pushed = simulate(m, d, disturbance="signal", signal=signal, record=False)
+    calm = simulate(m, d, disturbance="none", record=False)
+    start = pushed.t[-1] * 3 / 10
+    before = pushed.t <= start - 1e-9
+    np.testing.assert_array_equal(pushed.V[0][before], calm.V[0][before])
+    assert np.abs(pushed.V[0][~before] - calm.V[0][~before]).max() > 1e-6
+    zero = simulate(m, d, disturbance="signal", signal=np.zeros((1, 4, 3)), record=False)
+    np.testing.assert_array_equal(zero.V, calm.V)
 
 
 def test_an_aligned_signal_switches_exactly_at_its_breakpoint():

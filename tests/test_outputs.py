@@ -401,3 +401,51 @@ def test_the_error_log_never_replaces_a_users_log_in_a_forced_folder(tmp_path):
     log = outputs.write_error_log(Destination(user, force=True), "Traceback …")
     assert (user / outputs.ERROR_LOG).read_text() == "my own log" and log.parent != user and log.read_text() == "Traceback …"
     log.unlink()
+
+
+def test_a_folder_with_one_foreign_file_is_not_designers(tmp_path):
+    # Issue 27: designer's file names beside a user's file do not make the folder designer's.
+    mixed = tmp_path / "mixed"
+    mixed.mkdir()
+    (mixed / "summary.json").write_text("{}")
+    (mixed / "notes.txt").write_text("mine")
+    assert not outputs.is_results_folder(mixed)
+    with pytest.raises(OutputError, match=r"holds files designer did not write \(notes.txt, summary.json\)"):
+        prepare(mixed)
+    assert sorted(p.name for p in mixed.iterdir()) == ["notes.txt", "summary.json"]
+
+
+def test_the_error_log_never_follows_a_link(tmp_path, result):
+    # Issue 27: a link to a results folder is the user's link, not designer's folder: the error log
+    # goes elsewhere and the linked folder stays as it was; a dangling link is not replaced either.
+    link = tmp_path / "link"
+    link.symlink_to(result)
+    before = _tree(result)
+    assert not outputs.is_results_folder(link)
+    log = outputs.write_error_log(Destination(link), "Traceback …")
+    assert log.parent not in (link, result) and log.read_text() == "Traceback …"
+    log.unlink()
+    assert _tree(result) == before and link.is_symlink() and os.readlink(link) == str(result)
+    dangling = tmp_path / "dangling"
+    dangling.symlink_to(tmp_path / "nowhere")
+    log = outputs.write_error_log(Destination(dangling), "Traceback …")
+    assert log.parent not in (dangling, tmp_path) and log.read_text() == "Traceback …"
+    log.unlink()
+    assert dangling.is_symlink() and os.readlink(dangling) == str(tmp_path / "nowhere")
+    assert not (tmp_path / "nowhere").exists()
+
+
+def test_links_in_a_results_folder_are_kept_as_links(tmp_path, result):
+    # The user's links to a file and to a folder stay links to the same targets (a folder's content
+    # is not copied in); the targets are untouched.
+    target, folder = tmp_path / "data.csv", tmp_path / "raw"
+    target.write_text("the user's data")
+    folder.mkdir()
+    (folder / "log.txt").write_text("the user's log")
+    (result / "data.csv").symlink_to(target)
+    (result / "raw").symlink_to(folder)
+    outputs.replace(Destination(result), _writer("new"))
+    for name, to in (("data.csv", target), ("raw", folder)):
+        assert (result / name).is_symlink() and os.readlink(result / name) == str(to)
+    assert _complete(result, "new") and target.read_text() == "the user's data"
+    assert sorted(p.name for p in folder.iterdir()) == ["log.txt"]
