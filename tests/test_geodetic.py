@@ -58,5 +58,5 @@ def test_export_section_is_read_and_checked():
     m = parse_mission(with_overrides(paper_dict(), {"export.origin": [52.0, 4.36, 10]}))
     assert m.export_origin == (52.0, 4.36, 10.0)
     assert parse_mission(paper_dict()).export_origin is None
-    with pytest.raises(MissionError, match="export.frame: unknown key"):
+    with pytest.raises(MissionError, match="export: unknown key 'frame'"):
         parse_mission(with_overrides(paper_dict(), {"export.frame": "ned"}))

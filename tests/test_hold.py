@@ -45,8 +45,9 @@ def test_a_priori_e2_bound_at_the_missions_v_max_and_a_max():
     assert keeps_hold(m) and not e2_from_reference(m)
     alpha, gamma, k2 = 0.5, math.exp(0.5 * H), 3.0
     theta = (1 - k2 * H) + 0.5 * H**2 * alpha * gamma * k2
-    drive = 0.5 * H**2 * (alpha * gamma * 10.0 + 40.0) * (1 + 1e-3)
-    expected = drive / (1 - theta) * (1 + 0.5 * H**2 * alpha * gamma * k2) + drive
+    v, a = 10.0 * (1 + 1e-3), 40.0 * (1 + 1e-3)
+    rho = 0.5 * H**2 * alpha * gamma * v / (1 - theta)  # the samples, driven by the speed (chord feed-forward)
+    expected = rho + 0.5 * H**2 * alpha * gamma * (k2 * rho + v) + a * H**2 / 8
     kept = allowance(m)
     assert kept.e2 == pytest.approx(expected, rel=1e-9)
     assert kept.V == pytest.approx(0.5 * expected**2, rel=1e-9)

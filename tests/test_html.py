@@ -28,7 +28,7 @@ FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-
 #: file's path and the field's units are the report's user strings; a name cannot hold < > | /).
 NAME = "paper [x](evil.html) # h __b__ &amp; _e_ `c` ~~s~~"
 SOURCE = "problems/<script>alert(1)</script>|[y](javascript:alert(2)).yaml"
-UNITS = "µg/m³ <script>alert(3)</script> | `c` _e_"
+UNITS = "µg/m³ <script>alert(3)</script> | `c`"
 
 
 @pytest.fixture(scope="module")

@@ -58,6 +58,17 @@ def _resolved_region(raw: dict, region) -> dict:
     return out
 
 
+def _resolved_disturbance(dist) -> dict:
+    """The disturbance section as it was read: its process only when the file named one (a process
+    left to its default stays unnamed, so that ``validate`` still chooses its own)."""
+    out = {"kind": "uniform", "low": dist.low, "high": dist.high, "gbar": dist.gbar}
+    if dist.process_named:
+        p = dist.process
+        out.update(process=p.kind, correlation_time=p.correlation_time, switch_rate=p.switch_rate,
+                   weights={name: weight for name, weight in p.weights})
+    return out
+
+
 def _resolved_path(raw: dict) -> dict:
     out = dict(raw)
     shape = out.get("shape")
@@ -88,8 +99,7 @@ def resolved_mission(mission: Mission) -> dict:
         "gps": _resolved_region(raw.get("gps", {}), mission.gps),
         "path": _resolved_path(raw.get("path", {})),
         "dynamics": {"A": mission.A},
-        "disturbance": {"kind": "uniform", "low": mission.disturbance.low, "high": mission.disturbance.high,
-                        "gbar": mission.disturbance.gbar},
+        "disturbance": _resolved_disturbance(mission.disturbance),
         "gains": {"k1": mission.k1, "k2": mission.k2},
         "bounds": {"V_u": mission.V_u, "V_l": mission.V_l},
         "initial": {"x": mission.x0, "x_hat": mission.x_hat0},
