@@ -317,6 +317,7 @@ def _certify_held(mission: Mission, design: Design, dt: float | None) -> Certifi
     padded = np.concatenate([np.full(back, depth[0]), depth])
     window = np.lib.stride_tricks.sliding_window_view(padded, back + 2).min(axis=1)[:steps]
     e2 = np.array([hold.e2_over(t[max(0, k - back)], t[min(k + 1, steps)]) for k in range(steps + 1)])
+    down = math.exp(-hold.rate * h)  # one step of the norm argument's decay with GPS certain
     up, push = math.exp(r.grow * h), r.push * h * expm1_ratio(r.grow * h)
     tracked = mission.design.certificate == "tracked"
     r1 = np.empty(steps + 1)
@@ -330,7 +331,7 @@ def _certify_held(mission: Mission, design: Design, dt: float | None) -> Certifi
         if safe:
             if stretch is None:
                 stretch = (worst, math.floor(t[k] / hold.period + 1e-9) * hold.period)
-            r1[k + 1] = _held_decay(hold, float(r1[k]), h, stretch, float(t[k + 1]))
+            r1[k + 1] = _held_decay(hold, float(r1[k]), down, stretch, float(t[k + 1]))
         else:
             start = _uncertain_start(hold, float(r1[k]), worst, stretch is not None)
             V1 = float(r.level(r.carried(0.5 * start**2) * up + push))
@@ -341,14 +342,14 @@ def _certify_held(mission: Mission, design: Design, dt: float | None) -> Certifi
     return Certificate(t, V_bar, with_gps, float(mission.V_u - V_bar.max()), hold)
 
 
-def _held_decay(hold: Hold, r1: float, h: float, stretch: tuple[float, float], t1: float) -> float:
-    """The bound on ‖e1‖ (m) at ``t1`` after a step of ``h`` s with GPS certain from ``r1``: the norm
-    argument's (towards the floor R at rate ℓ), or the component law's in the stretch that began
+def _held_decay(hold: Hold, r1: float, down: float, stretch: tuple[float, float], t1: float) -> float:
+    """The bound on ‖e1‖ (m) at ``t1`` after a step with GPS certain from ``r1``: the norm argument's
+    (towards the floor R, by the step's factor ``down`` = e^{−ℓ·step}), or the component law's in the stretch that began
     with ``stretch = (bound, time)`` at its first sample, whichever is smaller."""
     best = math.inf
     if math.isfinite(hold.floor):
         start = max(r1, hold.floor)
-        best = hold.floor + (start - hold.floor) * math.exp(-hold.rate * h)
+        best = hold.floor + (start - hold.floor) * down
     if hold.components is not None:
         law = hold.components
         periods = max(0, math.floor((t1 - stretch[1]) / law.period - 1e-9))
