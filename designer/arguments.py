@@ -10,6 +10,7 @@ import argparse
 from pathlib import Path
 
 from designer import __version__
+from designer.completion import SHELLS
 from designer.mission.settings import DESIGN_KINDS
 from designer.mission.templates import TEMPLATES
 from designer.prove.confidence import probability
@@ -133,3 +134,5 @@ def _flight_and_files(sub) -> None:
     init = sub.add_parser("init", help="write a commented mission file that runs as it is, to start from")
     init.add_argument("--template", choices=tuple(TEMPLATES), default="paper", help="the kind of mission (default paper)")
     init.add_argument("--out", type=Path, default=Path("mission.yaml"), help="the new file (default mission.yaml; never overwritten)")
+    comp = sub.add_parser("completion", help="print a shell completion script: source <(designer completion bash)")
+    comp.add_argument("shell", choices=SHELLS, help="the shell the script is for")

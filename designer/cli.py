@@ -22,6 +22,7 @@ from pathlib import Path
 
 from designer import arguments, interrupt
 from designer.arguments import FIGURE_COMMANDS
+from designer.completion import script
 
 from designer.cluster import ClusterError, probe
 from designer.mission.limits import campaign_work, check_work
@@ -411,6 +412,11 @@ def cmd_init(args) -> int:
     return EXIT_OK
 
 
+def cmd_completion(args) -> int:
+    print(script(arguments.parser(), args.shell), end="")
+    return EXIT_OK
+
+
 def _figure_output(args):
     """The figure formats and dpi of ``--format`` and ``--dpi``, for the command's duration."""
     from contextlib import nullcontext
@@ -438,7 +444,8 @@ def main(argv: list[str] | None = None) -> int:
     interrupt.install()
     try:
         commands = {"run": cmd_run, "check": cmd_check, "validate": cmd_validate, "compare": cmd_compare, "map": cmd_map,
-                    "sweep": cmd_sweep, "reproduce": cmd_reproduce, "export": cmd_export, "init": cmd_init}
+                    "sweep": cmd_sweep, "reproduce": cmd_reproduce, "export": cmd_export, "init": cmd_init,
+                    "completion": cmd_completion}
         with _figure_output(args), quiet(args.quiet):
             code = commands[args.command](args)
             sys.stdout.flush()  # a closed pipe is found here, not in Python's flush at exit

@@ -13,6 +13,7 @@ COMMANDS = {
     "run": ["run", "m.yaml"], "check": ["check", "m.yaml"], "validate": ["validate", "m.yaml"],
     "compare": ["compare", "m.yaml"], "map": ["map", "m.yaml"], "sweep": ["sweep", "m.yaml", "--vary", "design.v_max=4,6"],
     "reproduce": ["reproduce", "results/paper"], "export": ["export", "results/paper"], "init": ["init"],
+    "completion": ["completion", "bash"],
 }
 
 
