@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from designer.mapping.fieldmap import fit_map
 from designer.mapping.mapstudy import METRICS, MapStudy
 from designer.report import plots_map
+from designer.report.plots import map_panels
 from factories import clear_of_axes
 
 
@@ -33,3 +35,34 @@ def test_legends_of_fig5_fig6_are_off_the_data(heuristic_paper):
     for bar, text in zip(bars, labels):
         tb, bb = text.get_window_extent(), bar.get_window_extent()
         assert bb.y0 <= tb.y0 and tb.y1 <= bb.y1 and tb.y1 < ideal
+
+
+@pytest.mark.parametrize("count, domain, shape", [
+    (4, [[-5, 5], [-5, 5]], (2, 2)),        # four square maps: 2 × 2, not a row of four
+    (3, [[-5, 5], [-5, 5]], (1, 3)),
+    (4, [[-3, 13], [-3, 3]], (2, 2)),       # long and flat
+    (3, [[-3, 13], [-3, 3]], (3, 1)),
+])
+def test_map_panels_make_full_rows_near_a_page_shape(count, domain, shape):
+    axes = map_panels(count, domain)
+    assert len(axes) == count
+    rows = {ax.get_subplotspec().rowspan.start for ax in axes}
+    columns = {ax.get_subplotspec().colspan.start for ax in axes}
+    assert (len(rows), len(columns)) == shape
+
+
+def test_colour_bars_name_a_unit(heuristic_paper):
+    m, d, run = heuristic_paper
+    fmap = fit_map(m, run.measurements[0])
+    for draw in (plots_map.gp_std, plots_map.gp_error):
+        axes = draw(m, fmap)
+        bars = [a for a in axes[-1].figure.axes if a not in list(axes)] + list(axes[-1].child_axes)
+        assert any("(units of h)" in b.get_ylabel() for b in bars)
+
+
+def test_calibration_is_zoomed_near_its_ideal(heuristic_paper):
+    m, d, run = heuristic_paper
+    fmap = fit_map(m, run.measurements[0])
+    low, high = plots_map.map_metrics(fmap)[1].get_ylim()
+    lowest = min(mod.metrics.calibration_band for mod in fmap.models.values())
+    assert high == 1.0 and 0.5 <= low + 1e-12 and low < lowest

@@ -29,10 +29,28 @@ def test_errors_split_position_from_heading_and_explain_e2(heuristic_paper):
         assert "not drawn" in top.get_title()
     assert top.get_ylabel() == "position error (m)"
     np.testing.assert_allclose(axes[1].get_lines()[0].get_ydata(), np.abs(run.e1[0][:, 2]))
+    assert axes[1].get_ylabel() == "heading error |θ − θ̂| (rad)"  # the paper's [px, py, θ]
     # A tracking error that is not zero is drawn, not explained away.
     shifted = replace(run, x_hat=run.x_hat + 0.01)
     top = plots_run.errors(shifted, m.p)[0]
     assert len(top.get_lines()) == 2 and r"\equiv 0" not in top.get_title()
+
+
+def test_errors_draw_the_bound_that_keeps_them_and_say_whether_it_is_proven(heuristic_paper):
+    m, d, run = heuristic_paper
+    radius = np.sqrt(2.0 * d.bound(rates(m), run.t))
+    top = plots_run.errors(run, m.p, bound=(run.t, radius))[0]
+    line = next(l for l in top.get_lines() if "planned bound" in l.get_label())
+    np.testing.assert_allclose(line.get_ydata(), radius)
+    assert "not proven" in line.get_label() and top.get_yscale() == "log"
+    top = plots_run.errors(run, m.p, bound=(run.t, radius), certified=True)[0]
+    assert any("certified bound" in l.get_label() for l in top.get_lines())
+
+
+def test_lyapunov_leaves_out_the_rounding_noise_far_below_V_l(heuristic_paper):
+    m, d, run = heuristic_paper
+    ax = plots_run.lyapunov(m, d, run, rates(m))
+    assert ax.get_ylim()[0] >= m.V_l * 1e-3 * (1 - 1e-12)
 
 
 def test_phase_timeline_draws_every_phase_where_the_table_puts_it(heuristic_paper):

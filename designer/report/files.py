@@ -147,11 +147,12 @@ def figures(result: Result, folder: Path) -> None:
     m, d, run, fmap = result.mission, result.design, result.run, result.fieldmap
     _save(plots_mission.field_surface(m), folder / "fig1_field.png")
     _save(plots_mission.trajectory(m, d, run), folder / "fig2_trajectory.png")
-    _save(plots_run.errors(run, m.p), folder / "fig4_errors.png")
+    cert = result.assessment.certificate
+    bound = (cert.t, np.sqrt(2.0 * cert.V_bar)) if d.certified and cert is not None else (run.t, np.sqrt(2.0 * d.bound(result.rates, run.t)))
+    _save(plots_run.errors(run, m.p, bound=bound, certified=d.certified and cert is not None), folder / "fig4_errors.png")
     for name, draw in map_figures(m, fmap).items():
         draw(folder / name)
     if d.certified:
-        cert = result.assessment.certificate
         _save(plots_run.worst_run(m, d, run, result.rates, cert.t, cert.V_bar, title="Lyapunov function against its bounds"),
               folder / "fig7_lyapunov.png")
     else:

@@ -89,9 +89,12 @@ def plain(text) -> str:
 
 
 def field_label(units: str, what: str = "h") -> str:
-    """An axis or colour-bar label for a field quantity: ``"h (µg/m³)"``, or ``"h"`` without units
-    (the units drawn as plain text, :func:`plain`)."""
-    return f"{what} ({plain(units)})" if units else what
+    """An axis or colour-bar label for a field quantity: ``"h (µg/m³)"``, or without ``field.units``
+    ``"h"`` (and ``"σ (units of h)"`` for a quantity derived from it); the units drawn as plain text
+    (:func:`plain`)."""
+    if units:
+        return f"{what} ({plain(units)})"
+    return what if what == "h" else f"{what} (units of h)"  # a quantity derived from h: its unit named
 
 
 #: Steps of contour levels and colour-bar ticks: 1, 2, 2.5 or 5 times a power of ten.
@@ -104,16 +107,32 @@ def round_levels(lo: float, hi: float, n: int = 20) -> np.ndarray:
 
 
 def colourbar(mappable, axes, label: str):
-    """A colour bar for ``axes`` with at most 6 round ticks."""
-    bar = np.ravel(axes)[-1].figure.colorbar(mappable, ax=list(np.ravel(axes)), shrink=0.85, label=label)
+    """A colour bar for ``axes`` with at most 6 round ticks. Axes in one row get it attached to the
+    right of the last (rightmost) one at exactly its height: an axes of equal aspect shrinks inside
+    its slot, and a bar sized to the slot would stand apart from it. A grid of several rows gets one
+    bar beside the whole grid."""
+    axes = list(np.ravel(axes))
+    last = axes[-1]
+    rows = {ax.get_subplotspec().rowspan.start for ax in axes if ax.get_subplotspec() is not None}
+    if len(rows) > 1:
+        bar = last.figure.colorbar(mappable, ax=axes, shrink=0.9, label=label)
+    else:
+        bar = last.figure.colorbar(mappable, cax=last.inset_axes([1.03, 0.0, 0.035, 1.0]), label=label)
     bar.locator = MaxNLocator(6, steps=ROUND)
     bar.update_ticks()
     return bar
 
 
+#: Space between the axes and a legend under it, in font sizes of the legend: room for the tick
+#: labels and the x-axis label whatever the axes' height (an offset in axes fractions is too small
+#: under a short, wide axes and lands on the label).
+BELOW = 4.6
+
+
 def legend_below(ax, ncol: int = 3, **kw):
-    """A legend under the axes, off the data."""
-    return ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=ncol, fontsize=8, frameon=False, **kw)
+    """A legend under the axes and its x-axis label, off the data."""
+    return ax.legend(loc="upper center", bbox_to_anchor=(0.5, 0.0), borderaxespad=BELOW, ncol=ncol, fontsize=8,
+                     frameon=False, **kw)
 
 
 def legend_outside(ax):
@@ -124,6 +143,26 @@ def legend_outside(ax):
 def short_label(model: str) -> str:
     """A model's name for an axis tick: "true positions", "estimated positions", "noisy-input"."""
     return LABELS.get(model, model).replace("GP on ", "").replace("noisy-input GP", "noisy-input")
+
+
+#: The width over height that a grid of map panels aims at (a landscape page).
+PAGE_ASPECT = 1.6
+
+
+def map_panels(count: int, domain) -> np.ndarray:
+    """``count`` axes of a new figure for maps of ``domain`` (``[[x0, x1], [y0, y1], …]``, m): in the
+    grid of full rows whose overall shape is nearest :data:`PAGE_ASPECT` (2 × 2 for four square
+    maps, one column for long, flat ones), each panel sized to the domain's proportions, so that the
+    text stays legible and no panel is left empty. Returns the axes, shape (count,)."""
+    (x0, x1), (y0, y1) = domain[:2]
+    aspect = (x1 - x0) / (y1 - y0)
+    columns = min((c for c in range(1, count + 1) if count % c == 0),
+                  key=lambda c: abs(np.log(c * aspect / (count // c) / PAGE_ASPECT)))
+    rows = count // columns
+    width = min(4.6 * columns, 11.0) / columns
+    _, axes = plt.subplots(rows, columns, figsize=(width * columns + 1.0, rows * (width / aspect + 0.9)),
+                           constrained_layout=True, squeeze=False)
+    return axes.ravel()
 
 
 def new_axes(ax, **kw):

@@ -4,18 +4,18 @@ each model's standard deviation and error, and the map over many runs."""
 from __future__ import annotations
 
 import numpy as np
-from matplotlib.ticker import MaxNLocator
 
 from designer.mapping.fieldmap import FieldMap
 from designer.mission.model import Mission
-from designer.report.plots import LABELS, ROUND, colourbar, draw_path, field_label, legend_below, new_axes, plt, round_levels, short_label
+from designer.report.plots import (LABELS, colourbar, draw_path, field_label, legend_below, map_panels, new_axes, plt,
+                                   round_levels, short_label)
 
 
 def gp_means(mission: Mission, fmap: FieldMap, axes=None):
     """Fig. 3: the truth beside the GP mean of each model, on one colour scale in the field's unit."""
     names = list(fmap.models)
     if axes is None:
-        _, axes = plt.subplots(1, 1 + len(names), figsize=(4.6 * (1 + len(names)), 4.4), constrained_layout=True)
+        axes = map_panels(1 + len(names), mission.field.domain)
     levels = round_levels(float(fmap.truth.min()), float(fmap.truth.max()))
     panels = [("true field", fmap.truth)] + [(LABELS.get(n, n), fmap.models[n].mean) for n in names]
     for ax, (title, values) in zip(axes, panels):
@@ -35,7 +35,7 @@ def measurements(mission: Mission, fmap: FieldMap, ax=None):
     ax.plot(m.estimated[:, 0], m.estimated[:, 1], "r+", ms=4, label="recorded (estimated) positions")
     ax.set(aspect="equal", xlabel="x (m)", ylabel="y (m)", title=f"{m.z.size} measurements over the true field")
     legend_below(ax, ncol=2)
-    ax.figure.colorbar(cs, ax=ax, shrink=0.8, label=field_label(mission.field.units), ticks=MaxNLocator(6, steps=ROUND))
+    colourbar(cs, [ax], field_label(mission.field.units))
     return ax
 
 
@@ -61,7 +61,10 @@ def map_metrics(fmap: FieldMap, axes=None):
     # Inside the bars: above them the labels would sit on the ideal line.
     ax.bar_label(bars, fmt="%.3f", fontsize=8, label_type="center", color="w", fontweight="bold")
     ax.axhline(0.9545, color="k", ls="--", lw=1, label="ideal for a Gaussian (0.954)")
-    ax.set(ylim=(0, 1.05), ylabel="fraction within ±2σ", title="2σ calibration on the band")
+    # Zoomed on what matters: a well-calibrated model sits near 0.954, and from 0 the differences
+    # between models there would not show.
+    low = min(0.85, float(np.min(metric("calibration_band"))) - 0.05)
+    ax.set(ylim=(max(0.0, low), 1.0), ylabel="fraction within ±2σ", title="2σ calibration on the band")
     legend_below(ax, ncol=1)
     ax = axes[2]
     bars = ax.bar(x, metric("nlpd_band"), 0.5, color="tab:purple")
@@ -112,7 +115,7 @@ def map_study(study, axes=None):
 def _model_maps(mission: Mission, fmap: FieldMap, values: dict, title: str, cmap: str, label: str, symmetric: bool, axes):
     names = list(values)
     if axes is None:
-        _, axes = plt.subplots(1, len(names), figsize=(4.6 * len(names), 4.4), constrained_layout=True)
+        axes = map_panels(len(names), mission.field.domain)
     top = max(float(np.max(np.abs(v))) for v in values.values())
     levels = round_levels(-top, top) if symmetric else round_levels(0.0, top)
     m = fmap.measurements

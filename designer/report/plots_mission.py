@@ -21,14 +21,22 @@ def _survey_field(mission: Mission, X: np.ndarray, Y: np.ndarray) -> tuple[np.nd
     return mission.field.value(np.stack([X, Y], axis=-1)), ""
 
 
+#: Above this ratio of width to height the domain's two views of Fig. 1 are stacked, not side by side.
+WIDE = 1.6
+
+
 def field_surface(mission: Mission, axes=None):
     """Fig. 1: the true field as a 3-D surface over the domain, drawn to the domain's proportions,
-    beside its map seen from above with the path, sharing one colour bar in the field's unit."""
-    if axes is None:
-        fig = plt.figure(figsize=(12.5, 5.2), constrained_layout=True)
-        axes = [fig.add_subplot(1, 2, 1, projection="3d"), fig.add_subplot(1, 2, 2)]
-    surf_ax, map_ax = axes
+    beside its map seen from above with the path (or above it, for a wide domain), sharing one
+    colour bar in the field's unit (the surface's height is that quantity: no z label of its own,
+    which would collide with the map's y label)."""
     (x0, x1), (y0, y1) = mission.field.domain[:2]
+    if axes is None:
+        wide = (x1 - x0) / (y1 - y0) > WIDE
+        fig = plt.figure(figsize=(8.0, 7.4) if wide else (11.5, 5.0), constrained_layout=True)
+        grid = fig.add_gridspec(2, 1, height_ratios=(0.8, 1.0)) if wide else fig.add_gridspec(1, 2, width_ratios=(1.0, 1.0))
+        axes = [fig.add_subplot(grid[0], projection="3d"), fig.add_subplot(grid[1])]
+    surf_ax, map_ax = axes
     X, Y = np.meshgrid(np.linspace(x0, x1, 120), np.linspace(y0, y1, 120))
     H, plane = _survey_field(mission, X, Y)
     levels = round_levels(float(H.min()), float(H.max()))
@@ -38,12 +46,12 @@ def field_surface(mission: Mission, axes=None):
     surf_ax.set_box_aspect(((x1 - x0) / span, (y1 - y0) / span, 0.5))
     for axis in (surf_ax.xaxis, surf_ax.yaxis, surf_ax.zaxis):
         axis.set_major_locator(MaxNLocator(5))
-    surf_ax.set(xlabel="x (m)", ylabel="y (m)", zlabel=label, title="True scalar field" + plane)
+    surf_ax.set(xlabel="x (m)", ylabel="y (m)", title=f"True scalar field {label}{plane}")
     surf_ax.tick_params(labelsize=8)
     cs = map_ax.contourf(X, Y, H, levels=levels, cmap="viridis")
     draw_path(map_ax, mission)
-    map_ax.set(aspect="equal", xlim=(x0, x1), ylim=(y0, y1), xlabel="x (m)", ylabel="y (m)", title="Seen from above, with the path")
-    map_ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=8, frameon=False)
+    map_ax.set(aspect="equal", xlim=(x0, x1), ylim=(y0, y1), xlabel="x (m)", ylabel="y (m)",
+               title="Seen from above, with the path $x_d$ (dashed)")
     colourbar(cs, [map_ax], label)
     return axes
 
@@ -78,10 +86,38 @@ def _trajectory_panel(ax, mission: Mission, design: Design, run: Run, axes=(0, 1
     cushions = np.array([ph.end for ph in design.phases if ph.kind == "U3"])
     size = 7 if len(cushions) <= 30 else 4  # a hundred cycles' marks would hide the path
     ax.plot(cushions[:, i], cushions[:, j], "x", color="tab:red", ms=size, mew=1.5 * size / 7, label=label("cushion points"), zorder=5)
+    if labels:
+        _directions(ax, design, run, (i, j))
     seen = np.vstack([mission.path.samples(400)[:, [i, j]], run.x_d[:, [i, j]], run.x[0][:, [i, j]],
                       np.asarray(mission.x0)[None, [i, j]], cushions[:, [i, j]]])
     _frame(ax, mission, seen)
     ax.set(xlabel=f"{names[i]} (m)", ylabel=f"{names[j]} (m)")
+
+
+#: Most cycles whose U2 segments get a number (from 0, as in phases.csv) and a direction arrow on
+#: Fig. 2; beyond it every k-th cycle does, so that the marks never hide the path.
+MARKED_CYCLES = 12
+
+
+def _directions(ax, design: Design, run: Run, axes=(0, 1)) -> None:
+    """Arrows along the reference at the middle of each U1, U2 and U3 of the marked cycles, and the
+    cycle's number beside its U2's middle."""
+    i, j = axes
+    step = max(1, int(np.ceil(design.cycles / MARKED_CYCLES)))
+    for ph in design.phases:
+        if ph.kind == "A" or ph.cycle % step:
+            continue
+        k = int(np.clip(np.searchsorted(run.t, 0.5 * (ph.t0 + ph.t1)), 1, run.t.size - 2))
+        a, b = run.x_d[k - 1, [i, j]], run.x_d[k + 1, [i, j]]
+        if not np.any(b != a):
+            continue
+        ax.annotate("", xy=b, xytext=a, zorder=6,
+                    arrowprops=dict(arrowstyle="-|>,head_length=0.6,head_width=0.3", color="k", lw=0.8, shrinkA=0, shrinkB=0,
+                                    mutation_scale=9))
+        if ph.kind == "U2":
+            normal = np.array([a[1] - b[1], b[0] - a[0]]) / np.linalg.norm(b - a)
+            ax.annotate(str(ph.cycle), run.x_d[k, [i, j]], xytext=8 * normal, textcoords="offset points", fontsize=8,
+                        ha="center", va="center", color="0.15", zorder=6)
 
 
 #: Above this ratio of the flown extent to the zoom window (± 6 × the largest position error) the
@@ -103,12 +139,17 @@ def _zoom_inset(ax, mission: Mission, design: Design, run: Run) -> None:
     half = max(6.0 * float(err[k]), extent / 400.0)
     if extent < ZOOM_RATIO * half:
         return
-    zoom = ax.inset_axes([1.06, 0.45, 0.55, 0.55])  # beside the axes, off the data
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    flat = (x1 - x0) / (y1 - y0)  # the plot's width over its height (equal aspect)
+    # beside the axes, off the data; as tall as a flat plot, so its ticks do not run together
+    zoom = ax.inset_axes([1.04, 0.0, 1.0 / flat, 1.0] if flat > 2.0 else [1.06, 0.45, 0.55, 0.55])
     _trajectory_panel(zoom, mission, design, run, (0, 1), labels=False)
     c = run.x[0, k, :2]
     zoom.set(xlim=(c[0] - half, c[0] + half), ylim=(c[1] - half, c[1] + half), xlabel="", ylabel="")
     zoom.set_title(f"zoom (boxed): the largest ‖x − x̂‖ without GPS,\n{err[k]:.3g} m at t = {run.t[k]:.2f} s", fontsize=8)
     zoom.tick_params(labelsize=7)
+    for axis in (zoom.xaxis, zoom.yaxis):
+        axis.set_major_locator(MaxNLocator(3))
     ax.add_patch(plt.Rectangle((c[0] - half, c[1] - half), 2 * half, 2 * half, fill=False, ec="0.2", lw=1.0, zorder=6))
     ax.annotate("zoom", (c[0] + half, c[1] + half), fontsize=7, color="0.2", xytext=(2, 2), textcoords="offset points")
 
@@ -116,7 +157,7 @@ def _zoom_inset(ax, mission: Mission, design: Design, run: Run) -> None:
 def trajectory(mission: Mission, design: Design, run: Run, ax=None):
     """Fig. 2: true, estimated and desired trajectories over the path and the GPS region, framed to
     hold the path, the flight, the start, the cushion points and the GPS region near them (the
-    legend under the plot). A long mission gets a zoomed inset at its largest estimation error.
+    legend under the plot), with arrows along the reference and each U2 numbered by its cycle. A long mission gets a zoomed inset at its largest estimation error.
     A 3-D mission gets two panels: the x–y projection and the x–z one."""
     title = f"Trajectory ({design.kind}, {design.cycles} cycle{'s' if design.cycles != 1 else ''}, {design.mission_time:.2f} s)"
     if mission.p == 3:

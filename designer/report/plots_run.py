@@ -18,12 +18,15 @@ from designer.simulation.loop import Run
 E2_ZERO = 1e-6
 
 
-def errors(run: Run, p: int | None = None, axes=None):
+def errors(run: Run, p: int | None = None, axes=None, bound=None, certified: bool = False):
     """Fig. 4: the estimation error e1 = x − x̂ (position, metres; the other state components apart,
     in their own units) and the tracking error e2 = x̂ − x̄_d, GPS phases shaded.
 
     p : number of position components of the state (default: all of it). e2 is drawn only when it
     is not identically zero: the controller makes ė2 = −k2 e2, so e2 ≡ 0 whenever x̂ starts on x̄_d.
+    bound : (t, r), s and m, shapes (k,): the bound √(2V̄) on ‖e1‖ that shows the error staying
+    bounded (V ≥ ½‖e1‖²), drawn when given: the certified one (``certified``, a guarantee) or the
+    design's planned one (a plan only).
     """
     n = run.e1.shape[-1]
     p = n if p is None else p
@@ -43,15 +46,25 @@ def errors(run: Run, p: int | None = None, axes=None):
     else:
         note = ("\n" + r"tracking error $e_2 = \hat{x} - \bar{x}_d \equiv 0$ ($\hat{x}$ starts on $\bar{x}_d$ and $\dot{e}_2 = -k_2 e_2$;"
                 + f" at most {e2:.1e} here, from the integrator): not drawn")
+    if bound is not None:
+        label = (r"certified bound $\sqrt{2\bar{V}_c}$ on $\|x - \hat{x}\|$" if certified
+                 else r"planned bound $\sqrt{2\bar{V}}$ (a plan, not proven)")
+        ax.plot(bound[0], bound[1], color="tab:purple" if certified else "k", ls="-." if certified else "--", lw=1.0, label=label)
+        ax.set_yscale("log")
+        floor = float(np.max(np.linalg.norm(run.e1[0][:, :p], axis=1))) * 1e-4  # below: only the rounding of the sliding mode
+        ax.set_ylim(bottom=floor)
     ax.set(ylabel="position error (m)", title="Estimation and tracking errors" + note, xlim=(run.t[0], run.t[-1]))
     ax.title.set_fontsize(10)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     if rest:
         ax = axes[1]
         shade_gps(ax, run.t, run.gps[0])
+        heading = p == 2 and n == 3  # the paper's state [px, py, θ]
         for k in range(p, n):
-            ax.plot(run.t, np.abs(run.e1[0][:, k]), label=f"$|e_{{1,{k + 1}}}|$ (state component {k + 1})")
-        ax.set(ylabel="non-position error (its state unit)", xlim=(run.t[0], run.t[-1]))
+            what = "the heading θ, rad" if heading else f"state component {k + 1}, its own unit"
+            ax.plot(run.t, np.abs(run.e1[0][:, k]), label=f"$|e_{{1,{k + 1}}}|$ ({what})")
+        ax.set(ylabel="heading error |θ − θ̂| (rad)" if heading else "non-position error (each in its own unit)",
+               xlim=(run.t[0], run.t[-1]))
         ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     axes[-1].set_xlabel("t (s)")
     return axes
@@ -62,11 +75,19 @@ def lyapunov(mission: Mission, design: Design, run: Run, rates: Rates, ax=None):
     ax = new_axes(ax, figsize=(8, 4.4))
     shade_gps(ax, run.t, run.gps[0])
     ax.semilogy(run.t, np.maximum(run.V[0], 1e-16), color="tab:blue", label="V(t), simulated")
-    ax.semilogy(run.t, design.bound(rates, run.t), color="k", ls="--", lw=1.0, label=r"planned bound $\bar{V}(t)$")
+    planned = design.bound(rates, run.t)
+    ax.semilogy(run.t, planned, color="k", ls="--", lw=1.0, label=r"planned bound $\bar{V}(t)$")
     ax.axhline(mission.V_u, color="tab:red", label="$V_u$")
     ax.axhline(mission.V_l, color="tab:green", label="$V_l$")
+    positive = run.V[0][run.V[0] > 0]
+    # Below V_l / 1000 lies only the sliding mode's rounding noise.
     ax.set(xlabel="t (s)", ylabel="V (m²)", title="Lyapunov function against its bounds", xlim=(run.t[0], run.t[-1]),
-           ylim=(max(1e-10, float(np.min(run.V[0][run.V[0] > 0])) / 2), 2 * mission.V_u))
+           ylim=(max(mission.V_l * 1e-3, float(positive.min()) / 2 if positive.size else 0.0), 2 * mission.V_u))
+    if np.any(run.V[0] > planned * (1.0 + 1e-9)):
+        ax.text(0.01, 0.02, ("V rises above the planned V̄ where the agent leaves GPS before its reference does:\n"
+                             "the planned V̄ is the paper's accounting, a plan; "
+                             + ("the certified V̄_c is the guarantee" if design.certified else "this design is not certified")),
+                transform=ax.transAxes, fontsize=7, va="bottom", bbox=dict(fc="w", ec="0.7", alpha=0.9, pad=2))
     legend_outside(ax)
     return ax
 
