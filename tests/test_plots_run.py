@@ -74,12 +74,30 @@ def test_phase_timeline_draws_every_phase_where_the_table_puts_it(heuristic_pape
     # each cycle's bar centred on its number, counted from 0 as in phases.csv
     expected = sorted(((ph.t0 - starts[ph.cycle], ph.duration, ph.cycle - 0.4) for ph in d.phases), key=lambda b: (b[2], b[0]))
     np.testing.assert_allclose(by_cycle, expected, atol=1e-9)
-    assert [t.get_text() for t in strip.texts] == [f"cycle {c}" for c in range(d.cycles)]
+    assert [t.get_text() for t in strip.texts] == ["cycle 0"] + [str(c) for c in range(1, d.cycles)]
     # V̄(t) is the design's bound, V(t) the run's, and the GPS flag the run's.
     sim, bound = v_ax.get_lines()[:2]
     np.testing.assert_allclose(bound.get_ydata(), d.bound(rates(m), run.t))
     np.testing.assert_allclose(sim.get_ydata(), np.maximum(run.V[0], 1e-16))
     np.testing.assert_array_equal(gps_ax.get_lines()[0].get_ydata(), run.gps[0].astype(float))
+
+
+def test_cycle_labels_of_short_cycles_do_not_overlap():
+    # a long first A (200 s: from deep inside a large GPS region, say), then four short cycles:
+    # labelled only where there is room for a label
+    m = mission(gps__radius=4.6, path__radius=5.0, field__domain=[[-6.0, 6.0], [-6.0, 6.0]])
+    d = heuristic_design(m)
+    longer = 200.0
+    d = replace(d, phases=tuple(replace(ph, duration=ph.duration + longer) if i == 0 else replace(ph, t0=ph.t0 + longer)
+                                for i, ph in enumerate(d.phases)))
+    assert 2 <= d.cycles <= plots_run.TIMELINE_CYCLES
+    t = np.linspace(0.0, d.mission_time, 5001)
+    run = Run(t, None, None, np.zeros((t.size, m.n)), np.full((1, t.size), 1e-3), np.zeros((1, t.size), bool), (0,), "random", ())
+    strip = plots_run.phase_timeline(m, d, run, rates(m))[0]
+    strip.figure.canvas.draw()
+    renderer = strip.figure.canvas.get_renderer()
+    boxes = sorted((t.get_window_extent(renderer) for t in strip.texts), key=lambda b: b.x0)
+    assert boxes and all(a.x1 < b.x0 for a, b in zip(boxes, boxes[1:]))
 
 
 def test_a_long_timeline_shows_three_cycles_around_the_critical_one():

@@ -3,6 +3,8 @@ timeline."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
@@ -109,6 +111,10 @@ def worst_run(mission: Mission, design: Design, run: Run, rates: Rates, certifie
 TIMELINE_CYCLES = 8
 
 
+#: Least distance between two cycle labels on the timeline's strip, as a fraction of its width.
+LABEL_GAP = 0.07
+
+
 def _cycle_spans(design: Design) -> list[tuple[float, float]]:
     """Start and end time (s) of each cycle."""
     return [(min(ph.t0 for ph in design.phases if ph.cycle == c), max(ph.t1 for ph in design.phases if ph.cycle == c))
@@ -152,8 +158,13 @@ def phase_timeline(mission: Mission, design: Design, run: Run, rates: Rates, cer
     for ph in design.phases:
         strip.broken_barh([(ph.t0, ph.duration)], (0, 1), color=PHASE_COLOURS[ph.kind], lw=0)
     if not long:
+        # Numbered from 0, as phases.csv; a cycle starting too close to the last label numbered is
+        # left to the panel on the right, so that no two labels overlap.
+        last = -math.inf
         for c, (start, _) in enumerate(_cycle_spans(design)):
-            strip.text(start, 1.08, f"cycle {c}", fontsize=7, va="bottom")  # 0-based, as phases.csv
+            if start - last >= LABEL_GAP * (run.t[-1] - run.t[0]):
+                strip.text(start, 1.08, f"cycle {c}" if c == 0 else str(c), fontsize=7, va="bottom")
+                last = start
     else:
         strip.add_patch(plt.Rectangle((t0, -0.04), t1 - t0, 1.08, fill=False, ec="k", lw=1.2, clip_on=False))
         strip.text(t1, 1.08, f" boxed, below: around cycle {worst}, where V peaks highest without GPS",
