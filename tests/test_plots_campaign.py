@@ -20,6 +20,9 @@ def test_validation_histogram_holds_every_run_and_the_worst_cases():
     (steps,) = [p for p in ax.patches if hasattr(p, "get_data")]
     assert steps.get_data().values.sum() == ratios.size  # no run falls outside the bins
     assert ax.get_ylabel() == "random runs"
+    few = plots_campaign.worst_ratio_histogram(RATIO_EDGES, np.histogram(ratios[:3], RATIO_EDGES)[0], cases)
+    ticks = [t for t in few.get_yticks() if few.get_ylim()[0] <= t <= few.get_ylim()[1]]
+    assert all(float(t).is_integer() for t in ticks)  # a count of runs: no fractional ticks for three runs
 
 
 def _entry(passed: bool, **kw) -> dict:
@@ -33,6 +36,18 @@ def test_comparison_titles_marks_and_states_the_seeds():
     assert "3 disturbance seeds" in axes[0].figure._suptitle.get_text()
     ticks = [t.get_text() for t in axes[0].get_xticklabels()]
     assert "✓ passed" in ticks[0] and "✗ failed" in ticks[1]
+
+
+def test_the_names_of_five_compared_designs_do_not_overlap():
+    kinds = ("heuristic", "heuristic_best", "optimised", "optimised_uncertified", "optimised_paper_bound")
+    table = {"seeds": [0], "max_cycles": 100, **{k: _entry(True, kind=k) for k in kinds}}
+    axes = plots_campaign.comparison(table)
+    figure = axes[0].figure
+    figure.canvas.draw()
+    renderer = figure.canvas.get_renderer()
+    for ax in axes:
+        boxes = [t.get_window_extent(renderer) for t in ax.get_xticklabels()]
+        assert len(boxes) == 5 and all(not a.overlaps(b) for a, b in zip(boxes, boxes[1:]))
 
 
 def test_comparison_when_no_design_can_fly_shows_the_v_max_each_needs():
@@ -67,3 +82,6 @@ def test_falsification_draws_the_worst_signal_and_its_run_against_the_certified_
     np.testing.assert_allclose(sim.get_ydata(), V / m.V_u)
     np.testing.assert_allclose(bound.get_ydata(), 2.0 * V[::2] / m.V_u)
     assert "worst of 40 signals (3 pieces, box)" in top.get_title()
+    assert "m/s" in top.get_ylabel() and bottom.get_xlabel() == "t (s)"  # units, and the axis style of the other figures
+    styles = {(p.get_linestyle(), p.get_linewidth()) for p in top.patches}
+    assert len(styles) == m.n  # components that coincide stay apart by their style

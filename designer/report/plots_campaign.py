@@ -4,9 +4,10 @@ the falsification's worst signal, and the comparison of designs."""
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.ticker import MaxNLocator
 
 from designer.mission.model import Mission
-from designer.report.plots import GPS_COLOUR, legend_outside, new_axes, plt
+from designer.report.plots import legend_outside, new_axes, plt, shade_gps
 
 
 def _regroup(edges: np.ndarray, counts: np.ndarray, bins: int) -> tuple[np.ndarray, np.ndarray]:
@@ -35,6 +36,7 @@ def worst_ratio_histogram(edges: np.ndarray, counts: np.ndarray, worst_cases: di
         ax.axvline(value, color=colour, ls="--", label=f"{name}: {value:.3f}")
     ax.axvline(1.0, color="k", lw=1.5, label="$V = V_u$ (the limit)")
     ax.set_xscale("log")
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # a count of runs
     ax.set(xlim=(lo, hi), xlabel="largest V / V_u after the first exit (log scale)", ylabel="random runs",
            title="Worst V/V_u per run: random draws and the worst cases")
     legend_outside(ax)
@@ -78,12 +80,15 @@ def comparison(table: dict, axes=None):
               ("least feasible v_max (m/s)", lambda e: e["min_feasible_v_max"]),
               ("worst V / V_u in simulation", lambda e: e["worst_V_ratio"]),
               ("map nRMSE on the band\n(GP on estimated positions)", lambda e: e.get("map", {}).get("estimated_positions", {}).get("nrmse_band", np.nan))]
-    if axes is None:
-        _, axes = plt.subplots(1, len(panels), figsize=(4.0 * len(panels), 4.2), constrained_layout=True)
+    if axes is None:  # past three designs, four panels in a row leave their names no room: 2 × 2
+        grid = (1, len(panels)) if len(flown) <= 3 else (2, 2)
+        _, axes = plt.subplots(*grid, figsize=(4.0 * len(panels), 4.2) if len(flown) <= 3 else (12.0, 8.4),
+                               constrained_layout=True)
+        axes = np.ravel(axes)
     for ax, (panel, value) in zip(axes, panels):
         bars = ax.bar(range(len(flown)), [value(table[k]) for k in flown], color=[colours[k] for k in flown])
         ax.bar_label(bars, fmt="%.3g", fontsize=8)
-        ax.set_xticks(range(len(flown)), [f"{names[k]}\n{mark(k)}" for k in flown], fontsize=7 if len(flown) > 4 else 8)
+        ax.set_xticks(range(len(flown)), [f"{names[k]}\n{mark(k)}" for k in flown], fontsize=8)
         ax.set_title(panel, fontsize=10)
         ax.margins(y=0.15)
     grounded = [f"{names[k]} (needs v_max ≥ {table[k]['min_feasible_v_max']:.3g} m/s)" for k in order if k not in flown]
@@ -98,18 +103,23 @@ def falsification(mission: Mission, result, run, cert, axes=None):
     against time) and V/V_u of its run (designer.prove.falsify.worst_signal_run) against the certified
     bound ``cert`` (designer.prove.certificate.Certificate). Returns the two axes."""
     if axes is None:
-        _, axes = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True)
+        _, axes = plt.subplots(2, 1, figsize=(8.0, 6.0), sharex=True, constrained_layout=True)
     top, bottom = axes
+    heading = mission.p == 2 and mission.n == 3  # the paper's [px, py, θ]
+    # Components often coincide (on 0, or on ±ḡ/√n): each its own style, the later ones thinner
+    # and on top, so that none hides another.
+    styles = ("-", "--", ":", "-.")
     for k in range(mission.n):
-        top.stairs(result.V_signal[:, k], result.t, label=f"g{k + 1}")
-    top.set_ylabel("disturbance g")
-    top.set_title(f"falsification: worst of {result.evaluations} signals ({len(result.V_signal)} pieces, {result.space})")
-    top.legend(loc="upper right", fontsize="small")
-    bottom.plot(run.t, run.V[0] / mission.V_u, label=f"V/V_u (worst {result.V_ratio:.3f})")
-    bottom.plot(cert.t, cert.V_bar / mission.V_u, "--", label="certified bound V̄/V_u")
-    bottom.axhline(1.0, color="k", lw=0.8)
-    bottom.fill_between(run.t, 0, 1, where=run.gps[0], color=GPS_COLOUR, alpha=0.6, step="post", label="with GPS")
-    bottom.set_xlabel("t, s")
-    bottom.set_ylabel("V / V_u")
-    bottom.legend(loc="upper right", fontsize="small")
+        unit = "rad/s" if heading and k == 2 else "m/s" if k < mission.p else "its unit/s"
+        top.stairs(result.V_signal[:, k], result.t, label=f"$g_{k + 1}$ ({unit})", ls=styles[k % len(styles)],
+                   lw=2.2 - 0.5 * min(k, 3), zorder=2 + k)
+    top.set_ylabel("disturbance g (m/s" + (", rad/s for θ)" if heading else ")"))
+    top.set_title(f"Falsification: the worst of {result.evaluations} signals ({len(result.V_signal)} pieces, {result.space})")
+    legend_outside(top)
+    shade_gps(bottom, run.t, run.gps[0])
+    bottom.plot(run.t, run.V[0] / mission.V_u, color="tab:blue", label=f"V/V_u (worst {result.V_ratio:.3f})")
+    bottom.plot(cert.t, cert.V_bar / mission.V_u, color="tab:purple", ls="-.", lw=1.0, label=r"certified bound $\bar{V}_c/V_u$")
+    bottom.axhline(1.0, color="tab:red", lw=1.0, label="$V = V_u$ (the limit)")
+    bottom.set(xlabel="t (s)", ylabel="V / V_u", xlim=(run.t[0], run.t[-1]))
+    legend_outside(bottom)
     return axes
