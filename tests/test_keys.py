@@ -121,3 +121,25 @@ def test_a_section_whose_keys_all_have_defaults_may_be_left_out():
     assert (m.simulation.dt, m.simulation.seed, m.simulation.settle) == (1e-3, 0, 0.5)
     assert (m.simulation.control_rate, m.simulation.loop) == (1000.0, "digital")
     assert parse_mission({**data, "simulation": {}}, source="m.yaml", name="m") == m
+
+
+def test_every_unit_is_the_one_the_readme_gives_its_key():
+    import re
+
+    from designer.mission.keys import UNITS, labelled
+
+    text = (ROOT / "README.md").read_text()
+    table = text[text.index("| key | unit | default | meaning |"):]
+    table = table[: table.index("\n\n")]
+    readme = {}
+    for keys, unit in re.findall(r"^\| ((?:`[^`]+`(?:, )?)+) \| ([^|]+) \|", table, re.M):
+        for key in re.findall(r"`([^`]+)`", keys):
+            readme[key] = unit.strip()
+    shapes = {"gps.radius", "path.radius", "path.spacing"}  # the shapes' numbers, in metres (README, "Shapes")
+    assert set(UNITS) - set(readme) == shapes and all(UNITS[k] == "m" for k in shapes)
+    for key in set(UNITS) & set(readme):
+        assert readme[key] == UNITS[key], key
+    # and every single number the table gives a unit has one here
+    numbers = {k for k, u in readme.items() if u not in ("–", "—") and "," not in u and "units" not in u or k in UNITS}
+    assert numbers - set(UNITS) <= {"field.domain", "initial.x", "initial.x_hat", "map.bounds.length_scale"}, numbers - set(UNITS)
+    assert labelled("design.v_max") == "design.v_max (m/s)" and labelled("design.max_cycles") == "design.max_cycles"

@@ -67,3 +67,14 @@ def test_markdown_shows_user_strings_as_text_never_as_markup():
     assert tables and all(len({len(re.findall(r"(?<!\\)\|", line)) for line in table}) == 1 for table in tables)
     assert "&lt;script&gt;alert(1)&lt;/script&gt; \\| \\# h" not in text  # mid-line: the # needs no escape
     assert "&lt;script&gt;alert(1)&lt;/script&gt; \\| # h \\[x\\](javascript:alert(1)) \\*\\*b\\*\\* \\`c\\`" in text
+
+
+def test_time_figure_names_the_unit_and_no_design_that_was_never_feasible():
+    from designer.campaign.sweep_report import time_figure
+
+    rows = [_row(i, "heuristic", v, False, reason="too slow") for i, v in enumerate((4.0, 6.0, 8.0))] + \
+           [_row(i, "optimised", v, True, 9.0 - i) for i, v in enumerate((4.0, 6.0, 8.0))]
+    (ax,) = np.ravel(time_figure(_sweep(rows)))
+    assert ax.get_xlabel() == "design.v_max (m/s)"
+    labels = ax.get_legend_handles_labels()[1]
+    assert "optimised" in labels and "heuristic infeasible" in labels and "heuristic" not in labels

@@ -24,6 +24,7 @@ import numpy as np  # noqa: E402
 from designer.campaign.sweep import Sweep, cell  # noqa: E402
 from designer.campaign.weights import speed_key  # noqa: E402
 from designer.escape import md, md_code  # noqa: E402
+from designer.mission.keys import labelled  # noqa: E402
 from designer.mission.model import Mission  # noqa: E402
 from designer.report.files import write_files  # noqa: E402
 from designer.report.plots import plain, save as _save  # noqa: E402
@@ -120,14 +121,15 @@ def time_figure(sweep: Sweep, axes=None):
             x, labels = _positions([r[key] for r in rows])
             ok = [i for i, r in enumerate(rows) if r["feasible"]]
             ax.plot([x[i] for i in ok], [rows[i]["mission_time"] for i in ok], "o-" if one_d else "o",
-                    color=_COLOURS.get(design), label=design, ms=5)
+                    color=_COLOURS.get(design), label=design if ok else None, ms=5)  # no entry for a design never feasible
             bad = [x[i] for i, r in enumerate(rows) if not r["feasible"]]
             ax.plot(bad, [0.03] * len(bad), "x", color=_COLOURS.get(design), transform=ax.get_xaxis_transform(), ms=8,
                     label=f"{design} infeasible" if bad else None)
             if labels:
                 ax.set_xticks(range(len(labels)), labels)
-        ax.set(xlabel=key, ylabel="mission time (s)", title=f"mission time against {key}")
-        ax.legend(fontsize=8)
+        ax.set(xlabel=labelled(key), ylabel="mission time (s)", title=f"mission time against {key}")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
     return axes
 
 
@@ -150,7 +152,7 @@ def feasibility_figure(sweep: Sweep, axes=None):
                     color="k" if np.isnan(t) else "w")
         ax.set_xticks(np.arange(len(v1)) + 0.5, [plain(v) for v in v1], fontsize=8)
         ax.set_yticks(np.arange(len(v2)) + 0.5, [plain(v) for v in v2], fontsize=8)
-        ax.set(xlabel=k1, ylabel=k2, title=f"{design}: mission time (s)")
+        ax.set(xlabel=labelled(k1), ylabel=labelled(k2), title=f"{design}: mission time (s)")
         ax.figure.colorbar(mesh, ax=ax)
     return axes
 
@@ -162,10 +164,11 @@ def tradeoff_figure(sweep: Sweep, ax=None):
     for design in sweep.spec.designs:
         rows = [r for r in sweep.rows if r["design"] == design and r["feasible"]]
         ax.plot([r["map_nrmse_band"] for r in rows], [r["mission_time"] for r in rows], "o", color=_COLOURS.get(design),
-                label=design, alpha=0.8)
+                label=design if rows else None, alpha=0.8)
     ax.set(xlabel="map nRMSE on the band (GP on estimated positions)", ylabel="mission time (s)",
            title="mission time against map error")
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
     return ax
 
 

@@ -32,6 +32,28 @@ KEYS = frozenset({
     "hyperparameters", "input_noise", "bound", *HYPERPARAMETERS,
 })
 
+#: The unit of every numeric key a sweep may vary or a figure may name (README, "The mission file";
+#: tests/test_keys.py holds them to that table). Keys without a unit (counts, weights) are absent.
+UNITS = {
+    "field.gamma": "1/m²", "path.radius": "m", "path.spacing": "m", "path.corner_radius": "m", "gps.radius": "m",
+    "dynamics.A": "1/s", "gains.k1": "1/s", "gains.k2": "1/s",
+    "disturbance.low": "state units/s", "disturbance.high": "state units/s", "disturbance.gbar": "state units/s",
+    "disturbance.correlation_time": "s", "disturbance.switch_rate": "1/s",
+    "bounds.V_u": "m²", "bounds.V_l": "m²", "bounds.max_position_error": "m",
+    "design.v_max": "m/s", "design.a_max": "m/s²", "design.u_max": "state units/s", "design.cushion_depth": "m",
+    "design.energy_weight": "s³/m²", "sensor.sigma": "field units", "sensor.rate": "Hz",
+    "simulation.dt": "s", "simulation.control_rate": "Hz", "simulation.settle": "s",
+    "vehicle.velocity_lag": "s", "vehicle.a_max": "m/s²", "map.band": "m",
+}
+
+
+def labelled(key: str) -> str:
+    """An axis label for the mission-file key ``key``: ``"design.v_max (m/s)"``, or the key alone
+    when it has no unit (a count, a weight, a name)."""
+    unit = UNITS.get(key)
+    return f"{key} ({unit})" if unit else key
+
+
 #: How alike a misspelling must be to a key to be suggested (difflib's ratio, 0–1, case ignored).
 CUTOFF = 0.6
 
