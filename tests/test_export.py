@@ -63,8 +63,9 @@ def test_samples_match_the_phase_table(planned):
     m, d = planned
     s = reference_samples(m, d, 50.0)
     t = s["t_s"]
-    assert t[0] == 0.0 and t[-1] == pytest.approx(d.mission_time, abs=1e-12)
-    assert np.all(np.diff(t) > 0) and np.allclose(np.diff(t)[:-1], 0.02)
+    # every row on the 50 Hz grid, the last the first at or after the mission time
+    assert t[0] == 0.0 and d.mission_time <= t[-1] < d.mission_time + 0.02
+    np.testing.assert_array_equal(t, np.arange(t.size) / 50.0)
     for ph in d.phases:
         inside = (t >= ph.t0) & (t < ph.t1)
         assert set(s["phase"][inside]) <= {ph.kind} and set(s["cycle"][inside]) <= {ph.cycle}
@@ -301,3 +302,14 @@ def test_a_full_disk_during_an_export_exits_2_and_leaves_nothing(folder, capsys,
     assert "no space left on the device (ENOSPC)" in _export([folder, "--out", root / "new.csv"], capsys)
     assert "no space left on the device (ENOSPC)" in _export([folder], capsys)
     assert not (root / "new.csv").exists() and not (folder / "reference.csv").exists() and not _leftovers(root)
+
+
+@pytest.mark.parametrize("fmt", ["csv", "json"])
+def test_no_negative_zero_is_written(tmp_path, fmt):
+    from designer.report.export import write_samples
+
+    samples = {"t_s": np.array([0.0, 0.02]), "vx_m_s": np.array([-0.0, -1.5]), "phase": np.array(["A", "A"])}
+    path = tmp_path / f"reference.{fmt}"
+    write_samples(path, samples, {"rate_hz": 50.0}, fmt)
+    text = path.read_text()
+    assert "-0.0" not in text and "-1.5" in text

@@ -37,8 +37,9 @@ MAX_SUMMARY_BYTES = 64 << 20
 
 
 def sample_count(mission_time: float, rate: float) -> int:
-    """The samples of a reference over ``mission_time`` s at ``rate`` Hz: every ``1/rate`` s from 0,
-    and the mission time itself.
+    """The samples of a reference over ``mission_time`` s at ``rate`` Hz: every ``1/rate`` s from 0 up
+    to the first sample at or after the mission time (so that every row lies on the rate's grid; the
+    reference rests at its last cushion after the mission time).
 
     Raises
     ------
@@ -51,7 +52,7 @@ def sample_count(mission_time: float, rate: float) -> int:
     if not count <= MAX_SAMPLES:
         raise MissionError(f"--rate {rate:g} Hz over the mission time {mission_time:g} s is {count:.3g} samples, more than "
                            f"the {MAX_SAMPLES:,} an export writes; give a lower --rate")
-    return math.floor(mission_time * rate + 1e-9) + 1
+    return math.ceil(mission_time * rate - 1e-9) + 1
 
 
 def columns(p: int) -> tuple[str, ...]:
@@ -62,7 +63,8 @@ def columns(p: int) -> tuple[str, ...]:
 
 
 def reference_samples(mission: Mission, design: Design, rate: float, certificate=None) -> dict[str, np.ndarray]:
-    """The reference sampled every ``1/rate`` s from 0 to the mission time (which is always the last sample).
+    """The reference sampled every ``1/rate`` s from 0 to the first sample at or after the mission time
+    (:func:`sample_count`: a controller's timer never fires off its grid).
 
     Parameters
     ----------
@@ -79,8 +81,6 @@ def reference_samples(mission: Mission, design: Design, rate: float, certificate
     """
     T = design.mission_time
     t = np.arange(sample_count(T, rate)) / rate
-    if T - t[-1] > 1e-9 / rate:
-        t = np.append(t, T)
     p = mission.p
     pos = reference(design, mission.path, t)
     acc = acceleration(design, mission.path, t)
@@ -205,7 +205,9 @@ def read_limited(path: Path, limit: int = MAX_SUMMARY_BYTES) -> str:
 def write_samples(path: Path, samples: dict[str, np.ndarray], meta: dict, fmt: str) -> None:
     """Write the samples as CSV (a header of unit-suffixed columns) or JSON (``meta`` and a list of rows)."""
     keys = list(samples)
-    rows = [{k: samples[k][i].item() for k in keys} for i in range(samples["t_s"].size)]
+    # + 0.0 turns the −0.0 of a float column (a velocity at rest, say) into 0.0
+    clean = {k: v + 0.0 if v.dtype.kind == "f" else v for k, v in samples.items()}
+    rows = [{k: clean[k][i].item() for k in keys} for i in range(samples["t_s"].size)]
     if fmt == "csv":
         with path.open("w", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=keys)
