@@ -86,14 +86,16 @@ in its ``j``-th control period from its first sample (``r_0`` the bound over the
 stretch); off it, the growth law from ``max(r̄1, r_*)`` (from ``√(r_w² + R_c²)`` at the first step
 after certain GPS), whichever of that and the norm argument's start is smaller.
 
-*A lagged vehicle* (``vehicle:``) leaves e1 as it is and adds ``Δ`` to the bound on ‖e2‖, uniformly
-over the mission (designer.prove.lag): ``r2`` becomes ``r2 + Δ`` in the radius and in ``V̄``.
+*A lagged vehicle* (``vehicle:``) leaves e1 as it is and adds ``Δ`` to the bound on ‖e2‖
+(designer.prove.lag): ``r2`` becomes ``r2 + Δ`` in the radius and in ``V̄``. ``Δ`` is followed in
+time, ``Δ_k`` per control period from the certificate's own ``r̄1`` at the samples and the flag
+(designer.prove.lagtrack), where such a candidate verifies; else it is the uniform bound.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.signal import lfilter
@@ -104,6 +106,7 @@ from designer.planning.phases import Design
 from designer.planning.trajectory import reference, velocity
 from designer.prove.components import ComponentLaw, component_law
 from designer.prove.lag import Lag, lag_constants
+from designer.prove.lagtrack import followed, initial_m, responses, sample_levels
 
 
 @dataclass(frozen=True)
@@ -138,6 +141,8 @@ class Hold:
         argument finds no decay at this rate)
     rate : float, 1/s, the rate ℓ at which ‖e1‖ − R decays with GPS
     components : designer.prove.components.ComponentLaw where it applies, else None
+    base : ndarray, shape (m,), m, the hold's own bound on ‖e2‖ without the lagged vehicle's Δ (None
+        for the ideal agent); inputs : the lag's (B, Q, D) of designer.prove.lag (None likewise)
     """
 
     period: float
@@ -145,6 +150,8 @@ class Hold:
     floor: float
     rate: float
     components: ComponentLaw | None = None
+    base: np.ndarray | None = None
+    inputs: tuple[float, float, float] | None = None
 
     def e2_over(self, t0: float, t1: float) -> float:
         """The largest bound on ‖e2‖ over ``[t0, t1]`` (s); 0 for the continuous loop."""
@@ -251,9 +258,10 @@ def hold_terms(mission: Mission, design: Design) -> Hold:
     # ρ_{k+1} = θ ρ_k + drive_k from ρ_0 = 0 (samples), then the excursion within each period.
     rho = lfilter([0.0, 1.0], [1.0, -loop.theta], loop.drive(speed))
     e2 = loop.e2_within(rho, speed, accel)
-    if loop.lag is not None:  # what the lag adds, uniformly (designer.prove.lag)
-        e2 = e2 + loop.lag.e2(float(speed.max()), float(accel.max()), float(e2.max()))
-    return Hold(h, e2, loop.floor, loop.rate, loop.components)
+    if loop.lag is None:
+        return Hold(h, e2, loop.floor, loop.rate, loop.components)
+    peaks = (float(speed.max()), float(accel.max()), float(e2.max()))  # what the lag adds, uniformly (designer.prove.lag)
+    return Hold(h, e2 + loop.lag.e2(*peaks), loop.floor, loop.rate, loop.components, e2, loop.lag.inputs(*peaks))
 
 
 def reference_peaks(mission: Mission, design: Design, h: float, periods: int) -> tuple[np.ndarray, np.ndarray]:
@@ -306,8 +314,48 @@ def certify(mission: Mission, design: Design, dt: float | None = None) -> Certif
 
 
 def _certify_held(mission: Mission, design: Design, dt: float | None) -> Certificate:
-    """:func:`certify` under the digital loop: ‖e1‖ carried as r̄1, with the hold's terms."""
-    r, hold = rates(mission), hold_terms(mission, design)
+    """:func:`certify` under the digital loop; under a lagged vehicle with the lag's bound followed
+    in time where it verifies (:func:`_followed`), else the uniform one."""
+    hold = hold_terms(mission, design)
+    if hold.base is None:
+        return _held_pass(mission, design, dt, hold)[0]
+    followed_cert = _followed(mission, design, dt, hold)
+    return followed_cert if followed_cert is not None else _held_pass(mission, design, dt, hold)[0]
+
+
+#: Passes of the lag's per-period candidate (:func:`_followed`), and the factor each raises it by.
+PASSES = 8
+SLACK = 1.05
+
+
+def _followed(mission: Mission, design: Design, dt: float | None, hold: Hold) -> Certificate | None:
+    """The certificate under a lagged vehicle with ``Δ_k`` per control period (designer.prove.lagtrack),
+    or None when no candidate verifies within :data:`PASSES`. The first guess of ``r̄1`` is the ideal
+    agent's (the hold's own e2); each pass computes ``Δ_k`` from the last pass's ``r̄1`` and flag, and
+    takes :data:`SLACK` times the largest seen as the next candidate; the first candidate whose own
+    ``r̄1`` gives ``Δ_k`` within it everywhere is proven (lagtrack's induction)."""
+    lag = loop_constants(mission).lag
+    resp = responses(mission.A, mission.k2, lag.tau, hold.period)
+    start, feed, jump = initial_m(mission, design, lag), hold.inputs[1], hold.inputs[2]
+    used, candidate = hold.base, None
+    cert, r1 = _held_pass(mission, design, dt, replace(hold, e2=used))
+    for _ in range(PASSES):
+        levels = sample_levels(mission, design, cert.t, r1, used, hold.period)
+        delta = followed(lag, resp, levels, start, feed, jump)[0]
+        if candidate is not None and np.all(delta <= candidate):
+            return cert
+        if not np.all(np.isfinite(delta)):
+            return None
+        candidate = SLACK * delta if candidate is None else np.maximum(candidate, SLACK * delta)
+        used = hold.base + candidate
+        cert, r1 = _held_pass(mission, design, dt, replace(hold, e2=used))
+    return None
+
+
+def _held_pass(mission: Mission, design: Design, dt: float | None, hold: Hold) -> tuple[Certificate, np.ndarray]:
+    """:func:`certify` under the digital loop with the hold's terms ``hold``: ‖e1‖ carried as r̄1
+    (returned too, shape (k,), m)."""
+    r = rates(mission)
     dt = mission.simulation.dt if dt is None else dt
     steps = max(1, math.ceil(design.mission_time / dt))
     t = np.linspace(0.0, design.mission_time, steps + 1)
@@ -339,7 +387,7 @@ def _certify_held(mission: Mission, design: Design, dt: float | None) -> Certifi
             stretch = None
         with_gps[k] = safe
     V_bar = 0.5 * r1**2 + 0.5 * e2**2
-    return Certificate(t, V_bar, with_gps, float(mission.V_u - V_bar.max()), hold)
+    return Certificate(t, V_bar, with_gps, float(mission.V_u - V_bar.max()), hold), r1
 
 
 def _held_decay(hold: Hold, r1: float, down: float, stretch: tuple[float, float], t1: float) -> float:

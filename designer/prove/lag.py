@@ -143,10 +143,11 @@ class Lag:
         inputs = self.inputs(speed, accel, e2_hold)
         return self.gap.bound(*inputs) + self.level + self.tau * inputs[1]
 
-    def e2(self, speed: float, accel: float, e2_hold: float) -> float:
+    def e2(self, speed: float, accel: float, e2_hold: float, saturation: bool = True) -> float:
         """Δ ≥ ‖δ‖ (m), what the lag adds to the hold's bound on ‖e2‖; infinite when the vehicle's
-        ``a_max`` is below ``W/τ`` (the saturation could bind)."""
-        if self.command_gap(speed, accel, e2_hold) > self.tau * self.a_max:
+        ``a_max`` is below ``W/τ`` (the saturation could bind), unless ``saturation`` is False (the
+        figure the bound would have without the saturation: a starting guess, designer.prove.lagtrack)."""
+        if saturation and self.command_gap(speed, accel, e2_hold) > self.tau * self.a_max:
             return math.inf
         inputs = self.inputs(speed, accel, e2_hold)
         d_s = self.delta.bound(*inputs)
@@ -178,30 +179,39 @@ def period_maps(A: np.ndarray, k2: np.ndarray, tau: float, h: float) -> tuple[np
     return Phi, E[:, 3 * n : 4 * n].copy(), E[:, 4 * n :].copy()
 
 
+def powers(Phi: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """``Φ^i`` for ``i < N``, stacked (shape (N, 2n, 2n)), with ``N`` the first multiple of 256 at
+    which ``q = ‖Φ^N‖ ≤`` :data:`TAIL`, and ``q``; None when Φ is not stable (the powers would not decay)."""
+    if not np.max(np.abs(np.linalg.eigvals(Phi))) < 1.0:
+        return None
+    out, P = [], np.eye(Phi.shape[0])
+    for i in range(MAX_TERMS):
+        if i % 256 == 0 and np.linalg.norm(P, 2) <= TAIL:
+            break
+        out.append(P)
+        P = Phi @ P
+    q = float(np.linalg.norm(P, 2))
+    return (np.array(out), q) if q < 1.0 else None
+
+
+def _norms(M: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(M, 2, axis=(1, 2))
+
+
 def gains(Phi: np.ndarray, inputs: tuple[np.ndarray, np.ndarray, np.ndarray],
           outputs: tuple[np.ndarray, ...]) -> tuple[Gains, ...]:
     """The :class:`Gains` of each output matrix ``X`` for the inputs ``(Γ, K, J)``: the sums of
     ``‖X Φ^i Γ‖``, ``‖X Φ^i K‖`` and ``‖X Φ^i J‖`` over ``i ≥ 0`` (tails bounded); all infinite
     when Φ is not stable."""
-    Gamma, K, J = inputs
-    if not np.max(np.abs(np.linalg.eigvals(Phi))) < 1.0:  # the powers would not decay
+    stacked = powers(Phi)
+    if stacked is None:
         return tuple(Gains(math.inf, math.inf, math.inf) for _ in outputs)
-    powers, P = [], np.eye(Phi.shape[0])
-    for i in range(MAX_TERMS):
-        if i % 256 == 0 and np.linalg.norm(P, 2) <= TAIL:
-            break
-        powers.append(P)
-        P = Phi @ P
-    q = float(np.linalg.norm(P, 2))
-    if not q < 1.0:
-        return tuple(Gains(math.inf, math.inf, math.inf) for _ in outputs)
-    stack = np.array(powers)  # Φ^i, i < N
-    norm = lambda M: np.linalg.norm(M, 2, axis=(1, 2))  # noqa: E731
-    own = [norm(stack @ Y) for Y in (Gamma, K, J)]
+    stack, q = stacked  # Φ^i, i < N
+    own = [_norms(stack @ Y) for Y in inputs]
     tail = q / (1.0 - q)
     out = []
     for X in outputs:
-        g, f, j = (norm(X @ stack @ Y) for Y in (Gamma, K, J))
+        g, f, j = (_norms(X @ stack @ Y) for Y in inputs)
         x = float(np.linalg.norm(X, 2))
         out.append(Gains(float(g.sum() + x * tail * own[0].sum()), float(f.sum() + x * tail * own[1].sum()),
                          float(j.sum() + x * tail * own[2].sum())))
@@ -228,9 +238,16 @@ def lag_constants(mission: Mission) -> Lag | None:
     A, k1, k2 = (np.array(x, float) for x in (mission.A, mission.k1, mission.k2))
     delta, m, gap = _cached(mission.A, mission.k2, vehicle.velocity_lag, h)
     gbar = mission.disturbance.gbar
-    e1 = np.subtract(mission.x0, mission.x_hat0)
-    start = float(np.linalg.norm(k1 @ e1 + gbar * np.sign(e1)))  # v_r,0: the agent starts with GPS
+    start = lag_start(mission)
     level = float(np.linalg.norm(k1, 2)) * math.sqrt(2.0 * mission.V_u) + gbar * math.sqrt(n)
     alpha = float(np.linalg.norm(A, 2))
     return Lag(vehicle.velocity_lag, vehicle.a_max, h, delta, m, gap, max(level, start), alpha,
                math.exp(alpha * h), float(np.linalg.norm(k2, 2)), float(np.linalg.norm(A + k2, 2)))
+
+
+def lag_start(mission: Mission) -> float:
+    """``‖v_r,0‖`` (m/s), the first sample's correction from the mission's initial error (taken as
+    with GPS: without it v_r,0 = 0, which this bounds too)."""
+    e1 = np.subtract(mission.x0, mission.x_hat0)
+    k1 = np.array(mission.k1, float)
+    return float(np.linalg.norm(k1 @ e1 + mission.disturbance.gbar * np.sign(e1)))

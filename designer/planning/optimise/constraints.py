@@ -240,12 +240,15 @@ class Radius:
         speed there, plus its peak acceleration's term); and it adds the bound on ‖e2‖: the bound
         ``e2_in`` entering A, fading at the e2 filter's pole, plus what A's own motion drives
     step : s, the plant's step
+    vehicle : designer.prove.lagtrack.Envelope of a lagged vehicle's Δ at ``t`` s into A (None: the ideal
+        agent, or a lag carried in ``e2_in`` uniformly)
     """
 
     radius_unit: float
     decay: Decay
     loop: object = None
     step: float = 0.0
+    vehicle: object = None
 
     def __call__(self, ell_in, t, rho, speed, T_A, e2_in, exp=ca.exp):
         """At ``t`` s into an A of ``T_A`` s at fraction ``rho`` of it, entered with ℓ = ``ell_in``
@@ -263,6 +266,9 @@ class Radius:
         travel = S(rho, 1) * speed * tau + 0.5 * PEAK_ACCEL * speed / T_A * tau**2
         entering = e2_in * exp(-fade * (t - 2.0 * h)) + loop.drive(peak_v) / (1.0 - loop.theta)
         e2 = loop.e2_within(entering, peak_v, peak_a)
+        if self.vehicle is not None:  # r̄1 at A's start, wait and floor included (lagtrack.Envelope)
+            r1_in = math.sqrt(2.0) * exp(0.5 * ell_in + d.rate * (h + d.lag)) + d.floor
+            e2 = e2 + self.vehicle(r1_in, t, exp)
         return radius + travel + per_metre * e2
 
 

@@ -13,13 +13,14 @@ solved with, designer.planning.optimise.search).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from designer.mission.model import Mission
 from designer.planning.dwell import rates
 from designer.planning.optimise.constraints import Decay, Radius, decay_law
 from designer.planning.phases import InfeasibleDesign
 from designer.prove.certificate import error_radius, loop_constants
+from designer.prove.lagtrack import envelope
 
 
 @dataclass(frozen=True)
@@ -29,16 +30,19 @@ class Allowance:
     decay : how V̄ falls with GPS certain
     radius : the error radius the certified depth asks for
     e2 : float, m, the bound on ‖e2‖ kept (the ``hold_e2`` parameter)
+    dwell_e2 : float, m, the bound on ‖e2‖ at the end of a stay in X_u when it differs from ``e2``
+        (a lagged vehicle: ``e2`` is then the hold's own, and the radius adds the lag's envelope)
     """
 
     decay: Decay
     radius: Radius
     e2: float = 0.0
+    dwell_e2: float | None = None
 
     @property
     def V(self) -> float:
-        """½ e2², kept below V_u (the ``hold_V`` parameter)."""
-        return 0.5 * self.e2**2
+        """½ e2² (of ``dwell_e2`` when set), kept below V_u (the ``hold_V`` parameter)."""
+        return 0.5 * (self.e2 if self.dwell_e2 is None else self.dwell_e2) ** 2
 
 
 def keeps_hold(mission: Mission) -> bool:
@@ -78,4 +82,10 @@ def allowance(mission: Mission, e2: float | None = None) -> Allowance:
         raise InfeasibleDesign(
             f"vehicle.a_max {lag.a_max:g} m/s² is below the {need:.4g} m/s² the lagged vehicle may be asked for "
             f"(‖u − v‖/τ when the command jumps): raise vehicle.a_max or lower design.a_max and design.v_max")
+    if lag is not None and d.a_max is not None:  # the radius follows the lag in time (designer.prove.lagtrack)
+        loop = replace(radius.loop, lag=None)
+        base = loop.e2_bound(d.v_max, d.a_max)
+        if e2 > base:
+            env = envelope(mission, lag, decay.rate, decay.floor, d.v_max, d.a_max, base)
+            return Allowance(decay, replace(radius, vehicle=env), base, e2)
     return Allowance(decay, radius, e2)
