@@ -117,6 +117,8 @@ class Certificate:
     V_bar : ndarray, shape (k,), the certified bound on V
     with_gps : ndarray of bool, shape (k - 1,), steps on which GPS is certain
     margin : float, V_u − max V̄ (negative: the design is not certified)
+    hold : the digital loop's terms it was propagated with (None for the continuous loop)
+    r1 : ndarray, shape (k,), m, the bound r̄1 on ‖e1‖ of the digital loop (None for the continuous loop)
     """
 
     t: np.ndarray
@@ -124,6 +126,7 @@ class Certificate:
     with_gps: np.ndarray
     margin: float
     hold: "Hold | None" = None
+    r1: np.ndarray | None = None
 
     @property
     def certified(self) -> bool:
@@ -387,7 +390,7 @@ def _held_pass(mission: Mission, design: Design, dt: float | None, hold: Hold) -
             stretch = None
         with_gps[k] = safe
     V_bar = 0.5 * r1**2 + 0.5 * e2**2
-    return Certificate(t, V_bar, with_gps, float(mission.V_u - V_bar.max()), hold), r1
+    return Certificate(t, V_bar, with_gps, float(mission.V_u - V_bar.max()), hold, r1), r1
 
 
 def _held_decay(hold: Hold, r1: float, down: float, stretch: tuple[float, float], t1: float) -> float:

@@ -1,0 +1,184 @@
+"""The lag's bound followed in time (designer/prove/lagtrack.py), each piece against an independent
+computation: the convolution against a direct loop over matrix powers and against input sequences
+run through the recursion, the NLP's envelopes against the sums they bound (computed term by term),
+and the certificate's Δ_k on problems/paper_lagged.yaml against the uniform bound and the simulated
+lagged loop under random and worst-case disturbances."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from designer.mission.model import load_mission
+from designer.planning.optimise.hold import allowance
+from designer.planning.optimise.search import optimised_design
+from designer.prove.certificate import certify, hold_terms, loop_constants
+from designer.prove.lag import Lag, gains, period_maps
+from designer.prove.lagtrack import (decay_envelope, envelope, followed, initial_m, least_stay, responses,
+                                     sample_levels, tail_envelope)
+from designer.simulation.loop import simulate
+from factories import ROOT
+
+LAGGED = ROOT / "problems" / "paper_lagged.yaml"
+
+
+def _small():
+    """A 2-state loop with coupled A and k2, its Lag (a_max large) and Responses."""
+    A = ((0.3, 0.1), (-0.2, 0.4))
+    k2 = ((3.0, 0.2), (0.1, 2.5))
+    tau, h = 0.05, 0.01
+    resp = responses(A, k2, tau, h)
+    A_, k2_ = np.array(A), np.array(k2)
+    Phi, Gamma, Gamma_phi = period_maps(A_, k2_, tau, h)
+    J = np.vstack([np.zeros((2, 2)), -np.eye(2)])
+    outs = (np.hstack([np.eye(2), np.zeros((2, 2))]), np.hstack([np.zeros((2, 2)), np.eye(2)]),
+            np.hstack([-(A_ + k2_), -np.eye(2)]))
+    d, mm, gap = gains(Phi, (Gamma, Gamma_phi + h * J, J), outs)
+    alpha = float(np.linalg.norm(A_, 2))
+    lag = Lag(tau, 1e6, h, d, mm, gap, 1.0, alpha, math.exp(alpha * h), float(np.linalg.norm(k2_, 2)),
+              float(np.linalg.norm(A_ + k2_, 2)))
+    return A_, k2_, Phi, Gamma, lag, resp, outs
+
+
+def test_convolution_matches_a_direct_loop_over_matrix_powers():
+    A, k2, Phi, Gamma, lag, resp, outs = _small()
+    rng = np.random.default_rng(1)
+    P = 300
+    B = rng.uniform(0.0, 2.0, P) * (rng.random(P) < 0.7)
+    delta, W = followed(lag, resp, B, (0.0, 0.0), 0.0, 0.0)
+    # Independent: Σ_{i<k} ‖X Φ^i Γ‖ B_{k−1−i} with the powers built one by one, no FFT.
+    direct = np.zeros((3, P))
+    for k in range(P):
+        Pw = np.eye(4)
+        for i in range(k):
+            for r, X in enumerate(outs):
+                direct[r, k] += np.linalg.norm(X @ Pw @ Gamma, 2) * B[k - 1 - i]
+            Pw = Phi @ Pw
+    d_s = delta  # rebuild Δ from the direct sums as lagtrack's docstring states
+    M = np.maximum(direct[1], B + lag.closed * direct[0])
+    expect = lag.gamma * direct[0] + lag.period * lag.gamma * (M + B)
+    slack = 1e-8 * B.max()
+    assert np.all(d_s >= expect - 1e-12) and np.all(d_s <= expect + slack)
+    np.testing.assert_allclose(W, direct[2] + B, atol=slack)
+
+
+def test_sequences_run_through_the_recursion_stay_within_the_sample_bound():
+    # Inputs with ‖v_k‖ = B_k in random directions from ξ_0 = (0, −v_0): ‖δ_k‖ ≤ Δ_s,k ≤ Δ_k.
+    A, k2, Phi, Gamma, lag, resp, outs = _small()
+    rng = np.random.default_rng(2)
+    P = 400
+    B = np.where(np.arange(P) < 150, 1.5, 0.0) + 0.2
+    delta, _ = followed(lag, resp, B, (B[0], 0.0), 0.0, 0.0)
+    for _ in range(20):
+        v = rng.normal(size=(P, 2))
+        v *= (B / np.linalg.norm(v, axis=1))[:, None]
+        xi = np.concatenate([np.zeros(2), -v[0]])
+        for k in range(P - 1):
+            xi = Phi @ xi + Gamma @ v[k]
+            assert np.linalg.norm(xi[:2]) <= delta[k + 1]
+
+
+def test_time_varying_bound_is_at_most_the_uniform_one_on_a_certified_design(certified):
+    m, d, cert = certified
+    hold = hold_terms(m, d)
+    uniform = hold.e2 - hold.base
+    followed_delta = cert.hold.e2 - cert.hold.base
+    assert np.all(followed_delta <= uniform + 1e-12)
+    assert followed_delta.max() < uniform.max()
+    # Late in a stay in X_u the lag's share has decayed to a few millimetres.
+    assert np.min(followed_delta) < 0.1 * uniform.max()
+
+
+@pytest.fixture(scope="module")
+def certified():
+    m = load_mission(LAGGED)
+    d = optimised_design(m, quiet_progress=True)
+    cert = certify(m, d)
+    assert cert.certified
+    return m, d, cert
+
+
+def _gaps(m, d, cert):
+    lag = loop_constants(m).lag
+    h = m.simulation.control_period
+    levels = sample_levels(m, d, cert.t, cert.r1, cert.hold.e2, h)
+    return followed(lag, responses(m.A, m.k2, lag.tau, h), levels, initial_m(m, d, lag),
+                    cert.hold.inputs[1], cert.hold.inputs[2])
+
+
+@pytest.mark.parametrize("disturbance", ["random", "worst_e1", "outward"])
+def test_simulated_e2_and_command_gap_stay_within_the_followed_bound(certified, disturbance):
+    m, d, cert = certified
+    run = simulate(m, d, [0, 1] if disturbance == "random" else [0], disturbance=disturbance)
+    h = m.simulation.control_period
+    within = run.t <= d.mission_time
+    k = np.minimum((run.t[within] / h + 1e-9).astype(int), cert.hold.e2.size - 1)
+    e2 = np.linalg.norm(run.e2[:, within], axis=2)
+    assert np.all(e2 <= cert.hold.e2[k][None, :])
+    _, W = _gaps(m, d, cert)
+    assert np.all(run.command_gap[:, within] <= W[k][None, :])
+    assert W.max() <= loop_constants(m).lag.tau * m.vehicle.a_max
+
+
+def test_the_vehicle_needs_the_a_max_the_mission_states(certified):
+    m, d, cert = certified
+    _, W = _gaps(m, d, cert)
+    need = W.max() / m.vehicle.velocity_lag
+    assert 80.0 < need < m.vehicle.a_max  # the GPS return's jump: W ≈ 2B, B ≈ 2 m/s, τ = 0.05 s
+
+
+def test_tail_envelope_bounds_the_tail_sums_at_every_time():
+    A, k2, Phi, Gamma, lag, resp, outs = _small()
+    g, h = resp.level[0], 0.01
+    c, mu = tail_envelope(g, resp.q, h)
+    for s in np.random.default_rng(3).uniform(0.0, g.size * h, 500):
+        tail = sum(g[i] for i in range(math.ceil(s / h - 1e-12), g.size))
+        assert c * math.exp(-mu * s) >= tail - 1e-15
+
+
+def test_decay_envelope_bounds_the_weighted_sums_term_by_term():
+    A, k2, Phi, Gamma, lag, resp, outs = _small()
+    g, h, rate = resp.level[0], 0.01, 2.5
+    nu, t0 = decay_envelope(g, rate, h)
+    assert 0.0 < nu < rate
+    G = g.sum()
+    for k in range(1, min(g.size, 400)):
+        S = sum(g[i] * math.exp(-rate * (k - 1 - i) * h) for i in range(k)) + g[k:].sum()
+        s = (k - 1) * h
+        assert S <= G * math.exp(-nu * s * s / (s + t0)) * (1 + 1e-9)
+
+
+def test_least_stay_is_two_legs_out_to_the_path_and_back():
+    m = load_mission(LAGGED)  # path 1 m outside X_a: each leg ≥ √(10·1/(√3·20)) s at a_max 20
+    assert least_stay(m, 10.0, 20.0) == pytest.approx(2.0 * math.sqrt(10.0 / (math.sqrt(3.0) * 20.0)), rel=1e-2)
+    assert least_stay(m, 1.0, 1e6) == pytest.approx(2.0 * 15.0 / 8.0, rel=1e-2)
+
+
+def test_the_nlp_keeps_the_envelope_and_the_uniform_bound_for_the_dwell():
+    m = load_mission(LAGGED)
+    a = allowance(m)
+    loop = loop_constants(m)
+    env = a.radius.vehicle
+    assert env is not None and a.dwell_e2 == pytest.approx(loop.e2_bound(m.design.v_max, m.design.a_max))
+    assert a.e2 < a.dwell_e2 and a.V == pytest.approx(0.5 * a.dwell_e2**2)
+    # At the stay's start the envelope is about the uniform Δ; two seconds on it has decayed.
+    uniform = a.dwell_e2 - a.e2
+    r1 = math.sqrt(2.0 * m.V_u)
+    assert env(r1, 0.0) == pytest.approx(uniform, rel=0.05)
+    assert env(r1, 2.0) < 0.25 * uniform
+    lag = loop.lag
+    assert envelope(m, lag, a.decay.rate, a.decay.floor, 10.0, 20.0, a.e2) == env
+
+
+def test_unstable_or_saturated_gives_no_bound():
+    A, k2, Phi, Gamma, lag, resp, outs = _small()
+    B = np.full(50, 1.0)
+    assert np.all(np.isinf(followed(lag, None, B, (0.0, 0.0), 0.0, 0.0)[0]))
+    weak = Lag(lag.tau, 1.0, lag.period, lag.delta, lag.m, lag.gap, lag.level, lag.alpha, lag.gamma,
+               lag.k2_norm, lag.closed)
+    B[30:] = 100.0  # W_30 > τ a_max: Δ infinite from there on, finite before
+    delta, W = followed(weak, resp, B, (0.0, 0.0), 0.0, 0.0)
+    first = int(np.argmax(W > weak.tau * weak.a_max))
+    assert np.all(np.isfinite(delta[:first])) and np.all(np.isinf(delta[first:]))
