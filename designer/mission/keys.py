@@ -30,6 +30,8 @@ KEYS = frozenset({
     # sensor, simulation, map, dwell
     "sigma", "rate", "dt", "seed", "settle", "control_rate", "loop", "restarts", "mean", "grid", "band",
     "hyperparameters", "input_noise", "bound", *HYPERPARAMETERS,
+    # vehicle (its a_max is design's word too)
+    "vehicle", "velocity_lag",
 })
 
 #: How alike a misspelling must be to a key to be suggested (difflib's ratio, 0–1, case ignored).

@@ -30,10 +30,11 @@ term enters as a bounded level ``v_r,k``, not through its derivative: no boundar
 order ``τ‖v_r‖``). Without the feed-forward the reference's acceleration would drive δ as
 ``τ/λ(k2)·(a + αv)`` (0.17 m at 10 m/s²); with it, φ's drive cancels to first order in h.
 
-The start ``v(0) = u(0)`` gives ``m(0) = u_0 − ρ_0 = −v_r,0``, which is the rest point of the
-system under the constant input ``v_r,0`` (``δ = 0, m = −v_r,0``: ``δ̇ = ṁ = 0``). So the run is
-the response to the input sequence extended by ``v_r,j = v_r,0`` for ``j < 0`` (and ``φ = ε = 0``):
-no separate transient.
+The start ``v(0) = u(0)`` gives ``m(0) = u_0 − ρ_0 = −v_r,0 + τφ_0``. For ``φ_0 = 0`` (a
+reference that starts at rest) that is the rest point of the system under the constant input
+``v_r,0`` (``δ = 0, m = −v_r,0``: ``δ̇ = ṁ = 0``), so the run is the response to the input sequence
+extended by ``v_r,j = v_r,0`` for ``j < 0`` (and ``φ = ε = 0``); the uniform bound below takes it so
+(``B ≥ ‖v_r,0‖``). designer.prove.lagtrack counts the ``τφ_0`` part as an initial state as well.
 
 **3. One period exactly.** On ``ξ = (δ, m)`` with the held ``(δ_k, v_r,k, φ_k)`` as constant states,
 the ODE is linear, ``d/dt (ξ, δ_k, v_r, φ) = N (ξ, δ_k, v_r, φ)``; ``e^{Nh}`` gives
@@ -67,6 +68,13 @@ and ``‖e2‖ ≤ E + Δ`` at all times. When ``W > τ a_max`` nothing is certi
 is infinite): the vehicle cannot follow the command's jumps within the model. The certificate
 carries ``E + Δ`` wherever it carried the hold's ``E`` (the error radius ``r̄1 + ‖e2‖`` and
 ``V̄ = ½r̄1² + ½‖e2‖²``).
+
+**6. Followed in time.** ``B`` is the GPS return's jump, but ``v_r,k = 0`` wherever the flag surely
+says no GPS, and ``‖v_r,k‖ ≤ κ1 r̄1(t_k) + ḡ√n`` with the certificate's own ``r̄1`` elsewhere. The
+same sums taken as a convolution over the mission's samples give ``Δ_k`` and ``W_k`` per control
+period (designer.prove.lagtrack, which also proves the loop between ``r̄1`` and ``Δ_k``); the
+certificate uses them where they verify, this uniform ``Δ`` (a valid bound whenever ``V̄ ≤ V_u``)
+otherwise, and the certified NLP a smooth envelope of ``Δ_k`` in ``X_a`` (lagtrack.Envelope).
 """
 
 from __future__ import annotations

@@ -8,6 +8,11 @@ and ``V̄ = ½r1² + ½‖e2‖²``. The bound on ‖e2‖ entering A depends on
 acceleration: a priori from ``design.a_max`` when the mission bounds it, else from a design's own
 reference (the search then re-solves its winner until the design keeps the allowance it was
 solved with, designer.planning.optimise.search).
+
+A lagged vehicle (designer.prove.lag) with ``design.a_max`` set: ``hold_e2`` is the hold's own bound,
+the radius adds the lag's envelope in A (designer.prove.lagtrack.Envelope, decaying with r̄1 through a
+stay with GPS), and ``hold_V`` keeps the uniform ``½(E + Δ)²`` (at the end of a stay in X_u the
+flag may already have turned: the return's jump is not yet behind the agent).
 """
 
 from __future__ import annotations
