@@ -182,3 +182,21 @@ def test_unstable_or_saturated_gives_no_bound():
     delta, W = followed(weak, resp, B, (0.0, 0.0), 0.0, 0.0)
     first = int(np.argmax(W > weak.tau * weak.a_max))
     assert np.all(np.isfinite(delta[:first])) and np.all(np.isinf(delta[first:]))
+
+
+def test_the_nlps_envelope_is_above_the_certificates_delta_through_every_stay_in_x_a(certified):
+    # The envelope's claim against the per-period Δ_k the certificate proved (5 % candidate slack
+    # included): from r̄1 at each certain stretch's start, written as the NLP writes it.
+    m, d, cert = certified
+    a, h = allowance(m), m.simulation.control_period
+    env, dec = a.radius.vehicle, a.decay
+    lag_part = cert.hold.e2 - cert.hold.base
+    g = cert.with_gps
+    starts = np.flatnonzero(np.r_[g[0], ~g[:-1] & g[1:]])
+    ends = np.flatnonzero(np.r_[g[:-1] & ~g[1:], g[-1]])
+    assert starts.size == ends.size >= 3
+    for s0, e0 in zip(starts, ends):
+        r1_in = cert.r1[s0] * math.exp(dec.rate * (h + dec.lag)) + dec.floor
+        ts = cert.t[s0:e0 + 1] - cert.t[s0]
+        k = np.minimum((cert.t[s0:e0 + 1] / h + 1e-9).astype(int), lag_part.size - 1)
+        assert np.all(lag_part[k] <= env(r1_in, ts))
