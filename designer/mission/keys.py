@@ -30,6 +30,8 @@ KEYS = frozenset({
     # sensor, simulation, map, dwell
     "sigma", "rate", "dt", "seed", "settle", "control_rate", "loop", "restarts", "mean", "grid", "band",
     "hyperparameters", "input_noise", "bound", *HYPERPARAMETERS,
+    # vehicle (its a_max is design's word too)
+    "vehicle", "velocity_lag",
 })
 
 #: The unit of every numeric key a sweep may vary or a figure may name (README, "The mission file";

@@ -30,10 +30,11 @@ term enters as a bounded level ``v_r,k``, not through its derivative: no boundar
 order ``τ‖v_r‖``). Without the feed-forward the reference's acceleration would drive δ as
 ``τ/λ(k2)·(a + αv)`` (0.17 m at 10 m/s²); with it, φ's drive cancels to first order in h.
 
-The start ``v(0) = u(0)`` gives ``m(0) = u_0 − ρ_0 = −v_r,0``, which is the rest point of the
-system under the constant input ``v_r,0`` (``δ = 0, m = −v_r,0``: ``δ̇ = ṁ = 0``). So the run is
-the response to the input sequence extended by ``v_r,j = v_r,0`` for ``j < 0`` (and ``φ = ε = 0``):
-no separate transient.
+The start ``v(0) = u(0)`` gives ``m(0) = u_0 − ρ_0 = −v_r,0 + τφ_0``. For ``φ_0 = 0`` (a
+reference that starts at rest) that is the rest point of the system under the constant input
+``v_r,0`` (``δ = 0, m = −v_r,0``: ``δ̇ = ṁ = 0``), so the run is the response to the input sequence
+extended by ``v_r,j = v_r,0`` for ``j < 0`` (and ``φ = ε = 0``); the uniform bound below takes it so
+(``B ≥ ‖v_r,0‖``). designer.prove.lagtrack counts the ``τφ_0`` part as an initial state as well.
 
 **3. One period exactly.** On ``ξ = (δ, m)`` with the held ``(δ_k, v_r,k, φ_k)`` as constant states,
 the ODE is linear, ``d/dt (ξ, δ_k, v_r, φ) = N (ξ, δ_k, v_r, φ)``; ``e^{Nh}`` gives
@@ -67,6 +68,13 @@ and ``‖e2‖ ≤ E + Δ`` at all times. When ``W > τ a_max`` nothing is certi
 is infinite): the vehicle cannot follow the command's jumps within the model. The certificate
 carries ``E + Δ`` wherever it carried the hold's ``E`` (the error radius ``r̄1 + ‖e2‖`` and
 ``V̄ = ½r̄1² + ½‖e2‖²``).
+
+**6. Followed in time.** ``B`` is the GPS return's jump, but ``v_r,k = 0`` wherever the flag surely
+says no GPS, and ``‖v_r,k‖ ≤ κ1 r̄1(t_k) + ḡ√n`` with the certificate's own ``r̄1`` elsewhere. The
+same sums taken as a convolution over the mission's samples give ``Δ_k`` and ``W_k`` per control
+period (designer.prove.lagtrack, which also proves the loop between ``r̄1`` and ``Δ_k``); the
+certificate uses them where they verify, this uniform ``Δ`` (a valid bound whenever ``V̄ ≤ V_u``)
+otherwise, and the certified NLP a smooth envelope of ``Δ_k`` in ``X_a`` (lagtrack.Envelope).
 """
 
 from __future__ import annotations
@@ -143,10 +151,11 @@ class Lag:
         inputs = self.inputs(speed, accel, e2_hold)
         return self.gap.bound(*inputs) + self.level + self.tau * inputs[1]
 
-    def e2(self, speed: float, accel: float, e2_hold: float) -> float:
+    def e2(self, speed: float, accel: float, e2_hold: float, saturation: bool = True) -> float:
         """Δ ≥ ‖δ‖ (m), what the lag adds to the hold's bound on ‖e2‖; infinite when the vehicle's
-        ``a_max`` is below ``W/τ`` (the saturation could bind)."""
-        if self.command_gap(speed, accel, e2_hold) > self.tau * self.a_max:
+        ``a_max`` is below ``W/τ`` (the saturation could bind), unless ``saturation`` is False (the
+        figure the bound would have without the saturation: a starting guess, designer.prove.lagtrack)."""
+        if saturation and self.command_gap(speed, accel, e2_hold) > self.tau * self.a_max:
             return math.inf
         inputs = self.inputs(speed, accel, e2_hold)
         d_s = self.delta.bound(*inputs)
@@ -178,30 +187,39 @@ def period_maps(A: np.ndarray, k2: np.ndarray, tau: float, h: float) -> tuple[np
     return Phi, E[:, 3 * n : 4 * n].copy(), E[:, 4 * n :].copy()
 
 
+def powers(Phi: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """``Φ^i`` for ``i < N``, stacked (shape (N, 2n, 2n)), with ``N`` the first multiple of 256 at
+    which ``q = ‖Φ^N‖ ≤`` :data:`TAIL`, and ``q``; None when Φ is not stable (the powers would not decay)."""
+    if not np.max(np.abs(np.linalg.eigvals(Phi))) < 1.0:
+        return None
+    out, P = [], np.eye(Phi.shape[0])
+    for i in range(MAX_TERMS):
+        if i % 256 == 0 and np.linalg.norm(P, 2) <= TAIL:
+            break
+        out.append(P)
+        P = Phi @ P
+    q = float(np.linalg.norm(P, 2))
+    return (np.array(out), q) if q < 1.0 else None
+
+
+def _norms(M: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(M, 2, axis=(1, 2))
+
+
 def gains(Phi: np.ndarray, inputs: tuple[np.ndarray, np.ndarray, np.ndarray],
           outputs: tuple[np.ndarray, ...]) -> tuple[Gains, ...]:
     """The :class:`Gains` of each output matrix ``X`` for the inputs ``(Γ, K, J)``: the sums of
     ``‖X Φ^i Γ‖``, ``‖X Φ^i K‖`` and ``‖X Φ^i J‖`` over ``i ≥ 0`` (tails bounded); all infinite
     when Φ is not stable."""
-    Gamma, K, J = inputs
-    if not np.max(np.abs(np.linalg.eigvals(Phi))) < 1.0:  # the powers would not decay
+    stacked = powers(Phi)
+    if stacked is None:
         return tuple(Gains(math.inf, math.inf, math.inf) for _ in outputs)
-    powers, P = [], np.eye(Phi.shape[0])
-    for i in range(MAX_TERMS):
-        if i % 256 == 0 and np.linalg.norm(P, 2) <= TAIL:
-            break
-        powers.append(P)
-        P = Phi @ P
-    q = float(np.linalg.norm(P, 2))
-    if not q < 1.0:
-        return tuple(Gains(math.inf, math.inf, math.inf) for _ in outputs)
-    stack = np.array(powers)  # Φ^i, i < N
-    norm = lambda M: np.linalg.norm(M, 2, axis=(1, 2))  # noqa: E731
-    own = [norm(stack @ Y) for Y in (Gamma, K, J)]
+    stack, q = stacked  # Φ^i, i < N
+    own = [_norms(stack @ Y) for Y in inputs]
     tail = q / (1.0 - q)
     out = []
     for X in outputs:
-        g, f, j = (norm(X @ stack @ Y) for Y in (Gamma, K, J))
+        g, f, j = (_norms(X @ stack @ Y) for Y in inputs)
         x = float(np.linalg.norm(X, 2))
         out.append(Gains(float(g.sum() + x * tail * own[0].sum()), float(f.sum() + x * tail * own[1].sum()),
                          float(j.sum() + x * tail * own[2].sum())))
@@ -228,9 +246,16 @@ def lag_constants(mission: Mission) -> Lag | None:
     A, k1, k2 = (np.array(x, float) for x in (mission.A, mission.k1, mission.k2))
     delta, m, gap = _cached(mission.A, mission.k2, vehicle.velocity_lag, h)
     gbar = mission.disturbance.gbar
-    e1 = np.subtract(mission.x0, mission.x_hat0)
-    start = float(np.linalg.norm(k1 @ e1 + gbar * np.sign(e1)))  # v_r,0: the agent starts with GPS
+    start = lag_start(mission)
     level = float(np.linalg.norm(k1, 2)) * math.sqrt(2.0 * mission.V_u) + gbar * math.sqrt(n)
     alpha = float(np.linalg.norm(A, 2))
     return Lag(vehicle.velocity_lag, vehicle.a_max, h, delta, m, gap, max(level, start), alpha,
                math.exp(alpha * h), float(np.linalg.norm(k2, 2)), float(np.linalg.norm(A + k2, 2)))
+
+
+def lag_start(mission: Mission) -> float:
+    """``‖v_r,0‖`` (m/s), the first sample's correction from the mission's initial error (taken as
+    with GPS: without it v_r,0 = 0, which this bounds too)."""
+    e1 = np.subtract(mission.x0, mission.x_hat0)
+    k1 = np.array(mission.k1, float)
+    return float(np.linalg.norm(k1 @ e1 + mission.disturbance.gbar * np.sign(e1)))
