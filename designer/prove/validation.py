@@ -304,7 +304,7 @@ def validate_run(mission: Mission, run: Run, index: int = 0, levels: list[float]
 CERTIFIED_RTOL = 1e-6
 
 
-def _certified_envelope(run: Run, certificate: Certificate) -> tuple[np.ndarray, np.ndarray]:
+def certified_envelope(run: Run, certificate: Certificate) -> tuple[np.ndarray, np.ndarray]:
     """The simulated samples within the certificate's time grid (indices into ``run.t``) and, at
     each, the larger of V̄_c at the two ends of the certificate's step holding it (V̄_c is monotone
     within a step: it either decays or grows)."""
@@ -322,7 +322,7 @@ def certificate_checks(mission: Mission, run: Run, index: int, certificate: Cert
     GPS, the real position is inside X_a (the lemma that lets V̄_c decay there): its margin is the
     least depth of the real position inside X_a on those steps, m.
     """
-    inside, envelope = _certified_envelope(run, certificate)
+    inside, envelope = certified_envelope(run, certificate)
     V = run.V[index][inside]
     excess = V - envelope * (1.0 + CERTIFIED_RTOL)
     worst = int(np.argmax(excess))
@@ -364,6 +364,6 @@ def run_summary(mission: Mission, run: Run, index: int = 0, levels: list[float] 
         "stays": rows,
     }
     if certificate is not None:
-        inside, envelope = _certified_envelope(run, certificate)
+        inside, envelope = certified_envelope(run, certificate)
         summary["max_V_over_certified"] = float(np.max(run.V[index][inside] / envelope))
     return summary

@@ -155,7 +155,7 @@ def simulate(
     # The reference at every step and half step, for the RK4 stages.
     half = np.arange(2 * steps + 1) * (dt / 2)
     xd_half, vd_half = reference(design, mission.path, half)
-    chord = _chords(mission, design, t) if mission.simulation.loop == "digital" else None
+    chord = chords(mission, design, t) if mission.simulation.loop == "digital" else None
     loop = _Loop(mission, disturbance, _draws(mission, seeds, disturbance, signal, steps))
     x = np.tile(np.asarray(mission.x0, float), (K, 1))
     xh = np.tile(np.asarray(mission.x_hat0, float), (K, 1))
@@ -190,7 +190,7 @@ def simulate(
     if loop.lag:
         gap[:, steps] = np.linalg.norm(held[0] - v, axis=1)
 
-    _check_finite(mission, t, V)
+    check_finite(mission, t, V)
     measurements: tuple[Measurements, ...] = ()
     if record:
         measurements = tuple(
@@ -211,7 +211,7 @@ def _draws(mission: Mission, seeds: tuple[int, ...], disturbance: str, signal: n
     return None
 
 
-def _check_finite(mission: Mission, t: np.ndarray, V: np.ndarray) -> None:
+def check_finite(mission: Mission, t: np.ndarray, V: np.ndarray) -> None:
     """Refuse a run that diverged (MissionError naming the first non-finite moment)."""
     if not np.all(np.isfinite(V)):
         k = int(np.argmax(~np.all(np.isfinite(V), axis=0)))
@@ -219,7 +219,7 @@ def _check_finite(mission: Mission, t: np.ndarray, V: np.ndarray) -> None:
                            "lower simulation.dt or the gains")
 
 
-def _chords(mission: Mission, design: Design, t: np.ndarray) -> np.ndarray:
+def chords(mission: Mission, design: Design, t: np.ndarray) -> np.ndarray:
     """The digital loop's feed-forward at each sample ``t_k = k·h``: the reference's mean velocity
     ``(x̄_d(t_k + h) − x̄_d(t_k))/h`` over the coming period, shape (samples + 1, n), state units/s
     (one sample past the last, for the lagged vehicle's ``c_{k+1}``)."""

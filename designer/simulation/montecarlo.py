@@ -22,12 +22,15 @@ from designer.planning.phases import Design
 from designer.prove.certificate import Certificate
 from designer.prove.confidence import CONFIDENCE, upper_bound
 from designer.prove.validation import exit_levels, run_summary, validate_run
-from designer.simulation.loop import simulate
+from designer.prove.batched import Verdicts, verdicts
+from designer.simulation.batch import Traces, batch_size, traces
+from designer.simulation.loop import plant_steps, simulate
 from designer.simulation.processes import for_validation
 
 #: The worst cases simulated beside the random draws (see designer.simulation.loop.simulate).
 WORST_CASES = ("worst_e1", "outward")
 
+#: Runs per batch of the per-run path (the worst cases, and simulate_batch's callers).
 BATCH = 100
 
 
@@ -195,6 +198,55 @@ def tally_batch(mission: Mission, design: Design, seeds: Sequence[int], disturba
     return tally(simulate_batch(mission, design, seeds, disturbance, levels, claim))
 
 
+def tally_seeds(mission: Mission, design: Design, seeds: Sequence[int], levels: Sequence[float] | None = None,
+                claim: Certificate | None = None) -> Tally:
+    """The random runs ``seeds`` simulated by the batched loop (designer.simulation.batch) and
+    checked together (designer.prove.batched): the :class:`Tally` :func:`tally_batch` gives of
+    them, to rounding, from memory that holds one batch's V, flags and positions, never its states."""
+    levels = exit_levels(mission, design) if levels is None else levels
+    tr = traces(mission, design, seeds)
+    return tally_verdicts(mission, tr, verdicts(mission, design, tr, levels, claim))
+
+
+def _failures_of(mission: Mission, tr: Traces, v: Verdicts, index: int) -> list[dict]:
+    """The failed checks of run ``index``, each {check, time, margin} (as :func:`simulate_batch`)."""
+    summary = {"stays": v.stays.of(index)}
+    return [{"check": v.names[c], "time": _failure_time(v.names[c], mission, tr, index, summary),
+             "margin": float(v.margin[c, index])} for c in np.nonzero(~v.passed[:, index])[0]]
+
+
+def _least_stay(v: Verdicts, outside: bool, seeds: np.ndarray) -> tuple:
+    """(count, violations, (least margin, seed) or None) of the stays in X_u (``outside``) or X_a."""
+    mine = v.stays.outside == outside
+    margin, seed = v.stays.margin[mine], seeds[v.stays.run[mine]]
+    if not margin.size:
+        return 0, 0, None
+    i = np.lexsort((seed, margin))[0]  # the least margin, on a tie the lowest seed
+    return int(margin.size), int(np.count_nonzero(~v.stays.passed[mine])), (float(margin[i]), int(seed[i]))
+
+
+def tally_verdicts(mission: Mission, tr: Traces, v: Verdicts) -> Tally:
+    """The :class:`Tally` of the random runs ``tr`` with their checks ``v``."""
+    seeds = np.asarray(tr.seeds)
+    ratios = v.max_V / mission.V_u
+    ok = v.passed.all(axis=0)
+    k = int(np.lexsort((seeds, -ratios))[0])  # the largest ratio, on a tie the lowest seed
+    bins = np.clip(np.searchsorted(RATIO_EDGES, ratios, side="right") - 1, 0, RATIO_EDGES.size - 2)
+    failures = [{**f, "seed": int(seeds[i]), "disturbance": "random"}
+                for i in np.nonzero(~ok)[0][:FAILURES_KEPT] for f in _failures_of(mission, tr, v, int(i))]
+    return Tally(
+        runs=len(seeds), passed=int(ok.sum()), worst=(float(ratios[k]), int(seeds[k])),
+        ratio_sum=sum((Fraction(float(x)) for x in ratios), Fraction(0)),
+        histogram=np.bincount(bins, minlength=RATIO_EDGES.size - 1),
+        stays_u=_least_stay(v, True, seeds), stays_a=_least_stay(v, False, seeds),
+        flickers=(int(v.flickers.sum()), int(v.flickers.max())),
+        coverage=float(v.margin[v.names.index("path_covered")].min()),
+        failures=tuple(failures[:FAILURES_KEPT]), failure_count=int((~v.passed).sum()),
+        worst_stays=tuple(v.stays.of(k)),
+        check_failures=tuple((name, int((~v.passed[c]).sum())) for c, name in enumerate(v.names)),
+    )
+
+
 def percentile(t: Tally, q: float) -> float:
     """An upper bound (within 1.2 %) on the ``q``-th percentile of the runs' max V/V_u: the upper
     edge of the :data:`RATIO_EDGES` bin holding it, or the largest run's where that is lower (no
@@ -233,7 +285,7 @@ def campaign(
     seeds: Sequence[int],
     *,
     pool: Pool | None = None,
-    batch: int = BATCH,
+    batch: int | None = None,
     progress: Callable[[int, int], None] | None = None,
     assessment=None,
     confidence: float = CONFIDENCE,
@@ -241,8 +293,9 @@ def campaign(
 ) -> Campaign:
     """Simulate the random runs ``seeds`` and the worst cases, and check each.
 
-    Every batch of ``batch`` seeds is one task of ``pool`` (default: this process); its summary is
-    merged into the campaign's in seed order, so the result is the same whichever worker ran which
+    Every batch of ``batch`` seeds (default: as many as designer.simulation.batch.BATCH_MEMORY
+    holds) is one task of ``pool`` (default: this process), simulated by the batched loop
+    (:func:`tally_seeds`); its summary is merged into the campaign's in seed order, so the result is the same whichever worker ran which
     batch and in what order, and the memory held does not grow with ``len(seeds)``.
 
     seeds : a sequence of int (a ``range`` costs no memory)
@@ -260,11 +313,12 @@ def campaign(
     levels, claim = assessment.exit_levels, assessment.claim
     # The worst cases first, so that a campaign stopped early (``target``) still has them.
     tasks = [(mission, design, [mission.simulation.seed], case, levels, claim) for case in WORST_CASES]
+    batch = batch or batch_size(mission, plant_steps(mission, design))
     tasks += [(mission, design, seeds[i : i + batch], "random", levels, claim) for i in range(0, len(seeds), batch)]
     total, done = len(seeds) + len(WORST_CASES), 0
     random_part, ready, next_batch, enough = None, {}, len(WORST_CASES), False
     cases: dict[str, Tally] = {}
-    for i, result, error in pool.imap(tally_batch, tasks):
+    for i, result, error in pool.imap(_task, tasks):
         if error is not None:
             raise ClusterError(f"validation batch {i} ({len(tasks[i][2])} runs from seed {tasks[i][2][0]}) not run: {error}")
         done += result.runs
@@ -286,6 +340,14 @@ def campaign(
             break
     ordered = ({"random": random_part} if random_part is not None else {}) | {case: cases[case] for case in WORST_CASES}
     return Campaign(ordered, assessment.certified_margin, confidence, mission.disturbance.process.kind)
+
+
+def _task(mission: Mission, design: Design, seeds: Sequence[int], disturbance: str, levels, claim) -> Tally:
+    """One task of a campaign: a batch of random runs by the batched loop (:func:`tally_seeds`), a
+    worst case by the per-run one (:func:`tally_batch`)."""
+    if disturbance == "random":
+        return tally_seeds(mission, design, seeds, levels, claim)
+    return tally_batch(mission, design, seeds, disturbance, levels, claim)
 
 
 def validation_mission(mission: Mission, override: str | None = None) -> Mission:
