@@ -14,7 +14,7 @@ from designer.planning.heuristic import heuristic_design
 from designer.simulation.loop import simulate
 from designer.prove.confidence import upper_bound
 from designer.simulation.montecarlo import (
-    RATIO_EDGES, campaign, merge, percentile, report, simulate_batch, tally, validation_mission,
+    RATIO_EDGES, campaign, merge, percentile, report, simulate_batch, tally, tally_seeds, validation_mission,
 )
 from factories import mission, paper_dict, with_overrides
 
@@ -243,3 +243,28 @@ def test_a_design_called_certified_passes_the_held_certificate(dt):
     m = mission(simulation__dt=dt)
     d = make_design(m)
     assert d.certified and certify(m, d).certified
+
+
+def test_the_batched_tally_equals_the_per_run_tally():
+    # tally_seeds (the batched loop and checks) against tally(simulate_batch) (a run at a time):
+    # the same counts, worst seed, stays and failures; the floats to rounding.
+    m = validation_mission(mission(design__kind="heuristic", simulation__dt=0.005))
+    d = heuristic_design(m)
+    seeds = list(range(6))
+    mine, theirs = tally_seeds(m, d, seeds), tally(simulate_batch(m, d, seeds, "random"))
+    assert theirs.passed < theirs.runs  # the heuristic's early exits: failures to compare
+    for name in ("runs", "passed", "failure_count", "check_failures"):
+        assert getattr(mine, name) == getattr(theirs, name), name
+    assert mine.worst[1] == theirs.worst[1] and mine.worst[0] == pytest.approx(theirs.worst[0], abs=1e-12)
+    assert float(mine.ratio_sum) == pytest.approx(float(theirs.ratio_sum), rel=1e-12)
+    np.testing.assert_array_equal(mine.histogram, theirs.histogram)
+    for name in ("stays_u", "stays_a"):
+        a, b = getattr(mine, name), getattr(theirs, name)
+        assert a[:2] == b[:2] and a[2][1] == b[2][1] and a[2][0] == pytest.approx(b[2][0], abs=1e-9)
+    assert mine.flickers == theirs.flickers and mine.coverage == pytest.approx(theirs.coverage, abs=1e-12)
+    assert [(f["check"], f["seed"]) for f in mine.failures] == [(f["check"], f["seed"]) for f in theirs.failures]
+    for a, b in zip(mine.failures, theirs.failures):
+        assert a == pytest.approx(b, abs=1e-9, nan_ok=True)
+    assert len(mine.worst_stays) == len(theirs.worst_stays)
+    for a, b in zip(mine.worst_stays, theirs.worst_stays):
+        assert a == pytest.approx(b, abs=1e-9)
