@@ -28,7 +28,7 @@ def _agree(m, seeds=SEEDS):
         np.testing.assert_array_equal(batch.t, one.t)
         np.testing.assert_allclose(batch.V[i], one.V[0], rtol=0, atol=CLOSE)
         np.testing.assert_array_equal(batch.gps[i], one.gps[0])
-        np.testing.assert_allclose(batch.position[:, i], one.x[0, :, : m.p], rtol=0, atol=CLOSE)
+        np.testing.assert_allclose(batch.position[:, :, i], one.x[0, :, : m.p], rtol=0, atol=CLOSE)
     return batch
 
 
@@ -56,7 +56,7 @@ def test_the_lagged_vehicle_and_the_continuous_loop_are_batched_bit_for_bit():
         d = heuristic_design(m)
         batch, one = traces(m, d, [5, 6]), simulate(m, d, [6])
         np.testing.assert_array_equal(batch.V[1], one.V[0])
-        np.testing.assert_array_equal(batch.position[:, 1], one.x[0, :, : m.p])
+        np.testing.assert_array_equal(batch.position[:, :, 1], one.x[0, :, : m.p])
 
 
 def test_a_run_does_not_depend_on_its_batch():
@@ -64,7 +64,7 @@ def test_a_run_does_not_depend_on_its_batch():
     d = heuristic_design(m)
     alone, together = traces(m, d, [7]), traces(m, d, [2, 7, 9])
     np.testing.assert_array_equal(alone.V[0], together.V[1])
-    np.testing.assert_array_equal(alone.position[:, 0], together.position[:, 1])
+    np.testing.assert_array_equal(alone.position[:, :, 0], together.position[:, :, 1])
 
 
 def test_rk4_maps_are_one_rk4_step_of_the_held_linear_system():

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
 from designer.planning.heuristic import heuristic_design
 from designer.prove.assessment import assess
-from designer.prove.batched import merged_stays, farthest_path_point, verdicts
+from designer.prove.batched import coverage_margins, farthest_path_point, merged_stays, verdicts
 from designer.prove.validation import run_summary, stays, validate_run
 from designer.simulation.batch import Traces, traces
 from designer.simulation.loop import simulate
@@ -92,10 +94,27 @@ def test_the_farthest_path_point_is_the_nearest_neighbours_farthest():
     m = mission(simulation__dt=0.005)
     d = heuristic_design(m)
     tr = traces(m, d, [0, 1, 2])
-    shift = np.array([0.0, 0.3, -0.6])[None, :, None] * np.sin(tr.t)[:, None, None]
+    shift = np.array([0.0, 0.3, -0.6])[None, None, :] * np.sin(tr.t)[:, None, None]
     moved = Traces(tr.t, tr.V, tr.gps, tr.position + shift, tr.seeds)
     got = farthest_path_point(m, d, moved)
     samples = m.path.samples(1000)
     for i in range(3):
-        dist, _ = cKDTree(moved.position[:, i]).query(samples)
+        dist, _ = cKDTree(moved.position[:, :, i]).query(samples)
         assert got[i] == pytest.approx(dist.max(), abs=1e-12)
+
+
+def test_the_campaigns_coverage_keeps_the_verdicts_and_the_least_margin_exact():
+    # exact=False: every other run's margin a lower bound; the batch's least margin, its run and
+    # every verdict as the exact computation gives them, also when some runs fail.
+    m = mission(simulation__dt=0.005)
+    d = heuristic_design(m)
+    tr = traces(m, d, list(range(8)))
+    exact, cheap = coverage_margins(m, d, tr), coverage_margins(m, d, tr, exact=False)
+    assert np.all(cheap <= exact + 1e-15)
+    assert cheap.min() == exact.min() == cheap[np.argmin(exact)]
+    far = 2 * np.sqrt(m.V_u) - exact
+    tight = replace(m, V_u=float(np.median(far) / 2) ** 2)  # 2√V_u the median farthest distance: half the runs fail
+    exact, cheap = coverage_margins(tight, d, tr), coverage_margins(tight, d, tr, exact=False)
+    assert np.array_equal(exact >= -1e-7, cheap >= -1e-7) and not np.all(exact >= -1e-7)
+    failing = exact < -1e-7
+    np.testing.assert_array_equal(cheap[failing], exact[failing])

@@ -90,11 +90,16 @@ class Verdicts:
     stays: StayRows
 
 
-def verdicts(mission: Mission, design: Design, traces: Traces, levels, claim: Certificate | None) -> Verdicts:
-    """validate_run's checks of every run of ``traces`` (``levels``, ``claim`` as it takes them)."""
+def verdicts(mission: Mission, design: Design, traces: Traces, levels, claim: Certificate | None,
+             exact: bool = True) -> Verdicts:
+    """validate_run's checks of every run of ``traces`` (``levels``, ``claim`` as it takes them).
+
+    exact : False: path_covered's margin is exact only for the batch's least and for every failing
+        run, a lower bound for the others (:func:`farthest_path_point`); every verdict is exact
+    """
     t, V = traces.t, traces.V
     K = V.shape[0]
-    merged, flickers = _merged_stays(t, traces.gps)
+    merged, flickers = merged_stays(t, traces.gps)
     rows = _rows(mission, t, V, merged, levels, claim is not None)
     # The first exit: the start of each run's first merged stay in X_u (step 0 when there is none).
     outside = ~merged[1]
@@ -113,7 +118,7 @@ def verdicts(mission: Mission, design: Design, traces: Traces, levels, claim: Ce
             names.append(name)
             passed.append(ok)
             margin.append(m)
-    covered = 2.0 * math.sqrt(mission.V_u) - farthest_path_point(mission, design, traces)
+    covered = coverage_margins(mission, design, traces, exact)
     names.append("path_covered")
     passed.append(covered >= -TOL)
     margin.append(covered)
@@ -134,7 +139,7 @@ def _least(K: int, runs: np.ndarray, values: np.ndarray) -> np.ndarray:
     return np.where(np.isinf(out) & (np.bincount(runs, minlength=K) == 0), 0.0, out)
 
 
-def _merged_stays(t: np.ndarray, gps: np.ndarray):
+def merged_stays(t: np.ndarray, gps: np.ndarray):
     """Every run's stays merged across flickers, as validation.stays splits one run.
 
     Returns ``((run, with_gps, start, end), flickers)``: arrays with a row per merged stay
@@ -214,29 +219,87 @@ def _where_certain(mission: Mission, traces: Traces, claim: Certificate) -> tupl
     K = traces.V.shape[0]
     if not sure.size:
         return np.ones(K, bool), np.zeros(K)
-    pos = traces.position[sure]
-    least = (-mission.gps.signed_distance(pos.reshape(-1, mission.p))).reshape(sure.size, K).min(axis=0)
+    pos = traces.position[sure].transpose(0, 2, 1).reshape(-1, mission.p)
+    least = (-mission.gps.signed_distance(pos)).reshape(sure.size, K).min(axis=0)
     return least >= -TOL, least
 
 
-def farthest_path_point(mission: Mission, design: Design, traces: Traces) -> np.ndarray:
-    """Per run, the distance of the path sample farthest from its real trajectory, m, shape (K,):
-    ``max_s min_k ‖x(t_k) − s‖`` over :data:`PATH_SAMPLES` path samples (module docstring)."""
+def _candidates(mission: Mission, design: Design, traces: Traces) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The path samples (shape (m, p)) and the (sample, step) pairs at which a run's trajectory
+    can be nearest to each sample (module docstring), grouped by sample: ``(samples, j, k)``."""
     samples = mission.path.samples(PATH_SAMPLES)
     ref = reference(design, mission.path, traces.t)[0][:, : mission.p]
     pos = traces.position
-    reach = np.sqrt(((pos - ref[:, None, :]) ** 2).sum(axis=2)).max(axis=1)  # r_k, shape (N+1,)
+    reach = np.sqrt(sum((pos[:, c] - ref[:, c, None]) ** 2 for c in range(mission.p)).max(axis=1))  # r_k
     pairs_j, pairs_k = [], []
-    for j, s in enumerate(samples):
-        d = np.sqrt(((ref - s) ** 2).sum(axis=1))
+    for lo in range(0, len(samples), SAMPLES_AT_ONCE):
+        s = samples[lo : lo + SAMPLES_AT_ONCE]
+        d = np.sqrt(sum((ref[None, :, c] - s[:, c, None]) ** 2 for c in range(mission.p)))  # (samples, steps)
         # The slack covers the rounding of d and r_k (far below any margin that matters).
-        k = np.nonzero(d - reach <= (d + reach).min() + 1e-9)[0]
-        pairs_j.append(np.full(k.size, j))
+        j, k = np.nonzero(d - reach <= (d + reach).min(axis=1, keepdims=True) + 1e-9)
+        pairs_j.append(j + lo)
         pairs_k.append(k)
-    jj, kk = np.concatenate(pairs_j), np.concatenate(pairs_k)
-    nearest = np.full((len(samples), pos.shape[1]), np.inf)  # squared, per sample and run
+    return samples, np.concatenate(pairs_j), np.concatenate(pairs_k)
+
+
+def _nearest(samples: np.ndarray, jj: np.ndarray, kk: np.ndarray, position: np.ndarray) -> np.ndarray:
+    """Per path sample and run, the least squared distance to the positions at the pairs'
+    steps, shape (m, K) (inf for a sample without pairs): ``min_k Σ_c (x_c(t_k) − s_c)²``."""
+    K = position.shape[2]
+    nearest = np.full((len(samples), K), np.inf)
     for lo in range(0, jj.size, PAIRS_AT_ONCE):
         j, k = jj[lo : lo + PAIRS_AT_ONCE], kk[lo : lo + PAIRS_AT_ONCE]
-        sq = ((pos[k] - samples[j][:, None, :]) ** 2).sum(axis=2)
-        np.minimum.at(nearest, j, sq)
-    return np.sqrt(nearest.max(axis=0))
+        sq = sum((position[k, c] - samples[j, c, None]) ** 2 for c in range(samples.shape[1]))
+        first = np.nonzero(np.diff(j, prepend=-1))[0]  # the pairs are grouped by sample
+        np.minimum.at(nearest, j[first], np.minimum.reduceat(sq, first, axis=0))
+    return nearest
+
+
+#: Candidate steps of which :func:`farthest_path_point` measures one in this many for its bounds.
+STRIDE = 16
+#: Path samples whose distances to the reference are computed together.
+SAMPLES_AT_ONCE = 50
+
+
+def farthest_path_point(mission: Mission, design: Design, traces: Traces, exact: bool = True) -> np.ndarray:
+    """Per run, the distance of the path sample farthest from its real trajectory, m, shape (K,):
+    ``max_s min_k ‖x(t_k) − s‖`` over :data:`PATH_SAMPLES` path samples (module docstring).
+
+    exact : False: exact for the batch's farthest run and for every run whose bound exceeds
+        2√V_u (its verdict needs it); for the others an upper bound, at most the batch's largest.
+        The verdicts and the batch's least margin are then exactly the exact computation's, for a
+        fraction of its cost: a sample's distance measured at every :data:`STRIDE`-th candidate
+        step is an upper bound, and only the (sample, run) whose bound exceeds the farthest exact
+        distance found are measured at every candidate.
+    """
+    samples, jj, kk = _candidates(mission, design, traces)
+    pos = traces.position
+    if exact:
+        return np.sqrt(_nearest(samples, jj, kk, pos).max(axis=0))
+    keep = (np.arange(jj.size) - np.searchsorted(jj, jj)) % STRIDE == 0
+    upper = _nearest(samples, jj[keep], kk[keep], pos)  # squared, ≥ the exact, shape (m, K)
+    j, r = np.unravel_index(int(np.argmax(upper)), upper.shape)
+    low = _nearest(samples, *_of(jj, kk, [j]), pos[:, :, [r]])[j, 0]  # the batch's farthest is at least this
+    rows, runs = np.nonzero(upper > low)
+    rows, runs = np.unique(np.append(rows, j)), np.unique(np.append(runs, r))
+    part = _nearest(samples, *_of(jj, kk, rows), pos[:, :, runs])[rows].max(axis=0)
+    worst = float(part.max())
+    far = np.minimum(upper.max(axis=0), worst)
+    far[runs[int(np.argmax(part))]] = worst
+    tol = (2.0 * math.sqrt(mission.V_u) + TOL) ** 2
+    unsure = np.nonzero(far > tol)[0]  # may fail: measured in full
+    if unsure.size:
+        far[unsure] = _nearest(samples, jj, kk, pos[:, :, unsure]).max(axis=0)
+    return np.sqrt(far)
+
+
+def _of(jj: np.ndarray, kk: np.ndarray, chosen) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs of the samples ``chosen``."""
+    mine = np.isin(jj, chosen)
+    return jj[mine], kk[mine]
+
+
+def coverage_margins(mission: Mission, design: Design, traces: Traces, exact: bool = True) -> np.ndarray:
+    """path_covered's margin of every run, ``2√V_u −`` :func:`farthest_path_point`, m, shape (K,)
+    (with ``exact`` False, a lower bound but for the batch's least and every failing run's)."""
+    return 2.0 * math.sqrt(mission.V_u) - farthest_path_point(mission, design, traces, exact)

@@ -55,8 +55,8 @@ class Traces:
     t : ndarray, shape (N+1,), s
     V : ndarray, shape (K, N+1), the Lyapunov function ½‖e1‖² + ½‖e2‖², m²
     gps : ndarray of bool, shape (K, N+1), whether the true position is in X_a
-    position : ndarray, shape (N+1, K, p), m, the true position (time first, so that the
-        positions at a set of steps are one gather)
+    position : ndarray, shape (N+1, p, K), m, the true position (time first, so that the
+        positions at a set of steps are one gather; runs last, as the loop holds them)
     seeds : tuple of int, one per run
     """
 
@@ -102,7 +102,7 @@ def traces(mission: Mission, design: Design, seeds: Sequence[int]) -> Traces:
     seeds = tuple(int(s) for s in seeds)
     if _fallback(mission):
         run = simulate(mission, design, seeds, disturbance="random")
-        position = np.ascontiguousarray(run.x[:, :, : mission.p].transpose(1, 0, 2))
+        position = np.ascontiguousarray(run.x[:, :, : mission.p].transpose(1, 2, 0))
         return Traces(run.t, run.V, run.gps, position, run.seeds)
     steps = checked_steps(mission, design, 1, record=False)
     t = np.arange(steps + 1) * mission.simulation.dt
@@ -178,13 +178,13 @@ def _digital(mission: Mission, design: Design, seeds: tuple[int, ...], steps: in
     Qg = draws(mission, seeds, steps, Q)
     x = np.repeat(np.asarray(mission.x0, float)[:, None], K, axis=1)
     V, gps = np.empty((K, steps + 1)), np.empty((K, steps + 1), bool)
-    position = np.empty((steps + 1, K, p))
+    position = np.empty((steps + 1, p, K))
     for k in range(steps + 1):
         on = region.contains(x[:p].T)
         e1 = x - xh[k][:, None]
         V[:, k] = 0.5 * ((e1 * e1).sum(axis=0) + e2_sq[k])
         gps[:, k] = on
-        position[k] = x[:p].T
+        position[k] = x[:p]
         if k == steps:
             break
         if k % every == 0:  # a sample: read GPS, compute and hold v_r and u

@@ -205,7 +205,8 @@ def tally_seeds(mission: Mission, design: Design, seeds: Sequence[int], levels: 
     them, to rounding, from memory that holds one batch's V, flags and positions, never its states."""
     levels = exit_levels(mission, design) if levels is None else levels
     tr = traces(mission, design, seeds)
-    return tally_verdicts(mission, tr, verdicts(mission, design, tr, levels, claim))
+    # Only the batch's least coverage margin and the failing runs' are read: exact=False.
+    return tally_verdicts(mission, tr, verdicts(mission, design, tr, levels, claim, exact=False))
 
 
 def _failures_of(mission: Mission, tr: Traces, v: Verdicts, index: int) -> list[dict]:
