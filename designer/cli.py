@@ -185,8 +185,9 @@ def cmd_validate(args) -> int:
     from designer.cluster import open_pool
     from designer.pipeline import assessed_design, validate
     from designer.report.files import write_validation
-    from designer.simulation.loop import memory_needed, plant_steps
-    from designer.simulation.montecarlo import BATCH, WORST_CASES, bound_line, print_progress, validation_mission
+    from designer.simulation.batch import BATCH_MEMORY
+    from designer.simulation.loop import plant_steps
+    from designer.simulation.montecarlo import WORST_CASES, bound_line, print_progress, validation_mission
 
     if not 1 <= args.jobs <= MAX_JOBS:
         raise ArgumentError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
@@ -200,15 +201,15 @@ def cmd_validate(args) -> int:
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
     runs, budget = len(seeds) + len(WORST_CASES), args.budget if args.falsify else 0
-    campaign_work(mission.source, runs, settle_steps(mission), budget)  # before the design
+    campaign_work(mission.source, runs, settle_steps(mission), budget, kind="validate")  # before the design
     assessment = assessed_design(mission, args.design, certify_any=True)
     design = assessment.design
     steps = plant_steps(mission, design)
-    seconds = campaign_work(mission.source, runs, steps, budget)
+    seconds = campaign_work(mission.source, runs, steps, budget, kind="validate")
     log.info(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
              f"{args.seeds} random runs ({mission.disturbance.process.kind}) and the worst cases (about {duration(seconds)} on one core)")
     meter = Meter("validation", runs, "runs", seconds if not _silent() else 0.0)
-    with open_pool(args.jobs, args.scheduler, task_bytes=memory_needed(steps, BATCH, mission.n, record=False)) as pool:
+    with open_pool(args.jobs, args.scheduler, task_bytes=BATCH_MEMORY) as pool:
         proof = validate(assessment, seeds, pool=pool, budget=args.budget if args.falsify else None,
                          progress=None if _silent() else lambda done, total: (print_progress(done, total), meter.update(done)),
                          space=args.space, directions=args.directions, confidence=args.confidence, target=args.target)

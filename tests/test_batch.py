@@ -101,8 +101,6 @@ def test_the_draws_are_each_seeds_own_process_in_step_order():
     for i in (0, 63, 64, 69):
         one = sample(d.process, d.low, d.high, m.n, steps, m.simulation.dt, np.random.default_rng([seeds[i], 0]))
         np.testing.assert_array_equal(g[:, :, i], one)
-    M = np.diag([1.0, 2.0, -1.0])
-    np.testing.assert_allclose(draws(m, seeds, steps, M), np.matmul(M, g), rtol=1e-15)
     assert g.min() >= d.low and g.max() <= d.high
 
 

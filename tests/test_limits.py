@@ -111,3 +111,16 @@ def test_the_readme_states_the_work_table():
     text = (ROOT / "README.md").read_text()
     for kind, work in WORK.items():
         assert f"| {kind} | {work.unit} | {work.most:.3g} |" in text, kind
+
+
+def test_validate_admits_a_million_runs_of_the_papers_design_and_refuses_ten_million():
+    # The batched loop's work (issue 25): 10⁶ seeds and the two worst cases of paper.yaml's design
+    # (6751 plant steps) are admitted with their estimate; 10⁷ are refused with it.
+    from designer.mission.limits import WORK, campaign_work
+
+    seconds = campaign_work("paper.yaml", 1_000_002, 6751, kind="validate")
+    assert seconds == pytest.approx(1_000_002 * 6751 / WORK["validate"].per_second)
+    with pytest.raises(MissionError, match=r"10000002 runs × 6751 plant steps = 6\.75e\+10 run-steps .*lower --seeds"):
+        campaign_work("paper.yaml", 10_000_002, 6751, kind="validate")
+    with pytest.raises(MissionError, match="designer allows 2e"):  # the per-run loop's campaigns keep their limit
+        campaign_work("paper.yaml", 1_000_002, 6751)

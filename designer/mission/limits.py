@@ -91,12 +91,15 @@ class Work:
 #: "Limits"), with the speed of one core: one run's plant steps (0.17 ms a step of one run alone;
 #: 1,400 steps/s measured on the busy 2-core CI machine), the runs of a campaign (validate,
 #: sweep --validate: 100 runs vectorised, 95,000 run-steps/s on the busy machine), the
-#: falsification's (its runs are vectorised as a campaign's), the runs of ``map --seeds`` (each
+#: falsification's (its runs are vectorised as a campaign's), the random runs of ``validate`` in
+#: the batched loop (designer.simulation.batch: 1.6 million run-steps a CPU-second measured on
+#: the 2-core machine at load 14; 10⁶ runs of paper.yaml's design are 6.8e9), the runs of ``map --seeds`` (each
 #: simulated and mapped: about 0.4 s on paper.yaml) and a sweep's rows (a heuristic row of
 #: paper.yaml in 2–10 s; the optimised design's take longer).
 WORK = {
     "run": Work("plant steps", 5_000_000, 6_000.0, "raise simulation.dt or lower simulation.settle"),
     "campaign": Work("run-steps (runs × plant steps)", 2e9, 100_000.0, "lower --seeds (or raise simulation.dt)"),
+    "validate": Work("run-steps (runs × plant steps)", 8e9, 1_500_000.0, "lower --seeds (or raise simulation.dt)"),
     "falsify": Work("run-steps (budget × plant steps)", 2e9, 100_000.0, "lower --budget (or raise simulation.dt)"),
     "map": Work("mapped runs", 100_000, 2.5, "lower --seeds"),
     "sweep": Work("rows (points × designs)", 100_000, 0.2, "narrow the --vary ranges or coarsen their steps"),
@@ -146,11 +149,14 @@ def folder_name(name: Any) -> str | None:
     return None
 
 
-def campaign_work(where: str, runs: int, steps: int, budget: int = 0) -> float:
+def campaign_work(where: str, runs: int, steps: int, budget: int = 0, kind: str = "campaign") -> float:
     """The estimated seconds of ``runs`` runs of ``steps`` plant steps each and a falsification of
     ``budget`` runs, refused beyond :data:`WORK` by :func:`check_work` (a command checks first
-    with the least steps the settling alone takes, before its design is made, then with the design's)."""
-    seconds = check_work(where, "campaign", runs * steps, f"{runs} runs × {steps} plant steps")
+    with the least steps the settling alone takes, before its design is made, then with the design's).
+
+    kind : the runs' work in :data:`WORK`: "campaign", or "validate" (the batched loop)
+    """
+    seconds = check_work(where, kind, runs * steps, f"{runs} runs × {steps} plant steps")
     if budget:
         seconds += check_work(where, "falsify", budget * steps, f"--budget {budget} runs × {steps} plant steps")
     return seconds

@@ -116,17 +116,16 @@ def traces(mission: Mission, design: Design, seeds: Sequence[int]) -> Traces:
 DRAW_GROUP = 64
 
 
-def draws(mission: Mission, seeds: tuple[int, ...], steps: int, matrix: np.ndarray | None = None) -> np.ndarray:
+def draws(mission: Mission, seeds: tuple[int, ...], steps: int) -> np.ndarray:
     """The disturbance of every step of every run, shape (steps, n, K), each run from its own
-    generator ``(seed, 0)`` (designer.simulation.processes.sample, as the single run draws it);
-    with ``matrix`` (shape (n, n)), ``matrix @ g`` instead of g."""
+    generator ``(seed, 0)`` (designer.simulation.processes.sample, as the single run draws it)."""
     d, n = mission.disturbance, mission.n
     out = np.empty((steps, n, len(seeds)))
     for start in range(0, len(seeds), DRAW_GROUP):
         group = seeds[start : start + DRAW_GROUP]
-        block = np.stack([sample(d.process, d.low, d.high, n, steps, mission.simulation.dt, np.random.default_rng([s, 0]))
-                          for s in group]).transpose(1, 2, 0)
-        out[:, :, start : start + len(group)] = block if matrix is None else np.matmul(matrix, block)
+        out[:, :, start : start + len(group)] = np.stack([
+            sample(d.process, d.low, d.high, n, steps, mission.simulation.dt, np.random.default_rng([s, 0]))
+            for s in group]).transpose(1, 2, 0)
     return out
 
 
@@ -174,8 +173,7 @@ def _digital(mission: Mission, design: Design, seeds: tuple[int, ...], steps: in
     xh, drive_h = estimates(mission, design, t, chords(mission, design, t), P, Q)
     e2 = xh - reference(design, mission.path, t)[0]
     e2_sq = (e2 * e2).sum(axis=1)
-    # Q g of every step and run: u + g = (u + v_r) − v_r + g.
-    Qg = draws(mission, seeds, steps, Q)
+    g = draws(mission, seeds, steps)
     x = np.repeat(np.asarray(mission.x0, float)[:, None], K, axis=1)
     V, gps = np.empty((K, steps + 1)), np.empty((K, steps + 1), bool)
     position = np.empty((steps + 1, p, K))
@@ -189,5 +187,5 @@ def _digital(mission: Mission, design: Design, seeds: tuple[int, ...], steps: in
             break
         if k % every == 0:  # a sample: read GPS, compute and hold v_r and u
             drive = drive_h[k][:, None] - Q @ (on * (k1 @ e1 + gbar * np.sign(e1)))
-        x = P @ x + (drive + Qg[k])
+        x = P @ x + (drive + Q @ g[k])  # Q (u + g) = Q (u + v_r) − Q v_r + Q g
     return V, gps, position
