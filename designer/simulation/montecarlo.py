@@ -1,7 +1,10 @@
 """Proof under disturbance: many random runs and the worst cases, each checked like a single run.
 
-Runs are simulated in batches (vectorised across the runs of a batch); the batches are tasks of a
-:class:`designer.cluster.Pool`, in this process or on a Dask cluster. Every run draws its
+Random runs are simulated in batches by the batched loop (designer.simulation.batch, vectorised
+across the runs of a batch, sized from a memory budget) and checked together
+(designer.prove.batched); the worst cases run the per-run loop (designer.simulation.loop) and
+validate_run. The batches are tasks of a :class:`designer.cluster.Pool`, in this process or on a
+Dask cluster. Every run draws its
 disturbance from its own seed, and a batch returns only the running summary of its runs
 (:class:`Tally`), merged in seed order: the result does not depend on how the runs were split or
 where they ran, and the memory held does not grow with the number of runs.
