@@ -34,8 +34,10 @@ def _agree(m, seeds=SEEDS):
 
 @pytest.mark.parametrize("process", PROCESSES)
 def test_the_batched_loop_equals_the_single_run_under_every_process(process):
-    # The paper's digital loop at 1 ms (one plant step a sample), each process kind and the mixture.
-    _agree(mission(disturbance__process=process, simulation__settle=0.2))
+    # The paper's digital loop (one plant step a sample) under each process kind; validate's
+    # default, the mixture, at the paper's own 1 ms, the others at 2 ms to keep the test short.
+    dt = 0.001 if process == "mixture" else 0.002
+    _agree(mission(disturbance__process=process, simulation__dt=dt, simulation__control_rate=1 / dt, simulation__settle=0.2))
 
 
 def test_the_batched_loop_holds_the_inputs_over_a_control_period():
