@@ -208,10 +208,12 @@ def cmd_validate(args) -> int:
     seconds = campaign_work(mission.source, runs, steps, budget, kind="validate")
     log.info(f"{mission.name}: {design.kind} design, {design.cycles} cycles, {design.mission_time:.3f} s; "
              f"{args.seeds} random runs ({mission.disturbance.process.kind}) and the worst cases (about {duration(seconds)} on one core)")
-    meter = Meter("validation", runs, "runs", seconds if not _silent() else 0.0)
+    # The time left from the random runs' rate: the two worst cases, a run each by the slower per-run
+    # loop, would make it read hours at the start.
+    meter = Meter("validation", args.seeds, "random runs", seconds if not _silent() else 0.0)
     with open_pool(args.jobs, args.scheduler, task_bytes=BATCH_MEMORY) as pool:
         proof = validate(assessment, seeds, pool=pool, budget=args.budget if args.falsify else None,
-                         progress=None if _silent() else lambda done, total: (print_progress(done, total), meter.update(done)),
+                         progress=None if _silent() else lambda done, total: (print_progress(done, total), meter.update(max(0, done - len(WORST_CASES)))),
                          space=args.space, directions=args.directions, confidence=args.confidence, target=args.target)
         if pool.losses().workers:
             log.warning(f"  {pool.losses()}; every batch completed")

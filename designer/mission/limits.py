@@ -93,13 +93,14 @@ class Work:
 #: sweep --validate: 100 runs vectorised, 95,000 run-steps/s on the busy machine), the
 #: falsification's (its runs are vectorised as a campaign's), the random runs of ``validate`` in
 #: the batched loop (designer.simulation.batch: 1.6 million run-steps a CPU-second measured on
-#: the 2-core machine at load 14; 10⁶ runs of paper.yaml's design are 6.8e9), the runs of ``map --seeds`` (each
+#: the 2-core machine at load 14, 600,000 for the whole of ``validate --seeds 2500`` with its
+#: design, worst cases and figures; 10⁶ runs of paper.yaml's design are 6.8e9), the runs of ``map --seeds`` (each
 #: simulated and mapped: about 0.4 s on paper.yaml) and a sweep's rows (a heuristic row of
 #: paper.yaml in 2–10 s; the optimised design's take longer).
 WORK = {
     "run": Work("plant steps", 5_000_000, 6_000.0, "raise simulation.dt or lower simulation.settle"),
     "campaign": Work("run-steps (runs × plant steps)", 2e9, 100_000.0, "lower --seeds (or raise simulation.dt)"),
-    "validate": Work("run-steps (runs × plant steps)", 8e9, 1_500_000.0, "lower --seeds (or raise simulation.dt)"),
+    "validate": Work("run-steps (runs × plant steps)", 8e9, 600_000.0, "lower --seeds (or raise simulation.dt)"),
     "falsify": Work("run-steps (budget × plant steps)", 2e9, 100_000.0, "lower --budget (or raise simulation.dt)"),
     "map": Work("mapped runs", 100_000, 2.5, "lower --seeds"),
     "sweep": Work("rows (points × designs)", 100_000, 0.2, "narrow the --vary ranges or coarsen their steps"),
