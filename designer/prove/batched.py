@@ -11,7 +11,9 @@ The path-coverage check asks, per run, for the path sample farthest from the rea
 The trajectory stays within ``r_k`` of the reference at step ``k`` (``r_k`` the batch's largest
 distance there), so a path sample ``s`` is nearest to the trajectory at a step with
 ``‖x̄_d(k) − s‖ − r_k ≤ min_j (‖x̄_d(j) − s‖ + r_j)`` (triangle inequality): only those candidate
-steps are measured, exactly.
+steps are measured, exactly. A campaign reads only the verdicts, the batch's least margin and the
+failing runs' margins: with ``exact=False`` the other runs' margins are lower bounds, measured at
+fewer steps (:func:`farthest_path_point`).
 """
 
 from __future__ import annotations

@@ -70,7 +70,8 @@ class Traces:
 def bytes_per_run(mission: Mission, steps: int) -> float:
     """Bytes :func:`traces` and the checks hold per run of ``steps`` plant steps: the draws
     (8 n a step), V (8), the flag (1), the position (8 p) and the checks' work arrays (about
-    24 a step: the excess over the certified bound and a mask, measured)."""
+    24 a step: the excess over the certified bound and a mask, estimated; a batch of 1089 runs of
+    paper.yaml peaked at 517 MiB resident with the interpreter's 150 MiB)."""
     n, p = mission.n, mission.p
     fallback = 16 * n if _fallback(mission) else 0  # simulate() keeps x and x̂ too
     return float(steps + 1) * (8 * n + 8 + 1 + 8 * p + 24 + fallback)
