@@ -1,6 +1,12 @@
 """Progress lines on stderr (one per NLP solve, one per bisection step), and the switch that
 silences them (``designer --quiet``; :func:`quiet` in Python). They are also off when the
-``designer`` logger is set above INFO (what ``--quiet`` does to every other message)."""
+``designer`` logger is set above INFO (what ``--quiet`` does to every other message).
+
+Nothing long is silent for more than :data:`HEARTBEAT` s: a :class:`Meter` says how far a counted
+piece of work is, with the time left; a :func:`stage` (a simulation, a map, the figures) says when
+it starts and, from a background thread, how long it has run whenever no line was said for
+:data:`HEARTBEAT` s; a long IPOPT solve says its iterations (designer.planning.optimise.stall).
+"""
 
 from __future__ import annotations
 
@@ -8,10 +14,19 @@ import contextvars
 import logging
 import math
 import sys
+import threading
 import time
 from contextlib import contextmanager
 
 _QUIET: contextvars.ContextVar[bool] = contextvars.ContextVar("designer_quiet", default=False)
+
+#: Seconds without a progress line after which a :func:`stage` says it is still at work (the
+#: promise is 5 s of silence at most; the thread looks four times per period).
+HEARTBEAT = 4.0
+
+#: When the last progress line was said (time.monotonic, s): the heartbeats' reference. One per
+#: process, as stderr is.
+_LAST_SAID = [time.monotonic()]
 
 
 @contextmanager
@@ -28,6 +43,35 @@ def say(line: str) -> None:
     """One progress line on stderr, unless silenced."""
     if not _QUIET.get() and logging.getLogger("designer").isEnabledFor(logging.INFO):
         print(line, file=sys.stderr, flush=True)
+        _LAST_SAID[0] = time.monotonic()
+
+
+def since_said() -> float:
+    """Seconds since the last progress line (or since the module was loaded)."""
+    return time.monotonic() - _LAST_SAID[0]
+
+
+@contextmanager
+def stage(what: str, every: float = HEARTBEAT):
+    """Say that ``what`` starts, then, while the block runs, ``"  what: still at work, 12 s so
+    far"`` whenever no progress line was said for ``every`` s (from a daemon thread that runs in
+    the caller's context, so :func:`quiet` holds in it too). Not for blocks that fork processes.
+    """
+    say(f"{what} …")
+    done, start = threading.Event(), time.monotonic()
+
+    def beat():
+        while not done.wait(every / 4):
+            if since_said() >= every:
+                say(f"  {what}: still at work, {duration(time.monotonic() - start)} so far")
+
+    thread = threading.Thread(target=contextvars.copy_context().run, args=(beat,), daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        done.set()
+        thread.join()
 
 
 class Meter:

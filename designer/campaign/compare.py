@@ -10,6 +10,7 @@ the path its elastic solve covers (designer.planning.optimise.coverage).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Callable, Sequence
 
 from designer.campaign.weights import best_weights
@@ -23,7 +24,7 @@ from designer.planning.feasibility import necessary_bounds, optimiser_bounds
 from designer.planning.heuristic import heuristic_design
 from designer.planning.optimise import coverage
 from designer.planning.phases import Design, InfeasibleDesign
-from designer.progress import say
+from designer.progress import say, stage
 from designer.prove.validation import run_summary, validate_design
 from designer.simulation.loop import Run
 
@@ -31,20 +32,94 @@ def _with_v_max(mission: Mission, v_max: float) -> Mission:
     return mission.replace("design.v_max", float(v_max))
 
 
-def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, tol: float = 1e-3) -> float:
-    """Smallest ``v_max`` (m/s) for which ``kind`` yields a feasible design of ≤ ``max_cycles`` cycles.
+#: The relative width of the least-v_max bracket ``designer compare`` proves (:func:`least_v_max`).
+COMPARE_TOL = 1e-2
 
-    Every other setting as in ``mission``. The speed is bracketed between the necessary bound
-    (designer.planning.feasibility: no design is feasible below it) and a feasible speed (the
-    mission's, doubled until feasible), and the bracket narrowed until it is narrower than ``tol``
-    relative to its upper end; returns the upper end (a feasible value). The heuristic's bracket is
-    bisected. The optimised design's count is pinned at ``max_cycles`` (feasibility grows with the
-    count: an extra cycle with an empty arc is always possible once one round trip is), and each
-    speed's elastic solve says how much of the path that speed covers: the next speed is where
-    the line through the two fastest short speeds reaches the path's length (or, from one, where
-    its coverage scaled with the speed would), probed just above or below so the bracket closes
-    around it; a bisection step wherever that falls outside the bracket. Each solve starts from
-    the last covering design. Prints one progress line per step (designer.progress).
+#: Speeds without a design (each a solve that came out short or failed) after which ``designer
+#: compare``'s least-v_max search of an optimised design stops: near the infeasibility edge each
+#: costs a solve of ``max_cycles`` cycles to its end, and the bracket proved so far is reported.
+HOPELESS_PROBES = 3
+
+
+#: IPOPT's iteration limit for the solves of a least-v_max search (unless the mission sets its own):
+#: a speed whose solve has not covered the path by then counts as one without a design. Near the
+#: edge a start from the neighbouring speed's design converges in tens of iterations; the solves that
+#: wander to IPOPT's 400 are those of speeds far below the last feasible one (the 100 cycles of
+#: problems/paper.yaml at 2.25 m/s from the design of 2.37 m/s: 379 iterations, to come out short).
+PROBE_ITERATIONS = 200
+
+#: The heuristic's tolerance in :func:`compare`: its speeds need no solve, so its bracket is narrowed further.
+HEURISTIC_TOL = 1e-3
+
+
+@dataclass(frozen=True)
+class Bracket:
+    """What a least-v_max search proved.
+
+    feasible : float, m/s, the slowest speed with a feasible design found (NaN: none up to the limit)
+    infeasible : float, m/s, the fastest speed below it where none was found (NaN: none probed; the
+        necessary bound closed the bracket)
+    necessary : float, m/s, the necessary bound (designer.planning.feasibility): no design below it
+    probes : int, the speeds tested; warm : int, the counts solved from a neighbouring speed's design
+    hopeless : bool, whether the search stopped at :data:`HOPELESS_PROBES` speeds without a design
+        before the bracket was narrower than its tolerance
+    """
+
+    feasible: float
+    infeasible: float
+    necessary: float
+    probes: int = 0
+    warm: int = 0
+    hopeless: bool = False
+
+    def line(self) -> str:
+        """The bracket in words: "feasible at 2.41 m/s, no design found at 2.38 m/s; the necessary bound is 2.12 m/s"."""
+        if not math.isfinite(self.feasible):
+            return f"no design found; the necessary bound is {self.necessary:.4g} m/s"
+        below = (f"no design found at {self.infeasible:.4g} m/s" if math.isfinite(self.infeasible)
+                 else "nothing tried below it")
+        return f"feasible at {self.feasible:.4g} m/s, {below}; the necessary bound is {self.necessary:.4g} m/s"
+
+    def row(self) -> dict:
+        """The bracket's record in compare.json (NaN as None)."""
+        def num(x):
+            return x if math.isfinite(x) else None
+
+        return {"feasible": num(self.feasible), "no_design_found": num(self.infeasible), "necessary": self.necessary,
+                "probes": self.probes, "warm_starts": self.warm, "hopeless": self.hopeless}
+
+
+def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, tol: float = 1e-3) -> float:
+    """Smallest ``v_max`` (m/s) for which ``kind`` yields a feasible design of ≤ ``max_cycles``
+    cycles: the upper end of :func:`least_v_max`'s bracket, narrowed to ``tol`` without a bound
+    on the speeds without a design.
+
+    Raises
+    ------
+    InfeasibleDesign
+        As :func:`least_v_max`.
+    """
+    return least_v_max(mission, kind, max_cycles=max_cycles, tol=tol, hopeless=None).feasible
+
+
+def least_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, tol: float = COMPARE_TOL,
+                hopeless: int | None = HOPELESS_PROBES, start: Design | None = None) -> Bracket:
+    """The bracket of the smallest ``v_max`` (m/s) at which ``kind`` yields a feasible design of ≤
+    ``max_cycles`` cycles, every other setting as in ``mission``.
+
+    The speed is bracketed between the necessary bound (designer.planning.feasibility: no design is
+    feasible below it) and a feasible speed: the mission's own when ``start`` (a feasible design of
+    it with ≤ ``max_cycles`` cycles) says so without a solve, else the mission's tested and doubled
+    until feasible. The bracket is narrowed until it is narrower than ``tol`` relative to its upper
+    end, or (optimised designs) until ``hopeless`` speeds came out without a design (None: no such
+    bound). The heuristic's bracket is bisected. The optimised design's count is pinned at
+    ``max_cycles`` (feasibility grows with the count: an extra cycle with an empty arc is always
+    possible once one round trip is), and each speed's elastic solve says how much of the path
+    that speed covers: the next speed is where the line through the two fastest short speeds
+    reaches the path's length (or, from one, where its coverage scaled with the speed would),
+    probed just above or below so the bracket closes around it; a bisection step wherever that
+    falls outside the bracket. Each solve starts from the design of the nearest feasible speed above
+    (slowed to the new v_max). Prints one progress line per step (designer.progress).
 
     Raises
     ------
@@ -56,55 +131,81 @@ def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, to
         raise ValueError(f"kind must be one of {', '.join(DESIGN_KINDS)}, got {kind!r}")
     step = _Speeds(mission, kind, max_cycles)
     hi, top = mission.design.v_max, min(mission.design.v_max * 2.0**10, LIMITS["design.v_max"][1])
-    while not step(hi):
+    known = start is not None and start.feasible and start.cycles <= max_cycles
+    if known:
+        step.warm = start if kind == "optimised" else None
+    while not (known or step(hi)):
         if hi >= top:
             raise InfeasibleDesign(f"{kind} design infeasible with ≤ {max_cycles} cycles for every v_max up to {hi:g} m/s")
         hi = min(2.0 * hi, top)
     bound = optimiser_bounds if kind == "optimised" else necessary_bounds
     if max_cycles <= LIMITS["design.max_cycles"][1]:
-        lo = bound(mission.replace("design.max_cycles", max_cycles)).v_max_capped
+        necessary = bound(mission.replace("design.max_cycles", max_cycles)).v_max_capped
     else:  # more cycles than a mission file may ask for: the bound for any count
-        lo = bound(mission).v_max_any
-    lo = min(lo, hi)
-    last_feasible = True
+        necessary = bound(mission).v_max_any
+    lo, infeasible = min(necessary, hi), math.nan
+    last_feasible, bounded = True, hopeless is not None and kind == "optimised"
     while hi - lo > tol * hi:
+        if bounded and step.failures >= hopeless:
+            break
         x = step.estimate(lo, hi, tol, last_feasible) if kind == "optimised" else None
         x = 0.5 * (lo + hi) if x is None else x
         last_feasible = step(x)
         if last_feasible:
             hi = x
         else:
-            lo = x
-    return hi
+            lo = infeasible = x
+    stopped = bounded and step.failures >= hopeless and hi - lo > tol * hi
+    bracket = Bracket(hi, infeasible, necessary, step.probes, step.warm_starts, stopped)
+    say(f"compare: {kind} least v_max: {bracket.line()}" + (f" (stopped after {hopeless} speeds without a design)" if stopped else ""))
+    return bracket
 
 
 class _Speeds:
-    """The feasibility test of one speed for :func:`min_feasible_v_max`, with what it learnt:
-    the coverage of each short speed, and the last covering design (the next solve's start)."""
+    """The feasibility test of one speed for :func:`least_v_max`, with what it learnt: the
+    coverage of each short speed, the last covering design (the next solve's start), and counts."""
 
     def __init__(self, mission: Mission, kind: str, max_cycles: int):
         self.mission, self.kind, self.max_cycles = mission, kind, max_cycles
         self.short: dict[float, float] = {}  # v_max → m of the path covered
         self.warm: Design | None = None
+        self.probes = self.warm_starts = self.failures = 0
 
     def __call__(self, v: float) -> bool:
         m = _with_v_max(self.mission, v)
+        own = dict(m.design.solver_options)
+        if self.kind == "optimised" and "max_iter" not in own:
+            m = m.replace("design.solver_options", {**own, "max_iter": PROBE_ITERATIONS})
+        self.probes += 1
         if self.kind == "heuristic":
             design = heuristic_design(m)
             ok = design.feasible and design.cycles <= self.max_cycles
         else:
-            try:
-                design, covered = coverage(m, self.max_cycles, self.warm)
-            except InfeasibleDesign:
-                design, covered = None, 0.0
-            ok = design is not None and design.feasible
+            design = None
+            if self.warm is not None and self.warm.cycles < self.max_cycles:
+                # The count the last feasible speed used (fewer cycles once its degenerate ones were
+                # dropped): a design of it is one of ≤ max_cycles, and its solve, from that design, is small.
+                design, _ = self._cover(m, self.warm.cycles)
+            if design is None:
+                design, covered = self._cover(m, self.max_cycles)
+                if design is None and covered > 0.0:
+                    self.short[v] = covered
+            ok = design is not None
             if ok:
                 self.warm = design
-            elif covered > 0.0:
-                self.short[v] = covered
+        self.failures += not ok
         say(f"compare: {self.kind} v_max {v:.6g} m/s {'feasible' if ok else 'infeasible'} with ≤ {self.max_cycles} cycles"
             + (f" (covers {self.short[v]:.6g} of {self.mission.path.length:.6g} m)" if v in self.short else ""))
         return ok
+
+    def _cover(self, m: Mission, cycles: int) -> tuple[Design | None, float]:
+        """designer.planning.optimise.coverage of ``cycles`` at ``m``'s speed, from the last feasible design."""
+        self.warm_starts += self.warm is not None and self.warm.cycles == cycles  # the start coverage takes first
+        try:
+            design, covered = coverage(m, cycles, self.warm)
+        except InfeasibleDesign:
+            return None, 0.0
+        return (design, covered) if design is not None and design.feasible else (None, covered)
 
     def estimate(self, lo: float, hi: float, tol: float, last_feasible: bool) -> float | None:
         """The next speed to try inside (lo, hi), from the short speeds' coverage (None: bisect)."""
@@ -130,7 +231,8 @@ def _variants(mission: Mission) -> list[tuple[str, Mission, str]]:
     of DESIGN.md §2b against the paper's eq. 24), so what the bound buys shows."""
     rows = [("heuristic", mission, "heuristic")]
     try:
-        weights, _ = best_weights(mission)
+        with stage("compare: the heuristic's best weights (every point of the simplex)"):
+            weights, _ = best_weights(mission)
         rows.append(("heuristic_best", mission.replace("design.weights", list(weights)), "heuristic"))
     except InfeasibleDesign:
         pass  # no weights make the heuristic feasible: its own row says what v_max it needs
@@ -142,12 +244,15 @@ def _variants(mission: Mission) -> list[tuple[str, Mission, str]]:
     return rows
 
 
-def _least_v_max(mission: Mission, kind: str, max_cycles: int, tol: float) -> float:
-    """:func:`min_feasible_v_max`, NaN when no speed is feasible."""
+def _least_v_max(mission: Mission, kind: str, max_cycles: int, tol: float, start: Design | None = None) -> Bracket:
+    """:func:`least_v_max` (the heuristic's to :data:`HEURISTIC_TOL` at most), a bracket of NaNs but
+    the necessary bound when no speed is feasible."""
     try:
-        return min_feasible_v_max(mission, kind, max_cycles=max_cycles, tol=tol)
+        return least_v_max(mission, kind, max_cycles=max_cycles, tol=min(tol, HEURISTIC_TOL) if kind == "heuristic" else tol,
+                           start=start)
     except InfeasibleDesign:
-        return math.nan
+        bound = optimiser_bounds if kind == "optimised" else necessary_bounds
+        return Bracket(math.nan, math.nan, bound(mission).v_max_any)
 
 
 def _map_metrics(mission: Mission, design: Design, run: Run) -> dict:
@@ -160,7 +265,7 @@ def compare(
     *,
     seeds: Sequence[int] = (0, 1, 2),
     max_cycles: int = 100,
-    tol: float = 1e-3,
+    tol: float = COMPARE_TOL,
     map_metrics: Callable[[Mission, Design, Run], dict] | None = _map_metrics,
 ) -> dict:
     """Design, validate, simulate and map every compared design of ``mission`` on the same seeds.
@@ -168,7 +273,7 @@ def compare(
     Parameters
     ----------
     seeds : the disturbance seeds, the same for every design
-    max_cycles, tol : passed to :func:`min_feasible_v_max`
+    max_cycles, tol : passed to :func:`least_v_max` (with its bound on speeds without a design)
     map_metrics : ``(mission, design, run) -> dict`` stored under "map" (default: nRMSE on the grid
         and on the band of the GP map of the first seed's run); None skips the map
 
@@ -177,24 +282,34 @@ def compare(
     dict, one entry per design ("heuristic", "heuristic_best" — the heuristic with the fastest
     weights of the simplex, when some are feasible —, "optimised", and "optimised_uncertified" when
     the mission certifies), each with mission_time (s), cycles, peak_speed (m/s), min_feasible_v_max
-    (m/s), worst_V_ratio (max V/V_u after the first exit over the seeds), dwell_a_margin and
+    (m/s, the upper end of the bracket proved), least_v_max (:meth:`Bracket.row`), worst_V_ratio (max V/V_u after the first exit over the seeds), dwell_a_margin and
     dwell_u_margin (s, from validate_design), certified_margin, passed (all design and run checks),
     failed_checks (names, with the seed for run checks), "weights" (heuristic rows), and "map"; plus "ratio" (optimised /
     heuristic mission time) when both exist. A design that cannot be made at the mission's v_max
-    has "error" instead, with the least v_max at which it could ("min_feasible_v_max").
+    has "error" instead, with the least v_max at which it could ("min_feasible_v_max"). The
+    heuristic with the best weights is the heuristic's row again when those are the mission's own.
+    Progress on stderr (designer.progress): a line per design and stage, and while one is silent.
     """
     out: dict = {"seeds": list(seeds), "max_cycles": max_cycles}
     for label, m, kind in _variants(mission):
+        if label == "heuristic_best" and m.design.weights == mission.design.weights and "heuristic" in out:
+            out[label] = dict(out["heuristic"])  # the same design, runs and map: computed once
+            continue
+        say(f"compare: {label} design")
         try:
             assessment = assessed_design(m, kind, certify_any=True)
         except InfeasibleDesign as exc:
             # It cannot fly the mission at its v_max: say so, and what v_max it would need.
-            out[label] = {"kind": kind, "error": str(exc), "passed": False, "min_feasible_v_max": _least_v_max(m, kind, max_cycles, tol)}
+            least = _least_v_max(m, kind, max_cycles, tol)
+            out[label] = {"kind": kind, "error": str(exc), "passed": False, "min_feasible_v_max": least.feasible,
+                          "least_v_max": least.row()}
             continue
         d = assessment.design
+        least = _least_v_max(m, kind, max_cycles, tol, d)
         checks = {c.name: c for c in validate_design(m, d, assessment.certificate)}
         failed = [name for name, c in checks.items() if not c.passed]
-        run, run_checks = checked_run(assessment, seeds)
+        with stage(f"compare: {label} simulated on {len(seeds)} seeds"):
+            run, run_checks = checked_run(assessment, seeds)
         for seed, mine in zip(run.seeds, run_checks):
             failed += [f"{c.name}[seed {seed}]" for c in mine if not c.passed]
         levels = assessment.exit_levels
@@ -204,7 +319,8 @@ def compare(
             "mission_time": d.mission_time,
             "cycles": d.cycles,
             "peak_speed": d.peak_speed,
-            "min_feasible_v_max": _least_v_max(m, kind, max_cycles, tol),
+            "min_feasible_v_max": least.feasible,
+            "least_v_max": least.row(),
             "worst_V_ratio": max(run_summary(m, run, k, levels, assessment.claim)["max_V_ratio"] for k in range(len(run.seeds))),
             "dwell_a_margin": checks["dwell_a"].margin,
             "dwell_u_margin": checks["dwell_u"].margin,
@@ -215,7 +331,8 @@ def compare(
             "failed_checks": failed,
         }
         if map_metrics is not None:
-            entry["map"] = map_metrics(m, d, run)
+            with stage(f"compare: {label} mapped"):
+                entry["map"] = map_metrics(m, d, run)
         out[label] = entry
     out["dwell_bound"] = mission.dwell_bound
     if "mission_time" in out["heuristic"] and "mission_time" in out["optimised"]:
@@ -230,6 +347,17 @@ LABELS = ("heuristic", "heuristic_best", "optimised", "optimised_uncertified", "
 def best_label(table: dict) -> str:
     """The winning weights of the "heuristic, best weights" row, as w0/w1/w2 ("" without that row)."""
     return "/".join(f"{w:g}" for w in table.get("heuristic_best", {}).get("weights", ()))
+
+
+def bracket_line(row: dict) -> str:
+    """:meth:`Bracket.line` of a bracket's record in compare.json (:meth:`Bracket.row`)."""
+    def num(x):
+        return math.nan if x is None else float(x)
+
+    b = Bracket(num(row["feasible"]), num(row["no_design_found"]), float(row["necessary"]), row["probes"],
+                row["warm_starts"], row["hopeless"])
+    return (b.line() + f" ({b.probes} speeds tested, {b.warm} solved from a neighbouring speed's design"
+            + ("; stopped at the bound on speeds without a design)" if b.hopeless else ")"))
 
 
 def markdown(table: dict) -> str:
@@ -270,4 +398,7 @@ def markdown(table: dict) -> str:
         if "error" in table[k]:
             first = table[k]["error"].split(": ", 1)[-1].split("; ")[0]
             lines.append(f"\n{head[k]}: {md(first)}.")
+    for k in labels:
+        if "least_v_max" in table[k]:
+            lines.append(f"\n{head[k]}, least v_max: {bracket_line(table[k]['least_v_max'])}.")
     return "\n".join(lines) + "\n"

@@ -19,14 +19,21 @@ infeasibility has not fallen below :data:`HOPELESS_FACTOR` of its best over the 
 feasible one, even with empty arcs) otherwise wanders in IPOPT's restoration phase to the
 iteration limit, 400 iterations of seconds each at survey scale, where the search only needs to
 know that the start failed.
+
+A solve that runs long says so: at an iteration that comes :data:`designer.progress.HEARTBEAT` s
+or more after the last progress line, one line with the iteration, the objective and the
+largest violation (the solve's own line comes at its end, designer.planning.optimise.solve).
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+
+from designer.progress import HEARTBEAT, since_said, say
 
 #: The window of iterations, and the relative change of the objective over it, that make a stall.
 STALL_ITERATIONS = 20
@@ -78,6 +85,7 @@ class Stall(ca.Callback):
         self.objective: list[float] = []  # per iteration
         self.violation: list[float] = []  # per iteration: the largest violation of the solve's rows
         self.stopped = self.hopeless = False
+        self.started = time.monotonic()
 
     def get_n_in(self):
         return ca.nlpsol_n_out()
@@ -108,6 +116,9 @@ class Stall(ca.Callback):
         g = np.array(arg[2]).ravel()
         violation = float(np.max(np.maximum(self.lbg - g, g - self.ubg), initial=0.0))
         self.violation.append(violation)
+        if since_said() >= HEARTBEAT:
+            say(f"  optimise: {self.name().removeprefix('stall_'):>4s} cycles  iteration {k}, objective {f:.6g}, "
+                f"largest violation {violation:.3g}, {time.monotonic() - self.started:.0f} s so far")
         if violation <= self.tolerance:
             miss = float(np.max(self.strict_lbg - g, initial=0.0))
             shortfall = miss if miss > self.tolerance else 0.0
