@@ -118,7 +118,7 @@ def _table(rows: list[tuple[str, str]]) -> str:
 
 def cmd_check(args) -> int:
     from designer.geometry import RoundedPolyline
-    from designer.pipeline import check_runnable
+    from designer.pipeline import check_runnable, refusal
     from designer.planning.feasibility import necessary_bounds, optimiser_bounds
     from designer.planning.peaks import describe_flown
 
@@ -130,15 +130,19 @@ def cmd_check(args) -> int:
         return EXIT_OK
     nb, opt = necessary_bounds(m), optimiser_bounds(m)
     problems = nb.problems(m) or (opt.problems(m) if m.design.kind == "optimised" else [])
+    if not problems:  # every bound run checks before its first solve (the pinned count, a_max on corners, u_max)
+        problems = [why] if (why := refusal(m)) is not None else []
     if not problems:
         check_runnable(m)  # what run would refuse before any work: the map's size and field, the steps
-    print(f"{args.mission}: ok — mission {m.name!r}, n = {m.n}, design {m.design.kind}, v_max {m.design.v_max:g} m/s")
+    verdict = "infeasible" if problems else "ok"
+    print(f"{args.mission}: {verdict} — mission {m.name!r}, n = {m.n}, design {m.design.kind}, v_max {m.design.v_max:g} m/s")
     if isinstance(m.path, RoundedPolyline):
         print(f"path flown: {describe_flown(m.path.summary())}; on U2 the speed is held to √(a_max·r) = "
               f"{(m.design.a_max * m.path.least_radius) ** 0.5 if m.design.a_max else float('inf'):.3g} m/s")
     print(f"necessary for any design: v_max ≥ {nb.v_max_any:.3g} m/s (≥ {nb.v_max_capped:.3g} m/s with at most "
           f"{nb.max_cycles} cycles): out {nb.d_out:.3g} m to the path and back {nb.d_back:.3g} m to a cushion "
-          f"within Δt_u = {nb.dwell:.4g} s outside GPS (from V̄ = 0)")
+          f"within Δt_u = {nb.dwell:.4g} s outside GPS (from V̄ = 0); v_max ≥ {nb.v_max_far:.3g} m/s to reach the "
+          f"path's farthest point, {nb.d_far:.3g} m from the GPS region, and come back")
     if opt.level > 0:
         print(f"necessary for the optimised design (exit_level fixed: stays counted from V_l): v_max ≥ "
               f"{opt.v_max_capped:.3g} m/s with at most {opt.max_cycles} cycles (Δt_u = {opt.dwell:.4g} s)")

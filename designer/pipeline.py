@@ -117,6 +117,27 @@ def check_runnable(mission: Mission) -> None:
     check_map(mission, MIN_MEASUREMENTS)
 
 
+def refusal(mission: Mission, kind: str | None = None) -> str | None:
+    """Why :func:`run_mission` would refuse the design of ``kind`` (default the mission's) before
+    any NLP is solved, or None: for the optimised design every necessary bound the optimiser
+    checks first (designer.planning.optimise.bounds.raise_if_hopeless: the round trip with an arc
+    of ``L / N`` at the pinned or largest count ``N`` — the coverage per cycle —, the path's
+    farthest point, a_max with the path's sharpest corner, u_max at rest); for the heuristic its
+    design itself (made in well under a second). ``designer check`` reports it."""
+    kind = kind or mission.design.kind
+    try:
+        if kind == "optimised":
+            from designer.planning.optimise.bounds import necessary_bounds, raise_if_hopeless
+
+            d = mission.design
+            raise_if_hopeless(mission, necessary_bounds(mission), d.cycles if d.cycles is not None else d.max_cycles)
+        else:
+            _design(mission, kind)
+    except InfeasibleDesign as exc:
+        return str(exc)
+    return None
+
+
 def make_design(mission: Mission, kind: str | None = None) -> Design:
     """The design of :func:`assessed_design`, without its assessment."""
     return assessed_design(mission, kind).design

@@ -233,12 +233,18 @@ def test_check_estimates_the_least_v_max(tmp_path, capsys):
     assert main(["check", str(slow)]) == 2
     out = capsys.readouterr().out
     assert "infeasible: design.v_max 1 m/s is too slow" in out and "raise design.v_max" in out
-    # Between the two bounds: no optimised design (exits fixed at V_l), a heuristic one is not excluded.
+    # Between the two bounds: no optimised design (exits fixed at V_l); the bounds do not exclude a
+    # heuristic one, but its design, which run makes before anything else, is infeasible (it needs
+    # 6.67 m/s): check says so as run would.
     between = tmp_path / "between.yaml"
     between.write_text(yaml.safe_dump(with_overrides(paper_dict(), {"design.v_max": 2.05})))
     assert main(["check", str(between)]) == 2
     assert "too slow for at most 100 cycles" in capsys.readouterr().out
     between.write_text(yaml.safe_dump(with_overrides(paper_dict(), {"design.v_max": 2.05, "design.kind": "heuristic"})))
+    assert main(["check", str(between)]) == 2
+    out = capsys.readouterr().out
+    assert ": infeasible — " in out and "the heuristic design is infeasible" in out and "6.667 m/s" in out
+    between.write_text(yaml.safe_dump(with_overrides(paper_dict(), {"design.v_max": 7.0, "design.kind": "heuristic"})))
     assert main(["check", str(between)]) == 0
 
 

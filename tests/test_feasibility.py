@@ -105,3 +105,23 @@ def test_a_max_bound_closed_form_for_both_designs():
     heuristic = mission(design__a_max=0.5 * nb.a_max_any, design__kind="heuristic")
     assert any("raise design.a_max" in p for p in necessary_bounds(heuristic).problems(heuristic))
     assert not heuristic_design(heuristic).feasible
+
+
+def test_the_farthest_point_bound_is_the_trip_there_and_back_within_the_dwell():
+    # paper.yaml: the circle of radius 2 about the disk of radius 1 is 1 m from it everywhere, so
+    # the farthest point needs out 1 m and back 1 + 0.9 m: the round-trip bound itself.
+    m = mission()
+    nb = necessary_bounds(m)
+    assert nb.d_far == pytest.approx(1.0, rel=1e-12)
+    assert nb.v_max_far == pytest.approx(15 / 8 * (2 * 1.0 + 0.9) / nb.dwell, rel=1e-12)
+    # The disk moved 4 m off the circle's centre: the nearest point is 4 − 2 − 1 = 1 m from it, as
+    # before, the farthest 2 + 4 − 1 = 5 m, and the bound, 15/8 · (2 · 5 + 0.9) / Δt_u, binds; its
+    # message names the point.
+    far = mission(gps__center=[4.0, 0.0], initial__x=[4.1, 0.2, 0.0], initial__x_hat=[4.2, 0.3, 0.5], design__v_max=6.0)
+    nb = necessary_bounds(far)
+    assert nb.d_out == pytest.approx(1.0, rel=1e-9) and nb.d_far == pytest.approx(5.0, rel=1e-6)
+    assert nb.v_max_far == pytest.approx(15 / 8 * 10.9 / nb.dwell, rel=1e-6) and nb.v_max_far > nb.v_max_capped
+    assert nb.v_max_least == nb.v_max_far
+    (problem,) = nb.problems(far)
+    assert "cannot reach the path's farthest point (5 m from the GPS region)" in problem
+    assert f"needs v_max ≥ {nb.v_max_far:.4g} m/s" in problem

@@ -107,8 +107,8 @@ def least_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, tol: floa
     """The bracket of the smallest ``v_max`` (m/s) at which ``kind`` yields a feasible design of ≤
     ``max_cycles`` cycles, every other setting as in ``mission``.
 
-    The speed is bracketed between the necessary bound (designer.planning.feasibility: no design is
-    feasible below it) and a feasible speed: the mission's own when ``start`` (a feasible design of
+    The speed is bracketed between the necessary bounds (designer.planning.feasibility: no design is
+    feasible below the round trip's with an arc of ``L / max_cycles``, nor below the farthest point's) and a feasible speed: the mission's own when ``start`` (a feasible design of
     it with ≤ ``max_cycles`` cycles) says so without a solve, else the mission's tested and doubled
     until feasible. The bracket is narrowed until it is narrower than ``tol`` relative to its upper
     end, or (optimised designs) until ``hopeless`` speeds came out without a design (None: no such
@@ -140,9 +140,10 @@ def least_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, tol: floa
         hi = min(2.0 * hi, top)
     bound = optimiser_bounds if kind == "optimised" else necessary_bounds
     if max_cycles <= LIMITS["design.max_cycles"][1]:
-        necessary = bound(mission.replace("design.max_cycles", max_cycles)).v_max_capped
-    else:  # more cycles than a mission file may ask for: the bound for any count
-        necessary = bound(mission).v_max_any
+        necessary = bound(mission.replace("design.max_cycles", max_cycles)).v_max_least
+    else:  # more cycles than a mission file may ask for: the bounds for any count
+        b = bound(mission)
+        necessary = max(b.v_max_any, b.v_max_far)
     lo, infeasible = min(necessary, hi), math.nan
     last_feasible, bounded = True, hopeless is not None and kind == "optimised"
     while hi - lo > tol * hi:
@@ -252,7 +253,8 @@ def _least_v_max(mission: Mission, kind: str, max_cycles: int, tol: float, start
                            start=start)
     except InfeasibleDesign:
         bound = optimiser_bounds if kind == "optimised" else necessary_bounds
-        return Bracket(math.nan, math.nan, bound(mission).v_max_any)
+        b = bound(mission.replace("design.max_cycles", min(max_cycles, LIMITS["design.max_cycles"][1])))
+        return Bracket(math.nan, math.nan, b.v_max_least)
 
 
 def _map_metrics(mission: Mission, design: Design, run: Run) -> dict:

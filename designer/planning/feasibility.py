@@ -19,6 +19,11 @@ The optimiser with ``exit_level: fixed`` counts every stay outside from ``V_l`` 
 accounting): for it ``D = Δt_u`` from ``V_l``, shorter, and the bound is the one it checks before
 solving. :func:`necessary_bounds` takes that level as ``level``.
 
+6. Some stay reaches the path point farthest from ``X_a``, ``d_far`` away: out at least ``d_far``
+   and back at least ``d_far + cushion_depth`` within ``D``, so ``v_max ≥ 15/8 · (2 d_far +
+   cushion_depth) / D`` (the optimiser refuses such a mission before any solve too,
+   designer.planning.optimise.bounds).
+
 Hence ``v_max ≥ 15/8 · (d_out + d_back) / D`` for any number of cycles, and
 ``v_max ≥ 15/8 · (d_out + d_back + L/N) / D`` with at most ``N = design.max_cycles`` cycles (the
 optimiser's cap). Under ``a_max`` alone a segment takes at least ``√(10/√3 · d / a_max)`` (the
@@ -56,6 +61,7 @@ class Necessary:
     v_max_capped : float, m/s, least v_max with at most ``max_cycles`` cycles
     a_max_any : float, m/s², least a_max with any number of cycles (without a speed limit)
     d_far : float, m, distance from X_a of the path point farthest from it
+    v_max_far : float, m/s, least v_max that reaches the farthest point and comes back (item 6)
     """
 
     d_out: float
@@ -68,6 +74,12 @@ class Necessary:
     v_max_capped: float
     a_max_any: float
     d_far: float = 0.0
+    v_max_far: float = 0.0
+
+    @property
+    def v_max_least(self) -> float:
+        """m/s, the largest of the bounds on v_max with at most ``max_cycles`` cycles."""
+        return max(self.v_max_capped, self.v_max_far)
 
     def problems(self, mission: Mission) -> list[str]:
         """The mission's limits that break these conditions, each with what would fix it."""
@@ -83,6 +95,11 @@ class Necessary:
             out.append(f"design.v_max {d.v_max:g} m/s is too slow for at most {self.max_cycles} cycles: "
                        f"{trip} plus an arc of {self.arc:.4g} m needs v_max ≥ {self.v_max_capped:.4g} m/s; "
                        f"raise design.v_max or design.max_cycles")
+        elif d.v_max < self.v_max_far * (1 - 1e-12):  # the round trips fit: the farthest point does not
+            out.append(f"design.v_max {d.v_max:g} m/s cannot reach the path's farthest point ({self.d_far:.4g} m from the "
+                       f"GPS region) and come back within the dwell bound Δt_u = {self.dwell:.4g} s (from V̄ = "
+                       f"{self.level:g}): it needs v_max ≥ {self.v_max_far:.4g} m/s; raise design.v_max, or move the "
+                       f"path closer to the GPS region")
         # a_max binds both designs: the optimiser keeps to it, the heuristic reports the segments that break it.
         if d.a_max is not None and d.a_max < self.a_max_any * (1 - 1e-12):
             out.append(f"design.a_max {d.a_max:g} m/s² is too low: a round trip {trip} needs a_max ≥ "
@@ -118,7 +135,8 @@ def necessary_bounds(mission: Mission, level: float = 0.0) -> Necessary:
     v_any = PEAK_RATE * (d_out + d_back) / dwell
     v_capped = PEAK_RATE * (d_out + d_back + arc) / dwell
     a_any = (math.sqrt(PEAK_ACCEL * d_out) + math.sqrt(PEAK_ACCEL * d_back)) ** 2 / dwell**2
-    return Necessary(d_out, d_back, arc, cap, level, dwell, v_any, v_capped, a_any, d_far)
+    v_far = PEAK_RATE * (2.0 * d_far + mission.design.cushion_depth) / dwell
+    return Necessary(d_out, d_back, arc, cap, level, dwell, v_any, v_capped, a_any, d_far, v_far)
 
 
 def optimiser_bounds(mission: Mission) -> Necessary:
