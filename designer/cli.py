@@ -28,7 +28,7 @@ from designer.mission.limits import campaign_work, check_work
 from designer.mission.model import Mission, MissionError, load_mission
 from designer.mission.templates import write_template
 from designer.planning.phases import InfeasibleDesign
-from designer.progress import Meter, duration, quiet
+from designer.progress import Meter, duration, quiet, stage
 from designer.report import outputs
 from designer.simulation.loop import settle_steps
 
@@ -163,7 +163,8 @@ def cmd_run(args) -> int:
     dest = _destination(args, Path("results") / mission.name, RUN_FILES)
     out = dest.path
     result = run_mission(mission, args.design)
-    _, s = write_results(result, dest)
+    with stage(f"{mission.name}: figures and files in {out}"):
+        _, s = write_results(result, dest)
     d, v, mp = s["design"], s["validation"], s["map"]
     rows = [
         ("mission", f"{mission.name} ({mission.source})"),
@@ -259,7 +260,8 @@ def cmd_compare(args) -> int:
     campaign_work(mission.source, 3 * (len(seeds) + 2), steps)  # three designs, each on every seed and the worst cases
     log.info(f"{mission.name}: comparing designs on {args.seeds} seeds (the v_max bisections take a while)")
     table = compare(mission, seeds=seeds, max_cycles=args.max_cycles)
-    write_comparison(table, dest, markdown(table))
+    with stage(f"{mission.name}: the comparison's figure and files in {out}"):
+        write_comparison(table, dest, markdown(table))
     print(markdown(table), end="")
     print(f"results: {out / 'compare.json'}, {out / 'compare.md'}, {out / 'fig_compare.png'}")
     # The comparison completed: a design failing validation is a finding (the table names it), not an error.

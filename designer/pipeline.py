@@ -23,6 +23,7 @@ from designer.planning.dwell import Rates, rates
 from designer.planning.heuristic import explain, heuristic_design
 from designer.planning.phases import Design, InfeasibleDesign
 from designer.prove.assessment import Assessment, assess
+from designer.progress import stage
 from designer.prove.validation import Check, validate_design, validate_run
 from designer.simulation.loop import Run, checked_steps, sample_times, simulate
 
@@ -198,7 +199,8 @@ def checked_run(assessment: Assessment, seeds: Sequence[int] | None = None) -> t
 
 
 def run_mission(mission: Mission, kind: str | None = None) -> Result:
-    """Design, simulate, validate and map ``mission``; returns every stage's output and timings."""
+    """Design, simulate, validate and map ``mission``; returns every stage's output and timings.
+    Each stage says on stderr when it starts and while it runs (designer.progress.stage)."""
     timing: dict[str, float] = {}
 
     def timed(stage, fn, *args, **kw):
@@ -207,14 +209,18 @@ def run_mission(mission: Mission, kind: str | None = None) -> Result:
         timing[stage] = time.perf_counter() - start
         return out
 
-    assessment = timed("design", assessed_design, mission, kind)
+    with stage(f"{mission.name}: {kind or mission.design.kind} design"):
+        assessment = timed("design", assessed_design, mission, kind)
     design, cert = assessment.design, assessment.certificate
     preflight(mission, design)
-    run = timed("simulation", simulate, mission, design, meter=True)
-    design_checks = timed("validate_design", validate_design, mission, design, cert)
-    run_checks = timed("validate_run", validate_run, mission, run, 0, assessment.exit_levels, assessment.claim)
-    noises = input_noise(mission, design, run, certificate=cert)
-    fmap = timed("map", fit_map, mission, run.measurements[0], noises[mission.map.input_noise])
+    with stage(f"{mission.name}: simulation of {design.cycles} cycles, {design.mission_time:.4g} s"):
+        run = timed("simulation", simulate, mission, design, meter=True)
+    with stage(f"{mission.name}: validation of the design and the run"):
+        design_checks = timed("validate_design", validate_design, mission, design, cert)
+        run_checks = timed("validate_run", validate_run, mission, run, 0, assessment.exit_levels, assessment.claim)
+    with stage(f"{mission.name}: map from {len(run.measurements[0].t)} samples"):
+        noises = input_noise(mission, design, run, certificate=cert)
+        fmap = timed("map", fit_map, mission, run.measurements[0], noises[mission.map.input_noise])
     return Result(assessment, rates(mission), run, design_checks, run_checks, fmap, noises, timing)
 
 

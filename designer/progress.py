@@ -85,7 +85,7 @@ class Meter:
     estimate : float, s, the estimate made before the work started
     """
 
-    def __init__(self, what: str, total: float, unit: str, estimate: float, *, after: float = 10.0,
+    def __init__(self, what: str, total: float, unit: str, estimate: float, *, after: float = HEARTBEAT,
                  every: float = 2.0, clock=time.monotonic):
         self.what, self.total, self.unit, self.every, self.clock = what, total, unit, every, clock
         self.on = estimate > after

@@ -320,3 +320,41 @@ def test_command_line_argument_errors_are_argument_errors_not_mission_errors(com
 def test_an_argument_error_exits_2_with_its_one_line(capsys):
     assert main(["validate", str(PAPER), "--budget", "0"]) == 2
     assert capsys.readouterr().err == "error: --budget must be ≥ 1, got 0\n"
+
+
+class _Stamped:
+    """A stderr that records when each line was written (time.monotonic, s)."""
+
+    def __init__(self):
+        self.lines: list[tuple[float, str]] = []
+
+    def write(self, text: str) -> int:
+        import time
+
+        self.lines += [(time.monotonic(), line) for line in text.splitlines() if line]
+        return len(text)
+
+    def flush(self) -> None:
+        pass
+
+
+def test_run_says_every_stage_on_stderr_and_quiet_silences_them(tmp_path, monkeypatch, capsys):
+    # Issue 24: never silent for more than 5 s. Each stage of `designer run` says when it starts,
+    # in the order they run, and beats while it is silent (designer.progress.stage); what the
+    # stamps show is that structure, not how long a stage took on this machine.
+    from designer.progress import HEARTBEAT
+
+    err = _Stamped()
+    monkeypatch.setattr("sys.stderr", err)
+    assert main(["run", str(PAPER), "--out", str(tmp_path / "run"), "--design", "heuristic", "--dpi", "30"]) in (0, 1)
+    texts = [t for _, t in err.lines]
+    starts = [t for t in texts if t.endswith(" …")]
+    stages = ["heuristic design", "simulation of", "validation of", "map from", "figures and files"]
+    assert [next(k for k, s in enumerate(stages) if s in t) for t in starts] == list(range(len(stages))), starts
+    beats = [(s, t) for s, t in err.lines if "still at work" in t]
+    for stamp, text in beats:  # a beat comes only after HEARTBEAT s without a line
+        before = max(s for s, t in err.lines if s < stamp)
+        assert stamp - before >= HEARTBEAT, text
+    err.lines.clear()
+    assert main(["run", str(PAPER), "--out", str(tmp_path / "quiet"), "--design", "heuristic", "--dpi", "30", "--quiet"]) in (0, 1)
+    assert err.lines == []

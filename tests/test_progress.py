@@ -88,7 +88,7 @@ def test_short_work_shows_no_meter(info_level, capsys):
     from designer.progress import Meter
 
     clock = _Clock()
-    meter = Meter("map", 10, "runs", 9.0, clock=clock)
+    meter = Meter("map", 10, "runs", 3.0, clock=clock)  # under HEARTBEAT (4 s): no meter
     clock.now = 100.0
     meter.update(5)
     assert capsys.readouterr().err == ""
@@ -100,3 +100,66 @@ def test_durations_read_in_the_unit_that_fits(seconds, text):
     from designer.progress import duration
 
     assert duration(seconds) == text
+
+
+class _Stamped:
+    """A stderr that records when each line was written (time.monotonic, s)."""
+
+    def __init__(self):
+        self.lines: list[tuple[float, str]] = []
+
+    def write(self, text: str) -> int:
+        import time
+
+        self.lines += [(time.monotonic(), line) for line in text.splitlines() if line]
+        return len(text)
+
+    def flush(self) -> None:
+        pass
+
+
+def test_a_stage_says_it_starts_and_then_beats_while_silent(info_level, monkeypatch):
+    import time
+
+    from designer.progress import stage
+
+    err = _Stamped()
+    monkeypatch.setattr("sys.stderr", err)
+    with stage("map", every=0.05):
+        time.sleep(0.4)  # silent work: the heartbeat speaks for it
+    after = len(err.lines)
+    time.sleep(0.15)  # the block is over: its thread is gone
+    assert len(err.lines) == after
+    texts = [t for _, t in err.lines]
+    assert texts[0] == "map …" and len(texts) >= 2
+    assert all(t.startswith("  map: still at work, ") and t.endswith(" so far") for t in texts[1:])
+    # Each beat comes only after `every` s without a line (what the stage promises, at most every·5/4).
+    stamps = [s for s, _ in err.lines]
+    assert all(b - a >= 0.05 for a, b in zip(stamps, stamps[1:]))
+
+
+def test_a_stage_beats_only_when_nothing_else_was_said(info_level, monkeypatch):
+    import time
+
+    from designer.progress import stage
+
+    err = _Stamped()
+    monkeypatch.setattr("sys.stderr", err)
+    with stage("search", every=1.0):
+        for k in range(8):
+            say(f"solve {k}")  # a line every 0.05 s: never 1 s of silence
+            time.sleep(0.05)
+    assert [t for _, t in err.lines] == ["search …"] + [f"solve {k}" for k in range(8)]
+
+
+def test_quiet_silences_a_stage_and_its_heartbeat(info_level, monkeypatch):
+    import time
+
+    from designer.progress import stage
+
+    err = _Stamped()
+    monkeypatch.setattr("sys.stderr", err)
+    with quiet():
+        with stage("figures", every=0.02):
+            time.sleep(0.15)
+    assert err.lines == []

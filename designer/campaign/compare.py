@@ -297,17 +297,17 @@ def compare(
         if label == "heuristic_best" and m.design.weights == mission.design.weights and "heuristic" in out:
             out[label] = dict(out["heuristic"])  # the same design, runs and map: computed once
             continue
-        say(f"compare: {label} design")
-        try:
-            assessment = assessed_design(m, kind, certify_any=True)
-        except InfeasibleDesign as exc:
-            # It cannot fly the mission at its v_max: say so, and what v_max it would need.
-            least = _least_v_max(m, kind, max_cycles, tol)
-            out[label] = {"kind": kind, "error": str(exc), "passed": False, "min_feasible_v_max": least.feasible,
-                          "least_v_max": least.row()}
-            continue
-        d = assessment.design
-        least = _least_v_max(m, kind, max_cycles, tol, d)
+        with stage(f"compare: {label} design and its least v_max"):
+            try:
+                assessment = assessed_design(m, kind, certify_any=True)
+            except InfeasibleDesign as exc:
+                # It cannot fly the mission at its v_max: say so, and what v_max it would need.
+                least = _least_v_max(m, kind, max_cycles, tol)
+                out[label] = {"kind": kind, "error": str(exc), "passed": False, "min_feasible_v_max": least.feasible,
+                              "least_v_max": least.row()}
+                continue
+            d = assessment.design
+            least = _least_v_max(m, kind, max_cycles, tol, d)
         checks = {c.name: c for c in validate_design(m, d, assessment.certificate)}
         failed = [name for name, c in checks.items() if not c.passed]
         with stage(f"compare: {label} simulated on {len(seeds)} seeds"):
