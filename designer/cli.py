@@ -255,7 +255,8 @@ def cmd_compare(args) -> int:
     seeds = _seeds(mission, args.seeds)
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
-    guide = heuristic_design(mission)  # made in well under a second; its steps stand for the designs' (the optimised are shorter)
+    with stage(f"{mission.name}: the comparison's work, estimated from the heuristic design"):
+        guide = heuristic_design(mission)  # its steps stand for the designs' (the optimised are shorter)
     steps = plant_steps(mission, guide) if guide.feasible else settle_steps(mission)
     campaign_work(mission.source, 3 * (len(seeds) + 2), steps)  # three designs, each on every seed and the worst cases
     log.info(f"{mission.name}: comparing designs on {args.seeds} seeds (the v_max bisections take a while)")

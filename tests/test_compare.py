@@ -180,3 +180,80 @@ def test_markdown_shows_an_error_quoting_user_strings_as_text():
     text = markdown(table)
     assert "<script" not in text and not re.search(r"(?<!\\)\]\(", text) and "**b**" not in text  # no link
     assert "heuristic: &lt;script&gt;alert(1)&lt;/script&gt; \\| \\[x\\](javascript:alert(1)) \\*\\*b\\*\\*." in text
+
+
+class _Fake:
+    """A feasible design of ``cycles`` cycles as the least-v_max search sees one."""
+
+    def __init__(self, cycles: int):
+        self.cycles, self.feasible, self.peak_speed = cycles, True, 1.0
+
+
+def _edge_at(edge: float, calls: list, cycles: int = 20):
+    """designer.planning.optimise.coverage of a mission whose every count covers the path from
+    ``edge`` m/s up (covering 60 % of it below), recording (v_max, count, warm's count, max_iter)."""
+
+    def coverage(m, count, warm=None):
+        calls.append((m.design.v_max, count, None if warm is None else warm.cycles, dict(m.design.solver_options).get("max_iter")))
+        return (_Fake(count), m.path.length) if m.design.v_max >= edge else (None, 0.6 * m.path.length)
+
+    return coverage
+
+
+def test_the_bracket_reads_as_what_it_proved():
+    from designer.campaign.compare import Bracket, bracket_line
+
+    b = Bracket(2.41, 2.38, 2.12, probes=5, warm=4)
+    assert b.line() == "feasible at 2.41 m/s, no design found at 2.38 m/s; the necessary bound is 2.12 m/s"
+    assert Bracket(2.2, math.nan, 2.19).line() == "feasible at 2.2 m/s, nothing tried below it; the necessary bound is 2.19 m/s"
+    assert Bracket(math.nan, math.nan, 2.19).line() == "no design found; the necessary bound is 2.19 m/s"
+    assert bracket_line(b.row()) == b.line() + " (5 speeds tested, 4 solved from a neighbouring speed's design)"
+    assert b.row()["no_design_found"] == 2.38 and Bracket(2.2, math.nan, 2.19).row()["no_design_found"] is None
+
+
+def test_the_search_stops_after_its_hopeless_speeds_and_states_the_bracket(paper, monkeypatch):
+    import designer.campaign.compare as compare
+
+    calls = []
+    monkeypatch.setattr(compare, "coverage", _edge_at(3.5, calls))
+    start = _Fake(3)  # the design compare made at the mission's 10 m/s, 3 cycles
+    b = compare.least_v_max(paper, "optimised", max_cycles=20, tol=1e-4, hopeless=3, start=start)
+    necessary = compare.optimiser_bounds(paper.replace("design.max_cycles", 20)).v_max_least
+    assert b.necessary == necessary and b.hopeless
+    assert 3.5 <= b.feasible and necessary <= b.infeasible < 3.5
+    failed = [v for v, *_ in calls if v < 3.5]
+    assert len({*failed}) == 3  # three speeds without a design, then it stops (1e-4 was far off)
+    assert 10.0 not in [v for v, *_ in calls]  # the mission's own speed: known feasible from its design
+    # Each speed first asks the count of the last feasible design (3 cycles, from that design),
+    # then, short there, the largest count; every solve capped at PROBE_ITERATIONS iterations.
+    assert calls[0] == (calls[0][0], 3, 3, compare.PROBE_ITERATIONS)
+    assert all(it == compare.PROBE_ITERATIONS for *_, it in calls)
+    shorts = [c for c in calls if c[0] < 3.5]
+    assert [c[1] for c in shorts] == [3, 20] * 3
+    assert b.probes == len({v for v, *_ in calls}) and b.warm == sum(1 for _, n, w, _ in calls if w == n)
+
+
+def test_without_the_bound_the_search_narrows_to_its_tolerance(paper, monkeypatch):
+    import designer.campaign.compare as compare
+
+    calls = []
+    monkeypatch.setattr(compare, "coverage", _edge_at(3.5, calls))
+    assert compare.min_feasible_v_max(paper, "optimised", max_cycles=20, tol=1e-4) == pytest.approx(3.5, rel=1e-4)
+    assert len({v for v, *_ in calls if v < 3.5}) > 3
+
+
+def test_no_weights_are_searched_below_the_necessary_bounds(monkeypatch):
+    # problems/too_slow.yaml: 0.2 m/s, below what any design needs (1.57 m/s): the 171 heuristic
+    # designs of the simplex (97 s on a loaded machine) cannot find feasible weights, so none is made.
+    import designer.campaign.compare as compare
+    from designer.mission.model import load_mission
+    from factories import ROOT
+
+    def never(*args, **kwargs):
+        raise AssertionError("best_weights called below the necessary bounds")
+
+    monkeypatch.setattr(compare, "best_weights", never)
+    slow = load_mission(ROOT / "problems" / "too_slow.yaml")
+    assert compare.necessary_bounds(slow).problems(slow)
+    assert [label for label, *_ in compare._variants(slow)] == ["heuristic", "optimised", "optimised_uncertified",
+                                                                 "optimised_paper_bound"]

@@ -229,9 +229,12 @@ def _variants(mission: Mission) -> list[tuple[str, Mission, str]]:
     with the fastest weights of the simplex (designer.campaign.weights), the optimised design as the
     mission asks for it, — when that one is certified — the uncertified optimum beside it, so
     the price of the certificate shows, and the optimum under the other dwell bound (the sharp one
-    of DESIGN.md §2b against the paper's eq. 24), so what the bound buys shows."""
+    of DESIGN.md §2b against the paper's eq. 24), so what the bound buys shows. Below the necessary
+    bounds (designer.planning.feasibility) no weights are tried: no design of any kind exists there."""
     rows = [("heuristic", mission, "heuristic")]
     try:
+        if necessary_bounds(mission).problems(mission):  # no design of any kind at this v_max: no weights either
+            raise InfeasibleDesign("below the necessary bounds")
         with stage("compare: the heuristic's best weights (every point of the simplex)"):
             weights, _ = best_weights(mission)
         rows.append(("heuristic_best", mission.replace("design.weights", list(weights)), "heuristic"))
