@@ -257,3 +257,19 @@ def test_no_weights_are_searched_below_the_necessary_bounds(monkeypatch):
     assert compare.necessary_bounds(slow).problems(slow)
     assert [label for label, *_ in compare._variants(slow)] == ["heuristic", "optimised", "optimised_uncertified",
                                                                  "optimised_paper_bound"]
+
+
+def test_the_speeds_doubled_to_a_feasible_one_start_the_bracket_without_counting_as_hopeless(paper, monkeypatch):
+    # From 1 m/s (below the edge at 3.5 m/s) the mission's speed is doubled to 4 m/s, and the two
+    # speeds without a design on the way do not count towards the bound of 2: it holds inside the bracket.
+    import designer.campaign.compare as compare
+
+    calls = []
+    monkeypatch.setattr(compare, "coverage", _edge_at(3.5, calls))
+    slow = paper.replace("design.v_max", 1.0)
+    b = compare.least_v_max(slow, "optimised", max_cycles=20, tol=1e-4, hopeless=2)
+    doubled = [1.0, 2.0, 4.0]
+    assert [v for v, *_ in calls][:3] == doubled
+    assert 3.5 <= b.feasible < 4.0 and 3.08 < b.infeasible < 3.5
+    inside = {v for v, *_ in calls if v < 3.5} - set(doubled)
+    assert 1 <= len(inside) <= 2 and (b.hopeless or b.feasible - b.infeasible <= 1e-4 * b.feasible)

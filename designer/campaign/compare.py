@@ -134,10 +134,12 @@ def least_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, tol: floa
     known = start is not None and start.feasible and start.cycles <= max_cycles
     if known:
         step.warm = start if kind == "optimised" else None
+    below = math.nan  # the fastest speed the doubling found without a design
     while not (known or step(hi)):
         if hi >= top:
             raise InfeasibleDesign(f"{kind} design infeasible with ≤ {max_cycles} cycles for every v_max up to {hi:g} m/s")
-        hi = min(2.0 * hi, top)
+        below, hi = hi, min(2.0 * hi, top)
+    step.failures = 0  # the bound on speeds without a design holds inside the bracket
     bound = optimiser_bounds if kind == "optimised" else necessary_bounds
     if max_cycles <= LIMITS["design.max_cycles"][1]:
         necessary = bound(mission.replace("design.max_cycles", max_cycles)).v_max_least
@@ -145,6 +147,8 @@ def least_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, tol: floa
         b = bound(mission)
         necessary = max(b.v_max_any, b.v_max_far)
     lo, infeasible = min(necessary, hi), math.nan
+    if below > lo:  # math.nan > lo is False
+        lo = infeasible = below
     last_feasible, bounded = True, hopeless is not None and kind == "optimised"
     while hi - lo > tol * hi:
         if bounded and step.failures >= hopeless:
