@@ -100,7 +100,7 @@ def test_phase_rows_match_the_phase_table():
         assert (row["kind"], row["cycle"]) == (ph.kind, ph.cycle)
         assert row["t_start_s"] == ph.t0 and row["t_end_s"] == ph.t1 and row["duration_s"] == ph.duration
         assert (row["start_x_m"], row["start_y_m"], row["end_x_m"], row["end_y_m"]) == ph.start + ph.end
-        assert (row["V_bar_start"], row["V_bar_end"]) == (ph.V_start, ph.V_end)
+        assert (row["V_bar_start_m2"], row["V_bar_end_m2"]) == (ph.V_start, ph.V_end)
         assert row["with_gps"] == (ph.kind == "A")
         assert (row["arc_length_m"] is None) == (ph.kind != "U2")
     assert [r["t_end_s"] for r in rows[:-1]] == [r["t_start_s"] for r in rows[1:]]

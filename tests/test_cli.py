@@ -275,10 +275,10 @@ def test_phases_csv_has_unit_columns_and_numbers(paper_run):
         rows = list(csv.DictReader(fh))
     summary = json.loads((out / "summary.json").read_text())
     assert list(rows[0]) == ["cycle", "kind", "t_start_s", "t_end_s", "duration_s", "start_x_m", "start_y_m", "end_x_m",
-                             "end_y_m", "arc_start_m", "arc_length_m", "V_bar_start", "V_bar_end", "peak_speed_m_s", "with_gps"]
+                             "end_y_m", "arc_start_m", "arc_length_m", "V_bar_start_m2", "V_bar_end_m2", "peak_speed_m_s", "with_gps"]
     for row, phase in zip(rows, summary["design"]["phases"]):
         assert [float(row["start_x_m"]), float(row["start_y_m"])] == phase["start"]
-        assert float(row["V_bar_end"]) == phase["V_end"] and float(row["duration_s"]) == phase["duration"]
+        assert float(row["V_bar_end_m2"]) == phase["V_end"] and float(row["duration_s"]) == phase["duration"]
         assert (row["arc_length_m"] == "") == (phase["kind"] != "U2")
 
 

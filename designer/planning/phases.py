@@ -30,7 +30,7 @@ def table_columns(p: int) -> tuple[str, ...]:
     """Columns of the flat phase table (:meth:`Design.to_rows`, ``phases.csv``) for ``p``-D positions."""
     points = tuple(f"{name}_{axis}_m" for name in ("start", "end") for axis in AXES[:p])
     return ("cycle", "kind", "t_start_s", "t_end_s", "duration_s", *points, "arc_start_m", "arc_length_m",
-            "V_bar_start", "V_bar_end", "peak_speed_m_s", "with_gps")
+            "V_bar_start_m2", "V_bar_end_m2", "peak_speed_m_s", "with_gps")
 
 
 def as_point(values) -> tuple[float, ...]:
@@ -139,7 +139,7 @@ class Design:
         list of dict, each with the keys of :func:`table_columns` (``p`` the position dimension):
         ``cycle``, ``kind``; ``t_start_s``, ``t_end_s``, ``duration_s`` (s); ``start_x_m``,
         ``start_y_m`` [, ``start_z_m``] and ``end_x_m`` … (m); ``arc_start_m``, ``arc_length_m``
-        (m, None off the path); ``V_bar_start``, ``V_bar_end`` (the planned bounds V̄ on the
+        (m, None off the path); ``V_bar_start_m2``, ``V_bar_end_m2`` (the planned bounds V̄ on the
         Lyapunov function, m²); ``peak_speed_m_s`` (m/s); ``with_gps`` (bool).
         """
         p = len(self.phases[0].start)
@@ -150,7 +150,7 @@ class Design:
                 row.update({f"{name}_{axis}_m": float(v) for axis, v in zip(AXES[:p], point)})
             row["arc_start_m"] = None if math.isnan(ph.arc_start) else ph.arc_start
             row["arc_length_m"] = None if math.isnan(ph.arc_length) else ph.arc_length
-            row.update({"V_bar_start": ph.V_start, "V_bar_end": ph.V_end, "peak_speed_m_s": ph.peak_speed,
+            row.update({"V_bar_start_m2": ph.V_start, "V_bar_end_m2": ph.V_end, "peak_speed_m_s": ph.peak_speed,
                         "with_gps": ph.with_gps})
             rows.append(row)
         return rows
