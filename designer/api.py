@@ -138,7 +138,7 @@ def validate(mission: Mission, design: Design, seeds: int | Sequence[int] = 200,
 
     Returns
     -------
-    Validation, with ``passed``, ``certified_margin``, ``report()`` and ``write(folder)``.
+    Validation, with ``passed``, ``certified_margin``, ``summary()`` and ``write(folder)``.
     """
     from designer.cluster import open_pool
 

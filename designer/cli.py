@@ -224,7 +224,7 @@ def cmd_validate(args) -> int:
         if pool.losses().workers:
             log.warning(f"  {pool.losses()}; every batch completed")
     write_validation(proof, dest)
-    data, found = proof.report(), proof.falsification
+    data, found = proof.summary(), proof.falsification
     rows = [(case, f"{c['passed']}/{c['runs']} passed, max V/V_u {c['max_V_ratio']['max']:.3f} (seed {c['max_V_ratio']['worst_seed']}), "
                    f"X_u stays {c['stays_in_X_u']['violations']}/{c['stays_in_X_u']['count']} over bound (least margin {c['stays_in_X_u']['least_margin']:.3f} s), "
                    f"X_a stays {c['stays_in_X_a']['violations']}/{c['stays_in_X_a']['count']} short (least margin {c['stays_in_X_a']['least_margin']:.3f} s), "

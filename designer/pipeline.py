@@ -155,6 +155,12 @@ class _OfAssessment:
     def design(self) -> Design:
         return self.assessment.design
 
+    @property
+    def path_coverage(self) -> float:
+        """Fraction (0…1) of the mission's path the design follows in its U2 phases (a property, like
+        the design's ``cycles`` and ``mission_time``: the mission knows its path)."""
+        return self.design.path_coverage(self.mission.path.length, self.mission.path.closed)
+
 
 @dataclass(frozen=True)
 class Result(_OfAssessment):
@@ -251,7 +257,7 @@ class Validation(_OfAssessment):
         """``V_u − max V̄_c`` of the certified bound (m²; ≥ 0: the bound is proven)."""
         return self.campaign.certified_margin
 
-    def report(self) -> dict:
+    def summary(self) -> dict:
         """The content of ``validation.json`` (see ``designer/schemas/validation.schema.json``)."""
         from designer.simulation.montecarlo import report
 

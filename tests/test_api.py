@@ -85,10 +85,11 @@ def test_design_simulate_map_and_validate_chain():
     with pytest.raises(ValueError, match="input_noise must be one of"):
         designer.fit_map(m, d, run, input_noise="psychic")
     v = designer.validate(m, d, seeds=[7])
-    report = v.report()
+    report = v.summary()
     jsonschema.validate(report, schema("validation"))
     assert report["cases"]["random"]["runs"] == 1 and report["cases"]["random"]["max_V_ratio"]["worst_seed"] == 7
     assert v.passed == report["passed"]
+    assert v.path_coverage == pytest.approx(d.path_coverage(m.path.length, m.path.closed)) == pytest.approx(1.0)
 
 
 def test_phase_rows_match_the_phase_table():

@@ -292,7 +292,7 @@ def write_validation(validation, out) -> Path:
     from designer.simulation.montecarlo import RATIO_EDGES, WORST_CASES
 
     mission, design, result = validation.mission, validation.design, validation.campaign
-    data = validation.report()
+    data = validation.summary()
     cert = validation.assessment.certificate
     cases = {case: result.cases[case].worst[0] for case in WORST_CASES}
     counts = result.cases["random"].histogram if "random" in result.cases else np.zeros(RATIO_EDGES.size - 1, int)
