@@ -26,7 +26,7 @@ KEYS = frozenset({
     "V_u", "V_l", "max_position_error",
     # design
     "weights", "v_max", "cushion_depth", "a_max", "u_max", "exit_level", "free_points", "objective",
-    "energy_weight", "max_cycles", "certified", "certificate", "cycles", "solver_options",
+    "energy_weight", "max_cycles", "certified", "certificate", "cycles", "solver_options", "junctions",
     # sensor, simulation, map, dwell
     "sigma", "rate", "dt", "seed", "settle", "control_rate", "loop", "restarts", "mean", "grid", "band",
     "hyperparameters", "input_noise", "bound", *HYPERPARAMETERS,

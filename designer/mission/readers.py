@@ -24,7 +24,7 @@ from designer.mission.scalarfield import Field
 from designer.mission.section import Section, number
 from designer.simulation.processes import COMPONENTS, PROCESSES, VALIDATE_WEIGHTS, Process, ProcessError
 from designer.mission.settings import (
-    CERTIFICATES, DESIGN_KINDS, DWELL_BOUNDS, EXIT_LEVELS, HYPERPARAMETERS, INPUT_NOISES, LOOPS, MEANS, OBJECTIVES,
+    CERTIFICATES, DESIGN_KINDS, DWELL_BOUNDS, EXIT_LEVELS, JUNCTIONS, HYPERPARAMETERS, INPUT_NOISES, LOOPS, MEANS, OBJECTIVES,
     DesignSettings, Disturbance, MapSettings, Sensor, SimulationSettings, Vehicle,
 )
 
@@ -192,10 +192,14 @@ def read_design(dg: Section, gps, V_u: float) -> DesignSettings:
     certificate = dg.choice("certificate", CERTIFICATES, "tracked")
     cycles = dg.integer("cycles", at_least=1) if dg.has("cycles") else dg.raw("cycles", None)
     solver_options = _solver_options(dg)
+    junctions = dg.choice("junctions", JUNCTIONS, "rest")
+    if junctions == "free" and u_max is not None:
+        dg.fail("free junctions do not take u_max yet (its rows are written for rest-to-rest segments): "
+                "remove design.u_max or set junctions: rest", "junctions")
     dg.done()
     return DesignSettings(
         kind_, weights, v_max, depth, a_max, u_max, exit_level, free_points, objective, energy_weight, max_cycles,
-        certified, certificate, cycles, solver_options,
+        certified, certificate, cycles, solver_options, junctions,
     )
 
 

@@ -19,6 +19,9 @@ DESIGN_KINDS = ("heuristic", "optimised")
 EXIT_LEVELS = ("fixed", "below_V_l", "free")
 OBJECTIVES = ("time", "time_energy")
 CERTIFICATES = ("tracked", "worst_case")
+#: How segments meet (``design.junctions``): at rest (the paper's smoother steps) or moving
+#: (quintic blends whose junction speeds the NLP chooses, designer.planning.optimise.junctions).
+JUNCTIONS = ("rest", "free")
 #: How the observer and controller run in simulation (designer.simulation.loop).
 LOOPS = ("digital", "continuous")
 #: The GP's prior means (``map.mean``); the GP hyperparameters a mission may fix or bound in
@@ -70,6 +73,8 @@ class DesignSettings:
         eq. 17 and ‖x − x̄_d‖ = ‖e1‖ ≤ √(2V)) or "worst_case" (radius 2√V̄ for any e2, DESIGN.md §5)
     cycles : int or None, pin the NLP's cycle count (None: search it, up to ``max_cycles``)
     solver_options : tuple of (name, value), IPOPT options overriding the optimiser's defaults
+    junctions : "rest" (every segment starts and ends at rest, the smoother step) or "free" (the NLP
+        chooses the speeds at U1 → U2 and U2 → U3; optimised designs; the heuristic stays rest)
     """
 
     kind: str
@@ -87,6 +92,7 @@ class DesignSettings:
     certificate: str = "tracked"
     cycles: int | None = None
     solver_options: tuple[tuple[str, str | float | int | bool], ...] = ()
+    junctions: str = "rest"
 
 
 @dataclass(frozen=True)

@@ -26,11 +26,16 @@ KINDS = ("A", "U1", "U2", "U3")
 AXES = "xyz"
 
 
-def table_columns(p: int) -> tuple[str, ...]:
-    """Columns of the flat phase table (:meth:`Design.to_rows`, ``phases.csv``) for ``p``-D positions."""
+#: Columns a design with moving junctions adds to its phase table (a rest-to-rest one has none).
+JUNCTION_COLUMNS = ("speed_start_m_s", "speed_end_m_s")
+
+
+def table_columns(p: int, junctions: bool = False) -> tuple[str, ...]:
+    """Columns of the flat phase table (:meth:`Design.to_rows`, ``phases.csv``) for ``p``-D
+    positions; with ``junctions``, also the speeds at each phase's ends (:data:`JUNCTION_COLUMNS`)."""
     points = tuple(f"{name}_{axis}_m" for name in ("start", "end") for axis in AXES[:p])
     return ("cycle", "kind", "t_start_s", "t_end_s", "duration_s", *points, "arc_start_m", "arc_length_m",
-            "V_bar_start", "V_bar_end", "peak_speed_m_s", "with_gps")
+            "V_bar_start", "V_bar_end", "peak_speed_m_s", "with_gps", *(JUNCTION_COLUMNS if junctions else ()))
 
 
 def as_point(values) -> tuple[float, ...]:
@@ -49,6 +54,13 @@ class Phase:
     start, end : tuple of float, length p, metres, reference position at the start and end
     arc_start, arc_length : float, metres, the arc ``[s, s + δ]`` followed (U2; NaN otherwise)
     V_start, V_end : float, the bound ``V̄`` carried through the phase (eqs. 22, 24)
+    speed_start, speed_end : float, m/s, the reference's speed at its start and end (0: at rest,
+        the smoother step). A moving junction (``design.junctions: free``) joins U1 to U2 or U2 to
+        U3 with the velocity ``speed · tangent`` of the path there and the acceleration
+        ``speed² · curvature vector`` (the progress along U2 has no tangential acceleration at its
+        ends); the segment is then the quintic blend of designer.planning.quintic
+    speed_peak : float, m/s, the peak speed of a moving phase (dense samples of its blend, from the
+        design's builder; NaN for a phase at rest at both ends, whose closed form is 15/8 · d / T)
     """
 
     kind: str
@@ -61,6 +73,14 @@ class Phase:
     arc_length: float
     V_start: float
     V_end: float
+    speed_start: float = 0.0
+    speed_end: float = 0.0
+    speed_peak: float = math.nan
+
+    @property
+    def moving(self) -> bool:
+        """Whether the reference moves at either end (a quintic blend, not the smoother step)."""
+        return self.speed_start != 0.0 or self.speed_end != 0.0
 
     @property
     def t1(self) -> float:
@@ -81,12 +101,18 @@ class Phase:
 
     @property
     def peak_speed(self) -> float:
-        """Peak speed of the reference on this phase, m/s (DESIGN.md §3: 15/8 · distance / duration)."""
+        """Peak speed of the reference on this phase, m/s (DESIGN.md §3: 15/8 · distance / duration;
+        a moving phase's from :attr:`speed_peak`)."""
+        if self.moving:
+            return self.speed_peak
         return PEAK_RATE * self.distance / self.duration
 
     def to_row(self) -> dict:
         """A flat dict for CSV and JSON."""
         row = asdict(self)
+        if not self.moving:  # a rest-to-rest phase is written as it always was
+            for key in ("speed_start", "speed_end", "speed_peak"):
+                del row[key]
         row["start"], row["end"] = list(self.start), list(self.end)
         row["t1"], row["peak_speed"] = self.t1, self.peak_speed
         for key in ("arc_start", "arc_length"):
@@ -127,6 +153,11 @@ class Design:
         return self.phases[-1].t1
 
     @property
+    def junctions(self) -> bool:
+        """Whether some junction moves (``design.junctions: free`` used it)."""
+        return any(p.moving for p in self.phases)
+
+    @property
     def peak_speed(self) -> float:
         """Largest peak speed of the reference over all phases, m/s."""
         return max(p.peak_speed for p in self.phases)
@@ -140,7 +171,8 @@ class Design:
         ``cycle``, ``kind``; ``t_start_s``, ``t_end_s``, ``duration_s`` (s); ``start_x_m``,
         ``start_y_m`` [, ``start_z_m``] and ``end_x_m`` … (m); ``arc_start_m``, ``arc_length_m``
         (m, None off the path); ``V_bar_start``, ``V_bar_end`` (the planned bounds V̄ on the
-        Lyapunov function, m²); ``peak_speed_m_s`` (m/s); ``with_gps`` (bool).
+        Lyapunov function, m²); ``peak_speed_m_s`` (m/s); ``with_gps`` (bool); and, when some
+        junction moves (:attr:`junctions`), ``speed_start_m_s`` and ``speed_end_m_s`` (m/s).
         """
         p = len(self.phases[0].start)
         rows = []
@@ -152,6 +184,8 @@ class Design:
             row["arc_length_m"] = None if math.isnan(ph.arc_length) else ph.arc_length
             row.update({"V_bar_start": ph.V_start, "V_bar_end": ph.V_end, "peak_speed_m_s": ph.peak_speed,
                         "with_gps": ph.with_gps})
+            if self.junctions:
+                row.update({"speed_start_m_s": ph.speed_start, "speed_end_m_s": ph.speed_end})
             rows.append(row)
         return rows
 
@@ -167,7 +201,7 @@ class Design:
             import pandas
         except ImportError:
             raise ImportError("Design.to_dataframe needs pandas (pip install pandas); Design.to_rows() does not") from None
-        return pandas.DataFrame(self.to_rows(), columns=table_columns(len(self.phases[0].start)))
+        return pandas.DataFrame(self.to_rows(), columns=table_columns(len(self.phases[0].start), self.junctions))
 
     def bound(self, rates, t: np.ndarray) -> np.ndarray:
         """The planned bound V̄ at times ``t`` (s, shape (k,)): eq. (22) in A phases, eq. (24) elsewhere.

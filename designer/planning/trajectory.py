@@ -3,12 +3,19 @@
 Every phase is a smoother-step segment: a straight blend ``H(S(ρ), end, start)`` or, on the path,
 the progress ``s + S(ρ)·δ``. ``S′`` and ``S″`` vanish at both ends, so the reference is C² at every
 joint; its first and second derivatives are computed analytically.
+
+A phase that moves at a junction (``design.junctions: free``, :attr:`Phase.moving`) is the quintic
+blend of designer.planning.quintic instead: U1 and U3 as a curve from their start to their end,
+U2 as the progress ``s + σ(ρ)`` with ``σ`` the scalar blend from 0 to δ. The velocity at a junction
+is the speed times the path's tangent there and the acceleration the speed squared times its
+curvature vector (σ″ = 0 at U2's ends), so the reference stays C² across it.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from designer.planning import quintic
 from designer.planning.phases import Design
 
 
@@ -83,6 +90,48 @@ def velocity(design: Design, path, t: np.ndarray) -> np.ndarray:
     return _motion(design, path, np.atleast_1d(np.asarray(t, float)), positions=False)[1]
 
 
+def junction_data(design: Design, path, i: int) -> tuple:
+    """The boundary data (p0, m0, c0, p1, m1, c1) of phase ``i``'s quintic blend
+    (designer.planning.quintic): for U2 the scalar progress (arrays of shape (1,)), m; else the
+    positions, m, with velocity·T and acceleration·T² along the path at a moving junction."""
+    ph = design.phases[i]
+    T, zero = ph.duration, np.zeros(len(ph.start))
+
+    def moving(speed: float, s: float) -> tuple[np.ndarray, np.ndarray]:
+        if speed == 0.0:
+            return zero, zero
+        return T * speed * path.tangent(s), (T * speed) ** 2 * path.curvature_vector(s)
+
+    if ph.kind == "U2":
+        return (np.zeros(1), np.array([T * ph.speed_start]), np.zeros(1), np.array([ph.arc_length]),
+                np.array([T * ph.speed_end]), np.zeros(1))
+    if ph.kind == "U1" and i + 1 < len(design.phases):
+        m1, c1 = moving(ph.speed_end, design.phases[i + 1].arc_start)
+        return np.asarray(ph.start, float), zero, zero, np.asarray(ph.end, float), m1, c1
+    if ph.kind == "U3" and i > 0:
+        before = design.phases[i - 1]
+        m0, c0 = moving(ph.speed_start, before.arc_start + before.arc_length)
+        return np.asarray(ph.start, float), m0, c0, np.asarray(ph.end, float), zero, zero
+    raise ValueError(f"phase {i} ({ph.kind}, cycle {ph.cycle}): only U1, U2 and U3 next to a U2 may move at a junction")
+
+
+def _blend_motion(design: Design, path, i: int, rho: np.ndarray, derivatives: int) -> list[np.ndarray]:
+    """Position, velocity (and acceleration with ``derivatives`` 2) of moving phase ``i`` at
+    ``rho`` (clipped to [0, 1]), shapes (k, p): the quintic blend (see the module docstring)."""
+    ph = design.phases[i]
+    T = ph.duration
+    data = junction_data(design, path, i)
+    r = np.clip(rho, 0.0, 1.0)
+    x = [quintic.blend(data, r, k) / T**k for k in range(derivatives + 1)]
+    if ph.kind != "U2":
+        return x
+    sigma = ph.arc_start + x[0][:, 0]
+    out = [path.point(sigma), path.tangent(sigma) * x[1]]
+    if derivatives == 2:
+        out.append(path.tangent(sigma) * x[2] + path.curvature_vector(sigma) * x[1] ** 2)
+    return out
+
+
 def _motion(design: Design, path, t: np.ndarray, positions: bool) -> tuple[np.ndarray | None, np.ndarray]:
     """Positions (when asked) and velocities of the reference at times ``t``, shapes (k, p)."""
     phases = design.phases
@@ -92,6 +141,13 @@ def _motion(design: Design, path, t: np.ndarray, positions: bool) -> tuple[np.nd
     for i, sel in _by_phase(design, t):
         ph = phases[i]
         rho = (t[sel] - ph.t0) / ph.duration
+        if ph.moving:
+            x = _blend_motion(design, path, i, rho, 1)
+            if positions:
+                pos[sel] = x[0]
+            # Outside the phase (before the first, after the last) the reference rests.
+            vel[sel] = np.where(((rho < 0.0) | (rho > 1.0))[:, None], 0.0, x[1])
+            continue
         S, dS = smoother_step(rho), smoother_step(rho, 1) / ph.duration
         dS = np.where((rho < 0.0) | (rho > 1.0), 0.0, dS)
         if ph.kind == "U2":
@@ -131,6 +187,9 @@ def acceleration(design: Design, path, t: np.ndarray) -> np.ndarray:
         ph = phases[i]
         rho = (t[sel] - ph.t0) / ph.duration
         moving = (rho >= 0.0) & (rho <= 1.0)
+        if ph.moving:
+            acc[sel, :p] = np.where(moving[:, None], _blend_motion(design, path, i, rho, 2)[2], 0.0)
+            continue
         dS = np.where(moving, smoother_step(rho, 1) / ph.duration, 0.0)
         ddS = np.where(moving, smoother_step(rho, 2) / ph.duration**2, 0.0)
         if ph.kind == "U2":

@@ -132,7 +132,10 @@ def _phase(row, i: int, p: int, t: float) -> Phase:
         points.append(tuple(_number(v, f"{at}.{key}") for v in point))
     arc = [math.nan if row.get(key) is None else _number(row.get(key), f"{at}.{key}") for key in ("arc_start", "arc_length")]
     V = [_number(row.get(key), f"{at}.{key}", at_least=0.0) for key in ("V_start", "V_end")]
-    return Phase(row["kind"], cycle, t0, duration, *points, *arc, *V)
+    # A moving junction's speeds (design.junctions: free); absent, the phase rests at both ends.
+    speeds = [_number(row.get(key, 0.0), f"{at}.{key}", at_least=0.0) for key in ("speed_start", "speed_end")]
+    peak = _number(row["speed_peak"], f"{at}.speed_peak", at_least=0.0) if "speed_peak" in row else math.nan
+    return Phase(row["kind"], cycle, t0, duration, *points, *arc, *V, *speeds, peak)
 
 
 def design_from_summary(data: dict, mission: Mission) -> Design:

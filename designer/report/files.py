@@ -131,7 +131,7 @@ def write_json(path: Path, data: dict) -> None:
 def write_phases_csv(path: Path, design: Design) -> None:
     """The phase table as CSV: the columns of :meth:`designer.planning.phases.Design.to_rows`, units in the
     headers, one coordinate per column; an empty cell where a phase has no arc."""
-    columns = table_columns(len(design.phases[0].start))
+    columns = table_columns(len(design.phases[0].start), design.junctions)
     with path.open("w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=columns)
         writer.writeheader()

@@ -17,6 +17,8 @@ Per cycle the decision variables are
     exit_arc                exit on a disk's circle as arc length from its +x point, m
     exit_point              exit on an assigned face, m (free plans, face members)
     cushion                 the cushion point, m (free exit points)
+    u_in, u_out             the speeds at U1 → U2 and U2 → U3, m/s (``design.junctions: free``;
+                            held at 0 where U1 has no outward row: a "fixed" plan, a union)
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from designer.mission.model import Mission
 from designer.planning.dwell import rates
 from designer.planning.optimise import constraints as cg
 from designer.planning.optimise import hold
+from designer.planning.optimise import junctions as jn
 from designer.planning.optimise.plan import Plan
 from designer.prove.certificate import loop_constants
 
@@ -133,7 +136,7 @@ def structure(mission: Mission) -> tuple:
     return (
         mission.gps, mission.path, mission.x_hat0, mission.A, rates(mission), mission.V_u, mission.V_l,
         mission.V0, d.exit_level, d.free_points, d.objective, d.a_max is not None, d.u_max is not None,
-        d.certified, d.certificate, loop_constants(mission), mission.simulation.dt,
+        d.certified, d.certificate, loop_constants(mission), mission.simulation.dt, d.junctions,
     )
 
 
@@ -213,6 +216,9 @@ def _build_cycle(mission: Mission, key: tuple) -> CycleFunction:
         layout.append(("exit_point", p, -inf, inf))
     if (kind == "disk" and d.free_points) or kind == "free":
         layout.append(("cushion", p, -inf, inf))
+    if d.junctions == "free":
+        moves = inf if kind == "disk" or (kind == "free" and len(leaves) == 1) else 0.0
+        layout += [("u_in", 1, 0.0, moves), ("u_out", 1, 0.0, moves)]
 
     z = ca.SX.sym("z", sum(n for _, n, _, _ in layout))
     at, var = 0, {}
@@ -238,19 +244,27 @@ def _build_cycle(mission: Mission, key: tuple) -> CycleFunction:
         q, r = path.casadi_point(s), path.casadi_point(s + delta)
         on_segment = None
 
-    exit_pt, cushion, depth_of, geometry_rows = _geometry(mission, key, var, par, q, r, a_start)
+    exit_pt, cushion, depth_of, geometry_rows, outward = _geometry(mission, key, var, par, q, r, a_start)
     c = cg.Cycle(var["T_A"], var["T_U1"], var["T_U2"], var["T_U3"], s, delta, ell_in, var["log_V_exit"],
                  var["log_V_return"], var.get("rho_certain"), var.get("log_V_certain"), a_start, exit_pt, q, r,
                  cushion, par["v_max"], par["a_max"], par["u_max"], par["energy_weight"], par["cushion_depth"],
-                 par["hold_e2"], par["hold_V"])
+                 par["hold_e2"], par["hold_V"], var.get("u_in"), var.get("u_out"))
     law = cg.growth_law(rates(mission))
     decay, radius = hold.forms(mission)
     rows += cg.linkage(c, law, decay)
     if d.certified:
         rows += cg.certified_depth(c, depth_of, radius)
     rows += cg.dwell(c, law, decay, d.exit_level, mission.V_l, mission.V_u)
-    rows += cg.speed(c)
-    if d.a_max is not None:
+    if d.junctions == "free":
+        blends = jn.data(c, *_junction_frames(path, s, delta, data if polyline else None, p))
+        rows += [row for row in cg.speed(c) if row[0] == "v_max_A"] + jn.speed(c, blends)
+        if d.a_max is not None:
+            kappa = path.max_curvature()
+            rows += [row for row in cg.acceleration(c, kappa) if row[0] == "a_max_A"] + jn.acceleration(c, blends, kappa)
+        rows += jn.geometry(c, blends, outward)
+    else:
+        rows += cg.speed(c)
+    if d.a_max is not None and d.junctions != "free":
         rows += cg.acceleration(c, path.max_curvature())
     if d.u_max is not None:
         rows += cg.control(c, path, np.array(mission.A, float), np.asarray(mission.x_hat0[p:], float))
@@ -264,14 +278,17 @@ def _build_cycle(mission: Mission, key: tuple) -> CycleFunction:
     table = tuple((name, ca.vec(expr).numel(), lb, ub, unit) for name, expr, lb, ub, unit in rows)
     time_expr = c.T_A + c.T_U
     energy_expr = cg.energy(c) if d.objective == "time_energy" else ca.SX(0.0)
+    if d.objective == "time_energy" and d.junctions == "free":
+        energy_expr = cg.ENERGY_RATE * ca.sumsqr(c.exit - c.a_start) / c.T_A + jn.energy(c, blends)
     points = ca.Function("cycle_points", [z, pv, data], [exit_pt, cushion])
     cycle = ca.Function("cycle", [z, ell_in, a_start, pv, data], [g, time_expr, energy_expr, exit_pt, cushion, q, r])
     return CycleFunction(tuple(layout), table, points, cycle)
 
 
 def _geometry(mission: Mission, key: tuple, var: dict, par: dict, q, r, a_start):
-    """The exit and cushion points of a cycle, its depth function for the certified group, and its
-    geometry groups (U1 leaves the member outwards; the cushion is deep enough)."""
+    """The exit and cushion points of a cycle, its depth function for the certified group, its
+    geometry groups (U1 leaves the member outwards; the cushion is deep enough) and the outward
+    unit normal of the member's supporting line at the exit (None for a "fixed" plan)."""
     inf = math.inf
     kind = key[0]
     rows = []
@@ -285,15 +302,17 @@ def _geometry(mission: Mission, key: tuple, var: dict, par: dict, q, r, a_start)
             # U1 leaves ∂X_a outwards, so the straight segment stays in X_u (the disk is convex).
             rows.append(("U1_outside", ca.dot(q - exit_pt, exit_pt - cen) / R, 0.0, inf, "m"))
             rows.append(("cushion_depth", (R - par["cushion_depth"]) - cg.norm(cushion - cen), 0.0, inf, "m"))
+            outward = (exit_pt - cen) / R
         else:
             # eq. (27): the boundary point nearest the arc's start; the cushion below the one nearest its end.
             exit_pt = cen + R * (q - cen) / cg.norm(q - cen)
             cushion = cen + (R - par["cushion_depth"]) * (r - cen) / cg.norm(r - cen)
+            outward = (q - cen) / cg.norm(q - cen)
 
         def depth_of(pos, S_j):
             return R - cg.norm(pos - cen)
 
-        return exit_pt, cushion, depth_of, rows
+        return exit_pt, cushion, depth_of, rows, outward
     if kind == "free":
         leaves = union_members(mission.gps)
         _, _, exit_member, exit_face, return_member = key
@@ -303,6 +322,7 @@ def _geometry(mission: Mission, key: tuple, var: dict, par: dict, q, r, a_start)
             theta = var["exit_arc"] / R
             exit_pt = cen + R * ca.vertcat(ca.cos(theta), ca.sin(theta))
             rows.append(("U1_outside", ca.dot(q - exit_pt, exit_pt - cen) / R, 0.0, inf, "m"))
+            outward = (exit_pt - cen) / R
 
             def depth_of(pos, S_j):
                 return R - cg.norm(pos - cen)
@@ -315,6 +335,7 @@ def _geometry(mission: Mission, key: tuple, var: dict, par: dict, q, r, a_start)
             if others:
                 rows.append(("exit_in_region", cg.face_rows(others, exit_pt), 0.0, inf, "m"))
             rows.append(("U1_outside", o_j - ca.dot(ca.DM(n_j), q), 0.0, inf, "m"))  # the path point lies beyond the face
+            outward = -ca.DM(n_j)  # the member is n·x ≥ o: its outward normal is −n
 
             def depth_of(pos, S_j):
                 return cg.face_rows(fl, pos)
@@ -329,7 +350,7 @@ def _geometry(mission: Mission, key: tuple, var: dict, par: dict, q, r, a_start)
             clear = [ca.vec(other.casadi_depth(pts)) for k, other in enumerate(leaves) if k != exit_member]
             if clear:
                 rows.append(("U1_clear_of_other_regions", ca.vertcat(*clear), -inf, 0.0, "m"))
-        return exit_pt, cushion, depth_of, rows
+        return exit_pt, cushion, depth_of, rows, outward
     # "fixed": the heuristic's points, held; the depth along A is tabulated once.
     _, exit_member, start, exit_np, cushion_np, _, _ = key
     leaf = union_members(mission.gps)[exit_member]
@@ -340,7 +361,18 @@ def _geometry(mission: Mission, key: tuple, var: dict, par: dict, q, r, a_start)
     def depth_of(pos, S_j):
         return profile(S_j)
 
-    return ca.DM(exit_np), ca.DM(cushion_np), depth_of, rows
+    return ca.DM(exit_np), ca.DM(cushion_np), depth_of, rows, None
+
+
+def _junction_frames(path, s, delta, data, p: int) -> tuple:
+    """The path's unit tangent and curvature vector where U2 starts and ends (CasADi columns): on a
+    polyline the directions of the straight segments holding the arc's ends (curvature 0); else the
+    path's ``casadi_tangent`` and its derivative in arc length."""
+    if data is not None:
+        zero = ca.SX.zeros(p, 1)
+        return data[p: 2 * p], zero, data[3 * p + 2: 4 * p + 2], zero
+    t_q, t_r = path.casadi_tangent(s), path.casadi_tangent(s + delta)
+    return t_q, ca.jacobian(t_q, s), t_r, ca.jacobian(t_r, s)
 
 
 # --------------------------------------------------------------------------- assembly

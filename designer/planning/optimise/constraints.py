@@ -151,6 +151,7 @@ class Cycle:
     a_start, exit, q, r, cushion : where A starts, where it leaves X_a, where U2 starts and ends,
         where U3 ends
     v_max, a_max, u_max, energy_weight, depth, hold_e2, hold_V : the parameters
+    u_in, u_out : m/s, the speeds at U1 → U2 and U2 → U3 (``design.junctions: free``; else None)
     """
 
     T_A: ca.SX
@@ -176,6 +177,8 @@ class Cycle:
     depth: ca.SX
     hold_e2: ca.SX
     hold_V: ca.SX
+    u_in: ca.SX | None = None
+    u_out: ca.SX | None = None
 
     @property
     def T_U(self):

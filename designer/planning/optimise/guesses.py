@@ -267,7 +267,7 @@ def pack(mission: Mission, prob: Problem, start: Start, hold: Allowance) -> np.n
         values["log_V_return"].append(float(np.clip(ell_ret, lo, hi)))
         ell, here = ell_ret, cushions[i]
     values.update(T_A=T[:, 0], T_U1=T[:, 1], T_U2=T[:, 2], T_U3=T[:, 3], s=start.starts, delta=start.deltas,
-                  cushion=np.ravel(cushions), **exit_variables(mission, geo, exits))
+                  cushion=np.ravel(cushions), u_in=np.zeros(N), u_out=np.zeros(N), **exit_variables(mission, geo, exits))
     x0 = np.zeros_like(prob.lbx)
     for name, ix in prob.variables.items():
         x0[ix] = np.asarray(values[name], float)
