@@ -25,6 +25,13 @@ optimiser's cap). Under ``a_max`` alone a segment takes at least ``√(10/√3 �
 peak of ``|S″|`` is ``10/√3``), which gives a least ``a_max`` the same way. These are necessary,
 not sufficient: a design may need more (the heuristic's fixed weights, the certified accounting).
 
+With ``design.junctions: free`` the optimiser's U1, U2 and U3 need not stop between them (only at
+the exit and the cushion), so step 3 becomes: the whole trip out, along and back, at least
+``d_out + d_back (+ L/N)`` long, starts and ends at rest, and no reference covers a distance ``d``
+in a time ``T`` without ``d ≤ v_max·T`` and, from rest to rest, ``d ≤ a_max·T²/4`` (bang-bang).
+Hence ``v_max ≥ (d_out + d_back) / D`` and ``a_max ≥ 4 (d_out + d_back) / D²``: weaker bounds,
+still necessary for the rest-to-rest family too.
+
 The distances and ``L`` are those of the path flown (``mission.path``: a polyline's corners rounded
 by ``path.corner_radius``, designer.geometry.fillet). On the path the acceleration is the
 tangential part ``s̈`` and the normal part ``ṡ²κ`` together; the normal part only adds to it, so the
@@ -90,6 +97,17 @@ class Necessary:
         return out
 
 
+def trip_time(distance: float, v_max: float, a_max: float | None) -> float:
+    """Least time of any motion over ``distance`` m from rest to rest with speed at most ``v_max``
+    (m/s) and acceleration at most ``a_max`` (m/s², None: unbounded), s: cruise at v_max between a
+    full brake and a full stop when the distance allows it, else bang-bang."""
+    if a_max is None:
+        return distance / v_max
+    if distance >= v_max**2 / a_max:
+        return distance / v_max + v_max / a_max
+    return 2.0 * math.sqrt(distance / a_max)
+
+
 def longest_stay(mission: Mission, level: float) -> float:
     """The longest stay outside GPS from ``V̄ = level`` up to V_u by (19) or the sharp bound, s
     (``math.inf`` without disturbance: V̄ = 0 never grows)."""
@@ -115,6 +133,10 @@ def necessary_bounds(mission: Mission, level: float = 0.0) -> Necessary:
     dwell = longest_stay(mission, level)
     cap = mission.design.max_cycles
     arc = mission.path.length / cap
+    if mission.design.junctions == "free":  # one trip from rest to rest (see the module docstring)
+        v_any, v_capped = (d_out + d_back) / dwell, (d_out + d_back + arc) / dwell
+        a_any = 4.0 * (d_out + d_back) / dwell**2
+        return Necessary(d_out, d_back, arc, cap, level, dwell, v_any, v_capped, a_any, d_far)
     v_any = PEAK_RATE * (d_out + d_back) / dwell
     v_capped = PEAK_RATE * (d_out + d_back + arc) / dwell
     a_any = (math.sqrt(PEAK_ACCEL * d_out) + math.sqrt(PEAK_ACCEL * d_back)) ** 2 / dwell**2

@@ -69,6 +69,8 @@ def validate_design(mission: Mission, design: Design, certificate: Certificate |
     """
     checks = _structure_checks(mission, design) + _dwell_checks(mission, design)
     checks += _reference_checks(mission, design) + _point_checks(mission, design)
+    if design.junctions:  # only a design with moving junctions has these rows (rest tables stay as they were)
+        checks += _junction_checks(mission, design)
     if design.certified:
         cert = certify(mission, design) if certificate is None else certificate
         checks.append(_check("certified", cert.margin, f"V_u − max certified bound V̄_c (max {cert.V_bar.max():.4g})"))
@@ -143,6 +145,37 @@ def _reference_checks(mission: Mission, design: Design) -> list[Check]:
     checks.append(_check("A_in_X_a", min(inside_a), "least depth of segments A inside X_a, m"))
     checks.append(_check("U1_U2_in_X_u", min(outside_a), "least distance of segments U1, U2 outside X_a, m"))
     return checks
+
+
+#: Relative tolerance of the velocity jump at a junction, of v_max: the one-sided differences
+#: (second order, step T/SAMPLES) err by about the jerk times the step squared; a real jump (the
+#: corner of a velocity, of order the junction speed) is many times larger.
+JUMP_TOL = 1e-3
+
+
+def _junction_checks(mission: Mission, design: Design) -> list[Check]:
+    """The junction speeds of the table agree (A at rest, U1 from rest, U3 to rest, each junction's
+    speed the same on both sides, none negative), and the sampled reference's velocity, by
+    one-sided differences on either side of every junction, does not jump."""
+    phases, worst = design.phases, 0.0
+    for a, b in zip(phases, phases[1:]):
+        worst = max(worst, abs(a.speed_end - b.speed_start))
+    for ph in phases:
+        still = {"A": (ph.speed_start, ph.speed_end), "U1": (ph.speed_start,), "U3": (ph.speed_end,)}.get(ph.kind, ())
+        worst = max(worst, *(abs(v) for v in still), -min(ph.speed_start, ph.speed_end), 0.0)
+    jump = 0.0
+    for a, b in zip(phases, phases[1:]):
+        h = min(a.duration, b.duration) / SAMPLES
+        t = a.t1 + h * np.array([-2.0, -1.0, 0.0, 1.0, 2.0])
+        x = reference(design, mission.path, t)[0][:, : mission.p]
+        left = (3.0 * x[2] - 4.0 * x[1] + x[0]) / (2.0 * h)
+        right = (-3.0 * x[2] + 4.0 * x[3] - x[4]) / (2.0 * h)
+        jump = max(jump, float(np.linalg.norm(right - left)))
+    v_max = mission.design.v_max
+    return [_check("junction_speeds", -worst, "largest disagreement of the table's junction speeds (U1 from rest, U3 to "
+                   "rest, A at rest, equal on both sides of a junction, ≥ 0), m/s"),
+            _check("velocity_continuity", -jump, f"largest jump of the reference's velocity at a junction by one-sided "
+                   f"differences, m/s (tolerance {JUMP_TOL:g}·v_max)", v_max * JUMP_TOL / _TOL)]
 
 
 def _point_checks(mission: Mission, design: Design) -> list[Check]:

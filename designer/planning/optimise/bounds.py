@@ -9,7 +9,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from designer.mission.model import Mission
-from designer.planning.feasibility import optimiser_bounds
+from designer.planning.feasibility import optimiser_bounds, trip_time
 from designer.planning.optimise.guesses import arc_time, segment_time
 from designer.planning.phases import PEAK_RATE, InfeasibleDesign
 
@@ -43,6 +43,8 @@ def necessary_bounds(mission: Mission) -> Bounds:
     path = mission.path
     n = optimiser_bounds(mission)
     d_out, d_back, d_far, dwell = n.d_out, n.d_back, n.d_far, n.dwell
+    if mission.design.junctions == "free":
+        return Bounds(d_out, d_back, dwell, _free_least_cycles(mission, d_out + d_back, dwell), d_far)
     spare = dwell - segment_time(d_out, mission) - segment_time(d_back, mission)
     if spare <= 0 or arc_time(path.length / mission.design.max_cycles, mission) > spare:
         return Bounds(d_out, d_back, dwell, 0, d_far)
@@ -53,6 +55,22 @@ def necessary_bounds(mission: Mission) -> Bounds:
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if arc_time(mid, mission) <= spare else (lo, mid)
     return Bounds(d_out, d_back, dwell, max(1, math.ceil(path.length / lo - 1e-9)), d_far)
+
+
+def _free_least_cycles(mission: Mission, out_and_back: float, dwell: float) -> int:
+    """Fewest cycles of free junctions: each stay's trip (``out_and_back`` m plus its arc) runs from
+    rest to rest within ``dwell`` s (designer.planning.feasibility.trip_time); 0 when none can."""
+    d, L = mission.design, mission.path.length
+    fits = lambda arc: trip_time(out_and_back + arc, d.v_max, d.a_max) <= dwell  # noqa: E731
+    if not fits(L / d.max_cycles):
+        return 0
+    if fits(L):
+        return 1
+    lo, hi = L / d.max_cycles, L  # the longest arc one cycle can follow
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if fits(mid) else (lo, mid)
+    return max(1, math.ceil(L / lo - 1e-9))
 
 
 def _rest_control(mission: Mission, positions: np.ndarray) -> np.ndarray:
@@ -84,6 +102,9 @@ def raise_if_hopeless(mission: Mission, bounds: Bounds, max_cycles: int) -> None
     arc = mission.path.length / max_cycles
     D = bounds.dwell
     trip = f"(out {bounds.d_out:.4g} m, back {bounds.d_back:.4g} m, arc {arc:.4g} m per cycle with {max_cycles} cycles)"
+    if d.junctions == "free":
+        _raise_if_hopeless_free(mission, bounds, arc, trip)
+        return
     need_v = PEAK_RATE * (bounds.d_out + bounds.d_back + arc) / D
     if d.v_max < need_v * (1 - 1e-12):
         raise InfeasibleDesign(
@@ -115,3 +136,23 @@ def raise_if_hopeless(mission: Mission, bounds: Bounds, max_cycles: int) -> None
                 f"v_max {d.v_max:g} m/s with a_max {d.a_max:g} m/s² cannot carry the agent out to the path "
                 f"and back within the dwell bound {D:.4g} s: the round trip takes at least {t:.4g} s {trip}"
             )
+
+
+def _raise_if_hopeless_free(mission: Mission, bounds: Bounds, arc: float, trip: str) -> None:
+    """:func:`raise_if_hopeless`'s round trips for free junctions: one trip from rest to rest each
+    (designer.planning.feasibility.trip_time), the farthest point's at most at v_max."""
+    d, D = mission.design, bounds.dwell
+    length = bounds.d_out + bounds.d_back + arc
+    t = trip_time(length, d.v_max, d.a_max)
+    if t > D * (1 + 1e-12):
+        limits = f"v_max {d.v_max:g} m/s" + (f" with a_max {d.a_max:g} m/s²" if d.a_max is not None else "")
+        raise InfeasibleDesign(
+            f"{limits} cannot carry the agent out to the path and back within the dwell bound {D:.4g} s, "
+            f"even without stopping at the path: the round trip takes at least {t:.4g} s {trip}"
+        )
+    far = (2.0 * bounds.d_far + d.cushion_depth) / D
+    if d.v_max < far * (1 - 1e-12):
+        raise InfeasibleDesign(
+            f"v_max {d.v_max:g} m/s cannot reach the path's farthest point ({bounds.d_far:.4g} m from the GPS "
+            f"region) and come back within the dwell bound {D:.4g} s: it needs at least {far:.4g} m/s"
+        )
