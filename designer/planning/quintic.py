@@ -56,7 +56,7 @@ def derivative_coefficients(coefficients: np.ndarray, derivative: int) -> np.nda
 def basis(rho, derivative: int = 0):
     """H0 … H5 (or their ``derivative``-th derivative, 0 … 5) at ``rho``: a list of six values of
     ``rho``'s type (numpy array of any shape, float, or a CasADi expression), by Horner's rule."""
-    if not 0 <= derivative <= 5:
+    if derivative not in range(6):
         raise ValueError(f"derivative must be 0 … 5, got {derivative}")
     out = []
     for row in derivative_coefficients(HERMITE, derivative):
