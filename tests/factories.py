@@ -102,3 +102,23 @@ def clear_of_axes(ax, legend) -> bool:
     ax.figure.canvas.draw()
     a, b = ax.get_window_extent(), legend.get_window_extent()
     return b.x0 >= a.x1 or b.x1 <= a.x0 or b.y0 >= a.y1 or b.y1 <= a.y0
+
+
+def moving_cycle(u_in: float = 3.0, u_out: float = 2.5, delta: float = 1.5):
+    """One cycle on the paper's circle (radius 2, GPS disk radius 1) whose junctions move
+    (``design.junctions: free``): A from x̂(0) to (1, 0), U1 to the path at s = 0 ending at
+    ``u_in`` m/s, U2 over ``delta`` m from ``u_in`` to ``u_out`` m/s, U3 from ``u_out`` m/s to a
+    cushion. Returns (mission, design); its V̄ columns are placeholders."""
+    from designer.planning.optimise.table import with_peaks
+    from designer.planning.phases import Design, Phase
+
+    m = mission()
+    nan = float("nan")
+    start = tuple(m.x_hat0[:2])
+    q, r = tuple(m.path.point(0.0)), tuple(m.path.point(delta))
+    cushion = tuple(0.1 * np.asarray(r) / np.linalg.norm(r))
+    phases = (Phase("A", 0, 0.0, 1.0, start, (1.0, 0.0), nan, nan, 0.1, 0.1),
+              Phase("U1", 0, 1.0, 0.5, (1.0, 0.0), q, nan, nan, 0.1, 0.1, 0.0, u_in),
+              Phase("U2", 0, 1.5, 0.8, q, r, 0.0, delta, 0.1, 0.1, u_in, u_out),
+              Phase("U3", 0, 2.3, 0.5, r, cushion, nan, nan, 0.1, 0.1, u_out, 0.0))
+    return m, Design("optimised", with_peaks(phases, m.path), tuple(m.x_hat0[2:]), True)

@@ -61,3 +61,31 @@ def test_design_bound_meets_the_table_at_every_phase_end(bound):
     before = np.array([ph.t0 - eps for ph in d.phases[1:]])
     np.testing.assert_allclose(d.bound(r, before), [ph.V_start for ph in d.phases[1:]], rtol=1e-6)
     np.testing.assert_allclose(d.bound(r, np.array([0.0])), [m.V0], rtol=1e-12)
+
+
+def test_a_rest_table_has_no_junction_columns_and_a_moving_one_has_them():
+    from designer.planning.phases import JUNCTION_COLUMNS, table_columns
+    from factories import moving_cycle
+
+    rest = heuristic_design(mission())
+    assert not rest.junctions and not any(k.startswith("speed") for k in rest.phases[0].to_row())
+    assert list(rest.to_rows()[0]) == list(table_columns(2))
+    _, moving = moving_cycle()
+    assert moving.junctions and [ph.moving for ph in moving.phases] == [False, True, True, True]
+    assert list(moving.to_rows()[0]) == list(table_columns(2, True))
+    assert table_columns(2, True)[-2:] == JUNCTION_COLUMNS
+    assert [(r["speed_start_m_s"], r["speed_end_m_s"]) for r in moving.to_rows()] == [(0, 0), (0, 3), (3, 2.5), (2.5, 0)]
+    row = moving.phases[2].to_row()
+    assert (row["speed_start"], row["speed_end"]) == (3.0, 2.5)
+
+
+def test_a_moving_phases_peak_speed_is_its_sampled_peak_not_the_closed_form():
+    from factories import moving_cycle
+
+    m, d = moving_cycle()
+    u2 = d.phases[2]
+    closed = 15 / 8 * u2.distance / u2.duration
+    assert u2.peak_speed == u2.speed_peak and u2.peak_speed != pytest.approx(closed)
+    # Between the junction speeds 3 and 2.5 over 1.5 m in 0.8 s (mean 1.875 m/s), the progress slows mid-arc.
+    assert 3.0 <= u2.peak_speed <= 3.0 * (1 + 1e-6)
+    assert d.phases[0].peak_speed == pytest.approx(15 / 8 * d.phases[0].distance / d.phases[0].duration)

@@ -190,3 +190,19 @@ def test_disturbance_process_is_white_unless_named_and_reads_its_parameters():
 def test_a_wrong_disturbance_process_is_refused_in_one_line(extra, message):
     refusal = _refusal(lambda: read_disturbance(_section({"low": 0.0, "high": 0.06, **extra}, "disturbance"), 3))
     assert refusal.startswith(f"x.yaml: {message}") and "\n" not in refusal
+
+
+def test_design_junctions_default_to_rest_and_refuse_hostile_values():
+    gps = Disk((0.0, 0.0), 1.0)
+    read = lambda extra: read_design(_section({"v_max": 2.0, **extra}, "design"), gps, 0.0025)  # noqa: E731
+    assert read({}).junctions == "rest"
+    assert read({"junctions": "free"}).junctions == "free"
+    assert read({"junctions": None}).junctions == "rest"  # null is the default, as for every key
+    for bad, shown in (("Free", "'Free'"), ("stop", "'stop'"), (1, "1"), (True, "True"), ([], "[]"), ("", "''")):
+        message = _refusal(lambda: read({"junctions": bad}))
+        assert message.startswith("x.yaml: design.junctions: must be one of rest, free, got "), message
+        assert shown in message and "\n" not in message
+    assert _refusal(lambda: read({"junctions": "free", "u_max": 3.0})) == (
+        "x.yaml: design.junctions: free junctions do not take u_max yet (its rows are written for rest-to-rest "
+        "segments): remove design.u_max or set junctions: rest")
+    assert _refusal(lambda: read({"junctoins": "free"})) == "x.yaml: design: unknown key 'junctoins' — did you mean 'junctions'?"

@@ -246,3 +246,50 @@ def test_velocity_is_the_positional_part_of_the_references_derivative():
     h = 1e-6
     fd = (reference(d, m.path, t + h)[0] - reference(d, m.path, t - h)[0])[:, : m.p] / (2 * h)
     assert np.allclose(v, fd, atol=1e-4)
+
+
+# --------------------------------------------------------------------------- moving junctions
+
+
+def test_a_moving_reference_matches_finite_differences_and_is_C2_at_its_junctions():
+    from factories import moving_cycle
+
+    m, d = moving_cycle()
+    h = 1e-5
+    t = np.linspace(0.0, d.mission_time, 2001)[1:-1]
+    x = [reference(d, m.path, t + k * h)[0][:, :2] for k in (-1, 0, 1)]
+    v = velocity(d, m.path, t)
+    np.testing.assert_allclose((x[2] - x[0]) / (2 * h), v, atol=1e-5)
+    a = acceleration(d, m.path, t)[:, :2]
+    dv = (velocity(d, m.path, t + h) - velocity(d, m.path, t - h)) / (2 * h)
+    np.testing.assert_allclose(dv, a, atol=1e-3)
+    # At each junction, the velocity and the acceleration on either side agree; U2 → U3 moves at 2.5 m/s.
+    for ph in d.phases[:-1]:
+        eps = 1e-9
+        for f in (velocity, lambda *args: acceleration(*args)[:, :2]):
+            left, right = f(d, m.path, np.array([ph.t1 - eps])), f(d, m.path, np.array([ph.t1 + eps]))
+            np.testing.assert_allclose(left, right, atol=1e-5)
+    u2 = d.phases[2]
+    assert np.linalg.norm(velocity(d, m.path, np.array([u2.t1]))) == pytest.approx(2.5, rel=1e-9)
+    np.testing.assert_allclose(velocity(d, m.path, np.array([u2.t0])), [[0.0, 3.0]], atol=1e-12)  # tangent at s = 0
+
+
+def test_a_moving_u2_stays_on_the_path_and_reaches_its_arcs_end():
+    from factories import moving_cycle
+
+    m, d = moving_cycle()
+    u2 = d.phases[2]
+    pos = reference(d, m.path, np.linspace(u2.t0, u2.t1, 501))[0][:, :2]
+    np.testing.assert_allclose(np.linalg.norm(pos, axis=1), 2.0, atol=1e-12)
+    np.testing.assert_allclose(pos[-1], u2.end, atol=1e-12)
+
+
+def test_only_phases_next_to_a_u2_may_move():
+    import dataclasses
+
+    from factories import moving_cycle
+
+    m, d = moving_cycle()
+    bad = dataclasses.replace(d, phases=(dataclasses.replace(d.phases[0], speed_end=1.0),) + d.phases[1:])
+    with pytest.raises(ValueError, match="only U1, U2 and U3 next to a U2 may move"):
+        velocity(bad, m.path, np.array([0.5]))

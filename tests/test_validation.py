@@ -464,3 +464,28 @@ def test_the_re_entry_at_the_pad_of_lawnmower_survey_at_50_hz():
     judged = validate_run(m, run, 0, list(a.exit_levels), a.claim)
     assert failing(judged) == []
     assert "1 shorter than eq. 18" in by_name(judged)["stays_in_X_a"].detail
+
+
+def test_a_moving_table_is_checked_at_its_junctions():
+    from factories import moving_cycle
+
+    m, d = moving_cycle()
+    checks = by_name(validate_design(m, d))
+    assert checks["junction_speeds"].passed and checks["velocity_continuity"].passed
+    assert checks["velocity_continuity"].margin > -1e-3
+    # U2 told to start at 2 m/s while U1 ends at 3 m/s: the table disagrees and the velocity jumps by 1 m/s.
+    phases = list(d.phases)
+    phases[2] = dataclasses.replace(phases[2], speed_start=2.0)
+    broken = by_name(validate_design(m, dataclasses.replace(d, phases=tuple(phases))))
+    assert not broken["junction_speeds"].passed and broken["junction_speeds"].margin == pytest.approx(-1.0)
+    assert not broken["velocity_continuity"].passed and broken["velocity_continuity"].margin == pytest.approx(-1.0, rel=1e-3)
+    # A U1 that leaves its exit moving is refused too (U1 starts at rest).
+    phases = list(d.phases)
+    phases[1] = dataclasses.replace(phases[1], speed_start=0.5)
+    assert not by_name(validate_design(m, dataclasses.replace(d, phases=tuple(phases))))["junction_speeds"].passed
+
+
+def test_a_rest_table_has_no_junction_checks(paper):
+    m, d = paper
+    names = set(by_name(validate_design(m, d)))
+    assert not names & {"junction_speeds", "velocity_continuity"}

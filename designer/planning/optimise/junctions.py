@@ -28,6 +28,12 @@ from designer.planning.optimise.constraints import EPS_M, MARGIN, Cycle, norm
 _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(5)
 GAUSS_RHO, GAUSS_W = 0.5 * (_NODES + 1.0), 0.5 * _WEIGHTS
 
+#: Samples of the a_max rows: finer than quintic.GRID (65 points, width 1/64), since the margin of
+#: U2's normal part grows with κ times the spread of σ′² (at 1/32 it would add up to 13 % on the
+#: paper's circle, at 1/64 a quarter of that).
+ACCEL_GRID = np.linspace(0.0, 1.0, 65)
+ACCEL_WEIGHT = (ACCEL_GRID[1] - ACCEL_GRID[0]) ** 2 / 8.0
+
 #: Bernstein tables of the Hermite basis's derivatives 0 … 4 (quintic.bernstein).
 TABLES = [quintic.bernstein(quintic.derivative_coefficients(quintic.HERMITE, k)) for k in range(5)]
 
@@ -71,19 +77,20 @@ def speed(c: Cycle, d: dict) -> list:
 
 def acceleration(c: Cycle, d: dict, kappa: float) -> list:
     """a_max on U1, U3 (‖x″‖/T²) and U2 (‖(σ″, κσ′²)‖/T² with κ the path's largest curvature, which
-    bounds the tangential and normal parts together), each with the lemma's margin; written
+    bounds the tangential and normal parts together), each with the lemma's margin on
+    :data:`ACCEL_GRID`; written
     ``√(bound / a_max) ≤ T`` in seconds."""
     rows = []
     for name, (dd, T) in d.items():
         if name == "U2":
             M = [_spread(dd, k, absolute) for k in range(1, 5)]
             # ‖w″‖ for w = (σ″, κσ′²): |σ⁗| + κ·2(σ″² + σ′σ‴), each factor at most its bound.
-            margin = quintic.GRID_WEIGHT * (M[3] + 2.0 * kappa * (M[1] ** 2 + M[0] * M[2]))
+            margin = ACCEL_WEIGHT * (M[3] + 2.0 * kappa * (M[1] ** 2 + M[0] * M[2]))
             peaks = [ca.sqrt(_value(dd, float(r), 2) ** 2 + (kappa * _value(dd, float(r), 1) ** 2) ** 2 + EPS_M**2)
-                     for r in quintic.GRID]
+                     for r in ACCEL_GRID]
         else:
-            margin = quintic.GRID_WEIGHT * _spread(dd, 4, norm)
-            peaks = [norm(_value(dd, float(r), 2)) for r in quintic.GRID]
+            margin = ACCEL_WEIGHT * _spread(dd, 4, norm)
+            peaks = [norm(_value(dd, float(r), 2)) for r in ACCEL_GRID]
         need = ca.sqrt((ca.vertcat(*peaks) + margin) * (1.0 + MARGIN) / c.a_max)
         rows.append((f"a_max_{name}", need - T, -math.inf, 0.0, "s"))
     return rows
