@@ -138,7 +138,9 @@ def cmd_check(args) -> int:
               f"{(m.design.a_max * m.path.least_radius) ** 0.5 if m.design.a_max else float('inf'):.3g} m/s")
     print(f"necessary for any design: v_max ≥ {nb.v_max_any:.3g} m/s (≥ {nb.v_max_capped:.3g} m/s with at most "
           f"{nb.max_cycles} cycles): out {nb.d_out:.3g} m to the path and back {nb.d_back:.3g} m to a cushion "
-          f"within Δt_u = {nb.dwell:.4g} s outside GPS (from V̄ = 0)")
+          f"within Δt_u = {nb.dwell:.4g} s outside GPS (from V̄ = 0)"
+          + ("; free junctions: the trip need not stop at the path, so it counts at the mean speed v_max"
+             if m.design.junctions == "free" else ""))
     if opt.level > 0:
         print(f"necessary for the optimised design (exit_level fixed: stays counted from V_l): v_max ≥ "
               f"{opt.v_max_capped:.3g} m/s with at most {opt.max_cycles} cycles (Δt_u = {opt.dwell:.4g} s)")

@@ -105,3 +105,22 @@ def test_a_max_bound_closed_form_for_both_designs():
     heuristic = mission(design__a_max=0.5 * nb.a_max_any, design__kind="heuristic")
     assert any("raise design.a_max" in p for p in necessary_bounds(heuristic).problems(heuristic))
     assert not heuristic_design(heuristic).feasible
+
+
+def test_trip_time_closed_forms():
+    from designer.planning.feasibility import trip_time
+
+    assert trip_time(6.0, 3.0, None) == pytest.approx(2.0)
+    # Long enough to cruise: accelerate to 3 m/s in 1.5 s (2.25 m), cruise 1.5 m, brake: 1.5 + 0.5 + 1.5 s.
+    assert trip_time(6.0, 3.0, 2.0) == pytest.approx(6.0 / 3.0 + 3.0 / 2.0)
+    # Too short to reach v_max: bang-bang, d = a (T/2)², T = 2√(d/a).
+    assert trip_time(2.0, 3.0, 2.0) == pytest.approx(2.0)
+    assert trip_time(4.5, 3.0, 2.0) == pytest.approx(3.0)  # both forms meet at d = v²/a
+
+
+def test_free_junctions_weaken_the_necessary_bounds_by_the_smoother_steps_factor():
+    rest, free = necessary_bounds(mission()), necessary_bounds(mission(design__junctions="free"))
+    assert free.v_max_any == pytest.approx(rest.v_max_any * 8 / 15, rel=1e-12)
+    assert free.v_max_capped == pytest.approx(rest.v_max_capped * 8 / 15, rel=1e-12)
+    assert free.a_max_any == pytest.approx(4 * (rest.d_out + rest.d_back) / rest.dwell**2, rel=1e-12)
+    assert free.a_max_any < rest.a_max_any

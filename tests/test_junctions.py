@@ -127,3 +127,87 @@ def test_the_energy_is_the_integral_of_the_squared_speed(case):
         t, speed, _ = _dense(design, i)
         total += np.trapezoid(speed**2, t)
     assert rows["energy"] == pytest.approx(total, rel=1e-6)
+
+
+# --------------------------------------------------------------------------- whole designs (slow)
+
+
+def _mission(name: str, junctions: str):
+    from designer.mission.model import load_mission
+    from factories import ROOT
+
+    return load_mission(ROOT / "problems" / f"{name}.yaml").replace("design.junctions", junctions)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["paper", "lawnmower_field"])
+def test_free_junctions_fly_the_mission_at_least_10_percent_faster_and_validate(name):
+    from designer.planning.optimise import optimised_design
+    from designer.prove.validation import validate_design
+
+    rest, free = optimised_design(_mission(name, "rest")), optimised_design(_mission(name, "free"))
+    assert not rest.junctions and free.junctions and free.certified
+    assert free.mission_time <= 0.9 * rest.mission_time  # the bar: 10 % faster, same bound
+    checks = validate_design(_mission(name, "free"), free)
+    assert [c.name for c in checks if not c.passed] == []
+    assert {"junction_speeds", "velocity_continuity", "certified"} <= {c.name for c in checks}
+    assert max(ph.speed_end for ph in free.phases if ph.kind == "U2") > 0.5 * free.peak_speed  # the junctions do move
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["paper", "lawnmower_field"])
+def test_a_rest_design_is_mains_committed_phase_table(name, tmp_path):
+    import csv
+
+    from designer.planning.optimise import optimised_design
+    from designer.report.files import write_phases_csv
+    from factories import ROOT
+
+    write_phases_csv(tmp_path / "phases.csv", optimised_design(_mission(name, "rest")))
+    with (tmp_path / "phases.csv").open() as fh, (ROOT / "results" / name / "phases.csv").open() as gh:
+        ours, main = list(csv.reader(fh)), list(csv.reader(gh))
+    assert ours[0] == main[0] and len(ours) == len(main)  # no junction columns in a rest table
+    for a, b in zip(ours[1:], main[1:]):
+        for x, y in zip(a, b):
+            try:
+                assert float(x) == pytest.approx(float(y), rel=1e-9, abs=1e-12)
+            except ValueError:
+                assert x == y
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["paper", "lawnmower_field"])
+def test_a_free_design_passes_designer_run_and_exports_what_it_flew(name, tmp_path):
+    import contextlib
+    import io
+    import json
+
+    import yaml
+
+    from designer.cli import main
+    from designer.report.export import design_from_summary, reference_samples
+    from factories import ROOT
+
+    data = yaml.safe_load((ROOT / "problems" / f"{name}.yaml").read_text())
+    data["design"]["junctions"] = "free"
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with contextlib.redirect_stdout(io.StringIO()):
+        code = main(["run", str(path), "--out", str(tmp_path / "out"), "--dpi", "30", "-q"])
+    assert code == 0  # validated: the design, the simulated run and its certificate
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["provenance"]["mission"]["design"]["junctions"] == "free"
+    m = _mission(name, "free")
+    again = design_from_summary(summary, m)
+    assert again.junctions
+    header = (tmp_path / "out" / "phases.csv").read_text().splitlines()[0]
+    assert header.endswith("with_gps,speed_start_m_s,speed_end_m_s")
+    if name != "paper":
+        return  # the field's polyline has sharp corners (no a_max): its velocity turns there in both families
+    s = reference_samples(m, again, 100.0)
+    # The exported velocity is continuous at the junctions: each 10 ms step changes it by no more
+    # than the exported acceleration allows (a jump of the junction speed would be far more).
+    v = np.column_stack([s["vx_m_s"], s["vy_m_s"]])
+    a = np.column_stack([s["ax_m_s2"], s["ay_m_s2"]])
+    steps = np.linalg.norm(np.diff(v, axis=0), axis=1)
+    assert np.all(steps <= 0.01 * np.maximum(np.linalg.norm(a[1:], axis=1), np.linalg.norm(a[:-1], axis=1)) * 1.5 + 1e-6)

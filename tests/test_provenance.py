@@ -143,6 +143,7 @@ NON_DEFAULT = {
     "design.max_cycles": {"design.max_cycles": 50},
     "design.certified": {"design.certified": False},
     "design.certificate": {"design.certificate": "worst_case"},
+    "design.junctions": {"design.junctions": "free"},
     "design.cycles": {"design.cycles": 3},
     "design.solver_options": {"design.solver_options": {"max_iter": 500}},
     "sensor.sigma": {"sensor.sigma": 0.1},

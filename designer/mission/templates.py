@@ -189,6 +189,7 @@ design:
 {weights}  # cushion_depth: ...      # m, depth of each return inside the GPS region; default 2√V_u
   # a_max: ...              # m/s², peak acceleration (optimised design); default none
   # exit_level: fixed       # fixed, below_V_l or free: the level V̄ at which the agent leaves GPS
+  # junctions: rest         # rest (stop between U1, U2, U3) or free (the optimiser picks the speeds there)
   # max_cycles: 100         # most cycles the optimiser tries
 
 sensor:
