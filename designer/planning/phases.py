@@ -3,7 +3,8 @@
 A design — heuristic or optimised — is a sequence of phases. Each phase is one smoother-step
 segment of the reference ``x̄_d``: its kind, when it starts, how long it lasts, where it starts and
 ends, the arc of the path it follows (U2 only) and the bound ``V̄`` on the Lyapunov function at its
-start and end. Everything downstream reads only this table.
+start and end; with ``design.junctions: free``, also its speeds at both ends (then a quintic blend,
+designer.planning.quintic). Everything downstream reads only this table.
 """
 
 from __future__ import annotations

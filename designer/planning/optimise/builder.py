@@ -255,17 +255,8 @@ def _build_cycle(mission: Mission, key: tuple) -> CycleFunction:
     if d.certified:
         rows += cg.certified_depth(c, depth_of, radius)
     rows += cg.dwell(c, law, decay, d.exit_level, mission.V_l, mission.V_u)
-    if d.junctions == "free":
-        blends = jn.data(c, *_junction_frames(path, s, delta, data if polyline else None, p))
-        rows += [row for row in cg.speed(c) if row[0] == "v_max_A"] + jn.speed(c, blends)
-        if d.a_max is not None:
-            kappa = path.max_curvature()
-            rows += [row for row in cg.acceleration(c, kappa) if row[0] == "a_max_A"] + jn.acceleration(c, blends, kappa)
-        rows += jn.geometry(c, blends, outward)
-    else:
-        rows += cg.speed(c)
-    if d.a_max is not None and d.junctions != "free":
-        rows += cg.acceleration(c, path.max_curvature())
+    blends = jn.data(c, *_junction_frames(path, s, delta, data if polyline else None, p)) if d.junctions == "free" else None
+    rows += _motion_rows(mission, c, blends, outward)
     if d.u_max is not None:
         rows += cg.control(c, path, np.array(mission.A, float), np.asarray(mission.x_hat0[p:], float))
     rows += geometry_rows
@@ -362,6 +353,20 @@ def _geometry(mission: Mission, key: tuple, var: dict, par: dict, q, r, a_start)
         return profile(S_j)
 
     return ca.DM(exit_np), ca.DM(cushion_np), depth_of, rows, None
+
+
+def _motion_rows(mission: Mission, c: cg.Cycle, blends: dict | None, outward) -> list:
+    """v_max (and a_max) on every segment: the smoother step's closed forms, or with free junctions
+    (``blends``, designer.planning.optimise.junctions) A's closed form and the blends' rows, with
+    their geometry rows (``outward``: the exit's outward normal)."""
+    d = mission.design
+    kappa = mission.path.max_curvature() if d.a_max is not None else 0.0
+    if blends is None:
+        return cg.speed(c) + (cg.acceleration(c, kappa) if d.a_max is not None else [])
+    rows = [row for row in cg.speed(c) if row[0] == "v_max_A"] + jn.speed(c, blends)
+    if d.a_max is not None:
+        rows += [row for row in cg.acceleration(c, kappa) if row[0] == "a_max_A"] + jn.acceleration(c, blends, kappa)
+    return rows + jn.geometry(c, blends, outward)
 
 
 def _junction_frames(path, s, delta, data, p: int) -> tuple:
