@@ -216,9 +216,10 @@ def _build_cycle(mission: Mission, key: tuple) -> CycleFunction:
         layout.append(("exit_point", p, -inf, inf))
     if (kind == "disk" and d.free_points) or kind == "free":
         layout.append(("cushion", p, -inf, inf))
+    # Junction speeds move where U1 has an outward row and no other member to clear (else held at 0).
+    moves = d.junctions == "free" and (kind == "disk" or (kind == "free" and len(leaves) == 1))
     if d.junctions == "free":
-        moves = inf if kind == "disk" or (kind == "free" and len(leaves) == 1) else 0.0
-        layout += [("u_in", 1, 0.0, moves), ("u_out", 1, 0.0, moves)]
+        layout += [("u_in", 1, 0.0, inf if moves else 0.0), ("u_out", 1, 0.0, inf if moves else 0.0)]
 
     z = ca.SX.sym("z", sum(n for _, n, _, _ in layout))
     at, var = 0, {}
@@ -255,7 +256,8 @@ def _build_cycle(mission: Mission, key: tuple) -> CycleFunction:
     if d.certified:
         rows += cg.certified_depth(c, depth_of, radius)
     rows += cg.dwell(c, law, decay, d.exit_level, mission.V_l, mission.V_u)
-    blends = jn.data(c, *_junction_frames(path, s, delta, data if polyline else None, p)) if d.junctions == "free" else None
+    # Junctions held at rest keep the smoother step's exact closed-form rows.
+    blends = jn.data(c, *_junction_frames(path, s, delta, data if polyline else None, p)) if moves else None
     rows += _motion_rows(mission, c, blends, outward)
     if d.u_max is not None:
         rows += cg.control(c, path, np.array(mission.A, float), np.asarray(mission.x_hat0[p:], float))
@@ -269,7 +271,7 @@ def _build_cycle(mission: Mission, key: tuple) -> CycleFunction:
     table = tuple((name, ca.vec(expr).numel(), lb, ub, unit) for name, expr, lb, ub, unit in rows)
     time_expr = c.T_A + c.T_U
     energy_expr = cg.energy(c) if d.objective == "time_energy" else ca.SX(0.0)
-    if d.objective == "time_energy" and d.junctions == "free":
+    if d.objective == "time_energy" and blends is not None:
         energy_expr = cg.ENERGY_RATE * ca.sumsqr(c.exit - c.a_start) / c.T_A + jn.energy(c, blends)
     points = ca.Function("cycle_points", [z, pv, data], [exit_pt, cushion])
     cycle = ca.Function("cycle", [z, ell_in, a_start, pv, data], [g, time_expr, energy_expr, exit_pt, cushion, q, r])

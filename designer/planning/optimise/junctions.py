@@ -7,7 +7,7 @@ designer.planning.trajectory samples them, so the NLP and the reference agree. E
 conservative for the whole blend, not only at its samples:
 
 - ``v_max`` / ``a_max``: the samples on ``quintic.GRID`` plus the margin of quintic's lemma, its
-  ``max ‖f″‖`` bounded by the sum of the norms of the Bernstein coefficients (≥ their maximum);
+  ``max ‖f″‖`` bounded by a p-norm of the norms of the Bernstein coefficients (≥ their maximum);
 - U2's progress is monotone (its derivative's Bernstein coefficients ``m0, m0, 5δ − 2m0 − 2m1,
   m1, m1`` are ≥ 0), so it stays on ``[s, s + δ]``;
 - U1 stays beyond the supporting line of X_a at the exit (outside X_a, a convex member): every
@@ -58,14 +58,23 @@ def _value(d, rho: float, derivative: int):
     return quintic.combine(quintic.basis(rho, derivative), d)
 
 
+#: Exponent of the smooth maximum over Bernstein coefficients: ‖n‖_p ≥ max n, and at most
+#: 3^(1/8) = 1.15 times it for a quintic's three coefficients of x‴ (a plain sum could be 3 times).
+SMOOTH_MAX_POWER = 8
+
+
 def _spread(d, derivative: int, magnitude) -> ca.SX:
-    """Σ of ``magnitude`` over the Bernstein coefficients of the blend's ``derivative``-th
-    derivative: at least its largest value on [0, 1]."""
-    return sum(quintic.control_norms(TABLES[derivative], d, magnitude))
+    """The p-norm (:data:`SMOOTH_MAX_POWER`) of ``magnitude`` over the Bernstein coefficients of the
+    blend's ``derivative``-th derivative: at least its largest value on [0, 1]. Written as
+    ``s·‖n/s‖_p`` with ``s = Σ n`` (> 0: the magnitudes are smoothed) so that no power overflows."""
+    norms = quintic.control_norms(TABLES[derivative], d, magnitude)
+    total = sum(norms)
+    return total * sum((n / total) ** SMOOTH_MAX_POWER for n in norms) ** (1.0 / SMOOTH_MAX_POWER)
 
 
 def speed(c: Cycle, d: dict) -> list:
-    """v_max on U1, U2, U3: ‖x′(ρ_k)‖ + h²/8 · Σ‖x‴ coefficients‖ ≤ v_max · T, in seconds."""
+    """v_max on U1, U2, U3: ‖x′(ρ_k)‖ + h²/8 · max‖x‴ coefficients‖ ≤ v_max · T (the max as
+    :func:`_spread`'s p-norm), in seconds."""
     rows = []
     for name, (dd, T) in d.items():
         magnitude = absolute if name == "U2" else norm
