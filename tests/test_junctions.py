@@ -67,7 +67,7 @@ def test_the_speed_rows_bound_the_sampled_reference_and_are_tight(case):
         bound = float(np.max(rows[name] + T)) / (1.0 + MARGIN) / T  # the speed these rows let through at v_max = 1
         _, speed, _ = _dense(design, i)
         assert bound >= speed.max() * (1 - 1e-9), name
-        assert bound <= speed.max() * 1.02 + 1e-6, name
+        assert bound <= speed.max() * 1.01 + 1e-6, name  # 0.8 % over a smoother step, less elsewhere
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -211,3 +211,35 @@ def test_a_free_design_passes_designer_run_and_exports_what_it_flew(name, tmp_pa
     a = np.column_stack([s["ax_m_s2"], s["ay_m_s2"]])
     steps = np.linalg.norm(np.diff(v, axis=0), axis=1)
     assert np.all(steps <= 0.01 * np.maximum(np.linalg.norm(a[1:], axis=1), np.linalg.norm(a[:-1], axis=1)) * 1.5 + 1e-6)
+
+
+@pytest.mark.parametrize("bad", ["yes", 7, ["free"], {"u": 1}, "FREE"])
+def test_designer_check_refuses_a_hostile_junctions_value_in_one_line(bad, tmp_path, capsys):
+    import yaml
+
+    from designer.cli import main
+    from factories import paper_dict
+
+    data = paper_dict()
+    data["design"]["junctions"] = bad
+    path = tmp_path / "m.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "design.junctions: must be one of rest, free, got" in err and len(err.splitlines()) == 1, err
+
+
+def test_designer_check_names_the_free_families_weaker_bound(tmp_path, capsys):
+    import yaml
+
+    from designer.cli import main
+    from factories import paper_dict
+
+    data = paper_dict()
+    data["design"]["junctions"] = "free"
+    path = tmp_path / "m.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert main(["check", str(path)]) == 0
+    out = capsys.readouterr().out
+    # 1 m out and 1.9 m back at the mean speed v_max within Δt_u = 2.803 s: 2.9 / 2.803 = 1.03 m/s.
+    assert "v_max ≥ 1.03 m/s" in out and "free junctions: the trip need not stop at the path" in out
