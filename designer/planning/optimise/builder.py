@@ -216,7 +216,7 @@ def _build_cycle(mission: Mission, key: tuple) -> CycleFunction:
         layout.append(("exit_point", p, -inf, inf))
     if (kind == "disk" and d.free_points) or kind == "free":
         layout.append(("cushion", p, -inf, inf))
-    # Junction speeds move where U1 has an outward row and no other member to clear (else held at 0).
+    # Speeds move where U1 has an outward row and no member to clear; held at 0, exact closed-form rows.
     moves = d.junctions == "free" and (kind == "disk" or (kind == "free" and len(leaves) == 1))
     if d.junctions == "free":
         layout += [("u_in", 1, 0.0, inf if moves else 0.0), ("u_out", 1, 0.0, inf if moves else 0.0)]
@@ -256,7 +256,6 @@ def _build_cycle(mission: Mission, key: tuple) -> CycleFunction:
     if d.certified:
         rows += cg.certified_depth(c, depth_of, radius)
     rows += cg.dwell(c, law, decay, d.exit_level, mission.V_l, mission.V_u)
-    # Junctions held at rest keep the smoother step's exact closed-form rows.
     blends = jn.data(c, *_junction_frames(path, s, delta, data if polyline else None, p)) if moves else None
     rows += _motion_rows(mission, c, blends, outward)
     if d.u_max is not None:
