@@ -143,7 +143,9 @@ def cmd_check(args) -> int:
     print(f"necessary for any design: v_max ≥ {nb.v_max_any:.3g} m/s (≥ {nb.v_max_capped:.3g} m/s with at most "
           f"{nb.max_cycles} cycles): out {nb.d_out:.3g} m to the path and back {nb.d_back:.3g} m to a cushion "
           f"within Δt_u = {nb.dwell:.4g} s outside GPS (from V̄ = 0); v_max ≥ {nb.v_max_far:.3g} m/s to reach the "
-          f"path's farthest point, {nb.d_far:.3g} m from the GPS region, and come back")
+          f"path's farthest point, {nb.d_far:.3g} m from the GPS region, and come back"
+          + ("; free junctions: the trip need not stop at the path, so it counts at the mean speed v_max"
+             if m.design.junctions == "free" else ""))
     if opt.level > 0:
         print(f"necessary for the optimised design (exit_level fixed: stays counted from V_l): v_max ≥ "
               f"{opt.v_max_capped:.3g} m/s with at most {opt.max_cycles} cycles (Δt_u = {opt.dwell:.4g} s)")
