@@ -49,7 +49,7 @@ def paper_bound(**overrides) -> Mission:
 
 
 def paper_field(points):
-    """The paper's field (eq. 33; DESIGN.md §6) at ``points`` (shape (k, 2)), written out here."""
+    """The paper's field (eq. 33; docs/design.md §6) at ``points`` (shape (k, 2)), written out here."""
     x, y = points[:, 0], points[:, 1]
     return (
         5 * np.exp(-0.5 * ((x + 2) ** 2 + y**2))

@@ -17,7 +17,7 @@ from factories import mission, paper_bound
 
 
 def laws(bound, gbar):
-    """The decay and growth laws of V̄ (DESIGN.md §2, §2b with k1 = k2 = 3 I, A = 0.5 I), written here."""
+    """The decay and growth laws of V̄ (docs/design.md §2, §2b with k1 = k2 = 3 I, A = 0.5 I), written here."""
     lam_a = 5.0  # 2·min(3 − 0.5, 3) for the paper; −2 μ(A − k1) = 5 for the sharp bound
     decay = lambda V, dt: V * math.exp(-lam_a * dt)  # noqa: E731
     if bound == "paper":
@@ -127,7 +127,7 @@ def test_simulated_V_stays_under_the_certified_bound(disturbance):
 
 
 def test_the_certificate_uses_the_dwell_rates():
-    # The paper's rates (DESIGN.md §2: λ_a = 5, λ_u = 2) drive the certificate: a reference that rests
+    # The paper's rates (docs/design.md §2: λ_a = 5, λ_u = 2) drive the certificate: a reference that rests
     # deep inside X_a decays the bound by exactly e^{−λ_a t}; one that rests outside grows it by eq. (24).
     r = rates(paper_bound())
     assert (r.lambda_a, r.lambda_u) == (5.0, 2.0)

@@ -39,7 +39,7 @@ def test_run_writes_the_summary_contract(paper_run):
     assert code == (0 if summary["validation"]["passed"] else 1)
     assert summary["design"]["kind"] == "heuristic"
     assert summary["design"]["path_coverage"] == pytest.approx(1.0)
-    # DESIGN.md §2: λ_a = 5, λ_u = 2 for the paper's gains.
+    # docs/design.md §2: λ_a = 5, λ_u = 2 for the paper's gains.
     assert summary["dwell"]["lambda_a"] == pytest.approx(5.0)
     assert summary["dwell"]["lambda_u"] == pytest.approx(2.0)
     assert all({"name", "passed", "margin"} <= set(c) for c in summary["validation"]["checks"])

@@ -11,7 +11,7 @@ from designer.campaign.compare import compare, min_feasible_v_max
 from designer.planning.phases import InfeasibleDesign
 from factories import mission, paper_bound
 
-PEAK_RATE = 15 / 8  # DESIGN.md §3: max S′ of the smoother step, written out (not imported from the code)
+PEAK_RATE = 15 / 8  # docs/design.md §3: max S′ of the smoother step, written out (not imported from the code)
 
 DWELL_FROM_V_L = 0.5 * math.log((0.2025 + 0.0027) / (1e-4 + 0.0027))  # paper.yaml under eq. (24), s
 SHARP_FROM_V_L = 2.0 * math.log((math.sqrt(0.405) + 0.06 * math.sqrt(3) / 0.5) / (math.sqrt(2e-4) + 0.06 * math.sqrt(3) / 0.5))  # §2b
@@ -91,7 +91,7 @@ def test_compare_reports_every_design(paper):
         assert entry["dwell_a_margin"] > -1e-7 and entry["dwell_u_margin"] > -1e-7
         assert entry["passed"] == (not entry["failed_checks"])
     # Uncertified designs may fail one check only: the real agent leaves X_a before the planned
-    # exit (DESIGN.md §5), so a real stay in X_a can fall short of (18). The certified one passes.
+    # exit (docs/design.md §5), so a real stay in X_a can fall short of (18). The certified one passes.
     for entry in (h, u):
         assert all(name.startswith("stays_in_X_a") for name in entry["failed_checks"])
     assert o["passed"]

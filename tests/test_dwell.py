@@ -1,4 +1,4 @@
-"""Dwell-time theory (designer/planning/dwell.py) against DESIGN.md §2 and hand-computed closed forms."""
+"""Dwell-time theory (designer/planning/dwell.py) against docs/design.md §2 and hand-computed closed forms."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ from scipy.integrate import solve_ivp
 from designer.planning.dwell import expm1_ratio, log_norm, rates
 from factories import mission
 
-GBAR = 0.06 * math.sqrt(3)  # DESIGN.md §1: ‖g‖ ≤ 0.06·√3 for components uniform in [0, 0.06]
-V_U, V_L = 0.2025, 1e-4  # problems/paper.yaml, DESIGN.md §2
+GBAR = 0.06 * math.sqrt(3)  # docs/design.md §1: ‖g‖ ≤ 0.06·√3 for components uniform in [0, 0.06]
+V_U, V_L = 0.2025, 1e-4  # problems/paper.yaml, docs/design.md §2
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +22,7 @@ def r():
 
 
 def test_paper_rates(r):
-    # DESIGN.md §2: λ_a = 2 min(3 − 0.5, 3) = 5, λ_u = 2·0.5 + 1 = 2 for the paper.
+    # docs/design.md §2: λ_a = 2 min(3 − 0.5, 3) = 5, λ_u = 2·0.5 + 1 = 2 for the paper.
     assert r.lambda_a == pytest.approx(5.0, rel=1e-14)
     assert r.lambda_u == pytest.approx(2.0, rel=1e-14)
     assert r.gbar == pytest.approx(GBAR, rel=1e-14)
@@ -67,7 +67,7 @@ def test_bounds_propagate_consistently(r, V):
 
 
 def test_growth_bound_solves_the_ode(r):
-    # eq. (24) is the solution of dV/dt = λ_u V + ḡ²/2 (DESIGN.md §2); integrate it independently.
+    # eq. (24) is the solution of dV/dt = λ_u V + ḡ²/2 (docs/design.md §2); integrate it independently.
     lam, gbar = 2.0, GBAR
     for V0 in (0.0, 1e-4, 0.05):
         t = np.linspace(0.0, 2.5, 26)
@@ -109,13 +109,13 @@ def test_non_scalar_gains_and_dynamics():
     assert r.c == pytest.approx(GBAR**2 / 6.0, rel=1e-12)
 
 
-# --------------------------------------------------------------------------- the sharp bound (DESIGN.md §2b)
+# --------------------------------------------------------------------------- the sharp bound (docs/design.md §2b)
 
 
 def test_sharp_is_the_default_and_matches_design_md():
     r = rates(mission())
     assert r.bound == "sharp"
-    # DESIGN.md §2b: μ(0.5 I) = 0.5, r from √(2V_l) to √(2V_u): Δt_u = 2·ln(0.84425/0.22199) = 2.6716 s.
+    # docs/design.md §2b: μ(0.5 I) = 0.5, r from √(2V_l) to √(2V_u): Δt_u = 2·ln(0.84425/0.22199) = 2.6716 s.
     q_l, q_u, off = math.sqrt(2 * V_L), math.sqrt(2 * V_U), GBAR / 0.5
     assert abs(q_u + off - 0.84425) < 1e-5 and abs(q_l + off - 0.22199) < 1e-5
     assert round(r.dt_u_max(V_L), 4) == 2.6716
@@ -126,7 +126,7 @@ def test_sharp_is_the_default_and_matches_design_md():
 
 
 def test_sharp_bound_with_no_drift_is_linear():
-    # DESIGN.md §2b: A = 0, ḡ = 0.01√2, V_u = 2, V_l = 1e-4: Δt_u = (2 − 0.01414)/0.01414 = 140.4 s,
+    # docs/design.md §2b: A = 0, ḡ = 0.01√2, V_u = 2, V_l = 1e-4: Δt_u = (2 − 0.01414)/0.01414 = 140.4 s,
     # against the paper's 9.21 s.
     over = dict(dynamics__A=0.0, initial__x=[0.1, 0.2], initial__x_hat=[0.2, 0.3], gains__k1=3.0, gains__k2=3.0,
                 disturbance__low=-0.01, disturbance__high=0.01, bounds__V_u=2.0, bounds__V_l=1e-4,
@@ -151,7 +151,7 @@ def test_sharp_bound_is_never_looser_than_the_paper():
 
 
 def test_sharp_growth_solves_the_norm_comparison_ode():
-    # dr/dt = μ r + ḡ (DESIGN.md §2b), integrated independently; V = ½ r².
+    # dr/dt = μ r + ḡ (docs/design.md §2b), integrated independently; V = ½ r².
     r = rates(mission())
     t = np.linspace(0.0, 3.0, 31)
     for V0 in (0.0, 1e-4, 0.05):

@@ -27,7 +27,7 @@ from designer.simulation.montecarlo import simulate_batch
 
 from factories import PAPER, mission, paper_bound, paper_dict, with_overrides
 
-GBAR = 0.06 * math.sqrt(3)  # DESIGN.md §1: the box [0, 0.06]³ lies in the ball of this radius
+GBAR = 0.06 * math.sqrt(3)  # docs/design.md §1: the box [0, 0.06]³ lies in the ball of this radius
 COARSE = dict(simulation__dt=0.004)  # a 250 Hz loop: 4× fewer steps, to keep the searches fast
 LAWNMOWER = Path(__file__).resolve().parents[1] / "problems" / "lawnmower_survey.yaml"
 
@@ -128,7 +128,7 @@ def test_scores_against_the_run_they_simulate():
                    for k, s in enumerate(periods) if not s.with_gps or k < len(periods) - 1]  # an open last X_a: not judged
         assert overrun[i] == pytest.approx(-min(margins), rel=1e-9)
         assert excess[i] == pytest.approx((np.interp(t, run.t, V) - 0.01).max() / 0.2025, rel=1e-12)
-    assert overrun[0] > 0  # the heuristic leaves X_a early (DESIGN.md §5): the sign shows
+    assert overrun[0] > 0  # the heuristic leaves X_a early (docs/design.md §5): the sign shows
     assert ratio[1] > 100 * ratio[0]  # the constant push at the box's corner shows
 
 

@@ -1,4 +1,4 @@
-"""The paper's heuristic design (designer/planning/heuristic.py) against the closed forms of DESIGN.md §2–§3."""
+"""The paper's heuristic design (designer/planning/heuristic.py) against the closed forms of docs/design.md §2–§3."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from designer.planning.heuristic import heuristic_design
 from designer.planning.trajectory import reference
 from factories import mission, paper_bound
 
-# Paper numbers (DESIGN.md §2, §6): λ_a = 5, λ_u = 2, ḡ = 0.06√3, c = ḡ²/(2λ_u)
+# Paper numbers (docs/design.md §2, §6): λ_a = 5, λ_u = 2, ḡ = 0.06√3, c = ḡ²/(2λ_u)
 LA, LU = 5.0, 2.0
 GBAR = 0.06 * math.sqrt(3)
 C = GBAR**2 / (2 * LU)
@@ -70,7 +70,7 @@ def test_paper_mission_time(paper):
 
 def test_paper_peak_speed(paper):
     m, d = paper
-    # 15/8·δ/T for U2 with δ = L/2, T = 0.6 Δt_u (DESIGN.md §3): 9.1445 m/s, the largest of all segments
+    # 15/8·δ/T for U2 with δ = L/2, T = 0.6 Δt_u (docs/design.md §3): 9.1445 m/s, the largest of all segments
     peak = 15 / 8 * (L / 2) / (0.6 * DT_U)
     assert d.peak_speed == pytest.approx(peak, rel=1e-12)
     assert d.peak_speed <= 10.0

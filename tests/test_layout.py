@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-PACKAGE = Path(__file__).resolve().parents[1] / "designer"
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "designer"
 TESTS = Path(__file__).resolve().parent
 MODULES = sorted(p for p in PACKAGE.rglob("*.py") if p.name not in ("__init__.py", "__main__.py"))
 
@@ -128,3 +129,16 @@ def test_imports_run_down_the_floors_only():
     upward = sorted(f"{a} → {b}" for a, targets in _imports().items() for b in targets
                     if b != "designer" and _floor(b) > _floor(a))
     assert upward == []
+
+
+def test_every_citation_of_the_design_notes_names_a_section_they_have():
+    import re
+
+    notes = (ROOT / "docs" / "design.md").read_text()
+    sections = set(re.findall(r"^##+ (\d+[a-z]?)\.", notes, re.M))
+    cited = {}
+    for path in [*(ROOT / "designer").rglob("*.py"), *(ROOT / "tests").glob("*.py"), ROOT / "README.md"]:
+        for section in re.findall(r"docs/design\.md §(\d+[a-z]?)", path.read_text()):
+            cited.setdefault(section, path.name)
+    assert cited and not set(cited) - sections, {s: cited[s] for s in set(cited) - sections}
+    assert "DESIGN.md" not in (ROOT / "README.md").read_text()  # the shared notes are not in the repository

@@ -1,4 +1,4 @@
-"""Closed-loop simulation (designer/simulation/loop.py) against the Lyapunov bounds of DESIGN.md §2 and
+"""Closed-loop simulation (designer/simulation/loop.py) against the Lyapunov bounds of docs/design.md §2 and
 independent numerical facts (RK4 order, batching, the sensor model of §6)."""
 
 from __future__ import annotations
@@ -14,13 +14,13 @@ from designer.planning.trajectory import reference
 from designer.simulation.loop import simulate
 from factories import mission
 
-LA, LU = 5.0, 2.0  # DESIGN.md §2, the paper's rates
-GBAR = 0.06 * math.sqrt(3)  # DESIGN.md §1
+LA, LU = 5.0, 2.0  # docs/design.md §2, the paper's rates
+GBAR = 0.06 * math.sqrt(3)  # docs/design.md §1
 C = GBAR**2 / (2 * LU)
 
 
 def field_eq33(xy):
-    """The paper's field, eq. (33) as written in DESIGN.md §6."""
+    """The paper's field, eq. (33) as written in docs/design.md §6."""
     h = np.zeros(len(xy))
     for (x0, y0), I in zip([(-2, 0), (2, 0), (0, 2), (0, -2)], (5, 5, 4, 4)):
         h += I * np.exp(-0.5 * ((xy[:, 0] - x0) ** 2 + (xy[:, 1] - y0) ** 2))
@@ -81,7 +81,7 @@ def test_decay_bound_with_gps_everywhere():
     assert run.gps.all()  # the agent never leaves X_a
     V = run.V[0]
     assert V[0] == pytest.approx(0.5 * (0.02 + (math.pi / 6) ** 2), rel=1e-12)  # V(0) = 0.147
-    # With GPS and ḡ = 0: V̇ = e1ᵀ(A − k1)e1 − e2ᵀk2e2 ≤ −5 V (DESIGN.md §2)
+    # With GPS and ḡ = 0: V̇ = e1ᵀ(A − k1)e1 − e2ᵀk2e2 ≤ −5 V (docs/design.md §2)
     assert np.all(V <= V[0] * np.exp(-LA * run.t) + 1e-12)
     # e1 obeys ė1 = (A − k1) e1 = −2.5 e1 exactly: its half-square is V(0)·e^{−5t} (the bound is tight)
     e1 = run.e1[0]
@@ -113,7 +113,7 @@ def test_growth_bound_on_every_stay_without_gps(paper, kind):
 
 @pytest.mark.parametrize("a", [0.5, 0.0])
 def test_sharp_bound_is_attained_by_the_e1_adversary(a):
-    # DESIGN.md §2b: with A = a·I and g = ḡ e1/‖e1‖, ‖e1‖ obeys ṙ = a r + ḡ exactly, so the sharp
+    # docs/design.md §2b: with A = a·I and g = ḡ e1/‖e1‖, ‖e1‖ obeys ṙ = a r + ḡ exactly, so the sharp
     # bound r(t) = e^{at} r0 + ḡ (e^{at} − 1)/a (r0 + ḡ t for a = 0) is attained in closed loop.
     from designer.planning.dwell import rates
 

@@ -1,4 +1,4 @@
-"""Mission loading and validation (designer/mission/model.py) against DESIGN.md §1–§3 and the paper's numbers."""
+"""Mission loading and validation (designer/mission/model.py) against docs/design.md §1–§3 and the paper's numbers."""
 
 from __future__ import annotations
 
@@ -25,15 +25,15 @@ def test_paper_loads_with_its_raw_numbers():
     assert m.n == 3 and m.p == 2
     assert m.gps.radius == raw["gps"]["radius"] == 1.0
     assert m.path.radius == raw["path"]["radius"] == 2.0
-    # Scalars in the file mean "times the identity" (A = 0.5 I3, k1 = k2 = 3 I3: DESIGN.md §1, §2).
+    # Scalars in the file mean "times the identity" (A = 0.5 I3, k1 = k2 = 3 I3: docs/design.md §1, §2).
     np.testing.assert_array_equal(np.array(m.A), 0.5 * np.eye(3))
     np.testing.assert_array_equal(np.array(m.k1), 3.0 * np.eye(3))
     np.testing.assert_array_equal(np.array(m.k2), 3.0 * np.eye(3))
     assert (m.V_u, m.V_l) == (0.2025, 1e-4)
     assert m.x0 == (0.1, 0.2, 0.0)
-    assert m.x_hat0 == pytest.approx((0.2, 0.3, math.pi / 6), abs=1e-15)  # DESIGN.md §6
+    assert m.x_hat0 == pytest.approx((0.2, 0.3, math.pi / 6), abs=1e-15)  # docs/design.md §6
     assert m.design.weights == (0.2, 0.6, 0.2)
-    # Default cushion depth 2√V_u (DESIGN.md §3) = 2·0.45 = 0.9 m.
+    # Default cushion depth 2√V_u (docs/design.md §3) = 2·0.45 = 0.9 m.
     assert m.design.cushion_depth == pytest.approx(0.9, abs=1e-15)
     assert m.warnings == ()
 
@@ -41,14 +41,14 @@ def test_paper_loads_with_its_raw_numbers():
 def test_paper_derived_values():
     m = load_mission(PAPER)
     raw = yaml.safe_load(PAPER.read_text())
-    # L_f = ‖0.5 I3‖₂ = 0.5 (DESIGN.md §1): the spectral norm of a scaled identity is the scale.
+    # L_f = ‖0.5 I3‖₂ = 0.5 (docs/design.md §1): the spectral norm of a scaled identity is the scale.
     assert m.L_f == pytest.approx(0.5, abs=1e-15)
-    # ḡ = ‖(0.06, 0.06, 0.06)‖ = 0.06·√3 for g uniform in [0, 0.06]^3 (DESIGN.md §1), NOT 0.06.
+    # ḡ = ‖(0.06, 0.06, 0.06)‖ = 0.06·√3 for g uniform in [0, 0.06]^3 (docs/design.md §1), NOT 0.06.
     gbar = math.sqrt(sum(raw["disturbance"]["high"] ** 2 for _ in range(3)))
     assert gbar == pytest.approx(0.06 * math.sqrt(3), rel=1e-15)
     assert m.disturbance.gbar == pytest.approx(gbar, rel=1e-14)
     assert (m.disturbance.low, m.disturbance.high) == (0.0, 0.06)
-    # V0 = ½‖x(0) − x̂(0)‖² with x(0) = [0.1, 0.2, 0], x̂(0) = [0.2, 0.3, π/6] (DESIGN.md §3: 0.147).
+    # V0 = ½‖x(0) − x̂(0)‖² with x(0) = [0.1, 0.2, 0], x̂(0) = [0.2, 0.3, π/6] (docs/design.md §3: 0.147).
     x, xh = raw["initial"]["x"], raw["initial"]["x_hat"]
     V0 = 0.5 * sum((a - b) ** 2 for a, b in zip(x, xh))
     assert V0 == pytest.approx(0.5 * (0.01 + 0.01 + (math.pi / 6) ** 2), rel=1e-12)
@@ -110,7 +110,7 @@ BAD = [
     ("rate-negative", _replace("rate: 20.0", "rate: -20"), "sensor.rate", "must be > 0"),
     ("dt-zero", _replace("dt: 0.001", "dt: 0"), "simulation.dt", "must be > 0"),
     ("dt-negative", _replace("dt: 0.001", "dt: -0.001"), "simulation.dt", "must be > 0"),
-    # λ_a = 2 min(λ_min(k1) − L_f, λ_min(k2)) = 2 (0.4 − 0.5) < 0 (DESIGN.md §2): rejected.
+    # λ_a = 2 min(λ_min(k1) − L_f, λ_min(k2)) = 2 (0.4 − 0.5) < 0 (docs/design.md §2): rejected.
     ("k1-too-small", _replace("k1: 3.0", "k1: 0.4"), "gains.k1", "must exceed L_f"),
     ("k1-equal-L_f", _replace("k1: 3.0", "k1: 0.5"), "gains.k1", "must exceed L_f"),
     ("V_l-above-V_u", _replace("V_l: 1.0e-4", "V_l: 0.3"), "bounds.V_l", "must be < V_u"),
@@ -136,7 +136,7 @@ BAD = [
     ("diagonal-wrong-size", _overrides(dynamics__A=[0.5, 0.5]), "dynamics.A", "must have 3 numbers"),
     ("x_hat-wrong-size", _overrides(initial__x_hat=[0.2, 0.3]), "initial.x_hat", "must have 3 numbers"),
     ("high-below-low", _replace("  low: 0.0\n  high: 0.06", "  low: 0.1\n  high: 0.05"), "disturbance.high", "must be ≥ low"),
-    # cushion depth must be ≥ 2√V_u = 0.9 m (DESIGN.md §3).
+    # cushion depth must be ≥ 2√V_u = 0.9 m (docs/design.md §3).
     ("cushion-too-shallow", _replace("# cushion_depth: 0.9", "cushion_depth: 0.5"), "design.cushion_depth", "2√V_u"),
     ("cushion-too-deep", _replace("# cushion_depth: 0.9", "cushion_depth: 1.5"), "design.cushion_depth", "does not fit"),
     ("cushion-too-deep-says-its-fix", _replace("# cushion_depth: 0.9", "cushion_depth: 1.5"), "design.cushion_depth",
@@ -305,7 +305,7 @@ def test_max_position_error_stands_for_V_u_exactly(error):
     del data["bounds"]["V_u"]
     data["bounds"]["max_position_error"] = error
     m = parse_mission(data, source="m.yaml", name="m")
-    # V = ½‖e1‖² + ½‖e2‖² ≥ ½‖e1‖² (DESIGN.md §1): ‖e1‖ ≤ r exactly when V ≤ r²/2
+    # V = ½‖e1‖² + ½‖e2‖² ≥ ½‖e1‖² (docs/design.md §1): ‖e1‖ ≤ r exactly when V ≤ r²/2
     assert m.V_u == error * error / 2
     assert m.max_position_error == pytest.approx(error, rel=1e-15)
     data["bounds"] = {"V_u": error * error / 2, "V_l": data["bounds"]["V_l"]}

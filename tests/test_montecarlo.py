@@ -82,7 +82,7 @@ def test_without_disturbance_the_worst_cases_equal_the_nominal_run():
 
 
 def test_worst_e1_grows_V_fastest():
-    # g = ḡ e1/‖e1‖ maximises e1ᵀg, so no random draw makes V larger (DESIGN.md §5).
+    # g = ḡ e1/‖e1‖ maximises e1ᵀg, so no random draw makes V larger (docs/design.md §5).
     m = mission(design__kind="heuristic")
     d = heuristic_design(m)
     c = campaign(m, d, list(range(20)))
@@ -172,7 +172,7 @@ def test_validate_exits_1_naming_check_seed_and_time(tmp_path, capsys):
     from designer.schemas import schema
 
     jsonschema.validate(json.loads((out / "validation.json").read_text()), schema("validation"))
-    # The paper's heuristic leaves X_a before its dwell bound (DESIGN.md §5): named with seed and time.
+    # The paper's heuristic leaves X_a before its dwell bound (docs/design.md §5): named with seed and time.
     assert re.search(r"FAILED stays_in_X_a: run seed \d+ \(random\) at t = \d+\.\d+ s", err)
     data = json.loads((out / "validation.json").read_text())
     assert data["passed"] is False and data["cases"]["random"]["runs"] == 3

@@ -18,14 +18,14 @@ from designer.prove.validation import validate_design, validate_run
 from designer.simulation.loop import simulate
 from factories import paper_bound as certified_mission
 
-PEAK_RATE = 15 / 8  # DESIGN.md §3: max S′ of the smoother step, written here (never the code's constant)
+PEAK_RATE = 15 / 8  # docs/design.md §3: max S′ of the smoother step, written here (never the code's constant)
 
 
 def mission(**overrides):
     """The paper's mission under the paper's accounting (uncertified, eq. 24), with overrides."""
     return certified_mission(design__certified=False, **overrides)
 
-# Hand-derived figures of problems/paper.yaml (DESIGN.md §2, §6): λ_a = 5, λ_u = 2, c = ḡ²/(2λ_u)
+# Hand-derived figures of problems/paper.yaml (docs/design.md §2, §6): λ_a = 5, λ_u = 2, c = ḡ²/(2λ_u)
 # with ḡ = 0.06√3, V(0) = ½‖x(0) − x̂(0)‖² = 0.147078, dwell from V_l up to V_u 2.1472 s.
 HEURISTIC_TIME = 7.2757
 DWELL_FROM_V_L = 0.5 * math.log((0.2025 + 0.0027) / (1e-4 + 0.0027))
@@ -322,7 +322,7 @@ def test_certified_design_passes_the_worst_cases_in_simulation(certified):
 
 def test_uncertified_design_shows_the_early_exit_under_the_outward_push():
     # Segment A ends on the boundary: pushed outward, the real agent loses GPS before the planned
-    # exit, and its stay in X_a falls short of (18) (DESIGN.md §5's known weakness).
+    # exit, and its stay in X_a falls short of (18) (docs/design.md §5's known weakness).
     m = mission()
     d = optimised_design(m)
     run = simulate(m, d, [0], disturbance="outward")

@@ -16,7 +16,7 @@ GBAR = 0.06 * math.sqrt(3)
 
 def planned(bound, V0, kind, tau):
     """V̄ after τ s of a phase started at V0: eq. (22) in A; without GPS eq. (24) (paper: λ_u = 2,
-    c = ḡ²/4) or the comparison lemma on √(2V̄) (sharp: μ(A) = 0.5), DESIGN.md §2, §2b."""
+    c = ḡ²/4) or the comparison lemma on √(2V̄) (sharp: μ(A) = 0.5), docs/design.md §2, §2b."""
     if kind == "A":
         return V0 * math.exp(-5.0 * tau)
     if bound == "paper":

@@ -72,7 +72,7 @@ def test_gbar_below_the_derived_bound_is_accepted_with_a_warning(tmp_path):
     p.write_text(yaml.safe_dump(with_overrides(paper_dict(), {"disturbance.gbar": 0.06})))
     m = load_mission(p)
     assert m.disturbance.gbar == 0.06  # the user's value is used ...
-    assert len(m.warnings) == 1  # ... but flagged: 0.06 < 0.06·√3 (DESIGN.md §1)
+    assert len(m.warnings) == 1  # ... but flagged: 0.06 < 0.06·√3 (docs/design.md §1)
     assert m.warnings[0].startswith(f"{p}: disturbance.gbar:")
     assert "below" in m.warnings[0]
 

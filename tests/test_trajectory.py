@@ -1,4 +1,4 @@
-"""The smoother step and the switching reference (designer/planning/trajectory.py) against DESIGN.md §3."""
+"""The smoother step and the switching reference (designer/planning/trajectory.py) against docs/design.md §3."""
 
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ def S_closed(r):
 
 
 def test_smoother_step_end_conditions():
-    # DESIGN.md §3: S, S′, S″ are 0/0/0 at ρ=0 and 1/0/0 at ρ=1
+    # docs/design.md §3: S, S′, S″ are 0/0/0 at ρ=0 and 1/0/0 at ρ=1
     assert [float(smoother_step(0.0, d)) for d in (0, 1, 2)] == [0.0, 0.0, 0.0]
     assert float(smoother_step(1.0)) == 1.0
     assert float(smoother_step(1.0, 1)) == 0.0 and float(smoother_step(1.0, 2)) == 0.0
@@ -66,7 +66,7 @@ def test_smoother_step_is_monotone(a, b):
 def test_smoother_step_extrema():
     rho = np.linspace(0.0, 1.0, 200001)
     d1, d2 = smoother_step(rho, 1), smoother_step(rho, 2)
-    # DESIGN.md §3: max S′ = 15/8 at ρ = ½
+    # docs/design.md §3: max S′ = 15/8 at ρ = ½
     assert float(smoother_step(0.5, 1)) == pytest.approx(15 / 8, rel=1e-15)
     assert d1.max() == pytest.approx(15 / 8, rel=1e-12)
     assert rho[np.argmax(d1)] == pytest.approx(0.5, abs=1e-5)
@@ -110,7 +110,7 @@ def _joints(design):
 def test_reference_starts_at_the_initial_estimate(paper):
     m, d = paper
     x, v = reference(d, m.path, np.array([0.0]))
-    # DESIGN.md §3: the reference starts at x̂(0) = [0.2, 0.3, π/6] (so e2(0) = 0)
+    # docs/design.md §3: the reference starts at x̂(0) = [0.2, 0.3, π/6] (so e2(0) = 0)
     np.testing.assert_allclose(x[0], [0.2, 0.3, math.pi / 6], atol=1e-15)
     np.testing.assert_allclose(v[0], 0.0, atol=1e-15)
     assert x.shape == (1, 3)
@@ -150,7 +150,7 @@ def test_reference_interior_acceleration_is_not_zero(paper):
     # sanity of the joint test above: inside segments the second difference is large
     m, d = paper
     u3 = d.phases[3]
-    tm = u3.t0 + (0.5 - math.sqrt(3) / 6) * u3.duration  # where |S″| peaks (DESIGN.md §3)
+    tm = u3.t0 + (0.5 - math.sqrt(3) / 6) * u3.duration  # where |S″| peaks (docs/design.md §3)
     h = 1e-4
     xs = reference(d, m.path, np.array([tm - h, tm, tm + h]))[0][:, :2]
     acc = np.linalg.norm(xs[0] - 2 * xs[1] + xs[2]) / h**2

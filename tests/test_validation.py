@@ -15,7 +15,7 @@ from designer.prove.validation import FLICKER, Stay, exit_levels, stay_margins, 
 from designer.simulation.loop import simulate
 from factories import mission, paper_bound
 
-LA, LU = 5.0, 2.0  # DESIGN.md §2
+LA, LU = 5.0, 2.0  # docs/design.md §2
 GBAR = 0.06 * math.sqrt(3)
 C = GBAR**2 / (2 * LU)
 V0 = 0.5 * (0.1**2 + 0.1**2 + (math.pi / 6) ** 2)
@@ -58,7 +58,7 @@ def test_paper_design_passes(paper):
     # the heuristic sits at its dwell bounds (margins ≈ 0) and the cushion exactly 2√V_u deep
     assert abs(c["dwell_a"].margin) < 1e-9 and abs(c["dwell_u"].margin) < 1e-9
     assert abs(c["cushion_depth"].margin) < 1e-9
-    # v_max − peak: 10 − 15/8·(L/2)/(0.6 Δt_u) (DESIGN.md §3), by finite differences ≈ the closed form
+    # v_max − peak: 10 − 15/8·(L/2)/(0.6 Δt_u) (docs/design.md §3), by finite differences ≈ the closed form
     dt_u = math.log((V_U + C) / (V_L + C)) / LU
     assert c["v_max"].margin == pytest.approx(10.0 - 15 / 8 * 2 * math.pi / (0.6 * dt_u), abs=1e-4)
 
@@ -142,7 +142,7 @@ def test_speed_above_v_max(paper):
     ph[2] = dataclasses.replace(ph[2], duration=1.1)  # U2 of cycle 0: 2π m in 1.1 s
     checks = validate_design(m, retimed(d, ph))
     assert failing(checks) == ["v_max"]
-    # 15/8 · 2π / 1.1 = 10.71 m/s against 10 m/s (DESIGN.md §3)
+    # 15/8 · 2π / 1.1 = 10.71 m/s against 10 m/s (docs/design.md §3)
     assert by_name(checks)["v_max"].margin == pytest.approx(10.0 - 15 / 8 * 2 * math.pi / 1.1, abs=1e-3)
 
 
@@ -323,7 +323,7 @@ def test_validate_run_of_the_paper_heuristic(paper, paper_run):
     assert c["V_below_V_u"].passed and c["V_below_V_u"].margin == pytest.approx(V_U - run.V[0][run.t >= 1.4].max(), abs=1e-12)
     assert c["stays_in_X_u"].passed and c["stays_in_X_u"].margin > 0
     assert c["path_covered"].passed
-    # Expected failure (DESIGN.md §5, "a known weakness of the paper's accounting"): in segment A the
+    # Expected failure (docs/design.md §5, "a known weakness of the paper's accounting"): in segment A the
     # reference runs from the cushion to the boundary, and the real agent, off by up to 2√V̄, crosses ∂X_a
     # a few tens of ms before the planned exit, so its real stay in X_a is shorter than bound (18).
     assert not c["stays_in_X_a"].passed
@@ -337,7 +337,7 @@ def test_validate_run_of_the_paper_heuristic(paper, paper_run):
 
 
 def _peaks(m, d):
-    """Peak acceleration (10/√3·d/T² on straight moves, DESIGN.md §3; on the circle of radius 2 the
+    """Peak acceleration (10/√3·d/T² on straight moves, docs/design.md §3; on the circle of radius 2 the
     tangential δS″/T² and centripetal (δS′/T)²/2 parts) and peak nominal control ‖ẋ̄_d − A x̄_d‖ with
     the analytic ẋ̄_d of designer.planning.trajectory, on a dense grid."""
     from designer.planning.trajectory import reference

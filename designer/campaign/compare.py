@@ -233,7 +233,7 @@ def _variants(mission: Mission) -> list[tuple[str, Mission, str]]:
     with the fastest weights of the simplex (designer.campaign.weights), the optimised design as the
     mission asks for it, — when that one is certified — the uncertified optimum beside it, so
     the price of the certificate shows, and the optimum under the other dwell bound (the sharp one
-    of DESIGN.md §2b against the paper's eq. 24), so what the bound buys shows. Below the necessary
+    of docs/design.md §2b against the paper's eq. 24), so what the bound buys shows. Below the necessary
     bounds (designer.planning.feasibility) no weights are tried: no design of any kind exists there."""
     rows = [("heuristic", mission, "heuristic")]
     try:

@@ -1,4 +1,4 @@
-"""The map: GP models of the field from a run's measurements, judged against the truth (DESIGN.md §6).
+"""The map: GP models of the field from a run's measurements, judged against the truth (docs/design.md §6).
 
 Three models: the paper's two (Fig. 6) — one trained on the TRUE sample positions (what the map
 could be with perfect localisation), one on the ESTIMATED positions (what the agent really has) —

@@ -70,7 +70,7 @@ class DesignSettings:
     max_cycles : int, the most cycles the NLP's cycle search tries
     certified : bool, count every moment the reference is within the error radius of X_u as without GPS
     certificate : "tracked" (error radius √(2V̄): the reference starts at x̂(0), so e2 ≡ 0 by
-        eq. 17 and ‖x − x̄_d‖ = ‖e1‖ ≤ √(2V)) or "worst_case" (radius 2√V̄ for any e2, DESIGN.md §5)
+        eq. 17 and ‖x − x̄_d‖ = ‖e1‖ ≤ √(2V)) or "worst_case" (radius 2√V̄ for any e2, docs/design.md §5)
     cycles : int or None, pin the NLP's cycle count (None: search it, up to ``max_cycles``)
     solver_options : tuple of (name, value), IPOPT options overriding the optimiser's defaults
     junctions : "rest" (every segment starts and ends at rest, the smoother step) or "free" (the NLP

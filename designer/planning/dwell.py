@@ -1,11 +1,11 @@
-"""Dwell-time theory (DESIGN.md §2 and §2b; paper §VI, eqs. 18–26).
+"""Dwell-time theory (docs/design.md §2 and §2b; paper §VI, eqs. 18–26).
 
 ``V`` is the Lyapunov function ½‖e1‖² + ½‖e2‖². With GPS its bound decays at rate ``λ_a``;
 without, it grows. Two growth bounds are offered (``dwell.bound`` in the mission file):
 
 - ``paper``: eq. (24), ``V̄(t) = (V̄ + c)·exp(λ_u t) − c`` with ``λ_u = 2 L_f + 1`` and
   ``c = ḡ² / (2 λ_u)``. Young's inequality makes it loose.
-- ``sharp`` (the default): the comparison lemma on the error norm (DESIGN.md §2b),
+- ``sharp`` (the default): the comparison lemma on the error norm (docs/design.md §2b),
   ``r1(t) = e^{μ t} r1 + ḡ (e^{μ t} − 1)/μ`` with ``μ = μ(A)`` the logarithmic 2-norm, and
   ``V̄ = ½ r1²`` (``e2 ≡ 0``: the reference starts at ``x̂(0)`` and eq. (17) gives ``ė2 = −k2 e2``).
   It is attained by the adversary ``g = ḡ e1/‖e1‖`` when ``A = a·I``.
@@ -117,7 +117,7 @@ class Rates:
 
 
 def rates(mission: Mission) -> Rates:
-    """The dwell-time constants of a mission (DESIGN.md §2, §2b) under its ``dwell.bound``."""
+    """The dwell-time constants of a mission (docs/design.md §2, §2b) under its ``dwell.bound``."""
     lambda_u = 2.0 * mission.L_f + 1.0
     gbar = mission.disturbance.gbar
     c = gbar**2 / (2.0 * lambda_u)

@@ -8,7 +8,7 @@ The argument, for any design of the four-segment family (heuristic or optimised,
 2. The signed distance ``sd`` to ``∂X_a`` is 1-Lipschitz, so U1 spans at least
    ``d_out = min over the path of sd`` and U3 at least ``d_back = d_out + cushion_depth``.
 3. A smoother-step segment over a distance ``d`` in a time ``T`` peaks at ``15/8 · d / T``
-   (DESIGN.md §3), so under ``v_max`` it takes at least ``15/8 · d / v_max``.
+   (docs/design.md §3), so under ``v_max`` it takes at least ``15/8 · d / v_max``.
 4. U1, U2 and U3 count as time without GPS in either accounting, so together they last at most
    ``D = Δt_u`` from ``V̄ = 0`` to ``V_u`` (eq. 19, or the sharp bound): no exit level is lower.
    (The optimiser with ``exit_level: fixed`` counts its dwell from ``V_l``, shorter; the heuristic

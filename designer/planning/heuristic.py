@@ -1,4 +1,4 @@
-"""The paper's heuristic design (DESIGN.md §3): fixed weights, dwell times at their bounds.
+"""The paper's heuristic design (docs/design.md §3): fixed weights, dwell times at their bounds.
 
 Each cycle stays in ``X_a`` just long enough for ``V̄`` to fall to ``V_l``, then spends the whole
 allowed ``Δt_u`` outside, split by the weights ``(w0, w1, w2)`` between U1, U2 and U3. The arc

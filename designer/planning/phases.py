@@ -20,7 +20,7 @@ PEAK_RATE = 15.0 / 8.0
 #: Peak of |S″(ρ)|: the peak acceleration of a straight segment is PEAK_ACCEL · distance / duration².
 PEAK_ACCEL = 10.0 / 3.0**0.5
 
-#: Kinds of phase, in the order of one cycle (DESIGN.md §3).
+#: Kinds of phase, in the order of one cycle (docs/design.md §3).
 KINDS = ("A", "U1", "U2", "U3")
 
 #: Names of the position axes, in the order of the state's position components.
@@ -102,7 +102,7 @@ class Phase:
 
     @property
     def peak_speed(self) -> float:
-        """Peak speed of the reference on this phase, m/s (DESIGN.md §3: 15/8 · distance / duration;
+        """Peak speed of the reference on this phase, m/s (docs/design.md §3: 15/8 · distance / duration;
         a moving phase's from :attr:`speed_peak`)."""
         if self.moving:
             return self.speed_peak
@@ -132,7 +132,7 @@ class Design:
     feasible : bool, whether every constraint the designer imposes is met
     problems : tuple of str, why it is not feasible (empty when feasible)
     solver : dict or None, solver statistics (optimised designs)
-    certified : bool, whether it was designed under the certified accounting (DESIGN.md §5)
+    certified : bool, whether it was designed under the certified accounting (docs/design.md §5)
     """
 
     kind: str

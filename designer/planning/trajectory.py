@@ -1,4 +1,4 @@
-"""The switching trajectory ``x̄_d(t)`` built from a phase table (DESIGN.md §3; paper eqs. 28–32).
+"""The switching trajectory ``x̄_d(t)`` built from a phase table (docs/design.md §3; paper eqs. 28–32).
 
 Every phase is a smoother-step segment: a straight blend ``H(S(ρ), end, start)`` or, on the path,
 the progress ``s + S(ρ)·δ``. ``S′`` and ``S″`` vanish at both ends, so the reference is C² at every

@@ -1,10 +1,10 @@
-"""The certified accounting of a design (DESIGN.md §5).
+"""The certified accounting of a design (docs/design.md §5).
 
 The paper counts segment A as time with GPS, yet its reference ends on the boundary of ``X_a``,
 and the real agent — up to ``‖x − x̄_d‖ ≤ ‖e1‖ + ‖e2‖`` away from it — may already be outside.
 The certified accounting counts every moment at which ``x̄_d`` is within the error radius ``r(V̄)``
 of ``X_u`` as possibly without GPS, where the bound grows by the mission's growth bound (eq. 24 or
-the sharp one of DESIGN.md §2b; either also bounds the decay with GPS from above); only the rest
+the sharp one of docs/design.md §2b; either also bounds the decay with GPS from above); only the rest
 decays by eq. (22). By induction ``V(t) ≤ V̄(t)`` for every
 disturbance within ``ḡ``, so ``V̄ ≤ V_u`` throughout proves the error bound: a design is certified
 when its certified margin ``V_u − max V̄`` is not negative.
@@ -27,7 +27,7 @@ it carries whatever V such a stay ends with into the stay that follows. So a sta
 than (18) asks is judged by what (18) is there to protect — the stay in ``X_u`` after it must keep
 (19) from its real V (``stays_in_X_a``, reported with the number of such stays).
 
-The radius: for unknown ``e2``, ``‖e1‖ + ‖e2‖ ≤ 2√V`` (DESIGN.md §5, ``certificate: worst_case``).
+The radius: for unknown ``e2``, ``‖e1‖ + ‖e2‖ ≤ 2√V`` (docs/design.md §5, ``certificate: worst_case``).
 But ``e2`` is not unknown: eq. (17) gives ``ė2 = −k2 e2`` with or without GPS, whatever the
 disturbance, and the reference starts at ``x̂(0)``, so ``e2 ≡ 0`` and ``‖x − x̄_d‖ = ‖e1‖ ≤ √(2V)``
 (``certificate: tracked``, the default). The difference matters at the start: the paper's

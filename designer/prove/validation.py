@@ -1,4 +1,4 @@
-"""Validation: of a design from its phase table alone, and of simulated runs (DESIGN.md §5).
+"""Validation: of a design from its phase table alone, and of simulated runs (docs/design.md §5).
 
 The design checks recompute every constraint from the phase table — the bound ``V̄`` is propagated
 again in the logarithmic form of eqs. (18)–(19), speeds are measured by finite differences of the

@@ -1,4 +1,4 @@
-"""Closed-loop simulation of plant, observer and controller with GPS switching (DESIGN.md §1, §5).
+"""Closed-loop simulation of plant, observer and controller with GPS switching (docs/design.md §1, §5).
 
     plant       ẋ  = A x + u + g
     observer    x̂̇ = A x̂ + u + v_r           v_r = k1 e1 + ḡ sgn(e1) with GPS, 0 without

@@ -1,4 +1,4 @@
-"""The optimised design: the switching trajectory as one multi-phase NLP (DESIGN.md §4).
+"""The optimised design: the switching trajectory as one multi-phase NLP (docs/design.md §4).
 
 Every cycle of the phase table (A, U1, U2, U3) becomes four phases of one nonlinear program solved
 by IPOPT through CasADi. The modules, in the order a design is made:
@@ -19,7 +19,7 @@ The exit level ``V̄`` at the end of A follows ``mission.design.exit_level``:
     "below_V_l"  V̄_exit ≤ V_l, the dwell outside counted from the actual V̄_exit
     "free"       any V̄_exit; only (19) limits it (so V̄_exit < V_u)
 
-Where ``mission.design.certified`` is set, the certified accounting (DESIGN.md §5,
+Where ``mission.design.certified`` is set, the certified accounting (docs/design.md §5,
 designer.prove.certificate) replaces the paper's: GPS is certain in segment A only while the reference is
 at least the error radius ``r(V̄)`` deep inside X_a. Per cycle a variable ``ρ*`` marks the fraction
 of A up to which that holds (imposed at sampled points of ``[0, ρ*]``), and the rest of A counts,

@@ -1,4 +1,4 @@
-"""Necessary conditions of a mission (DESIGN.md §4): what no design can beat, and the missions
+"""Necessary conditions of a mission (docs/design.md §4): what no design can beat, and the missions
 that no cycle count can fly (raised before any NLP is built)."""
 
 from __future__ import annotations

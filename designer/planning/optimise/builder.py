@@ -1,4 +1,4 @@
-"""The NLP of a cycle count, assembled from per-cycle CasADi Functions built once (DESIGN.md §4).
+"""The NLP of a cycle count, assembled from per-cycle CasADi Functions built once (docs/design.md §4).
 
 A cycle's constraints depend on the cycle before it only through ``ℓ_in`` (ln V̄ entering A) and
 ``a_start`` (the previous cushion), and on the next only through the arcs' tiling. So one SX

@@ -1,4 +1,4 @@
-"""The constraint groups of one cycle of the NLP, one function each (DESIGN.md §4).
+"""The constraint groups of one cycle of the NLP, one function each (docs/design.md §4).
 
 Each function takes the cycle's symbols (:class:`Cycle`) and returns its groups as
 ``(name, expression, lower, upper, unit)``. Every group is written in a unit of its own scale —

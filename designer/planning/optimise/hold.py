@@ -1,4 +1,4 @@
-"""What a certified NLP keeps for the digital loop's hold (designer.prove.certificate, DESIGN.md §5).
+"""What a certified NLP keeps for the digital loop's hold (designer.prove.certificate, docs/design.md §5).
 
 The certificate of the digital loop adds three things to the continuous accounting: ‖e1‖'s bound
 falls with GPS only down to a floor R and at the rate ℓ (:class:`~designer.planning.optimise.constraints.Decay`);

@@ -1,4 +1,4 @@
-"""How one cycle count's NLP treats the geometry, fixed outside the NLP (DESIGN.md §4).
+"""How one cycle count's NLP treats the geometry, fixed outside the NLP (docs/design.md §4).
 
 A :class:`Plan` names, per cycle, the GPS member the agent leaves (and through which face), the
 member it returns to, and the warm start's arcs, exit and cushion points. Its ``kind``:

@@ -354,7 +354,7 @@ def _step_up(search: _Search, lo: int, hi: int) -> tuple:
 def optimised_design(mission: Mission, cycles: int | None = None, *, solver_options: dict | None = None,
                      quiet_progress: bool | None = None, warm: Design | None = None,
                      _fail_at: frozenset = frozenset()) -> Design:
-    """Design the switching trajectory by the multi-phase NLP (DESIGN.md §4).
+    """Design the switching trajectory by the multi-phase NLP (docs/design.md §4).
 
     Parameters
     ----------
@@ -432,7 +432,7 @@ def coverage(mission: Mission, cycles: int, warm: Design | None = None) -> tuple
 
 
 def _member_search(search: _Search, best: Attempt) -> Attempt:
-    """With several GPS regions, choose the region each cycle returns to (DESIGN.md: the one that
+    """With several GPS regions, choose the region each cycle returns to (docs/design.md: the one that
     makes the mission fastest). The count search used the nearest region per cycle (the
     heuristic's rule); at the best count, one greedy pass tries every other region for each cycle
     in turn and keeps a change that shortens the mission. Not an exhaustive search over all
