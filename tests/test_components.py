@@ -125,3 +125,32 @@ def test_the_paper_is_certified_at_the_rates_robots_run(rate, seconds):
     for disturbance in ("worst_e1", "outward"):
         run = simulate(m, a.design, [0], disturbance=disturbance)
         assert all(c.passed for c in validate_run(m, run, 0, a.exit_levels, a.claim))
+
+
+@pytest.mark.parametrize("rate", [1000, 50])
+def test_stretch_bound_rate_and_entry_are_their_closed_forms(rate):
+    # √(β^{2j} r0² + R_c²) in period j of a stretch (the start term falls by β² a period, i.e. at
+    # −ln β / h); after certain GPS the growth starts from √(r_w² + R_c²), never below r_*. β, R_c
+    # written out for the paper: a = 0.5, k = 3, n = 3.
+    m = load_mission(PAPER).replace("simulation.control_rate", rate)
+    law = component_law(m)
+    h, gbar = 1.0 / rate, m.disturbance.gbar
+    phi = math.expm1(0.5 * h) / 0.5
+    beta, Rc = math.exp(0.5 * h) - 3.0 * phi, math.sqrt(3) * 2 * gbar * phi
+    j = np.arange(0, 400, 7)
+    for r0 in (0.0, 1e-3, 0.3):
+        assert law.within(r0, j) == pytest.approx(np.sqrt(beta ** (2 * j) * r0**2 + Rc**2), rel=1e-12)
+    assert law.rate == pytest.approx(-math.log(beta) / h, rel=1e-12)
+    for window in (0.0, 0.5 * law.entry, law.entry, 0.02, 0.4):
+        assert law.entering(window) == pytest.approx(max(math.hypot(window, Rc), law.entry), rel=1e-12)
+    assert law.entering(0.4) > 0.4  # the straddling period's R_c is added
+
+
+def test_an_overshooting_held_correction_has_no_component_law():
+    # h = 0.5 s: β = e^{ah} − k(e^{ah} − 1)/a = −0.42 < 0 (the held correction overshoots), no law;
+    # h = 0.2 s: β = 0.47 and it applies.
+    from factories import mission
+
+    assert component_law(mission(simulation__dt=0.1, simulation__control_rate=2.0, sensor__rate=1.0)) is None
+    law = component_law(mission(simulation__dt=0.1, simulation__control_rate=5.0, sensor__rate=2.0))
+    assert law.beta == pytest.approx(math.exp(0.1) - 3.0 * math.expm1(0.1) / 0.5, rel=1e-12)

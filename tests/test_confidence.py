@@ -4,11 +4,12 @@ against the binomial tail it inverts, computed independently (scipy.stats.binom 
 from __future__ import annotations
 
 import math
+from argparse import ArgumentTypeError
 
 import pytest
 from scipy.stats import binom
 
-from designer.prove.confidence import runs_needed, upper_bound
+from designer.prove.confidence import probability, runs_needed, upper_bound
 
 
 def test_zero_failures_in_a_million_runs_give_three_in_a_million():
@@ -52,3 +53,17 @@ def test_a_confidence_or_target_outside_the_open_unit_interval_is_refused(bad):
 def test_impossible_counts_are_refused(k, n):
     with pytest.raises(ValueError, match="0 ≤ failures ≤ runs"):
         upper_bound(k, n)
+
+
+@pytest.mark.parametrize("text, value", [("0.95", 0.95), ("1e-6", 1e-6), ("0.999999", 0.999999)])
+def test_a_probability_is_read_from_the_command_line(text, value):
+    assert probability(text) == value
+
+
+@pytest.mark.parametrize("text, message", [("0", "must lie in \\(0, 1\\), got 0"), ("1", "must lie in \\(0, 1\\), got 1"),
+                                           ("1.0", "got 1.0"), ("-0.5", "got -0.5"), ("nan", "got nan"),
+                                           ("inf", "got inf"), ("ninety", "must be a probability in \\(0, 1\\), got 'ninety'"),
+                                           ("", "got ''")])
+def test_a_probability_outside_the_open_unit_interval_is_refused_on_one_line(text, message):
+    with pytest.raises(ArgumentTypeError, match=message):
+        probability(text)

@@ -51,3 +51,30 @@ def test_a_pinned_count_of_hops_says_which_count_to_pin():
     message = why_not(m, [attempt([1e-11, 3.0, 4.0]), attempt([2.0, 1e-10, 4.0])], 3)
     assert message == ("design.cycles: 3: every solve that covers the path leaves 1 cycle(s) with a U2 arc under 1 mm "
                        "(a hop that maps nothing); pin 2 cycles")
+
+
+def test_the_count_to_pin_drops_the_fewest_hops_of_the_pinned_solves():
+    # two solves of 5 cycles, with 2 and 3 hops: 5 − 2 = 3 cycles to pin (not 5 − 1)
+    m = mission()
+    message = why_not(m, [attempt([1e-11, 3.0, 1e-12, 4.0, 5.0]), attempt([1e-11, 1e-12, 1e-10, 4.0, 5.0])], 5)
+    assert message.endswith("leaves 2 cycle(s) with a U2 arc under 1 mm (a hop that maps nothing); pin 3 cycles")
+
+
+def _failed(deltas, violation):
+    a = attempt(deltas)
+    a.worst_violation, a.worst_group, a.status, a.short, a.coverage = violation, "dwell_u", "Infeasible", False, 0.0
+    a.problem.units = {"dwell_u": "ln q"}
+    return a
+
+
+def test_a_pinned_count_with_one_hop_free_solve_is_not_blamed_on_hops():
+    # one of the pinned count's feasible solves covers the path without a hop: the hops are not why,
+    # so the message is the solve closest to feasible (designer.planning.optimise.solve.failure_message)
+    m = mission()
+    message = why_not(m, [_failed([1e-11, 3.0, 4.0], 0.5), _failed([2.0, 3.0, 4.0], 0.25)], 3)
+    assert message.startswith("no feasible design with 3 cycles") and "violated by 0.25 (in ln q)" in message
+    # the same when the hop-free solve is infeasible or solves the paper's problem: only the mission's
+    # own feasible solves count as covering the path
+    hop, other = _failed([1e-11, 3.0, 4.0], 0.5), _failed([2.0, 3.0, 4.0], 0.25)
+    other.feasible = False
+    assert why_not(m, [hop, other], 3).endswith("pin 2 cycles")

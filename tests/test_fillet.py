@@ -72,6 +72,32 @@ def test_closed_rectangle_blends_meet_the_closed_forms():
     assert path.curvature(1.0) == 0.0
 
 
+
+def _unit_tangent_distance(theta):
+    """d/r = X + Y tan(θ/2) of a blend turning θ, its halves' ends by scipy's Fresnel integrals."""
+    from scipy.special import fresnel
+
+    c = 1.0 / theta  # a unit radius: each half is θ long with curvature σ/θ
+    S_ref, C_ref = fresnel(theta * math.sqrt(c / math.pi))
+    X, Y = math.sqrt(math.pi / c) * C_ref, math.sqrt(math.pi / c) * S_ref
+    return X + Y * math.tan(theta / 2)
+
+
+def test_a_radius_too_large_for_its_segments_is_fitted_into_them():
+    # Two 90° corners 1 m apart, 5 m asked: each gets half of the shared metre, so r = 0.5/g
+    # (g = d/r), and no straight is left between the blends: length 9.5 + 2πr + 9.5.
+    g = _unit_tangent_distance(math.pi / 2)
+    path = RoundedPolyline(Polyline(((0, 0), (10, 0), (10, 1), (20, 1))), 5.0)
+    assert [c.radius for c in path.corners] == pytest.approx([0.5 / g, 0.5 / g], rel=1e-12)
+    assert path.least_radius == pytest.approx(0.5 / g, rel=1e-12)
+    assert path.length == pytest.approx(19.0 + 2 * math.pi * 0.5 / g, rel=1e-12)
+    np.testing.assert_allclose(path.point(path.length / 2), [10.0, 0.5], atol=1e-9)  # the S-bend's centre, by symmetry
+    # the first and last segments of an open polyline are the corner's alone: 1 m allows r = 1/g
+    first = RoundedPolyline(Polyline(((0, 0), (1, 0), (1, 10))), 5.0)
+    assert first.corners[0].radius == pytest.approx(1.0 / g, rel=1e-12)
+    # a radius that fits is kept
+    assert RoundedPolyline(Polyline(((0, 0), (10, 0), (10, 10))), 2.0).corners[0].radius == 2.0
+
 def test_derivatives_match_finite_differences_and_curvature_is_continuous():
     path = RoundedPolyline(LawnMower.over_rectangle([0, 0], [30, 15], 3.0), 5.0)
     s = np.linspace(0.0, path.length, 400_001)

@@ -60,3 +60,31 @@ def test_export_section_is_read_and_checked():
     assert parse_mission(paper_dict()).export_origin is None
     with pytest.raises(MissionError, match="export: unknown key 'frame'"):
         parse_mission(with_overrides(paper_dict(), {"export.frame": "ned"}))
+
+
+@pytest.mark.parametrize("lat0, lon0", [(48.1, 11.6), (-33.9, 151.2), (0.0, -75.0), (70.0, -150.0)])
+def test_a_metre_north_and_east_against_the_radii_of_curvature(lat0, lon0):
+    # 1 m north moves the latitude by 1/M (M = a(1 − e²)/(1 − e² sin²φ)^{3/2}, the meridian's radius
+    # of curvature) and leaves the longitude; 1 m east moves the longitude by 1/(N cos φ), N the
+    # prime vertical's radius; both within (1 m/R)² of these first-order values.
+    s2 = math.sin(math.radians(lat0)) ** 2
+    M = WGS84_A * (1 - WGS84_E2) / (1 - WGS84_E2 * s2) ** 1.5
+    N = WGS84_A / math.sqrt(1 - WGS84_E2 * s2)
+    lat, lon, h = enu_to_geodetic(np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]), (lat0, lon0, 100.0))
+    assert math.radians(lat[0] - lat0) == pytest.approx(1.0 / (M + 100.0), rel=1e-6)
+    assert lon[0] == pytest.approx(lon0, abs=1e-12)
+    assert math.radians(lon[1] - lon0) == pytest.approx(1.0 / ((N + 100.0) * math.cos(math.radians(lat0))), rel=1e-6)
+    assert abs(lat[1] - lat0) < 1e-10 and np.all(np.abs(h - 100.0) < 1e-6)  # second order: 1e-12° and 0.08 µm
+
+
+@pytest.mark.parametrize("lat", [89.0, -89.0, 89.5, 90.0, -90.0])
+def test_an_origin_at_or_near_a_pole_is_refused(lat):
+    with pytest.raises(ValueError, match="latitude must lie in \\(−89, 89\\) degrees"):
+        check_origin([lat, 0.0, 0.0])
+    assert check_origin([math.copysign(88.9, lat), 0.0, 0.0])[0] == math.copysign(88.9, lat)
+
+
+@pytest.mark.parametrize("xyz", [[0.0, 0.0, 6.36e6], [600.0, -700.0, -6.36e6]])
+def test_a_point_on_the_earths_axis_is_refused(xyz):
+    with pytest.raises(ValueError, match="within 1 km of the Earth's axis"):
+        ecef_to_geodetic(np.array([xyz]))

@@ -115,6 +115,16 @@ def test_a_slow_loop_is_refused_with_its_field():
     assert loop_constants(slow).floor == math.inf and forms(slow)[0].lag == 0.2
 
 
+
+def test_a_vehicle_too_weak_for_the_lag_is_refused_with_its_field():
+    # τ = 0.05 s, a_max 20 m/s²: the command's jumps when GPS returns ask the vehicle for more than
+    # it has (designer.prove.lag §5), so the a priori bound on ‖e2‖ is infinite: no certified NLP.
+    with pytest.raises(InfeasibleDesign, match=r"^vehicle\.a_max 20 m/s² is below the [0-9.]+ m/s² the lagged vehicle"):
+        allowance(mission(vehicle={"velocity_lag": 0.05, "a_max": 20.0}, design__a_max=20.0))
+    # a vehicle strong enough keeps a finite allowance, larger than the ideal agent's
+    strong = allowance(mission(vehicle={"velocity_lag": 0.05, "a_max": 1e4}, design__a_max=20.0))
+    assert math.isfinite(strong.e2) and strong.e2 > allowance(mission(design__a_max=20.0)).e2
+
 def _ring(R: float, **overrides):
     c = [1.0 - R, 0.3]
     return mission(gps__center=c, gps__radius=R, path__center=c, path__radius=R + 1.0,

@@ -144,3 +144,33 @@ def test_ideal_agent_has_no_lag_terms():
     m = mission()
     assert lag_constants(m) is None and loop_constants(m).lag is None
     assert simulate(m, heuristic_design(m), record=False).command_gap is None
+
+
+@pytest.mark.parametrize("speed, accel, e2_hold", [(10.0, 40.0, 0.01), (2.0, 0.0, 0.0), (30.0, 300.0, 0.05)])
+def test_the_lags_bounds_are_the_docstrings_formulas(speed, accel, e2_hold):
+    # §3–§4 written out for paper.yaml with τ = 0.05 s (A = 0.5 I, k1 = k2 = 3 I, n = 3, h = 1 ms):
+    # B = max(κ1 √(2V_u) + ḡ√n, ‖v_r,0‖), Q = a + αv, D = ‖A + k2‖(h‖k2‖E + (h²/2)(αγ(v + ‖k2‖E) + a)),
+    # W = gap(B, Q, D) + B + τQ, M = max(M_s, B + ‖A + k2‖Δ_s + τQ), Δ = γΔ_s + hγ(M + B); the gains
+    # themselves are checked against an ODE solver above.
+    m = mission(vehicle={"velocity_lag": 0.05, "a_max": 1e4})
+    lag = lag_constants(m)
+    h, tau, gbar = 1e-3, 0.05, m.disturbance.gbar
+    alpha, gamma = 0.5, math.exp(0.5e-3)
+    e1 = np.subtract(m.x0, m.x_hat0)
+    B = max(3.0 * math.sqrt(2 * m.V_u) + gbar * math.sqrt(3), float(np.linalg.norm(3.0 * e1 + gbar * np.sign(e1))))
+    Q = accel + alpha * speed
+    D = 3.5 * (h * 3.0 * e2_hold + 0.5 * h * h * (alpha * gamma * (speed + 3.0 * e2_hold) + accel))
+    assert lag.level == pytest.approx(B, rel=1e-12)
+    assert lag.inputs(speed, accel, e2_hold) == pytest.approx((B, Q, D), rel=1e-12)
+    gain = lambda g: g.level * B + g.feed * Q + g.jump * D  # noqa: E731
+    W = gain(lag.gap) + B + tau * Q
+    assert lag.command_gap(speed, accel, e2_hold) == pytest.approx(W, rel=1e-12)
+    assert lag.a_needed(speed, accel, e2_hold) == pytest.approx(W / tau, rel=1e-12)
+    d_s = gain(lag.delta)
+    M = max(gain(lag.m), B + 3.5 * d_s + tau * Q)
+    assert lag.e2(speed, accel, e2_hold) == pytest.approx(gamma * d_s + h * gamma * (M + B), rel=1e-12)
+    # the saturation binds once a_max < W/τ: then nothing is certified
+    weak = mission(vehicle={"velocity_lag": 0.05, "a_max": 0.99 * W / tau})
+    assert math.isinf(lag_constants(weak).e2(speed, accel, e2_hold))
+    strong = mission(vehicle={"velocity_lag": 0.05, "a_max": 1.01 * W / tau})
+    assert math.isfinite(lag_constants(strong).e2(speed, accel, e2_hold))

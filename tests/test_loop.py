@@ -359,3 +359,36 @@ def test_the_ideal_agent_is_simulated_bit_for_bit_as_before(one_cycle):
     assert digest.hexdigest() == "52599f30cee120c6f83b3f7a0a9d81ec7c23d5262935f3c6ace73c1ce82e82f8"
     assert run.V[1, 3000] == float.fromhex("0x1.083e6851eb597p-7") and run.command_gap is None
     assert simulate(m, d, disturbance="worst_e1", record=False).V.max() == float.fromhex("0x1.3086ab94b2835p-3")
+
+
+@pytest.mark.parametrize("rate", [50.0, 1000.0])
+def test_lagged_vehicle_with_its_feed_forward_against_the_exact_period_map(rate):
+    # A lagged vehicle (τ = 0.05 s, a_max far above what it is asked for) with e1 ≡ 0 (x(0) = x̂(0) =
+    # x̄_d(0), no disturbance, so v_r = 0): over each held period x̂̇ = A x̂ + v, τ v̇ = u_k − v from
+    # v(0) = u_0, with u_k = c_k − A x̂_k − k2 e2_k + τ((c_{k+1} − c_k)/h − A c_k) and the chords
+    # c_k = (x̄_d(t_k + h) − x̄_d(t_k))/h (designer.prove.lag §2), solved here exactly by the matrix
+    # exponential of the linear ODE in (x̂, v, u_k) and compared with the RK4 loop at every sample.
+    from scipy.linalg import expm
+
+    m = mission(simulation__control_rate=rate, initial__x=[0.2, 0.3, 0.5235987755982988],
+                vehicle={"velocity_lag": 0.05, "a_max": 1e4})
+    d = heuristic_design(m)
+    d = Design(d.kind, d.phases[:4], d.rest, True)
+    run = simulate(m, d, disturbance="none")
+    h, tau, n = 1.0 / rate, 0.05, m.n
+    A, k2 = np.array(m.A), np.array(m.k2)
+    every = round(h / m.simulation.dt)
+    samples = np.arange(0, run.t.size, every)
+    t = samples * m.simulation.dt
+    xd = reference(d, m.path, np.append(t, t[-1] + h))[0]
+    ahead = reference(d, m.path, np.append(t, t[-1] + h) + h)[0]
+    c = (ahead - xd) / h
+    I, Z = np.eye(n), np.zeros((n, n))
+    step = expm(np.block([[A, I, Z], [Z, -I / tau, I / tau], [Z, Z, Z]]) * h)
+    xh, v = np.array(m.x_hat0, float), None
+    for k in range(samples.size):
+        np.testing.assert_allclose(run.x_hat[0, samples[k]], xh, atol=1e-8)
+        u = c[k] - A @ xh - k2 @ (xh - xd[k]) + tau * ((c[k + 1] - c[k]) / h - A @ c[k])
+        v = u if v is None else v
+        xh, v = np.split((step @ np.concatenate([xh, v, u]))[: 2 * n], 2)
+    assert np.linalg.norm(run.e2[0], axis=1).max() > 1e-3  # the lag is felt: this is not the ideal agent's e2

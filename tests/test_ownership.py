@@ -79,6 +79,17 @@ def test_a_marker_that_is_a_folder_or_link_does_not_mark(tmp_path):
     assert not is_results_folder(tmp_path / "linked")
 
 
+
+def test_a_link_to_a_results_folder_is_not_one(tmp_path):
+    # Issue 27: designer writes into the folder it marked, never through a link to it.
+    real = tmp_path / "real"
+    real.mkdir()
+    (real / "summary.json").write_text("{}")
+    (real / MARKER).write_text(marker_text({"summary.json": record(real / "summary.json")}))
+    (tmp_path / "link").symlink_to(real)
+    assert is_results_folder(real) and recorded(real)
+    assert not is_results_folder(tmp_path / "link") and recorded(tmp_path / "link") == {}
+
 def test_the_temporary_marker_names_this_process(tmp_path):
     assert temp_owner(tmp_path) is None
     mark_temporary(tmp_path)

@@ -70,3 +70,36 @@ def test_rounded_corners_keep_the_acceleration_continuous():
     assert peaks.acceleration <= max(fastest**2 / m.path.least_radius * 1.5, 1.0) + 10.0
     text = describe_flown(m.path.summary())
     assert "corners rounded" in text and f"{m.path.least_radius:.4g} m" in text
+
+
+def _arc_design(arc_start, arc_length):
+    """A design of one U2 phase of 4 s along ``[arc_start, arc_start + arc_length]`` (m)."""
+    from designer.planning.phases import Design, Phase
+
+    U2 = Phase("U2", 0, 0.0, 4.0, (0.0, 0.0), (0.0, 0.0), arc_start, arc_length, 0.0, 0.0)
+    return Design("heuristic", (U2,), (0.0,), True)
+
+
+# An open polyline with interior vertices at arc lengths 10 (a 90° turn) and 20 (45°); a closed one,
+# starting mid-side so that its first joint (s = 0 = 40) is straight, with corners at 5, 15, 25, 35.
+OPEN = ((0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (10.0 + 10.0 / math.sqrt(2), 10.0 + 10.0 / math.sqrt(2)))
+CLOSED = ((5.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0), (0.0, 0.0))
+
+
+@pytest.mark.parametrize("points, closed, arc, corners", [
+    (OPEN, False, (10.0, 10.0), 0),  # from vertex to vertex: the reference rests at both
+    (OPEN, False, (10.0, 15.0), 1),  # the 45° turn inside, the 90° one at the start
+    (OPEN, False, (5.0, 20.0), 2),
+    (OPEN, False, (0.0, 9.0), 0),
+    (CLOSED, True, (30.0, 17.0), 2),  # 35 and, a lap on, 45 = 5; the straight joint at 40 is no corner
+    (CLOSED, True, (35.0, 10.0), 0),  # from corner to corner across the straight joint
+    (CLOSED, True, (38.0, 4.0), 0),  # across the straight joint only
+    (CLOSED, True, (0.0, 85.0), 8),  # two laps and a bit: 5, 15, 25, 35, 45, 55, 65, 75
+    (CLOSED, True, (-12.0, 10.0), 1),  # s in [−12, −2]: the corner at 35 a lap back, −5
+])
+def test_sharp_corners_are_the_vertices_strictly_inside_an_arc(points, closed, arc, corners):
+    from designer.geometry.polyline import Polyline
+
+    peaks = reference_peaks(_arc_design(*arc), Polyline(points, closed))
+    assert peaks.sharp_corners == corners
+    assert (peaks.acceleration is None) == (corners > 0)

@@ -109,3 +109,14 @@ def test_a_run_is_simulated_under_the_missions_process():
     held = simulate(m, d, [5], disturbance="signal", signal=draw[None, None, :])
     np.testing.assert_array_equal(run.V, held.V)
     assert not np.array_equal(run.V, simulate(mission(design__kind="heuristic", simulation__dt=0.01), d, [5]).V)
+
+
+def test_ou_starts_from_its_stationary_law():
+    # z[0] ~ N(0, 1), so the first sample of every run is uniform on the box however slow the process
+    # (τ = 1000 s: its later samples barely move from the first); Kolmogorov–Smirnov over 4000 runs.
+    from scipy.stats import kstest
+
+    first = [sample(Process("ou", correlation_time=1e3), -1.0, 3.0, 2, 3, 1e-3, np.random.default_rng([s, 0]))[0]
+             for s in range(2000)]
+    u = (np.ravel(first) + 1.0) / 4.0
+    assert kstest(u, "uniform").pvalue > 1e-3
