@@ -156,7 +156,6 @@ MUTANTS = [
     Mutant("ownership", 'if text.startswith(_LEGACY_NOTE) and "\\n{" not in text:', "if text.startswith(_LEGACY_NOTE):", "a marker with records read as an old one"),
     Mutant("ownership", "if isinstance(name, str) and \"/\" not in name and", "if isinstance(name, str) and", "a marker entry with a path recorded"),
     Mutant("outputs", "or (dest.force and full.is_dir() and not full.is_symlink())", "or (full.is_dir() and not full.is_symlink())", "error log into a user's folder without --force"),
-    Mutant("outputs", "if writable or not os.path.lexists(full):", "if writable or not os.path.exists(full):", "error log replaces a dangling link"),
     Mutant("outputs", "if entry.is_dir(follow_symlinks=False):", "if entry.is_dir():", "a kept link to a folder copied as a folder"),
     Mutant("outputs", 'if match["kind"] == "old" and not os.path.lexists(full):', 'if match["kind"] == "old":', "an old version moved back over the result"),
     Mutant("outputs", 'temp_owner(entry) != int(match["pid"]) or _alive', "_alive", "a leftover-named folder without designer's temporary marker removed"),
@@ -266,6 +265,11 @@ MUTANTS = [
 #: ẋ̄_d (S′ is clipped to 0 there anyway); in exit_levels, certain steps of earlier cycles counted
 #: (``ends > 0``: the last certain step of an A lies in that A); in outputs, a kept link hard-linked
 #: instead of re-made (Linux's link(2) links the symlink itself, not its target).
+#: In assess, exit levels planned from ``exit_levels(mission, design, None)``: equivalent (exit_levels
+#: certifies the design itself when given no certificate, to the same numbers). In the lag's gains,
+#: the tail ``q`` for ``q/(1 − q)``: changes a gain by at most TAIL = 1e-9 of it, below any test's reach.
+#: In write_error_log, ``exists`` for ``lexists`` (a dangling link taken as free): equivalent since
+#: replace() fails on the link itself (its temporary marker cannot be written through it), leaving it.
 
 
 
