@@ -319,3 +319,14 @@ def test_hostile_falsify_options_exit_2_with_one_line(tmp_path, capsys, args, ne
     err = capsys.readouterr().err
     assert needle in err.strip().splitlines()[-1] and "Traceback" not in err
     assert not (tmp_path / "v").exists()
+
+
+def test_box_candidates_span_the_box_from_its_lower_corner():
+    # [0, 1] → [low, high] affinely, per component, for a box not anchored at 0 (paper.yaml's low is
+    # 0, where dropping the lower end would not show); encode inverts it.
+    m = mission(disturbance__low=-0.04, disturbance__high=0.06)
+    y = np.array([[[0.0, 0.5, 1.0], [0.25, 0.0, 0.75]]])
+    g = falsify.decode(m, y, "box")
+    np.testing.assert_allclose(g, -0.04 + 0.1 * y, atol=1e-15)
+    assert g.min() == pytest.approx(-0.04) and g.max() == pytest.approx(0.06)
+    np.testing.assert_allclose(falsify.encode(m, g, "box"), y, atol=1e-12)
