@@ -330,3 +330,14 @@ def test_box_candidates_span_the_box_from_its_lower_corner():
     np.testing.assert_allclose(g, -0.04 + 0.1 * y, atol=1e-15)
     assert g.min() == pytest.approx(-0.04) and g.max() == pytest.approx(0.06)
     np.testing.assert_allclose(falsify.encode(m, g, "box"), y, atol=1e-12)
+
+
+def test_ball_candidates_inside_the_unit_ball_stay_inside():
+    # The cube 2y − 1 is pulled radially into the unit ball only where it lies outside it: a point
+    # inside keeps its place (so the search reaches the ball's interior, not just its sphere), the
+    # centre is the zero signal, a point outside lands on the sphere in its own direction.
+    m = mission()
+    z = np.array([[[0.0, 0.0, 0.0], [0.2, -0.1, 0.3], [1.0, 1.0, -1.0]]])
+    g = falsify.decode(m, 0.5 * (z + 1.0), "ball")
+    np.testing.assert_allclose(g[0, :2], GBAR * z[0, :2], atol=1e-15)
+    np.testing.assert_allclose(g[0, 2], GBAR * z[0, 2] / math.sqrt(3), atol=1e-15)
