@@ -341,3 +341,13 @@ def test_ball_candidates_inside_the_unit_ball_stay_inside():
     g = falsify.decode(m, 0.5 * (z + 1.0), "ball")
     np.testing.assert_allclose(g[0, :2], GBAR * z[0, :2], atol=1e-15)
     np.testing.assert_allclose(g[0, 2], GBAR * z[0, 2] / math.sqrt(3), atol=1e-15)
+
+
+@pytest.mark.parametrize("V_ratio, overrun, excess, verdict", [(0.5, -1.0, -0.1, "passed"), (1.2, -1.0, -0.1, "FAILED"),
+                                                               (0.5, 0.01, -0.1, "FAILED"), (0.5, -1.0, 0.01, "FAILED")])
+def test_the_table_line_says_failed_exactly_when_a_signal_broke_the_design(V_ratio, overrun, excess, verdict):
+    found = falsify.Sweep(np.zeros((1, 3)), np.array([V_ratio]), np.array([overrun]), np.array([excess]))
+    result = falsify.Falsification(np.array([0.0, 1.0]), np.zeros((1, 3)), np.zeros((1, 3)), V_ratio, overrun, 0.8,
+                                   excess, 10, "both", found)
+    assert falsify.line(result).startswith(f"{verdict}: worst of 10 signals in the both")
+    assert falsify.report(result)["failed"] == (verdict == "FAILED")
