@@ -319,3 +319,35 @@ def test_hostile_falsify_options_exit_2_with_one_line(tmp_path, capsys, args, ne
     err = capsys.readouterr().err
     assert needle in err.strip().splitlines()[-1] and "Traceback" not in err
     assert not (tmp_path / "v").exists()
+
+
+def test_box_candidates_span_the_box_from_its_lower_corner():
+    # [0, 1] → [low, high] affinely, per component, for a box not anchored at 0 (paper.yaml's low is
+    # 0, where dropping the lower end would not show); encode inverts it.
+    m = mission(disturbance__low=-0.04, disturbance__high=0.06)
+    y = np.array([[[0.0, 0.5, 1.0], [0.25, 0.0, 0.75]]])
+    g = falsify.decode(m, y, "box")
+    np.testing.assert_allclose(g, -0.04 + 0.1 * y, atol=1e-15)
+    assert g.min() == pytest.approx(-0.04) and g.max() == pytest.approx(0.06)
+    np.testing.assert_allclose(falsify.encode(m, g, "box"), y, atol=1e-12)
+
+
+def test_ball_candidates_inside_the_unit_ball_stay_inside():
+    # The cube 2y − 1 is pulled radially into the unit ball only where it lies outside it: a point
+    # inside keeps its place (so the search reaches the ball's interior, not just its sphere), the
+    # centre is the zero signal, a point outside lands on the sphere in its own direction.
+    m = mission()
+    z = np.array([[[0.0, 0.0, 0.0], [0.2, -0.1, 0.3], [1.0, 1.0, -1.0]]])
+    g = falsify.decode(m, 0.5 * (z + 1.0), "ball")
+    np.testing.assert_allclose(g[0, :2], GBAR * z[0, :2], atol=1e-15)
+    np.testing.assert_allclose(g[0, 2], GBAR * z[0, 2] / math.sqrt(3), atol=1e-15)
+
+
+@pytest.mark.parametrize("V_ratio, overrun, excess, verdict", [(0.5, -1.0, -0.1, "passed"), (1.2, -1.0, -0.1, "FAILED"),
+                                                               (0.5, 0.01, -0.1, "FAILED"), (0.5, -1.0, 0.01, "FAILED")])
+def test_the_table_line_says_failed_exactly_when_a_signal_broke_the_design(V_ratio, overrun, excess, verdict):
+    found = falsify.Sweep(np.zeros((1, 3)), np.array([V_ratio]), np.array([overrun]), np.array([excess]))
+    result = falsify.Falsification(np.array([0.0, 1.0]), np.zeros((1, 3)), np.zeros((1, 3)), V_ratio, overrun, 0.8,
+                                   excess, 10, "both", found)
+    assert falsify.line(result).startswith(f"{verdict}: worst of 10 signals in the both")
+    assert falsify.report(result)["failed"] == (verdict == "FAILED")
