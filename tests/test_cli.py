@@ -289,9 +289,10 @@ def test_export_writes_samples_that_match_the_run(paper_run, tmp_path, capsys):
     assert main(["export", str(out), "--rate", "20", "--format", "json", "--out", str(target)]) == 0
     data = json.loads(target.read_text())
     T = summary["design"]["mission_time"]
-    assert data["rate_hz"] == 20 and len(data["samples"]) == int(T * 20) + 2  # 0, 1/20, …, and T itself
+    # 0, 1/20, … up to the first sample at or after T, where the reference rests at the last cushion
+    assert data["rate_hz"] == 20 and len(data["samples"]) == math.ceil(T * 20) + 1
     last = data["samples"][-1]
-    assert last["t_s"] == pytest.approx(T) and [last["x_m"], last["y_m"]] == pytest.approx(summary["design"]["phases"][-1]["end"])
+    assert T <= last["t_s"] < T + 1 / 20 and [last["x_m"], last["y_m"]] == pytest.approx(summary["design"]["phases"][-1]["end"])
     assert main(["export", str(out), "--rate", "0"]) == 2
 
 

@@ -121,9 +121,13 @@ def test_a_vehicle_too_weak_for_the_lag_is_refused_with_its_field():
     # it has (designer.prove.lag §5), so the a priori bound on ‖e2‖ is infinite: no certified NLP.
     with pytest.raises(InfeasibleDesign, match=r"^vehicle\.a_max 20 m/s² is below the [0-9.]+ m/s² the lagged vehicle"):
         allowance(mission(vehicle={"velocity_lag": 0.05, "a_max": 20.0}, design__a_max=20.0))
-    # a vehicle strong enough keeps a finite allowance, larger than the ideal agent's
+    # a vehicle strong enough keeps a finite allowance, larger than the ideal agent's: at the end of
+    # a stay in X_u (``dwell_e2``, the uniform E + Δ) and in A (the radius adds the lag's envelope
+    # to the hold's own e2, designer.prove.lagtrack)
     strong = allowance(mission(vehicle={"velocity_lag": 0.05, "a_max": 1e4}, design__a_max=20.0))
-    assert math.isfinite(strong.e2) and strong.e2 > allowance(mission(design__a_max=20.0)).e2
+    ideal = allowance(mission(design__a_max=20.0))
+    assert math.isfinite(strong.dwell_e2) and strong.dwell_e2 > ideal.e2 and strong.V > ideal.V
+    assert strong.e2 == pytest.approx(ideal.e2) and strong.radius.vehicle is not None
 
 def _ring(R: float, **overrides):
     c = [1.0 - R, 0.3]
