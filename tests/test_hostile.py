@@ -72,8 +72,11 @@ def _refused(world, argv, capsys, needle: str, expected: int = 2):
     code = main([str(a) for a in argv])
     err = capsys.readouterr().err
     assert code == expected, err
-    lines = [line for line in err.splitlines() if not line.startswith("warning:")]
-    assert len(lines) == 1 and "Traceback" not in err and len(lines[0]) <= 500, err
+    # progress lines of the stages begun before the refusal may precede it (designer.progress.stage);
+    # the refusal itself is one line, the last
+    lines = [line for line in err.splitlines() if line.startswith(("error:", "internal error", "interrupted:"))]
+    assert len(lines) == 1 and err.splitlines()[-1] == lines[0], err
+    assert "Traceback" not in err and len(lines[0]) <= 500, err
     assert needle in lines[0], lines[0]
     assert _snapshot(root, out) == before
     assert (out / "summary.json").read_bytes() == good

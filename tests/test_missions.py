@@ -69,8 +69,9 @@ def test_infeasible_mission_exits_2_naming_v_max(capsys):
     code = main(["run", str(PROBLEMS / "too_slow.yaml"), "--out", "unused"])
     err = capsys.readouterr().err
     assert code == 2
-    assert err.startswith("error: v_max 0.2 m/s cannot carry the agent out to the path and back within the dwell bound")
-    assert "\n" == err[-1] and err.count("\n") == 1
+    *progress, last = err.splitlines()  # the stage begun before the refusal says so (designer.progress.stage)
+    assert last.startswith("error: v_max 0.2 m/s cannot carry the agent out to the path and back within the dwell bound")
+    assert err.endswith("\n") and not any(line.startswith("error") for line in progress) and len(progress) <= 1
 
 
 def test_3d_mission_through_the_cli(tmp_path):
