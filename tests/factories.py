@@ -122,3 +122,20 @@ def moving_cycle(u_in: float = 3.0, u_out: float = 2.5, delta: float = 1.5):
               Phase("U2", 0, 1.5, 0.8, q, r, 0.0, delta, 0.1, 0.1, u_in, u_out),
               Phase("U3", 0, 2.3, 0.5, r, cushion, nan, nan, 0.1, 0.1, u_out, 0.0))
     return m, Design("optimised", with_peaks(phases, m.path), tuple(m.x_hat0[2:]), True)
+
+
+class Stamped:
+    """A stderr that records when each line was written (time.monotonic, s), for the tests of
+    progress lines (tests/test_progress.py, tests/test_cli.py)."""
+
+    def __init__(self):
+        self.lines: list[tuple[float, str]] = []
+
+    def write(self, text: str) -> int:
+        import time
+
+        self.lines += [(time.monotonic(), line) for line in text.splitlines() if line]
+        return len(text)
+
+    def flush(self) -> None:
+        pass

@@ -13,7 +13,7 @@ import pytest
 from designer.cli import main
 from designer.report import files as report
 from designer.report import outputs
-from factories import PAPER, ROOT, paper_dict, with_overrides
+from factories import PAPER, ROOT, Stamped, paper_dict, with_overrides
 
 import yaml
 
@@ -323,29 +323,13 @@ def test_an_argument_error_exits_2_with_its_one_line(capsys):
     assert capsys.readouterr().err == "error: --budget must be ≥ 1, got 0\n"
 
 
-class _Stamped:
-    """A stderr that records when each line was written (time.monotonic, s)."""
-
-    def __init__(self):
-        self.lines: list[tuple[float, str]] = []
-
-    def write(self, text: str) -> int:
-        import time
-
-        self.lines += [(time.monotonic(), line) for line in text.splitlines() if line]
-        return len(text)
-
-    def flush(self) -> None:
-        pass
-
-
 def test_run_says_every_stage_on_stderr_and_quiet_silences_them(tmp_path, monkeypatch, capsys):
     # Issue 24: never silent for more than 5 s. Each stage of `designer run` says when it starts,
     # in the order they run, and beats while it is silent (designer.progress.stage); what the
     # stamps show is that structure, not how long a stage took on this machine.
     from designer.progress import HEARTBEAT
 
-    err = _Stamped()
+    err = Stamped()
     monkeypatch.setattr("sys.stderr", err)
     assert main(["run", str(PAPER), "--out", str(tmp_path / "run"), "--design", "heuristic", "--dpi", "30"]) in (0, 1)
     texts = [t for _, t in err.lines]

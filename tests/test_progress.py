@@ -6,6 +6,7 @@ import logging
 import pytest
 
 from designer.progress import quiet, say
+from factories import Stamped
 
 
 @pytest.fixture
@@ -102,28 +103,12 @@ def test_durations_read_in_the_unit_that_fits(seconds, text):
     assert duration(seconds) == text
 
 
-class _Stamped:
-    """A stderr that records when each line was written (time.monotonic, s)."""
-
-    def __init__(self):
-        self.lines: list[tuple[float, str]] = []
-
-    def write(self, text: str) -> int:
-        import time
-
-        self.lines += [(time.monotonic(), line) for line in text.splitlines() if line]
-        return len(text)
-
-    def flush(self) -> None:
-        pass
-
-
 def test_a_stage_says_it_starts_and_then_beats_while_silent(info_level, monkeypatch):
     import time
 
     from designer.progress import stage
 
-    err = _Stamped()
+    err = Stamped()
     monkeypatch.setattr("sys.stderr", err)
     with stage("map", every=0.05):
         time.sleep(0.4)  # silent work: the heartbeat speaks for it
@@ -143,7 +128,7 @@ def test_a_stage_beats_only_when_nothing_else_was_said(info_level, monkeypatch):
 
     from designer.progress import stage
 
-    err = _Stamped()
+    err = Stamped()
     monkeypatch.setattr("sys.stderr", err)
     with stage("search", every=1.0):
         for k in range(8):
@@ -157,7 +142,7 @@ def test_quiet_silences_a_stage_and_its_heartbeat(info_level, monkeypatch):
 
     from designer.progress import stage
 
-    err = _Stamped()
+    err = Stamped()
     monkeypatch.setattr("sys.stderr", err)
     with quiet():
         with stage("figures", every=0.02):
