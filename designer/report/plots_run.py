@@ -72,6 +72,13 @@ def errors(run: Run, p: int | None = None, axes=None, bound=None, certified: boo
     return axes
 
 
+def _V_floor(mission: Mission, run: Run) -> float:
+    """The bottom of a V axis, m²: half the run's least positive V, but never below V_l / 1000, under
+    which lies only the sliding mode's rounding noise."""
+    positive = run.V[0][run.V[0] > 0]
+    return max(mission.V_l * 1e-3, float(positive.min()) / 2 if positive.size else 0.0)
+
+
 def lyapunov(mission: Mission, design: Design, run: Run, rates: Rates, ax=None):
     """V(t) of the run against V_u, V_l and the design's planned bound V̄(t), GPS phases shaded."""
     ax = new_axes(ax, figsize=(8, 4.4))
@@ -81,10 +88,8 @@ def lyapunov(mission: Mission, design: Design, run: Run, rates: Rates, ax=None):
     ax.semilogy(run.t, planned, color="k", ls="--", lw=1.0, label=r"planned bound $\bar{V}(t)$")
     ax.axhline(mission.V_u, color="tab:red", label="$V_u$")
     ax.axhline(mission.V_l, color="tab:green", label="$V_l$")
-    positive = run.V[0][run.V[0] > 0]
-    # Below V_l / 1000 lies only the sliding mode's rounding noise.
     ax.set(xlabel="t (s)", ylabel="V (m²)", title="Lyapunov function against its bounds", xlim=(run.t[0], run.t[-1]),
-           ylim=(max(mission.V_l * 1e-3, float(positive.min()) / 2 if positive.size else 0.0), 2 * mission.V_u))
+           ylim=(_V_floor(mission, run), 2 * mission.V_u))
     if np.any(run.V[0] > planned * (1.0 + 1e-9)):
         ax.text(0.01, 0.02, ("V rises above the planned V̄ where the agent leaves GPS before its reference does:\n"
                              "the planned V̄ is the paper's accounting, a plan; "
@@ -184,9 +189,7 @@ def phase_timeline(mission: Mission, design: Design, run: Run, rates: Rates, cer
         v_ax.semilogy(certified_t, certified_V, color="tab:purple", ls="-.", lw=1.0, label=r"certified $\bar{V}_c(t)$")
     v_ax.axhline(mission.V_u, color="tab:red", lw=1.0, label="$V_u$")
     v_ax.axhline(mission.V_l, color="tab:green", lw=1.0, label="$V_l$")
-    positive = run.V[0][run.V[0] > 0]
-    # Below V_l / 1000 lies only the sliding mode's rounding noise.
-    v_ax.set(ylabel="V (m²)", ylim=(max(mission.V_l * 1e-3, float(positive.min()) / 2 if positive.size else 0.0), 3 * mission.V_u))
+    v_ax.set(ylabel="V (m²)", ylim=(_V_floor(mission, run), 3 * mission.V_u))
     legend_outside(v_ax)
     plt.setp(v_ax.get_xticklabels(), visible=False)
     planned = np.zeros(run.t.size, bool)
