@@ -141,7 +141,7 @@ MUTANTS = [
     Mutant("model", "data = copy.deepcopy(self.raw) if", "data = copy.copy(self.raw) if", "Mission.replace: a shallow copy"),
     # hold: the certified NLP's allowance for the digital loop
     Mutant("hold", "radius.loop.e2_bound(d.v_max, d.a_max)", "radius.loop.e2_bound(d.a_max, d.v_max)", "a priori ‖e2‖ bound: v_max and a_max swapped"),
-    Mutant("hold", "return 0.5 * self.e2**2", "return self.e2**2", "hold_V = e2² (no ½)"),
+    Mutant("hold", "return 0.5 * (self.e2 if self.dwell_e2 is None else self.dwell_e2) ** 2", "return (self.e2 if self.dwell_e2 is None else self.dwell_e2) ** 2", "hold_V = e2² (no ½)"),
     Mutant("hold", "return keeps_hold(mission) and mission.design.a_max is None", "return keeps_hold(mission) and mission.design.a_max is not None", "e2 from the reference when a_max is set"),
     Mutant("hold", 'return mission.design.certified and mission.simulation.loop == "digital"', 'return mission.simulation.loop == "digital"', "uncertified designs keep the hold"),
     Mutant("hold", "if loop is not None and loop.too_slow:", "if False:", "a too slow loop not refused"),
@@ -185,7 +185,7 @@ MUTANTS = [
     Mutant("lag", "Phi[:, :n] += E[:, 2 * n : 3 * n]", "Phi[:, :n] += 0.0", "the held δ_k not folded into δ"),
     Mutant("lag", "[Z, -I / tau, -(A + k2) / tau, -I / tau, I],", "[Z, -I / tau, -(A + k2) / tau, -I / tau, I / tau],", "φ's drive divided by τ"),
     Mutant("lag", "return self.gamma * d_s + h * self.gamma * (M + self.level)", "return self.gamma * d_s + h * (M + self.level)", "Grönwall without γ"),
-    Mutant("lag", "if self.command_gap(speed, accel, e2_hold) > self.tau * self.a_max:", "if self.command_gap(speed, accel, e2_hold) > self.a_max:", "saturation judged against a_max for τ·a_max"),
+    Mutant("lag", "if saturation and self.command_gap(speed, accel, e2_hold) > self.tau * self.a_max:", "if saturation and self.command_gap(speed, accel, e2_hold) > self.a_max:", "saturation judged against a_max for τ·a_max"),
     Mutant("lag", "return self.gap.bound(*inputs) + self.level + self.tau * inputs[1]", "return self.gap.bound(*inputs) + self.tau * inputs[1]", "command gap W without B"),
     Mutant("lag", "return self.level, accel + self.alpha * speed, self.jump", "return self.level, accel, self.jump", "Q without α v"),
     Mutant("lag", "float(g.sum() + x * tail * own[0].sum())", "float(g.max() + x * tail * own[0].sum())", "level gain: the largest term for the sum"),
@@ -258,6 +258,21 @@ MUTANTS = [
     Mutant("loop", "return held[0] + self.tau * phi, held[1]", "return held[0] + phi, held[1]", "lag feed-forward without τ"),
     Mutant("loop", "h = self.every * self.dt", "h = self.dt", "lag feed-forward over a plant step, not a period"),
     Mutant("loop", "v = held[0].copy() if v is None else v", "v = np.zeros_like(held[0]) if v is None else v", "the vehicle starts at rest, not at u(0)"),
+    # lagtrack: the lag's Δ followed in time, and the NLP's envelope of it (designer/prove/lagtrack.py)
+    Mutant("lagtrack", "conv[1:] = np.maximum(fftconvolve(B[:-1], g[: P - 1])", "conv[1:] = np.maximum(fftconvolve(B[1:], g[: P - 1])", "convolution a period ahead (future inputs)"),
+    Mutant("lagtrack", "W = gap + B + lag.tau * feed", "W = gap + lag.tau * feed", "command gap without the input's own level"),
+    Mutant("lagtrack", "M = np.maximum(m_s, B + lag.closed * d_s + lag.tau * feed)", "M = m_s", "between samples: M without its excursion bound"),
+    Mutant("lagtrack", "delta = lag.gamma * d_s + lag.period * lag.gamma * (M + B)", "delta = lag.gamma * d_s", "Δ at the samples only, not between them"),
+    Mutant("lagtrack", "over = np.flatnonzero(W > lag.tau * lag.a_max)", "over = np.flatnonzero(W > 2.0 * lag.tau * lag.a_max)", "saturation at twice a_max"),
+    Mutant("lagtrack", "r = np.maximum(r1[lo], r1[hi])", "r = np.minimum(r1[lo], r1[hi])", "r̄1 at a sample: the smaller grid end"),
+    Mutant("lagtrack", "return np.where(out > r + e2, 0.0, B)", "return np.where(out > r, 0.0, B)", "no-GPS classification without e2's bound"),
+    Mutant("lagtrack", "B = kappa1 * r + mission.disturbance.gbar * math.sqrt(mission.n)", "B = kappa1 * r", "input level without the disturbance's ḡ√n"),
+    Mutant("lagtrack", "return lag_start(mission), lag.tau * float(np.linalg.norm(phi))", "return lag_start(mission), 0.0", "start's feed-forward share dropped"),
+    Mutant("lagtrack", "first = np.minimum(s * (start[0] + start[1]), rest * start[0] + s * start[1])", "first = rest * start[0]", "start term without τφ_0"),
+    Mutant("lagtrack", "return Envelope(gamma * kappa1 * G * math.exp(2.0 * nu * h)", "return Envelope(gamma * kappa1 * G", "envelope without its in-period factor e^{2νh}"),
+    Mutant("lagtrack", "return 2.0 * max(15.0 * d / (8.0 * v_max)", "return 4.0 * max(15.0 * d / (8.0 * v_max)", "least stay doubled"),
+    Mutant("lagtrack", "return float(np.max(tails * np.exp(mu * h * np.arange(N)))), mu", "return float(tails[0]), mu", "tail envelope's constant from the first sum only"),
+    Mutant("lagtrack", "return nu, float(max(0.0, np.max(nu * sk**2 / L - sk)))", "return nu, float(max(0.0, np.min(nu * sk**2 / L - sk)))", "decay envelope's t0 from the least k"),
 ]
 
 #: Tried and left out as equivalent: the phase lookup's ``side="left"`` (at a joint both phases give
@@ -268,6 +283,9 @@ MUTANTS = [
 #: In assess, exit levels planned from ``exit_levels(mission, design, None)``: equivalent (exit_levels
 #: certifies the design itself when given no certificate, to the same numbers). In the lag's gains,
 #: the tail ``q`` for ``q/(1 − q)``: changes a gain by at most TAIL = 1e-9 of it, below any test's reach.
+#: In lagtrack, dropping the unstored tail ``g_tail`` (from the convolution or the envelope), or ``q`` for
+#: ``q/(1 − q)`` in it, is equivalent
+#: for the same reason: the powers are stored until ``‖Φ^N‖ ≤ TAIL``, so the tail is 1e-9 of the sums.
 #: In write_error_log, ``exists`` for ``lexists`` (a dangling link taken as free): equivalent since
 #: replace() fails on the link itself (its temporary marker cannot be written through it), leaving it.
 

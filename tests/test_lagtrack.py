@@ -6,6 +6,7 @@ lagged loop under random and worst-case disturbances."""
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
@@ -15,7 +16,8 @@ from designer.mission.model import load_mission
 from designer.planning.optimise.hold import allowance
 from designer.planning.optimise.search import optimised_design
 from designer.prove.certificate import certify, hold_terms, loop_constants
-from designer.prove.lag import Lag, gains, period_maps
+from designer.planning.trajectory import reference
+from designer.prove.lag import Lag, gains, lag_start, period_maps
 from designer.prove.lagtrack import (decay_envelope, envelope, followed, initial_m, least_stay, responses,
                                      sample_levels, tail_envelope)
 from designer.simulation.loop import simulate
@@ -176,12 +178,14 @@ def test_unstable_or_saturated_gives_no_bound():
     A, k2, Phi, Gamma, lag, resp, outs = _small()
     B = np.full(50, 1.0)
     assert np.all(np.isinf(followed(lag, None, B, (0.0, 0.0), 0.0, 0.0)[0]))
-    weak = Lag(lag.tau, 1.0, lag.period, lag.delta, lag.m, lag.gap, lag.level, lag.alpha, lag.gamma,
-               lag.k2_norm, lag.closed)
-    B[30:] = 100.0  # W_30 > τ a_max: Δ infinite from there on, finite before
-    delta, W = followed(weak, resp, B, (0.0, 0.0), 0.0, 0.0)
-    first = int(np.argmax(W > weak.tau * weak.a_max))
-    assert np.all(np.isfinite(delta[:first])) and np.all(np.isinf(delta[first:]))
+    B[30:] = 100.0
+    _, W = followed(lag, resp, B, (0.0, 0.0), 0.0, 0.0)  # W does not depend on a_max
+    assert W[:30].max() < 0.9 * W[30]
+    # τ a_max at 90 % of W_30: the saturation could bind at period 30 first, and Δ is infinite from there on
+    weak = Lag(lag.tau, 0.9 * W[30] / lag.tau, lag.period, lag.delta, lag.m, lag.gap, lag.level, lag.alpha,
+               lag.gamma, lag.k2_norm, lag.closed)
+    delta, _ = followed(weak, resp, B, (0.0, 0.0), 0.0, 0.0)
+    assert np.all(np.isfinite(delta[:30])) and np.all(np.isinf(delta[30:]))
 
 
 def test_the_nlps_envelope_is_above_the_certificates_delta_through_every_stay_in_x_a(certified):
@@ -200,3 +204,70 @@ def test_the_nlps_envelope_is_above_the_certificates_delta_through_every_stay_in
         ts = cert.t[s0:e0 + 1] - cert.t[s0]
         k = np.minimum((cert.t[s0:e0 + 1] / h + 1e-9).astype(int), lag_part.size - 1)
         assert np.all(lag_part[k] <= env(r1_in, ts))
+
+
+def test_sample_levels_take_the_larger_grid_end_and_vanish_only_where_surely_outside(certified):
+    # Against a point-by-point computation on a random, non-monotone r̄1 grid and random e2 bounds:
+    # B_k = κ1 max(r̄1 at the grid points around t_k) + ḡ√n, and 0 only where the reference is outside
+    # X_a by more than r̄1 + e2_k.
+    m, d, _ = certified
+    h = m.simulation.control_period
+    rng = np.random.default_rng(5)
+    t = np.concatenate([[0.0], np.sort(rng.uniform(0.0, d.mission_time, 298)), [d.mission_time]])
+    r1 = rng.uniform(0.05, 0.6, t.size)
+    P = int(d.mission_time / h)
+    e2 = rng.uniform(0.0, 0.4, P)
+    B = sample_levels(m, d, t, r1, e2, h)
+    kappa1 = float(np.linalg.norm(np.array(m.k1, float), 2))
+    low = m.disturbance.gbar * math.sqrt(m.n)
+    expect = np.empty(P)
+    for k in range(P):
+        tk = k * h
+        j = bisect.bisect_left(t, tk)
+        r = max(r1[min(j, t.size - 1)], r1[max(j - 1, 0)])
+        x = reference(d, m.path, np.array([min(tk, t[-1])]))[0][0, : m.p]
+        outside = float(m.gps.signed_distance(x[None, :])[0])
+        expect[k] = 0.0 if outside > r + e2[k] else kappa1 * r + low
+    np.testing.assert_allclose(B, expect, rtol=1e-12, atol=0.0)
+    assert (B == 0.0).sum() > 10 and (B > 0.0).sum() > 10
+
+
+def test_the_start_share_is_the_first_periods_chord_feed_forward(certified):
+    # φ_0 = (c_1 − c_0)/h − A c_0 from the chords of the reference over the first two periods.
+    m, d, _ = certified
+    lag = loop_constants(m).lag
+    h = lag.period
+    x = [reference(d, m.path, np.array([k * h]))[0][0] for k in range(3)]
+    c0, c1 = (x[1] - x[0]) / h, (x[2] - x[1]) / h
+    phi = (c1 - c0) / h - np.array(m.A, float) @ c0
+    v0, share = initial_m(m, d, lag)
+    assert v0 == lag_start(m)
+    assert share > 0.0 and share == pytest.approx(lag.tau * float(np.linalg.norm(phi)), rel=1e-9)
+
+
+def test_tail_envelope_holds_for_a_response_that_rises_first():
+    # A response that starts at zero (δ builds up behind the command): Σ_{i≥k} g_i stays at G for the
+    # first periods while e^{−μs} falls, so c must be above G.
+    h = 0.01
+    g = np.concatenate([[0.0, 0.0, 0.0], np.exp(-0.05 * np.arange(400))])
+    c, mu = tail_envelope(g, 1e-10, h)
+    assert c > g.sum()
+    for k in range(g.size):
+        assert c * math.exp(-mu * k * h) >= g[k:].sum() * (1 - 1e-12)
+
+
+def test_the_envelopes_r1_part_bounds_the_weighted_sums_over_each_whole_period():
+    # Envelope: r1_gain · f(t) ≥ γ κ1 S_k for every t in [kh, (k+1)h), S_k summed term by term
+    # (Envelope's docstring); f falls within the period, so its end is where it binds.
+    m = load_mission(LAGGED)
+    a = allowance(m)
+    env, rate = a.radius.vehicle, a.decay.rate
+    lag = loop_constants(m).lag
+    h = lag.period
+    g = responses(m.A, m.k2, lag.tau, h).level[0]
+    kappa1 = float(np.linalg.norm(np.array(m.k1, float), 2))
+    f = lambda t: math.exp(-env.nu * t * t / (t + env.t0))  # noqa: E731
+    weights = np.exp(-rate * h * np.arange(g.size))
+    for k in range(1, min(g.size, 600)):
+        S = float(g[:k] @ weights[:k][::-1]) + float(g[k:].sum())
+        assert env.r1_gain * f((k + 1) * h - 1e-12) >= lag.gamma * kappa1 * S * (1 - 1e-9)
