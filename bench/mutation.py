@@ -258,6 +258,16 @@ MUTANTS = [
     Mutant("loop", "return held[0] + self.tau * phi, held[1]", "return held[0] + phi, held[1]", "lag feed-forward without τ"),
     Mutant("loop", "h = self.every * self.dt", "h = self.dt", "lag feed-forward over a plant step, not a period"),
     Mutant("loop", "v = held[0].copy() if v is None else v", "v = np.zeros_like(held[0]) if v is None else v", "the vehicle starts at rest, not at u(0)"),
+    # quintic: the free junctions' blends and their proven peak bound (designer/planning/quintic.py)
+    Mutant("quintic", "[0.0, 1.0, 0.0, -6.0, 8.0, -3.0],", "[0.0, 1.0, 0.0, -6.0, 8.0, -2.0],", "H1's top coefficient"),
+    Mutant("quintic", "[0.0, 0.0, 0.5, -1.5, 1.5, -0.5],", "[0.0, 0.0, 1.0, -1.5, 1.5, -0.5],", "H2 without the ½ of the acceleration"),
+    Mutant("quintic", "GRID_WEIGHT = (GRID[1] - GRID[0]) ** 2 / 8.0", "GRID_WEIGHT = (GRID[1] - GRID[0]) ** 2 / 16.0", "the lemma's weight h²/16"),
+    Mutant("quintic", "math.comb(j, i) / math.comb(n, i) if i <= j else 0.0", "math.comb(j, i) / math.comb(n, i) if i < j else 0.0", "Bernstein matrix without its diagonal"),
+    Mutant("quintic", "out = out[..., 1:] * np.arange(1, n)", "out = out[..., 1:]", "derivative without the power factors"),
+    Mutant("quintic", "for c in row[-2::-1]:", "for c in row[-2:0:-1]:", "Horner's rule drops the constant"),
+    Mutant("quintic", "table = THIRD_BERNSTEIN if derivative == 1 else FOURTH_BERNSTEIN", "table = FOURTH_BERNSTEIN if derivative == 1 else THIRD_BERNSTEIN", "curvature from the wrong derivative's table"),
+    Mutant("quintic", "curvature = max(control_norms(", "curvature = min(control_norms(", "the least control point for the largest"),
+    Mutant("quintic", "return float(np.max(np.linalg.norm(samples, axis=1)))", "return float(np.max(np.abs(samples)))", "peak speed as the largest component"),
     # lagtrack: the lag's Δ followed in time, and the NLP's envelope of it (designer/prove/lagtrack.py)
     Mutant("lagtrack", "conv[1:] = np.maximum(fftconvolve(B[:-1], g[: P - 1])", "conv[1:] = np.maximum(fftconvolve(B[1:], g[: P - 1])", "convolution a period ahead (future inputs)"),
     Mutant("lagtrack", "W = gap + B + lag.tau * feed", "W = gap + lag.tau * feed", "command gap without the input's own level"),

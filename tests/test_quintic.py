@@ -90,6 +90,24 @@ def test_the_peak_bound_holds_against_dense_sampling_and_is_tight(values):
         assert bound <= dense + quintic.GRID_WEIGHT * spread + 1e-12
 
 
+@given(st.lists(finite, min_size=12, max_size=12))
+def test_the_peak_bound_is_the_lemmas_sum_computed_another_way(values):
+    # The samples' peak plus (1/32)²/8 times the largest control point of x‴ (or x⁗): the derivative
+    # by numpy.polynomial, its Bernstein coefficients by solving the interpolation system at a few
+    # points (not the Farouki–Rajan matrix).
+    data = np.asarray(_data(values))
+    x = [np.polynomial.Polynomial(quintic.HERMITE.T @ data[:, j]) for j in range(2)]  # coordinate j, power basis
+    for k in (1, 2):
+        curve = [c.deriv(k + 2) for c in x]
+        n = 3 - k  # degree of x‴ (2) or x⁗ (1)
+        rho = np.linspace(0.0, 1.0, n + 1)
+        bern = np.array([[math.comb(n, i) * r**i * (1 - r) ** (n - i) for i in range(n + 1)] for r in rho])
+        control = np.linalg.solve(bern, np.array([c(rho) for c in curve]).T)  # (n + 1, 2)
+        peak = max(float(np.hypot(*[c.deriv(k)(r) for c in x])) for r in quintic.GRID)
+        expect = peak + (1.0 / 32.0) ** 2 / 8.0 * float(np.max(np.linalg.norm(control, axis=1)))
+        assert quintic.peak_bound(tuple(data), k) == pytest.approx(expect, rel=1e-9, abs=1e-9)
+
+
 def test_the_smoother_steps_peak_bound_is_within_one_percent():
     a, b, z = np.zeros(1), np.ones(1), np.zeros(1)
     bound = quintic.peak_bound((a, z, z, b, z, z), 1)
