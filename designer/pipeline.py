@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import Callable, Sequence
 
 from designer.mapping.fieldmap import MIN_MEASUREMENTS, FieldMap, InputNoise, check_map, fit_map, input_noise
+from designer.mapping.prediction import Prediction, predict_map, run_hyperparameters
 from designer.mission.model import Mission
 from designer.mission.settings import DESIGN_KINDS
 from designer.planning.dwell import Rates, rates
@@ -174,6 +175,8 @@ class Result(_OfAssessment):
     input_noises : dict of kind → InputNoise, every kind :func:`designer.mapping.fieldmap.input_noise` gives,
         so a saved run can be refitted with any
     timing : dict of stage name → wall-clock seconds (never changed after the run)
+    prediction : designer.mapping.prediction.Prediction, the design's map uncertainty as predicted
+        before flight (with ``map.prior``, else with the hyperparameters of this run's map)
     """
 
     assessment: Assessment
@@ -184,6 +187,7 @@ class Result(_OfAssessment):
     fieldmap: FieldMap
     input_noises: dict[str, InputNoise]
     timing: dict[str, float]
+    prediction: Prediction
 
     @property
     def input_noise(self) -> InputNoise:
@@ -227,7 +231,9 @@ def run_mission(mission: Mission, kind: str | None = None) -> Result:
     with stage(f"{mission.name}: map from {len(run.measurements[0].t)} samples"):
         noises = input_noise(mission, design, run, certificate=cert)
         fmap = timed("map", fit_map, mission, run.measurements[0], noises[mission.map.input_noise])
-    return Result(assessment, rates(mission), run, design_checks, run_checks, fmap, noises, timing)
+        hyperparameters, source = run_hyperparameters(mission, fmap)
+        prediction = timed("prediction", predict_map, mission, design, hyperparameters, source=source, certificate=cert)
+    return Result(assessment, rates(mission), run, design_checks, run_checks, fmap, noises, timing, prediction)
 
 
 @dataclass(frozen=True)

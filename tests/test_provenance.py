@@ -162,6 +162,7 @@ NON_DEFAULT = {
     "map.bounds.noise": {"map.bounds": {"noise": [1e-3, 1.0]}},
     "map.hyperparameters": {"map.hyperparameters": {"amplitude": 2.0, "length_scale": 1.5, "noise": 0.05}},
     "map.input_noise": {"map.input_noise": "corrected"},
+    "map.prior": {"map.prior": {"length_scale": 1.2, "signal_variance": 4.0, "noise_variance": 0.0025}},
 }
 
 

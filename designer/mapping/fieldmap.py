@@ -183,13 +183,8 @@ def input_noise(mission: Mission, design: Design, run: Run, index: int = 0, *,
         for a certified design; computed here when not given
     """
     meas = run.measurements[index]
-    r, p, dt = rates(mission), mission.p, mission.simulation.dt
-    if design.certified:
-        cert = certify(mission, design) if certificate is None else certificate
-        V_design = np.interp(meas.t, cert.t, cert.V_bar)
-    else:
-        V_design = design.bound(r, meas.t)
-    design_var = np.repeat((np.sqrt(2.0 * V_design) / 2.0)[:, None] ** 2, p, axis=1)
+    p, dt = mission.p, mission.simulation.dt
+    design_var = planned_variance(mission, design, meas.t, certificate=certificate)
 
     A = np.array(mission.A)
     lo, hi = mission.disturbance.low, mission.disturbance.high
@@ -207,6 +202,20 @@ def input_noise(mission: Mission, design: Design, run: Run, index: int = 0, *,
         "corrected": InputNoise(meas.estimated + drift, cov),
         "design": InputNoise(meas.estimated, design_var),
     }
+
+
+def planned_variance(mission: Mission, design: Design, t: np.ndarray, *, certificate=None) -> np.ndarray:
+    """The variance per axis of the position error at the times ``t`` (s, shape (m,)) that the
+    design guarantees: ``(√(2V̄(t))/2)²``, the bound ‖e1‖ ≤ √(2V̄) read as two standard deviations,
+    with V̄ the certified bound for a certified design (``certificate``, computed when not given),
+    the planned one otherwise. Shape (m, p), metres². Known before flight: the map's "design" input
+    noise and the prediction of designer.mapping.prediction both read it."""
+    if design.certified:
+        cert = certify(mission, design) if certificate is None else certificate
+        V_design = np.interp(t, cert.t, cert.V_bar)
+    else:
+        V_design = design.bound(rates(mission), t)
+    return np.repeat((np.sqrt(2.0 * V_design) / 2.0)[:, None] ** 2, mission.p, axis=1)
 
 
 def error_propagation(A: np.ndarray, tau: np.ndarray, dt: float, var_g: np.ndarray):
@@ -338,8 +347,8 @@ def _fit_map(mission: Mission, measurements: Measurements, noise: InputNoise | N
         gps["noisy_input"], _ = fit_noisy_input_gp(noise.positions, measurements.z, noise.var, **options)
     models = {}
     for name, gp in gps.items():
-        mean, std = _predict(gp, points)
-        band_mean, band_std = _predict(gp, band)
+        mean, std = predict_in_chunks(gp, points)
+        band_mean, band_std = predict_in_chunks(gp, band)
         models[name] = Model(gp, mean.reshape(shape), std.reshape(shape),
                              metrics(truth, mean.reshape(shape), band_truth, band_mean, band_std))
     return FieldMap(xs, ys, truth, band, models, measurements)
@@ -349,7 +358,7 @@ def _fit_map(mission: Mission, measurements: Measurements, noise: InputNoise | N
 PREDICT_CHUNK = 4096
 
 
-def _predict(gp: GaussianProcess, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def predict_in_chunks(gp: GaussianProcess, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Mean and std at ``points`` (k, 2), in chunks of :data:`PREDICT_CHUNK` points."""
     parts = [gp.predict(points[i:i + PREDICT_CHUNK]) for i in range(0, len(points), PREDICT_CHUNK)]
     return np.concatenate([m for m, _ in parts]), np.concatenate([s for _, s in parts])

@@ -1,7 +1,8 @@
 """The hyperparameters of the squared-exponential GP and the box bounds of their search.
 
 ``amplitude`` (alpha, field units), ``length_scale`` (beta, metres) and ``noise`` (sigma_n, field
-units) of the model in :mod:`designer.mapping.gp`; a mission fixes or bounds them in its ``map:`` section.
+units) of the model in :mod:`designer.mapping.gp`; a mission fixes or bounds them in its ``map:`` section,
+and gives in ``map.prior`` (:class:`Prior`) those a design's map is predicted with before flight.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import numpy as np
 
 from designer.mapping.kernels import FloatArray
 
-__all__ = ["HyperparameterBounds", "Hyperparameters"]
+__all__ = ["HyperparameterBounds", "Hyperparameters", "Prior"]
 
 
 @dataclass(frozen=True)
@@ -96,3 +97,34 @@ class HyperparameterBounds:
     def as_array(self) -> FloatArray:
         """Return the bounds as an array of shape (3, 2), rows in hyperparameter order."""
         return np.array([self.amplitude, self.length_scale, self.noise], dtype=float)
+
+
+@dataclass(frozen=True)
+class Prior:
+    """The GP hyperparameters a design's map is predicted with before flight (``map.prior``;
+    :mod:`designer.mapping.prediction`), in the units a user knows them by.
+
+    Parameters
+    ----------
+    length_scale : float
+        ``beta`` > 0, metres (the kernel is isotropic: one length for every axis).
+    signal_variance : float
+        ``alpha^2`` > 0, field units squared.
+    noise_variance : float
+        ``sigma_n^2`` > 0, field units squared (positive: the sparse form needs noise on every sample).
+    """
+
+    length_scale: float
+    signal_variance: float
+    noise_variance: float
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not (np.isfinite(value) and value > 0.0):
+                raise ValueError(f"Prior.{f.name} must be finite and > 0, got {value!r}")
+
+    def as_hyperparameters(self) -> Hyperparameters:
+        """The same model as :class:`Hyperparameters` (standard deviations instead of variances)."""
+        return Hyperparameters(float(np.sqrt(self.signal_variance)), self.length_scale,
+                               float(np.sqrt(self.noise_variance)))

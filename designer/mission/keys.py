@@ -11,7 +11,7 @@ from __future__ import annotations
 import difflib
 from typing import Iterable
 
-from designer.mission.settings import HYPERPARAMETERS
+from designer.mission.settings import HYPERPARAMETERS, PRIOR_KEYS
 
 #: Every key of every section of a mission file (the sections' own names included).
 KEYS = frozenset({
@@ -29,7 +29,7 @@ KEYS = frozenset({
     "energy_weight", "max_cycles", "certified", "certificate", "cycles", "solver_options", "junctions",
     # sensor, simulation, map, dwell
     "sigma", "rate", "dt", "seed", "settle", "control_rate", "loop", "restarts", "mean", "grid", "band",
-    "hyperparameters", "input_noise", "bound", *HYPERPARAMETERS,
+    "hyperparameters", "input_noise", "bound", *HYPERPARAMETERS, "prior", *PRIOR_KEYS,
     # vehicle (its a_max is design's word too)
     "vehicle", "velocity_lag",
 })
@@ -46,6 +46,7 @@ UNITS = {
     "design.energy_weight": "s³/m²", "sensor.sigma": "field units", "sensor.rate": "Hz",
     "simulation.dt": "s", "simulation.control_rate": "Hz", "simulation.settle": "s",
     "vehicle.velocity_lag": "s", "vehicle.a_max": "m/s²", "map.band": "m",
+    "map.prior.length_scale": "m", "map.prior.signal_variance": "field units²", "map.prior.noise_variance": "field units²",
 }
 
 

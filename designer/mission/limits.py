@@ -55,6 +55,10 @@ LIMITS = {
     "map.grid": (2, 1000),
     "map.band": (1e-6, MAGNITUDE),
     **{f"map.hyperparameters.{k}": (1e-6, 1e6) for k in HYPERPARAMETERS},
+    # The prior's variances are the squares of the hyperparameters' standard deviations.
+    "map.prior.length_scale": (1e-6, 1e6),
+    "map.prior.signal_variance": (1e-12, 1e12),
+    "map.prior.noise_variance": (1e-12, 1e12),
 }
 #: The shortest path, m.
 MIN_PATH_LENGTH = 1e-3

@@ -18,13 +18,13 @@ from designer.mission.quantities import least_eigenvalue, level_of_position_erro
 from designer.mission.errors import kind, show
 from designer.mission.ipopt import check_option
 from designer.geometry import Union, union_members
-from designer.mapping.hyperparameters import HyperparameterBounds, Hyperparameters
+from designer.mapping.hyperparameters import HyperparameterBounds, Hyperparameters, Prior
 from designer.mission.limits import LIMITS, MAX_SOURCES, MAX_STATE, MAX_STEP_RATE, MAX_UNITS
 from designer.mission.scalarfield import Field
 from designer.mission.section import Section, number
 from designer.simulation.processes import COMPONENTS, PROCESSES, VALIDATE_WEIGHTS, Process, ProcessError
 from designer.mission.settings import (
-    CERTIFICATES, DESIGN_KINDS, DWELL_BOUNDS, EXIT_LEVELS, JUNCTIONS, HYPERPARAMETERS, INPUT_NOISES, LOOPS, MEANS, OBJECTIVES,
+    CERTIFICATES, DESIGN_KINDS, DWELL_BOUNDS, EXIT_LEVELS, JUNCTIONS, HYPERPARAMETERS, INPUT_NOISES, LOOPS, MEANS, OBJECTIVES, PRIOR_KEYS,
     DesignSettings, Disturbance, MapSettings, Sensor, SimulationSettings, Vehicle,
 )
 
@@ -303,7 +303,8 @@ def read_vehicle(vs: Section | None, simulation: SimulationSettings) -> Vehicle 
 
 def read_map(ms: Section) -> MapSettings:
     """``map`` (optional): the GP's restarts, mean, grid, band, search bounds or fixed
-    hyperparameters (not both), and the noisy-input model's input noise."""
+    hyperparameters (not both), the noisy-input model's input noise, and the prior of the
+    prediction before flight."""
     restarts, mean = ms.integer("restarts", 3), ms.choice("mean", MEANS, "zero")
     map_grid, band = ms.integer("grid", 50, at_least=2), ms.number("band", 0.5, positive=True)
     hyper_bounds = _hyperparameter_bounds(ms.section("bounds", required=False))
@@ -317,8 +318,17 @@ def read_map(ms: Section) -> MapSettings:
     else:
         ms.raw("hyperparameters", None)
     input_noise = ms.choice("input_noise", INPUT_NOISES, "observed")
+    prior = _prior(ms.section("prior")) if ms.has("prior") else ms.raw("prior", None)
     ms.done()
-    return MapSettings(restarts, mean, map_grid, band, hyper_bounds, hyperparameters, input_noise)
+    return MapSettings(restarts, mean, map_grid, band, hyper_bounds, hyperparameters, input_noise, prior)
+
+
+def _prior(section: Section) -> Prior:
+    """``map.prior``: the length scale (m), signal variance and noise variance (field units²) a
+    design's map is predicted with, each required, > 0 and within its limits."""
+    prior = Prior(*(section.number(key, positive=True) for key in PRIOR_KEYS))
+    section.done()
+    return prior
 
 
 def _hyperparameter_bounds(section: Section) -> HyperparameterBounds:

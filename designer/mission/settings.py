@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-from designer.mapping.hyperparameters import HyperparameterBounds, Hyperparameters
+from designer.mapping.hyperparameters import HyperparameterBounds, Hyperparameters, Prior
 from designer.simulation.processes import Process
 
 #: How a switching trajectory may be designed (``design.kind``): the paper's fixed weights, or the NLP.
@@ -29,6 +29,8 @@ LOOPS = ("digital", "continuous")
 #: ``map.input_noise`` may give the noisy-input model.
 MEANS = ("zero", "constant")
 HYPERPARAMETERS = tuple(f.name for f in fields(Hyperparameters))
+#: The keys of ``map.prior`` (the fields of designer.mapping.hyperparameters.Prior).
+PRIOR_KEYS = tuple(f.name for f in fields(Prior))
 INPUT_NOISES = ("observed", "corrected", "design")
 #: Growth bounds of V̄ without GPS (designer.planning.dwell): the comparison lemma, or the paper's eq. (24).
 DWELL_BOUNDS = ("sharp", "paper")
@@ -169,6 +171,8 @@ class MapSettings:
         second moment), "corrected" (the positions the observer predicts, with the covariance of
         their error) or "design" (the estimated positions, with the design's guaranteed bound read
         as two standard deviations)
+    prior : Prior or None, the hyperparameters a design's map is predicted with before flight
+        (designer.mapping.prediction); None: a run predicts with those fitted on its own map
     """
 
     restarts: int
@@ -178,3 +182,4 @@ class MapSettings:
     bounds: HyperparameterBounds = HyperparameterBounds()
     hyperparameters: Hyperparameters | None = None
     input_noise: str = "observed"
+    prior: Prior | None = None

@@ -104,6 +104,7 @@ def summary(result: Result, command: list[str] | None = None, timing: dict[str, 
             "checks": checks, "stays": run["stays"],
         },
         "map": map_summary(result.fieldmap, m),
+        "prediction": result.prediction.to_dict(),
         "timing": {**result.timing, **(timing or {})},
         "provenance": provenance(m, kind=result.design.kind, seeds=list(result.run.seeds), command=command),
     }
@@ -143,7 +144,7 @@ _save = plots.save
 
 
 def figures(result: Result, folder: Path) -> None:
-    """Draw the paper's Figs. 1–6 and V(t) into ``folder``."""
+    """Draw the paper's Figs. 1–6, V(t) and the design's map predicted before flight into ``folder``."""
     m, d, run, fmap = result.mission, result.design, result.run, result.fieldmap
     _save(plots_mission.field_surface(m), folder / "fig1_field.png")
     _save(plots_mission.trajectory(m, d, run), folder / "fig2_trajectory.png")
@@ -152,6 +153,7 @@ def figures(result: Result, folder: Path) -> None:
     _save(plots_run.errors(run, m.p, bound=bound, certified=d.certified and cert is not None), folder / "fig4_errors.png")
     for name, draw in map_figures(m, fmap).items():
         draw(folder / name)
+    _save(plots_map.predicted_std(m, result.prediction), folder / "fig11_predicted_std.png")
     if d.certified:
         _save(plots_run.worst_run(m, d, run, result.rates, cert.t, cert.V_bar, title="Lyapunov function against its bounds"),
               folder / "fig7_lyapunov.png")
@@ -247,7 +249,7 @@ def load_run(path: str | os.PathLike, mission=None):
 #: The files ``designer run`` owns in a results folder (the rest belongs to the other commands).
 RUN_FILES = frozenset({"summary.json", "phases.csv", "run.npz", *(f"fig{i}_{n}.png" for i, n in (
     (1, "field"), (2, "trajectory"), (3, "gp_mean"), (4, "errors"), (5, "measurements"), (6, "rmse"),
-    (7, "lyapunov"), (8, "gp_std"), (9, "gp_error"), (10, "timeline"))), "report.html", "report.md"})
+    (7, "lyapunov"), (8, "gp_std"), (9, "gp_error"), (10, "timeline"), (11, "predicted_std"))), "report.html", "report.md"})
 
 
 def _destination(out) -> outputs.Destination:

@@ -41,7 +41,9 @@ FIGURES = {
             "fig5_measurements.png": "Where the samples were taken and recorded (paper Fig. 5).",
             "fig6_rmse.png": "The map's metrics (paper Fig. 6, extended).",
             "fig8_gp_std.png": "Each model's posterior standard deviation.",
-            "fig9_gp_error.png": "Each model's error, mean − truth."},
+            "fig9_gp_error.png": "Each model's error, mean − truth.",
+            "fig11_predicted_std.png": "The design's map uncertainty predicted before flight, from the planned samples "
+                                       "and their certified position error."},
 }
 
 #: Past this many phases the table is folded (it stays in the page, and whole in phases.csv).

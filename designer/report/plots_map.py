@@ -1,5 +1,5 @@
 """Figures of the map: the GP means (paper Fig. 3), the samples (Fig. 5), the metrics (Fig. 6),
-each model's standard deviation and error, and the map over many runs."""
+each model's standard deviation and error, the map over many runs, and the design's map predicted before flight."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import numpy as np
 
 from designer.mapping.fieldmap import FieldMap
 from designer.mission.model import Mission
-from designer.report.plots import (LABELS, colourbar, draw_path, field_label, legend_below, map_panels, new_axes, plt,
-                                   round_levels, short_label)
+from designer.report.plots import (LABELS, colourbar, draw_path, field_label, legend_below, map_panels, new_axes, outlines,
+                                   plt, round_levels, short_label)
 
 
 def gp_means(mission: Mission, fmap: FieldMap, axes=None):
@@ -137,3 +137,30 @@ def gp_error(mission: Mission, fmap: FieldMap, axes=None):
     """The error map (prediction minus truth) of each model."""
     return _model_maps(mission, fmap, {n: mod.mean - fmap.truth for n, mod in fmap.models.items()},
                        "error", "RdBu_r", "mean − truth", True, axes)
+
+
+def predicted_std(mission: Mission, prediction, ax=None):
+    """The design's predicted posterior std before flight (designer.mapping.prediction.Prediction),
+    with the path, the GPS region's outline (2-D) and the planned samples, each drawn the larger the
+    more of its noise variance is position error (a sample late in a stay outside GPS is worth less)."""
+    ax = new_axes(ax, figsize=(6.6, 6.6))
+    std = prediction.std
+    cs = ax.contourf(prediction.xs, prediction.ys, std, levels=round_levels(0.0, float(std.max())), cmap="magma")
+    if mission.gps.dim == 2:  # its outline: a filled region would hide the std beneath
+        for k, outline in enumerate(outlines(mission.gps)):
+            ax.add_patch(plt.Polygon(outline, closed=True, fill=False, ec="tab:green", lw=1.5,
+                                     label="GPS region $X_a$" if k == 0 else None))
+    draw_path(ax, mission, color="0.8", label="path")
+    xy, extra = prediction.positions, prediction.extra_noise_var
+    share = extra / (extra + prediction.hyperparameters.noise**2)
+    ax.scatter(xy[:, 0], xy[:, 1], s=6 + 60 * share, c="c", ec="k", lw=0.4, zorder=3,
+               label=f"planned samples ({len(xy)}; size: share of position error in their noise)")
+    source = "map.prior" if prediction.source == "prior" else "hyperparameters fitted on this run's map"
+    p = prediction.to_dict()
+    ax.set(aspect="equal", xlabel="x (m)", ylabel="y (m)",
+           title=f"Predicted posterior std before flight ({source})\n"
+                 f"domain mean {p['mean_std']:.3g}, max {p['max_std']:.3g}; band mean {p['mean_std_band']:.3g}, "
+                 f"max {p['max_std_band']:.3g}")
+    legend_below(ax, ncol=1)
+    colourbar(cs, [ax], field_label(mission.field.units, "predicted posterior std"))
+    return ax

@@ -128,6 +128,9 @@ def resolved_mission(mission: Mission) -> dict:
     else:
         h = mp.hyperparameters
         out["map"]["hyperparameters"] = {"amplitude": h.amplitude, "length_scale": h.length_scale, "noise": h.noise}
+    if mp.prior is not None:
+        out["map"]["prior"] = {"length_scale": mp.prior.length_scale, "signal_variance": mp.prior.signal_variance,
+                               "noise_variance": mp.prior.noise_variance}
     return _plain(out)
 
 
