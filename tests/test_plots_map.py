@@ -66,3 +66,20 @@ def test_calibration_is_zoomed_near_its_ideal(heuristic_paper):
     low, high = plots_map.map_metrics(fmap)[1].get_ylim()
     lowest = min(mod.metrics.calibration_band for mod in fmap.models.values())
     assert high == 1.0 and 0.5 <= low + 1e-12 and low < lowest
+
+
+def test_the_predicted_std_map_shows_its_numbers_samples_and_legend_off_the_data(heuristic_paper):
+    from designer.mapping.hyperparameters import Hyperparameters
+    from designer.mapping.prediction import predict_map
+
+    m, d, _ = heuristic_paper
+    pred = predict_map(m, d, Hyperparameters(1.0, 1.0, 0.05))
+    ax = plots_map.predicted_std(m, pred)
+    p = pred.to_dict()
+    assert f"max {p['max_std']:.3g}" in ax.get_title() and "map.prior" in ax.get_title()
+    (samples,) = ax.collections[-1:]
+    assert len(samples.get_offsets()) == len(pred.positions)
+    sizes = samples.get_sizes()  # a sample late outside GPS is drawn larger than one just after a fix
+    assert sizes.min() >= 6 and sizes.max() > sizes.min()
+    assert clear_of_axes(ax, ax.get_legend())
+    assert "posterior std" in ax.figure.axes[-1].get_ylabel()

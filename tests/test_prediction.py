@@ -154,6 +154,12 @@ def test_with_the_expected_slopes_the_prediction_is_near_the_noisy_input_map(rea
     rel = _relative(pred.std, fmap.models["noisy_input"].std)
     worst, within = EXPECTED[name]
     assert np.max(rel) < worst and np.mean(rel <= 0.05) >= within and np.mean(rel) < 0.05
+    # What designer reports — mean and max over the domain and over the band — within 5 %
+    # (measured: at most 4.6 %, the paper's band mean, 0.637 predicted for 0.609 realised).
+    realised_band = fmap.models["noisy_input"].gp.predict(pred.band_points)[1]
+    for predicted, real in ((pred.std, fmap.models["noisy_input"].std), (pred.band_std, realised_band)):
+        assert np.mean(predicted) == pytest.approx(np.mean(real), rel=0.05)
+        assert np.max(predicted) == pytest.approx(np.max(real), rel=0.05)
 
 
 # --------------------------------------------------------------------------- in a run

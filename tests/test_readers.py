@@ -206,3 +206,27 @@ def test_design_junctions_default_to_rest_and_refuse_hostile_values():
         "x.yaml: design.junctions: free junctions do not take u_max yet (its rows are written for rest-to-rest "
         "segments): remove design.u_max or set junctions: rest")
     assert _refusal(lambda: read({"junctoins": "free"})) == "x.yaml: design: unknown key 'junctoins' — did you mean 'junctions'?"
+
+
+def test_map_prior_is_optional_and_read_with_its_refusals():
+    from designer.mapping.hyperparameters import Prior
+
+    good = {"length_scale": 1.5, "signal_variance": 4, "noise_variance": 0.0025}
+    assert parse_mission(paper_dict()).map.prior is None
+    assert parse_mission(with_overrides(paper_dict(), {"map.prior": None})).map.prior is None
+    assert parse_mission(with_overrides(paper_dict(), {"map.prior": good})).map.prior == Prior(1.5, 4.0, 0.0025)
+    refuse = lambda over: _refusal(lambda: parse_mission(with_overrides(paper_dict(), over), source="problems/x.yaml"))  # noqa: E731
+    assert refuse({"map.prior": {**good, "length_scale": -1}}) == "problems/x.yaml: map.prior.length_scale: must be > 0, got -1"
+    assert refuse({"map.prior": {**good, "noise_variance": 0}}) == "problems/x.yaml: map.prior.noise_variance: must be > 0, got 0"
+    assert refuse({"map.prior": {"length_scale": 1.5, "signal_variance": 4}}) == (
+        "problems/x.yaml: map.prior.noise_variance: is required")
+    assert refuse({"map.prior": [1.5, 4, 0.01]}) == "problems/x.yaml: map.prior: must be a mapping, got a list"
+    assert refuse({"map.prior": {**good, "signal_variance": "big"}}).startswith(
+        "problems/x.yaml: map.prior.signal_variance: must be a number")
+    assert refuse({"map.prior": {**good, "signal_variance": 1e20}}) == (
+        "problems/x.yaml: map.prior.signal_variance: must lie in [1e-12, 1e+12] (designer's limits), got 1e+20")
+    assert refuse({"map.prior": {**good, "length_scale": float("nan")}}) == (
+        "problems/x.yaml: map.prior.length_scale: must be finite, got nan")
+    typo = {k: v for k, v in good.items() if k != "noise_variance"} | {"noise_varience": 0.01}
+    assert refuse({"map.prior": typo}) == "problems/x.yaml: map.prior: unknown key 'noise_varience' — did you mean 'noise_variance'?"
+    assert refuse({"map.prior": {**good, "ard": True}}).startswith("problems/x.yaml: map.prior: unknown key 'ard' (valid keys:")

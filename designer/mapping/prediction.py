@@ -23,7 +23,7 @@ from threadpoolctl import threadpool_limits
 
 from designer.mapping.fieldmap import (SMALL_GP, FieldMap, band_points, grid, map_mission, planned_variance,
                                        predict_in_chunks)
-from designer.mapping.gp import MAX_EXACT, fit_gp
+from designer.mapping.gp import INDUCING, MAX_EXACT, fit_gp
 from designer.mapping.hyperparameters import Hyperparameters
 from designer.mission.model import Mission
 from designer.planning.phases import Design
@@ -130,8 +130,10 @@ def posterior_std(mission: Mission, positions: np.ndarray, extra_noise_var: np.n
     xs, ys, points = grid(plane)
     band = band_points(plane)
     m = len(positions)
-    # One BLAS thread for small problems, as fit_map (designer.mapping.fieldmap.SMALL_GP).
-    with threadpool_limits(limits=1 if min(m, max_exact) < SMALL_GP else None, user_api="blas"):
+    # One BLAS thread when the largest matrix factorised — (m, m) exact, the inducing points' above
+    # max_exact (no hyperparameter fit here) — is small, as in fit_map (designer.mapping.fieldmap.SMALL_GP).
+    largest = m if m <= max_exact else min(INDUCING, m)
+    with threadpool_limits(limits=1 if largest < SMALL_GP else None, user_api="blas"):
         # The targets do not enter the posterior variance: zeros stand for the unknown values.
         gp = fit_gp(positions, np.zeros(m), fixed=hyperparameters, extra_noise_var=extra_noise_var, max_exact=max_exact)
         _, std = predict_in_chunks(gp, points)
