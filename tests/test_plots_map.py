@@ -82,4 +82,4 @@ def test_the_predicted_std_map_shows_its_numbers_samples_and_legend_off_the_data
     sizes = samples.get_sizes()  # a sample late outside GPS is drawn larger than one just after a fix
     assert sizes.min() >= 6 and sizes.max() > sizes.min()
     assert clear_of_axes(ax, ax.get_legend())
-    assert "posterior std" in ax.figure.axes[-1].get_ylabel()
+    assert any("predicted posterior std (units of h)" in b.get_ylabel() for b in ax.child_axes)  # the colour bar
