@@ -181,7 +181,7 @@ def cmd_run(args) -> int:
         ("simulation", f"max V/V_u {v['max_V_ratio']:.3f}, {v['dwell_violations']} dwell violations, {v['gps_flickers']} GPS flickers"),
         ("map", f"{mp['measurements']} samples; nRMSE grid/band: "
                 + ", ".join(f"{k} {mp[k]['nrmse']:.3f}/{mp[k]['nrmse_band']:.3f}" for k in mp if isinstance(mp[k], dict))),
-        ("predicted map", _prediction_row(s["prediction"])),
+        ("prediction", _prediction_row(s["prediction"])),  # a label no wider than "validation": the table keeps its width
         ("validation", "PASSED" if v["passed"] else "FAILED: " + ", ".join(v["failed"])),
         ("time", ", ".join(f"{k} {t:.2f} s" for k, t in s["timing"].items())),
         ("results", str(out)),
