@@ -22,6 +22,7 @@ LAWNMOWER = ROOT / "problems" / "lawnmower_field.yaml"
 #: The one a mission must hold for its key to be read at all (the paper has no lawn mower and fits its map).
 NEEDS = {"path.spacing": LAWNMOWER, "bounds.max_position_error": "no V_u",
          **{f"map.hyperparameters.{k}": "fixed" for k in ("amplitude", "length_scale", "noise")},
+         **{f"map.prior.{k}": "prior" for k in ("length_scale", "signal_variance", "noise_variance")},
          "vehicle.velocity_lag": "lagged", "vehicle.a_max": "lagged"}
 
 
@@ -29,6 +30,8 @@ def _base(key: str) -> dict:
     need = NEEDS.get(key)
     if need == "fixed":
         return with_overrides(paper_dict(), {"map.hyperparameters": {"amplitude": 1.0, "length_scale": 1.0, "noise": 0.1}})
+    if need == "prior":
+        return with_overrides(paper_dict(), {"map.prior": {"length_scale": 1.0, "signal_variance": 1.0, "noise_variance": 0.01}})
     if need == "lagged":
         return with_overrides(paper_dict(), {"vehicle": {"velocity_lag": 0.05, "a_max": 100.0}})
     if need == "no V_u":  # max_position_error stands for V_u
