@@ -268,6 +268,16 @@ MUTANTS = [
     Mutant("quintic", "table = THIRD_BERNSTEIN if derivative == 1 else FOURTH_BERNSTEIN", "table = FOURTH_BERNSTEIN if derivative == 1 else THIRD_BERNSTEIN", "curvature from the wrong derivative's table"),
     Mutant("quintic", "curvature = max(control_norms(", "curvature = min(control_norms(", "the least control point for the largest"),
     Mutant("quintic", "return float(np.max(np.linalg.norm(samples, axis=1)))", "return float(np.max(np.abs(samples)))", "peak speed as the largest component"),
+    # junctions: the constraint rows of free junctions (designer/planning/optimise/junctions.py)
+    Mutant("junctions", "margin = ACCEL_WEIGHT * (M[3] + 2.0 * kappa * (M[1] ** 2 + M[0] * M[2]))", "margin = ACCEL_WEIGHT * (M[3] + kappa * (M[1] ** 2 + M[0] * M[2]))", "U2's normal margin without its factor 2"),
+    Mutant("junctions", "(kappa * _value(dd, float(r), 1) ** 2) ** 2", "(kappa * _value(dd, float(r), 1)) ** 2", "normal acceleration κσ′ for κσ′²"),
+    Mutant("junctions", "margin = quintic.GRID_WEIGHT * _spread(dd, 3, magnitude)", "margin = quintic.GRID_WEIGHT * _spread(dd, 2, magnitude)", "speed margin from x″, not x‴"),
+    Mutant("junctions", "(c.T_U1 * c.u_in) ** 2 * k_q", "c.T_U1 * c.u_in**2 * k_q", "U1's end acceleration scaled by T, not T²"),
+    Mutant("junctions", "5.0 * c.delta - 2.0 * c.T_U2 * (c.u_in + c.u_out)", "5.0 * c.delta - c.T_U2 * (c.u_in + c.u_out)", "monotone row: the middle coefficient without its 2s"),
+    Mutant("junctions", "ca.vertcat(*points[3:])", "ca.vertcat(*points[4:])", "U1's fourth control point not kept outside"),
+    Mutant("junctions", "for r, w in zip(GAUSS_RHO, GAUSS_W)) / T", "for r, w in zip(GAUSS_RHO, GAUSS_W)) * T", "energy times T, not over T"),
+    Mutant("junctions", "** (1.0 / SMOOTH_MAX_POWER)", "** (2.0 / SMOOTH_MAX_POWER)", "smooth maximum below the maximum"),
+    Mutant("junctions", "np.polynomial.legendre.leggauss(5)", "np.polynomial.legendre.leggauss(3)", "Gauss–Legendre not exact for ‖x′‖²"),
     # lagtrack: the lag's Δ followed in time, and the NLP's envelope of it (designer/prove/lagtrack.py)
     Mutant("lagtrack", "conv[1:] = np.maximum(fftconvolve(B[:-1], g[: P - 1])", "conv[1:] = np.maximum(fftconvolve(B[1:], g[: P - 1])", "convolution a period ahead (future inputs)"),
     Mutant("lagtrack", "W = gap + B + lag.tau * feed", "W = gap + lag.tau * feed", "command gap without the input's own level"),
@@ -306,8 +316,9 @@ def run(mutants: list[Mutant], timeout: float) -> list[tuple[Mutant, str, float]
     with tempfile.TemporaryDirectory(prefix="mutation-") as tmp:
         copy = Path(tmp) / "tree"
         copy.mkdir()
-        for part in ("designer", "tests", "problems"):
+        for part in ("designer", "tests", "problems", "results"):  # results: tests compare with the committed tables
             shutil.copytree(ROOT / part, copy / part, ignore=shutil.ignore_patterns("__pycache__", ".hypothesis"))
+        shutil.copy(ROOT / "pyproject.toml", copy)  # pytest's settings and markers
         env = {**os.environ, "PYTHONPATH": str(copy)}  # the copy's package, not an installed one
         for module in dict.fromkeys(m.module for m in mutants):  # the unmutated copy must pass first
             try:
