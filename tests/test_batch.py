@@ -7,7 +7,7 @@ import pytest
 
 from designer.planning.heuristic import heuristic_design
 from designer.simulation.batch import (
-    BATCH_MEMORY, MOST_RUNS, batch_size, bytes_per_run, draws, estimates, rk4_maps, traces,
+    BATCH_MEMORY, MOST_RUNS, batch_size, bytes_per_run, compose, draws, estimates, rk4_maps, traces,
 )
 from designer.simulation.loop import chords, simulate
 from designer.simulation.processes import PROCESSES, sample
@@ -69,6 +69,25 @@ def test_a_run_does_not_depend_on_its_batch():
     np.testing.assert_array_equal(alone.position[:, :, 0], together.position[:, :, 1])
 
 
+def test_running_ahead_with_the_flags_held_changes_no_number(monkeypatch):
+    # The loop runs up to AHEAD steps with the GPS flags held and steps back to the first sample
+    # where one changed: the numbers are those of stepping one step at a time, exactly, also with
+    # the inputs held over several steps (a flag changing between samples is no change).
+    from designer.simulation import batch
+
+    for m in (mission(disturbance__process="mixture", simulation__dt=0.002, simulation__control_rate=500.0),
+              mission(disturbance__process="ou", simulation__dt=0.002, simulation__control_rate=125.0)):
+        d, seeds = heuristic_design(m), list(range(12))
+        ahead = traces(m, d, seeds)
+        monkeypatch.setattr(batch, "AHEAD", 1)
+        one = traces(m, d, seeds)
+        monkeypatch.undo()
+        assert np.count_nonzero(np.diff(one.gps, axis=1)) > len(seeds)  # flags change in every run
+        np.testing.assert_array_equal(ahead.V, one.V)
+        np.testing.assert_array_equal(ahead.gps, one.gps)
+        np.testing.assert_array_equal(ahead.position, one.position)
+
+
 def test_rk4_maps_are_one_rk4_step_of_the_held_linear_system():
     rng = np.random.default_rng(4)
     A, dt = rng.normal(size=(4, 4)), 0.03
@@ -94,12 +113,28 @@ def test_the_estimate_is_the_same_for_every_run():
         np.testing.assert_allclose(xh, run.x_hat[r], rtol=0, atol=CLOSE)
 
 
+def test_compose_is_the_maps_applied_one_after_the_other():
+    # The prefix scan against applying each step's affine map in turn, over lengths around powers of 2.
+    rng = np.random.default_rng(9)
+    for steps in (1, 2, 7, 64, 65, 300):
+        F, f = rng.normal(scale=0.5, size=(steps, 4, 4)), rng.normal(size=(steps, 4))
+        M, m = compose(F, f)
+        z0 = rng.normal(size=4)
+        z = z0
+        for k in range(steps):
+            z = F[k] @ z + f[k]
+            np.testing.assert_allclose(M[k] @ z0 + m[k], z, rtol=1e-12, atol=1e-12)
+
+
 def test_the_draws_are_each_seeds_own_process_in_step_order():
     m = mission(disturbance__process="mixture")
     d, steps = m.disturbance, 50
     seeds = tuple(range(70))  # more than one group of draws
     g = draws(m, seeds, steps)
     assert g.shape == (steps, m.n, len(seeds))
+    into = np.empty((steps + 1, m.n, len(seeds)))[1:]  # the loop's state array, its first step left out
+    assert draws(m, seeds, steps, out=into) is into
+    np.testing.assert_array_equal(into, g)
     for i in (0, 63, 64, 69):
         one = sample(d.process, d.low, d.high, m.n, steps, m.simulation.dt, np.random.default_rng([seeds[i], 0]))
         np.testing.assert_array_equal(g[:, :, i], one)

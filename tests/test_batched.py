@@ -118,3 +118,28 @@ def test_the_campaigns_coverage_keeps_the_verdicts_and_the_least_margin_exact():
     assert np.array_equal(exact >= -1e-7, cheap >= -1e-7) and not np.all(exact >= -1e-7)
     failing = exact < -1e-7
     np.testing.assert_array_equal(cheap[failing], exact[failing])
+
+
+def test_the_campaigns_gps_check_keeps_the_verdicts_and_the_failing_margins_exact():
+    # exact=False measures gps_where_certain only where a run's flag is off at a step the
+    # certificate counts as certain; the others pass with margin 0, a lower bound. A GPS disk
+    # smaller than the one certified puts the real position outside it at such steps in some runs.
+    m = mission(disturbance__process="mixture", simulation__dt=0.005)
+    a = assess(m, heuristic_design(m), certify_any=True)
+    seeds = list(range(8))
+    v = verdicts(m, a.design, traces(m, a.design, seeds), a.exit_levels, a.certificate)
+    depth = v.margin[v.names.index("gps_where_certain")]
+    # The disk shrunk by the median least depth: about half the runs leave it where GPS is counted certain.
+    small = mission(disturbance__process="mixture", simulation__dt=0.005, gps__radius=1.0 - float(np.median(depth)))
+    tr = traces(small, a.design, seeds)
+    exact = verdicts(small, a.design, tr, a.exit_levels, a.certificate)
+    cheap = verdicts(small, a.design, tr, a.exit_levels, a.certificate, exact=False)
+    c = exact.names.index("gps_where_certain")
+    np.testing.assert_array_equal(cheap.passed, exact.passed)
+    assert not exact.passed[c].all() and exact.passed[c].any()
+    assert np.all(cheap.margin[c] <= exact.margin[c])
+    failing = ~exact.passed[c]
+    np.testing.assert_array_equal(cheap.margin[c, failing], exact.margin[c, failing])
+    others = [i for i, name in enumerate(exact.names) if name not in ("gps_where_certain", "path_covered")]
+    np.testing.assert_array_equal(cheap.margin[others], exact.margin[others])
+    np.testing.assert_array_equal(cheap.max_V, exact.max_V)

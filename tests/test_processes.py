@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from designer.simulation.processes import COMPONENTS, PROCESSES, Process, ProcessError, for_validation, sample
+from designer.simulation.processes import COMPONENTS, PROCESSES, VALIDATE_WEIGHTS, Process, ProcessError, choose, for_validation, sample
 
 finite = st.floats(-1e3, 1e3, allow_nan=False, allow_subnormal=False)
 
@@ -32,6 +32,33 @@ def test_every_sample_path_stays_in_the_box_and_so_in_the_ball(kind, a, b, n, st
 def test_white_is_the_uniform_draw_designer_always_made():
     rng = lambda: np.random.default_rng([7, 0])  # noqa: E731
     assert np.array_equal(sample(Process("white"), 0.0, 0.06, 3, 500, 1e-3, rng()), rng().uniform(0.0, 0.06, (500, 3)))
+
+
+@settings(max_examples=40, deadline=None)
+@given(kind=st.sampled_from(PROCESSES), a=finite, b=finite, n=st.integers(1, 4), steps=st.integers(1, 300),
+       seed=st.integers(0, 2**32 - 1))
+def test_a_sample_written_into_a_buffer_is_the_sample(kind, a, b, n, steps, seed):
+    # The batched loop has every run write into its slot of one array: the numbers must not change.
+    low, high, process = min(a, b), max(a, b), Process(kind, 0.01, 50.0)
+    buf = np.full((steps, n), np.nan)
+    got = sample(process, low, high, n, steps, 1e-3, np.random.default_rng([seed, 0]), out=buf)
+    assert got is buf
+    np.testing.assert_array_equal(buf, sample(process, low, high, n, steps, 1e-3, np.random.default_rng([seed, 0])))
+    if kind == "white":  # numpy's own uniform draw, from the same generator
+        np.testing.assert_array_equal(buf, np.random.default_rng([seed, 0]).uniform(low, high, (steps, n)))
+
+
+@pytest.mark.parametrize("weights", [VALIDATE_WEIGHTS, (("ou", 1.0),), (("white", 0.5), ("piecewise", 0.5)),
+                                     (("constant", 1 / 3), ("ou", 0.0), ("white", 2 / 3))])
+def test_the_mixture_chooses_its_component_as_numpy_choice_does(weights):
+    # The same component from the same generator as rng.choice(len, p=weights), and the generator
+    # left where choice leaves it (the component's draws that follow are the same).
+    process = Process("mixture", weights=weights)
+    p = np.array([w for _, w in weights])
+    for seed in range(300):
+        mine, theirs = np.random.default_rng([seed, 0]), np.random.default_rng([seed, 0])
+        assert choose(process, mine) == theirs.choice(len(weights), p=p / p.sum())
+        assert mine.random() == theirs.random()
 
 
 def test_constant_holds_one_uniform_draw():

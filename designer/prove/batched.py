@@ -97,7 +97,9 @@ def verdicts(mission: Mission, design: Design, traces: Traces, levels, claim: Ce
     """validate_run's checks of every run of ``traces`` (``levels``, ``claim`` as it takes them).
 
     exact : False: path_covered's margin is exact only for the batch's least and for every failing
-        run, a lower bound for the others (:func:`farthest_path_point`); every verdict is exact
+        run, a lower bound for the others (:func:`farthest_path_point`), and gps_where_certain's
+        only for the runs whose GPS flag is off at a step it counts (0, a lower bound, for the
+        others: their flags say the position is in X_a); every verdict is exact
     """
     t, V = traces.t, traces.V
     K = V.shape[0]
@@ -105,9 +107,7 @@ def verdicts(mission: Mission, design: Design, traces: Traces, levels, claim: Ce
     rows = _rows(mission, t, V, merged, levels, claim is not None)
     # The first exit: the start of each run's first merged stay in X_u (step 0 when there is none).
     outside = ~merged[1]
-    first = _first_start(K, merged[0][outside], merged[2][outside])
-    after = np.arange(t.size)[None, :] >= first[:, None]
-    max_V = np.where(after, V, -np.inf).max(axis=1)
+    max_V = _max_after(V, _first_start(K, merged[0][outside], merged[2][outside]))
     names, passed, margin = ["V_below_V_u"], [mission.V_u - max_V >= -TOL], [mission.V_u - max_V]
     for name, region in (("stays_in_X_u", True), ("stays_in_X_a", False)):
         least = _least(K, rows.run[rows.outside == region], rows.margin[rows.outside == region])
@@ -116,7 +116,7 @@ def verdicts(mission: Mission, design: Design, traces: Traces, levels, claim: Ce
         passed.append(least >= -TOL)
     if claim is not None:
         for name, (ok, m) in (("V_below_certified", _below_certified(traces, claim)),
-                              ("gps_where_certain", _where_certain(mission, traces, claim))):
+                              ("gps_where_certain", _where_certain(mission, traces, claim, exact))):
             names.append(name)
             passed.append(ok)
             margin.append(m)
@@ -125,6 +125,16 @@ def verdicts(mission: Mission, design: Design, traces: Traces, levels, claim: Ce
     passed.append(covered >= -TOL)
     margin.append(covered)
     return Verdicts(tuple(names), np.array(passed), np.array(margin), max_V, flickers, rows)
+
+
+def _max_after(V: np.ndarray, first: np.ndarray) -> np.ndarray:
+    """Per run, the largest V at or after its step ``first``, shape (K,). The runs leave X_a first
+    within a few steps of each other: the steps after the last of them are one reduction, only
+    the window between the first and the last is masked."""
+    lo, hi = int(first.min()), int(first.max())
+    window = V[:, lo:hi]
+    masked = np.where(np.arange(lo, hi)[None, :] >= first[:, None], window, -np.inf)
+    return np.maximum(masked.max(axis=1, initial=-np.inf), V[:, hi:].max(axis=1))
 
 
 def _first_start(K: int, runs: np.ndarray, starts: np.ndarray) -> np.ndarray:
@@ -206,13 +216,21 @@ def _rows(mission: Mission, t: np.ndarray, V: np.ndarray, merged, levels, covere
 def _below_certified(traces: Traces, claim: Certificate) -> tuple[np.ndarray, np.ndarray]:
     """V_below_certified of every run: V ≤ V̄_c (1 + CERTIFIED_RTOL) at every sample of the mission."""
     inside, envelope = certified_envelope(traces, claim)
-    worst = (traces.V[:, inside] - envelope * (1.0 + CERTIFIED_RTOL)).max(axis=1)
+    # The samples within the certificate's grid are the first inside.size (the times increase): a
+    # view, reduced in blocks of runs whose work array fits the cache.
+    V, limit = traces.V[:, : inside.size], envelope * (1.0 + CERTIFIED_RTOL)
+    worst = np.concatenate([(V[lo : lo + RUNS_AT_ONCE] - limit).max(axis=1) for lo in range(0, V.shape[0], RUNS_AT_ONCE)])
     return worst <= 0.0, -worst
 
 
-def _where_certain(mission: Mission, traces: Traces, claim: Certificate) -> tuple[np.ndarray, np.ndarray]:
+def _where_certain(mission: Mission, traces: Traces, claim: Certificate,
+                   exact: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """gps_where_certain of every run: the least depth inside X_a of the real position on the steps
-    the certificate counts as certainly with GPS (0 when there are none)."""
+    the certificate counts as certainly with GPS (0 when there are none).
+
+    exact : False: measured only for the runs whose GPS flag (the same region's ``contains`` of the
+        same positions, depth ≥ 0) is off at one of those steps; the others pass with margin 0
+    """
     inside, _ = certified_envelope(traces, claim)
     ct, certain, t = claim.t, claim.with_gps, traces.t[inside]
     before = np.clip(np.searchsorted(ct, t, side="left") - 1, 0, ct.size - 2)
@@ -221,8 +239,11 @@ def _where_certain(mission: Mission, traces: Traces, claim: Certificate) -> tupl
     K = traces.V.shape[0]
     if not sure.size:
         return np.ones(K, bool), np.zeros(K)
-    pos = traces.position[sure].transpose(0, 2, 1).reshape(-1, mission.p)
-    least = (-mission.gps.signed_distance(pos)).reshape(sure.size, K).min(axis=0)
+    runs = np.arange(K) if exact else np.nonzero(~traces.gps[:, sure].all(axis=1))[0]
+    least = np.zeros(K)
+    if runs.size:
+        pos = traces.position[sure[:, None], :, runs[None, :]]  # one gather, shape (steps, runs, p)
+        least[runs] = (-mission.gps.signed_distance(pos)).min(axis=0)
     return least >= -TOL, least
 
 
@@ -232,7 +253,10 @@ def _candidates(mission: Mission, design: Design, traces: Traces) -> tuple[np.nd
     samples = mission.path.samples(PATH_SAMPLES)
     ref = reference(design, mission.path, traces.t)[0][:, : mission.p]
     pos = traces.position
-    reach = np.sqrt(sum((pos[:, c] - ref[:, c, None]) ** 2 for c in range(mission.p)).max(axis=1))  # r_k
+    reach = np.empty(ref.shape[0])  # r_k, in blocks of steps whose work arrays fit the cache
+    for lo in range(0, reach.size, STEPS_AT_ONCE):
+        part = slice(lo, lo + STEPS_AT_ONCE)
+        reach[part] = np.sqrt(sum((pos[part, c] - ref[part, c, None]) ** 2 for c in range(mission.p)).max(axis=1))
     pairs_j, pairs_k = [], []
     for lo in range(0, len(samples), SAMPLES_AT_ONCE):
         s = samples[lo : lo + SAMPLES_AT_ONCE]
@@ -257,10 +281,15 @@ def _nearest(samples: np.ndarray, jj: np.ndarray, kk: np.ndarray, position: np.n
     return nearest
 
 
-#: Candidate steps of which :func:`farthest_path_point` measures one in this many for its bounds.
-STRIDE = 16
+#: Candidate steps of which :func:`farthest_path_point` measures one in this many for its bounds
+#: (on paper.yaml, 32 leaves 2 of 1000 samples to measure in full in 2 of 1089 runs; 64, most).
+STRIDE = 32
 #: Path samples whose distances to the reference are computed together.
 SAMPLES_AT_ONCE = 50
+#: Steps whose distances to the reference are computed together, for all runs.
+STEPS_AT_ONCE = 64
+#: Runs whose V is compared with the certified envelope together, at every step.
+RUNS_AT_ONCE = 64
 
 
 def farthest_path_point(mission: Mission, design: Design, traces: Traces, exact: bool = True) -> np.ndarray:

@@ -17,8 +17,15 @@ Under held inputs one RK4 step of ``ẋ = A x + w`` (``w`` constant over the ste
 
 (expand the four stages), applied here once per step to plant (``w = u + g``) and observer
 (``w = u + v_r``): the same numbers as the stage-by-stage RK4 of the single run up to rounding
-(about 1e-15 relative per step; tests/test_batch.py compares them run by run). The continuous
-loop and the lagged vehicle (whose saturation is not linear) are simulated by
+(about 1e-15 relative per step; tests/test_batch.py compares them run by run).
+
+The observer does not read the true state, so x̂ and its drive are computed once for the batch
+(:func:`estimates`), and the drive of the plant without GPS, ``Q (u + v_r) + Q g``, for every
+step at once. What is left step by step is ``x ← P x + drive − Q v_r``, with ``v_r`` nonzero only
+for the runs with GPS: the loop runs ahead with every run's GPS flag held, and computes the flags
+of a stretch of steps together (:func:`_run_ahead`).
+
+The continuous loop and the lagged vehicle (whose saturation is not linear) are simulated by
 designer.simulation.loop.simulate itself, vectorised across the batch in the same way.
 
 Every run draws its disturbance from its own generator ``(seed, 0)`` through
@@ -41,8 +48,10 @@ from designer.simulation.loop import check_finite, checked_steps, chords, simula
 from designer.simulation.processes import sample
 
 #: Bytes one batch may hold (its draws, V, the GPS flag and the positions of its runs, and the
-#: checks' work arrays); the batch size follows from it (:func:`batch_size`).
-BATCH_MEMORY = 512 * 2**20
+#: checks' work arrays); the batch size follows from it (:func:`batch_size`). A batch's own work
+#: (x̂, the reference, the path samples' candidate steps) is shared by its runs: 2741 runs of
+#: paper.yaml spend half as much on it per run as 1371 do (about 0.5 s a batch).
+BATCH_MEMORY = 2**30
 #: Most runs in one batch: beyond a few thousand, numpy's arrays leave the cache and a bigger
 #: batch is no faster.
 MOST_RUNS = 4096
@@ -56,7 +65,8 @@ class Traces:
     V : ndarray, shape (K, N+1), the Lyapunov function ½‖e1‖² + ½‖e2‖², m²
     gps : ndarray of bool, shape (K, N+1), whether the true position is in X_a
     position : ndarray, shape (N+1, p, K), m, the true position (time first, so that the
-        positions at a set of steps are one gather; runs last, as the loop holds them)
+        positions at a set of steps are one gather; runs last, as the loop holds them; of the
+        digital loop, a view of its states)
     seeds : tuple of int, one per run
     """
 
@@ -68,13 +78,13 @@ class Traces:
 
 
 def bytes_per_run(mission: Mission, steps: int) -> float:
-    """Bytes :func:`traces` and the checks hold per run of ``steps`` plant steps: the draws
-    (8 n a step), V (8), the flag (1), the position (8 p) and the checks' work arrays (about
-    24 a step: the excess over the certified bound and a mask, estimated; a batch of 1089 runs of
-    paper.yaml peaked at 517 MiB resident with the interpreter's 150 MiB)."""
+    """Bytes :func:`traces` and the checks hold per run of ``steps`` plant steps: the states,
+    which first hold the draws (8 n a step; the position is a view of them), V (8), the flag
+    (2: time first, then runs first) and the checks' work arrays (about 24 a step, estimated:
+    they work in blocks of steps or runs, but for the flags' switches and the stays' rows)."""
     n, p = mission.n, mission.p
-    fallback = 16 * n if _fallback(mission) else 0  # simulate() keeps x and x̂ too
-    return float(steps + 1) * (8 * n + 8 + 1 + 8 * p + 24 + fallback)
+    fallback = 16 * n + 8 * p if _fallback(mission) else 0  # simulate() keeps x and x̂ too, and the position is copied
+    return float(steps + 1) * (8 * n + 8 + 2 + 24 + fallback)
 
 
 def batch_size(mission: Mission, steps: int, budget: float = BATCH_MEMORY) -> int:
@@ -117,16 +127,19 @@ def traces(mission: Mission, design: Design, seeds: Sequence[int]) -> Traces:
 DRAW_GROUP = 64
 
 
-def draws(mission: Mission, seeds: tuple[int, ...], steps: int) -> np.ndarray:
+def draws(mission: Mission, seeds: tuple[int, ...], steps: int, out: np.ndarray | None = None) -> np.ndarray:
     """The disturbance of every step of every run, shape (steps, n, K), each run from its own
-    generator ``(seed, 0)`` (designer.simulation.processes.sample, as the single run draws it)."""
+    generator ``(seed, 0)`` (designer.simulation.processes.sample, as the single run draws it),
+    written into ``out`` when given."""
     d, n = mission.disturbance, mission.n
-    out = np.empty((steps, n, len(seeds)))
+    out = np.empty((steps, n, len(seeds))) if out is None else out
+    group = np.empty((min(DRAW_GROUP, len(seeds)), steps, n))
     for start in range(0, len(seeds), DRAW_GROUP):
-        group = seeds[start : start + DRAW_GROUP]
-        out[:, :, start : start + len(group)] = np.stack([
-            sample(d.process, d.low, d.high, n, steps, mission.simulation.dt, np.random.default_rng([s, 0]))
-            for s in group]).transpose(1, 2, 0)
+        size = min(DRAW_GROUP, len(seeds) - start)
+        for i in range(size):
+            sample(d.process, d.low, d.high, n, steps, mission.simulation.dt,
+                   np.random.default_rng([seeds[start + i], 0]), out=group[i])
+        out[:, :, start : start + size] = group[:size].transpose(1, 2, 0)
     return out
 
 
@@ -143,50 +156,134 @@ def rk4_maps(A: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def estimates(mission: Mission, design: Design, t: np.ndarray, chord: np.ndarray,
-              P: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+              P: np.ndarray, Q: np.ndarray, xd: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The digital loop's estimate x̂ at every step, shape (N+1, n), and the held observer drive
     ``Q (u + v_r)`` of every step, shape (N, n): the same for every run. (With held inputs
     ``u + v_r = c_k − A x̂ − k2 (x̂ − x̄_d)``: the observer's input does not depend on the true
-    state, so neither the disturbance nor the GPS flag moves x̂.)"""
+    state, so neither the disturbance nor the GPS flag moves x̂.)
+
+    xd : the reference at ``t`` (computed here when not given), shape (N+1, n)
+
+    Each step is an affine map of ``z_k = [x̂_k; h_{k−1}]`` (``h`` the held drive): at a sample
+    ``h_k = Q (c − A x̂_k − k2 (x̂_k − x̄_d,k))``, between samples ``h_k = h_{k−1}``, and
+    ``x̂_{k+1} = P x̂_k + h_k``; their compositions from step 0 come from a prefix scan
+    (:func:`compose`) instead of a step-by-step loop (the same numbers to rounding).
+    """
     A, k2 = np.array(mission.A, float), np.array(mission.k2, float)
-    every, steps = mission.simulation.substeps, t.size - 1
-    xd = reference(design, mission.path, t)[0]
-    xh = np.empty((steps + 1, mission.n))
-    drive = np.empty((steps, mission.n))
-    xh[0] = mission.x_hat0
-    for k in range(steps):
-        if k % every == 0:
-            held = Q @ (chord[k // every] - A @ xh[k] - k2 @ (xh[k] - xd[k]))
-        drive[k] = held
-        xh[k + 1] = P @ xh[k] + held
-    return xh, drive
+    every, steps, n = mission.simulation.substeps, t.size - 1, mission.n
+    xd = reference(design, mission.path, t)[0] if xd is None else xd
+    G, eye = Q @ (A + k2), np.eye(n)
+    F, f = np.zeros((steps, 2 * n, 2 * n)), np.zeros((steps, 2 * n))
+    sample = np.arange(steps) % every == 0
+    F[sample, :n, :n], F[sample, n:, :n] = P - G, -G
+    F[~sample, :n, :n], F[~sample, :n, n:], F[~sample, n:, n:] = P, eye, eye
+    held = (chord[np.arange(steps)[sample] // every] + xd[:steps][sample] @ k2.T) @ Q.T  # Q (c + k2 x̄_d)
+    f[sample, :n], f[sample, n:] = held, held
+    M, m = compose(F, f)
+    z = M[:, :, :n] @ np.asarray(mission.x_hat0, float) + m  # h_{−1} does not matter: step 0 is a sample
+    return np.vstack([np.asarray(mission.x_hat0, float)[None], z[:, :n]]), z[:, n:]
+
+
+def compose(F: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The affine maps ``z ↦ M_k z + m_k`` of steps 0 to k, from those of each step
+    ``z_{k+1} = F_k z_k + f_k`` (shapes (N, d, d), (N, d)): a Hillis–Steele prefix scan, each
+    pass composing every map with the one ``2^i`` steps earlier (log₂ N passes of products)."""
+    M, m = F.copy(), f.copy()
+    span = 1
+    while span < M.shape[0]:
+        M_new = M[span:] @ M[:-span]
+        m_new = (M[span:] @ m[:-span, :, None])[:, :, 0] + m[span:]
+        M[span:], m[span:] = M_new, m_new
+        span *= 2
+    return M, m
+
+
+#: Most plant steps the loop runs ahead with the GPS flags held (module docstring); after a flag
+#: changed it runs ahead one step and doubles the stretch with each stretch that held.
+AHEAD = 64
+#: Plant steps whose drives, V and flags are computed together (their work arrays fit the cache).
+TIME_BLOCK = 64
 
 
 def _digital(mission: Mission, design: Design, seeds: tuple[int, ...], steps: int,
              t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """V, the GPS flag and the position of the digital loop's runs (module docstring), with the
     runs on the last axis of the state: ``x ← P x + Q (u + g)`` with ``u + v_r`` from
-    :func:`estimates` and the seed's ``v_r = k1 e1 + ḡ sgn(e1)`` held from each sample."""
-    K, p = len(seeds), mission.p
-    k1 = np.array(mission.k1, float)
+    :func:`estimates` and the seed's ``v_r = k1 e1 + ḡ sgn(e1)`` held from each sample.
+
+    The states of every step are kept in one array, shape (N+1, n, K), which first holds the
+    drives ``Q (u + v_r) + Q g`` of the runs without GPS; the position returned is a view of it."""
+    K, n, p = len(seeds), mission.n, mission.p
     P, Q = rk4_maps(np.array(mission.A, float), mission.simulation.dt)
-    gbar, region, every = rates(mission).gbar, mission.gps, mission.simulation.substeps
-    xh, drive_h = estimates(mission, design, t, chords(mission, design, t), P, Q)
-    e2 = xh - reference(design, mission.path, t)[0]
+    xd = reference(design, mission.path, t)[0]
+    xh, drive_h = estimates(mission, design, t, chords(mission, design, t), P, Q, xd)
+    x = np.empty((steps + 1, n, K))
+    draws(mission, seeds, steps, out=x[1:])
+    for lo in range(0, steps, TIME_BLOCK):  # x[k+1] ← Q (u + v_r)_k + Q g_k: the drive without GPS
+        block = x[1 + lo : 1 + lo + TIME_BLOCK]
+        np.add(np.matmul(Q, block), drive_h[lo : lo + TIME_BLOCK, :, None], out=block)
+    x[0] = np.asarray(mission.x0, float)[:, None]
+    gps = np.empty((steps + 1, K), bool)
+    gps[0] = mission.gps.contains(x[0, :p].T)
+    _run_ahead(mission, x, xh, gps, P, Q)
+    e2 = xh - xd
     e2_sq = (e2 * e2).sum(axis=1)
-    g = draws(mission, seeds, steps)
-    x = np.repeat(np.asarray(mission.x0, float)[:, None], K, axis=1)
-    V, gps = np.empty((K, steps + 1)), np.empty((K, steps + 1), bool)
-    position = np.empty((steps + 1, p, K))
-    for k in range(steps + 1):
-        on = region.contains(x[:p].T)
-        e1 = x - xh[k][:, None]
-        V[:, k] = 0.5 * ((e1 * e1).sum(axis=0) + e2_sq[k])
-        gps[:, k] = on
-        position[k] = x[:p]
-        if k == steps:
-            break
-        if k % every == 0:  # a sample: read GPS, compute and hold v_r and u
-            drive = drive_h[k][:, None] - Q @ (on * (k1 @ e1 + gbar * np.sign(e1)))
-        x = P @ x + (drive + Q @ g[k])  # Q (u + g) = Q (u + v_r) − Q v_r + Q g
-    return V, gps, position
+    V = np.empty((K, steps + 1))
+    for lo in range(0, steps + 1, TIME_BLOCK):
+        e1 = x[lo : lo + TIME_BLOCK] - xh[lo : lo + TIME_BLOCK, :, None]
+        V[:, lo : lo + TIME_BLOCK] = (0.5 * ((e1 * e1).sum(axis=1) + e2_sq[lo : lo + TIME_BLOCK, None])).T
+    return V, np.ascontiguousarray(gps.T), x[:, :p]
+
+
+def _run_ahead(mission: Mission, x: np.ndarray, xh: np.ndarray, gps: np.ndarray, P: np.ndarray,
+               Q: np.ndarray) -> None:
+    """Step the runs in place, ``x[k+1] ← P x[k] + x[k+1] − Q v_r`` (``x[k+1]`` holding the drive
+    without GPS), and write every step's GPS flags into ``gps`` (shape (N+1, K); ``gps[0]`` given).
+
+    Each run's flag changes at a few steps of the mission, so the loop runs up to :data:`AHEAD`
+    steps at a time with every run's flag held at its value at the last sample, then computes the
+    flags of those steps together; from the first sample whose flags differ from those held it
+    runs again, from the drives it saved."""
+    steps, every, p = x.shape[0] - 1, mission.simulation.substeps, mission.p
+    # Q v_r = [Q k1, ḡ Q] [e1; sgn e1]: one product of the stacked error and its sign.
+    gains = np.hstack([Q @ np.array(mission.k1, float), rates(mission).gbar * Q])
+    k, ahead, on = 0, 1, gps[0]
+    held = np.zeros(x.shape[1:])  # Q v_r of the last sample
+    while k < steps:
+        end = min(steps, k + ahead)
+        saved = x[k + 1 : end + 1].copy()
+        held = _stretch(x, xh, k, end, every, on, held, P, gains)
+        flags = mission.gps.contains(x[k + 1 : end + 1, :p].transpose(0, 2, 1))  # shape (end − k, K)
+        steps_ahead = np.arange(k + 1, end + 1)
+        changed = np.nonzero(((flags != on).any(axis=1)) & (steps_ahead % every == 0))[0]
+        if not changed.size:
+            gps[k + 1 : end + 1] = flags
+            k, ahead = end, min(2 * ahead, AHEAD)
+            continue
+        first = int(changed[0])  # the sample k + 1 + first: its state is right, the later are not
+        gps[k + 1 : k + 2 + first] = flags[: first + 1]
+        x[k + 2 + first : end + 1] = saved[first + 1 :]
+        k, ahead, on = k + 1 + first, 1, flags[first]  # a sample: the next stretch computes v_r afresh
+
+
+def _stretch(x: np.ndarray, xh: np.ndarray, k: int, end: int, every: int, on: np.ndarray,
+             held: np.ndarray, P: np.ndarray, gains: np.ndarray) -> np.ndarray:
+    """Steps ``k`` to ``end − 1`` in place with the GPS flags ``on`` (shape (K,)) held; returns the
+    held ``Q v_r`` after them. Without GPS for any run a step is one product and one sum (v_r = 0)."""
+    n = x.shape[1]
+    if not on.any():
+        for j in range(k, end):
+            x[j + 1] += P @ x[j]
+        return np.zeros_like(held)
+    error = np.empty((2 * n, x.shape[2]))  # [e1; sgn e1], the runs without GPS zeroed
+    mask = None if on.all() else on
+    for j in range(k, end):
+        if j % every == 0:  # a sample: compute and hold v_r
+            np.subtract(x[j], xh[j][:, None], out=error[:n])
+            np.sign(error[:n], out=error[n:])
+            if mask is not None:
+                error *= mask
+            held = gains @ error
+        x[j + 1] -= held
+        x[j + 1] += P @ x[j]
+    return held

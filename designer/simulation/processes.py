@@ -70,29 +70,50 @@ class Process:
 
 
 def sample(process: Process, low: float, high: float, n: int, steps: int, dt: float,
-           rng: np.random.Generator) -> np.ndarray:
+           rng: np.random.Generator, out: np.ndarray | None = None) -> np.ndarray:
     """One run's disturbance at every plant step, shape (steps, n), each entry in ``[low, high]``.
 
     dt : float, s, the plant step over which each sample is held
     rng : the run's own generator (``white`` draws from it exactly as designer always has)
+    out : ndarray, shape (steps, n), written and returned when given (the same numbers)
     """
+    out = np.empty((steps, n)) if out is None else out
     kind = process.kind
     if kind == "mixture":
-        names = [c for c, _ in process.weights]
-        p = np.array([w for _, w in process.weights])
-        kind = names[int(rng.choice(len(names), p=p / p.sum()))]
+        kind = process.weights[choose(process, rng)][0]
     if kind == "white":
-        return rng.uniform(low, high, (steps, n))
+        return _white(low, high, rng, out)
     if kind == "constant":
-        return np.broadcast_to(rng.uniform(low, high, n), (steps, n)).copy()
+        out[...] = rng.uniform(low, high, n)
+        return out
     if kind == "piecewise":
-        return _piecewise(process.switch_rate, low, high, n, steps, dt, rng)
-    return _ou(process.correlation_time, low, high, n, steps, dt, rng)
+        return _piecewise(process.switch_rate, low, high, dt, rng, out)
+    return _ou(process.correlation_time, low, high, dt, rng, out)
 
 
-def _piecewise(rate: float, low: float, high: float, n: int, steps: int, dt: float,
-               rng: np.random.Generator) -> np.ndarray:
+def choose(process: Process, rng: np.random.Generator) -> int:
+    """The mixture component a run draws (its index in ``process.weights``), with the probabilities
+    of the weights: what ``rng.choice(len(weights), p=weights)`` returns from the same generator
+    (one ``rng.random()`` against the normalised cumulative weights), without its checks of ``p``,
+    which the Process made when it was built."""
+    cdf = np.cumsum([w for _, w in process.weights])
+    cdf /= cdf[-1]
+    return int(cdf.searchsorted(rng.random(), side="right"))
+
+
+def _white(low: float, high: float, rng: np.random.Generator, out: np.ndarray) -> np.ndarray:
+    """``rng.uniform(low, high, out.shape)`` written into ``out``: ``low + (high − low) U`` from
+    the generator's doubles U in [0, 1), as numpy's uniform computes it."""
+    rng.random(out=out)
+    out *= high - low
+    out += low
+    return out
+
+
+def _piecewise(rate: float, low: float, high: float, dt: float, rng: np.random.Generator,
+               out: np.ndarray) -> np.ndarray:
     """Uniform draws renewed at Poisson instants of ``rate`` 1/s (exponential gaps), held between."""
+    steps, n = out.shape
     horizon, gaps = steps * dt, []
     total = 0.0
     while total < horizon:  # about rate·horizon + 1 gaps
@@ -104,18 +125,20 @@ def _piecewise(rate: float, low: float, high: float, n: int, steps: int, dt: flo
     levels = rng.uniform(low, high, (instants.size + 1, n))
     # The piece holding step k is the number of switches at or before its start k·dt.
     piece = np.searchsorted(instants, np.arange(steps) * dt, side="right")
-    return levels[piece]
+    return np.take(levels, piece, axis=0, out=out)
 
 
-def _ou(tau: float, low: float, high: float, n: int, steps: int, dt: float, rng: np.random.Generator) -> np.ndarray:
+def _ou(tau: float, low: float, high: float, dt: float, rng: np.random.Generator, out: np.ndarray) -> np.ndarray:
     """The OU process sampled exactly at the steps (AR(1) with ``a = e^{−dt/τ}``), mapped into the box."""
     a = math.exp(-dt / tau)
-    shocks = rng.standard_normal((steps, n))
-    drive = math.sqrt(1.0 - a * a) * shocks
-    drive[:1] = shocks[:1]  # z[0] from the stationary law N(0, 1)
+    drive = rng.standard_normal(out.shape)
+    drive[1:] *= math.sqrt(1.0 - a * a)  # z[0] from the stationary law N(0, 1)
     z = lfilter([1.0], [1.0, -a], drive, axis=0)  # z[k] = a z[k−1] + drive[k]
+    ndtr(z, out=z)
+    z *= high - low
+    z += low
     # Φ(z) ∈ [0, 1]; the clip only guards low + (high − low)·1 rounding above high.
-    return np.clip(low + (high - low) * ndtr(z), low, high)
+    return np.clip(z, low, high, out=out)
 
 
 def for_validation(process: Process, named: bool, override: str | None = None) -> Process:
