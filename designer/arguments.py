@@ -48,7 +48,8 @@ def parser() -> argparse.ArgumentParser:
     val.add_argument("--seeds", type=int, default=200, help="random disturbance draws (default 200)")
     val.add_argument("--design", choices=DESIGN_KINDS, help="override the mission's design.kind")
     val.add_argument("--out", type=Path, help="output folder (default: results/<mission name>)")
-    val.add_argument("--jobs", type=int, default=1, help="worker processes of a local Dask cluster to spread the runs over (default 1: this process)")
+    val.add_argument("--jobs", type=int, help="worker processes of a local Dask cluster to spread the runs over "
+                     "(default: one per core from 8 batches of random runs on, else 1: this process)")
     val.add_argument("--scheduler", help="run the batches on the existing Dask cluster at this address (tcp://HOST:PORT)")
     val.add_argument("--force", action="store_true", help=FORCE_HELP)
     val.add_argument("--falsify", action="store_true", help="also search for the disturbance that breaks the design (designer.prove.falsify)")

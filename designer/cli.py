@@ -193,11 +193,11 @@ def cmd_validate(args) -> int:
     from designer.cluster import open_pool
     from designer.pipeline import assessed_design, validate
     from designer.report.files import write_validation
-    from designer.simulation.batch import BATCH_MEMORY
+    from designer.simulation.batch import BATCH_MEMORY, batch_size
     from designer.simulation.loop import plant_steps
-    from designer.simulation.montecarlo import WORST_CASES, bound_line, print_progress, validation_mission
+    from designer.simulation.montecarlo import WORST_CASES, bound_line, default_jobs, print_progress, validation_mission
 
-    if not 1 <= args.jobs <= MAX_JOBS:
+    if args.jobs is not None and not 1 <= args.jobs <= MAX_JOBS:
         raise ArgumentError(f"--jobs must be between 1 and {MAX_JOBS}, got {args.jobs}")
     if args.budget < 1:
         raise ArgumentError(f"--budget must be ≥ 1, got {args.budget}")
@@ -219,7 +219,8 @@ def cmd_validate(args) -> int:
     # The time left from the random runs' rate: the two worst cases, a run each by the slower per-run
     # loop, would make it read hours at the start.
     meter = Meter("validation", args.seeds, "random runs", seconds if not _silent() else 0.0)
-    with open_pool(args.jobs, args.scheduler, task_bytes=BATCH_MEMORY) as pool:
+    jobs = args.jobs or default_jobs(len(seeds), batch_size(mission, steps))
+    with open_pool(jobs, args.scheduler, task_bytes=BATCH_MEMORY) as pool:
         proof = validate(assessment, seeds, pool=pool, budget=args.budget if args.falsify else None,
                          progress=None if _silent() else lambda done, total: (print_progress(done, total), meter.update(max(0, done - len(WORST_CASES)))),
                          space=args.space, directions=args.directions, confidence=args.confidence, target=args.target)

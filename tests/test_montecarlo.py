@@ -14,7 +14,7 @@ from designer.planning.heuristic import heuristic_design
 from designer.simulation.loop import simulate
 from designer.prove.confidence import upper_bound
 from designer.simulation.montecarlo import (
-    RATIO_EDGES, campaign, merge, percentile, report, simulate_batch, tally, tally_seeds, validation_mission,
+    RATIO_EDGES, campaign, merge, percentile, report, simulate_batch, tally, tally_seeds, validation_mission, default_jobs,
 )
 from factories import mission, paper_dict, with_overrides
 
@@ -268,3 +268,17 @@ def test_the_batched_tally_equals_the_per_run_tally():
     assert len(mine.worst_stays) == len(theirs.worst_stays)
     for a, b in zip(mine.worst_stays, theirs.worst_stays):
         assert a == pytest.approx(b, abs=1e-9)
+
+
+def test_validate_starts_a_worker_per_core_only_for_campaigns_of_many_batches(monkeypatch):
+    # Without --jobs: a local cluster (its start costs seconds) from CLUSTER_FROM batches on.
+    import os
+
+    from designer.simulation.montecarlo import CLUSTER_FROM
+
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    assert default_jobs(CLUSTER_FROM * 1000, 1000) == 2
+    assert default_jobs(CLUSTER_FROM * 1000 - 1, 1000) == 1
+    assert default_jobs(200, 2741) == 1  # the default --seeds: in this process
+    monkeypatch.setattr(os, "cpu_count", lambda: None)
+    assert default_jobs(10**6, 2741) == 1

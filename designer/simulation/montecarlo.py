@@ -12,6 +12,7 @@ where they ran, and the memory held does not grow with the number of runs.
 
 from __future__ import annotations
 
+import os
 import sys
 from dataclasses import dataclass, replace
 from fractions import Fraction
@@ -352,6 +353,18 @@ def _task(mission: Mission, design: Design, seeds: Sequence[int], disturbance: s
     if disturbance == "random":
         return tally_seeds(mission, design, seeds, levels, claim)
     return tally_batch(mission, design, seeds, disturbance, levels, claim)
+
+
+#: Batches of random runs from which ``designer validate`` spreads them over a local Dask cluster
+#: of one worker process per core when ``--jobs`` is not given: from there the cluster's start (a
+#: few seconds) is small beside the runs.
+CLUSTER_FROM = 8
+
+
+def default_jobs(runs: int, batch: int) -> int:
+    """The worker processes ``designer validate`` runs ``runs`` random runs on without ``--jobs``:
+    one per core when they fill :data:`CLUSTER_FROM` batches of ``batch`` runs, else 1 (this process)."""
+    return (os.cpu_count() or 1) if runs >= CLUSTER_FROM * batch else 1
 
 
 def validation_mission(mission: Mission, override: str | None = None) -> Mission:
