@@ -84,8 +84,7 @@ def sample(process: Process, low: float, high: float, n: int, steps: int, dt: fl
     if kind == "white":
         return _white(low, high, rng, out)
     if kind == "constant":
-        out[...] = rng.uniform(low, high, n)
-        return out
+        return _held(rng.uniform(low, high, n), out)
     if kind == "piecewise":
         return _piecewise(process.switch_rate, low, high, dt, rng, out)
     return _ou(process.correlation_time, low, high, dt, rng, out)
@@ -99,6 +98,18 @@ def choose(process: Process, rng: np.random.Generator) -> int:
     cdf = np.cumsum([w for _, w in process.weights])
     cdf /= cdf[-1]
     return int(cdf.searchsorted(rng.random(), side="right"))
+
+
+def _held(level: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``out`` filled with ``level`` at every step: the first step, then copies of the steps filled
+    so far (contiguous copies, where a broadcast of n values a row loops once per row)."""
+    out[:1] = level
+    done = 1
+    while done < out.shape[0]:
+        more = min(done, out.shape[0] - done)
+        out[done : done + more] = out[:more]
+        done += more
+    return out
 
 
 def _white(low: float, high: float, rng: np.random.Generator, out: np.ndarray) -> np.ndarray:
