@@ -8,8 +8,9 @@ designer.simulation.batch and designer.prove.batched, batches from the memory bu
 per-run one (tally_batch: designer.simulation.loop.simulate in batches of 100, then validate_run run by
 run), each on its own seeds from the mission's seed up. Printed: seeds per second of wall-clock and of
 CPU time (the machine is shared: the load average is printed too), their ratio, the process's peak
-resident memory after each (the per-run loop first, the smaller), and the extrapolated time of 10⁶
-seeds on 2 cores.
+resident memory after each (the per-run loop first, the smaller), the extrapolated time of 10⁶
+seeds on 2 cores, and how one batch's CPU time splits between the draws, the rest of the loop and
+the checks.
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ from pathlib import Path
 
 from designer.mission.model import load_mission
 from designer.pipeline import assessed_design
-from designer.simulation.batch import batch_size
+from designer.prove.batched import verdicts
+from designer.simulation.batch import batch_size, draws, traces
 from designer.simulation.loop import plant_steps
 from designer.simulation.montecarlo import BATCH, merge, tally_batch, tally_seeds, validation_mission
 
@@ -40,6 +42,19 @@ def measure(fn, mission, design, seeds, size, assessment):
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0  # KiB on Linux
     return wall, cpu, peak, total
+
+
+def split(mission, design, seeds, assessment) -> tuple[float, float, float]:
+    """CPU seconds of one batch's draws, of the rest of its loop and of its checks."""
+    seeds = tuple(seeds)
+    start = time.process_time()
+    draws(mission, seeds, plant_steps(mission, design))
+    drawn = time.process_time()
+    tr = traces(mission, design, seeds)  # draws again, then steps the loop
+    looped = time.process_time()
+    verdicts(mission, design, tr, assessment.exit_levels, assessment.claim, exact=False)
+    checked = time.process_time()
+    return drawn - start, (looped - drawn) - (drawn - start), checked - looped
 
 
 def main() -> None:
@@ -67,6 +82,9 @@ def main() -> None:
     (bw, bc), (rw, rc) = rows["batched"], rows["per-run"]
     print(f"  ratio batched/per-run: {bw / rw:.1f}× wall, {bc / rc:.1f}× CPU")
     print(f"  10⁶ seeds at this CPU rate on 2 cores: about {1e6 / bc / 2 / 60:.1f} min (per-run loop: {1e6 / rc / 2 / 3600:.1f} h)")
+    parts = split(mission, design, range(start, start + size), assessment)
+    print(f"  one batch of {size} runs, CPU ms a run: " + ", ".join(
+        f"{name} {1e3 * s / size:.2f}" for name, s in zip(("draws", "rest of the loop", "checks"), parts)))
 
 
 if __name__ == "__main__":
