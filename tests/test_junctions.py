@@ -11,7 +11,8 @@ import pytest
 
 from designer.geometry.circle import Circle
 from designer.planning.optimise import junctions as jn
-from designer.planning.optimise.constraints import MARGIN, Cycle
+from designer.planning import quintic
+from designer.planning.optimise.constraints import EPS_M, MARGIN, Cycle
 from designer.planning.phases import Design, Phase
 from designer.planning.trajectory import acceleration, velocity
 
@@ -99,6 +100,27 @@ def test_a_progress_that_runs_backwards_breaks_the_monotone_row():
     along = np.einsum("ij,ij->i", v, PATH.tangent(ph.arc_start + 0 * t))
     assert np.any(np.einsum("ij,ij->i", v[1:], v[:-1]) < 0) or along.min() < 0
 
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_u2s_acceleration_rows_are_the_lemma_for_the_tangential_and_normal_parts(case):
+    # w = (σ″, κσ′²) has w″ = (σ⁗, 2κ(σ″² + σ′σ‴)): the margin is ACCEL_WEIGHT·(M4 + 2κ(M2² + M1M3)),
+    # M_k the smoothed p-norm of σ^(k)'s Bernstein coefficients, written out here from the docstrings.
+    T1, T2, T3, delta, u_in, u_out = case
+    rows = _rows(*case)
+    kappa = PATH.max_curvature()
+    data = (0.0, T2 * u_in, 0.0, delta, T2 * u_out, 0.0)
+
+    def spread(k):
+        n = np.sqrt((jn.TABLES[k].T @ np.array(data)) ** 2 + EPS_M**2)
+        return n.sum() * np.sum((n / n.sum()) ** jn.SMOOTH_MAX_POWER) ** (1.0 / jn.SMOOTH_MAX_POWER)
+
+    margin = jn.ACCEL_WEIGHT * (spread(4) + 2.0 * kappa * (spread(2) ** 2 + spread(1) * spread(3)))
+    first = np.array([quintic.combine(quintic.basis(r, 1), data) for r in jn.ACCEL_GRID])
+    second = np.array([quintic.combine(quintic.basis(r, 2), data) for r in jn.ACCEL_GRID])
+    peaks = np.sqrt(second**2 + (kappa * first**2) ** 2 + EPS_M**2)
+    expect = np.sqrt((peaks + margin) * (1.0 + MARGIN) / 1.0) - T2  # a_max = 1
+    np.testing.assert_allclose(rows["a_max_U2"], expect, rtol=1e-10, atol=1e-12)
 
 @pytest.mark.parametrize("case", CASES)
 def test_when_the_outward_rows_hold_u1_stays_outside_the_disk(case):
