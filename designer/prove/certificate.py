@@ -105,6 +105,7 @@ from designer.planning.dwell import expm1_ratio, rates
 from designer.planning.phases import Design
 from designer.planning.trajectory import reference, velocity
 from designer.prove.components import ComponentLaw, component_law
+from designer.prove.heldpass import e2_windows, held_radii
 from designer.prove.lag import Lag, lag_constants
 from designer.prove.lagtrack import followed, initial_m, responses, sample_levels
 
@@ -367,53 +368,9 @@ def _held_pass(mission: Mission, design: Design, dt: float | None, hold: Hold) -
     depth = -mission.gps.signed_distance(reference(design, mission.path, t)[0][:, : mission.p])
     padded = np.concatenate([np.full(back, depth[0]), depth])
     window = np.lib.stride_tricks.sliding_window_view(padded, back + 2).min(axis=1)[:steps]
-    e2 = np.array([hold.e2_over(t[max(0, k - back)], t[min(k + 1, steps)]) for k in range(steps + 1)])
-    down = math.exp(-hold.rate * h)  # one step of the norm argument's decay with GPS certain
-    up, push = math.exp(r.grow * h), r.push * h * expm1_ratio(r.grow * h)
+    ks = np.arange(steps + 1)
+    e2 = e2_windows(hold.e2, hold.period, t[np.maximum(0, ks - back)], t[np.minimum(ks + 1, steps)])
     tracked = mission.design.certificate == "tracked"
-    r1 = np.empty(steps + 1)
-    with_gps = np.empty(steps, bool)
-    r1[0] = math.sqrt(2.0 * mission.V0)
-    stretch = None  # (bound at the first sample, that sample's time) of the current certain stretch
-    for k in range(steps):
-        worst = float(r1[max(0, k - back) : k + 1].max())
-        radius = worst + e2[k] if tracked else 2.0 * math.sqrt(0.5 * worst**2 + 0.5 * e2[k] ** 2)
-        safe = window[k] >= radius
-        if safe:
-            if stretch is None:
-                stretch = (worst, math.floor(t[k] / hold.period + 1e-9) * hold.period)
-            r1[k + 1] = _held_decay(hold, float(r1[k]), down, stretch, float(t[k + 1]))
-        else:
-            start = _uncertain_start(hold, float(r1[k]), worst, stretch is not None)
-            V1 = float(r.level(r.carried(0.5 * start**2) * up + push))
-            r1[k + 1] = max(math.sqrt(2.0 * max(V1, 0.0)), start)
-            stretch = None
-        with_gps[k] = safe
+    r1, with_gps = held_radii(hold, r, t, window, e2, back, math.sqrt(2.0 * mission.V0), tracked)
     V_bar = 0.5 * r1**2 + 0.5 * e2**2
     return Certificate(t, V_bar, with_gps, float(mission.V_u - V_bar.max()), hold, r1), r1
-
-
-def _held_decay(hold: Hold, r1: float, down: float, stretch: tuple[float, float], t1: float) -> float:
-    """The bound on ‖e1‖ (m) at ``t1`` after a step with GPS certain from ``r1``: the norm argument's
-    (towards the floor R, by the step's factor ``down`` = e^{−ℓ·step}), or the component law's in the stretch that began
-    with ``stretch = (bound, time)`` at its first sample, whichever is smaller."""
-    best = math.inf
-    if math.isfinite(hold.floor):
-        start = max(r1, hold.floor)
-        best = hold.floor + (start - hold.floor) * down
-    if hold.components is not None:
-        law = hold.components
-        periods = max(0, math.floor((t1 - stretch[1]) / law.period - 1e-9))
-        best = min(best, float(law.within(stretch[0], periods)))
-    return best
-
-
-def _uncertain_start(hold: Hold, r1: float, window: float, after_certain: bool) -> float:
-    """The bound (m) the growth law starts from on a step without certain GPS, at which ‖e1‖ ≤
-    ``r1`` and ≤ ``window`` over the control period before it: the norm argument's ``max(r1, R)``
-    or the component law's (designer.prove.components), whichever is smaller."""
-    best = max(r1, hold.floor)
-    law = hold.components
-    if law is not None and law.entry <= hold.floor:
-        best = min(best, law.entering(window) if after_certain else max(r1, law.entry))
-    return best
