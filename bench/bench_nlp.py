@@ -14,12 +14,23 @@
 
     PYTHONPATH=. python bench/bench_nlp.py [--quick | --survey]   (section 4 only: --quick up to 50
     cycles, --survey up to 200)
+
+5. issue 24's bar: the certified design of a long loop of about 200 and 1000 cycles as ``designer
+   run`` makes it (the cycle search, then the assessment with the digital loop's certificate),
+   each in a process of its own: wall and CPU seconds of the design and of the certificate, the
+   solves and iterations, the count, the margin and the process's peak memory. CPU seconds are
+   what a machine shared with other work still measures of the run alone.
+
+    PYTHONPATH=. python bench/bench_nlp.py --long [CYCLES ...]   (section 5 only; default 200 1000)
 """
 
 from __future__ import annotations
 
 import copy
 import math
+import resource
+import subprocess
+import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -120,7 +131,7 @@ def long_mission(cycles: int, certified: bool = False) -> Mission:
     centre = [(1.0 if certified else 0.5) - R_gps, 0.3]
     data["gps"].update(center=centre, radius=R_gps)
     data["path"].update(center=centre, radius=R_path)
-    data["design"].update(kind="optimised", max_cycles=max(100, 2 * cycles + 10), certified=certified)
+    data["design"].update(kind="optimised", max_cycles=min(1000, max(100, 2 * cycles + 10)), certified=certified)
     data["field"]["domain"] = [[centre[0] - R_path - 1, centre[0] + R_path + 1], [-R_path - 1, R_path + 1]]
     return parse_mission(data, source=f"long_{cycles}", name=f"long_{cycles}")
 
@@ -223,10 +234,46 @@ def survey(quick: bool) -> None:
     print(f"  iteration-limit endings: {limit} of {total} solves")
 
 
-if __name__ == "__main__":
-    import sys
+#: The certified long loop sized for n cycles (uncertified) has its optimum at about this many times n.
+CERTIFIED_RATIO = 1.17
 
-    if "--quick" in sys.argv or "--survey" in sys.argv:
+
+def long_case(cycles: int) -> None:
+    """One line of section 5: the certified design of the loop of about ``cycles`` cycles, as run makes it."""
+    from designer.prove.assessment import assess
+
+    m = long_mission(round(cycles / CERTIFIED_RATIO), certified=True)
+    wall, cpu = time.perf_counter(), time.process_time()
+    with quiet():
+        d = optimised_design(m)
+    design_wall, design_cpu = time.perf_counter() - wall, time.process_time() - cpu
+    wall, cpu = time.perf_counter(), time.process_time()
+    a = assess(m, d)
+    cert_wall, cert_cpu = time.perf_counter() - wall, time.process_time() - cpu
+    solves = d.solver["solves"]
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"  {cycles:5d} | {d.cycles:6d} | {d.mission_time:10.3f} | {design_wall:7.1f} / {design_cpu:6.1f} | "
+          f"{cert_wall:6.1f} / {cert_cpu:5.1f} | {design_wall + cert_wall:7.1f} / {design_cpu + cert_cpu:6.1f} | "
+          f"{len(solves):6d} | {sum(r['iterations'] for r in solves):5d} | {d.solver['solve_time']:6.1f} | "
+          f"{d.solver['build_time']:5.1f} | {a.certificate.margin:+.4f} | {peak:6.0f}", flush=True)
+
+
+def long_loops(sizes: list[int]) -> None:
+    """Section 5, each size in a process of its own (its peak memory is its own)."""
+    print("\n5. certified long loops as designer run makes them (seconds wall / CPU)")
+    print("  about | cycles | time s     | design s       | cert s       | total s        | solves | iter  | IPOPT  | build"
+          " | margin  | peak MB")
+    for n in sizes:
+        subprocess.run([sys.executable, __file__, "--long-case", str(n)], check=False)
+
+
+if __name__ == "__main__":
+    if "--long-case" in sys.argv:
+        long_case(int(sys.argv[sys.argv.index("--long-case") + 1]))
+    elif "--long" in sys.argv:
+        long_loops([int(a) for a in sys.argv[sys.argv.index("--long") + 1:]] or [200, 1000])
+    elif "--quick" in sys.argv or "--survey" in sys.argv:
         survey(quick="--quick" in sys.argv)
     else:
         main()
+        long_loops([200, 1000])

@@ -83,3 +83,25 @@ def test_e2_windows_match_the_hold_per_window():
     expected = [hold.e2_over(a, b) for a, b in zip(t0, t1)]
     np.testing.assert_array_equal(e2_windows(hold.e2, hold.period, t0, t1), expected)
     assert np.all(e2_windows(hold.e2, 0.0, t0, t1) == 0.0)
+
+
+def test_reference_peaks_by_blocks_match_the_whole_mission_at_once(monkeypatch):
+    import designer.prove.certificate as certificate
+    from designer.planning.trajectory import velocity
+
+    m = mission(simulation__loop="digital", simulation__control_rate=250.0)
+    design = heuristic_design(m)
+    h, S = m.simulation.control_period, certificate.PEAK_SAMPLES
+    periods = math.ceil(design.mission_time / h) + 1
+    # The whole mission sampled at once, each difference widened to its neighbours (written here).
+    v = velocity(design, m.path, np.arange(periods * S + 1) * (h / S))
+    norm = np.linalg.norm(v, axis=1)
+    step = np.linalg.norm(np.diff(v, axis=0), axis=1) / (h / S)
+    wide = np.max([np.r_[step[:1], step[:-1]], step, np.r_[step[1:], step[-1:]]], axis=0)
+    speed = np.maximum(norm[:-1].reshape(periods, S).max(axis=1), norm[S::S])
+    accel = wide.reshape(periods, S).max(axis=1)
+    for block in (1, 7, periods + 5):
+        monkeypatch.setattr(certificate, "PEAK_BLOCK", block)
+        got = certificate.reference_peaks(m, design, h, periods)
+        np.testing.assert_allclose(got[0], speed * (1 + certificate.PEAK_ALLOWANCE), rtol=1e-13)
+        np.testing.assert_allclose(got[1], accel * (1 + certificate.PEAK_ALLOWANCE), rtol=1e-13)

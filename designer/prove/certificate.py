@@ -268,19 +268,30 @@ def hold_terms(mission: Mission, design: Design) -> Hold:
     return Hold(h, e2 + loop.lag.e2(*peaks), loop.floor, loop.rate, loop.components, e2, loop.lag.inputs(*peaks))
 
 
+#: Control periods whose reference is sampled at once by :func:`reference_peaks` (its memory: about
+#: 100 bytes a period in each block, where the whole of a 1000-cycle loop took 2 GB).
+PEAK_BLOCK = 1 << 16
+
+
 def reference_peaks(mission: Mission, design: Design, h: float, periods: int) -> tuple[np.ndarray, np.ndarray]:
     """Peak ‖ẋ̄_d‖ (m/s) and ‖ẍ̄_d‖ (m/s², by differences of the analytic ẋ̄_d) of the reference
-    within each control period ``[k h, (k+1) h]``, ``k < periods``; shapes (periods,)."""
-    t = np.arange(periods * PEAK_SAMPLES + 1) * (h / PEAK_SAMPLES)
-    v = velocity(design, mission.path, t)
-    dv = np.diff(v, axis=0)
-    speed = np.sqrt(np.einsum("ij,ij->i", v, v))
-    accel = np.sqrt(np.einsum("ij,ij->i", dv, dv)) / (h / PEAK_SAMPLES)
-    accel = np.concatenate([accel[:1], accel, accel[-1:]])  # widen each difference to its neighbours
-    accel = np.maximum(np.maximum(accel[:-2], accel[1:-1]), accel[2:])
-    per = lambda x: x[: periods * PEAK_SAMPLES].reshape(periods, PEAK_SAMPLES).max(axis=1)  # noqa: E731
-    speed = np.maximum(per(speed), speed[PEAK_SAMPLES :: PEAK_SAMPLES][:periods])
-    return speed * (1.0 + PEAK_ALLOWANCE), per(accel) * (1.0 + PEAK_ALLOWANCE)
+    within each control period ``[k h, (k+1) h]``, ``k < periods``; shapes (periods,). Sampled
+    :data:`PEAK_SAMPLES` times a period, :data:`PEAK_BLOCK` periods at a time."""
+    S, n = PEAK_SAMPLES, periods * PEAK_SAMPLES  # samples 0 … n
+    speed, accel = np.empty(periods), np.empty(periods)
+    for p0 in range(0, periods, PEAK_BLOCK):
+        p1 = min(periods, p0 + PEAK_BLOCK)
+        j0, j1 = max(0, p0 * S - 1), min(n, p1 * S + 1)  # the samples these periods and their neighbours need
+        v = velocity(design, mission.path, np.arange(j0, j1 + 1) * (h / S))
+        dv = np.diff(v, axis=0)
+        norm = np.sqrt(np.einsum("ij,ij->i", v, v))
+        step = np.sqrt(np.einsum("ij,ij->i", dv, dv)) / (h / S)  # difference i − j0: samples i, i + 1
+        i = np.arange(p0 * S, p1 * S)
+        # each difference widened to its neighbours (the mission's first and last kept)
+        wide = np.maximum(np.maximum(step[np.maximum(i - 1, 0) - j0], step[i - j0]), step[np.minimum(i + 1, n - 1) - j0])
+        accel[p0:p1] = wide.reshape(-1, S).max(axis=1)
+        speed[p0:p1] = np.maximum(norm[i - j0].reshape(-1, S).max(axis=1), norm[i[::S] + S - j0])
+    return speed * (1.0 + PEAK_ALLOWANCE), accel * (1.0 + PEAK_ALLOWANCE)
 
 
 def error_radius(mission: Mission, V: float) -> float:
@@ -356,6 +367,10 @@ def _followed(mission: Mission, design: Design, dt: float | None, hold: Hold) ->
     return None
 
 
+#: Grid times whose reference depth :func:`_held_pass` computes at once.
+DEPTH_BLOCK = 1 << 18
+
+
 def _held_pass(mission: Mission, design: Design, dt: float | None, hold: Hold) -> tuple[Certificate, np.ndarray]:
     """:func:`certify` under the digital loop with the hold's terms ``hold``: ‖e1‖ carried as r̄1
     (returned too, shape (k,), m)."""
@@ -365,7 +380,8 @@ def _held_pass(mission: Mission, design: Design, dt: float | None, hold: Hold) -
     t = np.linspace(0.0, design.mission_time, steps + 1)
     h = t[1] - t[0]
     back = math.ceil(hold.period / h - 1e-9)  # grid points of one control period before a step
-    depth = -mission.gps.signed_distance(reference(design, mission.path, t)[0][:, : mission.p])
+    depth = np.concatenate([-mission.gps.signed_distance(reference(design, mission.path, t[i: i + DEPTH_BLOCK])[0][:, : mission.p])
+                            for i in range(0, t.size, DEPTH_BLOCK)])  # in blocks: the state at 5·10⁶ steps is 0.5 GB
     padded = np.concatenate([np.full(back, depth[0]), depth])
     window = np.lib.stride_tricks.sliding_window_view(padded, back + 2).min(axis=1)[:steps]
     ks = np.arange(steps + 1)

@@ -6,15 +6,18 @@ radius, and ``r̄1`` then decays (the norm argument towards its floor, or the co
 stretch of certain GPS); otherwise it grows by the mission's growth law. The recursion is
 sequential, one step per ``simulation.dt``: 10⁶ steps on a loop of 200 cycles, 4·10⁶ on one of 1000.
 
-Most of a mission is spent outside ``X_a``, where the depth is negative and no step can be with GPS
-(the radius is never negative). There, after the first step of the stretch, the growth law's
-start is ``max(r̄1, c)`` with a constant ``c`` (the floor, or the component law's entry), the bound
-grows, and so the carried quantity follows the affine map ``q → q·e^{grow·h} + push`` exactly: its
-iterates are one linear filter (:func:`scipy.signal.lfilter`). :func:`held_radii` jumps over each
-such stretch so, and runs the step recursion itself only inside ``X_a`` and on its boundary. The
-jump is taken only where the growth law cannot shrink the bound (``e^{grow·h} ≥ 1``, ``push ≥ 0``);
-elsewhere every step is run. The result agrees with the step-by-step recursion to rounding (the
-filter iterates ``q`` where the recursion goes through ``r̄1 = √(2 level(q))`` and back each step).
+Between the moments where the flag turns, the recursion has closed forms. Without GPS, after
+the first step of a stretch, the growth law starts from ``max(r̄1, c)`` with a constant ``c`` (the
+floor, or the component law's entry), the bound grows, so that start is ``r̄1`` itself and the
+carried quantity follows the affine map ``q → q·e^{grow·h} + push``: its iterates are one linear
+filter (:func:`scipy.signal.lfilter`); taken only where the growth law cannot shrink the bound
+(``e^{grow·h} ≥ 1``, ``push ≥ 0``), elsewhere every step is run. With GPS, ``r̄1`` is the least of
+the norm argument's decays and the component law's bound (:func:`_certain_run`). :func:`held_radii`
+computes a stretch at once from its first step, checks the flag of every step of it against the
+bounds so computed, and ends the stretch at the first step whose flag turns; only the first step
+of a stretch without GPS after one with it is run alone. The result agrees with the step-by-step
+recursion to rounding (the filter iterates ``q`` where the recursion goes through
+``r̄1 = √(2 level(q))`` and back each step), and so do the flags (tests/test_heldpass.py).
 """
 
 from __future__ import annotations
@@ -46,7 +49,7 @@ CHUNK = 4096
 CHUNK_DECAY = 200.0
 
 
-def _certain_run(hold, k: int, r1: list, t: np.ndarray, depth: np.ndarray, e2: np.ndarray, back: int, tracked: bool,
+def _certain_run(hold, k: int, r1: np.ndarray, t: np.ndarray, depth: np.ndarray, e2: np.ndarray, back: int, tracked: bool,
                  stretch: tuple[float, float], down: float, length: int) -> int:
     """Steps ``k, k + 1, …`` with GPS certain (step ``k`` is), at most ``length``: fills ``r1[k + 1 :]``
     and returns how many were with GPS.
@@ -71,16 +74,38 @@ def _certain_run(hold, k: int, r1: list, t: np.ndarray, depth: np.ndarray, e2: n
         new = np.minimum(B, norm)
     else:
         new = B
-    # Which of steps k + 1, … keep the depth over the error radius, from the bounds just computed.
-    known = np.asarray(r1[max(0, k + 1 - back): k + 1], float)
-    both = np.concatenate([np.full(back - len(known), known[0]), known, new])
-    worst = np.lib.stride_tricks.sliding_window_view(both, back + 1).max(axis=1)[: len(t1) - 1]
-    e = e2[k + 1: k + len(t1)]
-    radius = worst + e if tracked else 2.0 * np.sqrt(0.5 * worst**2 + 0.5 * e**2)
-    missed = np.flatnonzero(~(depth[k + 1: k + len(t1)] >= radius))
-    taken = int(missed[0]) + 1 if missed.size else len(t1)
-    r1[k + 1: k + 1 + taken] = new[:taken].tolist()
+    taken = _first_flip(k, r1, new, depth, e2, back, tracked, certain=True)
+    r1[k + 1: k + 1 + taken] = new[:taken]
     return taken
+
+
+def _uncertain_run(k: int, r1: np.ndarray, depth: np.ndarray, e2: np.ndarray, back: int, tracked: bool,
+                   start: float, law: tuple, length: int) -> int:
+    """Steps ``k, k + 1, …`` without GPS after one without GPS (step ``k`` is), at most ``length``:
+    fills ``r1[k + 1 :]`` and returns how many were without GPS. Each grows from ``max(r̄1, c)``
+    (``start`` for the first), which after the first is r̄1 itself: the carried quantity follows
+    ``q ↦ q·up + push`` (``law = (scale, power, up, push)``), one linear filter."""
+    scale, power, up, push = law
+    q0 = (scale * (0.5 * start**2)) ** power
+    with np.errstate(over="ignore", invalid="ignore"):  # a bound past any float is +inf, as it should read
+        q = lfilter([1.0], [1.0, -up], np.full(length, push), zi=[up * q0])[0]
+        new = np.maximum(np.sqrt(2.0 * np.maximum(q ** (1.0 / power) / scale, 0.0)), start)
+    taken = _first_flip(k, r1, new, depth, e2, back, tracked, certain=False)
+    r1[k + 1: k + 1 + taken] = new[:taken]
+    return taken
+
+
+def _first_flip(k: int, r1: np.ndarray, new: np.ndarray, depth: np.ndarray, e2: np.ndarray, back: int, tracked: bool,
+                certain: bool) -> int:
+    """How many of steps ``k, k + 1, …, k + len(new) − 1`` keep step ``k``'s flag (``certain``) when
+    ``r̄1`` after them is ``new`` (step ``k``'s is known): the first that does not ends them."""
+    known = r1[max(0, k + 1 - back): k + 1]
+    both = np.concatenate([np.full(back - len(known), known[0]), known, new])
+    worst = np.lib.stride_tricks.sliding_window_view(both, back + 1).max(axis=1)[: len(new) - 1]
+    e = e2[k + 1: k + len(new)]
+    radius = worst + e if tracked else 2.0 * np.sqrt(0.5 * worst**2 + 0.5 * e**2)
+    flipped = np.flatnonzero((depth[k + 1: k + len(new)] >= radius) != certain)
+    return int(flipped[0]) + 1 if flipped.size else len(new)
 
 
 def _uncertain_start(hold, r1: float, window: float, after_certain: bool) -> float:
@@ -137,42 +162,32 @@ def held_radii(hold, rates, t: np.ndarray, depth: np.ndarray, e2: np.ndarray, ba
     scale, power = rates.scale, rates.power
     c = _least_start(hold)
     jumps = up >= 1.0 and push >= 0.0 and math.isfinite(c)
-    # Where the stretch of negative depth that holds step k ends (k itself when the depth is not negative).
-    inside = np.flatnonzero(~(depth < 0.0))
-    ends = np.append(inside, steps)[np.searchsorted(inside, np.arange(steps))].tolist()
-    below = np.flatnonzero(depth < 0.0)  # and where the stretch of depth that is not negative ends
-    outside = np.append(below, steps)[np.searchsorted(below, np.arange(steps))].tolist()
+    below = np.flatnonzero(depth < 0.0)  # where the stretch of depth that is not negative holding step k ends
+    outside = np.append(below, steps)[np.searchsorted(below, np.arange(steps))]
     decay = hold.rate * h
     chunk = max(1, min(CHUNK, int(CHUNK_DECAY / decay))) if decay > 0.0 else CHUNK
-    t_, w_, e_ = t.tolist(), depth.tolist(), e2.tolist()
-    r1 = [0.0] * (steps + 1)
+    # Arrays, not lists: at 5·10⁶ steps a list of floats costs 30 bytes a step more.
+    r1 = np.empty(steps + 1)
     r1[0] = r1_0
     with_gps = np.zeros(steps, bool)
     stretch = None  # (bound at the first sample, that sample's time) of the current certain stretch
     k = 0
     while k < steps:
-        if jumps and stretch is None and k > 0 and ends[k] > k:
-            # Outside X_a after a step without GPS: every step of the stretch grows from max(r̄1, c).
-            end = ends[k]
-            s = max(r1[k], c)
-            q0 = (scale * (0.5 * s**2)) ** power
-            with np.errstate(over="ignore", invalid="ignore"):  # a bound past any float is +inf, as it should read
-                q = lfilter([1.0], [1.0, -up], np.full(end - k, push), zi=[up * q0])[0]
-                V = np.maximum(q ** (1.0 / power) / scale, 0.0)
-            r1[k + 1: end + 1] = np.maximum(np.sqrt(2.0 * V), s).tolist()
-            k = end
-            continue
-        worst = max(r1[max(0, k - back): k + 1])
-        radius = worst + e_[k] if tracked else 2.0 * math.sqrt(0.5 * worst**2 + 0.5 * e_[k] ** 2)
-        if w_[k] >= radius:
+        worst, e = float(r1[max(0, k - back): k + 1].max()), float(e2[k])
+        radius = worst + e if tracked else 2.0 * math.sqrt(0.5 * worst**2 + 0.5 * e**2)
+        if depth[k] >= radius:
             if stretch is None:
-                stretch = (worst, math.floor(t_[k] / hold.period + 1e-9) * hold.period)
-            taken = _certain_run(hold, k, r1, t, depth, e2, back, tracked, stretch, down, min(chunk, outside[k] - k))
+                stretch = (worst, math.floor(float(t[k]) / hold.period + 1e-9) * hold.period)
+            taken = _certain_run(hold, k, r1, t, depth, e2, back, tracked, stretch, down, min(chunk, int(outside[k]) - k))
             with_gps[k: k + taken] = True
             k += taken
             continue
-        start = _uncertain_start(hold, r1[k], worst, stretch is not None)
+        if jumps and stretch is None:
+            k += _uncertain_run(k, r1, depth, e2, back, tracked, max(c, float(r1[k])), (scale, power, up, push),
+                                min(CHUNK, steps - k))
+            continue
+        start = _uncertain_start(hold, float(r1[k]), worst, stretch is not None)
         r1[k + 1] = max(_grown_step(start, scale, power, up, push), start)
         stretch = None
         k += 1
-    return np.array(r1), with_gps
+    return r1, with_gps
