@@ -86,8 +86,8 @@ def _uncertain_run(k: int, r1: np.ndarray, depth: np.ndarray, e2: np.ndarray, ba
     (``start`` for the first), which after the first is r̄1 itself: the carried quantity follows
     ``q ↦ q·up + push`` (``law = (scale, power, up, push)``), one linear filter."""
     scale, power, up, push = law
-    q0 = (scale * (0.5 * start**2)) ** power
     with np.errstate(over="ignore", invalid="ignore"):  # a bound past any float is +inf, as it should read
+        q0 = (scale * (0.5 * np.float64(start) ** 2)) ** power
         q = lfilter([1.0], [1.0, -up], np.full(length, push), zi=[up * q0])[0]
         new = np.maximum(np.sqrt(2.0 * np.maximum(q ** (1.0 / power) / scale, 0.0)), start)
     taken = _first_flip(k, r1, new, depth, e2, back, tracked, certain=False)
