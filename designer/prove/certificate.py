@@ -105,6 +105,7 @@ from designer.planning.dwell import expm1_ratio, rates
 from designer.planning.phases import Design
 from designer.planning.trajectory import reference, velocity
 from designer.prove.components import ComponentLaw, component_law
+from designer.prove.heldpass import e2_windows, held_radii
 from designer.prove.lag import Lag, lag_constants
 from designer.prove.lagtrack import followed, initial_m, responses, sample_levels
 
@@ -267,19 +268,30 @@ def hold_terms(mission: Mission, design: Design) -> Hold:
     return Hold(h, e2 + loop.lag.e2(*peaks), loop.floor, loop.rate, loop.components, e2, loop.lag.inputs(*peaks))
 
 
+#: Control periods whose reference is sampled at once by :func:`reference_peaks` (its memory: about
+#: 100 bytes a period in each block, where the whole of a 1000-cycle loop took 2 GB).
+PEAK_BLOCK = 1 << 16
+
+
 def reference_peaks(mission: Mission, design: Design, h: float, periods: int) -> tuple[np.ndarray, np.ndarray]:
     """Peak ‖ẋ̄_d‖ (m/s) and ‖ẍ̄_d‖ (m/s², by differences of the analytic ẋ̄_d) of the reference
-    within each control period ``[k h, (k+1) h]``, ``k < periods``; shapes (periods,)."""
-    t = np.arange(periods * PEAK_SAMPLES + 1) * (h / PEAK_SAMPLES)
-    v = velocity(design, mission.path, t)
-    dv = np.diff(v, axis=0)
-    speed = np.sqrt(np.einsum("ij,ij->i", v, v))
-    accel = np.sqrt(np.einsum("ij,ij->i", dv, dv)) / (h / PEAK_SAMPLES)
-    accel = np.concatenate([accel[:1], accel, accel[-1:]])  # widen each difference to its neighbours
-    accel = np.maximum(np.maximum(accel[:-2], accel[1:-1]), accel[2:])
-    per = lambda x: x[: periods * PEAK_SAMPLES].reshape(periods, PEAK_SAMPLES).max(axis=1)  # noqa: E731
-    speed = np.maximum(per(speed), speed[PEAK_SAMPLES :: PEAK_SAMPLES][:periods])
-    return speed * (1.0 + PEAK_ALLOWANCE), per(accel) * (1.0 + PEAK_ALLOWANCE)
+    within each control period ``[k h, (k+1) h]``, ``k < periods``; shapes (periods,). Sampled
+    :data:`PEAK_SAMPLES` times a period, :data:`PEAK_BLOCK` periods at a time."""
+    S, n = PEAK_SAMPLES, periods * PEAK_SAMPLES  # samples 0 … n
+    speed, accel = np.empty(periods), np.empty(periods)
+    for p0 in range(0, periods, PEAK_BLOCK):
+        p1 = min(periods, p0 + PEAK_BLOCK)
+        j0, j1 = max(0, p0 * S - 1), min(n, p1 * S + 1)  # the samples these periods and their neighbours need
+        v = velocity(design, mission.path, np.arange(j0, j1 + 1) * (h / S))
+        dv = np.diff(v, axis=0)
+        norm = np.sqrt(np.einsum("ij,ij->i", v, v))
+        step = np.sqrt(np.einsum("ij,ij->i", dv, dv)) / (h / S)  # difference i − j0: samples i, i + 1
+        i = np.arange(p0 * S, p1 * S)
+        # each difference widened to its neighbours (the mission's first and last kept)
+        wide = np.maximum(np.maximum(step[np.maximum(i - 1, 0) - j0], step[i - j0]), step[np.minimum(i + 1, n - 1) - j0])
+        accel[p0:p1] = wide.reshape(-1, S).max(axis=1)
+        speed[p0:p1] = np.maximum(norm[i - j0].reshape(-1, S).max(axis=1), norm[i[::S] + S - j0])
+    return speed * (1.0 + PEAK_ALLOWANCE), accel * (1.0 + PEAK_ALLOWANCE)
 
 
 def error_radius(mission: Mission, V: float) -> float:
@@ -355,6 +367,10 @@ def _followed(mission: Mission, design: Design, dt: float | None, hold: Hold) ->
     return None
 
 
+#: Grid times whose reference depth :func:`_held_pass` computes at once.
+DEPTH_BLOCK = 1 << 18
+
+
 def _held_pass(mission: Mission, design: Design, dt: float | None, hold: Hold) -> tuple[Certificate, np.ndarray]:
     """:func:`certify` under the digital loop with the hold's terms ``hold``: ‖e1‖ carried as r̄1
     (returned too, shape (k,), m)."""
@@ -364,56 +380,13 @@ def _held_pass(mission: Mission, design: Design, dt: float | None, hold: Hold) -
     t = np.linspace(0.0, design.mission_time, steps + 1)
     h = t[1] - t[0]
     back = math.ceil(hold.period / h - 1e-9)  # grid points of one control period before a step
-    depth = -mission.gps.signed_distance(reference(design, mission.path, t)[0][:, : mission.p])
+    depth = np.concatenate([-mission.gps.signed_distance(reference(design, mission.path, t[i: i + DEPTH_BLOCK])[0][:, : mission.p])
+                            for i in range(0, t.size, DEPTH_BLOCK)])  # in blocks: the state at 5·10⁶ steps is 0.5 GB
     padded = np.concatenate([np.full(back, depth[0]), depth])
     window = np.lib.stride_tricks.sliding_window_view(padded, back + 2).min(axis=1)[:steps]
-    e2 = np.array([hold.e2_over(t[max(0, k - back)], t[min(k + 1, steps)]) for k in range(steps + 1)])
-    down = math.exp(-hold.rate * h)  # one step of the norm argument's decay with GPS certain
-    up, push = math.exp(r.grow * h), r.push * h * expm1_ratio(r.grow * h)
+    ks = np.arange(steps + 1)
+    e2 = e2_windows(hold.e2, hold.period, t[np.maximum(0, ks - back)], t[np.minimum(ks + 1, steps)])
     tracked = mission.design.certificate == "tracked"
-    r1 = np.empty(steps + 1)
-    with_gps = np.empty(steps, bool)
-    r1[0] = math.sqrt(2.0 * mission.V0)
-    stretch = None  # (bound at the first sample, that sample's time) of the current certain stretch
-    for k in range(steps):
-        worst = float(r1[max(0, k - back) : k + 1].max())
-        radius = worst + e2[k] if tracked else 2.0 * math.sqrt(0.5 * worst**2 + 0.5 * e2[k] ** 2)
-        safe = window[k] >= radius
-        if safe:
-            if stretch is None:
-                stretch = (worst, math.floor(t[k] / hold.period + 1e-9) * hold.period)
-            r1[k + 1] = _held_decay(hold, float(r1[k]), down, stretch, float(t[k + 1]))
-        else:
-            start = _uncertain_start(hold, float(r1[k]), worst, stretch is not None)
-            V1 = float(r.level(r.carried(0.5 * start**2) * up + push))
-            r1[k + 1] = max(math.sqrt(2.0 * max(V1, 0.0)), start)
-            stretch = None
-        with_gps[k] = safe
+    r1, with_gps = held_radii(hold, r, t, window, e2, back, math.sqrt(2.0 * mission.V0), tracked)
     V_bar = 0.5 * r1**2 + 0.5 * e2**2
     return Certificate(t, V_bar, with_gps, float(mission.V_u - V_bar.max()), hold, r1), r1
-
-
-def _held_decay(hold: Hold, r1: float, down: float, stretch: tuple[float, float], t1: float) -> float:
-    """The bound on ‖e1‖ (m) at ``t1`` after a step with GPS certain from ``r1``: the norm argument's
-    (towards the floor R, by the step's factor ``down`` = e^{−ℓ·step}), or the component law's in the stretch that began
-    with ``stretch = (bound, time)`` at its first sample, whichever is smaller."""
-    best = math.inf
-    if math.isfinite(hold.floor):
-        start = max(r1, hold.floor)
-        best = hold.floor + (start - hold.floor) * down
-    if hold.components is not None:
-        law = hold.components
-        periods = max(0, math.floor((t1 - stretch[1]) / law.period - 1e-9))
-        best = min(best, float(law.within(stretch[0], periods)))
-    return best
-
-
-def _uncertain_start(hold: Hold, r1: float, window: float, after_certain: bool) -> float:
-    """The bound (m) the growth law starts from on a step without certain GPS, at which ‖e1‖ ≤
-    ``r1`` and ≤ ``window`` over the control period before it: the norm argument's ``max(r1, R)``
-    or the component law's (designer.prove.components), whichever is smaller."""
-    best = max(r1, hold.floor)
-    law = hold.components
-    if law is not None and law.entry <= hold.floor:
-        best = min(best, law.entering(window) if after_certain else max(r1, law.entry))
-    return best
