@@ -17,15 +17,30 @@ from dataclasses import dataclass
 from typing import Callable, Sequence
 
 from designer.mapping.fieldmap import MIN_MEASUREMENTS, FieldMap, InputNoise, check_map, fit_map, input_noise
+from designer.mission.limits import PROGRESS_AFTER, design_work
 from designer.mission.model import Mission
 from designer.mission.settings import DESIGN_KINDS
 from designer.planning.dwell import Rates, rates
 from designer.planning.heuristic import explain, heuristic_design
 from designer.planning.phases import Design, InfeasibleDesign
 from designer.prove.assessment import Assessment, assess
-from designer.progress import stage
+from designer.progress import duration, say, stage
 from designer.prove.validation import Check, validate_design, validate_run
 from designer.simulation.loop import Run, checked_steps, sample_times, simulate
+
+
+def optimiser_work(mission: Mission) -> float:
+    """The optimiser's work estimated before any NLP is built (designer.mission.limits.design_work:
+    the pinned ``design.cycles``, else a search up to ``design.max_cycles``), s on one core.
+
+    Raises
+    ------
+    MissionError
+        When it could not finish, naming the NLP's size, the solves and the key to change.
+    """
+    d = mission.design
+    pinned = d.cycles is not None
+    return design_work(mission.source, d.cycles if pinned else d.max_cycles, pinned)
 
 
 def _design(mission: Mission, kind: str) -> Design:
@@ -33,6 +48,10 @@ def _design(mission: Mission, kind: str) -> Design:
     if kind not in DESIGN_KINDS:
         raise ValueError(f"design kind must be one of {', '.join(DESIGN_KINDS)}, got {kind!r}")
     if kind == "optimised":
+        seconds = optimiser_work(mission)
+        if seconds > PROGRESS_AFTER:
+            d = mission.design
+            say(f"  optimised design: up to {d.cycles or d.max_cycles} cycles, at most about {duration(seconds)} on one core (estimated)")
         from designer.planning.optimise import optimised_design  # CasADi is loaded only when an NLP is solved
 
         return optimised_design(mission)
@@ -103,7 +122,8 @@ def check_runnable(mission: Mission) -> None:
     """What ``designer check`` can know of a run before any: for the heuristic design (made in
     well under a second) the whole :func:`preflight`; for the optimised one, whose design is the
     run's slow part, what needs no design (the map's band and field, its memory at the fewest
-    samples) — its steps and samples are checked by ``run`` as soon as it is made.
+    samples) and the optimiser's own work (:func:`optimiser_work`) — its steps and samples are
+    checked by ``run`` as soon as it is made.
 
     Raises
     ------
@@ -115,6 +135,8 @@ def check_runnable(mission: Mission) -> None:
         if design.feasible:
             preflight(mission, design)
             return
+    else:
+        optimiser_work(mission)
     check_map(mission, MIN_MEASUREMENTS)
 
 

@@ -161,3 +161,20 @@ def test_check_refuses_a_field_whose_farthest_point_is_out_of_reach(tmp_path, ca
     verdict, out = check_verdict(path, capsys)
     assert verdict == "infeasible"
     assert "cannot reach the path's farthest point (32.73 m from the GPS region)" in out and "3.716 m/s" in out
+
+
+def test_check_and_run_refuse_the_same_optimiser_work_before_any_solve(tmp_path, capsys, monkeypatch):
+    # design.cycles 10⁵: run's up-front refusal is the work estimate's (a MissionError, before its
+    # first solve), and check prints the same line and exits 2.
+    data = yaml.safe_load((ROOT / "problems" / "perimeter_loop.yaml").read_text())
+    data["design"]["cycles"] = 100_000
+    path = tmp_path / "loop.yaml"
+    path.write_text(yaml.safe_dump(data))
+    mission = parse_mission(copy.deepcopy(data), source=str(path), name="loop")
+    with monkeypatch.context() as patch:
+        patch.setattr(search, "solve", _stop)
+        with pytest.raises(MissionError) as refused:
+            pipeline.run_mission(mission)
+    assert "design.cycles 100000: an NLP of 100000 cycles" in str(refused.value)
+    assert main(["check", str(path)]) == 2
+    assert capsys.readouterr().err.strip().splitlines()[-1] == f"error: {refused.value}"

@@ -234,6 +234,7 @@ def test_two_exports_at_once_never_mix_their_files(folder):
     ("inf", "--rate must be a finite number > 0 Hz, got inf"), ("nan", "--rate must be a finite number > 0 Hz, got nan"),
     ("-1", "--rate must be a finite number > 0 Hz"),
     ("1e9", "more than the 1,000,000 an export writes; give a lower --rate"),
+    ("1e-9", "--rate 1e-09 Hz samples every 1e+09 s, longer than the mission time"),  # its 2nd row was at 10⁹ s
 ])
 def test_export_refuses_rates_it_cannot_write(folder, capsys, rate, needle):
     assert needle in _export([folder, "--rate", rate], capsys)

@@ -189,6 +189,55 @@ def test_a_hopeless_disturbance_is_refused_by_check_and_run(world, capsys):
     _refused(world, ["run", bad], capsys, "the heuristic design needs")
 
 
+@pytest.mark.parametrize("overrides, needle", [
+    ({"design.cycles": 100_000}, "design.cycles 100000: an NLP of 100000 cycles × 13 variables needs 48.8 GiB"),
+    ({"design.cycles": 10**12}, "design.cycles 1000000000000: an NLP of"),
+    ({"design.cycles": 10_000}, "needs 4.9 GiB (designer allows 4 GiB): lower design.cycles"),
+])
+def test_the_optimisers_work_is_refused_by_check_and_run_before_any_nlp(world, capsys, monkeypatch, overrides, needle):
+    # Issue 22, "work without end": a pinned count of 10⁵ cycles used to be built and solved; it is
+    # now estimated (designer.mission.limits.design_work) and refused by both, before any NLP.
+    from designer.planning.optimise import search
+
+    monkeypatch.setattr(search, "solve", lambda *a, **k: pytest.fail("an NLP was solved"))
+    root, _ = world
+    bad = _mission(root, {**overrides, "design.kind": "optimised"})
+    for command in ("check", "run"):
+        _refused(world, [command, bad], capsys, needle)
+
+
+def test_a_1000_cycle_search_of_a_perimeter_loop_is_admitted_by_check(world, capsys):
+    # The 942 m perimeter loop with its search up to the most cycles designer allows: check says ok
+    # (its design work, at most 72 solves of 1000 cycles, is within the work table).
+    root, _ = world
+    data = yaml.safe_load((ROOT / "problems" / "perimeter_loop.yaml").read_text())
+    data["design"]["max_cycles"] = 1000
+    path = root / "loop.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert main(["check", str(path)]) == 0, capsys.readouterr().err
+    assert ": ok —" in capsys.readouterr().out
+
+
+def test_the_design_estimate_is_said_when_over_ten_seconds(monkeypatch):
+    from types import SimpleNamespace
+
+    from designer.mission.limits import PROGRESS_AFTER
+    from designer.planning import optimise
+    from factories import mission
+
+    said, made = [], SimpleNamespace(certified=False)
+    monkeypatch.setattr(pipeline, "say", said.append)
+    monkeypatch.setattr(optimise, "optimised_design", lambda m: made)
+    monkeypatch.setattr(pipeline, "assess", lambda m, d, certify_any=False: SimpleNamespace(design=d))
+    m = mission(design__kind="optimised", design__max_cycles=1000)
+    assert pipeline.optimiser_work(m) > PROGRESS_AFTER
+    assert pipeline.make_design(m) is made
+    assert said == ["  optimised design: up to 1000 cycles, at most about 5.0 h on one core (estimated)"]
+    said.clear()
+    pipeline.make_design(mission(design__kind="optimised", design__cycles=2))
+    assert said == []  # 8 solves of 2 cycles: a few seconds, nothing said
+
+
 def test_a_tiny_band_still_has_test_points_on_the_path():
     # Issue 12: map.band 1e-9 gave NaN metrics on a grid with no point that near the path; the band's
     # test points are now laid along the path itself (designer.mapping.fieldmap.band_points).

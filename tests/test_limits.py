@@ -124,3 +124,38 @@ def test_validate_admits_a_million_runs_of_the_papers_design_and_refuses_ten_mil
         campaign_work("paper.yaml", 10_000_002, 6751, kind="validate")
     with pytest.raises(MissionError, match="designer allows 2e"):  # the per-run loop's campaigns keep their limit
         campaign_work("paper.yaml", 1_000_002, 6751)
+
+
+def test_the_optimisers_solves_are_counted_as_its_search_makes_them():
+    # A pinned count: its starts; a search up to N: three counts per doubling of [1, N], four
+    # neighbours, two solves a count, four re-solves for the hold (by hand for 1000: ⌈log₂⌉ = 10).
+    from designer.mission.limits import PINNED_SOLVES, design_solves
+
+    assert design_solves(12345, pinned=True) == PINNED_SOLVES == 8
+    assert design_solves(1000, pinned=False) == 2 * (3 * 10 + 4) + 4 == 72
+    assert design_solves(1024, pinned=False) == 72 and design_solves(1025, pinned=False) == 78
+    assert design_solves(1, pinned=False) == design_solves(2, pinned=False) == 2 * (3 + 4) + 4
+
+
+def test_a_1000_cycle_search_is_admitted_and_a_pinned_100000_cycles_refused():
+    # The cycle search of a 1000 m perimeter loop (design.max_cycles at its most, 1000) is admitted
+    # with its estimate: 72 solves × 1000 cycles at the table's speed; 10⁵ pinned cycles need
+    # 10⁵ × 0.5 MiB = 48.8 GiB and are refused with the key to change.
+    from designer.mission.limits import NLP_BYTES_PER_CYCLE, WORK, design_work
+
+    assert design_work("loop.yaml", 1000, pinned=False) == pytest.approx(72_000 / WORK["design"].per_second)
+    assert 1000 * NLP_BYTES_PER_CYCLE <= MEMORY_BUDGET  # the most the search may try fits
+    with pytest.raises(MissionError, match=r"^loop\.yaml: design\.cycles 100000: an NLP of 100000 cycles × 13 variables "
+                                           r"needs 48\.8 GiB \(designer allows 4 GiB\): lower design\.cycles$"):
+        design_work("loop.yaml", 100_000, pinned=True)
+    with pytest.raises(MissionError, match=r"design\.max_cycles 5000: .* lower design\.max_cycles$"):
+        design_work("loop.yaml", 5000, pinned=False)
+
+
+def test_the_optimisers_work_beyond_the_table_is_refused_with_the_key():
+    from designer.mission.limits import WORK, check_work
+
+    most = WORK["design"].most
+    with pytest.raises(MissionError, match=r"= 2\.01e\+05 cycle-solves .* \(designer allows 2e\+05\): lower design\.cycles$"):
+        check_work("m.yaml", "design", most + 1000, "x", "lower design.cycles")
+    assert check_work("m.yaml", "design", most, "x") == pytest.approx(most / WORK["design"].per_second)

@@ -96,7 +96,12 @@ class Work:
 #: the 2-core machine at load 14, 600,000 for the whole of ``validate --seeds 2500`` with its
 #: design, worst cases and figures; 10⁶ runs of paper.yaml's design are 6.8e9), the runs of ``map --seeds`` (each
 #: simulated and mapped: about 0.4 s on paper.yaml) and a sweep's rows (a heuristic row of
-#: paper.yaml in 2–10 s; the optimised design's take longer).
+#: paper.yaml in 2–10 s; the optimised design's take longer). The optimiser's work is counted in
+#: cycle-solves, the cycles of every NLP solve summed (:func:`design_work`): problems/perimeter_loop.yaml's
+#: search (summary.json at db9a73e) made 10 solves of 87–101 cycles, 935 cycle-solves in 223 s of
+#: IPOPT and 9 s of building on the busy 2-core machine, 4.0 a second; its ``most`` lets a search up
+#: to the 1000 cycles design.max_cycles allows (at most 72,000) and a pinned count of up to 25,000
+#: cycles through on time, the memory (:data:`NLP_BYTES_PER_CYCLE`) refusing far fewer.
 WORK = {
     "run": Work("plant steps", 5_000_000, 6_000.0, "raise simulation.dt or lower simulation.settle"),
     "campaign": Work("run-steps (runs × plant steps)", 2e9, 100_000.0, "lower --seeds (or raise simulation.dt)"),
@@ -104,16 +109,28 @@ WORK = {
     "falsify": Work("run-steps (budget × plant steps)", 2e9, 100_000.0, "lower --budget (or raise simulation.dt)"),
     "map": Work("mapped runs", 100_000, 2.5, "lower --seeds"),
     "sweep": Work("rows (points × designs)", 100_000, 0.2, "narrow the --vary ranges or coarsen their steps"),
+    "design": Work("cycle-solves (cycles × NLP solves)", 200_000, 4.0, "lower design.max_cycles or design.cycles"),
 }
+#: Decision variables of one cycle of the optimiser's NLP (designer.planning.optimise.builder: 13 on
+#: problems/perimeter_loop.yaml, a certified disk plan, 1,300 for 100 cycles), for the estimate's message.
+NLP_VARIABLES_PER_CYCLE = 13
+#: Memory of one NLP and its IPOPT solve per cycle, bytes: pinned designs of problems/perimeter_loop.yaml
+#: (solver_options max_iter 3, every start tried) peaked at 314 MiB of resident memory at 100 cycles
+#: and at 400 alike, 188 MiB above the process before the design: at most 0.47 MiB a cycle.
+NLP_BYTES_PER_CYCLE = 2**19
+#: Solves of a pinned count (designer.planning.optimise.search: its starts, a retry with the other
+#: barrier update, the count above it, the hold's re-solves).
+PINNED_SOLVES = 8
 #: Work expected to take longer than this, s, shows progress with the time left.
 PROGRESS_AFTER = 10.0
 
 
-def check_work(where: str, kind: str, amount: float, what: str) -> float:
+def check_work(where: str, kind: str, amount: float, what: str, advice: str | None = None) -> float:
     """Refuse ``amount`` of the work ``kind`` of :data:`WORK` when more than its ``most``; else
     return its estimated time on one core, s.
 
     what : how the amount is made up, for the message (``"10000000 seeds × 8826 steps"``)
+    advice : what to change, when not the work's own advice
 
     Raises
     ------
@@ -125,7 +142,7 @@ def check_work(where: str, kind: str, amount: float, what: str) -> float:
     seconds = amount / work.per_second
     if amount > work.most:
         raise MissionError(f"{where + ': ' if where else ''}{what} = {amount:.3g} {work.unit}, about {duration(seconds)} on one core "
-                           f"(designer allows {work.most:.3g}): {work.advice}")
+                           f"(designer allows {work.most:.3g}): {advice or work.advice}")
     return seconds
 _NAME_FORBIDDEN = re.compile(r'[/\\:*?"<>|\x00-\x1f\x7f]')
 
@@ -148,6 +165,37 @@ def folder_name(name: Any) -> str | None:
     if _NAME_FORBIDDEN.search(name):
         return f"names the results folder: must not hold / \\ : * ? \" < > | or control characters, got {show(name)}"
     return None
+
+
+def design_solves(cycles: int, pinned: bool) -> int:
+    """The most NLP solves the optimiser's cycle search may make (designer.planning.optimise.search):
+    a pinned count tried from each of its :data:`PINNED_SOLVES` starts; a search up to ``cycles``
+    visits at most three counts per doubling of the range (the jumps to the least covering count,
+    the steps up, the bisection) and four more (the neighbours confirmed), each solved at most
+    twice (a retry), and re-solves the winner up to four times for the hold's allowance."""
+    if pinned:
+        return PINNED_SOLVES
+    return 2 * (3 * max(1, math.ceil(math.log2(max(cycles, 2)))) + 4) + 4
+
+
+def design_work(where: str, cycles: int, pinned: bool) -> float:
+    """The optimiser's work before any NLP is built: ``cycles`` (the pinned count, else the most
+    the search may try, design.max_cycles) times :data:`NLP_VARIABLES_PER_CYCLE` variables, in at
+    most :func:`design_solves` solves of at most ``cycles`` cycles each; refused beyond
+    ``WORK["design"]`` (:func:`check_work`) or when one NLP needs more than :data:`MEMORY_BUDGET`
+    (:func:`check_memory`). Returns the estimated seconds on one core (an upper bound: a search
+    mostly solves counts near its least).
+
+    Raises
+    ------
+    MissionError
+        Naming the NLP's size, the solves, the estimate and the key to change.
+    """
+    key = "design.cycles" if pinned else "design.max_cycles"
+    solves = design_solves(cycles, pinned)
+    size = f"{key} {cycles}: an NLP of {cycles} cycles × {NLP_VARIABLES_PER_CYCLE} variables"
+    check_memory(where, size, cycles * NLP_BYTES_PER_CYCLE, f"lower {key}")
+    return check_work(where, "design", solves * cycles, f"{size}, up to {solves} solves", f"lower {key}")
 
 
 def campaign_work(where: str, runs: int, steps: int, budget: int = 0, kind: str = "campaign") -> float:

@@ -44,10 +44,15 @@ def sample_count(mission_time: float, rate: float) -> int:
     Raises
     ------
     MissionError
-        For a rate that is not a positive finite number, or more than :data:`MAX_SAMPLES` samples.
+        For a rate that is not a positive finite number, more than :data:`MAX_SAMPLES` samples, or
+        one whose step is longer than the mission (its reference would be the start and a sample
+        long after the end: ``--rate 1e-9`` put its second row at t = 10⁹ s).
     """
     if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not (rate > 0 and math.isfinite(rate)):
         raise MissionError(f"--rate: must be a positive finite number of Hz, got {rate!r}")
+    if 1.0 / rate > mission_time:
+        raise MissionError(f"--rate {rate:g} Hz samples every {1.0 / rate:.4g} s, longer than the mission time "
+                           f"{mission_time:.4g} s; give a higher --rate")
     count = mission_time * rate + 2
     if not count <= MAX_SAMPLES:
         raise MissionError(f"--rate {rate:g} Hz over the mission time {mission_time:g} s is {count:.3g} samples, more than "
