@@ -238,6 +238,28 @@ def test_the_design_estimate_is_said_when_over_ten_seconds(monkeypatch):
     assert said == []  # 8 solves of 2 cycles: a few seconds, nothing said
 
 
+def test_a_long_settle_is_admitted_with_its_meter_and_an_absurd_one_refused(world, capsys):
+    # Issue 22: simulation.settle 4000 at the paper's 1 ms step is 4.0e6 plant steps (within the
+    # 5e6 of the work table): check admits it, and the run's meter shows the time left, as its
+    # estimate (about 11 min on one core) is over PROGRESS_AFTER. 1e9 is refused by check and run.
+    from designer.mission.limits import PROGRESS_AFTER, WORK
+    from designer.planning.heuristic import heuristic_design
+    from designer.progress import Meter
+    from designer.simulation.loop import checked_steps
+    from factories import mission
+
+    m = mission(simulation__settle=4000.0)
+    steps = checked_steps(m, heuristic_design(m))
+    assert steps == int(np.ceil((heuristic_design(m).mission_time + 4000.0) / 1e-3))
+    assert Meter("simulation", steps, "steps", steps / WORK["run"].per_second).on
+    assert steps / WORK["run"].per_second > PROGRESS_AFTER
+    root, _ = world
+    capsys.readouterr()
+    assert main(["check", str(_mission(root, {"simulation.settle": 4000.0, "simulation.dt": 0.001}))]) == 0
+    for command in ("check", "run"):
+        _refused(world, [command, _mission(root, {"simulation.settle": 1e9})], capsys, "simulation.settle: must lie in [0, 10000]")
+
+
 def test_a_tiny_band_still_has_test_points_on_the_path():
     # Issue 12: map.band 1e-9 gave NaN metrics on a grid with no point that near the path; the band's
     # test points are now laid along the path itself (designer.mapping.fieldmap.band_points).
