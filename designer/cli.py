@@ -119,7 +119,7 @@ def _table(rows: list[tuple[str, str]]) -> str:
 
 def cmd_check(args) -> int:
     from designer.geometry import RoundedPolyline
-    from designer.pipeline import check_runnable, refusal
+    from designer.pipeline import check_runnable, optimiser_line, refusal
     from designer.planning.feasibility import necessary_bounds, optimiser_bounds
     from designer.planning.peaks import describe_flown
 
@@ -149,6 +149,8 @@ def cmd_check(args) -> int:
     if opt.level > 0:
         print(f"necessary for the optimised design (exit_level fixed: stays counted from V_l): v_max ≥ "
               f"{opt.v_max_capped:.3g} m/s with at most {opt.max_cycles} cycles (Δt_u = {opt.dwell:.4g} s)")
+    if m.design.kind == "optimised" and not problems:
+        print(f"the optimiser's work (checked as run checks it): {optimiser_line(m)}")
     for problem in problems:
         print(f"infeasible: {problem}")
     if problems:

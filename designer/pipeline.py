@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from typing import Callable, Sequence
 
 from designer.mapping.fieldmap import MIN_MEASUREMENTS, FieldMap, InputNoise, check_map, fit_map, input_noise
-from designer.mission.limits import PROGRESS_AFTER, design_work
+from designer.mission.limits import NLP_BYTES_PER_CYCLE, NLP_VARIABLES_PER_CYCLE, PROGRESS_AFTER, design_solves, design_work
 from designer.mission.model import Mission
 from designer.mission.settings import DESIGN_KINDS
 from designer.planning.dwell import Rates, rates
@@ -41,6 +41,15 @@ def optimiser_work(mission: Mission) -> float:
     d = mission.design
     pinned = d.cycles is not None
     return design_work(mission.source, d.cycles if pinned else d.max_cycles, pinned)
+
+
+def optimiser_line(mission: Mission) -> str:
+    """:func:`optimiser_work` for ``designer check``: the NLP's size, its solves, time and memory."""
+    d = mission.design
+    cycles, pinned = (d.cycles, True) if d.cycles is not None else (d.max_cycles, False)
+    return (f"{'design.cycles' if pinned else 'up to design.max_cycles ='} {cycles} cycles × {NLP_VARIABLES_PER_CYCLE} "
+            f"variables, at most {design_solves(cycles, pinned)} solves, at most about {duration(optimiser_work(mission))} "
+            f"on one core, {cycles * NLP_BYTES_PER_CYCLE / 2**20:.0f} MiB")
 
 
 def _design(mission: Mission, kind: str) -> Design:

@@ -215,7 +215,10 @@ def test_a_1000_cycle_search_of_a_perimeter_loop_is_admitted_by_check(world, cap
     path = root / "loop.yaml"
     path.write_text(yaml.safe_dump(data))
     assert main(["check", str(path)]) == 0, capsys.readouterr().err
-    assert ": ok —" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert ": ok —" in out
+    assert ("the optimiser's work (checked as run checks it): up to design.max_cycles = 1000 cycles × 13 variables, "
+            "at most 72 solves, at most about 5.0 h on one core, 500 MiB") in out
 
 
 def test_the_design_estimate_is_said_when_over_ten_seconds(monkeypatch):
