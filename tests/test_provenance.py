@@ -254,6 +254,8 @@ def _paper_block(**changes) -> dict:
     ("unknown kind", "provenance.design_kind: must be one of heuristic, optimised, got 'bogus'"),
     ("no kind", "provenance.design_kind: must be one of heuristic, optimised, got 'None'"),
     ("bad mission", "sensor.sigma: must be > 0"),
+    # the stored mission is at fault, not the file it names: the summary's provenance.mission is named
+    ("bad gps", "/summary.json: provenance.mission: /dev/zero: gps: must be a mapping, got a string"),
 ])
 def test_reproduce_refuses_a_tampered_provenance_in_one_line(tmp_path, capsys, block, needle):
     if block == "unknown kind":
@@ -264,6 +266,9 @@ def test_reproduce_refuses_a_tampered_provenance_in_one_line(tmp_path, capsys, b
     elif block == "bad mission":
         block = _paper_block(mission_file="/dev/zero")
         block["mission"]["sensor"]["sigma"] = -1
+    elif block == "bad gps":
+        block = _paper_block(mission_file="/dev/zero")
+        block["mission"]["gps"] = "x"
     assert main(["reproduce", _summary(tmp_path, block)]) == 2
     err = capsys.readouterr().err
     assert len(err.splitlines()) == 1 and needle in err and "Traceback" not in err, err

@@ -304,4 +304,7 @@ def stored_run(block: Any, where: str, default_name: str) -> tuple[Mission, str]
     source = block.get("mission_file")
     source = source if isinstance(source, str) and source else f"{where}: provenance.mission"
     name = data.get("name", default_name)
-    return parse_mission(data, source=source[:300], name=name if isinstance(name, str) else default_name), kind
+    try:
+        return parse_mission(data, source=source[:300], name=name if isinstance(name, str) else default_name), kind
+    except MissionError as exc:  # the stored mission, not the file it names, is wrong: say where it is
+        raise MissionError(f"{where}: provenance.mission: {exc}") from None
