@@ -17,8 +17,8 @@ from dataclasses import dataclass
 from typing import Callable, Sequence
 
 from designer.mapping.fieldmap import MIN_MEASUREMENTS, FieldMap, InputNoise, check_map, fit_map, input_noise
-from designer.mission.limits import NLP_BYTES_PER_CYCLE, NLP_VARIABLES_PER_CYCLE, PROGRESS_AFTER, design_solves, design_work
-from designer.mission.model import Mission
+from designer.mission.limits import NLP_BYTES_PER_CYCLE, NLP_VARIABLES_PER_CYCLE, PROGRESS_AFTER, WORK, design_solves, design_work
+from designer.mission.model import Mission, MissionError
 from designer.mission.settings import DESIGN_KINDS
 from designer.planning.dwell import Rates, rates
 from designer.planning.heuristic import explain, heuristic_design
@@ -26,7 +26,7 @@ from designer.planning.phases import Design, InfeasibleDesign
 from designer.prove.assessment import Assessment, assess
 from designer.progress import duration, say, stage
 from designer.prove.validation import Check, validate_design, validate_run
-from designer.simulation.loop import Run, checked_steps, sample_times, simulate
+from designer.simulation.loop import Run, checked_steps, sample_times, settle_steps, simulate
 
 
 def optimiser_work(mission: Mission) -> float:
@@ -41,6 +41,23 @@ def optimiser_work(mission: Mission) -> float:
     d = mission.design
     pinned = d.cycles is not None
     return design_work(mission.source, d.cycles if pinned else d.max_cycles, pinned)
+
+
+def settle_work(mission: Mission) -> None:
+    """Refuse, before any design, a run whose settling alone (``simulation.settle / simulation.dt``
+    steps, designer.simulation.loop.settle_steps) is more than one run may simulate (the work
+    table's "run"), as :func:`preflight` would once the design is made.
+
+    Raises
+    ------
+    MissionError
+        Naming the steps, the estimate and the keys to change.
+    """
+    steps, run = settle_steps(mission), WORK["run"]
+    if steps > run.most:  # worded as designer.simulation.loop.checked_steps words it after the design
+        raise MissionError(f"{mission.source}: simulation.dt: {steps} steps to simulate simulation.settle "
+                           f"{mission.simulation.settle:g} s alone, more than designer allows ({run.most:.0f}; about "
+                           f"{duration(steps / run.per_second)} on one core): {run.advice}")
 
 
 def optimiser_line(mission: Mission) -> str:
@@ -131,8 +148,8 @@ def check_runnable(mission: Mission) -> None:
     """What ``designer check`` can know of a run before any: for the heuristic design (made in
     well under a second) the whole :func:`preflight`; for the optimised one, whose design is the
     run's slow part, what needs no design (the map's band and field, its memory at the fewest
-    samples) and the optimiser's own work (:func:`optimiser_work`) — its steps and samples are
-    checked by ``run`` as soon as it is made.
+    samples, the steps of the settling, :func:`settle_work`) and the optimiser's own work
+    (:func:`optimiser_work`) — its steps and samples are checked by ``run`` as soon as it is made.
 
     Raises
     ------
@@ -145,6 +162,7 @@ def check_runnable(mission: Mission) -> None:
             preflight(mission, design)
             return
     else:
+        settle_work(mission)
         optimiser_work(mission)
     check_map(mission, MIN_MEASUREMENTS)
 
@@ -246,6 +264,7 @@ def run_mission(mission: Mission, kind: str | None = None) -> Result:
         timing[stage] = time.perf_counter() - start
         return out
 
+    settle_work(mission)  # known before the design, which may take minutes
     with stage(f"{mission.name}: {kind or mission.design.kind} design"):
         assessment = timed("design", assessed_design, mission, kind)
     design, cert = assessment.design, assessment.certificate

@@ -193,6 +193,10 @@ def test_a_hopeless_disturbance_is_refused_by_check_and_run(world, capsys):
     ({"design.cycles": 100_000}, "design.cycles 100000: an NLP of 100000 cycles × 13 variables needs 48.8 GiB"),
     ({"design.cycles": 10**12}, "design.cycles 1000000000000: an NLP of"),
     ({"design.cycles": 10_000}, "needs 4.9 GiB (designer allows 4 GiB): lower design.cycles"),
+    # the settling alone is more than a run may simulate: known before the design (check said ok)
+    ({"simulation.settle": 9000.0, "simulation.dt": 1e-4},
+     "simulation.dt: 90000001 steps to simulate simulation.settle 9000 s alone, more than designer allows (5000000; "
+     "about 4.2 h on one core): raise simulation.dt or lower simulation.settle"),
 ])
 def test_the_optimisers_work_is_refused_by_check_and_run_before_any_nlp(world, capsys, monkeypatch, overrides, needle):
     # Issue 22, "work without end": a pinned count of 10⁵ cycles used to be built and solved; it is
