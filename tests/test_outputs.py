@@ -381,7 +381,7 @@ def test_a_folder_saved_in_the_place_of_a_kept_file_during_the_swap_is_kept_besi
 # --------------------------------------------------------------------------- a full disk (issue 22)
 
 
-@pytest.mark.parametrize("code", ["ENOSPC", "EDQUOT"])
+@pytest.mark.parametrize("code", ["ENOSPC", "EDQUOT", "EFBIG"])  # EFBIG: `ulimit -f` exited 3 (issue 22 replay)
 def test_a_full_disk_is_bad_output_and_leaves_nothing_behind(result, code):
     import errno
 
@@ -391,7 +391,8 @@ def test_a_full_disk_is_bad_output_and_leaves_nothing_behind(result, code):
         (folder / "summary.json").write_text("half")
         raise OSError(getattr(errno, code), os.strerror(getattr(errno, code)), str(folder / "run.npz"))
 
-    with pytest.raises(OutputError, match=rf"paper: no space left on the device \({code}\); nothing was changed"):
+    what = "a file outgrew the largest size allowed" if code == "EFBIG" else "no space left on the device"
+    with pytest.raises(OutputError, match=rf"paper: {what} \({code}\); nothing was changed"):
         outputs.replace(Destination(result), full)
     assert _tree(result) == before and sorted(p.name for p in result.parent.iterdir()) == ["paper"]
     with pytest.raises(OSError, match="Permission denied"):  # other errors are not disguised

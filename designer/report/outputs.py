@@ -38,8 +38,9 @@ from designer.report.ownership import (
 
 #: The error log the command line writes into the output folder on an internal error.
 ERROR_LOG = "designer-error.log"
-#: The errors of a full disk or quota: bad output, not designer's fault (exit code 2).
-NO_SPACE = frozenset({errno.ENOSPC, errno.EDQUOT})
+#: The errors of a full disk or quota, or of a file past the largest size allowed (``ulimit -f``, the
+#: file system's): bad output, not designer's fault (exit code 2).
+NO_SPACE = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG})
 #: Passes over the old version after the exchange, moving across what was saved into it meanwhile;
 #: the last passes find nothing (a save that found the old folder before the exchange ends in µs).
 SETTLE_PASSES, SETTLE_PAUSE = 3, 0.002
@@ -69,8 +70,9 @@ def _step(name: str) -> None:
 
 
 def no_space(path, exc: OSError) -> OutputError:
-    """The one-line refusal of a write that found the disk or the quota full."""
-    return OutputError(f"{path}: no space left on the device ({errno.errorcode.get(exc.errno, exc.errno)}); "
+    """The one-line refusal of a write that found the disk or the quota full, or a file's size limit."""
+    what = "a file outgrew the largest size allowed" if exc.errno == errno.EFBIG else "no space left on the device"
+    return OutputError(f"{path}: {what} ({errno.errorcode.get(exc.errno, exc.errno)}); "
                        "nothing was changed; free some space or give another --out")
 
 
