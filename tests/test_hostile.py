@@ -192,6 +192,84 @@ def test_a_hopeless_disturbance_is_refused_by_check_and_run(world, capsys):
     _refused(world, ["run", bad], capsys, "the heuristic design needs")
 
 
+@pytest.mark.parametrize("overrides, needle", [
+    ({"design.cycles": 100_000}, "design.cycles 100000: an NLP of 100000 cycles × 13 variables needs 48.8 GiB"),
+    ({"design.cycles": 10**12}, "design.cycles 1000000000000: an NLP of"),
+    ({"design.cycles": 10_000}, "needs 4.9 GiB (designer allows 4 GiB): lower design.cycles"),
+    # the settling alone is more than a run may simulate: known before the design (check said ok)
+    ({"simulation.settle": 9000.0, "simulation.dt": 1e-4},
+     "simulation.dt: 90000001 steps to simulate simulation.settle 9000 s alone, more than designer allows (5000000; "
+     "about 4.2 h on one core): raise simulation.dt or lower simulation.settle"),
+])
+def test_the_optimisers_work_is_refused_by_check_and_run_before_any_nlp(world, capsys, monkeypatch, overrides, needle):
+    # Issue 22, "work without end": a pinned count of 10⁵ cycles used to be built and solved; it is
+    # now estimated (designer.mission.limits.design_work) and refused by both, before any NLP.
+    from designer.planning.optimise import search
+
+    monkeypatch.setattr(search, "solve", lambda *a, **k: pytest.fail("an NLP was solved"))
+    root, _ = world
+    bad = _mission(root, {**overrides, "design.kind": "optimised"})
+    for command in ("check", "run"):
+        _refused(world, [command, bad], capsys, needle)
+
+
+def test_a_1000_cycle_search_of_a_perimeter_loop_is_admitted_by_check(world, capsys):
+    # The 942 m perimeter loop with its search up to the most cycles designer allows: check says ok
+    # (its design work, at most 72 solves of 1000 cycles, is within the work table).
+    root, _ = world
+    data = yaml.safe_load((ROOT / "problems" / "perimeter_loop.yaml").read_text())
+    data["design"]["max_cycles"] = 1000
+    path = root / "loop.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert main(["check", str(path)]) == 0, capsys.readouterr().err
+    out = capsys.readouterr().out
+    assert ": ok —" in out
+    assert ("the optimiser's work (checked as run checks it): up to design.max_cycles = 1000 cycles × 13 variables, "
+            "at most 72 solves, at most about 5.0 h on one core, 500 MiB") in out
+
+
+def test_the_design_estimate_is_said_when_over_ten_seconds(monkeypatch):
+    from types import SimpleNamespace
+
+    from designer.mission.limits import PROGRESS_AFTER
+    from designer.planning import optimise
+    from factories import mission
+
+    said, made = [], SimpleNamespace(certified=False)
+    monkeypatch.setattr(pipeline, "say", said.append)
+    monkeypatch.setattr(optimise, "optimised_design", lambda m: made)
+    monkeypatch.setattr(pipeline, "assess", lambda m, d, certify_any=False: SimpleNamespace(design=d))
+    m = mission(design__kind="optimised", design__max_cycles=1000)
+    assert pipeline.optimiser_work(m) > PROGRESS_AFTER
+    assert pipeline.make_design(m) is made
+    assert said == ["  optimised design: up to 1000 cycles, at most about 5.0 h on one core (estimated)"]
+    said.clear()
+    pipeline.make_design(mission(design__kind="optimised", design__cycles=2))
+    assert said == []  # 8 solves of 2 cycles: a few seconds, nothing said
+
+
+def test_a_long_settle_is_admitted_with_its_meter_and_an_absurd_one_refused(world, capsys):
+    # Issue 22: simulation.settle 4000 at the paper's 1 ms step is 4.0e6 plant steps (within the
+    # 5e6 of the work table): check admits it, and the run's meter shows the time left, as its
+    # estimate (about 11 min on one core) is over PROGRESS_AFTER. 1e9 is refused by check and run.
+    from designer.mission.limits import PROGRESS_AFTER, WORK
+    from designer.planning.heuristic import heuristic_design
+    from designer.progress import Meter
+    from designer.simulation.loop import checked_steps
+    from factories import mission
+
+    m = mission(simulation__settle=4000.0)
+    steps = checked_steps(m, heuristic_design(m))
+    assert steps == int(np.ceil((heuristic_design(m).mission_time + 4000.0) / 1e-3))
+    assert Meter("simulation", steps, "steps", steps / WORK["run"].per_second).on
+    assert steps / WORK["run"].per_second > PROGRESS_AFTER
+    root, _ = world
+    capsys.readouterr()
+    assert main(["check", str(_mission(root, {"simulation.settle": 4000.0, "simulation.dt": 0.001}))]) == 0
+    for command in ("check", "run"):
+        _refused(world, [command, _mission(root, {"simulation.settle": 1e9})], capsys, "simulation.settle: must lie in [0, 10000]")
+
+
 def test_a_tiny_band_still_has_test_points_on_the_path():
     # Issue 12: map.band 1e-9 gave NaN metrics on a grid with no point that near the path; the band's
     # test points are now laid along the path itself (designer.mapping.fieldmap.band_points).
