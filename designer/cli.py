@@ -160,6 +160,7 @@ def cmd_check(args) -> int:
 
 
 def cmd_run(args) -> int:
+    from designer.mapping.prediction import summary_line
     from designer.pipeline import run_mission
     from designer.planning.peaks import describe_flown, describe_peaks
     from designer.report.files import RUN_FILES, write_results
@@ -183,20 +184,13 @@ def cmd_run(args) -> int:
         ("simulation", f"max V/V_u {v['max_V_ratio']:.3f}, {v['dwell_violations']} dwell violations, {v['gps_flickers']} GPS flickers"),
         ("map", f"{mp['measurements']} samples; nRMSE grid/band: "
                 + ", ".join(f"{k} {mp[k]['nrmse']:.3f}/{mp[k]['nrmse_band']:.3f}" for k in mp if isinstance(mp[k], dict))),
-        ("prediction", _prediction_row(s["prediction"])),  # a label no wider than "validation": the table keeps its width
+        ("prediction", summary_line(s["prediction"])),  # a label no wider than "validation": the table keeps its width
         ("validation", "PASSED" if v["passed"] else "FAILED: " + ", ".join(v["failed"])),
         ("time", ", ".join(f"{k} {t:.2f} s" for k, t in s["timing"].items())),
         ("results", str(out)),
     ]
     print(_table(rows))
     return EXIT_OK if v["passed"] else EXIT_FAILED
-
-
-def _prediction_row(p: dict) -> str:
-    """The run table's line of the design's map predicted before flight (summary.json's ``prediction``)."""
-    source = "map.prior" if p["source"] == "prior" else "no map.prior: hyperparameters fitted on this run's map"
-    return (f"posterior std before flight, domain mean {p['mean_std']:.3g} / max {p['max_std']:.3g}, "
-            f"band mean {p['mean_std_band']:.3g} / max {p['max_std_band']:.3g} ({p['samples']} planned samples; {source})")
 
 
 def cmd_validate(args) -> int:

@@ -150,3 +150,11 @@ def run_hyperparameters(mission: Mission, fmap: FieldMap) -> tuple[Hyperparamete
         return mission.map.prior.as_hyperparameters(), "prior"
     model = fmap.models.get("noisy_input", fmap.models["estimated_positions"])
     return model.gp.hyperparameters_, "fitted"
+
+
+def summary_line(p: dict) -> str:
+    """The run table's line of the design's map predicted before flight, from summary.json's
+    ``prediction`` (:meth:`Prediction.to_dict`)."""
+    source = "map.prior" if p["source"] == "prior" else "no map.prior: hyperparameters fitted on this run's map"
+    return (f"posterior std before flight, domain mean {p['mean_std']:.3g} / max {p['max_std']:.3g}, "
+            f"band mean {p['mean_std_band']:.3g} / max {p['max_std_band']:.3g} ({p['samples']} planned samples; {source})")
