@@ -316,6 +316,11 @@ MUTANTS = [
 #: In lagtrack, dropping the unstored tail ``g_tail`` (from the convolution or the envelope), or ``q`` for
 #: ``q/(1 − q)`` in it, is equivalent
 #: for the same reason: the powers are stored until ``‖Φ^N‖ ≤ TAIL``, so the tail is 1e-9 of the sums.
+#: In heldpass, the filter's guard ``up >= 1 and push >= 0`` and the max with the start in _uncertain_run are
+#: equivalent: without GPS r̄1 never falls (each step takes the max with its start), and the iterates of
+#: q ↦ q·up + push are monotone, so the first start's max gives the same sequence. The stretch's entry bound
+#: taken at the step (r1[k]) for the period's max survives: they differ only when a certain stretch starts
+#: again within one control period of the last one's end, which no test mission does (a known gap).
 #: In write_error_log, ``exists`` for ``lexists`` (a dangling link taken as free): equivalent since
 #: replace() fails on the link itself (its temporary marker cannot be written through it), leaving it.
 

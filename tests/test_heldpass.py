@@ -60,6 +60,7 @@ CASES = [
     dict(simulation__control_rate=100.0, dwell__bound="paper"),
     dict(simulation__control_rate=50.0, design__certificate="worst_case", gps__radius=50.0, path__radius=60.0),
     dict(simulation__control_rate=200.0, gps__radius=50.0, path__radius=60.0, initial__x=[0.2, 0.3, math.pi / 6]),
+    dict(simulation__control_rate=200.0, dynamics__A=-0.5),  # a stable plant: the growth law shrinks (e^{grow·h} < 1)
 ]
 
 
