@@ -11,7 +11,8 @@ by IPOPT through CasADi. The modules, in the order a design is made:
     bounds       the necessary bounds (least cycle count) and the hopeless missions
     stall        the stall test that ends a solve whose objective has stopped moving
     solve        one IPOPT solve (elastic where the arcs are free), its options and progress lines
-    search       the cycle-count search, the coverage of a pinned count, and the phase table of the best solve
+    search       the solves of one design, the coverage of a pinned count, and the phase table of the best solve
+    countsearch  the search over cycle counts (least covering, steps up, bisection, neighbours)
 
 The exit level ``V̄`` at the end of A follows ``mission.design.exit_level``:
 

@@ -1,0 +1,67 @@
+"""The count search (designer.planning.optimise.countsearch) on a stand-in for the solves: counts
+whose mission times and coverage are given, its answer against the brute-force best count."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import pytest
+
+from designer.planning.optimise.countsearch import least_covering, search_counts
+
+
+class Counts:
+    """The solves of a search as a table: ``times[N]`` (s) for a count that covers the path, and
+    ``per_cycle`` m covered per cycle by a count that does not (below ``least``). Records the counts asked."""
+
+    def __init__(self, times: dict[int, float], least: int, per_cycle: float, length: float = 10.0,
+                 fails: frozenset = frozenset()):
+        self.times, self.least, self.per_cycle, self.fails = times, least, per_cycle, fails
+        self.mission = SimpleNamespace(path=SimpleNamespace(length=length))
+        self.best, self.coverage, self.asked = {}, {}, []
+
+    def count(self, N: int):
+        self.asked.append(N)
+        if N not in self.best:
+            t = self.times.get(N, math.inf) if N >= self.least else math.inf
+            if N < self.least and N not in self.fails:
+                self.coverage[N] = N * self.per_cycle
+            self.best[N] = SimpleNamespace(cycles=N, mission_time=t) if math.isfinite(t) else None
+        return self.best[N]
+
+    def time(self, N: int) -> float:
+        a = self.count(N)
+        return a.mission_time if a is not None else math.inf
+
+    def held(self, a):
+        return a
+
+
+@pytest.mark.parametrize("optimum", [4, 5, 9, 17, 30])
+def test_the_search_finds_the_best_count_of_a_valley(optimum):
+    # Mission times convex in the count (fewer cycles: longer arcs, more cycles: more round trips).
+    times = {n: (n - optimum) ** 2 + 50.0 for n in range(4, 41)}
+    search = Counts(times, least=4, per_cycle=2.4)
+    assert search_counts(search, 1, 40) == optimum == min(times, key=times.get)
+
+
+def test_the_least_covering_count_follows_the_coverage_per_cycle():
+    # One cycle covers 0.7 m of 10 m: from count 1 the next tried is ceil(1 · 10 / 0.7) capped at 2 · 1,
+    # so the counts double up to 16, and the gap to 8 (the last short one) is bisected down to 15.
+    search = Counts({n: 100.0 - n for n in range(15, 41)}, least=15, per_cycle=0.7)
+    assert least_covering(search, 1, 40) == 15
+    assert search.asked[:5] == [1, 2, 4, 8, 15]
+
+
+def test_no_covering_count_up_to_the_limit_is_none():
+    search = Counts({}, least=50, per_cycle=0.1)
+    assert search_counts(search, 1, 40) is None
+    assert max(search.asked) == 40
+
+
+def test_a_count_below_the_least_that_fails_is_stepped_over():
+    # 1 fails to converge (no coverage to go by): the steps double from it, 2 comes out short.
+    search = Counts({n: 30.0 - n for n in range(6, 13)}, least=6, per_cycle=1.0, fails=frozenset({1}))
+    assert least_covering(search, 1, 12) == 6
+    assert search.asked[:3] == [1, 2, 4]
