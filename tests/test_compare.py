@@ -225,11 +225,12 @@ def test_the_search_stops_after_its_hopeless_speeds_and_states_the_bracket(paper
     assert len({*failed}) == 3  # three speeds without a design, then it stops (1e-4 was far off)
     assert 10.0 not in [v for v, *_ in calls]  # the mission's own speed: known feasible from its design
     # Each speed first asks the count of the last feasible design (3 cycles, from that design),
-    # then, short there, the largest count; every solve capped at PROBE_ITERATIONS iterations.
+    # then, short there (60 % covered), the count its coverage per cycle asks for (5), then the
+    # largest count; every solve capped at PROBE_ITERATIONS iterations.
     assert calls[0] == (calls[0][0], 3, 3, compare.PROBE_ITERATIONS)
     assert all(it == compare.PROBE_ITERATIONS for *_, it in calls)
     shorts = [c for c in calls if c[0] < 3.5]
-    assert [c[1] for c in shorts] == [3, 20] * 3
+    assert [c[1] for c in shorts] == [3, 5, 20] * 3
     assert b.probes == len({v for v, *_ in calls}) and b.warm == sum(1 for _, n, w, _ in calls if w == n)
 
 
@@ -273,3 +274,30 @@ def test_the_speeds_doubled_to_a_feasible_one_start_the_bracket_without_counting
     assert 3.5 <= b.feasible < 4.0 and 3.08 < b.infeasible < 3.5
     inside = {v for v, *_ in calls if v < 3.5} - set(doubled)
     assert 1 <= len(inside) <= 2 and (b.hopeless or b.feasible - b.infeasible <= 1e-4 * b.feasible)
+
+
+def test_the_count_a_short_solve_asks_for_is_its_coverage_per_cycle_scaled_to_the_path():
+    from designer.campaign.compare import more_cycles
+
+    assert more_cycles(3, 6.0, 10.0) == 5  # 2 m per cycle: 5 cycles for 10 m
+    assert more_cycles(3, 7.5, 10.0) == 4  # 2.5 m per cycle: exactly 4 (no rounding up past it)
+    assert more_cycles(3, 9.99, 10.0) == 4  # never the same count again
+    assert more_cycles(4, 0.0, 10.0) > 10**9  # nothing covered: no count is asked for but the largest
+
+
+def test_a_speed_whose_short_count_asks_for_a_few_more_cycles_never_solves_the_largest(paper, monkeypatch):
+    # Below 3.5 m/s every count of 5 cycles or more covers the path; 3 cycles cover 60 % of it.
+    import designer.campaign.compare as compare
+
+    calls = []
+
+    def coverage(m, count, warm=None):
+        calls.append((m.design.v_max, count))
+        covers = count >= 5 or m.design.v_max >= 3.5
+        return (_Fake(count), m.path.length) if covers else (None, 0.6 * m.path.length)
+
+    monkeypatch.setattr(compare, "coverage", coverage)
+    step = compare._Speeds(paper, "optimised", 20)
+    step.warm = _Fake(3)
+    assert step(3.0)
+    assert calls == [(3.0, 3), (3.0, 5)] and step.warm.cycles == 5

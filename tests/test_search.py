@@ -269,3 +269,45 @@ def test_coverage_answers_a_hop_with_the_count_below():
     design, covered = coverage(m, 6)
     assert covered == m.path.length and design.cycles == 4
     assert min(ph.arc_length for ph in design.phases if ph.kind == "U2") >= MIN_ARC
+
+
+def test_a_question_of_feasibility_solves_each_start_once():
+    # mower_20x10 is a polyline: a design's solves move arc ends across its vertices and solve again
+    # (solve.solve); coverage's question is answered by its first feasible solve (solve.solve_from).
+    import designer.planning.optimise.search as search
+
+    m = load_mission(MISSIONS / "mower_20x10.yaml")
+    rounds = []
+    real = search.solve
+    search_solve = lambda *a, **k: rounds.append(a[2].source) or real(*a, **k)  # noqa: E731
+    try:
+        search.solve = search_solve
+        design, covered = coverage(m, 6)
+    finally:
+        search.solve = real
+    assert rounds == [] and covered == m.path.length and design.feasible
+
+
+def test_a_large_count_from_its_given_design_asks_that_start_only(monkeypatch):
+    # Above SECOND_OPINION_CYCLES cycles, a count that fails from the design it was given is not
+    # tried from a constructed start too (a certified one of 100 cycles takes seconds to build).
+    import designer.planning.optimise.search as search
+
+    m = loop(9.0, design__max_cycles=40)
+    n = search.SECOND_OPINION_CYCLES + 2
+    given = optimised_design(m, cycles=n, quiet_progress=True)
+    starts = []
+    real = search.solve_from
+
+    def failing(*args, **kwargs):
+        a = real(*args, **kwargs)
+        starts.append(a.start)
+        a.success, a.status = False, "Injected_Failure"
+        return a
+
+    monkeypatch.setattr(search, "solve_from", failing)
+    assert coverage(m.replace("design.v_max", 0.9 * m.design.v_max), n, given) == (None, 0.0)
+    assert starts == ["given design"]
+    starts.clear()
+    assert coverage(m, n) == (None, 0.0)  # without a given design, the cold start is its first
+    assert starts and "given design" not in starts

@@ -43,10 +43,11 @@ HOPELESS_PROBES = 3
 
 #: IPOPT's iteration limit for the solves of a least-v_max search (unless the mission sets its own):
 #: a speed whose solve has not covered the path by then counts as one without a design. Near the
-#: edge a start from the neighbouring speed's design converges in tens of iterations; the solves that
-#: wander to IPOPT's 400 are those of speeds far below the last feasible one (the 100 cycles of
-#: problems/paper.yaml at 2.25 m/s from the design of 2.37 m/s: 379 iterations, to come out short).
-PROBE_ITERATIONS = 200
+#: edge a start from the neighbouring speed's design converges in tens of iterations (at most 69 in
+#: the comparison of problems/paper.yaml, 100 cycles); the solves that wander past 100 are those of
+#: speeds without a design (its 100 cycles at 2.25 m/s from the design of 2.37 m/s: 200 iterations,
+#: then 114 from a constructed start, both without a feasible point, each ~40 ms an iteration).
+PROBE_ITERATIONS = 100
 
 #: The heuristic's tolerance in :func:`compare`: its speeds need no solve, so its bracket is narrowed further.
 HEURISTIC_TOL = 1e-3
@@ -118,8 +119,12 @@ def least_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, tol: floa
     that speed covers: the next speed is where the line through the two fastest short speeds
     reaches the path's length (or, from one, where its coverage scaled with the speed would),
     probed just above or below so the bracket closes around it; a bisection step wherever that
-    falls outside the bracket. Each solve starts from the design of the nearest feasible speed above
-    (slowed to the new v_max). Prints one progress line per step (designer.progress).
+    falls outside the bracket. A speed is asked first at the count of the last feasible design,
+    then (when that count comes out short) at the count its coverage per cycle asks for, and only
+    then at ``max_cycles`` (a long solve); a feasible design of fewer cycles answers "≤
+    max_cycles" too. Each solve starts from the design of the nearest feasible speed above (slowed
+    to the new v_max) when it has the count asked. Prints one progress line per step
+    (designer.progress).
 
     Raises
     ------
@@ -166,6 +171,14 @@ def least_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, tol: floa
     return bracket
 
 
+def more_cycles(cycles: int, covered: float, length: float) -> int:
+    """The count that would cover the path of ``length`` m at the coverage per cycle of ``cycles``
+    cycles that covered ``covered`` m (one more cycle at least; a large number when none covered)."""
+    if not covered > 0.0:
+        return 2**62
+    return max(cycles + 1, math.ceil(cycles * length / covered - 1e-9))
+
+
 class _Speeds:
     """The feasibility test of one speed for :func:`least_v_max`, with what it learnt: the
     coverage of each short speed, the last covering design (the next solve's start), and counts."""
@@ -190,7 +203,14 @@ class _Speeds:
             if self.warm is not None and self.warm.cycles < self.max_cycles:
                 # The count the last feasible speed used (fewer cycles once its degenerate ones were
                 # dropped): a design of it is one of ≤ max_cycles, and its solve, from that design, is small.
-                design, _ = self._cover(m, self.warm.cycles)
+                k = self.warm.cycles
+                design, covered = self._cover(m, k)
+                # When it comes out short, the count its coverage per cycle asks for: often enough,
+                # and small beside max_cycles (when the bounds rule k out, max_cycles is asked at once:
+                # its designs, slowed, are feasible starts far down, where a small count's are not).
+                n = more_cycles(k, covered, self.mission.path.length)
+                if design is None and n < self.max_cycles:
+                    design, _ = self._cover(m, n)
             if design is None:
                 design, covered = self._cover(m, self.max_cycles)
                 if design is None and covered > 0.0:

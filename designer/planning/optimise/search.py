@@ -38,7 +38,7 @@ from designer.planning.optimise.degenerate import degenerate_cycles, rebuilt, wh
 from designer.planning.optimise.guesses import Start, constructed, from_design, resampled, truncated
 from designer.planning.optimise.hold import Allowance, allowance, e2_from_reference
 from designer.planning.optimise.plan import Plan, plan
-from designer.planning.optimise.solve import Attempt, solve
+from designer.planning.optimise.solve import Attempt, solve, solve_from
 from designer.planning.optimise.table import candidate_rows, phase_table
 from designer.planning.phases import PEAK_RATE, Design, InfeasibleDesign, as_point
 from designer.progress import quiet, say
@@ -137,7 +137,11 @@ class _Search:
         own = dict(mission.design.solver_options)  # the mission's own options win over a retry's
         hold = self.hold if mission is self.mission else allowance(mission)
         options = {**{k: v for k, v in (retry or {}).items() if k not in own}, **(self.options or {})}
-        tried = solve(mission, geo, start, hold, options, elastic=True, first_feasible=self.first_feasible)
+        if self.first_feasible:  # its first feasible solve answers a question of feasibility; moving the
+            # arc ends across the path's vertices (solve.solve's rounds) would only make it faster
+            tried = [solve_from(mission, geo, start, hold, options, elastic=True, first_feasible=True)]
+        else:
+            tried = solve(mission, geo, start, hold, options, elastic=True)
         if geo.cycles in self.fail_at and mission is self.mission:
             for a in tried:
                 a.success, a.status = False, "Injected_Failure"
@@ -183,7 +187,9 @@ class _Search:
         near = self._nearest(N)
         if near is not None:
             starts.append((lambda: resampled(near.as_start(""), geo, m.path.length, f"from {near.cycles} cycles"), None))
-        starts.append((cold, None))
+        if not (starts and self.first_feasible and N > SECOND_OPINION_CYCLES):  # a large question of feasibility
+            # asks its first start of N cycles only (each is a long solve, and its answer is "at most")
+            starts.append((cold, None))
         if N <= SECOND_OPINION_CYCLES and heuristic is not None:
             starts.append((lambda: self._constructed(m, geo), None))  # the second opinion of a small count
         if not self.first_feasible or N <= SECOND_OPINION_CYCLES:  # a large question of feasibility stops here
@@ -326,7 +332,9 @@ def coverage(mission: Mission, cycles: int, warm: Design | None = None) -> tuple
     that a solve stops at its first iterate that keeps every row and the hold's allowance is not
     raised (that only changes which design is returned, never whether one is); above
     :data:`SECOND_OPINION_CYCLES` cycles, a solve that comes out short is final too, and only the
-    given, the nearest and the cold start are tried. A covering solve with a degenerate cycle
+    first of the given, the nearest and the cold start is tried. Each start is solved once: its arc
+    ends are not moved across the path's vertices (designer.planning.optimise.solve.solve), which
+    only makes a feasible solve faster. A covering solve with a degenerate cycle
     answers through the count below, solved from its other cycles (the question is "at most").
 
     Returns
