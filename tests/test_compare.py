@@ -193,7 +193,7 @@ def _edge_at(edge: float, calls: list, cycles: int = 20):
     """designer.planning.optimise.coverage of a mission whose every count covers the path from
     ``edge`` m/s up (covering 60 % of it below), recording (v_max, count, warm's count, max_iter)."""
 
-    def coverage(m, count, warm=None):
+    def coverage(m, count, warm=None, first_only=False):
         calls.append((m.design.v_max, count, None if warm is None else warm.cycles, dict(m.design.solver_options).get("max_iter")))
         return (_Fake(count), m.path.length) if m.design.v_max >= edge else (None, 0.6 * m.path.length)
 
@@ -291,8 +291,8 @@ def test_a_speed_whose_short_count_asks_for_a_few_more_cycles_never_solves_the_l
 
     calls = []
 
-    def coverage(m, count, warm=None):
-        calls.append((m.design.v_max, count))
+    def coverage(m, count, warm=None, first_only=False):
+        calls.append((m.design.v_max, count, first_only))
         covers = count >= 5 or m.design.v_max >= 3.5
         return (_Fake(count), m.path.length) if covers else (None, 0.6 * m.path.length)
 
@@ -300,4 +300,4 @@ def test_a_speed_whose_short_count_asks_for_a_few_more_cycles_never_solves_the_l
     step = compare._Speeds(paper, "optimised", 20)
     step.warm = _Fake(3)
     assert step(3.0)
-    assert calls == [(3.0, 3), (3.0, 5)] and step.warm.cycles == 5
+    assert calls == [(3.0, 3, True), (3.0, 5, False)] and step.warm.cycles == 5  # 3 from its design only

@@ -311,3 +311,28 @@ def test_a_large_count_from_its_given_design_asks_that_start_only(monkeypatch):
     starts.clear()
     assert coverage(m, n) == (None, 0.0)  # without a given design, the cold start is its first
     assert starts and "given design" not in starts
+
+
+def test_first_only_asks_a_small_count_from_its_given_design_only(monkeypatch):
+    # A small count is otherwise tried from every start (a second opinion); first_only asks the given design.
+    import designer.planning.optimise.search as search
+
+    m = loop(9.0, design__max_cycles=40)
+    n = search.SECOND_OPINION_CYCLES
+    given = optimised_design(m, cycles=n, quiet_progress=True)
+    starts = []
+    real = search.solve_from
+
+    def failing(*args, **kwargs):
+        a = real(*args, **kwargs)
+        starts.append(a.start)
+        a.success, a.status = False, "Injected_Failure"
+        return a
+
+    monkeypatch.setattr(search, "solve_from", failing)
+    slower = m.replace("design.v_max", 0.9 * m.design.v_max)
+    assert coverage(slower, n, given, first_only=True) == (None, 0.0)
+    assert starts == ["given design"]
+    starts.clear()
+    assert coverage(slower, n, given) == (None, 0.0)
+    assert starts[0] == "given design" and len(starts) > 1

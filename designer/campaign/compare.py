@@ -204,7 +204,7 @@ class _Speeds:
                 # The count the last feasible speed used (fewer cycles once its degenerate ones were
                 # dropped): a design of it is one of ≤ max_cycles, and its solve, from that design, is small.
                 k = self.warm.cycles
-                design, covered = self._cover(m, k)
+                design, covered = self._cover(m, k, first_only=True)  # from the design of k only: a "no" goes on up
                 # When it comes out short, the count its coverage per cycle asks for: often enough,
                 # and small beside max_cycles (when the bounds rule k out, max_cycles is asked at once:
                 # its designs, slowed, are feasible starts far down, where a small count's are not).
@@ -223,11 +223,11 @@ class _Speeds:
             + (f" (covers {self.short[v]:.6g} of {self.mission.path.length:.6g} m)" if v in self.short else ""))
         return ok
 
-    def _cover(self, m: Mission, cycles: int) -> tuple[Design | None, float]:
+    def _cover(self, m: Mission, cycles: int, first_only: bool = False) -> tuple[Design | None, float]:
         """designer.planning.optimise.coverage of ``cycles`` at ``m``'s speed, from the last feasible design."""
         self.warm_starts += self.warm is not None and self.warm.cycles == cycles  # the start coverage takes first
         try:
-            design, covered = coverage(m, cycles, self.warm)
+            design, covered = coverage(m, cycles, self.warm, first_only=first_only)
         except InfeasibleDesign:
             return None, 0.0
         return (design, covered) if design is not None and design.feasible else (None, covered)

@@ -64,8 +64,9 @@ class _Search:
     """The solves of one design: every attempt per count, and the best per count."""
 
     def __init__(self, mission: Mission, solver_options: dict | None, fail_at: frozenset = frozenset(),
-                 warm: Design | None = None, first_feasible: bool = False):
+                 warm: Design | None = None, first_feasible: bool = False, first_only: bool = False):
         self.mission = mission
+        self.first_only = first_only  # each count is asked from its first start only (see coverage)
         self.first_feasible = first_feasible  # a question of feasibility (see coverage): solves stop at their
         # first feasible iterate, and a count gets only its first starts
         self.options = solver_options
@@ -199,6 +200,8 @@ class _Search:
             starts.append((cold, RETRY_OPTIONS))
             if d.certified or d.exit_level != "fixed":
                 starts.append((lambda: self._paper_start(geo), None))
+        if self.first_only:
+            starts = starts[:1]
         result, shorts = None, 0
         for make, retry in starts:
             start = make()
@@ -325,7 +328,8 @@ def optimised_design(mission: Mission, cycles: int | None = None, *, solver_opti
     return _design_from(mission, best, search, bounds.least_cycles)
 
 
-def coverage(mission: Mission, cycles: int, warm: Design | None = None) -> tuple[Design | None, float]:
+def coverage(mission: Mission, cycles: int, warm: Design | None = None, *,
+             first_only: bool = False) -> tuple[Design | None, float]:
     """Whether ``cycles`` cycles can cover the mission's path, and how much of it they cover.
 
     The count is solved as :func:`optimised_design` solves it pinned, from ``warm`` first, except
@@ -336,6 +340,9 @@ def coverage(mission: Mission, cycles: int, warm: Design | None = None) -> tuple
     ends are not moved across the path's vertices (designer.planning.optimise.solve.solve), which
     only makes a feasible solve faster. A covering solve with a degenerate cycle
     answers through the count below, solved from its other cycles (the question is "at most").
+    ``first_only``: every count is asked from its first start only (``warm`` when it has the
+    count, the rebuilt start of a count below a degenerate solve), at any count: a quick question
+    whose "no" may be wrong (designer.campaign.compare asks the last feasible speed's count so).
 
     Returns
     -------
@@ -349,7 +356,7 @@ def coverage(mission: Mission, cycles: int, warm: Design | None = None) -> tuple
     """
     bounds = necessary_bounds(mission)
     raise_if_hopeless(mission, bounds, cycles)
-    search = _Search(mission, None, warm=warm, first_feasible=True)
+    search = _Search(mission, None, warm=warm, first_feasible=True, first_only=first_only)
     a = search.count(cycles, thorough=cycles <= SECOND_OPINION_CYCLES)
     while a is None and search.rebuilt:  # each rebuilt count is below the one solved before it
         a = search.count(max(search.rebuilt))
