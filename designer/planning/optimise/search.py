@@ -33,11 +33,12 @@ from designer.geometry import union_members
 from designer.mission.model import Mission
 from designer.planning.heuristic import heuristic_design
 from designer.planning.optimise.bounds import necessary_bounds, raise_if_hopeless
+from designer.planning.optimise.countsearch import search_counts
 from designer.planning.optimise.degenerate import degenerate_cycles, rebuilt, why_not
 from designer.planning.optimise.guesses import Start, constructed, from_design, resampled, truncated
 from designer.planning.optimise.hold import Allowance, allowance, e2_from_reference
 from designer.planning.optimise.plan import Plan, plan
-from designer.planning.optimise.solve import Attempt, solve
+from designer.planning.optimise.solve import Attempt, solve, solve_from
 from designer.planning.optimise.table import candidate_rows, phase_table
 from designer.planning.phases import PEAK_RATE, Design, InfeasibleDesign, as_point
 from designer.progress import quiet, say
@@ -63,8 +64,9 @@ class _Search:
     """The solves of one design: every attempt per count, and the best per count."""
 
     def __init__(self, mission: Mission, solver_options: dict | None, fail_at: frozenset = frozenset(),
-                 warm: Design | None = None, first_feasible: bool = False):
+                 warm: Design | None = None, first_feasible: bool = False, first_only: bool = False):
         self.mission = mission
+        self.first_only = first_only  # each count is asked from its first start only (see coverage)
         self.first_feasible = first_feasible  # a question of feasibility (see coverage): solves stop at their
         # first feasible iterate, and a count gets only its first starts
         self.options = solver_options
@@ -136,7 +138,11 @@ class _Search:
         own = dict(mission.design.solver_options)  # the mission's own options win over a retry's
         hold = self.hold if mission is self.mission else allowance(mission)
         options = {**{k: v for k, v in (retry or {}).items() if k not in own}, **(self.options or {})}
-        tried = solve(mission, geo, start, hold, options, elastic=True, first_feasible=self.first_feasible)
+        if self.first_feasible:  # its first feasible solve answers a question of feasibility; moving the
+            # arc ends across the path's vertices (solve.solve's rounds) would only make it faster
+            tried = [solve_from(mission, geo, start, hold, options, elastic=True, first_feasible=True)]
+        else:
+            tried = solve(mission, geo, start, hold, options, elastic=True)
         if geo.cycles in self.fail_at and mission is self.mission:
             for a in tried:
                 a.success, a.status = False, "Injected_Failure"
@@ -182,7 +188,9 @@ class _Search:
         near = self._nearest(N)
         if near is not None:
             starts.append((lambda: resampled(near.as_start(""), geo, m.path.length, f"from {near.cycles} cycles"), None))
-        starts.append((cold, None))
+        if not (starts and self.first_feasible and N > SECOND_OPINION_CYCLES):  # a large question of feasibility
+            # asks its first start of N cycles only (each is a long solve, and its answer is "at most")
+            starts.append((cold, None))
         if N <= SECOND_OPINION_CYCLES and heuristic is not None:
             starts.append((lambda: self._constructed(m, geo), None))  # the second opinion of a small count
         if not self.first_feasible or N <= SECOND_OPINION_CYCLES:  # a large question of feasibility stops here
@@ -192,6 +200,8 @@ class _Search:
             starts.append((cold, RETRY_OPTIONS))
             if d.certified or d.exit_level != "fixed":
                 starts.append((lambda: self._paper_start(geo), None))
+        if self.first_only:
+            starts = starts[:1]
         result, shorts = None, 0
         for make, retry in starts:
             start = make()
@@ -269,88 +279,6 @@ def _slowed(start: Start, factor: float) -> Start:
     return replace(start, durations=start.durations * max(1.0, factor) * (1.0 + SLOWED_MARGIN))
 
 
-def _search_counts(search: _Search, lo: int, hi: int) -> int | None:
-    """The best count in [lo, hi]: from the least count that covers the path (:func:`_least_covering`),
-    step up 1, 2, 4, … while faster, bisect the bracket, confirm the winner's neighbours. Counts
-    that fail count as infinitely slow but are stepped over."""
-    least = _least_covering(search, lo, hi)
-    if least is None:
-        return None
-    f = search.time
-    prev, best, n = _step_up(search, least, hi)
-    a, b = prev, min(n, hi)
-    m = best
-    while b - a > 2:
-        x = (a + m) // 2 if m - a >= b - m else (m + b + 1) // 2
-        if x in (a, m, b):
-            break
-        if f(x) < f(m):
-            a, m, b = (a, x, m) if x < m else (m, x, b)
-        else:
-            a, b = (x, b) if x < m else (a, x)
-    # Confirm the winner's neighbours (and walk on while one is faster).
-    while True:
-        around = [k for k in (m - 1, m + 1) if lo <= k <= hi]
-        better = min(around, key=f, default=m)
-        if f(better) < f(m) - 1e-9:
-            m = better
-            continue
-        # A degenerate solve may have made a count solved earlier faster (_Search._rebuild).
-        return min((k for k, b in search.best.items() if b is not None), key=f, default=m)
-
-
-def _least_covering(search: _Search, lo: int, hi: int) -> int | None:
-    """The least count in [lo, hi] with a feasible solve (None when none up to ``hi`` has one).
-
-    From ``lo``, each short count's coverage per cycle gives the count that would cover the path
-    (at most twice the count); a count that failed to converge is stepped over by a step that
-    doubles. Below the first count that covers, the count under it is checked, and the gap to the
-    last short count bisected while that covers too."""
-    length = search.mission.path.length
-    short, n, step = lo - 1, lo, 1
-    while search.count(n) is None:
-        rescued = [k for k, b in search.best.items() if b is not None]
-        if rescued:  # a degenerate solve of n made a smaller count feasible (_Search._rebuild)
-            n = min(rescued)
-            break
-        if n >= hi:
-            return None
-        short = n
-        covered = search.coverage.get(n, 0.0)
-        if covered > 0.0:
-            n = min(max(n + 1, math.ceil(n * length / covered)), 2 * n)
-        else:
-            n, step = n + step, 2 * step
-        n = min(n, hi)
-    search.held(search.best[n])  # the count's reference may need a larger hold allowance (re-solved in place)
-    short = max((k for k, b in search.best.items() if b is None and k < n), default=lo - 1)
-    covering, below = n, n - 1
-    while covering - short > 1:
-        if search.count(below) is None:
-            short = below
-        else:
-            covering = below
-        below = (short + covering) // 2
-    return covering
-
-
-def _step_up(search: _Search, lo: int, hi: int) -> tuple:
-    """Steps of 1, 2, 4, … from ``lo`` (a feasible count) while the mission gets faster: (the
-    count tried before the best one, or the best itself when it came first; the best count; the
-    count the steps stopped at)."""
-    n, step = lo, 1
-    best, prev, last = None, None, None
-    f = search.time
-    while n <= hi:
-        t = f(n)
-        if best is not None and t > f(best):
-            break
-        if math.isfinite(t) and (best is None or t < f(best)):
-            prev, best = last, n
-        last, n, step = n, n + step, step * 2
-    return (best if prev is None else prev, best, n)
-
-
 def optimised_design(mission: Mission, cycles: int | None = None, *, solver_options: dict | None = None,
                      quiet_progress: bool | None = None, warm: Design | None = None,
                      _fail_at: frozenset = frozenset()) -> Design:
@@ -393,22 +321,28 @@ def optimised_design(mission: Mission, cycles: int | None = None, *, solver_opti
             search.count(pinned + 1)  # a degenerate solve of one more cycle is a start of the pinned count
         best_n = pinned if search.best.get(pinned) is not None else None
     else:
-        best_n = _search_counts(search, max(1, bounds.least_cycles), max_cycles)
+        best_n = search_counts(search, max(1, bounds.least_cycles), max_cycles)
     if best_n is None:
         raise InfeasibleDesign(why_not(mission, search.solves, pinned))
     best = search.held(_member_search(search, search.best[best_n]))
     return _design_from(mission, best, search, bounds.least_cycles)
 
 
-def coverage(mission: Mission, cycles: int, warm: Design | None = None) -> tuple[Design | None, float]:
+def coverage(mission: Mission, cycles: int, warm: Design | None = None, *,
+             first_only: bool = False) -> tuple[Design | None, float]:
     """Whether ``cycles`` cycles can cover the mission's path, and how much of it they cover.
 
     The count is solved as :func:`optimised_design` solves it pinned, from ``warm`` first, except
     that a solve stops at its first iterate that keeps every row and the hold's allowance is not
     raised (that only changes which design is returned, never whether one is); above
     :data:`SECOND_OPINION_CYCLES` cycles, a solve that comes out short is final too, and only the
-    given, the nearest and the cold start are tried. A covering solve with a degenerate cycle
+    first of the given, the nearest and the cold start is tried. Each start is solved once: its arc
+    ends are not moved across the path's vertices (designer.planning.optimise.solve.solve), which
+    only makes a feasible solve faster. A covering solve with a degenerate cycle
     answers through the count below, solved from its other cycles (the question is "at most").
+    ``first_only``: every count is asked from its first start only (``warm`` when it has the
+    count, the rebuilt start of a count below a degenerate solve), at any count: a quick question
+    whose "no" may be wrong (designer.campaign.compare asks the last feasible speed's count so).
 
     Returns
     -------
@@ -422,7 +356,7 @@ def coverage(mission: Mission, cycles: int, warm: Design | None = None) -> tuple
     """
     bounds = necessary_bounds(mission)
     raise_if_hopeless(mission, bounds, cycles)
-    search = _Search(mission, None, warm=warm, first_feasible=True)
+    search = _Search(mission, None, warm=warm, first_feasible=True, first_only=first_only)
     a = search.count(cycles, thorough=cycles <= SECOND_OPINION_CYCLES)
     while a is None and search.rebuilt:  # each rebuilt count is below the one solved before it
         a = search.count(max(search.rebuilt))
