@@ -12,6 +12,7 @@ those import it. Writing a Result is the API's (designer.api) and the commands' 
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Callable, Sequence
@@ -145,6 +146,27 @@ def preflight(mission: Mission, design: Design) -> None:
     check_map(mission, len(sample_times(mission, design)))
 
 
+def sample_work(mission: Mission) -> None:
+    """Refuse, before any design, a mission whose sensor cannot take a map's fewest samples
+    (MIN_MEASUREMENTS) in any run designer may simulate: samples fall on the multiples of
+    ``1 / sensor.rate`` within the mission (designer.simulation.loop.sample_times), and a run lasts
+    at most the work table's "run" steps of ``simulation.dt``, so it takes at most
+    ``⌊most · dt · rate⌋ + 1`` of them, whatever the design.
+
+    Raises
+    ------
+    MissionError
+        Naming sensor.rate, the ceiling and the horizon it comes from.
+    """
+    run, dt, rate = WORK["run"], mission.simulation.dt, mission.sensor.rate
+    horizon = run.most * dt
+    most = math.floor(horizon * rate) + 1
+    if most < MIN_MEASUREMENTS:
+        raise MissionError(f"{mission.source}: sensor.rate: at most {most} measurement at {rate:g} Hz in any run designer "
+                           f"may simulate (at most {horizon:g} s: {run.most:.0f} steps of simulation.dt {dt:g} s); a map "
+                           f"needs at least {MIN_MEASUREMENTS}: raise sensor.rate")
+
+
 def check_runnable(mission: Mission) -> None:
     """What ``designer check`` can know of a run before any: for the heuristic design (made in
     well under a second) the whole :func:`preflight`; for the optimised one, whose design is the
@@ -164,6 +186,7 @@ def check_runnable(mission: Mission) -> None:
             return
     else:
         settle_work(mission)
+        sample_work(mission)
         optimiser_work(mission)
     check_map(mission, MIN_MEASUREMENTS)
 
@@ -269,6 +292,7 @@ def run_mission(mission: Mission, kind: str | None = None) -> Result:
         return out
 
     settle_work(mission)  # known before the design, which may take minutes
+    sample_work(mission)
     with stage(f"{mission.name}: {kind or mission.design.kind} design"):
         assessment = timed("design", assessed_design, mission, kind)
     design, cert = assessment.design, assessment.certificate

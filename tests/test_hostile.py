@@ -200,6 +200,11 @@ def test_a_hopeless_disturbance_is_refused_by_check_and_run(world, capsys):
     ({"simulation.settle": 9000.0, "simulation.dt": 1e-4},
      "simulation.dt: 90000001 steps to simulate simulation.settle 9000 s alone, more than designer allows (5000000; "
      "about 4.2 h on one core): raise simulation.dt or lower simulation.settle"),
+    # a sensor too slow for two samples in the longest run designer may simulate (check said ok,
+    # run refused after the design): at most ⌊50000 s · 1e-6 Hz⌋ + 1 = 1 sample, whatever the design
+    ({"sensor.rate": 1e-6},
+     "sensor.rate: at most 1 measurement at 1e-06 Hz in any run designer may simulate (at most 50000 s: 5000000 steps "
+     "of simulation.dt 0.01 s); a map needs at least 2: raise sensor.rate"),
 ])
 def test_the_optimisers_work_is_refused_by_check_and_run_before_any_nlp(world, capsys, monkeypatch, overrides, needle):
     # Issue 22, "work without end": a pinned count of 10⁵ cycles used to be built and solved; it is

@@ -129,3 +129,21 @@ def test_designer_validate_certifies_once_and_its_writer_never_simulates(tmp_pat
     assert len(certified) == 1 and [count for count, _, _ in inside] == [0]
     # the random batch, the two worst cases, the worst run again, the search's constants and generations, and its worst signal
     assert len(simulated) > 5
+
+
+def test_the_sensors_sample_ceiling_bounds_every_design_and_refuses_below_two():
+    # Samples fall on the multiples of 1/rate within the mission: a design of mission time T takes at
+    # most ⌊T·rate⌋ + 1, and T is at most the work table's run steps times dt.
+    from designer.mission.limits import WORK
+    from designer.mission.model import MissionError
+    from designer.planning.heuristic import heuristic_design
+    from designer.simulation.loop import sample_times
+
+    for rate in (0.7, 3.0, 20.0, 333.0):
+        m = mission(sensor__rate=rate)
+        d = heuristic_design(m)
+        assert sample_times(m, d).size <= int(d.mission_time * rate) + 1
+    horizon = WORK["run"].most * mission().simulation.dt
+    pipeline.sample_work(mission(sensor__rate=1.0 / horizon))  # exactly two multiples: 0 and the horizon
+    with pytest.raises(MissionError, match=r"sensor\.rate: at most 1 measurement"):
+        pipeline.sample_work(mission(sensor__rate=0.99 / horizon))
