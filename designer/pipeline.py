@@ -77,6 +77,7 @@ def _design(mission: Mission, kind: str) -> Design:
         raise ValueError(f"design kind must be one of {', '.join(DESIGN_KINDS)}, got {kind!r}")
     if kind == "optimised":
         seconds = optimiser_work(mission)
+        _raise_if_hopeless(mission)  # a design refused by its necessary bounds is not worth an estimate
         if seconds > PROGRESS_AFTER:
             d = mission.design
             say(f"  optimised design: up to {d.cycles or d.max_cycles} cycles, at most about {duration(seconds)} on one core (estimated)")
@@ -87,6 +88,15 @@ def _design(mission: Mission, kind: str) -> Design:
     if not design.feasible:
         raise InfeasibleDesign(f"{mission.source}: the heuristic design is infeasible: {explain(mission, design)}")
     return design
+
+
+def _raise_if_hopeless(mission: Mission) -> None:
+    """The necessary bounds the optimiser checks before its first solve, at the pinned or largest
+    count (designer.planning.optimise.bounds.raise_if_hopeless; InfeasibleDesign when one fails)."""
+    from designer.planning.optimise.bounds import necessary_bounds, raise_if_hopeless
+
+    d = mission.design
+    raise_if_hopeless(mission, necessary_bounds(mission), d.cycles if d.cycles is not None else d.max_cycles)
 
 
 def _refuse_unheld(assessment: Assessment) -> None:
@@ -201,10 +211,7 @@ def refusal(mission: Mission, kind: str | None = None) -> str | None:
     kind = kind or mission.design.kind
     try:
         if kind == "optimised":
-            from designer.planning.optimise.bounds import necessary_bounds, raise_if_hopeless
-
-            d = mission.design
-            raise_if_hopeless(mission, necessary_bounds(mission), d.cycles if d.cycles is not None else d.max_cycles)
+            _raise_if_hopeless(mission)
         else:
             _design(mission, kind)
     except InfeasibleDesign as exc:
