@@ -182,6 +182,18 @@ def test_markdown_shows_an_error_quoting_user_strings_as_text():
     assert "heuristic: &lt;script&gt;alert(1)&lt;/script&gt; \\| \\[x\\](javascript:alert(1)) \\*\\*b\\*\\*." in text
 
 
+def test_markdown_says_none_found_where_the_search_found_no_speed():
+    # paper_lagged's heuristic: no feasible speed, NaN in memory and null once read back from compare.json
+    from designer.campaign.compare import markdown
+
+    for missing in (math.nan, None):
+        table = {"heuristic": {"passed": False, "error": "InfeasibleDesign: a_max", "failed_checks": [],
+                               "min_feasible_v_max": missing},
+                 "optimised": {"passed": True, "mission_time": 6.0, "min_feasible_v_max": 2.262}}
+        row = next(line for line in markdown(table).splitlines() if line.startswith("| least feasible v_max"))
+        assert row.endswith("| none found | 2.262 |") and "nan" not in row
+
+
 class _Fake:
     """A feasible design of ``cycles`` cycles as the least-v_max search sees one."""
 

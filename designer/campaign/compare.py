@@ -389,6 +389,12 @@ def bracket_line(row: dict) -> str:
             + ("; stopped at the bound on speeds without a design)" if b.hopeless else ")"))
 
 
+def _cell(fmt: str, value) -> str:
+    """A number of the table, or "none found" where a search found none (NaN, or None once read
+    back from compare.json)."""
+    return "none found" if value is None or (isinstance(value, float) and math.isnan(value)) else fmt.format(value)
+
+
 def markdown(table: dict) -> str:
     """The comparison as a Markdown table, one column per design."""
     labels = [k for k in LABELS if k in table]
@@ -407,7 +413,7 @@ def markdown(table: dict) -> str:
     ]
     lines = ["| | " + " | ".join(head[k] for k in labels) + " |", "|---|" + "---|" * len(labels)]
     for title, key, fmt in rows:
-        cells = [fmt.format(table[k][key]) if key in table[k] else "—" for k in labels]
+        cells = [_cell(fmt, table[k][key]) if key in table[k] else "—" for k in labels]
         lines.append(f"| {title} | " + " | ".join(cells) + " |")
     for model in ("true_positions", "estimated_positions"):
         cells = []
