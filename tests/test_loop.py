@@ -11,7 +11,7 @@ import pytest
 from designer.planning.heuristic import heuristic_design
 from designer.planning.phases import Design, Phase
 from designer.planning.trajectory import reference
-from designer.simulation.loop import simulate
+from designer.simulation.loop import sample_steps, sample_times, simulate
 from factories import mission
 
 LA, LU = 5.0, 2.0  # docs/design.md §2, the paper's rates
@@ -392,3 +392,15 @@ def test_lagged_vehicle_with_its_feed_forward_against_the_exact_period_map(rate)
         v = u if v is None else v
         xh, v = np.split((step @ np.concatenate([xh, v, u]))[: 2 * n], 2)
     assert np.linalg.norm(run.e2[0], axis=1).max() > 1e-3  # the lag is felt: this is not the ideal agent's e2
+
+
+def test_the_sensor_samples_at_the_steps_nearest_its_times():
+    # sample_steps: each sample time moved onto the nearest plant step, as the run records it.
+    from designer.planning.heuristic import heuristic_design
+
+    m = mission(sensor__rate=7.3)
+    d = heuristic_design(m)
+    run = simulate(m, d, [0])
+    k, times = sample_steps(m, d), sample_times(m, d)
+    assert np.all(np.abs(run.t[k] - times) <= 0.5 * m.simulation.dt + 1e-12)
+    np.testing.assert_array_equal(run.measurements[0].t, run.t[k])

@@ -28,7 +28,7 @@ from designer.mapping.hyperparameters import Hyperparameters
 from designer.mission.model import Mission
 from designer.planning.phases import Design
 from designer.planning.trajectory import reference
-from designer.simulation.loop import plant_steps, sample_times
+from designer.simulation.loop import sample_steps
 
 #: Where a prediction's hyperparameters come from: the mission's ``map.prior``, or (without one)
 #: those a run fitted on its own noisy-input map.
@@ -93,9 +93,7 @@ def planned_samples(mission: Mission, design: Design, *, certificate=None) -> tu
     positions : ndarray, shape (m, 2), metres
     var : ndarray, shape (m, 2), metres², per axis (designer.mapping.fieldmap.planned_variance)
     """
-    dt = mission.simulation.dt
-    k = np.clip(np.rint(sample_times(mission, design) / dt).astype(int), 0, plant_steps(mission, design))
-    t = k * dt  # the simulation's t[k], t = arange(steps + 1)·dt
+    t = sample_steps(mission, design) * mission.simulation.dt  # the simulation's t[k], t = arange(steps + 1)·dt
     positions = reference(design, mission.path, t)[0][:, :2]
     var = planned_variance(mission, design, t, certificate=certificate)[:, :2]
     return t, positions, var

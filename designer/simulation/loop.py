@@ -398,11 +398,17 @@ def sample_times(mission: Mission, design: Design) -> np.ndarray:
     return np.unique(np.concatenate(times)) if times else np.empty(0)
 
 
+def sample_steps(mission: Mission, design: Design) -> np.ndarray:
+    """The plant steps (indices into a run's ``t``, shape (m,)) at which the sensor samples: each of
+    :func:`sample_times` moved onto the nearest step of ``simulation.dt``."""
+    k = np.rint(sample_times(mission, design) / mission.simulation.dt).astype(int)
+    return np.clip(k, 0, plant_steps(mission, design))
+
+
 def _measure(mission: Mission, design: Design, t, x, x_hat, V, seed: int) -> Measurements:
     """Sample the field at the sensor rate while the reference follows the path."""
-    dt, p = mission.simulation.dt, mission.p
-    sample_t = sample_times(mission, design)
-    k = np.clip(np.rint(sample_t / dt).astype(int), 0, t.size - 1)
+    p = mission.p
+    k = sample_steps(mission, design)
     true, est = x[k, :p], x_hat[k, :p]
     noise = np.random.default_rng([seed, 1]).normal(0.0, mission.sensor.sigma, k.size)
     return Measurements(t=t[k], true=true, estimated=est, z=mission.field.value(true) + noise, V=V[k])
