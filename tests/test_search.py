@@ -288,14 +288,11 @@ def test_a_question_of_feasibility_solves_each_start_once():
     assert rounds == [] and covered == m.path.length and design.feasible
 
 
-def test_a_large_count_from_its_given_design_asks_that_start_only(monkeypatch):
-    # Above SECOND_OPINION_CYCLES cycles, a count that fails from the design it was given is not
-    # tried from a constructed start too (a certified one of 100 cycles takes seconds to build).
+def _failing_starts(monkeypatch) -> list:
+    """Make every solve of designer.planning.optimise.search fail after it ran; returns the list
+    the name of each start tried is appended to."""
     import designer.planning.optimise.search as search
 
-    m = loop(9.0, design__max_cycles=40)
-    n = search.SECOND_OPINION_CYCLES + 2
-    given = optimised_design(m, cycles=n, quiet_progress=True)
     starts = []
     real = search.solve_from
 
@@ -306,6 +303,17 @@ def test_a_large_count_from_its_given_design_asks_that_start_only(monkeypatch):
         return a
 
     monkeypatch.setattr(search, "solve_from", failing)
+    return starts
+
+def test_a_large_count_from_its_given_design_asks_that_start_only(monkeypatch):
+    # Above SECOND_OPINION_CYCLES cycles, a count that fails from the design it was given is not
+    # tried from a constructed start too (a certified one of 100 cycles takes seconds to build).
+    import designer.planning.optimise.search as search
+
+    m = loop(9.0, design__max_cycles=40)
+    n = search.SECOND_OPINION_CYCLES + 2
+    given = optimised_design(m, cycles=n, quiet_progress=True)
+    starts = _failing_starts(monkeypatch)
     assert coverage(m.replace("design.v_max", 0.9 * m.design.v_max), n, given) == (None, 0.0)
     assert starts == ["given design"]
     starts.clear()
@@ -320,16 +328,7 @@ def test_first_only_asks_a_small_count_from_its_given_design_only(monkeypatch):
     m = loop(9.0, design__max_cycles=40)
     n = search.SECOND_OPINION_CYCLES
     given = optimised_design(m, cycles=n, quiet_progress=True)
-    starts = []
-    real = search.solve_from
-
-    def failing(*args, **kwargs):
-        a = real(*args, **kwargs)
-        starts.append(a.start)
-        a.success, a.status = False, "Injected_Failure"
-        return a
-
-    monkeypatch.setattr(search, "solve_from", failing)
+    starts = _failing_starts(monkeypatch)
     slower = m.replace("design.v_max", 0.9 * m.design.v_max)
     assert coverage(slower, n, given, first_only=True) == (None, 0.0)
     assert starts == ["given design"]
