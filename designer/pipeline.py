@@ -40,9 +40,15 @@ def optimiser_work(mission: Mission) -> float:
     MissionError
         When it could not finish, naming the NLP's size, the solves and the key to change.
     """
+    cycles, pinned = _largest_count(mission)
+    return design_work(mission.source, cycles, pinned)
+
+
+def _largest_count(mission: Mission) -> tuple[int, bool]:
+    """The count the optimiser's work and necessary bounds are judged at, and whether it is pinned:
+    ``design.cycles`` when given, else the search's largest, ``design.max_cycles``."""
     d = mission.design
-    pinned = d.cycles is not None
-    return design_work(mission.source, d.cycles if pinned else d.max_cycles, pinned)
+    return (d.cycles, True) if d.cycles is not None else (d.max_cycles, False)
 
 
 def settle_work(mission: Mission) -> None:
@@ -64,8 +70,7 @@ def settle_work(mission: Mission) -> None:
 
 def optimiser_line(mission: Mission) -> str:
     """:func:`optimiser_work` for ``designer check``: the NLP's size, its solves, time and memory."""
-    d = mission.design
-    cycles, pinned = (d.cycles, True) if d.cycles is not None else (d.max_cycles, False)
+    cycles, pinned = _largest_count(mission)
     return (f"{'design.cycles' if pinned else 'up to design.max_cycles ='} {cycles} cycles × {NLP_VARIABLES_PER_CYCLE} "
             f"variables, at most {design_solves(cycles, pinned)} solves, at most about {duration(optimiser_work(mission))} "
             f"on one core, {cycles * NLP_BYTES_PER_CYCLE / 2**20:.0f} MiB")
@@ -79,8 +84,7 @@ def _design(mission: Mission, kind: str) -> Design:
         seconds = optimiser_work(mission)
         _raise_if_hopeless(mission)  # a design refused by its necessary bounds is not worth an estimate
         if seconds > PROGRESS_AFTER:
-            d = mission.design
-            say(f"  optimised design: up to {d.cycles or d.max_cycles} cycles, at most about {duration(seconds)} on one core (estimated)")
+            say(f"  optimised design: up to {_largest_count(mission)[0]} cycles, at most about {duration(seconds)} on one core (estimated)")
         from designer.planning.optimise import optimised_design  # CasADi is loaded only when an NLP is solved
 
         return optimised_design(mission)
@@ -95,8 +99,7 @@ def _raise_if_hopeless(mission: Mission) -> None:
     count (designer.planning.optimise.bounds.raise_if_hopeless; InfeasibleDesign when one fails)."""
     from designer.planning.optimise.bounds import necessary_bounds, raise_if_hopeless
 
-    d = mission.design
-    raise_if_hopeless(mission, necessary_bounds(mission), d.cycles if d.cycles is not None else d.max_cycles)
+    raise_if_hopeless(mission, necessary_bounds(mission), _largest_count(mission)[0])
 
 
 def _refuse_unheld(assessment: Assessment) -> None:
