@@ -96,7 +96,7 @@ MUTANTS = [
     Mutant("certificate", "return 0.5 * self.period**2 * self.alpha_gamma * speed", "return 0.25 * self.period**2 * self.alpha_gamma * speed", "hold: e2 drive halved"),
     Mutant("certificate", "rho = lfilter([0.0, 1.0], [1.0, -loop.theta], loop.drive(speed))", "rho = lfilter([0.0, 1.0], [1.0, -0.5 * loop.theta], loop.drive(speed))", "hold: e2 forgets too fast"),
     Mutant("certificate", "back = math.ceil(hold.period / h - 1e-9)", "back = 0", "hold: GPS flag not sampled"),
-    Mutant("heldpass", "radius = worst + e if tracked else 2.0 * math.sqrt(", "radius = worst if tracked else 2.0 * math.sqrt(", "hold: radius without e2"),
+    Mutant("heldpass", "return worst + e if tracked else", "return worst if tracked else", "hold: radius without e2"),
     Mutant("heldpass", "best = max(r1, hold.floor)", "best = r1", "hold: decay below the floor"),
     Mutant("certificate", "V_bar = 0.5 * r1**2 + 0.5 * e2**2", "V_bar = 0.5 * r1**2", "hold: V̄ without e2"),
     Mutant("certificate", "wide = np.maximum(np.maximum(step[np.maximum(i - 1, 0) - j0], step[i - j0]), step[np.minimum(i + 1, n - 1) - j0])", "wide = step[i - j0]", "hold: peak acceleration not widened"),
@@ -280,7 +280,6 @@ MUTANTS = [
     Mutant("junctions", "np.polynomial.legendre.leggauss(5)", "np.polynomial.legendre.leggauss(3)", "Gauss–Legendre not exact for ‖x′‖²"),
     # heldpass: the certificate's step recursion in stretches (designer/prove/heldpass.py)
     Mutant("heldpass", "* down ** (n + 1.0)", "* down ** (n + 2.0)", "certain stretch: one decay step too many"),
-    Mutant("heldpass", "radius = worst + e if tracked else 2.0 * np.sqrt(0.5 * worst**2 + 0.5 * e**2)\n    flipped", "radius = worst if tracked else 2.0 * np.sqrt(0.5 * worst**2 + 0.5 * e**2)\n    flipped", "a stretch's flags without e2's bound"),
     Mutant("heldpass", "jumps = up >= 1.0 and push >= 0.0 and math.isfinite(c)", "jumps = math.isfinite(c)", "the filter also where the growth law shrinks"),
     Mutant("heldpass", "zi=[up * q0]", "zi=[q0]", "the filter's first step not grown"),
     Mutant("heldpass", "new = np.maximum(np.sqrt(2.0 * np.maximum(q ** (1.0 / power) / scale, 0.0)), start)", "new = np.sqrt(2.0 * np.maximum(q ** (1.0 / power) / scale, 0.0))", "growth below its start"),

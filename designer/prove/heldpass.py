@@ -95,6 +95,12 @@ def _uncertain_run(k: int, r1: np.ndarray, depth: np.ndarray, e2: np.ndarray, ba
     return taken
 
 
+def _radius(worst, e, tracked: bool):
+    """The error radius (m) where ‖e1‖ ≤ ``worst`` and ‖e2‖ ≤ ``e`` (floats or arrays): their sum when
+    the certificate is tracked, else ``2√((worst² + e²)/2)``."""
+    return worst + e if tracked else 2.0 * np.sqrt(0.5 * worst**2 + 0.5 * e**2)
+
+
 def _first_flip(k: int, r1: np.ndarray, new: np.ndarray, depth: np.ndarray, e2: np.ndarray, back: int, tracked: bool,
                 certain: bool) -> int:
     """How many of steps ``k, k + 1, …, k + len(new) − 1`` keep step ``k``'s flag (``certain``) when
@@ -103,7 +109,7 @@ def _first_flip(k: int, r1: np.ndarray, new: np.ndarray, depth: np.ndarray, e2: 
     both = np.concatenate([np.full(back - len(known), known[0]), known, new])
     worst = np.lib.stride_tricks.sliding_window_view(both, back + 1).max(axis=1)[: len(new) - 1]
     e = e2[k + 1: k + len(new)]
-    radius = worst + e if tracked else 2.0 * np.sqrt(0.5 * worst**2 + 0.5 * e**2)
+    radius = _radius(worst, e, tracked)
     flipped = np.flatnonzero((depth[k + 1: k + len(new)] >= radius) != certain)
     return int(flipped[0]) + 1 if flipped.size else len(new)
 
@@ -174,7 +180,7 @@ def held_radii(hold, rates, t: np.ndarray, depth: np.ndarray, e2: np.ndarray, ba
     k = 0
     while k < steps:
         worst, e = float(r1[max(0, k - back): k + 1].max()), float(e2[k])
-        radius = worst + e if tracked else 2.0 * math.sqrt(0.5 * worst**2 + 0.5 * e**2)
+        radius = float(_radius(worst, e, tracked))
         if depth[k] >= radius:
             if stretch is None:
                 stretch = (worst, math.floor(float(t[k]) / hold.period + 1e-9) * hold.period)
