@@ -333,3 +333,19 @@ def test_memory_of_a_large_map_is_the_sor_one(monkeypatch):
     assert asked[0] == 8.0 * (3 * (g2 + k) * 40 + 6 * 40 * 40)
     assert 20_000 > MAX_EXACT
     assert asked[1] == 8.0 * (3 * (g2 + k) * INDUCING + 6 * SOR_SUBSET**2 + 3 * INDUCING * 20_000)
+
+
+def test_small_gps_run_blas_on_one_thread_and_large_ones_on_all():
+    from threadpoolctl import threadpool_info
+
+    from designer.mapping.fieldmap import SMALL_GP, blas_threads
+
+    def threads():
+        return [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"]
+
+    before = threads()
+    with blas_threads(SMALL_GP - 1):
+        assert set(threads()) == {1}
+    with blas_threads(SMALL_GP):
+        assert threads() == before
+    assert threads() == before

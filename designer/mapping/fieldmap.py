@@ -287,12 +287,17 @@ def fit_map(mission: Mission, measurements: Measurements, noise: InputNoise | No
     # busy 2-core machine slowed the paper's map from 0.08 s to 2–9 s (measured). Above MAX_EXACT
     # samples the largest matrix factorised is the SoR subset's, small again.
     m = measurements.z.size
-    threads = 1 if (m if m <= MAX_EXACT else SOR_SUBSET) < SMALL_GP else None
     mission, measurements = map_inputs(mission, measurements)
     if noise is not None:
         noise = InputNoise(np.asarray(noise.positions)[:, :2], np.asarray(noise.var)[:, :2])
-    with threadpool_limits(limits=threads, user_api="blas"):
+    with blas_threads(m if m <= MAX_EXACT else SOR_SUBSET):
         return _fit_map(mission, measurements, noise)
+
+
+def blas_threads(largest: int):
+    """A context in which BLAS runs on one thread when ``largest`` (the order of the largest matrix
+    a GP factorises) is under :data:`SMALL_GP`, on all of them otherwise (see fit_map)."""
+    return threadpool_limits(limits=1 if largest < SMALL_GP else None, user_api="blas")
 
 
 def check_map(mission: Mission, samples: int) -> None:

@@ -19,9 +19,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
-from designer.mapping.fieldmap import (SMALL_GP, FieldMap, band_points, grid, map_mission, planned_variance,
+from designer.mapping.fieldmap import (FieldMap, band_points, blas_threads, grid, map_mission, planned_variance,
                                        predict_in_chunks)
 from designer.mapping.gp import INDUCING, MAX_EXACT, fit_gp
 from designer.mapping.hyperparameters import Hyperparameters
@@ -131,7 +130,7 @@ def posterior_std(mission: Mission, positions: np.ndarray, extra_noise_var: np.n
     # One BLAS thread when the largest matrix factorised — (m, m) exact, the inducing points' above
     # max_exact (no hyperparameter fit here) — is small, as in fit_map (designer.mapping.fieldmap.SMALL_GP).
     largest = m if m <= max_exact else min(INDUCING, m)
-    with threadpool_limits(limits=1 if largest < SMALL_GP else None, user_api="blas"):
+    with blas_threads(largest):
         # The targets do not enter the posterior variance: zeros stand for the unknown values.
         gp = fit_gp(positions, np.zeros(m), fixed=hyperparameters, extra_noise_var=extra_noise_var, max_exact=max_exact)
         _, std = predict_in_chunks(gp, points)
