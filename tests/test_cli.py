@@ -331,6 +331,8 @@ def test_run_says_every_stage_on_stderr_and_quiet_silences_them(tmp_path, monkey
 
     err = Stamped()
     monkeypatch.setattr("sys.stderr", err)
+    # The figures stage still runs and says so; what it draws is tested elsewhere (most of a run's time).
+    monkeypatch.setattr("designer.report.files.figures", lambda result, folder: None)
     assert main(["run", str(PAPER), "--out", str(tmp_path / "run"), "--design", "heuristic", "--dpi", "30"]) in (0, 1)
     texts = [t for _, t in err.lines]
     starts = [t for t in texts if t.endswith(" …")]

@@ -209,9 +209,8 @@ def test_the_noisy_input_model_is_fitted_only_with_input_noise(paper_runs):
     np.testing.assert_allclose(zero.models["noisy_input"].mean, zero.models["estimated_positions"].mean, atol=1e-9)
 
 
-def test_designer_map_refits_the_saved_run(tmp_path, capsys):
-    out = tmp_path / "paper"
-    code = main(["run", str(PAPER), "--out", str(out)])
+def test_designer_map_refits_the_saved_run(paper_run, tmp_path, capsys):
+    code, out = paper_run
     summary = json.loads((out / "summary.json").read_text())
     assert code == (0 if summary["validation"]["passed"] else 1)  # the exit code is the run's verdict
     capsys.readouterr()
