@@ -162,6 +162,7 @@ def cmd_check(args) -> int:
 def cmd_run(args) -> int:
     from designer.mapping.prediction import summary_line
     from designer.pipeline import run_mission
+    from designer.planning.mapdesign import objective_line
     from designer.planning.peaks import describe_flown, describe_peaks
     from designer.report.files import RUN_FILES, write_results
 
@@ -185,6 +186,7 @@ def cmd_run(args) -> int:
         ("map", f"{mp['measurements']} samples; nRMSE grid/band: "
                 + ", ".join(f"{k} {mp[k]['nrmse']:.3f}/{mp[k]['nrmse_band']:.3f}" for k in mp if isinstance(mp[k], dict))),
         ("prediction", summary_line(s["prediction"])),  # a label no wider than "validation": the table keeps its width
+        *([("objective", objective_line(s["map_objective"]))] if "map_objective" in s else []),
         ("validation", "PASSED" if v["passed"] else "FAILED: " + ", ".join(v["failed"])),
         ("time", ", ".join(f"{k} {t:.2f} s" for k, t in s["timing"].items())),
         ("results", str(out)),

@@ -24,6 +24,7 @@ from designer.mission.model import Mission, MissionError
 from designer.mission.settings import DESIGN_KINDS
 from designer.planning.dwell import Rates, rates
 from designer.planning.heuristic import explain, heuristic_design
+from designer.planning.mapdesign import MapChoice, map_design
 from designer.planning.phases import Design, InfeasibleDesign
 from designer.prove.assessment import Assessment, assess
 from designer.progress import duration, say, stage
@@ -136,12 +137,22 @@ def assessed_design(mission: Mission, kind: str | None = None, *, certify_any: b
         When no design of that kind meets the mission's constraints (the message says which), or
         an optimised certified design fails the full certificate.
     """
+    return _designed(mission, kind, certify_any=certify_any)[0]
+
+
+def _designed(mission: Mission, kind: str | None = None, *, certify_any: bool = False) -> tuple[Assessment, MapChoice | None]:
+    """:func:`assessed_design`, and for ``design.objective: map`` the outer search's choice
+    (designer.planning.mapdesign; its assessment is the chosen candidate's, each candidate designed
+    and assessed as :func:`assessed_design` designs the time-optimal one); None otherwise."""
     kind = kind or mission.design.kind
+    if kind == "optimised" and mission.design.objective == "map":
+        choice = map_design(mission, lambda candidate: assessed_design(candidate, kind, certify_any=certify_any))
+        return choice.assessment, choice
     design = _design(mission, kind)
     assessment = assess(mission, design, certify_any=certify_any)
     if kind == "optimised" and design.certified:
         _refuse_unheld(assessment)
-    return assessment
+    return assessment, None
 
 
 def preflight(mission: Mission, design: Design) -> None:
@@ -259,6 +270,8 @@ class Result(_OfAssessment):
     timing : dict of stage name → wall-clock seconds (never changed after the run)
     prediction : designer.mapping.prediction.Prediction, the design's map uncertainty as predicted
         before flight (with ``map.prior``, else with the hyperparameters of this run's map)
+    map_choice : designer.planning.mapdesign.MapChoice or None, how ``design.objective: map`` chose
+        the design (then ``mission`` is the chosen candidate's and ``map_choice.given`` the file's)
     """
 
     assessment: Assessment
@@ -270,6 +283,7 @@ class Result(_OfAssessment):
     input_noises: dict[str, InputNoise]
     timing: dict[str, float]
     prediction: Prediction
+    map_choice: MapChoice | None = None
 
     @property
     def input_noise(self) -> InputNoise:
@@ -304,7 +318,8 @@ def run_mission(mission: Mission, kind: str | None = None) -> Result:
     settle_work(mission)  # known before the design, which may take minutes
     sample_work(mission)
     with stage(f"{mission.name}: {kind or mission.design.kind} design"):
-        assessment = timed("design", assessed_design, mission, kind)
+        assessment, choice = timed("design", _designed, mission, kind)
+    mission = assessment.mission  # objective: map's choice is a mission of its own (its lines, its speed)
     design, cert = assessment.design, assessment.certificate
     preflight(mission, design)
     with stage(f"{mission.name}: simulation of {design.cycles} cycles, {design.mission_time:.4g} s"):
@@ -317,7 +332,7 @@ def run_mission(mission: Mission, kind: str | None = None) -> Result:
         fmap = timed("map", fit_map, mission, run.measurements[0], noises[mission.map.input_noise])
         hyperparameters, source = run_hyperparameters(mission, fmap)
         prediction = timed("prediction", predict_map, mission, design, hyperparameters, source=source, certificate=cert)
-    return Result(assessment, rates(mission), run, design_checks, run_checks, fmap, noises, timing, prediction)
+    return Result(assessment, rates(mission), run, design_checks, run_checks, fmap, noises, timing, prediction, choice)
 
 
 @dataclass(frozen=True)

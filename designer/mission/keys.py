@@ -27,6 +27,7 @@ KEYS = frozenset({
     # design
     "weights", "v_max", "cushion_depth", "a_max", "u_max", "exit_level", "free_points", "objective",
     "energy_weight", "max_cycles", "certified", "certificate", "cycles", "solver_options", "junctions",
+    "map_objective", "measure", "time_budget", "target_std", "vary",
     # sensor, simulation, map, dwell
     "sigma", "rate", "dt", "seed", "settle", "control_rate", "loop", "restarts", "mean", "grid", "band",
     "hyperparameters", "input_noise", "bound", *HYPERPARAMETERS, "prior", *PRIOR_KEYS,
@@ -43,7 +44,8 @@ UNITS = {
     "disturbance.correlation_time": "s", "disturbance.switch_rate": "1/s",
     "bounds.V_u": "m²", "bounds.V_l": "m²", "bounds.max_position_error": "m",
     "design.v_max": "m/s", "design.a_max": "m/s²", "design.u_max": "state units/s", "design.cushion_depth": "m",
-    "design.energy_weight": "s³/m²", "sensor.sigma": "field units", "sensor.rate": "Hz",
+    "design.energy_weight": "s³/m²", "design.map_objective.time_budget": "s",
+    "design.map_objective.target_std": "field units", "sensor.sigma": "field units", "sensor.rate": "Hz",
     "simulation.dt": "s", "simulation.control_rate": "Hz", "simulation.settle": "s",
     "vehicle.velocity_lag": "s", "vehicle.a_max": "m/s²", "map.band": "m",
     "map.prior.length_scale": "m", "map.prior.signal_variance": "field units²", "map.prior.noise_variance": "field units²",

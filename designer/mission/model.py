@@ -178,7 +178,7 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
     if V0 >= V_u:
         ins.fail(f"V(0) = ½‖x − x̂‖² = {V0:g} m², derived from initial.x and initial.x_hat, must be < bounds.V_u = "
                  f"{V_u:g} m²: start x_hat closer to x, or raise bounds.V_u (or bounds.max_position_error)", "x_hat")
-    design_settings = read_design(top.section("design"), gps, V_u)
+    design_settings = read_design(top.section("design"), gps, V_u, ps.data.get("shape"))
     path = _flown_path(ps, gps, path, corner_radius, design_settings)
     ss = top.section("sensor")
     sensor = read_sensor(ss)
@@ -187,7 +187,7 @@ def parse_mission(data: dict, *, source: str = "<mission>", name: str = "mission
         ss.fail(f"must be ≤ 1/simulation.dt = {1.0 / simulation.dt:g} Hz (one sample per simulation step at most), "
                 f"got {sensor.rate:g}", "rate")
     vehicle = read_vehicle(top.section("vehicle") if top.has("vehicle") else top.raw("vehicle", None), simulation)
-    map_settings = read_map(top.section("map", required=False))
+    map_settings = read_map(top.section("map", required=False), design_settings.objective)
     dwell_bound = read_dwell(top.section("dwell", required=False))
     export_origin = _export_origin(top.section("export", required=False))
     top.done()

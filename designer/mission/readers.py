@@ -24,8 +24,9 @@ from designer.mission.scalarfield import Field
 from designer.mission.section import Section, number
 from designer.simulation.processes import COMPONENTS, PROCESSES, VALIDATE_WEIGHTS, Process, ProcessError
 from designer.mission.settings import (
-    CERTIFICATES, DESIGN_KINDS, DWELL_BOUNDS, EXIT_LEVELS, JUNCTIONS, HYPERPARAMETERS, INPUT_NOISES, LOOPS, MEANS, OBJECTIVES, PRIOR_KEYS,
-    DesignSettings, Disturbance, MapSettings, Sensor, SimulationSettings, Vehicle,
+    CERTIFICATES, DESIGN_KINDS, DWELL_BOUNDS, EXIT_LEVELS, JUNCTIONS, HYPERPARAMETERS, INPUT_NOISES, LOOPS, MAP_VARIABLES, MEANS,
+    MEASURES, OBJECTIVES, PATH_VARIABLES, PRIOR_KEYS, DesignSettings, Disturbance, MapObjective, MapSettings, Sensor,
+    SimulationSettings, Vehicle,
 )
 
 Matrix = tuple[tuple[float, ...], ...]
@@ -173,8 +174,9 @@ def read_bounds(bs: Section) -> tuple[float, float]:
     return V_u, V_l
 
 
-def read_design(dg: Section, gps, V_u: float) -> DesignSettings:
-    """``design``: how the switching trajectory is designed (:class:`DesignSettings`)."""
+def read_design(dg: Section, gps, V_u: float, path_shape: str | None = None) -> DesignSettings:
+    """``design``: how the switching trajectory is designed (:class:`DesignSettings`); ``path_shape``
+    (the file's ``path.shape``) says whether ``map_objective`` may vary the lawn mower's lines."""
     kind_ = dg.choice("kind", DESIGN_KINDS, "optimised")
     weights = _weights(dg)
     v_max = dg.number("v_max", positive=True)
@@ -196,11 +198,48 @@ def read_design(dg: Section, gps, V_u: float) -> DesignSettings:
     if junctions == "free" and u_max is not None:
         dg.fail("free junctions do not take u_max yet (its rows are written for rest-to-rest segments): "
                 "remove design.u_max or set junctions: rest", "junctions")
+    map_objective = _map_objective(dg, objective, path_shape, cycles)
     dg.done()
     return DesignSettings(
         kind_, weights, v_max, depth, a_max, u_max, exit_level, free_points, objective, energy_weight, max_cycles,
-        certified, certificate, cycles, solver_options, junctions,
+        certified, certificate, cycles, solver_options, junctions, map_objective,
     )
+
+
+def _map_objective(dg: Section, objective: str, path_shape: str | None, cycles: int | None) -> MapObjective | None:
+    """``design.map_objective`` (required by ``objective: map``, refused by the others): the
+    ``measure``, exactly one of ``time_budget`` (s) and ``target_std`` (field units), both > 0, and
+    what the search may ``vary`` (default: every variable the mission has — the lines of a lawn
+    mower, the speed, and the cycles unless ``design.cycles`` pins them)."""
+    if objective != "map":
+        if dg.has("map_objective"):
+            dg.fail(f"applies to objective: map, got objective: {objective}", "map_objective")
+        dg.raw("map_objective", None)
+        return None
+    if not dg.has("map_objective"):
+        dg.fail("is required by objective: map: give {time_budget: s} (the least map uncertainty within it) "
+                "or {target_std: field units} (the least time that reaches it)", "map_objective")
+    mo = dg.section("map_objective")
+    if mo.has("time_budget") == mo.has("target_std"):
+        mo.fail("give exactly one of time_budget (s) and target_std (field units), got "
+                f"{'both' if mo.has('time_budget') else 'neither'}")
+    budget = mo.number("time_budget", positive=True) if mo.has("time_budget") else mo.raw("time_budget", None)
+    target = mo.number("target_std", positive=True) if mo.has("target_std") else mo.raw("target_std", None)
+    measure = mo.choice("measure", MEASURES, "mean" if budget is not None else "max")
+    lawnmower = path_shape == "lawnmower"
+    default = [v for v in MAP_VARIABLES if (lawnmower or v not in PATH_VARIABLES) and (cycles is None or v != "cycles")]
+    vary = mo.raw("vary", default)
+    if not isinstance(vary, list) or not vary or any(v not in MAP_VARIABLES for v in vary) or len(set(vary)) < len(vary):
+        mo.fail(f"must be a non-empty list of distinct variables from {', '.join(MAP_VARIABLES)}, got {show(vary)}", "vary")
+    if not lawnmower and set(vary) & set(PATH_VARIABLES):
+        named = [v for v in PATH_VARIABLES if v in vary]
+        mo.fail(f"{' and '.join(named)} {'move' if len(named) > 1 else 'moves'} the lines of a path.shape: lawnmower, "
+                f"this path is {path_shape}: vary only {', '.join(v for v in MAP_VARIABLES if v not in PATH_VARIABLES)}",
+                "vary")
+    if cycles is not None and "cycles" in vary:
+        mo.fail(f"cycles cannot vary: design.cycles pins them to {cycles}", "vary")
+    mo.done()
+    return MapObjective(measure, budget, target, tuple(vary))
 
 
 def _weights(dg: Section) -> tuple[float, float, float]:
@@ -301,10 +340,10 @@ def read_vehicle(vs: Section | None, simulation: SimulationSettings) -> Vehicle 
     return Vehicle(lag, a_max)
 
 
-def read_map(ms: Section) -> MapSettings:
+def read_map(ms: Section, objective: str = "time") -> MapSettings:
     """``map`` (optional): the GP's restarts, mean, grid, band, search bounds or fixed
     hyperparameters (not both), the noisy-input model's input noise, and the prior of the
-    prediction before flight."""
+    prediction before flight (required by ``design.objective: map``, whose designs it judges)."""
     restarts, mean = ms.integer("restarts", 3), ms.choice("mean", MEANS, "zero")
     map_grid, band = ms.integer("grid", 50, at_least=2), ms.number("band", 0.5, positive=True)
     hyper_bounds = _hyperparameter_bounds(ms.section("bounds", required=False))
@@ -319,6 +358,9 @@ def read_map(ms: Section) -> MapSettings:
         ms.raw("hyperparameters", None)
     input_noise = ms.choice("input_noise", INPUT_NOISES, "observed")
     prior = _prior(ms.section("prior")) if ms.has("prior") else ms.raw("prior", None)
+    if objective == "map" and prior is None:
+        ms.fail("is required by design.objective: map, which judges designs by the map they are predicted to give: "
+                "add map.prior with length_scale (m), signal_variance and noise_variance (field units²)", "prior")
     ms.done()
     return MapSettings(restarts, mean, map_grid, band, hyper_bounds, hyperparameters, input_noise, prior)
 

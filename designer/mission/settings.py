@@ -17,7 +17,15 @@ DESIGN_KINDS = ("heuristic", "optimised")
 #: The level at which the agent may leave X_a (``design.exit_level``), the objectives of the NLP
 #: (``design.objective``) and the error radii of the certificate (``design.certificate``).
 EXIT_LEVELS = ("fixed", "below_V_l", "free")
-OBJECTIVES = ("time", "time_energy")
+OBJECTIVES = ("time", "time_energy", "map")
+#: What ``design.objective: map`` judges a design's predicted posterior std by (``design.map_objective.measure``:
+#: its mean or its max over the map's grid of field.domain), and what its outer search may vary
+#: (``design.map_objective.vary``, designer.planning.mapdesign): the lawn mower's line spacing and angle
+#: (its direction for a rectangle site), a speed scale ≤ 1 on design.v_max, and cycles beyond the least-time count.
+MEASURES = ("mean", "max")
+MAP_VARIABLES = ("spacing", "angle", "speed", "cycles")
+#: The variables that move the lawn mower's lines (only a ``path.shape: lawnmower`` has them).
+PATH_VARIABLES = ("spacing", "angle")
 CERTIFICATES = ("tracked", "worst_case")
 #: How segments meet (``design.junctions``): at rest (the paper's smoother steps) or moving
 #: (quintic blends whose junction speeds the NLP chooses, designer.planning.optimise.junctions).
@@ -55,6 +63,24 @@ class Disturbance:
 
 
 @dataclass(frozen=True)
+class MapObjective:
+    """``design.map_objective``: what ``design.objective: map`` asks of a design (designer.planning.mapdesign).
+
+    measure : one of :data:`MEASURES`, the mean or the max of the predicted posterior std over the
+        map's grid of ``field.domain`` (field units)
+    time_budget : float or None, s: the least ``measure`` of a design no longer than this
+    target_std : float or None, field units: the least mission time whose ``measure`` is at most this
+        (exactly one of ``time_budget`` and ``target_std`` is set)
+    vary : tuple of :data:`MAP_VARIABLES`, what the outer search may change
+    """
+
+    measure: str
+    time_budget: float | None
+    target_std: float | None
+    vary: tuple[str, ...]
+
+
+@dataclass(frozen=True)
 class DesignSettings:
     """How the switching trajectory is designed.
 
@@ -67,7 +93,9 @@ class DesignSettings:
     exit_level : "fixed" (leave X_a when V̄ reaches V_l, as the paper), "below_V_l" (any level in
         (0, V_l]) or "free" (any level up to V_u): the level V̄ at which the agent leaves X_a
     free_points : bool, let the NLP move exit and cushion points inside X_a instead of projecting
-    objective : "time" or "time_energy" (time + energy_weight · ∫‖ẋ̄_d‖² dt)
+    objective : "time", "time_energy" (time + energy_weight · ∫‖ẋ̄_d‖² dt) or "map" (the least
+        predicted map uncertainty for a time budget, or the least time for a target std:
+        ``map_objective``, designer.planning.mapdesign; optimised designs)
     energy_weight : float, s³/m², weight of the energy term
     max_cycles : int, the most cycles the NLP's cycle search tries
     certified : bool, count every moment the reference is within the error radius of X_u as without GPS
@@ -77,6 +105,7 @@ class DesignSettings:
     solver_options : tuple of (name, value), IPOPT options overriding the optimiser's defaults
     junctions : "rest" (every segment starts and ends at rest, the smoother step) or "free" (the NLP
         chooses the speeds at U1 → U2 and U2 → U3; optimised designs; the heuristic stays rest)
+    map_objective : MapObjective or None, what ``objective: map`` asks (None for the other objectives)
     """
 
     kind: str
@@ -95,6 +124,7 @@ class DesignSettings:
     cycles: int | None = None
     solver_options: tuple[tuple[str, str | float | int | bool], ...] = ()
     junctions: str = "rest"
+    map_objective: MapObjective | None = None
 
 
 @dataclass(frozen=True)

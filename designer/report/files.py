@@ -105,8 +105,11 @@ def summary(result: Result, command: list[str] | None = None, timing: dict[str, 
         },
         "map": map_summary(result.fieldmap, m),
         "prediction": result.prediction.to_dict(),
+        **({"map_objective": result.map_choice.to_dict()} if result.map_choice else {}),
         "timing": {**result.timing, **(timing or {})},
-        "provenance": provenance(m, kind=result.design.kind, seeds=list(result.run.seeds), command=command),
+        # objective: map's run is of the chosen candidate's mission; the file's (which searches again) is the one to reproduce
+        "provenance": provenance(result.map_choice.given if result.map_choice else m, kind=result.design.kind,
+                                 seeds=list(result.run.seeds), command=command),
     }
 
 

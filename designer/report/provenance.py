@@ -109,7 +109,8 @@ def resolved_mission(mission: Mission) -> dict:
                    "objective": d.objective, "energy_weight": d.energy_weight, "max_cycles": d.max_cycles,
                    "certified": d.certified, "certificate": d.certificate, "cycles": d.cycles,
                    "solver_options": dict(d.solver_options),
-                   **({"junctions": d.junctions} if d.junctions != "rest" else {})},
+                   **({"junctions": d.junctions} if d.junctions != "rest" else {}),
+                   **({"map_objective": _resolved_map_objective(d.map_objective)} if d.map_objective else {})},
         "sensor": {"sigma": mission.sensor.sigma, "rate": mission.sensor.rate},
         "simulation": {"dt": mission.simulation.dt, "seed": mission.simulation.seed, "settle": mission.simulation.settle,
                        "control_rate": mission.simulation.control_rate, "loop": mission.simulation.loop},
@@ -132,6 +133,12 @@ def resolved_mission(mission: Mission) -> dict:
         out["map"]["prior"] = {"length_scale": mp.prior.length_scale, "signal_variance": mp.prior.signal_variance,
                                "noise_variance": mp.prior.noise_variance}
     return _plain(out)
+
+
+def _resolved_map_objective(mo) -> dict:
+    """``design.map_objective`` with its defaults (the measure, every variable it may vary) filled in."""
+    goal = {"time_budget": mo.time_budget} if mo.time_budget is not None else {"target_std": mo.target_std}
+    return {"measure": mo.measure, **goal, "vary": list(mo.vary)}
 
 
 def mission_yaml(mission: Mission) -> str:
