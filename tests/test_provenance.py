@@ -144,6 +144,8 @@ NON_DEFAULT = {
     "design.certified": {"design.certified": False},
     "design.certificate": {"design.certificate": "worst_case"},
     "design.junctions": {"design.junctions": "free"},
+    "design.map_objective": {"design.objective": "map", "design.map_objective": {"time_budget": 9.0, "vary": ["speed"]},
+                             "map.prior": {"length_scale": 1.2, "signal_variance": 4.0, "noise_variance": 0.0025}},
     "design.cycles": {"design.cycles": 3},
     "design.solver_options": {"design.solver_options": {"max_iter": 500}},
     "sensor.sigma": {"sensor.sigma": 0.1},

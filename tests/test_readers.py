@@ -230,3 +230,67 @@ def test_map_prior_is_optional_and_read_with_its_refusals():
     typo = {k: v for k, v in good.items() if k != "noise_variance"} | {"noise_varience": 0.01}
     assert refuse({"map.prior": typo}) == "problems/x.yaml: map.prior: unknown key 'noise_varience' — did you mean 'noise_variance'?"
     assert refuse({"map.prior": {**good, "ard": True}}).startswith("problems/x.yaml: map.prior: unknown key 'ard' (valid keys:")
+
+
+#: A map objective the paper's mission accepts: the objective, its budget and the prior it is judged with.
+MAP_OBJECTIVE = {"design.objective": "map", "design.map_objective": {"time_budget": 10.0},
+                 "map.prior": {"length_scale": 1.0, "signal_variance": 1.0, "noise_variance": 0.0025}}
+LAWNMOWER = {"path": {"shape": "lawnmower", "spacing": 0.5,
+                      "over": {"shape": "polygon", "vertices": [[1.5, -1.0], [3.0, -1.0], [3.0, 1.0], [1.5, 1.0]]}}}
+
+
+def _map_refusal(overrides: dict) -> str:
+    return _refusal(lambda: parse_mission(with_overrides(with_overrides(paper_dict(), MAP_OBJECTIVE), overrides),
+                                          source="x.yaml"))
+
+
+def test_map_objective_defaults_follow_the_goal_and_the_path():
+    from designer.mission.settings import MapObjective
+
+    read = lambda extra: parse_mission(with_overrides(with_overrides(paper_dict(), MAP_OBJECTIVE), extra)).design  # noqa: E731
+    assert read({}).objective == "map"
+    # a circle has no lines to move: the speed and the cycles only; a budget judges the mean by default
+    assert read({}).map_objective == MapObjective("mean", 10.0, None, ("speed", "cycles"))
+    # a target is reached everywhere: the max by default; pinned cycles cannot vary
+    assert read({"design.map_objective": {"target_std": 0.3}, "design.cycles": 3}).map_objective == MapObjective(
+        "max", None, 0.3, ("speed",))
+    assert read({"design.map_objective.measure": "max"}).map_objective.measure == "max"
+    mower = read(LAWNMOWER).map_objective
+    assert mower.vary == ("spacing", "angle", "speed", "cycles")
+    assert read({**LAWNMOWER, "design.map_objective.vary": ["angle"]}).map_objective.vary == ("angle",)
+    # the other objectives have none, and the file's prior stays optional for them
+    assert parse_mission(paper_dict()).design.map_objective is None
+
+
+@pytest.mark.parametrize("overrides, message", [
+    ({"design.map_objective.time_budget": -1.0}, "design.map_objective.time_budget: must be > 0, got -1"),
+    ({"design.map_objective.time_budget": 0}, "design.map_objective.time_budget: must be > 0, got 0"),
+    ({"design.map_objective.time_budget": float("inf")}, "design.map_objective.time_budget: must be finite, got inf"),
+    ({"design.map_objective.time_budget": "ten"}, "design.map_objective.time_budget: must be a number, got a string 'ten'"),
+    ({"design.map_objective": {"target_std": 0.0}}, "design.map_objective.target_std: must be > 0, got 0"),
+    ({"design.map_objective": {"target_std": -0.2}}, "design.map_objective.target_std: must be > 0, got -0.2"),
+    ({"design.map_objective.target_std": 0.3},
+     "design.map_objective: give exactly one of time_budget (s) and target_std (field units), got both"),
+    ({"design.map_objective": {"measure": "mean"}},
+     "design.map_objective: give exactly one of time_budget (s) and target_std (field units), got neither"),
+    ({"design.map_objective": ...}, "design.map_objective: is required by objective: map: give {time_budget: s}"),
+    ({"design.map_objective": 12.0}, "design.map_objective: must be a mapping"),
+    ({"map.prior": ...}, "map.prior: is required by design.objective: map, which judges designs by the map"),
+    ({"design.map_objective.budget": 3.0}, "design.map_objective: unknown key 'budget'"),
+    ({"design.map_objective.measure": "median"}, "design.map_objective.measure: must be one of mean, max, got 'median'"),
+    ({"design.map_objective.vary": []}, "design.map_objective.vary: must be a non-empty list of distinct variables"),
+    ({"design.map_objective.vary": ["speed", "speed"]}, "design.map_objective.vary: must be a non-empty list of distinct"),
+    ({"design.map_objective.vary": ["sped"]}, "design.map_objective.vary: must be a non-empty list of distinct"),
+    ({"design.map_objective.vary": "speed"}, "design.map_objective.vary: must be a non-empty list of distinct"),
+    ({"design.map_objective.vary": ["spacing", "speed"]},
+     "design.map_objective.vary: spacing moves the lines of a path.shape: lawnmower, this path is circle: vary only speed, cycles"),
+    ({"design.map_objective.vary": ["cycles"], "design.cycles": 2},
+     "design.map_objective.vary: cycles cannot vary: design.cycles pins them to 2"),
+    ({"design.objective": "time"}, "design.map_objective: applies to objective: map, got objective: time"),
+    ({"design.objective": "time_energy", "design.energy_weight": 0.1},
+     "design.map_objective: applies to objective: map, got objective: time_energy"),
+])
+def test_a_hostile_map_objective_is_refused_in_one_line(overrides, message):
+    refusal = _map_refusal(overrides)
+    assert refusal.startswith(f"x.yaml: {message}"), refusal
+    assert "\n" not in refusal

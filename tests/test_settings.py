@@ -25,11 +25,17 @@ WORDS = [
 ]
 
 
+#: What one word needs besides: objective: map its goal and the prior it judges designs with.
+FOR_WORD = {("design.objective", "map"): {
+    "design.map_objective": {"time_budget": 10.0},
+    "map.prior": {"length_scale": 1.0, "signal_variance": 1.0, "noise_variance": 0.0025}}}
+
+
 @pytest.mark.parametrize("key, words, extra", WORDS, ids=[w[0] for w in WORDS])
 def test_the_reader_accepts_exactly_the_words(key, words, extra):
     section, short = key.split(".")
     for word in words:
-        m = parse_mission(with_overrides(paper_dict(), {**extra, key: word}), source="x.yaml")
+        m = parse_mission(with_overrides(paper_dict(), {**extra, **FOR_WORD.get((key, word), {}), key: word}), source="x.yaml")
         assert getattr(getattr(m, section) if section != "dwell" else m, short if section != "dwell" else "dwell_bound") == word
     with pytest.raises(MissionError) as info:
         parse_mission(with_overrides(paper_dict(), {**extra, key: "bogus"}), source="x.yaml")
