@@ -137,22 +137,35 @@ def assessed_design(mission: Mission, kind: str | None = None, *, certify_any: b
         When no design of that kind meets the mission's constraints (the message says which), or
         an optimised certified design fails the full certificate.
     """
-    return _designed(mission, kind, certify_any=certify_any)[0]
+    return designed(mission, kind, certify_any=certify_any)[0]
 
 
-def _designed(mission: Mission, kind: str | None = None, *, certify_any: bool = False) -> tuple[Assessment, MapChoice | None]:
+def designed(mission: Mission, kind: str | None = None, *, certify_any: bool = False) -> tuple[Assessment, MapChoice | None]:
     """:func:`assessed_design`, and for ``design.objective: map`` the outer search's choice
     (designer.planning.mapdesign; its assessment is the chosen candidate's, each candidate designed
     and assessed as :func:`assessed_design` designs the time-optimal one); None otherwise."""
     kind = kind or mission.design.kind
     if kind == "optimised" and mission.design.objective == "map":
-        choice = map_design(mission, lambda candidate: assessed_design(candidate, kind, certify_any=certify_any))
+        choice = map_design(mission, lambda candidate: candidate_design(candidate, kind, certify_any))
         return choice.assessment, choice
     design = _design(mission, kind)
     assessment = assess(mission, design, certify_any=certify_any)
     if kind == "optimised" and design.certified:
         _refuse_unheld(assessment)
     return assessment, None
+
+
+def candidate_design(mission: Mission, kind: str = "optimised", certify_any: bool = False) -> Assessment:
+    """One candidate of ``objective: map``: :func:`assessed_design`, refused (InfeasibleDesign) unless
+    every check of designer.prove.validation.validate_design passes, so the search chooses only
+    designs the run's validation will pass."""
+    assessment = assessed_design(mission, kind, certify_any=certify_any)
+    design = assessment.design
+    failed = [c for c in validate_design(mission, design, assessment.certificate) if not c.passed]
+    if failed:
+        raise InfeasibleDesign(f"{mission.source}: its design ({design.cycles} cycles, {design.mission_time:.4g} s) fails "
+                               f"the design check {failed[0].name} ({failed[0].detail}; margin {failed[0].margin:.3g})")
+    return assessment
 
 
 def preflight(mission: Mission, design: Design) -> None:
@@ -318,7 +331,7 @@ def run_mission(mission: Mission, kind: str | None = None) -> Result:
     settle_work(mission)  # known before the design, which may take minutes
     sample_work(mission)
     with stage(f"{mission.name}: {kind or mission.design.kind} design"):
-        assessment, choice = timed("design", _designed, mission, kind)
+        assessment, choice = timed("design", designed, mission, kind)
     mission = assessment.mission  # objective: map's choice is a mission of its own (its lines, its speed)
     design, cert = assessment.design, assessment.certificate
     preflight(mission, design)

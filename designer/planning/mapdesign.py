@@ -17,10 +17,12 @@ and judges each candidate by the predicted posterior std of its map (designer.ma
 with ``map.prior``), its mean or max over the map's grid of field.domain. The predicted std is a
 piecewise-smooth function of these scalars at best (the sample count, the line count and the cycle
 count jump), so the search is derivative-free: a coordinate search over small grids
-(:class:`Grid`), each variable in turn with the others held, the best candidate kept, repeated
-while it improves, at most :data:`MAX_EVALUATIONS` inner solves. Along the speed and the cycles a
-candidate only ever takes longer, so their lines stop at the first that breaks the budget (or, for a
-target, at the first that reaches it: the later ones take longer still).
+(:class:`Grid`), the best candidate kept, repeated while it improves (at most :data:`PASSES` times
+and :data:`MAX_EVALUATIONS` inner solves). The spacing and the angle are searched one at a time, the
+others held; the speed and the extra cycles together, as one block, since both buy map quality with
+time and trade against each other for it. Along both a candidate only takes longer, so the block
+walks each count's speeds from the fastest until one breaks the budget (or, for a target, reaches
+it: the slower ones take longer still), and stops at the count whose fastest speed does.
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ import numpy as np
 from designer.mapping.prediction import Prediction, predict_map
 from designer.mission.errors import MissionError
 from designer.mission.model import Mission, parse_mission
-from designer.mission.settings import MapObjective
+from designer.mission.settings import PATH_VARIABLES, MapObjective
 from designer.planning.phases import InfeasibleDesign
 from designer.progress import say
 
@@ -88,10 +90,6 @@ class Grid:
     angle: tuple
     speed: tuple[float, ...] = SPEEDS
     extra: tuple[int, ...] = EXTRA_CYCLES
-
-    def values(self, variable: str) -> tuple:
-        """The values of ``variable`` (a name of :data:`designer.mission.settings.MAP_VARIABLES`)."""
-        return getattr(self, "extra" if variable == "cycles" else variable)
 
 
 @dataclass(frozen=True)
@@ -279,19 +277,39 @@ class _Search:
                 f"{candidate.mission_time:.4g} s, std mean {candidate.mean_std:.4g} / max {candidate.max_std:.4g}{bound}")
         return candidate
 
+    def better(self, best: Point, point: Point) -> Point:
+        """Of two evaluated points, the one :func:`rank` puts first (``best`` on a tie)."""
+        return point if rank(self.found[point][0], self.objective) < rank(self.found[best][0], self.objective) else best
+
     def line(self, incumbent: Point, variable: str, values: tuple) -> Point:
-        """The best point along ``variable`` from ``incumbent`` (the incumbent itself if none is better)."""
-        best, best_rank = incumbent, rank(self.found[incumbent][0], self.objective)
-        ordered = variable in ("speed", "cycles")  # each later value takes longer
+        """The best point along the path variable ``variable`` from ``incumbent`` (itself if none is better)."""
+        best = incumbent
         for value in values:
-            point = replace(incumbent, **{"extra" if variable == "cycles" else variable: value})
-            candidate = self.evaluate(point)
-            if candidate is None:
+            point = replace(incumbent, **{variable: value})
+            if self.evaluate(point) is None:
                 break
-            if rank(candidate, self.objective) < best_rank:
-                best, best_rank = point, rank(candidate, self.objective)
-            if ordered and candidate.failure is None and self._stops(candidate):
-                break
+            best = self.better(best, point)
+        return best
+
+    def timing(self, incumbent: Point, speeds: tuple, extras: tuple) -> Point:
+        """The best point over the speeds and extra cycles together, the lines held (``incumbent``'s).
+
+        Both only make a mission longer, and trade against each other for the same time (slower
+        flight or more returns), so they are searched as one block, not one after the other: per
+        count, the speeds from the fastest until one :meth:`stops` (the slower ones take longer
+        still), and the counts until their fastest speed stops."""
+        best = incumbent
+        for extra in extras:
+            for k, speed in enumerate(speeds):
+                point = replace(incumbent, speed=speed, extra=extra)
+                candidate = self.evaluate(point)
+                if candidate is None:
+                    return best
+                best = self.better(best, point)
+                if candidate.failure is None and self._stops(candidate):
+                    if k == 0:
+                        return best
+                    break
         return best
 
     def _stops(self, candidate: Candidate) -> bool:
@@ -335,10 +353,12 @@ def map_design(mission: Mission, solve: Callable, *, grid: Grid | None = None, m
             f"the time-optimal design, {first.mission_time:.6g} s ({first.cycles} cycles), the least this mission takes: "
             f"raise it to at least {first.mission_time:.6g} s")
     incumbent = start
+    speeds, extras = grid.speed, grid.extra
     for _ in range(PASSES):
         before = incumbent
-        for variable in objective.vary:
-            incumbent = search.line(incumbent, variable, grid.values(variable))
+        for variable in (v for v in PATH_VARIABLES if v in objective.vary):
+            incumbent = search.line(incumbent, variable, getattr(grid, variable))
+        incumbent = search.timing(incumbent, speeds, extras)
         if incumbent == before or search.exhausted:
             break
     if search.exhausted:
