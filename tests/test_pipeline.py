@@ -147,3 +147,48 @@ def test_the_sensors_sample_ceiling_bounds_every_design_and_refuses_below_two():
     pipeline.sample_work(mission(sensor__rate=1.0 / horizon))  # exactly two multiples: 0 and the horizon
     with pytest.raises(MissionError, match=r"sensor\.rate: at most 1 measurement"):
         pipeline.sample_work(mission(sensor__rate=0.99 / horizon))
+
+
+def _map_mission_file(tmp_path, goal: dict):
+    """The paper's mission with ``design.objective: map`` (speed only: a few solves) and a prior, as a file."""
+    import yaml
+
+    from factories import paper_dict, with_overrides
+
+    data = with_overrides(paper_dict(), {"design.objective": "map", "design.map_objective": {**goal, "vary": ["speed"]},
+                                         "map.prior": {"length_scale": 1.0, "signal_variance": 1.0, "noise_variance": 0.0025}})
+    path = tmp_path / "paper_map.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_designer_run_with_the_map_objective_runs_the_chosen_design_end_to_end(tmp_path, capsys):
+    import jsonschema
+
+    from designer.mission.model import load_mission, parse_mission
+    from designer.schemas import schema
+
+    path = _map_mission_file(tmp_path, {"time_budget": 8.0})
+    assert main(["run", str(path), "--out", str(tmp_path / "run"), "--dpi", "30", "--quiet"]) == 0
+    table = capsys.readouterr().out
+    s = json.loads((tmp_path / "run" / "summary.json").read_text())
+    jsonschema.validate(s, schema("summary"))
+    mo, d = s["map_objective"], s["design"]
+    assert (mo["measure"], mo["time_budget"], mo["target_std"], mo["vary"]) == ("mean", 8.0, None, ["speed"])
+    chosen, first = mo["chosen"], mo["time_optimal"]
+    assert chosen["speed_scale"] < 1.0 and chosen["mission_time"] <= 8.0 and chosen["mean_std"] < first["mean_std"]
+    assert d["mission_time"] == pytest.approx(chosen["mission_time"], rel=1e-12) and d["cycles"] == chosen["cycles"]
+    assert s["prediction"]["mean_std"] == pytest.approx(chosen["mean_std"], rel=1e-9)  # the run predicts what was chosen
+    assert s["validation"]["passed"] and mo["evaluations"] == len(mo["candidates"]) >= 2
+    # the provenance is the file's (objective: map, which searches again), not the chosen candidate's
+    given = parse_mission(s["provenance"]["mission"], source=str(path), name="paper_map")
+    assert given == load_mission(path) and given.design.objective == "map"
+    assert "objective   map (time budget 8 s; mean std over the domain): speed ×" in table
+
+
+def test_a_map_budget_below_the_least_time_is_refused_saying_the_least_time(tmp_path, capsys):
+    path = _map_mission_file(tmp_path, {"time_budget": 3.0})
+    assert main(["run", str(path), "--out", str(tmp_path / "run"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "design.map_objective.time_budget: 3 s is below the mission time of the time-optimal design, 6.25" in err
+    assert not (tmp_path / "run").exists()
