@@ -24,7 +24,7 @@ from designer.mission.model import Mission, MissionError
 from designer.mission.settings import DESIGN_KINDS
 from designer.planning.dwell import Rates, rates
 from designer.planning.heuristic import explain, heuristic_design
-from designer.planning.mapdesign import MapChoice, map_design
+from designer.planning.mapdesign import MAX_EVALUATIONS, MapChoice, map_design
 from designer.planning.phases import Design, InfeasibleDesign
 from designer.prove.assessment import Assessment, assess
 from designer.progress import duration, say, stage
@@ -72,9 +72,12 @@ def settle_work(mission: Mission) -> None:
 def optimiser_line(mission: Mission) -> str:
     """:func:`optimiser_work` for ``designer check``: the NLP's size, its solves, time and memory."""
     cycles, pinned = _largest_count(mission)
-    return (f"{'design.cycles' if pinned else 'up to design.max_cycles ='} {cycles} cycles × {NLP_VARIABLES_PER_CYCLE} "
+    line = (f"{'design.cycles' if pinned else 'up to design.max_cycles ='} {cycles} cycles × {NLP_VARIABLES_PER_CYCLE} "
             f"variables, at most {design_solves(cycles, pinned)} solves, at most about {duration(optimiser_work(mission))} "
             f"on one core, {cycles * NLP_BYTES_PER_CYCLE / 2**20:.0f} MiB")
+    if mission.design.objective == "map":  # each candidate is one such design (designer.planning.mapdesign)
+        line += f"; design.objective: map designs up to {MAX_EVALUATIONS} candidates, each one such search"
+    return line
 
 
 def _design(mission: Mission, kind: str) -> Design:

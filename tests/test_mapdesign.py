@@ -200,6 +200,28 @@ def test_candidates_without_a_design_are_stepped_over_and_the_solves_are_bounded
     assert len(solve.calls) == 3 and few.chosen.mission_time <= 30.0
 
 
+def test_the_lines_are_searched_one_variable_at_a_time_to_the_grids_best(monkeypatch):
+    """A separable synthetic landscape over the lawn mower's spacing and angle, with room in the
+    budget: the coordinate search must land on the full grid's best."""
+    m = lawnmower_mission({"time_budget": 100.0})
+    solve = Synthetic(m.design.v_max)
+    best_angle = 100.0
+
+    def std(mission):
+        path = mission.raw["path"]
+        s, extra = solve.scale_and_extra(mission)
+        return (path["spacing"] - 0.75) ** 2 + 0.01 * abs(path["angle"] - best_angle) + solve.std(s, extra)
+
+    monkeypatch.setattr(mapdesign, "predict_map", lambda mission, design, hp, *, certificate=None: SimpleNamespace(
+        std=np.full((2, 2), std(mission))))
+    choice = map_design(m, solve)
+    grid = default_grid(m)
+    best = min(itertools.product(grid.spacing, grid.angle), key=lambda p: (p[0] - 0.75) ** 2 + 0.01 * abs(p[1] - best_angle))
+    assert (choice.chosen.point.spacing, choice.chosen.point.angle) == best == (0.75, 100.0)
+    assert choice.chosen.point.speed == min(grid.speed) and choice.chosen.point.extra == max(grid.extra)
+    assert len(choice.candidates) <= mapdesign.MAX_EVALUATIONS
+
+
 # --------------------------------------------------------------------------- the real NLP (slow)
 
 

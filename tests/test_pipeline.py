@@ -192,3 +192,13 @@ def test_a_map_budget_below_the_least_time_is_refused_saying_the_least_time(tmp_
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert "design.map_objective.time_budget: 3 s is below the mission time of the time-optimal design, 6.25" in err
     assert not (tmp_path / "run").exists()
+
+
+def test_check_says_the_map_objective_multiplies_the_optimisers_work(tmp_path):
+    from designer.mission.model import load_mission
+    from designer.planning.mapdesign import MAX_EVALUATIONS
+
+    m = load_mission(_map_mission_file(tmp_path, {"time_budget": 8.0}))
+    line = pipeline.optimiser_line(m)
+    assert line.endswith(f"; design.objective: map designs up to {MAX_EVALUATIONS} candidates, each one such search")
+    assert line.startswith(pipeline.optimiser_line(mission()))
