@@ -166,7 +166,7 @@ def candidate_design(mission: Mission, kind: str = "optimised", certify_any: boo
     design = assessment.design
     failed = [c for c in validate_design(mission, design, assessment.certificate) if not c.passed]
     if failed:
-        raise InfeasibleDesign(f"{mission.source}: its design ({design.cycles} cycles, {design.mission_time:.4g} s) fails "
+        raise InfeasibleDesign(f"{mission.source}: the candidate's design ({design.cycles} cycles, {design.mission_time:.4g} s) fails "
                                f"the design check {failed[0].name} ({failed[0].detail}; margin {failed[0].margin:.3g})")
     return assessment
 

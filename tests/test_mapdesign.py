@@ -17,7 +17,7 @@ import pytest
 from designer.mapping.prediction import predict_map
 from designer.mission.model import MissionError, parse_mission
 from designer.planning import mapdesign
-from designer.planning.mapdesign import (Candidate, Grid, Point, default_grid, map_design, meets, objective_line, rank,
+from designer.planning.mapdesign import (Candidate, Grid, Point, coverage_point, default_grid, map_design, meets, objective_line, rank,
                                          start_point, variant, within)
 from designer.planning.phases import InfeasibleDesign
 from factories import ROOT, paper_dict, with_overrides
@@ -61,11 +61,13 @@ def test_the_start_and_the_grid_are_the_files_lines_around_the_priors_length_sca
     circle = map_mission({"time_budget": 10.0})
     assert start_point(circle) == Point(None, None, 1.0, 0)
     assert default_grid(circle) == Grid((None,), (None,), mapdesign.SPEEDS, mapdesign.EXTRA_CYCLES)
+    assert coverage_point(circle) is None
     mower = lawnmower_mission({"time_budget": 10.0})
     assert start_point(mower) == Point(0.5, 10.0, 1.0, 0)
     grid = default_grid(mower)
     assert grid.spacing == (0.5, 0.75, 1.0, 1.5)  # 0.5, 0.75, 1, 1.5 × the length scale 1 m, the file's 0.5 among them
     assert grid.angle == (10.0, 55.0, 100.0, 145.0) and grid.extra == mapdesign.EXTRA_CYCLES
+    assert coverage_point(mower) == Point(1.0, 10.0, 1.0, 0)  # the prior's length scale, the file's angle
     rectangle = lawnmower_mission({"time_budget": 10.0}, {"shape": "rectangle", "lower": [1.5, -1.0], "upper": [3.0, 1.0]})
     assert start_point(rectangle).angle == "x" and default_grid(rectangle).angle == ("x", "y")
     pinned = map_mission({"time_budget": 10.0, "vary": ["speed"]}, design__cycles=3)
@@ -90,12 +92,18 @@ def test_the_run_tables_line_names_the_goal_the_choice_and_the_time_optimal_desi
     chosen = Candidate(Point(0.4, 0.0, 0.85, 1), 11.5, 2, 0.16, 0.8).to_dict()
     first = Candidate(Point(0.8, 0.0, 1.0, 0), 8.43, 1, 0.21, 1.09).to_dict()
     line = objective_line({"measure": "mean", "time_budget": 12.65, "target_std": None, "chosen": chosen,
-                           "time_optimal": first, "evaluations": 9})
+                           "time_optimal": first, "coverage": None, "evaluations": 9})
     assert line == ("map (time budget 12.65 s; mean std over the domain): spacing 0.4 m, angle 0°, speed ×0.85, cycles +1 "
                     "→ 11.5 s, mean/max std 0.16/0.8; time-optimal 8.43 s, 0.21/1.09 (9 candidates)")
+    coverage = Candidate(Point(1.0, 0.0, 1.0, 0), 7.9, 1, 0.25, 1.2).to_dict()
     target = objective_line({"measure": "max", "time_budget": None, "target_std": 0.3, "chosen": chosen,
-                             "time_optimal": first, "evaluations": 3})
+                             "time_optimal": first, "coverage": coverage, "evaluations": 3})
     assert target.startswith("map (target max std 0.3; max std over the domain): spacing 0.4 m")
+    assert target.endswith("; coverage baseline (1 m lines) 7.9 s, 0.25/1.2 (3 candidates)")
+    failed = Candidate(Point(1.0, 0.0, 1.0, 0), math.nan, 0, math.nan, math.nan, "no design").to_dict()
+    assert "; coverage baseline: no design (3 candidates)" in objective_line(
+        {"measure": "max", "time_budget": None, "target_std": 0.3, "chosen": chosen, "time_optimal": first,
+         "coverage": failed, "evaluations": 3})
 
 
 # --------------------------------------------------------------------------- the search, on a synthetic inner solve
@@ -280,7 +288,7 @@ def test_the_choice_keeps_to_the_budget_is_certified_and_validates(paper_choice)
     checks = validate_design(a.mission, a.design, a.certificate)
     assert all(c.passed for c in checks), [(c.name, c.margin) for c in checks if not c.passed]
     assert a.mission.design.objective == "time" and a.mission.design.v_max <= m.design.v_max
-    assert choice.chosen.mean_std <= choice.time_optimal.mean_std
+    assert choice.chosen.mean_std <= choice.time_optimal.mean_std and choice.coverage is None  # a circle has no lines
     again = predict_map(a.mission, a.design, m.map.prior.as_hyperparameters(), certificate=a.certificate)
     assert float(again.std.mean()) == pytest.approx(choice.chosen.mean_std, rel=1e-12)
 
@@ -308,4 +316,7 @@ def test_the_map_objective_changes_lawnmower_maps_answer():
     assert first.point == Point(0.8, 0.0, 1.0, 0) and first.mission_time == pytest.approx(8.433, abs=2e-3)
     assert chosen.point != first.point and chosen.mission_time <= 12.65
     assert chosen.mean_std <= 0.85 * first.mean_std and chosen.max_std < first.max_std
+    # the coverage baseline's lines are the prior's 0.8 m, the file's: here it is the time-optimal design,
+    # and the choice's max std is at least 20 % below it (issue 26's bar, on the prediction)
+    assert choice.coverage == first and chosen.max_std <= 0.8 * choice.coverage.max_std
     assert len(choice.candidates) <= mapdesign.MAX_EVALUATIONS

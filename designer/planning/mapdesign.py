@@ -152,6 +152,14 @@ def start_point(mission: Mission) -> Point:
     return Point(float(path["spacing"]), angle, 1.0, 0)
 
 
+def coverage_point(mission: Mission) -> Point | None:
+    """The coverage baseline, which ignores localisation (issue 26): the lawn mower's lines at the
+    spacing map.prior's length scale suggests, the file's angle, full speed, the least-time count
+    (the NLP inserts the returns to GPS the dwell bound forces); None for a path with no lines."""
+    start = start_point(mission)
+    return None if start.spacing is None else replace(start, spacing=round(mission.map.prior.length_scale, 6))
+
+
 def default_grid(mission: Mission) -> Grid:
     """The values :func:`map_design` tries: spacings around map.prior's length scale and the file's,
     the file's angle turned by :data:`ANGLE_STEPS` (a rectangle's two directions), :data:`SPEEDS`
@@ -196,6 +204,7 @@ class MapChoice:
         mission's time-optimal certified design
     prediction : Prediction, the chosen design's predicted map (map.prior)
     chosen, time_optimal : Candidate, the choice and the file's own time-optimal design
+    coverage : Candidate or None, the coverage baseline (:func:`coverage_point`; None without lines)
     candidates : tuple of Candidate, every candidate evaluated, in order
     """
 
@@ -204,6 +213,7 @@ class MapChoice:
     prediction: Prediction
     chosen: Candidate
     time_optimal: Candidate
+    coverage: Candidate | None
     candidates: tuple[Candidate, ...]
 
     @property
@@ -215,6 +225,7 @@ class MapChoice:
         o = self.objective
         return {"measure": o.measure, "time_budget": o.time_budget, "target_std": o.target_std, "vary": list(o.vary),
                 "chosen": self.chosen.to_dict(), "time_optimal": self.time_optimal.to_dict(),
+                "coverage": self.coverage.to_dict() if self.coverage else None,
                 "evaluations": len(self.candidates), "candidates": [c.to_dict() for c in self.candidates]}
 
 
@@ -225,7 +236,16 @@ def objective_line(s: dict) -> str:
     point = Point(c["spacing"], c["angle"], c["speed_scale"], c["extra_cycles"]).describe()
     return (f"map ({goal}; {which} std over the domain): {point} → {c['mission_time']:.4g} s, mean/max std "
             f"{c['mean_std']:.3g}/{c['max_std']:.3g}; time-optimal {t0['mission_time']:.4g} s, "
-            f"{t0['mean_std']:.3g}/{t0['max_std']:.3g} ({s['evaluations']} candidates)")
+            f"{t0['mean_std']:.3g}/{t0['max_std']:.3g}{_coverage_words(s['coverage'])} ({s['evaluations']} candidates)")
+
+
+def _coverage_words(c: dict | None) -> str:
+    """The coverage baseline's part of :func:`objective_line` (nothing without one)."""
+    if c is None:
+        return ""
+    if c["failure"] is not None:
+        return "; coverage baseline: no design"
+    return f"; coverage baseline ({c['spacing']:.4g} m lines) {c['mission_time']:.4g} s, {c['mean_std']:.3g}/{c['max_std']:.3g}"
 
 
 class _Search:
@@ -238,13 +258,13 @@ class _Search:
         self.found: dict[Point, tuple[Candidate, object, Prediction | None]] = {}
         self.exhausted = False
 
-    def evaluate(self, point: Point) -> Candidate | None:
-        """The candidate at ``point`` (None once the solves are spent)."""
+    def evaluate(self, point: Point, bounded: bool = True) -> Candidate | None:
+        """The candidate at ``point`` (None once the solves are spent, unless not ``bounded``)."""
         if point in self.found:
             return self.found[point][0]
         least = None
         if point.extra:
-            base = self.evaluate(replace(point, extra=0))
+            base = self.evaluate(replace(point, extra=0), bounded)
             if base is None:
                 return None
             if base.failure is not None:
@@ -253,7 +273,7 @@ class _Search:
             if least + point.extra > self.mission.design.max_cycles:
                 why = f"{least + point.extra} cycles, more than design.max_cycles = {self.mission.design.max_cycles}"
                 return self._keep(point, _failed(point, why), None, None)
-        if len(self.found) >= self.most:
+        if bounded and len(self.found) >= self.most:
             self.exhausted = True
             return None
         try:
@@ -346,7 +366,7 @@ def map_design(mission: Mission, solve: Callable, *, grid: Grid | None = None, m
     start = start_point(mission)
     first = search.evaluate(start)
     if first.failure is not None:
-        raise InfeasibleDesign(first.failure)
+        raise InfeasibleDesign(f"{first.failure} (design.objective: map starts from the file's own time-optimal design)")
     if objective.time_budget is not None and not within(first.mission_time, objective.time_budget):
         raise InfeasibleDesign(
             f"{mission.source}: design.map_objective.time_budget: {objective.time_budget:g} s is below the mission time of "
@@ -369,5 +389,7 @@ def map_design(mission: Mission, solve: Callable, *, grid: Grid | None = None, m
             f"{mission.source}: design.map_objective.target_std: no candidate's {objective.measure} std reaches "
             f"{objective.target_std:g}; the least found is {chosen.measure(objective.measure):.4g} ({chosen.point.describe()}, "
             f"{chosen.mission_time:.4g} s): raise target_std, or vary more (design.map_objective.vary)")
+    baseline = coverage_point(mission)
+    coverage = None if baseline is None else search.evaluate(baseline, bounded=False)  # on the grid: seldom a new solve
     candidates = tuple(c for c, _, _ in search.found.values())
-    return MapChoice(mission, assessment, prediction, chosen, first, candidates)
+    return MapChoice(mission, assessment, prediction, chosen, first, coverage, candidates)
