@@ -323,7 +323,7 @@ def cmd_sweep(args) -> int:
 
 def cmd_map_study(args) -> int:
     from designer.mapping.mapstudy import map_study, markdown, study_report
-    from designer.pipeline import make_design
+    from designer.pipeline import assessed_design
     from designer.report.files import write_map_study
     from designer.simulation.loop import plant_steps
     from designer.simulation.montecarlo import print_progress
@@ -335,7 +335,8 @@ def cmd_map_study(args) -> int:
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
     check_work(mission.source, "map", len(seeds), f"--seeds {len(seeds)}")
-    design = make_design(mission, args.design)
+    assessment = assessed_design(mission, args.design)
+    mission, design = assessment.mission, assessment.design  # design.objective: map's choice flies a mission of its own
     steps = plant_steps(mission, design)
     seconds = campaign_work(mission.source, len(seeds), steps) + check_work(mission.source, "map", len(seeds), f"--seeds {len(seeds)}")
     log.info(f"{mission.name}: {design.kind} design; mapping {args.seeds} runs (about {duration(seconds)} on one core)")

@@ -250,8 +250,20 @@ def refusal(mission: Mission, kind: str | None = None) -> str | None:
 
 
 def make_design(mission: Mission, kind: str | None = None) -> Design:
-    """The design of :func:`assessed_design`, without its assessment."""
-    return assessed_design(mission, kind).design
+    """The design of :func:`assessed_design`, without its assessment.
+
+    Raises
+    ------
+    MissionError
+        For ``design.objective: map`` when the search chose other lines than the file's: that
+        design flies the chosen mission's path, so it is no design of ``mission`` alone (take the
+        pair from :func:`designed`, or the assessment's ``mission``).
+    """
+    assessment = assessed_design(mission, kind)
+    if assessment.mission.path != mission.path:
+        raise MissionError(f"{mission.source}: design.objective: map chose other lines than path's (its spacing or angle): "
+                           "the design flies the chosen mission's path; take the mission with it (designer.pipeline.designed)")
+    return assessment.design
 
 
 class _OfAssessment:

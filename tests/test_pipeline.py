@@ -202,3 +202,27 @@ def test_check_says_the_map_objective_multiplies_the_optimisers_work(tmp_path):
     line = pipeline.optimiser_line(m)
     assert line.endswith(f"; design.objective: map designs up to {MAX_EVALUATIONS} candidates, each one such search")
     assert line.startswith(pipeline.optimiser_line(mission()))
+
+
+def test_make_design_refuses_a_map_design_whose_lines_are_not_the_files(monkeypatch):
+    from types import SimpleNamespace
+
+    from designer.mission.model import MissionError, parse_mission
+    from designer.planning import mapdesign
+    from factories import paper_dict, with_overrides
+
+    mower = {"shape": "lawnmower", "spacing": 0.5,
+             "over": {"shape": "polygon", "vertices": [[1.5, -1.0], [3.0, -1.0], [3.0, 1.0], [1.5, 1.0]]}}
+    m = parse_mission(with_overrides(paper_dict(), {
+        "path": mower, "design.objective": "map", "design.map_objective": {"time_budget": 10.0},
+        "map.prior": {"length_scale": 1.0, "signal_variance": 1.0, "noise_variance": 0.0025}}), source="m.yaml")
+    design = SimpleNamespace(certified=False)
+    for spacing, refused in ((0.5, False), (0.75, True)):
+        chosen = mapdesign.variant(m, mapdesign.Point(spacing, 0.0, 0.8, 0))
+        monkeypatch.setattr(pipeline, "map_design", lambda mission, solve, chosen=chosen: SimpleNamespace(
+            assessment=SimpleNamespace(mission=chosen, design=design)))
+        if refused:
+            with pytest.raises(MissionError, match="^m.yaml: design.objective: map chose other lines than path's"):
+                pipeline.make_design(m)
+        else:  # the file's lines, slower: the design is one of the file's mission
+            assert pipeline.make_design(m) is design

@@ -237,7 +237,7 @@ def _assess(m: Mission, kind: str, validate: int, least_v_max: bool) -> dict:
     from designer.simulation.montecarlo import campaign
 
     assessment = assessed_design(m, kind, certify_any=True)
-    design = assessment.design
+    m, design = assessment.mission, assessment.design  # design.objective: map's choice flies a mission of its own
     failed = {c.name for c in validate_design(m, design, assessment.certificate) if not c.passed}
     run, (run_checks,) = checked_run(assessment)
     failed |= {c.name for c in run_checks if not c.passed}
