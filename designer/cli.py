@@ -162,6 +162,7 @@ def cmd_check(args) -> int:
 def cmd_run(args) -> int:
     from designer.mapping.prediction import summary_line
     from designer.pipeline import run_mission
+    from designer.planning.mapdesign import objective_line
     from designer.planning.peaks import describe_flown, describe_peaks
     from designer.report.files import RUN_FILES, write_results
 
@@ -185,6 +186,7 @@ def cmd_run(args) -> int:
         ("map", f"{mp['measurements']} samples; nRMSE grid/band: "
                 + ", ".join(f"{k} {mp[k]['nrmse']:.3f}/{mp[k]['nrmse_band']:.3f}" for k in mp if isinstance(mp[k], dict))),
         ("prediction", summary_line(s["prediction"])),  # a label no wider than "validation": the table keeps its width
+        *([("objective", objective_line(s["map_objective"]))] if "map_objective" in s else []),
         ("validation", "PASSED" if v["passed"] else "FAILED: " + ", ".join(v["failed"])),
         ("time", ", ".join(f"{k} {t:.2f} s" for k, t in s["timing"].items())),
         ("results", str(out)),
@@ -321,7 +323,7 @@ def cmd_sweep(args) -> int:
 
 def cmd_map_study(args) -> int:
     from designer.mapping.mapstudy import map_study, markdown, study_report
-    from designer.pipeline import make_design
+    from designer.pipeline import assessed_design
     from designer.report.files import write_map_study
     from designer.simulation.loop import plant_steps
     from designer.simulation.montecarlo import print_progress
@@ -333,7 +335,8 @@ def cmd_map_study(args) -> int:
     dest = _destination(args, Path("results") / mission.name)
     out = dest.path
     check_work(mission.source, "map", len(seeds), f"--seeds {len(seeds)}")
-    design = make_design(mission, args.design)
+    assessment = assessed_design(mission, args.design)
+    mission, design = assessment.mission, assessment.design  # design.objective: map's choice flies a mission of its own
     steps = plant_steps(mission, design)
     seconds = campaign_work(mission.source, len(seeds), steps) + check_work(mission.source, "map", len(seeds), f"--seeds {len(seeds)}")
     log.info(f"{mission.name}: {design.kind} design; mapping {args.seeds} runs (about {duration(seconds)} on one core)")

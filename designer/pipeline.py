@@ -24,6 +24,7 @@ from designer.mission.model import Mission, MissionError
 from designer.mission.settings import DESIGN_KINDS
 from designer.planning.dwell import Rates, rates
 from designer.planning.heuristic import explain, heuristic_design
+from designer.planning.mapdesign import MAX_EVALUATIONS, MapChoice, map_design
 from designer.planning.phases import Design, InfeasibleDesign
 from designer.prove.assessment import Assessment, assess
 from designer.progress import duration, say, stage
@@ -71,9 +72,12 @@ def settle_work(mission: Mission) -> None:
 def optimiser_line(mission: Mission) -> str:
     """:func:`optimiser_work` for ``designer check``: the NLP's size, its solves, time and memory."""
     cycles, pinned = _largest_count(mission)
-    return (f"{'design.cycles' if pinned else 'up to design.max_cycles ='} {cycles} cycles × {NLP_VARIABLES_PER_CYCLE} "
+    line = (f"{'design.cycles' if pinned else 'up to design.max_cycles ='} {cycles} cycles × {NLP_VARIABLES_PER_CYCLE} "
             f"variables, at most {design_solves(cycles, pinned)} solves, at most about {duration(optimiser_work(mission))} "
             f"on one core, {cycles * NLP_BYTES_PER_CYCLE / 2**20:.0f} MiB")
+    if mission.design.objective == "map":  # each candidate is one such design (designer.planning.mapdesign)
+        line += f"; design.objective: map designs up to {MAX_EVALUATIONS} candidates, each one such search"
+    return line
 
 
 def _design(mission: Mission, kind: str) -> Design:
@@ -136,11 +140,34 @@ def assessed_design(mission: Mission, kind: str | None = None, *, certify_any: b
         When no design of that kind meets the mission's constraints (the message says which), or
         an optimised certified design fails the full certificate.
     """
+    return designed(mission, kind, certify_any=certify_any)[0]
+
+
+def designed(mission: Mission, kind: str | None = None, *, certify_any: bool = False) -> tuple[Assessment, MapChoice | None]:
+    """:func:`assessed_design`, and for ``design.objective: map`` the outer search's choice
+    (designer.planning.mapdesign; its assessment is the chosen candidate's, each candidate designed
+    and assessed as :func:`assessed_design` designs the time-optimal one); None otherwise."""
     kind = kind or mission.design.kind
+    if kind == "optimised" and mission.design.objective == "map":
+        choice = map_design(mission, lambda candidate: candidate_design(candidate, kind, certify_any))
+        return choice.assessment, choice
     design = _design(mission, kind)
     assessment = assess(mission, design, certify_any=certify_any)
     if kind == "optimised" and design.certified:
         _refuse_unheld(assessment)
+    return assessment, None
+
+
+def candidate_design(mission: Mission, kind: str = "optimised", certify_any: bool = False) -> Assessment:
+    """One candidate of ``objective: map``: :func:`assessed_design`, refused (InfeasibleDesign) unless
+    every check of designer.prove.validation.validate_design passes, so the search chooses only
+    designs the run's validation will pass."""
+    assessment = assessed_design(mission, kind, certify_any=certify_any)
+    design = assessment.design
+    failed = [c for c in validate_design(mission, design, assessment.certificate) if not c.passed]
+    if failed:
+        raise InfeasibleDesign(f"{mission.source}: the candidate's design ({design.cycles} cycles, {design.mission_time:.4g} s) fails "
+                               f"the design check {failed[0].name} ({failed[0].detail}; margin {failed[0].margin:.3g})")
     return assessment
 
 
@@ -223,8 +250,20 @@ def refusal(mission: Mission, kind: str | None = None) -> str | None:
 
 
 def make_design(mission: Mission, kind: str | None = None) -> Design:
-    """The design of :func:`assessed_design`, without its assessment."""
-    return assessed_design(mission, kind).design
+    """The design of :func:`assessed_design`, without its assessment.
+
+    Raises
+    ------
+    MissionError
+        For ``design.objective: map`` when the search chose other lines than the file's: that
+        design flies the chosen mission's path, so it is no design of ``mission`` alone (take the
+        pair from :func:`designed`, or the assessment's ``mission``).
+    """
+    assessment = assessed_design(mission, kind)
+    if assessment.mission.path != mission.path:
+        raise MissionError(f"{mission.source}: design.objective: map chose other lines than path's (its spacing or angle): "
+                           "the design flies the chosen mission's path; take the mission with it (designer.pipeline.designed)")
+    return assessment.design
 
 
 class _OfAssessment:
@@ -259,6 +298,8 @@ class Result(_OfAssessment):
     timing : dict of stage name → wall-clock seconds (never changed after the run)
     prediction : designer.mapping.prediction.Prediction, the design's map uncertainty as predicted
         before flight (with ``map.prior``, else with the hyperparameters of this run's map)
+    map_choice : designer.planning.mapdesign.MapChoice or None, how ``design.objective: map`` chose
+        the design (then ``mission`` is the chosen candidate's and ``map_choice.given`` the file's)
     """
 
     assessment: Assessment
@@ -270,6 +311,7 @@ class Result(_OfAssessment):
     input_noises: dict[str, InputNoise]
     timing: dict[str, float]
     prediction: Prediction
+    map_choice: MapChoice | None = None
 
     @property
     def input_noise(self) -> InputNoise:
@@ -304,7 +346,8 @@ def run_mission(mission: Mission, kind: str | None = None) -> Result:
     settle_work(mission)  # known before the design, which may take minutes
     sample_work(mission)
     with stage(f"{mission.name}: {kind or mission.design.kind} design"):
-        assessment = timed("design", assessed_design, mission, kind)
+        assessment, choice = timed("design", designed, mission, kind)
+    mission = assessment.mission  # objective: map's choice is a mission of its own (its lines, its speed)
     design, cert = assessment.design, assessment.certificate
     preflight(mission, design)
     with stage(f"{mission.name}: simulation of {design.cycles} cycles, {design.mission_time:.4g} s"):
@@ -317,7 +360,7 @@ def run_mission(mission: Mission, kind: str | None = None) -> Result:
         fmap = timed("map", fit_map, mission, run.measurements[0], noises[mission.map.input_noise])
         hyperparameters, source = run_hyperparameters(mission, fmap)
         prediction = timed("prediction", predict_map, mission, design, hyperparameters, source=source, certificate=cert)
-    return Result(assessment, rates(mission), run, design_checks, run_checks, fmap, noises, timing, prediction)
+    return Result(assessment, rates(mission), run, design_checks, run_checks, fmap, noises, timing, prediction, choice)
 
 
 @dataclass(frozen=True)
