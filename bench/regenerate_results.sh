@@ -10,7 +10,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 missions=("$@")
 if [ ${#missions[@]} -eq 0 ]; then
-  missions=(paper lawnmower_field lawnmower_survey pipeline_inspection urban_canyon underwater_thermal current_drift perimeter_loop paper_lagged)
+  missions=(paper lawnmower_field lawnmower_map lawnmower_survey pipeline_inspection urban_canyon underwater_thermal current_drift perimeter_loop paper_lagged)
 fi
 for m in "${missions[@]}"; do
   out="results/$m"
@@ -18,7 +18,7 @@ for m in "${missions[@]}"; do
     paper) seeds=1000; falsify=(--falsify); cycles=100 ;;
     perimeter_loop) seeds=20; falsify=(); cycles=20 ;;
     paper_lagged) seeds=200; falsify=(); cycles=100 ;;
-    lawnmower_field|pipeline_inspection) seeds=200; falsify=(); cycles=20 ;;
+    lawnmower_field|lawnmower_map|pipeline_inspection) seeds=200; falsify=(); cycles=20 ;;
     *) seeds=200; falsify=(); cycles=5 ;;
   esac
   start=$(date +%s)
