@@ -22,6 +22,14 @@
    what a machine shared with other work still measures of the run alone.
 
     PYTHONPATH=. python bench/bench_nlp.py --long [CYCLES ...]   (section 5 only; default 200 1000)
+
+6. FATROP against IPOPT on one pinned count of the certified long loop of about that many cycles:
+   the count's NLP written stage by stage (:func:`stage_form`), solved by FATROP (CasADi's plugin,
+   its Riccati recursion) and by designer's own IPOPT solve, from the same start (the heuristic's
+   first cycles, or with ``--from K`` the count K's solution resampled): iterations, CPU seconds
+   per iteration, the build, the mission time, the largest violation of the count's own rows.
+
+    PYTHONPATH=. python bench/bench_nlp.py --fatrop CYCLES [--from K]   (section 6 only)
 """
 
 from __future__ import annotations
@@ -267,9 +275,119 @@ def long_loops(sizes: list[int]) -> None:
         subprocess.run([sys.executable, __file__, "--long-case", str(n)], check=False)
 
 
+#: FATROP's tolerance on its (unscaled) optimality error: on these loops its dual infeasibility
+#: settles near 2e-6 once the mission time has stopped moving, where IPOPT's 1e-8 on its scaled
+#: error would run it to the iteration limit.
+FATROP_TOL = 1e-5
+
+
+def stage_form(mission: Mission, prob, pv: np.ndarray, x0: np.ndarray) -> tuple:
+    """``prob`` (a pinned count whose cycles after the first are of one kind, its arcs in path order)
+    as FATROP's stages: the state entering cycle k is (ℓ_in, the previous cushion, the arc's start s,
+    the arc covered so far), its control the cycle's other variables; the dynamics are the builder's
+    chaining (ℓ_return, cushion, s + δ) and the last state covers the path (Σδ = L). Returns the
+    nlpsol's problem, its bounds, its start (``x0``, the problem's own decision vector, moved over)
+    and which rows are equalities."""
+    import casadi as ca
+
+    from designer.planning.optimise.builder import PARAMS, cycle_function
+
+    parts, N = prob.parts, prob.cycles
+    if prob.plan.reverse or len(set(parts["keys"])) != 1:
+        raise ValueError("stage_form: one kind of cycle, arcs in path order only")
+    f = cycle_function(mission, parts["keys"][0])
+    s_at, d_at, r_at = (f.offset(k).start for k in ("s", "delta", "log_V_return"))
+    keep = [j for j in range(f.size) if j != s_at]
+    p, off = mission.p, parts["offsets"]
+    lb_rows = np.concatenate([np.full(n, lb) for _, n, lb, _, _ in f.rows])
+    ub_rows = np.concatenate([np.full(n, ub) for _, n, _, ub, _ in f.rows])
+    P = ca.MX.sym("p", len(pv))
+    xs = [ca.MX.sym(f"x{k}", p + 3) for k in range(N + 1)]
+    us = [ca.MX.sym(f"u{k}", len(keep)) for k in range(N)]
+    w, g, lbg, ubg, lbx, ubx, start, total = [], [], [], [], [], [], [], 0
+    free, covered = np.full(p + 3, np.inf), 0.0
+    state = np.concatenate([[math.log(mission.V0)], mission.x_hat0[:p], [x0[off[0] + s_at], 0.0]])
+    for k in range(N):
+        x, u, z_num = xs[k], us[k], x0[off[k]: off[k + 1]]
+        z = ca.vertcat(*[x[p + 1] if j == s_at else u[keep.index(j)] for j in range(f.size)])
+        data = ca.DM(parts["data"][k])
+        res = f.cycle(z, x[0], x[1: p + 1], P, data)
+        total += res[1] + (P[PARAMS.index("energy_weight")] * res[2] if mission.design.objective == "time_energy" else 0)
+        nxt = ca.vertcat(z[r_at], f.points(z, P, data)[1], x[p + 1] + z[d_at], x[p + 2] + z[d_at])
+        w += [x, u]
+        g += [xs[k + 1] - nxt, res[0]]
+        lbg += [np.zeros(p + 3), lb_rows]
+        ubg += [np.zeros(p + 3), ub_rows]
+        fixed = np.r_[np.ones(p + 1, bool), False, True] if k == 0 else np.zeros(p + 3, bool)
+        lbx += [np.where(fixed, state, -free), prob.lbx[off[k]: off[k + 1]][keep]]
+        ubx += [np.where(fixed, state, free), prob.ubx[off[k]: off[k + 1]][keep]]
+        start += [state, z_num[keep]]
+        covered += z_num[d_at]
+        cushion = np.array(f.points(z_num, pv, parts["data"][k])[1]).ravel()
+        state = np.concatenate([[z_num[r_at]], cushion, [z_num[s_at] + z_num[d_at], covered]])
+    w.append(xs[N])
+    g.append(xs[N][p + 2])
+    lbg.append([mission.path.length]), ubg.append([mission.path.length])
+    lbx.append(-free), ubx.append(free), start.append(state)
+    lbg, ubg = np.concatenate(lbg), np.concatenate(ubg)
+    nlp = {"x": ca.vertcat(*w), "p": P, "f": total, "g": ca.vertcat(*g)}
+    return nlp, np.concatenate(lbx), np.concatenate(ubx), lbg, ubg, np.concatenate(start), (lbg == ubg).tolist()
+
+
+def fatrop_case(cycles: int, source: int | None) -> None:
+    """Section 6: FATROP and IPOPT on the pinned count ``cycles`` from one start (see the docstring)."""
+    import casadi as ca
+
+    from designer.planning.optimise.builder import problem
+    from designer.planning.optimise.guesses import from_design, pack, parameters, resampled, truncated
+    from designer.planning.optimise.hold import allowance
+    from designer.planning.optimise.plan import plan
+    from designer.planning.optimise.solve import IPOPT_OPTIONS, solve_from
+
+    m = long_mission(round(cycles / CERTIFIED_RATIO), certified=True)
+    hold, geo = allowance(m), plan(m, cycles)
+    h = heuristic_design(m)
+    start = truncated(from_design(h, ""), min(cycles, h.cycles), "the heuristic's first cycles")
+    if source is not None:  # the solution of count ``source`` resampled, as the cycle search starts a count
+        with quiet():
+            near = solve_from(m, plan(m, source), resampled(start, plan(m, source), m.path.length, ""), hold)
+        start = resampled(near.as_start(""), geo, m.path.length, f"from {source} cycles")
+    prob, _ = problem(m, geo)
+    pv = parameters(m, hold)
+    cpu = time.process_time()
+    x0 = pack(m, prob, start, hold)
+    packing = time.process_time() - cpu
+    cpu = time.process_time()
+    with quiet():
+        a = solve_from(m, geo, start, hold)
+    # less its solver's build (wall seconds, at least its CPU) and the packing of the start it repeats
+    ipopt_cpu = time.process_time() - cpu - a.build_time - packing
+    cpu = time.process_time()
+    nlp, lbx, ubx, lbg, ubg, w0, equality = stage_form(m, prob, pv, x0)
+    solver = ca.nlpsol("stages", "fatrop", nlp, {
+        "structure_detection": "auto", "equality": equality, "expand": True, "print_time": False,
+        "fatrop": {"print_level": 0, "max_iter": IPOPT_OPTIONS["max_iter"], "tol": FATROP_TOL}})
+    build = time.process_time() - cpu
+    cpu = time.process_time()
+    sol = solver(x0=w0, p=pv, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    fatrop_cpu = time.process_time() - cpu
+    g = np.array(sol["g"]).ravel()
+    violation = float(np.max(np.maximum(lbg - g, g - ubg)))
+    its = int(solver.stats().get("iter_count", -1))
+    print(f"  {cycles:6d} | {start.source:28s} | IPOPT  {a.iterations:4d} it {ipopt_cpu:7.2f} s "
+          f"{ipopt_cpu / max(a.iterations, 1):6.3f} s/it  {a.mission_time:11.5f} s  viol {a.violation:.1e}  {a.status}")
+    print(f"  {'':6s} | {'':28s} | FATROP {its:4d} it {fatrop_cpu:7.2f} s {fatrop_cpu / max(its, 1):6.3f} s/it  "
+          f"{float(sol['f']):11.5f} s  viol {violation:.1e}  {solver.stats().get('return_status')}  "
+          f"(build {build:.1f} s)", flush=True)
+
+
 if __name__ == "__main__":
     if "--long-case" in sys.argv:
         long_case(int(sys.argv[sys.argv.index("--long-case") + 1]))
+    elif "--fatrop" in sys.argv:
+        print("\n6. FATROP against IPOPT on a pinned count of the certified long loop (CPU seconds; build apart)")
+        at = sys.argv.index("--fatrop")
+        fatrop_case(int(sys.argv[at + 1]), int(sys.argv[sys.argv.index("--from") + 1]) if "--from" in sys.argv else None)
     elif "--long" in sys.argv:
         long_loops([int(a) for a in sys.argv[sys.argv.index("--long") + 1:]] or [200, 1000])
     elif "--quick" in sys.argv or "--survey" in sys.argv:
