@@ -26,8 +26,10 @@
 6. FATROP against IPOPT on one pinned count of the certified long loop of about that many cycles:
    the count's NLP written stage by stage (:func:`stage_form`), solved by FATROP (CasADi's plugin,
    its Riccati recursion) and by designer's own IPOPT solve, from the same start (the heuristic's
-   first cycles, or with ``--from K`` the count K's solution resampled): iterations, CPU seconds
-   per iteration, the build, the mission time, the largest violation of the count's own rows.
+   first cycles, or with ``--from K`` the count K's solution resampled), both keeping the hold's
+   a-priori allowance (the search raises it to its reference's ‖e2‖, so its mission times are
+   longer): iterations, CPU seconds per iteration, the build, the mission time, the largest
+   violation of the count's own rows.
 
     PYTHONPATH=. python bench/bench_nlp.py --fatrop CYCLES [--from K]   (section 6 only)
 """
