@@ -21,7 +21,8 @@
    solves and iterations, the count, the margin and the process's peak memory. CPU seconds are
    what a machine shared with other work still measures of the run alone.
 
-    PYTHONPATH=. python bench/bench_nlp.py --long [CYCLES ...]   (section 5 only; default 200 1000)
+    PYTHONPATH=. python bench/bench_nlp.py --long [CYCLES ...] [--profile]   (section 5 only; default
+    200 1000; --profile: each case under cProfile, its costliest calls after its line)
 
 6. FATROP against IPOPT on one pinned count of the certified long loop of about that many cycles:
    the count's NLP written stage by stage (:func:`stage_form`), solved by FATROP (CasADi's plugin,
@@ -268,13 +269,14 @@ def long_case(cycles: int) -> None:
           f"{d.solver['build_time']:5.1f} | {a.certificate.margin:+.4f} | {peak:6.0f}", flush=True)
 
 
-def long_loops(sizes: list[int]) -> None:
-    """Section 5, each size in a process of its own (its peak memory is its own)."""
+def long_loops(sizes: list[int], profile: bool = False) -> None:
+    """Section 5, each size in a process of its own (its peak memory is its own); ``profile``: each
+    under cProfile, its 25 costliest calls (cumulative) after its line."""
     print("\n5. certified long loops as designer run makes them (seconds wall / CPU)")
     print("  about | cycles | time s     | design s       | cert s       | total s        | solves | iter  | IPOPT  | build"
           " | margin  | peak MB")
     for n in sizes:
-        subprocess.run([sys.executable, __file__, "--long-case", str(n)], check=False)
+        subprocess.run([sys.executable, __file__, "--long-case", str(n)] + (["--profile"] if profile else []), check=False)
 
 
 #: FATROP's tolerance on its (unscaled) optimality error: on these loops its dual infeasibility
@@ -384,14 +386,22 @@ def fatrop_case(cycles: int, source: int | None) -> None:
 
 
 if __name__ == "__main__":
-    if "--long-case" in sys.argv:
+    if "--long-case" in sys.argv and "--profile" in sys.argv:
+        import cProfile
+        import pstats
+
+        with cProfile.Profile() as prof:
+            long_case(int(sys.argv[sys.argv.index("--long-case") + 1]))
+        pstats.Stats(prof, stream=sys.stdout).sort_stats("cumulative").print_stats(25)
+    elif "--long-case" in sys.argv:
         long_case(int(sys.argv[sys.argv.index("--long-case") + 1]))
     elif "--fatrop" in sys.argv:
         print("\n6. FATROP against IPOPT on a pinned count of the certified long loop (CPU seconds; build apart)")
         at = sys.argv.index("--fatrop")
         fatrop_case(int(sys.argv[at + 1]), int(sys.argv[sys.argv.index("--from") + 1]) if "--from" in sys.argv else None)
     elif "--long" in sys.argv:
-        long_loops([int(a) for a in sys.argv[sys.argv.index("--long") + 1:]] or [200, 1000])
+        long_loops([int(a) for a in sys.argv[sys.argv.index("--long") + 1:] if a != "--profile"] or [200, 1000],
+                   profile="--profile" in sys.argv)
     elif "--quick" in sys.argv or "--survey" in sys.argv:
         survey(quick="--quick" in sys.argv)
     else:
