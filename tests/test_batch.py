@@ -26,8 +26,8 @@ def _agree(m, seeds=SEEDS):
     for i, seed in enumerate(seeds):
         one = simulate(m, d, [seed])
         np.testing.assert_array_equal(batch.t, one.t)
-        np.testing.assert_allclose(batch.V[i], one.V[0], rtol=0, atol=CLOSE)
-        np.testing.assert_array_equal(batch.gps[i], one.gps[0])
+        np.testing.assert_allclose(batch.V[:, i], one.V[0], rtol=0, atol=CLOSE)
+        np.testing.assert_array_equal(batch.gps[:, i], one.gps[0])
         np.testing.assert_allclose(batch.position[:, :, i], one.x[0, :, : m.p], rtol=0, atol=CLOSE)
     return batch
 
@@ -57,7 +57,7 @@ def test_the_lagged_vehicle_and_the_continuous_loop_are_batched_bit_for_bit():
               mission(simulation__loop="continuous", simulation__dt=0.002, disturbance__process="constant")):
         d = heuristic_design(m)
         batch, one = traces(m, d, [5, 6]), simulate(m, d, [6])
-        np.testing.assert_array_equal(batch.V[1], one.V[0])
+        np.testing.assert_array_equal(batch.V[:, 1], one.V[0])
         np.testing.assert_array_equal(batch.position[:, :, 1], one.x[0, :, : m.p])
 
 
@@ -65,7 +65,7 @@ def test_a_run_does_not_depend_on_its_batch():
     m = mission(disturbance__process="mixture", simulation__dt=0.005)
     d = heuristic_design(m)
     alone, together = traces(m, d, [7]), traces(m, d, [2, 7, 9])
-    np.testing.assert_array_equal(alone.V[0], together.V[1])
+    np.testing.assert_array_equal(alone.V[:, 0], together.V[:, 1])
     np.testing.assert_array_equal(alone.position[:, :, 0], together.position[:, :, 1])
 
 
@@ -82,7 +82,7 @@ def test_running_ahead_with_the_flags_held_changes_no_number(monkeypatch):
         monkeypatch.setattr(batch, "AHEAD", 1)
         one = traces(m, d, seeds)
         monkeypatch.undo()
-        assert np.count_nonzero(np.diff(one.gps, axis=1)) > len(seeds)  # flags change in every run
+        assert np.count_nonzero(np.diff(one.gps, axis=0)) > len(seeds)  # flags change in every run
         np.testing.assert_array_equal(ahead.V, one.V)
         np.testing.assert_array_equal(ahead.gps, one.gps)
         np.testing.assert_array_equal(ahead.position, one.position)

@@ -71,7 +71,7 @@ def test_merged_stays_split_every_run_as_validation_stays_does():
     lengths = rng.integers(1, 12, size=(30, 400))
     gps = np.array([np.repeat(np.arange(400) % 2 == rng.integers(2), row)[:400] for row in lengths])
     V = rng.random(gps.shape)
-    (run, flag, start, end), flickers = merged_stays(t, gps)
+    (run, flag, start, end), flickers = merged_stays(t, np.ascontiguousarray(gps.T))  # time first
     for r in range(gps.shape[0]):
         want, count = stays(t, gps[r], V[r])
         mine = run == r
@@ -82,7 +82,7 @@ def test_merged_stays_split_every_run_as_validation_stays_does():
 
 def test_a_run_that_never_switches_is_one_stay():
     t = np.arange(5) * 0.1
-    gps = np.array([[True] * 5, [False] * 5])
+    gps = np.array([[True] * 5, [False] * 5]).T
     (run, flag, start, end), flickers = merged_stays(t, gps)
     assert run.tolist() == [0, 1] and flag.tolist() == [True, False]
     assert start.tolist() == [0, 0] and end.tolist() == [4, 4] and flickers.tolist() == [0, 0]

@@ -88,6 +88,22 @@ def test_piecewise_switches_at_the_poisson_rate():
     assert np.all(np.diff(g[:, 0])[np.diff(g[:, 1]) == 0] == 0)  # both components switch together
 
 
+@pytest.mark.parametrize("rate, steps", [(20.0, 3000), (1.0, 6751), (1e-3, 50), (900.0, 400)])
+def test_piecewise_holds_at_each_step_the_draw_of_the_switches_before_it(rate, steps):
+    # Against the definition: step k holds level #{switches at or before k·dt}, with the switches
+    # and levels drawn from the run's generator as the process draws them (gaps 64 at a time).
+    dt, n = 1e-3, 3
+    g = sample(Process("piecewise", switch_rate=rate), 0.0, 1.0, n, steps, dt, np.random.default_rng([9, 0]))
+    rng, gaps = np.random.default_rng([9, 0]), []
+    while sum(map(float, map(np.sum, gaps))) < steps * dt:
+        gaps.append(rng.exponential(1.0 / rate, 64))
+    instants = np.cumsum(np.concatenate(gaps))
+    instants = instants[instants < steps * dt]
+    levels = rng.uniform(0.0, 1.0, (instants.size + 1, n))
+    want = np.array([levels[np.count_nonzero(instants <= k * dt)] for k in range(steps)])
+    np.testing.assert_array_equal(g, want)
+
+
 def test_mixture_picks_its_components_in_proportion():
     mix = Process("mixture", weights=(("constant", 0.25), ("white", 0.75)))
     kinds = []

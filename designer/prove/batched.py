@@ -102,7 +102,7 @@ def verdicts(mission: Mission, design: Design, traces: Traces, levels, claim: Ce
         others: their flags say the position is in X_a); every verdict is exact
     """
     t, V = traces.t, traces.V
-    K = V.shape[0]
+    K = V.shape[1]
     merged, flickers = merged_stays(t, traces.gps)
     rows = _rows(mission, t, V, merged, levels, claim is not None)
     # The first exit: the start of each run's first merged stay in X_u (step 0 when there is none).
@@ -128,13 +128,13 @@ def verdicts(mission: Mission, design: Design, traces: Traces, levels, claim: Ce
 
 
 def _max_after(V: np.ndarray, first: np.ndarray) -> np.ndarray:
-    """Per run, the largest V at or after its step ``first``, shape (K,). The runs leave X_a first
-    within a few steps of each other: the steps after the last of them are one reduction, only
-    the window between the first and the last is masked."""
+    """Per run, the largest V (shape (N+1, K)) at or after its step ``first``, shape (K,). The
+    runs leave X_a first within a few steps of each other: the steps after the last of them are
+    one reduction, only the window between the first and the last is masked."""
     lo, hi = int(first.min()), int(first.max())
-    window = V[:, lo:hi]
-    masked = np.where(np.arange(lo, hi)[None, :] >= first[:, None], window, -np.inf)
-    return np.maximum(masked.max(axis=1, initial=-np.inf), V[:, hi:].max(axis=1))
+    window = V[lo:hi]
+    masked = np.where(np.arange(lo, hi)[:, None] >= first[None, :], window, -np.inf)
+    return np.maximum(masked.max(axis=0, initial=-np.inf), V[hi:].max(axis=0))
 
 
 def _first_start(K: int, runs: np.ndarray, starts: np.ndarray) -> np.ndarray:
@@ -154,11 +154,15 @@ def _least(K: int, runs: np.ndarray, values: np.ndarray) -> np.ndarray:
 def merged_stays(t: np.ndarray, gps: np.ndarray):
     """Every run's stays merged across flickers, as validation.stays splits one run.
 
+    gps : ndarray of bool, shape (N+1, K)
+
     Returns ``((run, with_gps, start, end), flickers)``: arrays with a row per merged stay
     (start and end steps), the runs in order, and the flickers of each run, shape (K,).
     """
-    K, last = gps.shape[0], t.size - 1
-    run_of, step = np.nonzero(np.diff(gps.astype(np.int8), axis=1))
+    K, last = gps.shape[1], t.size - 1
+    step, run_of = np.nonzero(np.diff(gps.view(np.int8), axis=0))
+    order = np.argsort(run_of, kind="stable")  # the switches run by run, each run's in time order
+    step, run_of = step[order], run_of[order]
     counts = np.bincount(run_of, minlength=K)
     # The raw stays: run r has counts[r] + 1 of them, from step 0 to its switches to the last step.
     run = np.repeat(np.arange(K), counts + 1)
@@ -170,7 +174,7 @@ def merged_stays(t: np.ndarray, gps: np.ndarray):
     a[~first] = step + 1
     b = np.full(run.size, last)
     b[~final] = step + 1
-    flag = gps[run, a]
+    flag = gps[a, run]
     flicker = ~first & ~final & (t[b] - t[a] < FLICKER)
     # A stay that is no flicker starts a merged stay unless the last such stay before it (the one
     # its merged stay began with, or extended) had the same flag; flickers join the stay before.
@@ -190,7 +194,7 @@ def _rows(mission: Mission, t: np.ndarray, V: np.ndarray, merged, levels, covere
     last = np.append(run[1:] != run[:-1], True)  # each run's last stay: in X_a it has no row
     keep = ~(with_gps & last)
     run, with_gps, start, end = run[keep], with_gps[keep], start[keep], end[keep]
-    t0, t1, V0 = t[start], t[end], V[run, start]
+    t0, t1, V0 = t[start], t[end], V[start, run]
     duration = t1 - t0
     # The k-th stay in X_a of its run is judged against levels[min(k, len − 1)] (V_l without levels).
     inside = with_gps.astype(int)
@@ -216,10 +220,13 @@ def _rows(mission: Mission, t: np.ndarray, V: np.ndarray, merged, levels, covere
 def _below_certified(traces: Traces, claim: Certificate) -> tuple[np.ndarray, np.ndarray]:
     """V_below_certified of every run: V ≤ V̄_c (1 + CERTIFIED_RTOL) at every sample of the mission."""
     inside, envelope = certified_envelope(traces, claim)
-    # The samples within the certificate's grid are the first inside.size (the times increase): a
-    # view, reduced in blocks of runs whose work array fits the cache.
-    V, limit = traces.V[:, : inside.size], envelope * (1.0 + CERTIFIED_RTOL)
-    worst = np.concatenate([(V[lo : lo + RUNS_AT_ONCE] - limit).max(axis=1) for lo in range(0, V.shape[0], RUNS_AT_ONCE)])
+    # The samples within the certificate's grid are the first inside.size (the times increase),
+    # reduced in blocks of steps whose work array fits the cache.
+    limit = envelope * (1.0 + CERTIFIED_RTOL)
+    worst = np.full(traces.V.shape[1], -np.inf)
+    for lo in range(0, inside.size, STEPS_AT_ONCE):
+        hi = min(inside.size, lo + STEPS_AT_ONCE)
+        np.maximum(worst, (traces.V[lo:hi] - limit[lo:hi, None]).max(axis=0), out=worst)
     return worst <= 0.0, -worst
 
 
@@ -236,10 +243,10 @@ def _where_certain(mission: Mission, traces: Traces, claim: Certificate,
     before = np.clip(np.searchsorted(ct, t, side="left") - 1, 0, ct.size - 2)
     after = np.clip(np.searchsorted(ct, t, side="right") - 1, 0, ct.size - 2)
     sure = inside[certain[before] | certain[after]]
-    K = traces.V.shape[0]
+    K = traces.V.shape[1]
     if not sure.size:
         return np.ones(K, bool), np.zeros(K)
-    runs = np.arange(K) if exact else np.nonzero(~traces.gps[:, sure].all(axis=1))[0]
+    runs = np.arange(K) if exact else np.nonzero(~traces.gps[sure].all(axis=0))[0]
     least = np.zeros(K)
     if runs.size:
         pos = traces.position[sure[:, None], :, runs[None, :]]  # one gather, shape (steps, runs, p)
@@ -286,10 +293,9 @@ def _nearest(samples: np.ndarray, jj: np.ndarray, kk: np.ndarray, position: np.n
 STRIDE = 32
 #: Path samples whose distances to the reference are computed together.
 SAMPLES_AT_ONCE = 50
-#: Steps whose distances to the reference are computed together, for all runs.
+#: Steps whose distances to the reference (and whose V against the certified envelope) are
+#: computed together, for all runs.
 STEPS_AT_ONCE = 64
-#: Runs whose V is compared with the certified envelope together, at every step.
-RUNS_AT_ONCE = 64
 
 
 def farthest_path_point(mission: Mission, design: Design, traces: Traces, exact: bool = True) -> np.ndarray:

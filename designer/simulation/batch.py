@@ -23,7 +23,8 @@ The observer does not read the true state, so x̂ and its drive are computed onc
 (:func:`estimates`), and the drive of the plant without GPS, ``Q (u + v_r) + Q g``, for every
 step at once. What is left step by step is ``x ← P x + drive − Q v_r``, with ``v_r`` nonzero only
 for the runs with GPS: the loop runs ahead with every run's GPS flag held, and computes the flags
-of a stretch of steps together (:func:`_run_ahead`).
+of a stretch of steps together (:func:`_run_ahead`), block by block of steps (:data:`TIME_BLOCK`):
+the drives, states, flags and V of a block are computed while its states are in the cache.
 
 The continuous loop and the lagged vehicle (whose saturation is not linear) are simulated by
 designer.simulation.loop.simulate itself, vectorised across the batch in the same way.
@@ -61,12 +62,14 @@ MOST_RUNS = 4096
 class Traces:
     """What the run checks read of ``K`` simulated runs.
 
+    Time first and runs last, as the loop computes them (step by step for all runs; the positions
+    at a set of steps are one gather):
+
     t : ndarray, shape (N+1,), s
-    V : ndarray, shape (K, N+1), the Lyapunov function ½‖e1‖² + ½‖e2‖², m²
-    gps : ndarray of bool, shape (K, N+1), whether the true position is in X_a
-    position : ndarray, shape (N+1, p, K), m, the true position (time first, so that the
-        positions at a set of steps are one gather; runs last, as the loop holds them; of the
-        digital loop, a view of its states)
+    V : ndarray, shape (N+1, K), the Lyapunov function ½‖e1‖² + ½‖e2‖², m²
+    gps : ndarray of bool, shape (N+1, K), whether the true position is in X_a
+    position : ndarray, shape (N+1, p, K), m, the true position (of the digital loop, a view of
+        its states)
     seeds : tuple of int, one per run
     """
 
@@ -79,12 +82,13 @@ class Traces:
 
 def bytes_per_run(mission: Mission, steps: int) -> float:
     """Bytes :func:`traces` and the checks hold per run of ``steps`` plant steps: the states,
-    which first hold the draws (8 n a step; the position is a view of them), V (8), the flag
-    (2: time first, then runs first) and the checks' work arrays (about 24 a step, estimated:
-    they work in blocks of steps or runs, but for the flags' switches and the stays' rows)."""
+    which first hold the draws (8 n a step; the position is a view of them), V (8), the flag (1)
+    and the checks' work arrays (about 24 a step, estimated: they work in blocks of steps or
+    runs, but for the flags' switches and the stays' rows)."""
     n, p = mission.n, mission.p
-    fallback = 16 * n + 8 * p if _fallback(mission) else 0  # simulate() keeps x and x̂ too, and the position is copied
-    return float(steps + 1) * (8 * n + 8 + 2 + 24 + fallback)
+    # simulate() keeps x and x̂ too, V and the flag runs first, and the position and V, flag are copied
+    fallback = 16 * n + 8 * p + 9 if _fallback(mission) else 0
+    return float(steps + 1) * (8 * n + 8 + 1 + 24 + fallback)
 
 
 def batch_size(mission: Mission, steps: int, budget: float = BATCH_MEMORY) -> int:
@@ -114,11 +118,11 @@ def traces(mission: Mission, design: Design, seeds: Sequence[int]) -> Traces:
     if _fallback(mission):
         run = simulate(mission, design, seeds, disturbance="random")
         position = np.ascontiguousarray(run.x[:, :, : mission.p].transpose(1, 2, 0))
-        return Traces(run.t, run.V, run.gps, position, run.seeds)
+        return Traces(run.t, np.ascontiguousarray(run.V.T), np.ascontiguousarray(run.gps.T), position, run.seeds)
     steps = checked_steps(mission, design, 1, record=False)
     t = np.arange(steps + 1) * mission.simulation.dt
     V, gps, position = _digital(mission, design, seeds, steps, t)
-    check_finite(mission, t, V)
+    check_finite(mission, t, V.T)
     return Traces(t, V, gps, position, seeds)
 
 
@@ -201,7 +205,9 @@ def compose(F: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 #: Most plant steps the loop runs ahead with the GPS flags held (module docstring); after a flag
 #: changed it runs ahead one step and doubles the stretch with each stretch that held.
 AHEAD = 64
-#: Plant steps whose drives, V and flags are computed together (their work arrays fit the cache).
+#: Plant steps whose drives, states, flags and V are computed one after the other before the next
+#: steps' (their work arrays stay in the cache between these passes: each pass over the whole
+#: batch's states would read them from memory again).
 TIME_BLOCK = 64
 
 
@@ -212,45 +218,58 @@ def _digital(mission: Mission, design: Design, seeds: tuple[int, ...], steps: in
     :func:`estimates` and the seed's ``v_r = k1 e1 + ḡ sgn(e1)`` held from each sample.
 
     The states of every step are kept in one array, shape (N+1, n, K), which first holds the
-    drives ``Q (u + v_r) + Q g`` of the runs without GPS; the position returned is a view of it."""
+    draws; block by block of :data:`TIME_BLOCK` steps they become the drives
+    ``Q (u + v_r) + Q g`` of the runs without GPS, then the states (:func:`_run_ahead`), whose V
+    is computed while they are in the cache. The position returned is a view of the states."""
     K, n, p = len(seeds), mission.n, mission.p
     P, Q = rk4_maps(np.array(mission.A, float), mission.simulation.dt)
     xd = reference(design, mission.path, t)[0]
     xh, drive_h = estimates(mission, design, t, chords(mission, design, t), P, Q, xd)
     x = np.empty((steps + 1, n, K))
     draws(mission, seeds, steps, out=x[1:])
-    for lo in range(0, steps, TIME_BLOCK):  # x[k+1] ← Q (u + v_r)_k + Q g_k: the drive without GPS
-        block = x[1 + lo : 1 + lo + TIME_BLOCK]
-        np.add(np.matmul(Q, block), drive_h[lo : lo + TIME_BLOCK, :, None], out=block)
     x[0] = np.asarray(mission.x0, float)[:, None]
     gps = np.empty((steps + 1, K), bool)
     gps[0] = mission.gps.contains(x[0, :p].T)
-    _run_ahead(mission, x, xh, gps, P, Q)
     e2 = xh - xd
     e2_sq = (e2 * e2).sum(axis=1)
-    V = np.empty((K, steps + 1))
-    for lo in range(0, steps + 1, TIME_BLOCK):
-        e1 = x[lo : lo + TIME_BLOCK] - xh[lo : lo + TIME_BLOCK, :, None]
-        V[:, lo : lo + TIME_BLOCK] = (0.5 * ((e1 * e1).sum(axis=1) + e2_sq[lo : lo + TIME_BLOCK, None])).T
-    return V, np.ascontiguousarray(gps.T), x[:, :p]
+    V = np.empty((steps + 1, K))
+    # Q v_r = [Q k1, ḡ Q] [e1; sgn e1]: one product of the stacked error and its sign.
+    gains = np.hstack([Q @ np.array(mission.k1, float), rates(mission).gbar * Q])
+    state = (1, gps[0], np.zeros((n, K)))  # run ahead one step first, no flag held on, v_r = 0
+    for lo in range(0, steps, TIME_BLOCK):
+        hi = min(steps, lo + TIME_BLOCK)
+        block = x[1 + lo : 1 + hi]  # x[k+1] ← Q (u + v_r)_k + Q g_k: the drive without GPS
+        np.add(np.matmul(Q, block), drive_h[lo:hi, :, None], out=block)
+        state = _run_ahead(mission, x, xh, gps, lo, hi, state, P, gains)
+        _energy(x, xh, e2_sq, V, lo, hi)
+    _energy(x, xh, e2_sq, V, steps, steps + 1)
+    return V, gps, x[:, :p]
 
 
-def _run_ahead(mission: Mission, x: np.ndarray, xh: np.ndarray, gps: np.ndarray, P: np.ndarray,
-               Q: np.ndarray) -> None:
-    """Step the runs in place, ``x[k+1] ← P x[k] + x[k+1] − Q v_r`` (``x[k+1]`` holding the drive
-    without GPS), and write every step's GPS flags into ``gps`` (shape (N+1, K); ``gps[0]`` given).
+def _energy(x: np.ndarray, xh: np.ndarray, e2_sq: np.ndarray, V: np.ndarray, lo: int, hi: int) -> None:
+    """``V[lo:hi] = ½ (‖x − x̂‖² + ‖e2‖²)`` of the steps ``lo`` to ``hi − 1`` (runs last)."""
+    e1 = x[lo:hi] - xh[lo:hi, :, None]
+    np.multiply(e1, e1, out=e1)
+    sq = np.sum(e1, axis=1, out=V[lo:hi])
+    sq += e2_sq[lo:hi, None]
+    sq *= 0.5
+
+
+def _run_ahead(mission: Mission, x: np.ndarray, xh: np.ndarray, gps: np.ndarray, k: int, stop: int,
+               state: tuple, P: np.ndarray, gains: np.ndarray) -> tuple:
+    """Step the runs in place from step ``k`` to ``stop``, ``x[j+1] ← P x[j] + x[j+1] − Q v_r``
+    (``x[j+1]`` holding the drive without GPS), and write those steps' GPS flags into ``gps``
+    (shape (N+1, K)). ``state`` is ``(ahead, flags held, Q v_r held)`` where the last call left
+    them; returned for the next.
 
     Each run's flag changes at a few steps of the mission, so the loop runs up to :data:`AHEAD`
     steps at a time with every run's flag held at its value at the last sample, then computes the
     flags of those steps together; from the first sample whose flags differ from those held it
     runs again, from the drives it saved."""
-    steps, every, p = x.shape[0] - 1, mission.simulation.substeps, mission.p
-    # Q v_r = [Q k1, ḡ Q] [e1; sgn e1]: one product of the stacked error and its sign.
-    gains = np.hstack([Q @ np.array(mission.k1, float), rates(mission).gbar * Q])
-    k, ahead, on = 0, 1, gps[0]
-    held = np.zeros(x.shape[1:])  # Q v_r of the last sample
-    while k < steps:
-        end = min(steps, k + ahead)
+    every, p = mission.simulation.substeps, mission.p
+    ahead, on, held = state
+    while k < stop:
+        end = min(stop, k + ahead)
         saved = x[k + 1 : end + 1].copy()
         held = _stretch(x, xh, k, end, every, on, held, P, gains)
         flags = mission.gps.contains(x[k + 1 : end + 1, :p].transpose(0, 2, 1))  # shape (end − k, K)
@@ -264,6 +283,7 @@ def _run_ahead(mission: Mission, x: np.ndarray, xh: np.ndarray, gps: np.ndarray,
         gps[k + 1 : k + 2 + first] = flags[: first + 1]
         x[k + 2 + first : end + 1] = saved[first + 1 :]
         k, ahead, on = k + 1 + first, 1, flags[first]  # a sample: the next stretch computes v_r afresh
+    return ahead, on, held
 
 
 def _stretch(x: np.ndarray, xh: np.ndarray, k: int, end: int, every: int, on: np.ndarray,

@@ -61,12 +61,12 @@ class RunReport:
     checks: tuple[str, ...] = ()
 
 
-def _failure_time(check: str, mission: Mission, run, index: int, summary: dict) -> float:
-    """When a failed check first went wrong in run ``index``, s: V crossing V_u, the dwell bound
-    of a stay in X_u running out, or the early exit ending a stay in X_a."""
+def _failure_time(check: str, mission: Mission, t: np.ndarray, V: np.ndarray, summary: dict) -> float:
+    """When a failed check first went wrong in a run (its V at the times ``t``), s: V crossing V_u,
+    the dwell bound of a stay in X_u running out, or the early exit ending a stay in X_a."""
     if check == "V_below_V_u":
-        over = np.nonzero(run.V[index] > mission.V_u)[0]
-        return float(run.t[over[0]]) if over.size else float("nan")
+        over = np.nonzero(V > mission.V_u)[0]
+        return float(t[over[0]]) if over.size else float("nan")
     if check == "stays_in_X_u":
         return next((row["t0"] + row["bound"] for row in summary["stays"] if row["region"] == "X_u" and not row["passed"]), float("nan"))
     if check == "stays_in_X_a":
@@ -89,7 +89,7 @@ def simulate_batch(mission: Mission, design: Design, seeds: Sequence[int], distu
         checks = validate_run(mission, run, i, levels, claim)
         summary = run_summary(mission, run, i, levels, claim)
         failures = tuple(
-            {"check": c.name, "time": _failure_time(c.name, mission, run, i, summary), "margin": c.margin}
+            {"check": c.name, "time": _failure_time(c.name, mission, run.t, run.V[i], summary), "margin": c.margin}
             for c in checks if not c.passed
         )
         coverage = next(c.margin for c in checks if c.name == "path_covered")
@@ -216,7 +216,7 @@ def tally_seeds(mission: Mission, design: Design, seeds: Sequence[int], levels: 
 def _failures_of(mission: Mission, tr: Traces, v: Verdicts, index: int) -> list[dict]:
     """The failed checks of run ``index``, each {check, time, margin} (as :func:`simulate_batch`)."""
     summary = {"stays": v.stays.of(index)}
-    return [{"check": v.names[c], "time": _failure_time(v.names[c], mission, tr, index, summary),
+    return [{"check": v.names[c], "time": _failure_time(v.names[c], mission, tr.t, tr.V[:, index], summary),
              "margin": float(v.margin[c, index])} for c in np.nonzero(~v.passed[:, index])[0]]
 
 

@@ -19,6 +19,8 @@ A run's samples come only from its own generator, so they do not depend on the o
 
 from __future__ import annotations
 
+import bisect
+import functools
 import math
 from dataclasses import dataclass, replace
 
@@ -95,9 +97,16 @@ def choose(process: Process, rng: np.random.Generator) -> int:
     of the weights: what ``rng.choice(len(weights), p=weights)`` returns from the same generator
     (one ``rng.random()`` against the normalised cumulative weights), without its checks of ``p``,
     which the Process made when it was built."""
-    cdf = np.cumsum([w for _, w in process.weights])
+    return bisect.bisect_right(_cumulative(process.weights), rng.random())
+
+
+@functools.lru_cache(maxsize=16)
+def _cumulative(weights: tuple[tuple[str, float], ...]) -> tuple[float, ...]:
+    """The normalised cumulative weights of a mixture (computed once per mixture: every run of a
+    campaign chooses against the same)."""
+    cdf = np.cumsum([w for _, w in weights])
     cdf /= cdf[-1]
-    return int(cdf.searchsorted(rng.random(), side="right"))
+    return tuple(cdf.tolist())
 
 
 def _held(level: np.ndarray, out: np.ndarray) -> np.ndarray:
@@ -134,9 +143,13 @@ def _piecewise(rate: float, low: float, high: float, dt: float, rng: np.random.G
     instants = np.cumsum(np.concatenate(gaps))
     instants = instants[instants < horizon]
     levels = rng.uniform(low, high, (instants.size + 1, n))
-    # The piece holding step k is the number of switches at or before its start k·dt.
-    piece = np.searchsorted(instants, np.arange(steps) * dt, side="right")
-    return np.take(levels, piece, axis=0, out=out)
+    # The piece holding step k is the number of switches at or before its start k·dt: piece j + 1
+    # starts at the first step whose start is not before the j-th switch.
+    starts = np.searchsorted(np.arange(steps) * dt, instants, side="left")
+    for level, a, b in zip(levels, np.append(0, starts), np.append(starts, steps)):
+        if b > a:
+            _held(level, out[a:b])
+    return out
 
 
 def _ou(tau: float, low: float, high: float, dt: float, rng: np.random.Generator, out: np.ndarray) -> np.ndarray:
