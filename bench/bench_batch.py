@@ -7,7 +7,8 @@ disturbance process, in this process: the batched loop (designer.simulation.mont
 designer.simulation.batch and designer.prove.batched, batches from the memory budget) and the
 per-run one (tally_batch: designer.simulation.loop.simulate in batches of 100, then validate_run run by
 run), each on its own seeds from the mission's seed up. Printed: seeds per second of wall-clock and of
-CPU time (the machine is shared: the load average is printed too), their ratio, the process's peak
+CPU time, user and system (the machine is shared: the load average is printed too; run it with
+``MALLOC_TRIM_THRESHOLD_=65536``, as Dask starts its workers, to see their system time), their ratio, the process's peak
 resident memory after each (the per-run loop first, the smaller), the extrapolated time of 10⁶
 seeds on 2 cores, and how one batch's CPU time splits between the draws, the rest of the loop and
 the checks.
@@ -32,16 +33,18 @@ PAPER = Path(__file__).resolve().parents[1] / "problems" / "paper.yaml"
 
 
 def measure(fn, mission, design, seeds, size, assessment):
-    """Run ``fn`` on ``seeds`` in batches of ``size``; (wall s, CPU s, peak resident bytes so far, merged Tally)."""
-    wall, cpu = time.perf_counter(), time.process_time()
+    """Run ``fn`` on ``seeds`` in batches of ``size``; (wall s, CPU s, of it system s, peak resident
+    bytes so far, merged Tally)."""
+    wall, start = time.perf_counter(), os.times()
     total = None
     for lo in range(0, len(seeds), size):
         args = (mission, design, seeds[lo : lo + size])
         part = fn(*args, assessment.exit_levels, assessment.claim)
         total = part if total is None else merge(total, part)
-    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    wall, end = time.perf_counter() - wall, os.times()
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0  # KiB on Linux
-    return wall, cpu, peak, total
+    system = end.system - start.system
+    return wall, end.user - start.user + system, system, peak, total
 
 
 def split(mission, design, seeds, assessment) -> tuple[float, float, float]:
@@ -74,10 +77,11 @@ def main() -> None:
     rows = {}
     per_run = lambda m, d, s, levels, claim: tally_batch(m, d, s, "random", levels, claim)  # noqa: E731
     for name, fn, count, batch in (("per-run", per_run, args.reference_seeds, BATCH), ("batched", tally_seeds, args.seeds, size)):
-        wall, cpu, peak, t = measure(fn, mission, design, range(start, start + count), batch, assessment)
+        wall, cpu, system, peak, t = measure(fn, mission, design, range(start, start + count), batch, assessment)
         rows[name] = (count / wall, count / cpu)
         print(f"  {name:8s} {count:6d} seeds in batches of {batch:5d}: {count / wall:8.1f} seeds/s wall, "
-              f"{count / cpu:8.1f} seeds/s CPU, peak resident {peak / 2**20:7.1f} MiB; "
+              f"{count / cpu:8.1f} seeds/s CPU ({1e3 * cpu / count:.2f} ms a seed, {100 * system / cpu:.0f} % of it system), "
+              f"peak resident {peak / 2**20:7.1f} MiB; "
               f"{t.passed}/{t.runs} passed, worst V/V_u {t.worst[0]:.4f}")
     (bw, bc), (rw, rc) = rows["batched"], rows["per-run"]
     print(f"  ratio batched/per-run: {bw / rw:.1f}× wall, {bc / rc:.1f}× CPU")

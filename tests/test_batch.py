@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import platform
+
 import numpy as np
 import pytest
 
 from designer.planning.heuristic import heuristic_design
 from designer.simulation.batch import (
-    BATCH_MEMORY, MOST_RUNS, batch_size, bytes_per_run, compose, draws, estimates, rk4_maps, traces,
+    BATCH_MEMORY, MOST_RUNS, batch_size, bytes_per_run, compose, draws, estimates, keep_freed_memory, rk4_maps, traces,
 )
 from designer.simulation.loop import chords, simulate
 from designer.simulation.processes import PROCESSES, sample
@@ -151,3 +153,16 @@ def test_the_batch_size_follows_the_memory_budget():
     assert batch_size(m, 10**9) == 1  # never 0, however long the run
     lagged = mission(vehicle={"velocity_lag": 0.05, "a_max": 100.0})
     assert bytes_per_run(lagged, 100) > bytes_per_run(m, 100)  # the fallback keeps x and x̂ too
+
+
+@pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="the settings are glibc's")
+def test_a_batch_keeps_its_freed_work_arrays_for_the_next_block():
+    # Under Dask's MALLOC_TRIM_THRESHOLD_ every work array of the loop was mapped and unmapped
+    # again: after a batch glibc keeps blocks up to HEAP_BLOCKS on its heap, and numpy asks for no
+    # huge pages (its switch returns the value it had).
+    m = mission(simulation__dt=0.01)
+    traces(m, heuristic_design(m), [0])
+    assert keep_freed_memory() is True
+    from numpy._core import multiarray
+
+    assert multiarray._set_madvise_hugepage(False) is False

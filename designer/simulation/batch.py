@@ -36,10 +36,13 @@ batch it is in.
 
 from __future__ import annotations
 
+import ctypes
+import functools
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+from numpy._core import multiarray
 
 from designer.mission.model import Mission
 from designer.planning.dwell import rates
@@ -102,6 +105,37 @@ def _fallback(mission: Mission) -> bool:
     return mission.simulation.loop != "digital" or mission.vehicle is not None
 
 
+#: glibc's mallopt parameters: the size from which a block is mapped afresh from the kernel, and
+#: the free memory at the heap's top past which it is given back.
+M_MMAP_THRESHOLD, M_TRIM_THRESHOLD = -3, -1
+#: Largest block glibc lets come from its heap (its own ceiling for M_MMAP_THRESHOLD on 64 bits).
+HEAP_BLOCKS = 32 * 2**20
+
+
+@functools.lru_cache(maxsize=1)
+def keep_freed_memory() -> bool:
+    """Let this process reuse the memory of the loop's and the checks' work arrays (a few MB each,
+    freed and allocated again at every block of steps) instead of mapping them afresh; once per
+    process, True when glibc took the settings.
+
+    Dask's worker processes start with MALLOC_TRIM_THRESHOLD_=65536, which also pins glibc's
+    threshold for mapping a block at 128 kB: every work array was mapped, page-faulted in and
+    unmapped again, and the kernel's zeroing of those pages cost more CPU than the loop's
+    arithmetic (1.7 ms of system time a run of paper.yaml in a batch of 2741, 0.5 with glibc's
+    blocks kept). numpy's transparent huge pages for large arrays are turned off too: the
+    kernel's compaction for them cost another 0.3 ms a run (0.2–0.3 left), more than they save.
+    The memory held stays that of one batch: the arrays above HEAP_BLOCKS are still mapped and
+    given back, and the work arrays are the same sizes batch after batch."""
+    hugepage = getattr(multiarray, "_set_madvise_hugepage", None)  # numpy's switch, where it has one
+    if hugepage is not None:
+        hugepage(False)
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (AttributeError, OSError, TypeError):  # not glibc: its own allocator's defaults
+        return False
+    return bool(mallopt(M_MMAP_THRESHOLD, HEAP_BLOCKS)) and bool(mallopt(M_TRIM_THRESHOLD, BATCH_MEMORY))
+
+
 def traces(mission: Mission, design: Design, seeds: Sequence[int]) -> Traces:
     """Simulate the runs ``seeds`` under the mission's disturbance process ("random") together.
 
@@ -115,6 +149,7 @@ def traces(mission: Mission, design: Design, seeds: Sequence[int]) -> Traces:
         When the simulation has too many steps or diverges (as designer.simulation.loop.simulate).
     """
     seeds = tuple(int(s) for s in seeds)
+    keep_freed_memory()
     if _fallback(mission):
         run = simulate(mission, design, seeds, disturbance="random")
         position = np.ascontiguousarray(run.x[:, :, : mission.p].transpose(1, 2, 0))
@@ -250,7 +285,10 @@ def _energy(x: np.ndarray, xh: np.ndarray, e2_sq: np.ndarray, V: np.ndarray, lo:
     """``V[lo:hi] = ½ (‖x − x̂‖² + ‖e2‖²)`` of the steps ``lo`` to ``hi − 1`` (runs last)."""
     e1 = x[lo:hi] - xh[lo:hi, :, None]
     np.multiply(e1, e1, out=e1)
-    sq = np.sum(e1, axis=1, out=V[lo:hi])
+    sq = V[lo:hi]
+    np.copyto(sq, e1[:, 0])
+    for c in range(1, e1.shape[1]):  # the squares summed in order, as a sum over their axis adds them
+        sq += e1[:, c]
     sq += e2_sq[lo:hi, None]
     sq *= 0.5
 
