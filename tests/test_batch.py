@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import platform
+
 import numpy as np
 import pytest
 
 from designer.planning.heuristic import heuristic_design
 from designer.simulation.batch import (
-    BATCH_MEMORY, MOST_RUNS, batch_size, bytes_per_run, compose, draws, estimates, rk4_maps, traces,
+    BATCH_MEMORY, MOST_RUNS, batch_size, bytes_per_run, compose, draws, estimates, keep_freed_memory, rk4_maps, traces,
 )
 from designer.simulation.loop import chords, simulate
 from designer.simulation.processes import PROCESSES, sample
@@ -26,8 +28,8 @@ def _agree(m, seeds=SEEDS):
     for i, seed in enumerate(seeds):
         one = simulate(m, d, [seed])
         np.testing.assert_array_equal(batch.t, one.t)
-        np.testing.assert_allclose(batch.V[i], one.V[0], rtol=0, atol=CLOSE)
-        np.testing.assert_array_equal(batch.gps[i], one.gps[0])
+        np.testing.assert_allclose(batch.V[:, i], one.V[0], rtol=0, atol=CLOSE)
+        np.testing.assert_array_equal(batch.gps[:, i], one.gps[0])
         np.testing.assert_allclose(batch.position[:, :, i], one.x[0, :, : m.p], rtol=0, atol=CLOSE)
     return batch
 
@@ -57,7 +59,7 @@ def test_the_lagged_vehicle_and_the_continuous_loop_are_batched_bit_for_bit():
               mission(simulation__loop="continuous", simulation__dt=0.002, disturbance__process="constant")):
         d = heuristic_design(m)
         batch, one = traces(m, d, [5, 6]), simulate(m, d, [6])
-        np.testing.assert_array_equal(batch.V[1], one.V[0])
+        np.testing.assert_array_equal(batch.V[:, 1], one.V[0])
         np.testing.assert_array_equal(batch.position[:, :, 1], one.x[0, :, : m.p])
 
 
@@ -65,7 +67,7 @@ def test_a_run_does_not_depend_on_its_batch():
     m = mission(disturbance__process="mixture", simulation__dt=0.005)
     d = heuristic_design(m)
     alone, together = traces(m, d, [7]), traces(m, d, [2, 7, 9])
-    np.testing.assert_array_equal(alone.V[0], together.V[1])
+    np.testing.assert_array_equal(alone.V[:, 0], together.V[:, 1])
     np.testing.assert_array_equal(alone.position[:, :, 0], together.position[:, :, 1])
 
 
@@ -82,7 +84,7 @@ def test_running_ahead_with_the_flags_held_changes_no_number(monkeypatch):
         monkeypatch.setattr(batch, "AHEAD", 1)
         one = traces(m, d, seeds)
         monkeypatch.undo()
-        assert np.count_nonzero(np.diff(one.gps, axis=1)) > len(seeds)  # flags change in every run
+        assert np.count_nonzero(np.diff(one.gps, axis=0)) > len(seeds)  # flags change in every run
         np.testing.assert_array_equal(ahead.V, one.V)
         np.testing.assert_array_equal(ahead.gps, one.gps)
         np.testing.assert_array_equal(ahead.position, one.position)
@@ -151,3 +153,16 @@ def test_the_batch_size_follows_the_memory_budget():
     assert batch_size(m, 10**9) == 1  # never 0, however long the run
     lagged = mission(vehicle={"velocity_lag": 0.05, "a_max": 100.0})
     assert bytes_per_run(lagged, 100) > bytes_per_run(m, 100)  # the fallback keeps x and x̂ too
+
+
+@pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="the settings are glibc's")
+def test_a_batch_keeps_its_freed_work_arrays_for_the_next_block():
+    # Under Dask's MALLOC_TRIM_THRESHOLD_ every work array of the loop was mapped and unmapped
+    # again: after a batch glibc keeps blocks up to HEAP_BLOCKS on its heap, and numpy asks for no
+    # huge pages (its switch returns the value it had).
+    m = mission(simulation__dt=0.01)
+    traces(m, heuristic_design(m), [0])
+    assert keep_freed_memory() is True
+    from numpy._core import multiarray
+
+    assert multiarray._set_madvise_hugepage(False) is False
