@@ -8,7 +8,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from designer.planning.optimise.builder import RHO_MAX, T_MIN, PARAMS, problem
+from designer.planning.optimise.builder import RHO_MAX, T_MIN, TIME_SLACK, PARAMS, problem
 from designer.planning.optimise.constraints import EPS_M, MARGIN
 from designer.planning.optimise.guesses import Start, constructed, pack, parameters, resampled
 from designer.planning.optimise.hold import allowance
@@ -103,6 +103,22 @@ def test_groups_partition_the_constraint_vector(factory):
     assert prob.groups["V_decay"].size == prob.groups["V_growth"].size == 3
     for name, ix in prob.groups.items():  # one bound per group
         assert np.unique(prob.lbg[ix]).size == 1 and np.unique(prob.ubg[ix]).size == 1, name
+
+
+def test_rows_in_seconds_end_below_their_limit_by_more_than_a_solves_violation():
+    # A solve may leave a row 1e-9 s (constr_viol_tol) over its bound; on a U2 of T_MIN = 1 ms at
+    # its v_max that was a peak speed 1e-6 of v_max over v_max (validation allows 1e-7): found on paper.yaml
+    # with design.cycles: 3. Every row in seconds ends TIME_SLACK below 0, the others at their limit.
+    from designer.planning.optimise.solve import FEASIBLE_VIOLATION, IPOPT_OPTIONS
+
+    m = mission(design__a_max=40.0, design__u_max=30.0)
+    prob, _ = problem(m, plan(m, 3))
+    seconds = [name for name, unit in prob.units.items() if unit == "s"]
+    assert {"v_max_U2", "a_max_U2", "u_max", "dwell_a"} <= set(seconds)
+    for name, ix in prob.groups.items():
+        assert np.all(prob.ubg[ix] == (-TIME_SLACK if prob.units[name] == "s" else prob.ubg[ix][0])), name
+    # what a solve may leave over a row, and what a solution called feasible may: neither crosses 0
+    assert TIME_SLACK >= 10 * IPOPT_OPTIONS["constr_viol_tol"] and TIME_SLACK >= FEASIBLE_VIOLATION
 
 
 def test_parameters_enter_in_PARAMS_order():

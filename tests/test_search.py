@@ -211,12 +211,18 @@ def test_a_speed_with_no_feasible_point_is_given_up_early():
     from designer.planning.optimise.stall import HOPELESS_ITERATIONS
     from factories import paper_bound
 
+    # Either the stall test gives the solve up, or it converges to the elastic optimum short of
+    # the path (which TIME_SLACK's 1e-8 s on the rows in seconds led it to): never the limit.
     m = paper_bound().replace("design.v_max", 2.87)
     search = _Search(m, None, first_feasible=True)
-    assert search.count(40) is None and 40 not in search.coverage
-    statuses = [a.status for a in search.solves]
-    assert statuses and all(s.startswith("Hopeless_At_Iteration_") for s in statuses), statuses
-    assert all(HOPELESS_ITERATIONS <= a.iterations < IPOPT_OPTIONS["max_iter"] for a in search.solves)
+    assert search.count(40) is None
+    assert search.solves and not any(a.feasible for a in search.solves)
+    for a in search.solves:
+        if a.status.startswith("Hopeless_At_Iteration_"):
+            assert HOPELESS_ITERATIONS <= a.iterations and 40 not in search.coverage
+        else:
+            assert a.status == "Solve_Succeeded" and 0.0 < search.coverage[40] < m.path.length, a.status
+        assert a.iterations < IPOPT_OPTIONS["max_iter"]
 
 
 # --------------------------------------------------------------------------- degenerate cycles

@@ -43,6 +43,12 @@ from designer.prove.certificate import loop_constants
 #: Least duration of any segment, s: keeps every ρ = (t − t0)/T well defined.
 T_MIN = 1e-3
 
+#: s: how far below 0 every constraint row written in seconds (v_max, a_max, u_max, dwell_a) must
+#: end: ten times the solves' constr_viol_tol and no less than the violation a solution called
+#: feasible may keep (designer.planning.optimise.solve), so that neither puts a segment over its
+#: limit, even a U2 of T_MIN. It costs the mission at most that much time per binding row.
+TIME_SLACK = 1e-8
+
 #: Largest certified fraction ρ* of A: its last sample then stays strictly inside X_a, where the
 #: logarithm of the depth is defined.
 RHO_MAX = 0.999
@@ -267,7 +273,9 @@ def _build_cycle(mission: Mission, key: tuple) -> CycleFunction:
         rows.append(("arc_end_segments", on_segment, 0.0, inf, "m"))
 
     g = ca.vertcat(*[ca.vec(expr) for _, expr, _, _, _ in rows])
-    table = tuple((name, ca.vec(expr).numel(), lb, ub, unit) for name, expr, lb, ub, unit in rows)
+    # Rows in seconds end TIME_SLACK below their limit: a solve may leave them 1e-9 s over it, which
+    # on a 1 ms U2 is 1e-6 of its speed, over what validation tolerates (1e-7).
+    table = tuple((name, ca.vec(expr).numel(), lb, ub - TIME_SLACK if unit == "s" else ub, unit) for name, expr, lb, ub, unit in rows)
     time_expr = c.T_A + c.T_U
     energy_expr = cg.energy(c) if d.objective == "time_energy" else ca.SX(0.0)
     if d.objective == "time_energy" and blends is not None:
