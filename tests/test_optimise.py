@@ -330,3 +330,20 @@ def test_uncertified_design_shows_the_early_exit_under_the_outward_push():
     assert not checks["stays_in_X_a"].passed
     first_exit = run.t[np.argmax(~run.gps[0])]
     assert first_exit < d.phases[0].t1
+
+
+def test_a_pinned_count_above_the_optimum_passes_its_own_design_checks():
+    # paper.yaml with design.cycles: 3 (its optimum has 2) parks a cycle as a hop whose U2 lasts the
+    # least 1 ms at v_max; the solve's 1e-9 s left on that row was 3.2e-6 m/s over v_max, and the
+    # design failed its own v_max check (builder.TIME_SLACK). Checked from the phase table here too.
+    from designer.pipeline import assessed_design
+    from designer.planning.phases import PEAK_RATE
+    from factories import mission
+
+    m = mission(design__cycles=3)
+    a = assessed_design(m)
+    assert a.design.cycles == 3
+    assert [c.name for c in validate_design(a.mission, a.design, a.certificate) if not c.passed] == []
+    peaks = [PEAK_RATE * (ph.arc_length if ph.kind == "U2" else np.linalg.norm(np.subtract(ph.end, ph.start))) / ph.duration
+             for ph in a.design.phases if ph.kind != "A"]
+    assert max(peaks) <= m.design.v_max
