@@ -162,12 +162,13 @@ def _map_mission_file(tmp_path, goal: dict):
     return path
 
 
-def test_designer_run_with_the_map_objective_runs_the_chosen_design_end_to_end(tmp_path, capsys):
+def test_designer_run_with_the_map_objective_runs_the_chosen_design_end_to_end(tmp_path, capsys, monkeypatch):
     import jsonschema
 
     from designer.mission.model import load_mission, parse_mission
     from designer.schemas import schema
 
+    monkeypatch.setattr("designer.report.files.figures", lambda result, folder: None)  # drawn elsewhere: time
     path = _map_mission_file(tmp_path, {"time_budget": 8.0})
     assert main(["run", str(path), "--out", str(tmp_path / "run"), "--dpi", "30", "--quiet"]) == 0
     table = capsys.readouterr().out
