@@ -8,6 +8,7 @@ import re
 import pytest
 
 from designer.campaign.compare import compare, min_feasible_v_max
+from designer.planning.optimise import Cover
 from designer.planning.phases import InfeasibleDesign
 from factories import mission, paper_bound
 
@@ -201,13 +202,16 @@ class _Fake:
         self.cycles, self.feasible, self.peak_speed = cycles, True, 1.0
 
 
-def _edge_at(edge: float, calls: list, cycles: int = 20):
+def _edge_at(edge: float, calls: list, cycles: int = 20, iterations: int = 50, capped: bool = False):
     """designer.planning.optimise.coverage of a mission whose every count covers the path from
-    ``edge`` m/s up (covering 60 % of it below), recording (v_max, count, warm's count, max_iter)."""
+    ``edge`` m/s up (covering 60 % of it below, in ``iterations`` iterations, ``capped`` or not),
+    recording (v_max, count, warm's count, max_iter)."""
 
     def coverage(m, count, warm=None, first_only=False):
         calls.append((m.design.v_max, count, None if warm is None else warm.cycles, dict(m.design.solver_options).get("max_iter")))
-        return (_Fake(count), m.path.length) if m.design.v_max >= edge else (None, 0.6 * m.path.length)
+        if m.design.v_max >= edge:
+            return Cover(_Fake(count), m.path.length, iterations)
+        return Cover(None, 0.6 * m.path.length, iterations, capped)
 
     return coverage
 
@@ -221,6 +225,13 @@ def test_the_bracket_reads_as_what_it_proved():
     assert Bracket(math.nan, math.nan, 2.19).line() == "no design found; the necessary bound is 2.19 m/s"
     assert bracket_line(b.row()) == b.line() + " (5 speeds tested, 4 solved from a neighbouring speed's design)"
     assert b.row()["no_design_found"] == 2.38 and Bracket(2.2, math.nan, 2.19).row()["no_design_found"] is None
+    # A speed whose solves ran out of iterations proved nothing: the bracket says so, not "no design".
+    u = Bracket(2.41, 2.38, 2.12, probes=5, warm=4, undecided=1000)
+    assert u.line() == "feasible at 2.41 m/s, undecided at 2.38 m/s after 1000 iterations; the necessary bound is 2.12 m/s"
+    assert u.row()["no_design_found"] is None and u.row()["undecided"] == 2.38 and u.row()["undecided_iterations"] == 1000
+    assert bracket_line(u.row()).startswith(u.line() + " (5 speeds tested")
+    old = {k: v for k, v in b.row().items() if not k.startswith("undecided")}  # a compare.json from before
+    assert bracket_line(old) == bracket_line(b.row())
 
 
 def test_the_search_stops_after_its_hopeless_speeds_and_states_the_bracket(paper, monkeypatch):
@@ -238,9 +249,10 @@ def test_the_search_stops_after_its_hopeless_speeds_and_states_the_bracket(paper
     assert 10.0 not in [v for v, *_ in calls]  # the mission's own speed: known feasible from its design
     # Each speed first asks the count of the last feasible design (3 cycles, from that design),
     # then, short there (60 % covered), the count its coverage per cycle asks for (5), then the
-    # largest count; every solve capped at PROBE_ITERATIONS iterations.
-    assert calls[0] == (calls[0][0], 3, 3, compare.PROBE_ITERATIONS)
-    assert all(it == compare.PROBE_ITERATIONS for *_, it in calls)
+    # largest count; every solve capped at SOLVE_ITERATIONS iterations (50 are used each, within
+    # the speed's budget).
+    assert calls[0] == (calls[0][0], 3, 3, compare.SOLVE_ITERATIONS)
+    assert all(it == compare.SOLVE_ITERATIONS for *_, it in calls)
     shorts = [c for c in calls if c[0] < 3.5]
     assert [c[1] for c in shorts] == [3, 5, 20] * 3
     assert b.probes == len({v for v, *_ in calls}) and b.warm == sum(1 for _, n, w, _ in calls if w == n)
@@ -306,10 +318,61 @@ def test_a_speed_whose_short_count_asks_for_a_few_more_cycles_never_solves_the_l
     def coverage(m, count, warm=None, first_only=False):
         calls.append((m.design.v_max, count, first_only))
         covers = count >= 5 or m.design.v_max >= 3.5
-        return (_Fake(count), m.path.length) if covers else (None, 0.6 * m.path.length)
+        return Cover(_Fake(count), m.path.length, 10) if covers else Cover(None, 0.6 * m.path.length, 10)
 
     monkeypatch.setattr(compare, "coverage", coverage)
     step = compare._Speeds(paper, "optimised", 20)
     step.warm = _Fake(3)
     assert step(3.0)
     assert calls == [(3.0, 3, True), (3.0, 5, False)] and step.warm.cycles == 5  # 3 from its design only
+
+
+def test_a_speed_whose_solves_reach_their_iteration_limit_is_undecided_not_infeasible(paper, monkeypatch):
+    # Below 3.5 m/s every solve ends at its iteration limit: the bracket's lower end is undecided,
+    # with the iterations spent there, and compare.json says so.
+    import designer.campaign.compare as compare
+
+    calls = []
+    monkeypatch.setattr(compare, "coverage", _edge_at(3.5, calls, iterations=compare.SOLVE_ITERATIONS, capped=True))
+    b = compare.least_v_max(paper, "optimised", max_cycles=20, tol=1e-4, hopeless=3, start=_Fake(3))
+    assert 3.5 <= b.feasible and b.infeasible < 3.5
+    spent = compare.SOLVE_ITERATIONS * sum(v == b.infeasible for v, *_ in calls)  # each call reports that many used
+    assert b.undecided == spent > 0 and f"undecided at {b.infeasible:.4g} m/s after {spent} iterations" in b.line()
+    assert b.row()["no_design_found"] is None and b.row()["undecided"] == b.infeasible
+
+
+def test_a_speeds_solves_share_its_iteration_budget(paper, monkeypatch):
+    # Each solve of a speed may use SOLVE_ITERATIONS, and all of them together SPEED_ITERATIONS:
+    # a speed that spent its budget asks no more counts, and is undecided.
+    import designer.campaign.compare as compare
+
+    calls = []
+    used = compare.SOLVE_ITERATIONS
+    monkeypatch.setattr(compare, "coverage", _edge_at(3.5, calls, iterations=used, capped=False))
+    monkeypatch.setattr(compare, "SPEED_ITERATIONS", used + used // 2)
+    step = compare._Speeds(paper, "optimised", 20)
+    step.warm = _Fake(3)
+    assert not step(3.0)
+    assert [(n, it) for _, n, _, it in calls] == [(3, used), (5, used // 2)]  # the rest of the budget; no 20 cycles
+    assert step.undecided == {3.0: 2 * used}
+    # A speed whose solves ended without a design within its budget is no design, not undecided.
+    calls.clear()
+    monkeypatch.setattr(compare, "SPEED_ITERATIONS", 10 * used)
+    assert not step(3.1) and 3.1 not in step.undecided and [n for _, n, *_ in calls] == [3, 5, 20]
+
+
+def test_a_probe_that_needs_more_than_a_hundred_iterations_certifies_its_speed():
+    # problems/paper_lagged.yaml at 6.01 m/s from the design of its own 10 m/s (3 cycles): the
+    # 3 cycles converge short in 260 iterations (12.555 of 12.566 m), then 4 cycles cover the path
+    # in 218. Capped at 100 iterations a solve (before), the speed came out "infeasible", and the
+    # least v_max 6.386 m/s where a longer solve certifies 4.049 m/s.
+    import designer.campaign.compare as compare
+    from designer.mission.model import load_mission
+    from designer.planning.optimise import optimised_design
+    from factories import ROOT
+
+    m = load_mission(ROOT / "problems" / "paper_lagged.yaml")
+    step = compare._Speeds(m, "optimised", 100)
+    step.warm = optimised_design(m, quiet_progress=True)
+    assert step.warm.cycles == 3
+    assert step(6.01187) and step.warm.cycles == 4 and step.warm.feasible and not step.undecided

@@ -58,6 +58,12 @@ def test_every_solve_is_reported(small_loop):
     assert searched.solver["iteration_limit"] == sum(r["status"] == "Maximum_Iterations_Exceeded" for r in solves)
 
 
+def _pair(cover):
+    """(design, covered) of a decided :class:`Cover`: its solves ended short of, or at, a design."""
+    assert not cover.capped
+    return cover.design, cover.covered
+
+
 def test_coverage_says_which_counts_cover_the_path(small_loop):
     # The brute force's infeasible counts come out short, with a part of the path covered; its
     # least feasible count covers it, with a design that keeps every constraint recomputed from
@@ -67,9 +73,9 @@ def test_coverage_says_which_counts_cover_the_path(small_loop):
     m, _, pinned = small_loop
     least = min(n for n, t in pinned.items() if math.isfinite(t))
     if least - 1 in pinned:
-        design, covered = coverage(m, least - 1)
+        design, covered = _pair(coverage(m, least - 1))
         assert design is None and 0.0 < covered < m.path.length
-    design, covered = coverage(m, least)
+    design, covered = _pair(coverage(m, least))
     assert covered == m.path.length and design.cycles == least
     assert sum(ph.arc_length for ph in design.phases if ph.kind == "U2") == pytest.approx(m.path.length, abs=1e-7)
     assert all(c.passed for c in validate_design(m, design))
@@ -266,7 +272,7 @@ def test_coverage_answers_a_hop_with_the_count_below():
     # "Can at most 6 cycles cover mower_20x10?": its solves of 5 and 6 cycles cover the path with
     # hops; the answer is a design of the 4 cycles they really use, none of them a hop.
     m = load_mission(MISSIONS / "mower_20x10.yaml")
-    design, covered = coverage(m, 6)
+    design, covered = _pair(coverage(m, 6))
     assert covered == m.path.length and design.cycles == 4
     assert min(ph.arc_length for ph in design.phases if ph.kind == "U2") >= MIN_ARC
 
@@ -282,7 +288,7 @@ def test_a_question_of_feasibility_solves_each_start_once():
     search_solve = lambda *a, **k: rounds.append(a[2].source) or real(*a, **k)  # noqa: E731
     try:
         search.solve = search_solve
-        design, covered = coverage(m, 6)
+        design, covered = _pair(coverage(m, 6))
     finally:
         search.solve = real
     assert rounds == [] and covered == m.path.length and design.feasible
@@ -314,10 +320,10 @@ def test_a_large_count_from_its_given_design_asks_that_start_only(monkeypatch):
     n = search.SECOND_OPINION_CYCLES + 2
     given = optimised_design(m, cycles=n, quiet_progress=True)
     starts = _failing_starts(monkeypatch)
-    assert coverage(m.replace("design.v_max", 0.9 * m.design.v_max), n, given) == (None, 0.0)
+    assert _pair(coverage(m.replace("design.v_max", 0.9 * m.design.v_max), n, given)) == (None, 0.0)
     assert starts == ["given design"]
     starts.clear()
-    assert coverage(m, n) == (None, 0.0)  # without a given design, the cold start is its first
+    assert _pair(coverage(m, n)) == (None, 0.0)  # without a given design, the cold start is its first
     assert starts and "given design" not in starts
 
 
@@ -330,8 +336,19 @@ def test_first_only_asks_a_small_count_from_its_given_design_only(monkeypatch):
     given = optimised_design(m, cycles=n, quiet_progress=True)
     starts = _failing_starts(monkeypatch)
     slower = m.replace("design.v_max", 0.9 * m.design.v_max)
-    assert coverage(slower, n, given, first_only=True) == (None, 0.0)
+    assert _pair(coverage(slower, n, given, first_only=True)) == (None, 0.0)
     assert starts == ["given design"]
     starts.clear()
-    assert coverage(slower, n, given) == (None, 0.0)
+    assert _pair(coverage(slower, n, given)) == (None, 0.0)
     assert starts[0] == "given design" and len(starts) > 1
+
+
+def test_a_solve_stopped_at_its_iteration_limit_leaves_the_question_undecided():
+    # A count that covers the path, asked with 3 IPOPT iterations a solve: no design, and no "no"
+    # either (Cover.capped); with IPOPT's own limit, the design.
+    m = loop(9.0)
+    n = optimised_design(m, quiet_progress=True).cycles
+    capped = coverage(m.replace("design.solver_options", {"max_iter": 3}), n)
+    assert capped.design is None and capped.capped and 3 <= capped.iterations
+    design, covered = _pair(coverage(m, n))
+    assert design.cycles <= n and covered == m.path.length

@@ -41,13 +41,16 @@ COMPARE_TOL = 1e-2
 HOPELESS_PROBES = 3
 
 
-#: IPOPT's iteration limit for the solves of a least-v_max search (unless the mission sets its own):
-#: a speed whose solve has not covered the path by then counts as one without a design. Near the
-#: edge a start from the neighbouring speed's design converges in tens of iterations (at most 69 in
-#: the comparison of problems/paper.yaml, 100 cycles); the solves that wander past 100 are those of
-#: speeds without a design (its 100 cycles at 2.25 m/s from the design of 2.37 m/s: 200 iterations,
-#: then 114 from a constructed start, both without a feasible point, each ~40 ms an iteration).
-PROBE_ITERATIONS = 100
+#: IPOPT's iteration limit for one solve of a least-v_max search, and for all the solves of one
+#: speed (unless the mission sets its own limit per solve). A solve without a feasible point is
+#: given up once its violation stops falling (designer.planning.optimise.stall); one that reaches
+#: the limit, or the speed's budget, leaves its speed *undecided*, which the bracket says: it is
+#: no proof that the speed has no design. A limit of 100 per solve used to call speeds infeasible
+#: that a longer solve certifies: the least v_max of problems/paper_lagged.yaml at 100, 200 and 400
+#: iterations was 6.386, 6.168 and 4.049 m/s (its 3 cycles at 6.01 m/s from the design of 10 m/s
+#: converge, short, in 260 iterations, and 4 cycles then cover the path in 218).
+SOLVE_ITERATIONS = 400
+SPEED_ITERATIONS = 1000
 
 #: The heuristic's tolerance in :func:`compare`: its speeds need no solve, so its bracket is narrowed further.
 HEURISTIC_TOL = 1e-3
@@ -64,6 +67,10 @@ class Bracket:
     probes : int, the speeds tested; warm : int, the counts solved from a neighbouring speed's design
     hopeless : bool, whether the search stopped at :data:`HOPELESS_PROBES` speeds without a design
         before the bracket was narrower than its tolerance
+    undecided : int or None, None when ``infeasible`` is a speed whose solves ended without a
+        design; else the IPOPT iterations spent there, where a solve reached its iteration limit
+        (or a NaN) short of a design, or the speed's budget (:data:`SPEED_ITERATIONS`) ran out: more
+        iterations, or another start, might find one
     """
 
     feasible: float
@@ -72,13 +79,19 @@ class Bracket:
     probes: int = 0
     warm: int = 0
     hopeless: bool = False
+    undecided: int | None = None
 
     def line(self) -> str:
-        """The bracket in words: "feasible at 2.41 m/s, no design found at 2.38 m/s; the necessary bound is 2.12 m/s"."""
+        """The bracket in words: "feasible at 2.41 m/s, no design found at 2.38 m/s; the necessary
+        bound is 2.12 m/s" ("undecided at 2.38 m/s after 1000 iterations" when its solves ran out of iterations)."""
         if not math.isfinite(self.feasible):
             return f"no design found; the necessary bound is {self.necessary:.4g} m/s"
-        below = (f"no design found at {self.infeasible:.4g} m/s" if math.isfinite(self.infeasible)
-                 else "nothing tried below it")
+        if not math.isfinite(self.infeasible):
+            below = "nothing tried below it"
+        elif self.undecided is not None:
+            below = f"undecided at {self.infeasible:.4g} m/s after {self.undecided} iterations"
+        else:
+            below = f"no design found at {self.infeasible:.4g} m/s"
         return f"feasible at {self.feasible:.4g} m/s, {below}; the necessary bound is {self.necessary:.4g} m/s"
 
     def row(self) -> dict:
@@ -86,8 +99,10 @@ class Bracket:
         def num(x):
             return x if math.isfinite(x) else None
 
-        return {"feasible": num(self.feasible), "no_design_found": num(self.infeasible), "necessary": self.necessary,
-                "probes": self.probes, "warm_starts": self.warm, "hopeless": self.hopeless}
+        undecided = self.undecided is not None
+        return {"feasible": num(self.feasible), "no_design_found": None if undecided else num(self.infeasible),
+                "undecided": num(self.infeasible) if undecided else None, "undecided_iterations": self.undecided,
+                "necessary": self.necessary, "probes": self.probes, "warm_starts": self.warm, "hopeless": self.hopeless}
 
 
 def min_feasible_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, tol: float = 1e-3) -> float:
@@ -154,6 +169,7 @@ def least_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, tol: floa
     lo, infeasible = min(necessary, hi), math.nan
     if below > lo:  # math.nan > lo is False
         lo = infeasible = below
+    undecided = step.undecided.get(infeasible)
     last_feasible, bounded = True, hopeless is not None and kind == "optimised"
     while hi - lo > tol * hi:
         if bounded and step.failures >= hopeless:
@@ -163,10 +179,11 @@ def least_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, tol: floa
         last_feasible = step(x)
         if last_feasible:
             hi = x
-        else:
+        else:  # an undecided speed closes the bracket too: the bracket says it was undecided
             lo = infeasible = x
+            undecided = step.undecided.get(x)
     stopped = bounded and step.failures >= hopeless and hi - lo > tol * hi
-    bracket = Bracket(hi, infeasible, necessary, step.probes, step.warm_starts, stopped)
+    bracket = Bracket(hi, infeasible, necessary, step.probes, step.warm_starts, stopped, undecided)
     say(f"compare: {kind} least v_max: {bracket.line()}" + (f" (stopped after {hopeless} speeds without a design)" if stopped else ""))
     return bracket
 
@@ -181,20 +198,21 @@ def more_cycles(cycles: int, covered: float, length: float) -> int:
 
 class _Speeds:
     """The feasibility test of one speed for :func:`least_v_max`, with what it learnt: the
-    coverage of each short speed, the last covering design (the next solve's start), and counts."""
+    coverage of each short speed, the last covering design (the next solve's start), the speeds
+    left undecided (v_max → IPOPT iterations spent there), and counts."""
 
     def __init__(self, mission: Mission, kind: str, max_cycles: int):
         self.mission, self.kind, self.max_cycles = mission, kind, max_cycles
         self.short: dict[float, float] = {}  # v_max → m of the path covered
+        self.undecided: dict[float, int] = {}
         self.warm: Design | None = None
         self.probes = self.warm_starts = self.failures = 0
+        self.spent, self.capped = 0, False  # of the speed being tested: iterations, a solve at its limit
 
     def __call__(self, v: float) -> bool:
         m = _with_v_max(self.mission, v)
-        own = dict(m.design.solver_options)
-        if self.kind == "optimised" and "max_iter" not in own:
-            m = m.replace("design.solver_options", {**own, "max_iter": PROBE_ITERATIONS})
         self.probes += 1
+        self.spent, self.capped = 0, False
         if self.kind == "heuristic":
             design = heuristic_design(m)
             ok = design.feasible and design.cycles <= self.max_cycles
@@ -218,19 +236,34 @@ class _Speeds:
             ok = design is not None
             if ok:
                 self.warm = design
+            elif self.capped:
+                self.undecided[v] = self.spent
         self.failures += not ok
-        say(f"compare: {self.kind} v_max {v:.6g} m/s {'feasible' if ok else 'infeasible'} with ≤ {self.max_cycles} cycles"
+        verdict = ("feasible" if ok else f"undecided after {self.spent} iterations" if v in self.undecided
+                   else "infeasible")
+        say(f"compare: {self.kind} v_max {v:.6g} m/s {verdict} with ≤ {self.max_cycles} cycles"
             + (f" (covers {self.short[v]:.6g} of {self.mission.path.length:.6g} m)" if v in self.short else ""))
         return ok
 
     def _cover(self, m: Mission, cycles: int, first_only: bool = False) -> tuple[Design | None, float]:
-        """designer.planning.optimise.coverage of ``cycles`` at ``m``'s speed, from the last feasible design."""
+        """designer.planning.optimise.coverage of ``cycles`` at ``m``'s speed, from the last feasible
+        design, each solve capped at :data:`SOLVE_ITERATIONS` and at what is left of the speed's
+        :data:`SPEED_ITERATIONS` (none left: undecided)."""
+        own = dict(m.design.solver_options)
+        if "max_iter" not in own:
+            if self.spent >= SPEED_ITERATIONS:
+                self.capped = True
+                return None, 0.0
+            m = m.replace("design.solver_options", {**own, "max_iter": min(SOLVE_ITERATIONS, SPEED_ITERATIONS - self.spent)})
         self.warm_starts += self.warm is not None and self.warm.cycles == cycles  # the start coverage takes first
         try:
-            design, covered = coverage(m, cycles, self.warm, first_only=first_only)
+            cover = coverage(m, cycles, self.warm, first_only=first_only)
         except InfeasibleDesign:
             return None, 0.0
-        return (design, covered) if design is not None and design.feasible else (None, covered)
+        self.spent += cover.iterations
+        self.capped |= cover.capped
+        found = cover.design is not None and cover.design.feasible
+        return (cover.design, cover.covered) if found else (None, cover.covered)
 
     def estimate(self, lo: float, hi: float, tol: float, last_feasible: bool) -> float | None:
         """The next speed to try inside (lo, hi), from the short speeds' coverage (None: bisect)."""
@@ -383,8 +416,10 @@ def bracket_line(row: dict) -> str:
     def num(x):
         return math.nan if x is None else float(x)
 
-    b = Bracket(num(row["feasible"]), num(row["no_design_found"]), float(row["necessary"]), row["probes"],
-                row["warm_starts"], row["hopeless"])
+    undecided = row.get("undecided")  # absent from a compare.json written before undecided speeds
+    below = row["no_design_found"] if undecided is None else undecided
+    b = Bracket(num(row["feasible"]), num(below), float(row["necessary"]), row["probes"], row["warm_starts"],
+                row["hopeless"], None if undecided is None else row["undecided_iterations"])
     return (b.line() + f" ({b.probes} speeds tested, {b.warm} solved from a neighbouring speed's design"
             + ("; stopped at the bound on speeds without a design)" if b.hopeless else ")"))
 

@@ -32,9 +32,9 @@ from designer.planning.optimise.bounds import Bounds, necessary_bounds
 from designer.planning.optimise.builder import problem
 from designer.planning.optimise.derivatives import clear_cache
 from designer.planning.optimise.plan import Plan, plan
-from designer.planning.optimise.search import coverage, optimised_design
+from designer.planning.optimise.search import Cover, coverage, optimised_design
 from designer.planning.optimise.solve import IPOPT_OPTIONS, Attempt
 from designer.progress import quiet
 
-__all__ = ["Attempt", "Bounds", "IPOPT_OPTIONS", "Plan", "clear_cache", "coverage", "necessary_bounds", "optimised_design",
+__all__ = ["Attempt", "Bounds", "Cover", "IPOPT_OPTIONS", "Plan", "clear_cache", "coverage", "necessary_bounds", "optimised_design",
            "plan", "problem", "quiet"]

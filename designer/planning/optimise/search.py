@@ -27,7 +27,7 @@ bound, until the winner keeps the allowance it was solved with.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 from designer.geometry import union_members
 from designer.mission.model import Mission
@@ -54,6 +54,10 @@ RETRY_OPTIONS = {"mu_strategy": "monotone"}
 #: the heuristic's first cycles, all of it from the constructed start); such solves take
 #: milliseconds, those of survey-scale counts seconds.
 SECOND_OPINION_CYCLES = 20
+
+#: IPOPT's ends of a solve that leave the question open: its iteration limit, and a start (or an
+#: iterate) whose functions evaluate to NaN (a constructed start of many cycles may, before any iteration).
+UNDECIDED = ("Maximum_Iterations_Exceeded", "Invalid_Number_Detected")
 
 #: Times the hold's bound on ‖e2‖ may be raised to a reference's own need, and the slack kept on it.
 HOLD_ROUNDS = 4
@@ -328,8 +332,26 @@ def optimised_design(mission: Mission, cycles: int | None = None, *, solver_opti
     return _design_from(mission, best, search, bounds.least_cycles)
 
 
-def coverage(mission: Mission, cycles: int, warm: Design | None = None, *,
-             first_only: bool = False) -> tuple[Design | None, float]:
+@dataclass(frozen=True)
+class Cover:
+    """What :func:`coverage` found.
+
+    design : Design or None, a feasible design of at most the count asked (None: none found)
+    covered : float, m: the path's length with a design; without, the most of it an elastic solve
+        covered (0 when no start converged)
+    iterations : int, IPOPT's iterations over every solve made
+    capped : bool, whether a solve ended undecided (:data:`UNDECIDED`: at IPOPT's iteration limit, or
+        on a NaN): without a design the answer is then undecided (more iterations, or another start,
+        might have covered the path), not "no"
+    """
+
+    design: Design | None
+    covered: float
+    iterations: int = 0
+    capped: bool = False
+
+
+def coverage(mission: Mission, cycles: int, warm: Design | None = None, *, first_only: bool = False) -> Cover:
     """Whether ``cycles`` cycles can cover the mission's path, and how much of it they cover.
 
     The count is solved as :func:`optimised_design` solves it pinned, from ``warm`` first, except
@@ -338,16 +360,14 @@ def coverage(mission: Mission, cycles: int, warm: Design | None = None, *,
     :data:`SECOND_OPINION_CYCLES` cycles, a solve that comes out short is final too, and only the
     first of the given, the nearest and the cold start is tried. Each start is solved once: its arc
     ends are not moved across the path's vertices (designer.planning.optimise.solve.solve), which
-    only makes a feasible solve faster. A covering solve with a degenerate cycle
-    answers through the count below, solved from its other cycles (the question is "at most").
-    ``first_only``: every count is asked from its first start only (``warm`` when it has the
-    count, the rebuilt start of a count below a degenerate solve), at any count: a quick question
-    whose "no" may be wrong (designer.campaign.compare asks the last feasible speed's count so).
-
-    Returns
-    -------
-    (Design, L) when at most ``cycles`` cycles cover the path (a feasible design, not the optimum); (None, C) when
-    not, C (m) the most of the path its elastic solve covered (0 when no start converged)
+    only makes a feasible solve faster. Such a solve is given up when its gap to the rows it must
+    keep (the path's coverage among them) stops falling (designer.planning.optimise.stall), else
+    it runs to the mission's iteration limit (``design.solver_options`` max_iter), and then says so
+    (:attr:`Cover.capped`). A covering solve with a degenerate cycle answers through the count
+    below, solved from its other cycles (the question is "at most"). ``first_only``: every count
+    is asked from its first start only (``warm`` when it has the count, the rebuilt start of a count
+    below a degenerate solve), at any count: a quick question whose "no" may be wrong
+    (designer.campaign.compare asks the last feasible speed's count so).
 
     Raises
     ------
@@ -360,9 +380,11 @@ def coverage(mission: Mission, cycles: int, warm: Design | None = None, *,
     a = search.count(cycles, thorough=cycles <= SECOND_OPINION_CYCLES)
     while a is None and search.rebuilt:  # each rebuilt count is below the one solved before it
         a = search.count(max(search.rebuilt))
+    iterations = sum(max(s.iterations, 0) for s in search.solves)
     if a is None:
-        return None, search.coverage.get(cycles, 0.0)
-    return _design_from(mission, a, search, bounds.least_cycles), mission.path.length
+        capped = any(s.status in UNDECIDED for s in search.solves)
+        return Cover(None, search.coverage.get(cycles, 0.0), iterations, capped)
+    return Cover(_design_from(mission, a, search, bounds.least_cycles), mission.path.length, iterations)
 
 
 def _member_search(search: _Search, best: Attempt) -> Attempt:
