@@ -65,3 +65,23 @@ def test_a_count_below_the_least_that_fails_is_stepped_over():
     search = Counts({n: 30.0 - n for n in range(6, 13)}, least=6, per_cycle=1.0, fails=frozenset({1}))
     assert least_covering(search, 1, 12) == 6
     assert search.asked[:3] == [1, 2, 4]
+
+
+def test_the_steps_up_step_over_a_failing_count():
+    # The optimum is 12 cycles; 5 fails from every start. The steps 4, 5, 7, 11, 19 step over 5
+    # (it says nothing of the counts above) and stop at 19, the first slower feasible count; the
+    # bracket [7, 19] is then bisected to 12. Stopping at 5 would have answered 4.
+    from designer.planning.optimise.countsearch import step_up
+
+    times = {n: (n - 12) ** 2 + 50.0 for n in range(4, 41) if n != 5}
+    search = Counts(times, least=4, per_cycle=2.4)
+    assert step_up(search, 4, 40) == (7, 11, 19)
+    assert sorted(set(search.asked)) == [4, 5, 7, 11, 19]
+    assert search_counts(Counts(times, least=4, per_cycle=2.4), 4, 40) == 12
+
+
+def test_the_steps_up_stop_past_the_limit_when_every_count_above_fails():
+    from designer.planning.optimise.countsearch import step_up
+
+    search = Counts({4: 60.0, 5: 55.0}, least=4, per_cycle=2.4)
+    assert step_up(search, 4, 12) == (4, 5, 19)  # 7 and 11 fail, stepped over past the limit

@@ -82,13 +82,15 @@ def least_covering(search: _Search, lo: int, hi: int) -> int | None:
 def step_up(search: _Search, lo: int, hi: int) -> tuple:
     """Steps of 1, 2, 4, … from ``lo`` (a feasible count) while the mission gets faster: (the
     count tried before the best one, or the best itself when it came first; the best count; the
-    count the steps stopped at)."""
+    count the steps stopped at, the first slower feasible one, or past ``hi``). A count that fails
+    (no feasible solve: infinitely slow) is stepped over, not the end of the steps: a failure
+    says nothing of the counts above it (a start that did not converge)."""
     n, step = lo, 1
     best, prev, last = None, None, None
     f = search.time
     while n <= hi:
         t = f(n)
-        if best is not None and t > f(best):
+        if best is not None and math.isfinite(t) and t > f(best):
             break
         if math.isfinite(t) and (best is None or t < f(best)):
             prev, best = last, n
