@@ -210,3 +210,18 @@ def test_without_drops_the_named_cycles_and_keeps_the_rest_as_they_are():
     for name in ("durations", "starts", "deltas", "exits", "cushions"):
         assert np.array_equal(getattr(out, name), getattr(start, name)[kept])
     assert out.deltas.sum() == 8.0  # the arcs kept, the hop's 1e-11 m gone
+
+
+def test_the_geometry_of_an_A_is_its_sampled_depth_in_a_disk():
+    # A from the centre of a disk of radius 2 m to 1 m east: at every candidate ρ* and sample σ the
+    # point is S(ρ*σ) m east of the centre, so its depth is 2 − S(ρ*σ) (the disk's own distance).
+    from designer.geometry import Disk
+    from designer.planning.optimise.constraints import CERTIFY_SIGMA
+    from designer.planning.optimise.guesses import RHO_GRID, stay
+    from designer.planning.trajectory import smoother_step
+
+    a = stay(Disk((0.0, 0.0), 2.0), (0.0, 0.0), (1.0, 0.0))
+    expected = 2.0 - smoother_step(RHO_GRID[:, None] * CERTIFY_SIGMA[None, :])
+    assert a.distance == 1.0 and a.depth.shape == expected.shape
+    assert np.allclose(a.depth, expected, atol=1e-12)
+    assert RHO_GRID[0] == 0.0 and RHO_GRID[-1] == RHO_MAX and len(RHO_GRID) == 257

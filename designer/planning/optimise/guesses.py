@@ -196,29 +196,52 @@ def exit_variables(mission: Mission, geo: Plan, exits: np.ndarray) -> dict:
     return {"exit_arc": np.unwrap(angles) * np.array(radii) if angles else [], "exit_point": points}
 
 
-def _certain_fraction(mission: Mission, leaf, a_start, exit_pt, ell_in: float, T_A: float, hold: Allowance) -> float:
-    """The largest ρ* ≤ RHO_MAX (on a grid of 256 steps) up to which the sampled points of A are
-    as deep as the NLP's certified_depth rows ask (0 if none), all candidates evaluated at once."""
+#: The candidates of ρ* of :func:`_certain_fraction` (a grid of 256 steps on [0, RHO_MAX]), the
+#: fractions of A the NLP's certified_depth rows sample for each (candidates, samples), and the
+#: smoother step of those fractions: the same for every A, so computed once.
+RHO_GRID = RHO_MAX * np.linspace(0.0, 1.0, 257)
+_RHO_J = RHO_GRID[:, None] * CERTIFY_SIGMA[None, :]
+_STEP_J = smoother_step(_RHO_J)
+
+
+@dataclass(frozen=True)
+class Stay:
+    """The straight A from ``a_start`` to ``exit_pt`` (m): the depth in GPS of its sampled points
+    at each candidate ρ* (:data:`RHO_GRID`, shape (257, samples), m) and its length (m), which do
+    not depend on its duration."""
+
+    depth: np.ndarray
+    distance: float
+
+
+def stay(leaf, a_start, exit_pt) -> Stay:
+    """The geometry of the A from ``a_start`` to ``exit_pt`` in the GPS region ``leaf``."""
     a_start, exit_pt = np.asarray(a_start, float), np.asarray(exit_pt, float)
-    rho = RHO_MAX * np.linspace(0.0, 1.0, 257)
-    rho_j = rho[:, None] * CERTIFY_SIGMA[None, :]  # (candidates, samples)
-    pos = a_start + smoother_step(rho_j)[..., None] * (exit_pt - a_start)
-    depth = -np.asarray(leaf.signed_distance(pos.reshape(-1, len(a_start))), float).reshape(rho_j.shape)
-    speed = max(float(np.linalg.norm(exit_pt - a_start)), EPS_M) / T_A
-    holds = np.all(depth >= hold.radius(ell_in, rho_j * T_A, rho_j, speed, T_A, hold.e2, np.exp), axis=1)
+    pos = a_start + _STEP_J[..., None] * (exit_pt - a_start)
+    depth = -np.asarray(leaf.signed_distance(pos.reshape(-1, len(a_start))), float).reshape(_RHO_J.shape)
+    return Stay(depth, float(np.linalg.norm(exit_pt - a_start)))
+
+
+def _certain_fraction(a: Stay, ell_in: float, T_A: float, hold: Allowance) -> float:
+    """The largest ρ* ≤ RHO_MAX (on :data:`RHO_GRID`) up to which the sampled points of the A
+    ``a``, of ``T_A`` s, are as deep as the NLP's certified_depth rows ask (0 if none), all
+    candidates evaluated at once."""
+    speed = max(a.distance, EPS_M) / T_A
+    holds = np.all(a.depth >= hold.radius(ell_in, _RHO_J * T_A, _RHO_J, speed, T_A, hold.e2, np.exp), axis=1)
     if holds.all():
         return RHO_MAX
     first_bad = int(np.argmin(holds))
-    return float(rho[first_bad - 1]) if first_bad > 0 else 0.0
+    return float(RHO_GRID[first_bad - 1]) if first_bad > 0 else 0.0
 
 
 def _certified_stay(mission: Mission, leaf, a_start, exit_pt, V: float, least: float, hold: Allowance) -> tuple[float, float]:
     """The shortest A of at least ``least`` s whose certain part brings V̄ to V_l (18), and V̄ at
     its end (the uncertain tail grows it by eq. 24); ``least`` itself when none up to 2¹⁰ times it does."""
     r = rates(mission)
+    a = stay(leaf, a_start, exit_pt)  # its geometry, the same at every duration tried
 
     def certain_level(T):
-        rho = _certain_fraction(mission, leaf, a_start, exit_pt, math.log(V), T, hold)
+        rho = _certain_fraction(a, math.log(V), T, hold)
         return rho, math.exp(hold.decay.ell_after(math.log(V), rho * T))
 
     def done(T):
@@ -254,7 +277,7 @@ def pack(mission: Mission, prob: Problem, start: Start, hold: Allowance) -> np.n
         T_A, T_U = T[i, 0], T[i, 1:].sum()
         if mission.design.certified:
             leaf = leaves[0 if geo.kind == "disk" else geo.exit_member[i]]
-            rho = _certain_fraction(mission, leaf, here, exits[i], ell, T_A, hold)
+            rho = _certain_fraction(stay(leaf, here, exits[i]), ell, T_A, hold)
             ell_c = float(hold.decay.ell_after(ell, rho * T_A))
             floored = float(hold.decay.floored(ell_c))
             ell_exit = math.log(max(float(r.growth(math.exp(floored), (1.0 - rho) * T_A)), 1e-300))
