@@ -138,7 +138,10 @@ def least_v_max(mission: Mission, kind: str, *, max_cycles: int = 100, tol: floa
     then (when that count comes out short) at the count its coverage per cycle asks for, and only
     then at ``max_cycles`` (a long solve); a feasible design of fewer cycles answers "≤
     max_cycles" too. Each solve starts from the design of the nearest feasible speed above (slowed
-    to the new v_max) when it has the count asked. Prints one progress line per step
+    to the new v_max) when it has the count asked, within the speed's iteration budget
+    (:data:`SOLVE_ITERATIONS`, :data:`SPEED_ITERATIONS`); a speed whose solves ran out of it is
+    *undecided*, not without a design, and closes the bracket as such (:attr:`Bracket.undecided`).
+    Prints one progress line per step
     (designer.progress).
 
     Raises
