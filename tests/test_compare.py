@@ -376,3 +376,34 @@ def test_a_probe_that_needs_more_than_a_hundred_iterations_certifies_its_speed()
     step.warm = optimised_design(m, quiet_progress=True)
     assert step.warm.cycles == 3
     assert step(6.01187) and step.warm.cycles == 4 and step.warm.feasible and not step.undecided
+
+
+def test_each_row_is_judged_on_the_mission_its_design_flies(monkeypatch):
+    # design.objective: map may choose other lines or a lower speed: the chosen design flies the
+    # assessment's mission, and compare must check and simulate it there, not on the file's (found
+    # with problems/lawnmower_map.yaml: its rows failed U2_on_path against the file's 0.8 m lines).
+    import dataclasses
+
+    import designer.campaign.compare as cmp
+
+    real, judged = cmp.assessed_design, []
+    flown = {}
+
+    def assessed(m, kind=None, **kw):
+        a = real(m, kind, **kw)
+        flown[kind] = a.mission.replace("name", f"flown_{kind}")  # the mission "chosen" for this design
+        return dataclasses.replace(a, mission=flown[kind])
+
+    def least(m, kind, max_cycles, tol, start=None):
+        judged.append(("least", m.name))
+        return cmp.Bracket(m.design.v_max, math.nan, 1.0, 0, 0, False)
+
+    validate = cmp.validate_design
+    monkeypatch.setattr(cmp, "_variants", lambda m: [("heuristic", m, "heuristic"), ("optimised", m, "optimised")])
+    monkeypatch.setattr(cmp, "assessed_design", assessed)
+    monkeypatch.setattr(cmp, "_least_v_max", least)
+    monkeypatch.setattr(cmp, "validate_design", lambda m, d, c: judged.append(("checks", m.name)) or validate(m, d, c))
+    out = compare(mission(design__certified=False), seeds=[0], map_metrics=None)
+    assert sorted(judged) == [("checks", "flown_heuristic"), ("checks", "flown_optimised"),
+                              ("least", "flown_heuristic"), ("least", "flown_optimised")]
+    assert "ratio" in out and out["optimised"]["cycles"] >= 1

@@ -369,7 +369,8 @@ def compare(
                 out[label] = {"kind": kind, "error": str(exc), "passed": False, "min_feasible_v_max": least.feasible,
                               "least_v_max": least.row()}
                 continue
-            d = assessment.design
+            # design.objective: map's choice flies a mission of its own (its lines, its speed): judged on it
+            m, d = assessment.mission, assessment.design
             least = _least_v_max(m, kind, max_cycles, tol, d)
         checks = {c.name: c for c in validate_design(m, d, assessment.certificate)}
         failed = [name for name, c in checks.items() if not c.passed]
