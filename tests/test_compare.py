@@ -68,7 +68,7 @@ def test_compare_reports_every_design(paper):
         return {"samples": len(run.measurements[0].t)}
 
     assert paper.design.certified  # paper.yaml asks for the optimised design, certified by default
-    result = compare(paper, seeds=(0,), max_cycles=20, tol=1e-2, map_metrics=map_metrics)
+    result = compare(paper, seeds=(0,), max_cycles=5, tol=1e-2, map_metrics=map_metrics)  # 5: the rows, not the limits
     assert seen == [("heuristic", False), ("heuristic", False), ("optimised", True), ("optimised", False), ("optimised", True)]
     # paper_bound() asks for eq. (24): the last row is the optimum under the sharp bound, faster.
     sharp = result["optimised_sharp_bound"]
