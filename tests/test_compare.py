@@ -148,7 +148,7 @@ def test_the_bisections_start_keeps_its_speed_rows_strictly(paper):
     import numpy as np
 
     from designer.planning.optimise import optimised_design
-    from designer.planning.optimise.builder import problem
+    from designer.planning.optimise.builder import TIME_SLACK, problem
     from designer.planning.optimise.guesses import from_design, pack, parameters
     from designer.planning.optimise.hold import allowance
     from designer.planning.optimise.plan import plan
@@ -169,7 +169,9 @@ def test_the_bisections_start_keeps_its_speed_rows_strictly(paper):
     exact = replace(start, durations=start.durations / (1.0 + SLOWED_MARGIN))  # peak speed at v_max exactly
     assert rows.size and np.isfinite(prob.ubg[rows]).all()
     assert least_slack(start) > 10 * FEASIBLE_VIOLATION
-    assert abs(least_slack(exact)) < 0.1 * least_slack(start)  # the optimum's speed rows were active
+    # the optimum's speed rows were active: at v_max exactly a row is at its limit 0, which is
+    # TIME_SLACK over the NLP's bound (builder.TIME_SLACK)
+    assert abs(least_slack(exact) + TIME_SLACK) < 0.1 * least_slack(start)
 
 
 def test_markdown_shows_an_error_quoting_user_strings_as_text():

@@ -243,7 +243,7 @@ def test_the_design_estimate_is_said_when_over_ten_seconds(monkeypatch):
     said, made = [], SimpleNamespace(certified=False)
     monkeypatch.setattr(pipeline, "say", said.append)
     monkeypatch.setattr(optimise, "optimised_design", lambda m: made)
-    monkeypatch.setattr(pipeline, "assess", lambda m, d, certify_any=False: SimpleNamespace(design=d))
+    monkeypatch.setattr(pipeline, "assess", lambda m, d, certify_any=False: SimpleNamespace(design=d, mission=m))
     m = mission(design__kind="optimised", design__max_cycles=1000)
     assert pipeline.optimiser_work(m) > PROGRESS_AFTER
     assert pipeline.make_design(m) is made

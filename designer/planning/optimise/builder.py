@@ -273,8 +273,6 @@ def _build_cycle(mission: Mission, key: tuple) -> CycleFunction:
         rows.append(("arc_end_segments", on_segment, 0.0, inf, "m"))
 
     g = ca.vertcat(*[ca.vec(expr) for _, expr, _, _, _ in rows])
-    # Rows in seconds end TIME_SLACK below their limit: a solve may leave them 1e-9 s over it, which
-    # on a 1 ms U2 is 1e-6 of its speed, over what validation tolerates (1e-7).
     table = tuple((name, ca.vec(expr).numel(), lb, ub - TIME_SLACK if unit == "s" else ub, unit) for name, expr, lb, ub, unit in rows)
     time_expr = c.T_A + c.T_U
     energy_expr = cg.energy(c) if d.objective == "time_energy" else ca.SX(0.0)
