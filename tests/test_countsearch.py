@@ -16,13 +16,16 @@ class Counts:
     ``per_cycle`` m covered per cycle by a count that does not (below ``least``). Records the counts asked."""
 
     def __init__(self, times: dict[int, float], least: int, per_cycle: float, length: float = 10.0,
-                 fails: frozenset = frozenset()):
-        self.times, self.least, self.per_cycle, self.fails = times, least, per_cycle, fails
+                 fails: frozenset = frozenset(), hops: frozenset = frozenset()):
+        self.times, self.least, self.per_cycle, self.fails, self.hops = times, least, per_cycle, fails, hops
         self.mission = SimpleNamespace(path=SimpleNamespace(length=length))
-        self.best, self.coverage, self.asked = {}, {}, []
+        self.best, self.coverage, self.asked, self.hopped = {}, {}, [], set()
 
     def count(self, N: int):
         self.asked.append(N)
+        if N in self.hops:  # its solves are feasible but park a cycle as a hop: never its answer
+            self.hopped.add(N)
+            self.best[N] = None
         if N not in self.best:
             t = self.times.get(N, math.inf) if N >= self.least else math.inf
             if N < self.least and N not in self.fails:
@@ -85,3 +88,17 @@ def test_the_steps_up_stop_past_the_limit_when_every_count_above_fails():
 
     search = Counts({4: 60.0, 5: 55.0}, least=4, per_cycle=2.4)
     assert step_up(search, 4, 12) == (4, 5, 19)  # 7 and 11 fail, stepped over past the limit
+
+
+def test_the_steps_up_end_at_a_count_whose_solves_are_hops():
+    # Every count above the optimum 25 solves to a design that parks its surplus cycles as hops
+    # (paper.yaml under eq. 24, a_max 12: 26, 28, 32, … 88 all did): such a count has cycles to
+    # spare, so the steps end there, not at the limit (stepping over them cost 12 more solves).
+    from designer.planning.optimise.countsearch import step_up
+
+    times = {25: 91.45}
+    hops = frozenset(range(26, 101))
+    search = Counts(times, least=25, per_cycle=0.4, hops=hops)
+    assert step_up(search, 25, 100) == (25, 25, 26)
+    assert sorted(set(search.asked)) == [25, 26]
+    assert search_counts(Counts(times, least=25, per_cycle=0.4, hops=hops), 25, 100) == 25

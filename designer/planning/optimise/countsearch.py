@@ -84,13 +84,15 @@ def step_up(search: _Search, lo: int, hi: int) -> tuple:
     count tried before the best one, or the best itself when it came first; the best count; the
     count the steps stopped at, the first slower feasible one, or past ``hi``). A count that fails
     (no feasible solve: infinitely slow) is stepped over, not the end of the steps: a failure
-    says nothing of the counts above it (a start that did not converge)."""
+    says nothing of the counts above it (a start that did not converge). A count whose solves
+    were feasible but parked cycles as hops (``search.hopped``, designer.planning.optimise.degenerate)
+    ends them like a slower one: it has cycles to spare, and the counts above it more."""
     n, step = lo, 1
     best, prev, last = None, None, None
     f = search.time
     while n <= hi:
         t = f(n)
-        if best is not None and math.isfinite(t) and t > f(best):
+        if best is not None and (math.isfinite(t) and t > f(best) or n in search.hopped):
             break
         if math.isfinite(t) and (best is None or t < f(best)):
             prev, best = last, n
